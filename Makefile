@@ -1,0 +1,101 @@
+# Hexapod mount controller: one Makefile for the libraries, the programs, the tests and the benches.
+# Source lists are wildcards per folder, so adding a file to a folder needs no edit here.
+
+ARCH    ?= $(shell uname -m)
+BUILD   ?= build
+CXX     := g++
+CXXSTD  := -std=c++17
+OPT     ?= -O2
+CPPFLAGS := -I. -isystem /usr/include/eigen3 -MMD -MP
+WARN    := -Wall -Wextra -Werror
+CXXFLAGS := $(CXXSTD) $(OPT) -g $(WARN)
+# The loop libraries: no exceptions, no RTTI (DESIGN.md section 5).
+FWFLAGS := -fno-exceptions -fno-rtti
+LDLIBS  := -lerfa -lpthread
+
+.DEFAULT_GOAL := all
+.PHONY: all test test-asan bench deps clean sim
+
+LIB_DIRS := kinematics corrections safety hal firmware
+define lib_rule
+$(1)_SRC := $$(filter-out $(1)/main_%.cpp,$$(wildcard $(1)/*.cpp))
+$(1)_OBJ := $$(patsubst %.cpp,$(BUILD)/obj/%.o,$$($(1)_SRC))
+$(BUILD)/lib/lib$(1).a: $$($(1)_OBJ)
+	@mkdir -p $$(@D)
+	@rm -f $$@
+	ar rcs $$@ $$^
+endef
+$(foreach d,$(LIB_DIRS),$(eval $(call lib_rule,$(d))))
+
+# Loop libraries get FWFLAGS; everything else compiles as ordinary host C++.
+$(foreach d,$(LIB_DIRS),$(eval $(BUILD)/obj/$(d)/%.o: CXXFLAGS += $(FWFLAGS)))
+
+# host-sim: library part (plant, simulated HAL, board) plus one folder per program.
+HOSTSIM_SRC := $(wildcard host-sim/*.cpp)
+HOSTSIM_OBJ := $(patsubst %.cpp,$(BUILD)/obj/%.o,$(HOSTSIM_SRC))
+$(BUILD)/lib/libhostsim.a: $(HOSTSIM_OBJ)
+	@mkdir -p $(@D)
+	@rm -f $@
+	ar rcs $@ $^
+
+# Link order: higher layers first.
+LIBS := $(BUILD)/lib/libhostsim.a $(BUILD)/lib/libfirmware.a $(BUILD)/lib/libsafety.a \
+        $(BUILD)/lib/libcorrections.a $(BUILD)/lib/libhal.a $(BUILD)/lib/libkinematics.a
+
+PROGRAMS := hextool hexsim
+define prog_rule
+$(1)_SRC := $$(wildcard host-sim/$(1)/*.cpp)
+$(1)_OBJ := $$(patsubst %.cpp,$(BUILD)/obj/%.o,$$($(1)_SRC))
+$(BUILD)/$(1): $$($(1)_OBJ) $(LIBS)
+	$(CXX) $(CXXFLAGS) -o $$@ $$($(1)_OBJ) $(LIBS) $(LDLIBS)
+endef
+$(foreach p,$(PROGRAMS),$(eval $(call prog_rule,$(p))))
+
+# Unit tests: every tests/**/*.cpp except the benches, in one CppUTest runner.
+# malloc and friends are wrapped so that tests can count allocations (tests/support/alloc_counter).
+TEST_SRC := $(filter-out tests/bench/%,$(shell find tests -name '*.cpp' 2>/dev/null))
+TEST_OBJ := $(patsubst %.cpp,$(BUILD)/obj/%.o,$(TEST_SRC))
+TEST_WRAP := -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free
+$(BUILD)/obj/tests/%.o: CPPFLAGS += -include tests/support/prelude.hpp
+$(BUILD)/tests/unit_tests: $(TEST_OBJ) $(LIBS)
+	@mkdir -p $(@D)
+	$(CXX) $(CXXFLAGS) -o $@ $(TEST_OBJ) $(LIBS) -lCppUTest -lCppUTestExt $(LDLIBS) $(TEST_WRAP)
+
+BENCH_SRC := $(wildcard tests/bench/*.cpp)
+BENCH_OBJ := $(patsubst %.cpp,$(BUILD)/obj/%.o,$(BENCH_SRC))
+$(BUILD)/bench/benchmarks: $(BENCH_OBJ) $(LIBS)
+	@mkdir -p $(@D)
+	$(CXX) $(CXXFLAGS) -o $@ $(BENCH_OBJ) $(LIBS) -lbenchmark $(LDLIBS)
+
+$(BUILD)/obj/%.o: %.cpp
+	@mkdir -p $(@D)
+	$(CXX) $(CPPFLAGS) $(CXXFLAGS) -c -o $@ $<
+
+all: $(addprefix $(BUILD)/,$(PROGRAMS)) $(BUILD)/tests/unit_tests
+
+deps:
+	@bash scripts/deps.sh
+
+test: deps
+	@$(MAKE) --no-print-directory all
+	@bash tests/run.sh $(BUILD)
+
+# Kinematics tests under AddressSanitizer and UBSan, in their own build tree.
+test-asan: deps
+	@$(MAKE) --no-print-directory BUILD=build/asan OPT="-O1 -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all" $(CURDIR)/build/asan/tests/unit_tests
+	ASAN_OPTIONS=detect_leaks=0 build/asan/tests/unit_tests -g Kin -g Sky -g Geom -g Mount -g Fk -g Ik
+
+$(CURDIR)/build/asan/tests/unit_tests: build/asan/tests/unit_tests
+
+bench: deps
+	@$(MAKE) --no-print-directory $(BUILD)/bench/benchmarks
+	$(BUILD)/bench/benchmarks --benchmark_min_time=0.2
+
+sim: deps
+	@$(MAKE) --no-print-directory $(BUILD)/hexsim
+	$(BUILD)/hexsim run
+
+clean:
+	rm -rf build
+
+-include $(shell find $(BUILD)/obj -name '*.d' 2>/dev/null)

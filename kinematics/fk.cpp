@@ -1,0 +1,185 @@
+#include "kinematics/fk.hpp"
+
+#include <Eigen/LU>
+#include "kinematics/mount.hpp"
+
+namespace kin {
+
+const char* fkStatusText(FkStatus s) {
+    switch (s) {
+        case FkStatus::Ok: return "ok";
+        case FkStatus::BadInput: return "leg length not finite or outside the physical range";
+        case FkStatus::NoConvergence: return "no convergence within the iteration cap";
+        case FkStatus::NearSingular: return "near-singular configuration";
+        case FkStatus::NonPhysical: return "solution is not a physical assembly of the mount";
+        case FkStatus::Jump: return "solution jumps from the previous pose";
+    }
+    return "unknown";
+}
+
+ForwardKinematics::ForwardKinematics(const Geometry& g, const FkOptions& opt) : m_g(g), m_opt(opt) {
+    int k = 0;
+    for (int a = 0; a < 12; ++a)
+        for (int e = 0; e < 5; ++e)
+            for (int h = 0; h < 3; ++h) {
+                MountAngles m{a * 30.0 * kDeg, (30.0 + 15.0 * e) * kDeg, (h - 1) * 30.0 * kDeg};
+                m_seed_pose[k++] = poseFromMount(g, m);
+            }
+    Pose stow;
+    stow.t = Vec3(0, 0, g.stow_dz);
+    m_seed_pose[k++] = stow;
+    LegSet legs;
+    for (int i = 0; i < kSeeds; ++i) {
+        inverseKinematics(g, m_seed_pose[i], legs);
+        m_seed_len[i] = legs.length;
+    }
+}
+
+bool ForwardKinematics::lengthsValid(const Lengths& L) const {
+    for (double l : L)
+        if (!std::isfinite(l) || l < m_g.leg_min - m_opt.length_margin_m || l > m_g.leg_max + m_opt.length_margin_m)
+            return false;
+    return true;
+}
+
+namespace {
+// Rotation by the vector w (axis * angle), Rodrigues.
+Mat3 expSo3(const Vec3& w) {
+    double th2 = w.squaredNorm();
+    Mat3 K;
+    K << 0, -w.z(), w.y(), w.z(), 0, -w.x(), -w.y(), w.x(), 0;
+    double a, b;
+    if (th2 < 1e-16) {  // series: exact to rounding for the tiny steps of a warm start
+        a = 1.0 - th2 / 6.0;
+        b = 0.5 - th2 / 24.0;
+    } else {
+        double th = std::sqrt(th2);
+        a = std::sin(th) / th;
+        b = (1.0 - std::cos(th)) / th2;
+    }
+    return Mat3::Identity() + a * K + b * K * K;
+}
+
+// Gram-Schmidt on the columns: keeps R a rotation over millions of warm starts.
+void orthonormalize(Mat3& R) {
+    Vec3 x = R.col(0).normalized();
+    Vec3 y = (R.col(1) - x * x.dot(R.col(1))).normalized();
+    R.col(0) = x;
+    R.col(1) = y;
+    R.col(2) = x.cross(y);
+}
+}  // namespace
+
+FkResult ForwardKinematics::iterate(const Lengths& L, const Pose& start, Pose& out) const {
+    FkResult res;
+    if (!lengthsValid(L)) {
+        res.status = FkStatus::BadInput;
+        return res;
+    }
+    Pose p = start;
+    orthonormalize(p.R);
+    LegSet legs;
+    Mat6 J;
+    Vec6 f;
+    for (int it = 0; it <= m_opt.max_iterations; ++it) {
+        inverseKinematics(m_g, p, legs);
+        double worst = 0.0;
+        for (int i = 0; i < kJacks; ++i) {
+            f(i) = legs.length[i] - L[i];
+            worst = std::fmax(worst, std::fabs(f(i)));
+        }
+        res.residual_m = worst;
+        if (worst <= m_opt.tolerance_m) {
+            res.status = FkStatus::Ok;
+            out = p;
+            return res;
+        }
+        if (it == m_opt.max_iterations) break;
+        jacobian(legs, J);
+        Eigen::PartialPivLU<Mat6> lu(J);
+        const auto d = lu.matrixLU().diagonal().cwiseAbs();
+        if (!(d.minCoeff() > m_opt.min_pivot_ratio * d.maxCoeff())) {
+            res.status = FkStatus::NearSingular;
+            return res;
+        }
+        Vec6 step = lu.solve(-f);
+        // The twist's v is the rotation point's velocity; moving by w about the moved rotation point
+        // changes the translation by step.head only.
+        p.t += step.head<3>();
+        p.R = expSo3(step.tail<3>()) * p.R;
+        ++res.iterations;
+    }
+    res.status = FkStatus::NoConvergence;
+    return res;
+}
+
+bool ForwardKinematics::isPhysical(const Pose& pose) const {
+    LegSet legs;
+    inverseKinematics(m_g, pose, legs);
+    for (int i = 0; i < kJacks; ++i)
+        if (legs.upper[i].z() <= 0.0) return false;  // platform through the base plane: mirror branch
+    if (pointingVector(m_g, pose).z() <= 0.0) return false;
+    UJointSet uj;
+    ujointAngles(m_g, pose, legs, uj);
+    return uj.max_abs <= m_opt.physical_ujoint_rad;
+}
+
+FkResult ForwardKinematics::solve(const Lengths& L, const Pose& start, Pose& out) const {
+    Pose p;
+    FkResult res = iterate(L, start, p);
+    if (res.status != FkStatus::Ok) return res;
+    // Jump: rotation angle between the poses and the translation difference.
+    const Mat3 dR = p.R * start.R.transpose();
+    const double c = std::fmax(-1.0, std::fmin(1.0, 0.5 * (dR.trace() - 1.0)));
+    if (std::acos(c) > m_opt.max_jump_rad || (p.t - start.t).norm() > m_opt.max_jump_m) {
+        res.status = FkStatus::Jump;
+        return res;
+    }
+    out = p;
+    return res;
+}
+
+FkResult ForwardKinematics::solveCold(const Lengths& L, Pose& out) const {
+    FkResult res;
+    if (!lengthsValid(L)) {
+        res.status = FkStatus::BadInput;
+        return res;
+    }
+    // Order the seeds by distance in length space (partial selection of the best few).
+    constexpr int kTry = 4;
+    std::array<int, kTry> best;
+    std::array<double, kTry> best_d;
+    best.fill(-1);
+    best_d.fill(1e300);
+    for (int s = 0; s < kSeeds; ++s) {
+        double d = 0;
+        for (int i = 0; i < kJacks; ++i) d += (m_seed_len[s][i] - L[i]) * (m_seed_len[s][i] - L[i]);
+        for (int k = 0; k < kTry; ++k)
+            if (d < best_d[k]) {
+                for (int j = kTry - 1; j > k; --j) { best[j] = best[j - 1]; best_d[j] = best_d[j - 1]; }
+                best[k] = s;
+                best_d[k] = d;
+                break;
+            }
+    }
+    FkResult last;
+    last.status = FkStatus::NoConvergence;
+    int total = 0;
+    for (int k = 0; k < kTry; ++k) {
+        Pose p;
+        FkResult r = iterate(L, m_seed_pose[best[k]], p);
+        total += r.iterations;
+        r.seed = best[k];
+        if (r.status == FkStatus::Ok && !isPhysical(p)) r.status = FkStatus::NonPhysical;
+        if (r.status == FkStatus::Ok) {
+            r.iterations = total;
+            out = p;
+            return r;
+        }
+        last = r;
+    }
+    last.iterations = total;
+    return last;
+}
+
+}  // namespace kin

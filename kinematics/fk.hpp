@@ -1,0 +1,65 @@
+// Forward kinematics: six leg lengths -> platform pose by Newton's method (multiplicative rotation
+// step, LU with partial pivoting), warm start from the previous pose, cold start from a stored seed
+// table, and explicit failure results (no convergence, near-singular, non-physical, jump).
+#pragma once
+#include "kinematics/ik.hpp"
+
+namespace kin {
+
+enum class FkStatus {
+    Ok,
+    BadInput,       // a length is not finite or outside the physical range
+    NoConvergence,  // the iteration cap was reached
+    NearSingular,   // the Jacobian's pivots collapsed: a singular configuration
+    NonPhysical,    // converged, but to an assembly the mount cannot be in (u-joints, platform below)
+    Jump            // converged, but too far from the previous pose to be the same assembly
+};
+const char* fkStatusText(FkStatus s);
+
+struct FkOptions {
+    int max_iterations = 12;
+    double tolerance_m = 1e-11;          // max |leg residual| at convergence
+    double max_jump_rad = 2.0 * kDeg;    // warm start: largest rotation from the previous pose
+    double max_jump_m = 0.05;            // warm start: largest translation from the previous pose
+    double physical_ujoint_rad = 60.0 * kDeg;  // beyond this a u-joint cannot be (mechanical end)
+    double length_margin_m = 0.05;       // accepted beyond leg_min/leg_max (measured lengths)
+    double min_pivot_ratio = 1e-9;       // smallest/largest |U_ii| of the LU
+};
+
+struct FkResult {
+    FkStatus status = FkStatus::NoConvergence;
+    int iterations = 0;       // Newton steps (LU solves) taken
+    double residual_m = 0.0;  // max |L_i(pose) - L_i| at the end
+    int seed = -1;            // cold start: index of the seed pose used
+};
+
+class ForwardKinematics {
+public:
+    explicit ForwardKinematics(const Geometry& g, const FkOptions& opt = FkOptions());
+
+    // Newton from `start` (the previous solution). On Ok, `out` holds the pose; otherwise `out` is
+    // left as it was.
+    FkResult solve(const Lengths& lengths, const Pose& start, Pose& out) const;
+
+    // Cold start: Newton from the stored seed poses nearest in leg-length space; the first
+    // solution that passes the physical checks is returned. Other assembly branches are rejected.
+    FkResult solveCold(const Lengths& lengths, Pose& out) const;
+
+    // Newton iteration only, no physical or jump check (for tests and diagnostics).
+    FkResult iterate(const Lengths& lengths, const Pose& start, Pose& out) const;
+
+    // Physical check of a converged pose: u-joints within the mechanical range, platform above the base.
+    bool isPhysical(const Pose& pose) const;
+
+    static constexpr int kSeeds = 12 * 5 * 3 + 1;  // Az x El x hexpol grid, plus the stow pose
+
+private:
+    bool lengthsValid(const Lengths& L) const;
+
+    const Geometry& m_g;
+    FkOptions m_opt;
+    std::array<Pose, kSeeds> m_seed_pose;
+    std::array<Lengths, kSeeds> m_seed_len;
+};
+
+}  // namespace kin

@@ -1,0 +1,60 @@
+#include "kinematics/ik.hpp"
+
+namespace kin {
+
+void inverseKinematics(const Geometry& g, const Pose& pose, LegSet& out) {
+    const Vec3 centre = g.c + pose.t;
+    for (int i = 0; i < kJacks; ++i) {
+        out.arm[i] = pose.R * g.arm0[i];
+        out.upper[i] = centre + out.arm[i];
+        Vec3 d = out.upper[i] - g.base[i];
+        double L = d.norm();
+        out.length[i] = L;
+        out.unit[i] = d / L;
+    }
+}
+
+namespace {
+UJointAngles decompose(const Mat3& frame, const Vec3& u) {
+    Vec3 l = frame.transpose() * u;  // leg direction in the joint frame
+    UJointAngles a;
+    a.a2 = std::asin(std::fmax(-1.0, std::fmin(1.0, l.x())));
+    a.a1 = std::atan2(-l.y(), l.z());
+    return a;
+}
+}  // namespace
+
+void ujointAngles(const Geometry& g, const Pose& pose, const LegSet& legs, UJointSet& out) {
+    double m = 0.0;
+    for (int i = 0; i < kJacks; ++i) {
+        out.lower[i] = decompose(g.lower_frame[i], legs.unit[i]);
+        // Upper joint frame moves with the platform: R * frame.
+        out.upper[i] = decompose(pose.R * g.upper_frame[i], legs.unit[i]);
+        m = std::fmax(m, std::fmax(std::fmax(std::fabs(out.lower[i].a1), std::fabs(out.lower[i].a2)),
+                                   std::fmax(std::fabs(out.upper[i].a1), std::fabs(out.upper[i].a2))));
+    }
+    out.max_abs = m;
+}
+
+void jacobian(const LegSet& legs, Mat6& J) {
+    for (int i = 0; i < kJacks; ++i) {
+        J.block<1, 3>(i, 0) = legs.unit[i].transpose();
+        J.block<1, 3>(i, 3) = legs.arm[i].cross(legs.unit[i]).transpose();
+    }
+}
+
+void legRates(const LegSet& legs, const Twist& tw, Lengths& rates) {
+    for (int i = 0; i < kJacks; ++i) rates[i] = legs.unit[i].dot(tw.v + tw.w.cross(legs.arm[i]));
+}
+
+void legAccelerations(const LegSet& legs, const Twist& tw, const Twist& dtw, Lengths& acc) {
+    for (int i = 0; i < kJacks; ++i) {
+        const Vec3& r = legs.arm[i];
+        Vec3 vel = tw.v + tw.w.cross(r);
+        Vec3 a = dtw.v + dtw.w.cross(r) + tw.w.cross(tw.w.cross(r));
+        double rate = legs.unit[i].dot(vel);
+        acc[i] = legs.unit[i].dot(a) + (vel.squaredNorm() - rate * rate) / legs.length[i];
+    }
+}
+
+}  // namespace kin

@@ -1,0 +1,17 @@
+// Counts heap allocations in the test runner (malloc, calloc, realloc are link-time wrapped), so
+// tests can assert that code allocates nothing. Not thread-aware: tests are single-threaded.
+#pragma once
+#include <cstdint>
+
+namespace testsupport {
+std::uint64_t allocationCount();
+
+// Counts the allocations made between construction and count().
+class AllocationScope {
+public:
+    AllocationScope() : m_start(allocationCount()) {}
+    std::uint64_t count() const { return allocationCount() - m_start; }
+private:
+    std::uint64_t m_start;
+};
+}  // namespace testsupport

@@ -1,0 +1,20 @@
+// Forced include for every test file: standard and library headers must come before CppUTest's
+// operator-new macros (DESIGN.md section 8), so they are all pulled in here first.
+#pragma once
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <functional>
+#include <limits>
+#include <map>
+#include <memory>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+#include <Eigen/Dense>
+#include <erfa.h>
