@@ -58,3 +58,22 @@ void legAccelerations(const LegSet& legs, const Twist& tw, const Twist& dtw, Len
 }
 
 }  // namespace kin
+
+namespace kin {
+namespace {
+// Frame carried along the leg by a u-joint: joint frame * Rx(a1) * Ry(a2); its z is the leg direction.
+Vec3 carriedX(const Mat3& frame, const UJointAngles& a) {
+    // Rx(a1) Ry(a2) e_x = (cos a2, sin a1 sin a2, -cos a1 sin a2)
+    const Vec3 xl(std::cos(a.a2), std::sin(a.a1) * std::sin(a.a2), -std::cos(a.a1) * std::sin(a.a2));
+    return frame * xl;
+}
+}  // namespace
+
+void legTwist(const Geometry& g, const Pose& pose, const LegSet& legs, const UJointSet& uj, Lengths& beta) {
+    for (int i = 0; i < kJacks; ++i) {
+        const Vec3 xl = carriedX(g.lower_frame[i], uj.lower[i]);
+        const Vec3 xu = carriedX(pose.R * g.upper_frame[i], uj.upper[i]);
+        beta[i] = std::atan2(xl.cross(xu).dot(legs.unit[i]), xl.dot(xu));
+    }
+}
+}  // namespace kin

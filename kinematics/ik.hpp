@@ -42,3 +42,10 @@ void legRates(const LegSet& legs, const Twist& twist, Lengths& rates);
 void legAccelerations(const LegSet& legs, const Twist& twist, const Twist& twist_rate, Lengths& acc);
 
 }  // namespace kin
+
+namespace kin {
+// Relative twist (rad) about each leg axis between the frame the lower u-joint gives the jack housing
+// and the frame the upper u-joint gives the spindle: the spindle rotation the worm-shaft encoder does
+// not see (seed B3: beta_i). Needs the u-joint angles of the same pose.
+void legTwist(const Geometry& g, const Pose& pose, const LegSet& legs, const UJointSet& uj, Lengths& beta);
+}  // namespace kin
