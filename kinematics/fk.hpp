@@ -22,6 +22,8 @@ struct FkOptions {
     double max_jump_rad = 2.0 * kDeg;    // warm start: largest rotation from the previous pose
     double max_jump_m = 0.05;            // warm start: largest translation from the previous pose
     double physical_ujoint_rad = 60.0 * kDeg;  // beyond this a u-joint cannot be (mechanical end)
+    double physical_hexpol_rad = 40.0 * kDeg;  // hexpol hard limit +-30 deg plus margin
+    double physical_lateral_m = 0.25;          // horizontal translation: the mount only lowers (stow)
     double length_margin_m = 0.05;       // accepted beyond leg_min/leg_max (measured lengths)
     double min_pivot_ratio = 1e-9;       // smallest/largest |U_ii| of the LU
 };
@@ -48,7 +50,8 @@ public:
     // Newton iteration only, no physical or jump check (for tests and diagnostics).
     FkResult iterate(const Lengths& lengths, const Pose& start, Pose& out) const;
 
-    // Physical check of a converged pose: u-joints within the mechanical range, platform above the base.
+    // Physical check of a converged pose: platform above the base, pointing above the horizon, u-joints,
+    // hexpol and horizontal translation within what the mechanism can reach.
     bool isPhysical(const Pose& pose) const;
 
     static constexpr int kSeeds = 12 * 5 * 3 + 1;  // Az x El x hexpol grid, plus the stow pose

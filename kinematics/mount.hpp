@@ -18,8 +18,8 @@ enum class AzimuthStatus {
     Defined,  // Az computed from the pose
     Zenith    // pointing within 1e-12 rad of the zenith: Az is undefined; the previous Az was kept
 };
-// Mount angles of a pose. At the exact zenith Az is undefined: `previous_az` is kept, and hexpol
-// is then the platform rotation about z less that Az's share (ObsPol = Az + hexpol is what is fixed).
+// Mount angles of a pose. At the exact zenith Az is undefined: `previous_az` is kept; hexpol is the
+// platform's rotation about z there (R = Rz(hexpol) for any Az), so ObsPol follows the kept Az.
 AzimuthStatus mountFromPose(const Geometry& g, const Pose& pose, double previous_az, MountAngles& out);
 
 // Mount-angle rates (rad/s) and accelerations (rad/s^2).

@@ -1,0 +1,28 @@
+// hal::Clock (monotonic loop time, UTC, absolute waits) and hal::CpuTimer (only for measuring task
+// execution time, so host-sim can make it deterministic). All times int64 nanoseconds.
+#pragma once
+#include <cstdint>
+#include "hal/status.hpp"
+
+namespace hal {
+
+class Clock {
+public:
+    virtual ~Clock() = default;
+    // Monotonic time since an arbitrary epoch; never jumps. The loop's deadlines use it.
+    virtual std::int64_t monotonicNs() const = 0;
+    // UTC as ns since 1970-01-01T00:00:00 (POSIX, leap seconds not counted).
+    virtual std::int64_t utcNs() const = 0;
+    // Block until monotonicNs() >= deadline_ns (absolute). Returns at once if already past.
+    // Ok, or Fault if the wait could not be performed.
+    virtual Status waitUntil(std::int64_t deadline_ns) = 0;
+};
+
+class CpuTimer {
+public:
+    virtual ~CpuTimer() = default;
+    // A monotonic ns counter used only for differences (execution time of a task).
+    virtual std::int64_t nowNs() = 0;
+};
+
+}  // namespace hal

@@ -1,0 +1,189 @@
+#include "CppUTest/TestHarness.h"
+#include "kinematics/fk.hpp"
+#include "tests/kinematics/kin_test_util.hpp"
+#include "tests/support/alloc_counter.hpp"
+
+using namespace kin;
+
+TEST_GROUP(KinFk) {
+    const Geometry& g = kintest::geometry();
+    Lengths lengthsOf(const Pose& p) {
+        LegSet l;
+        inverseKinematics(g, p, l);
+        return l.length;
+    }
+};
+
+// IK -> FK over the workspace scan from a cold start: 1e-10 m and 1e-5 arcsec.
+TEST(KinFk, ColdRoundTripOverWorkspace) {
+    ForwardKinematics fk(g);
+    double worst_t = 0, worst_r = 0;
+    int failures = 0;
+    kintest::forWorkspace(5, 5, 10, [&](double az, double el, double hp) {
+        Pose truth = poseFromMount(g, MountAngles{az, el, hp});
+        Pose out;
+        FkResult r = fk.solveCold(lengthsOf(truth), out);
+        if (r.status != FkStatus::Ok) { ++failures; return; }
+        worst_t = std::fmax(worst_t, (out.t - truth.t).norm());
+        worst_r = std::fmax(worst_r, kintest::rotationError(out.R, truth.R));
+    });
+    CHECK_EQUAL(0, failures);
+    CHECK(worst_t <= 1e-10);
+    CHECK(worst_r <= 1e-5 * kArcsec);
+}
+
+// Warm start from the previous 5 ms tick of a 0.67 deg/s slew: at most 3 iterations anywhere.
+TEST(KinFk, WarmStartAtMostThreeIterationsAnywhere) {
+    ForwardKinematics fk(g);
+    const double step = 0.67 * kDeg * 0.005;  // rad per tick on the sky
+    int worst_it = 0, total = 0, n = 0;
+    double worst_t = 0, worst_r = 0;
+    kintest::forWorkspace(5, 5, 10, [&](double az, double el, double hp) {
+        // Slew direction varies with the pose: along El below 89 deg, else along Az and hexpol.
+        MountAngles a{az, el, hp}, b{az + step / std::cos(std::fmin(el, 89 * kDeg)) * 0.6, el - step * 0.8, hp};
+        Pose prev = poseFromMount(g, a), truth = poseFromMount(g, b);
+        Pose out;
+        FkResult r = fk.solve(lengthsOf(truth), prev, out);
+        CHECK(r.status == FkStatus::Ok);
+        worst_it = std::max(worst_it, r.iterations);
+        total += r.iterations;
+        ++n;
+        worst_t = std::fmax(worst_t, (out.t - truth.t).norm());
+        worst_r = std::fmax(worst_r, kintest::rotationError(out.R, truth.R));
+    });
+    CHECK(worst_it <= 3);
+    CHECK(worst_t <= 1e-10);
+    CHECK(worst_r <= 1e-5 * kArcsec);
+    std::printf("\n  warm start: %d poses, mean %.2f iterations, worst %d\n", n, double(total) / n, worst_it);
+}
+
+TEST(KinFk, ZenithAndHexpolEdges) {
+    ForwardKinematics fk(g);
+    const MountAngles cases[] = {{0, 90 * kDeg, 0}, {123 * kDeg, 90 * kDeg, 30 * kDeg}, {0, 90 * kDeg, -30 * kDeg},
+                                 {10 * kDeg, 30 * kDeg, 30 * kDeg}, {190 * kDeg, 30 * kDeg, -30 * kDeg}};
+    for (const auto& m : cases) {
+        Pose truth = poseFromMount(g, m), out;
+        FkResult r = fk.solveCold(lengthsOf(truth), out);
+        CHECK(r.status == FkStatus::Ok);
+        CHECK(kintest::rotationError(out.R, truth.R) < 1e-5 * kArcsec);
+    }
+    // Stow: a pure translation is recovered too.
+    Pose stow, out;
+    stow.t = Vec3(0, 0, g.stow_dz);
+    CHECK(fk.solveCold(lengthsOf(stow), out).status == FkStatus::Ok);
+    DOUBLES_EQUAL(g.stow_dz, out.t.z(), 1e-10);
+}
+
+TEST(KinFk, BadInputIsReportedAndOutputUntouched) {
+    ForwardKinematics fk(g);
+    Lengths L = lengthsOf(Pose());
+    Pose out;
+    out.t = Vec3(9, 9, 9);
+    Lengths nan = L;
+    nan[2] = std::nan("");
+    CHECK(fk.solve(nan, Pose(), out).status == FkStatus::BadInput);
+    Lengths longer = L;
+    longer[0] = 7.0;  // beyond 6.2 m + margin
+    CHECK(fk.solveCold(longer, out).status == FkStatus::BadInput);
+    Lengths shorter = L;
+    shorter[5] = 1.0;
+    CHECK(fk.solve(shorter, Pose(), out).status == FkStatus::BadInput);
+    DOUBLES_EQUAL(9.0, out.t.x(), 0);
+}
+
+TEST(KinFk, IterationCapGivesNoConvergence) {
+    FkOptions opt;
+    opt.max_iterations = 1;
+    ForwardKinematics fk(g, opt);
+    Pose far = poseFromMount(g, MountAngles{0, 35 * kDeg, 0}), out;
+    FkResult r = fk.solve(lengthsOf(far), Pose(), out);
+    CHECK(r.status == FkStatus::NoConvergence);
+    CHECK_EQUAL(1, r.iterations);
+}
+
+TEST(KinFk, JumpFromPreviousPoseIsRejected) {
+    ForwardKinematics fk(g);
+    Pose prev = poseFromMount(g, MountAngles{0, 60 * kDeg, 0});
+    Pose truth = poseFromMount(g, MountAngles{0, 55 * kDeg, 0}), out;  // 5 deg in one tick
+    CHECK(fk.solve(lengthsOf(truth), prev, out).status == FkStatus::Jump);
+    CHECK(fk.iterate(lengthsOf(truth), prev, out).status == FkStatus::Ok);  // Newton itself converged
+}
+
+// Legs all vertical: rotation about z changes no length, the Jacobian is singular.
+TEST(KinFk, SingularConfigurationIsReported) {
+    GeometryParams p = kDefaultGeometry;
+    for (int i = 0; i < 6; ++i) {
+        p.platform[i][0] = p.base[i][0];
+        p.platform[i][1] = p.base[i][1];
+        for (int k = 0; k < 3; ++k) p.base_axis[i][k] = p.platform_axis[i][k] = (k == 2);
+    }
+    Geometry vertical;
+    CHECK(buildGeometry(p, vertical) == GeometryError::Ok);
+    ForwardKinematics fk(vertical);
+    Lengths L;
+    L.fill(4.4);
+    Pose out;
+    CHECK(fk.solve(L, Pose(), out).status == FkStatus::NearSingular);
+}
+
+// Other assembly branches exist for the same lengths at large tilt (found by Newton from scattered
+// starts); each one is rejected as non-physical, and the cold start returns the true pose.
+TEST(KinFk, ColdStartRejectsOtherAssemblyBranches) {
+    ForwardKinematics fk(g);
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> u(-1, 1);
+    int others = 0, rejected = 0;
+    for (double az = 0; az < 360; az += 45) {
+        Pose truth = poseFromMount(g, MountAngles{az * kDeg, 32 * kDeg, 20 * kDeg});
+        Lengths L = lengthsOf(truth);
+        for (int k = 0; k < 40; ++k) {
+            Pose start;
+            Vec3 w(u(rng), u(rng), u(rng));
+            start.R = Eigen::AngleAxisd(1.5 * w.norm(), w.normalized()).toRotationMatrix();
+            start.t = Vec3(u(rng), u(rng), 2 * u(rng));
+            Pose sol;
+            if (fk.iterate(L, start, sol).status != FkStatus::Ok) continue;
+            if (kintest::rotationError(sol.R, truth.R) < 1e-6 && (sol.t - truth.t).norm() < 1e-6) continue;
+            ++others;
+            if (!fk.isPhysical(sol)) ++rejected;
+        }
+        Pose cold;
+        CHECK(fk.solveCold(L, cold).status == FkStatus::Ok);
+        CHECK(kintest::rotationError(cold.R, truth.R) < 1e-5 * kArcsec);
+    }
+    CHECK(others > 10);  // the branches really are there
+    CHECK_EQUAL(others, rejected);
+    CHECK(fk.isPhysical(poseFromMount(g, MountAngles{0, 32 * kDeg, 20 * kDeg})));
+}
+
+// The mirror image of the (planar) platform through the base plane has the same six lengths: here a
+// pure translation by -2 z_platform. Newton converges to it from nearby; the check rejects it.
+TEST(KinFk, MirrorBranchBelowTheBaseIsNonPhysical) {
+    ForwardKinematics fk(g);
+    Pose truth;
+    Pose mirror;
+    mirror.t = Vec3(0, 0, -2 * g.platform[0].z());
+    Lengths a = lengthsOf(truth), b = lengthsOf(mirror);
+    for (int i = 0; i < 6; ++i) DOUBLES_EQUAL(a[i], b[i], 1e-12);
+    Pose start = mirror, sol;
+    start.t += Vec3(0.05, -0.03, 0.2);
+    start.R = Eigen::AngleAxisd(0.05, Vec3(1, 2, 3).normalized()).toRotationMatrix();
+    CHECK(fk.iterate(a, start, sol).status == FkStatus::Ok);
+    CHECK((sol.t - mirror.t).norm() < 1e-9);
+    CHECK_FALSE(fk.isPhysical(sol));
+    Pose cold;
+    CHECK(fk.solveCold(a, cold).status == FkStatus::Ok);
+    CHECK(cold.t.norm() < 1e-10);
+}
+
+TEST(KinFk, WarmSolveAllocatesNothing) {
+    ForwardKinematics fk(g);
+    Pose prev = poseFromMount(g, MountAngles{1, 0.9, 0.1}), out;
+    Lengths L = lengthsOf(poseFromMount(g, MountAngles{1.00005, 0.9, 0.1}));
+    testsupport::AllocationScope scope;
+    FkResult r = fk.solve(L, prev, out);
+    Pose cold;
+    fk.solveCold(L, cold);
+    CHECK_EQUAL(0u, scope.count());
+    CHECK(r.status == FkStatus::Ok);
+}
