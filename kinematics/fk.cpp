@@ -1,6 +1,6 @@
 #include "kinematics/fk.hpp"
 
-#include <Eigen/LU>
+#include <algorithm>
 #include "kinematics/mount.hpp"
 
 namespace kin {
@@ -17,7 +17,8 @@ const char* fkStatusText(FkStatus s) {
     return "unknown";
 }
 
-ForwardKinematics::ForwardKinematics(const Geometry& g, const FkOptions& opt) : m_g(g), m_opt(opt) {
+ForwardKinematics::ForwardKinematics(const Geometry& g, const FkOptions& opt)
+    : m_g(g), m_opt(opt), m_cos_jump(std::cos(opt.max_jump_rad)) {
     int k = 0;
     for (int a = 0; a < 12; ++a)
         for (int e = 0; e < 5; ++e)
@@ -49,9 +50,9 @@ Mat3 expSo3(const Vec3& w) {
     Mat3 K;
     K << 0, -w.z(), w.y(), w.z(), 0, -w.x(), -w.y(), w.x(), 0;
     double a, b;
-    if (th2 < 1e-16) {  // series: exact to rounding for the tiny steps of a warm start
-        a = 1.0 - th2 / 6.0;
-        b = 0.5 - th2 / 24.0;
+    if (th2 < 1e-6) {  // series: the next terms are below th^6/5040 < 2e-22 here
+        a = 1.0 - th2 / 6.0 + th2 * th2 / 120.0;
+        b = 0.5 - th2 / 24.0 + th2 * th2 / 720.0;
     } else {
         double th = std::sqrt(th2);
         a = std::sin(th) / th;
@@ -59,6 +60,55 @@ Mat3 expSo3(const Vec3& w) {
     }
     return Mat3::Identity() + a * K + b * K * K;
 }
+
+// LU with partial pivoting of a 6x6 matrix, unrolled by the compiler (fixed bounds); Eigen's
+// general PartialPivLU costs about twice as much at this size. Returns the pivot ratio
+// min|U_ii| / max|U_ii| (0 for an exactly singular matrix).
+struct Lu6 {
+    double a[6][6];
+    int perm[6];
+    double factor(const Mat6& m) {
+        for (int r = 0; r < 6; ++r)
+            for (int c = 0; c < 6; ++c) a[r][c] = m(r, c);
+        for (int r = 0; r < 6; ++r) perm[r] = r;
+        double umin = 1e300, umax = 0.0;
+        for (int k = 0; k < 6; ++k) {
+            int p = k;
+            double best = std::fabs(a[k][k]);
+            for (int r = k + 1; r < 6; ++r)
+                if (std::fabs(a[r][k]) > best) { best = std::fabs(a[r][k]); p = r; }
+            if (p != k) {
+                for (int c = 0; c < 6; ++c) std::swap(a[k][c], a[p][c]);
+                std::swap(perm[k], perm[p]);
+            }
+            umin = best < umin ? best : umin;
+            umax = best > umax ? best : umax;
+            if (best == 0.0) return 0.0;
+            const double inv = 1.0 / a[k][k];
+            for (int r = k + 1; r < 6; ++r) {
+                const double l = a[r][k] * inv;
+                a[r][k] = l;
+                for (int c = k + 1; c < 6; ++c) a[r][c] -= l * a[k][c];
+            }
+        }
+        return umin / umax;
+    }
+    Vec6 solve(const Vec6& b) const {
+        double y[6];
+        for (int r = 0; r < 6; ++r) {
+            double s = b(perm[r]);
+            for (int c = 0; c < r; ++c) s -= a[r][c] * y[c];
+            y[r] = s;
+        }
+        Vec6 x;
+        for (int r = 5; r >= 0; --r) {
+            double s = y[r];
+            for (int c = r + 1; c < 6; ++c) s -= a[r][c] * x(c);
+            x(r) = s / a[r][r];
+        }
+        return x;
+    }
+};
 
 // Gram-Schmidt on the columns: keeps R a rotation over millions of warm starts.
 void orthonormalize(Mat3& R) {
@@ -81,12 +131,15 @@ FkResult ForwardKinematics::iterate(const Lengths& L, const Pose& start, Pose& o
     LegSet legs;
     Mat6 J;
     Vec6 f;
+    Lu6 lu;
+    bool factored = false;
+    double previous = 0.0;
     for (int it = 0; it <= m_opt.max_iterations; ++it) {
         inverseKinematics(m_g, p, legs);
         double worst = 0.0;
         for (int i = 0; i < kJacks; ++i) {
             f(i) = legs.length[i] - L[i];
-            worst = std::fmax(worst, std::fabs(f(i)));
+            worst = std::max(worst, std::fabs(f(i)));
         }
         res.residual_m = worst;
         if (worst <= m_opt.tolerance_m) {
@@ -95,16 +148,19 @@ FkResult ForwardKinematics::iterate(const Lengths& L, const Pose& start, Pose& o
             return res;
         }
         if (it == m_opt.max_iterations) break;
-        jacobian(legs, J);
-        Eigen::PartialPivLU<Mat6> lu(J);
-        const auto d = lu.matrixLU().diagonal().cwiseAbs();
-        if (!(d.minCoeff() > m_opt.min_pivot_ratio * d.maxCoeff())) {
-            res.status = FkStatus::NearSingular;
-            return res;
+        // Refactor unless the last step shrank the residual 1000-fold: near the solution the
+        // Jacobian barely changes, and the old factors (a chord step) converge as fast.
+        if (!factored || worst > 1e-3 * previous) {
+            jacobian(legs, J);
+            if (!(lu.factor(J) > m_opt.min_pivot_ratio)) {
+                res.status = FkStatus::NearSingular;
+                return res;
+            }
+            factored = true;
         }
-        Vec6 step = lu.solve(-f);
-        // The twist's v is the rotation point's velocity; moving by w about the moved rotation point
-        // changes the translation by step.head only.
+        previous = worst;
+        const Vec6 step = lu.solve(-f);
+        // The translation step moves the rotation point; the rotation step turns about it.
         p.t += step.head<3>();
         p.R = expSo3(step.tail<3>()) * p.R;
         ++res.iterations;
@@ -134,8 +190,8 @@ FkResult ForwardKinematics::solve(const Lengths& L, const Pose& start, Pose& out
     if (res.status != FkStatus::Ok) return res;
     // Jump: rotation angle between the poses and the translation difference.
     const Mat3 dR = p.R * start.R.transpose();
-    const double c = std::fmax(-1.0, std::fmin(1.0, 0.5 * (dR.trace() - 1.0)));
-    if (std::acos(c) > m_opt.max_jump_rad || (p.t - start.t).norm() > m_opt.max_jump_m) {
+    // trace(dR) = 1 + 2 cos(angle): compare cosines, no acos on the hot path.
+    if (0.5 * (dR.trace() - 1.0) < m_cos_jump || (p.t - start.t).norm() > m_opt.max_jump_m) {
         res.status = FkStatus::Jump;
         return res;
     }

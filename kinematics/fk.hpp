@@ -61,6 +61,7 @@ private:
 
     const Geometry& m_g;
     FkOptions m_opt;
+    double m_cos_jump;  // cos(max_jump_rad)
     std::array<Pose, kSeeds> m_seed_pose;
     std::array<Lengths, kSeeds> m_seed_len;
 };

@@ -8,9 +8,9 @@ void inverseKinematics(const Geometry& g, const Pose& pose, LegSet& out) {
         out.arm[i] = pose.R * g.arm0[i];
         out.upper[i] = centre + out.arm[i];
         Vec3 d = out.upper[i] - g.base[i];
-        double L = d.norm();
+        const double L = d.norm();
         out.length[i] = L;
-        out.unit[i] = d / L;
+        out.unit[i] = d * (1.0 / L);
     }
 }
 

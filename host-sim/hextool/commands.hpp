@@ -7,4 +7,5 @@ int cmdGeometry(int argc, char** argv);
 int cmdIk(int argc, char** argv);
 int cmdFk(int argc, char** argv);
 int cmdSky(int argc, char** argv);
+int cmdWorkspace(int argc, char** argv);
 }  // namespace sim::hextool

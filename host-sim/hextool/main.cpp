@@ -10,6 +10,7 @@ constexpr Command kCommands[] = {
     {"geometry", sim::hextool::cmdGeometry, "geometry [--file FILE]: the mount geometry"},
     {"ik", sim::hextool::cmdIk, "ik AZ EL HEXPOL: six jack lengths (m) and u-joint angles (deg)"},
     {"fk", sim::hextool::cmdFk, "fk L1 .. L6: AZ EL HEXPOL (deg) and iterations"},
+    {"workspace", sim::hextool::cmdWorkspace, "workspace [--geometry FILE] [--step DEG]: leg and u-joint ranges over the sky"},
     {"sky", sim::hextool::cmdSky, "sky --utc ISO8601 --ra H --dec DEG [...]: observed AZ EL HA DEC PA"},
 };
 void usage(FILE* f) {

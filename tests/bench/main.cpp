@@ -1,0 +1,3 @@
+// Google Benchmark entry point for every bench in tests/bench/.
+#include <benchmark/benchmark.h>
+BENCHMARK_MAIN();
