@@ -1,0 +1,64 @@
+// The controller: mode manager, servo, a minimal supervisor, the command queue, telemetry and the
+// scheduler with its task table. Devices come in by reference from the board file of each build.
+#pragma once
+#include <array>
+#include "firmware/scheduler.hpp"
+#include "firmware/servo.hpp"
+#include "firmware/telemetry.hpp"
+#include "hal/limit_switches.hpp"
+
+namespace fw {
+
+// A command for the mode manager, queued by the comms side and taken by the comms task.
+struct Command {
+    enum class Kind : std::uint8_t { Preset, Stow, Stop } kind = Kind::Stop;
+    double az = 0, el = 0, hexpol = 0;  // rad (Preset)
+};
+
+// Devices of one build, by reference.
+struct Devices {
+    std::array<hal::JackDrive*, 6> drives{};
+    std::array<hal::AbsoluteEncoder*, 6> main{};
+    std::array<hal::AbsoluteEncoder*, 6> aux{};
+    hal::LimitSwitches* limits = nullptr;
+    hal::CpuTimer* cpu = nullptr;
+};
+
+class Controller {
+public:
+    Controller(const kin::Geometry& g, const Devices& dev, const ServoConfig& scfg = ServoConfig(),
+               const ModeLimits& mlim = ModeLimits());
+
+    bool init();                         // finds the position and starts the drives
+    void runTick(std::uint32_t tick);    // runs the tasks due at this tick
+    bool submit(const Command& c);       // false when the queue is full
+    CommandResult lastResult() const { return m_last_result; }
+    std::uint32_t commandsRejected() const { return m_rejected; }
+
+    const Servo& servo() const { return m_servo; }
+    const ModeManager& modes() const { return m_modes; }
+    Scheduler& scheduler() { return m_sched; }
+    TelemetryRing& telemetry() { return m_telemetry; }
+    std::uint32_t safetyFaults() const { return m_safety_faults; }
+
+private:
+    static void taskServo(void* self);
+    static void taskSafety(void* self);
+    static void taskComms(void* self);
+    static void taskTelemetry(void* self);
+
+    const kin::Geometry& m_g;
+    Devices m_dev;
+    ModeManager m_modes;
+    Servo m_servo;
+    Scheduler m_sched;
+    TelemetryRing m_telemetry;
+    Ring<Command, 16> m_queue;
+    CommandResult m_last_result = CommandResult::Ok;
+    std::uint32_t m_rejected = 0;
+    std::uint32_t m_safety_faults = 0;
+    std::uint32_t m_tick = 0;
+    int m_servo_task = 0;
+};
+
+}  // namespace fw

@@ -1,0 +1,78 @@
+// The 5 ms servo: encoders -> feedback path -> actual position; mode -> command path -> six encoder
+// targets -> per-jack position loop with leg-rate feed-forward -> coordinated saturation -> drives.
+#pragma once
+#include <array>
+#include <cstdint>
+#include "firmware/modes.hpp"
+#include "hal/encoder.hpp"
+#include "hal/jack_drive.hpp"
+#include "kinematics/fk.hpp"
+
+namespace fw {
+
+struct ServoConfig {
+    double dt_s = 0.005;
+    double kp_per_s = 8.0;          // position loop gain (1/s), well inside the 20 ms drive lag
+    double lag_s = 0.020;           // drive velocity-loop lag, compensated in the feed-forward
+    double vmax_mps = 0.020;        // jack stroke rate limit
+    double amax_mps2 = 0.050;       // jack acceleration limit
+    hal::EncoderScale main_scale = hal::mainEncoderScale();
+};
+
+// Fault bits the servo raises (latched until reset by the safety/fault logic of later issues).
+enum ServoFault : std::uint32_t {
+    kFaultEncoderInvalid = 1u << 0,
+    kFaultFk = 1u << 1,
+    kFaultDrive = 1u << 2,
+    kFaultTarget = 1u << 3,  // IK of the setpoint failed or left the travel
+};
+
+// What the servo computed this tick, for telemetry and tests.
+struct ServoState {
+    kin::Lengths target{};       // encoder-length targets for this tick (m)
+    kin::Lengths measured{};     // main encoders (m)
+    kin::Lengths command{};      // velocity setpoints sent (m/s)
+    kin::Lengths following{};    // target - measured (m)
+    kin::MountAngles commanded;  // the setpoint's mount angles
+    double commanded_lift_m = 0;
+    kin::MountAngles actual;     // from FK of the measured lengths
+    kin::Pose actual_pose;
+    double time_scale = 1.0;     // path-time scaling applied (1 = on schedule)
+    double saturation = 1.0;     // uniform velocity scaling applied (1 = none)
+    int fk_iterations = 0;
+    std::uint32_t faults = 0;
+    bool enabled = false;        // all drives in OperationEnabled
+};
+
+class Servo {
+public:
+    Servo(const kin::Geometry& g, ModeManager& modes, const std::array<hal::JackDrive*, 6>& drives,
+          const std::array<hal::AbsoluteEncoder*, 6>& main, const ServoConfig& cfg = ServoConfig());
+
+    // Reads the encoders, finds the pose by a cold FK and hands it to the mode manager; enables the
+    // drives. Returns false (and sets a fault) when the position cannot be established.
+    bool init();
+    void tick();
+    // Zero velocity to every drive (used by the safety veto).
+    void hold();
+
+    const ServoState& state() const { return m_state; }
+    const ModeManager& modes() const { return m_modes; }
+
+private:
+    bool readLengths(kin::Lengths& L);
+    bool targetLengths(const Setpoint& sp, kin::Lengths& L) const;
+
+    const kin::Geometry& m_g;
+    ModeManager& m_modes;
+    std::array<hal::JackDrive*, 6> m_drives;
+    std::array<hal::AbsoluteEncoder*, 6> m_main;
+    ServoConfig m_cfg;
+    kin::ForwardKinematics m_fk;
+    ServoState m_state;
+    kin::Lengths m_prev_cmd{};
+    kin::Lengths m_prev_target{};
+    bool m_have_target = false;
+};
+
+}  // namespace fw

@@ -1,0 +1,45 @@
+// One hexsim run: a scenario driven through the SimBoard, per-phase statistics, telemetry CSV.
+// Used by `hexsim run` and by the closed-loop tests.
+#pragma once
+#include <cstdio>
+#include <string>
+#include <vector>
+#include "host-sim/scenario.hpp"
+#include "host-sim/sim_board.hpp"
+
+namespace sim {
+
+struct PhaseStats {
+    std::string name;
+    double start_s = 0, duration_s = 0;
+    double max_speed_mps = 0;
+    double max_following_m = 0, rms_following_m = 0;
+    double max_sky_rad = 0, rms_sky_rad = 0;  // commanded vs true pointing
+    std::uint32_t limit_ticks = 0;
+    std::uint32_t faults = 0;
+    std::string result;                       // command result (ok or the refusal)
+    // accumulators
+    double sum_f2 = 0, sum_s2 = 0;
+    std::uint64_t n_f = 0, n_s = 0;
+};
+
+struct RunOptions {
+    std::FILE* telemetry_csv = nullptr;  // 10 Hz records when set
+    bool csv_timings = false;            // include task timings (not deterministic)
+    double max_time_s = 7200;            // guard against a scenario that never ends
+    bool progress = false;               // a progress line on stderr
+    bool realtime = false;               // pace each 5 ms tick to the wall clock
+};
+
+struct RunResult {
+    std::vector<PhaseStats> phases;
+    double sim_time_s = 0;
+    std::uint64_t telemetry_records = 0;
+    bool timed_out = false;
+};
+
+RunResult runScenario(SimBoard& board, const Scenario& sc, const RunOptions& opt);
+void writeCsvHeader(std::FILE* f, bool timings);
+void printSummary(std::FILE* f, const RunResult& r);
+
+}  // namespace sim
