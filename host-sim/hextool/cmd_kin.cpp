@@ -73,7 +73,8 @@ int cmdIk(int argc, char** argv) {
     const char* names[3] = {"AZ", "EL", "HEXPOL"};
     for (int i = 0; i < 3; ++i)
         if (!number(argv[i], v[i])) return fail("%s is not a finite number: '%s'", names[i], argv[i]);
-    if (v[1] < -90 || v[1] > 90) return fail("EL must be within -90..90 deg: '%s'", argv[1]);
+    if (v[1] < 30 || v[1] > 90) return fail("unreachable pose: EL '%s' deg is outside the 30..90 deg workspace", argv[1]);
+    if (std::fabs(v[2]) > 30) return fail("unreachable pose: HEXPOL '%s' deg is outside +-30 deg", argv[2]);
     kin::MountAngles m{v[0] * kin::kDeg, v[1] * kin::kDeg, v[2] * kin::kDeg};
     kin::Pose pose = kin::poseFromMount(g, m);
     kin::LegSet legs;
