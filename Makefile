@@ -82,10 +82,10 @@ test: deps
 
 # Kinematics tests under AddressSanitizer and UBSan, in their own build tree.
 test-asan: deps
-	@$(MAKE) --no-print-directory BUILD=build/asan OPT="-O1 -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all" $(CURDIR)/build/asan/tests/unit_tests
-	ASAN_OPTIONS=detect_leaks=0 build/asan/tests/unit_tests -g Kin -g Sky -g Geom -g Mount -g Fk -g Ik
-
-$(CURDIR)/build/asan/tests/unit_tests: build/asan/tests/unit_tests
+	@$(MAKE) --no-print-directory BUILD=build/asan OPT="-O1 -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all" \
+	  TEST_SRC="tests/main.cpp tests/support/alloc_counter.cpp $(wildcard tests/kinematics/*.cpp)" \
+	  LIBS=build/asan/lib/libkinematics.a build/asan/tests/unit_tests
+	ASAN_OPTIONS=detect_leaks=0 build/asan/tests/unit_tests -g Kin -g Sky
 
 bench: deps
 	@$(MAKE) --no-print-directory $(BUILD)/bench/benchmarks
