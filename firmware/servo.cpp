@@ -78,7 +78,7 @@ void Servo::tick() {
     }
     s.measured = L;
     kin::Pose pose;
-    kin::FkResult fr = m_fk.solve(L, s.actual_pose, pose, &m_fk_cache);
+    kin::FkResult fr = m_fk.solve(L, s.actual_pose, pose);
     if (fr.status != kin::FkStatus::Ok) fr = m_fk.solveCold(L, pose);
     if (fr.status != kin::FkStatus::Ok) {
         s.faults |= kFaultFk;

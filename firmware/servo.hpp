@@ -69,7 +69,6 @@ private:
     std::array<hal::AbsoluteEncoder*, 6> m_main;
     ServoConfig m_cfg;
     kin::ForwardKinematics m_fk;
-    kin::FkCache m_fk_cache;
     ServoState m_state;
     kin::Lengths m_prev_cmd{};
     kin::Lengths m_prev_target{};

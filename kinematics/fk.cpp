@@ -62,6 +62,55 @@ Mat3 expSo3(const Vec3& w) {
     return Mat3::Identity() + a * K + b * K * K;
 }
 
+// LU with partial pivoting of a 6x6 matrix, unrolled by the compiler (fixed bounds); Eigen's
+// general PartialPivLU costs about twice as much at this size. Returns the pivot ratio
+// min|U_ii| / max|U_ii| (0 for an exactly singular matrix).
+struct Lu6 {
+    double a[6][6];
+    int perm[6];
+    double factor(const Mat6& m) {
+        for (int r = 0; r < 6; ++r)
+            for (int c = 0; c < 6; ++c) a[r][c] = m(r, c);
+        for (int r = 0; r < 6; ++r) perm[r] = r;
+        double umin = 1e300, umax = 0.0;
+        for (int k = 0; k < 6; ++k) {
+            int p = k;
+            double best = std::fabs(a[k][k]);
+            for (int r = k + 1; r < 6; ++r)
+                if (std::fabs(a[r][k]) > best) { best = std::fabs(a[r][k]); p = r; }
+            if (p != k) {
+                for (int c = 0; c < 6; ++c) std::swap(a[k][c], a[p][c]);
+                std::swap(perm[k], perm[p]);
+            }
+            umin = best < umin ? best : umin;
+            umax = best > umax ? best : umax;
+            if (best == 0.0) return 0.0;
+            const double inv = 1.0 / a[k][k];
+            for (int r = k + 1; r < 6; ++r) {
+                const double l = a[r][k] * inv;
+                a[r][k] = l;
+                for (int c = k + 1; c < 6; ++c) a[r][c] -= l * a[k][c];
+            }
+        }
+        return umin / umax;
+    }
+    Vec6 solve(const Vec6& b) const {
+        double y[6];
+        for (int r = 0; r < 6; ++r) {
+            double s = b(perm[r]);
+            for (int c = 0; c < r; ++c) s -= a[r][c] * y[c];
+            y[r] = s;
+        }
+        Vec6 x;
+        for (int r = 5; r >= 0; --r) {
+            double s = y[r];
+            for (int c = r + 1; c < 6; ++c) s -= a[r][c] * x(c);
+            x(r) = s / a[r][r];
+        }
+        return x;
+    }
+};
+
 // Gram-Schmidt on the columns: keeps R a rotation over millions of warm starts.
 void orthonormalize(Mat3& R) {
     Vec3 x = R.col(0).normalized();
@@ -72,7 +121,7 @@ void orthonormalize(Mat3& R) {
 }
 }  // namespace
 
-FkResult ForwardKinematics::iterate(const Lengths& L, const Pose& start, Pose& out, FkCache* cache) const {
+FkResult ForwardKinematics::iterate(const Lengths& L, const Pose& start, Pose& out) const {
     FkResult res;
     if (!lengthsValid(L)) {
         res.status = FkStatus::BadInput;
@@ -83,12 +132,9 @@ FkResult ForwardKinematics::iterate(const Lengths& L, const Pose& start, Pose& o
     LegSet legs;
     Mat6 J;
     Vec6 f;
-    Lu6 local;
-    Lu6& lu = cache ? cache->lu : local;
-    // Reuse the cached factors only near where they were taken (within about 0.5 deg).
-    bool factored = cache && cache->valid && (p.R.cwiseProduct(cache->at).sum() > 1.0 + 2.0 * 0.99996);
-    bool fresh = false;  // factored in this call
-    double previous = 1e300;
+    Lu6 lu;
+    bool factored = false;
+    double previous = 0.0;
     for (int it = 0; it <= m_opt.max_iterations; ++it) {
         inverseKinematics(m_g, p, legs);
         double worst = 0.0;
@@ -100,22 +146,18 @@ FkResult ForwardKinematics::iterate(const Lengths& L, const Pose& start, Pose& o
         if (worst <= m_opt.tolerance_m) {
             res.status = FkStatus::Ok;
             out = p;
-            if (cache && fresh) cache->valid = true;
             return res;
         }
         if (it == m_opt.max_iterations) break;
         // Refactor unless the last step shrank the residual 1000-fold: near the solution the
         // Jacobian barely changes, and the old factors (a chord step) converge as fast.
-        if (!factored || (it > 0 && worst > 1e-3 * previous)) {
+        if (!factored || worst > 1e-3 * previous) {
             jacobian(legs, J);
             if (!(lu.factor(J) > m_opt.min_pivot_ratio)) {
-                if (cache) cache->valid = false;
                 res.status = FkStatus::NearSingular;
                 return res;
             }
             factored = true;
-            fresh = true;
-            if (cache) cache->at = p.R;
         }
         previous = worst;
         const Vec6 step = lu.solve(-f);
@@ -124,7 +166,6 @@ FkResult ForwardKinematics::iterate(const Lengths& L, const Pose& start, Pose& o
         p.R = expSo3(step.tail<3>()) * p.R;
         ++res.iterations;
     }
-    if (cache) cache->valid = false;
     res.status = FkStatus::NoConvergence;
     return res;
 }
@@ -144,9 +185,9 @@ bool ForwardKinematics::isPhysical(const Pose& pose) const {
     return uj.max_abs <= m_opt.physical_ujoint_rad;
 }
 
-FkResult ForwardKinematics::solve(const Lengths& L, const Pose& start, Pose& out, FkCache* cache) const {
+FkResult ForwardKinematics::solve(const Lengths& L, const Pose& start, Pose& out) const {
     Pose p;
-    FkResult res = iterate(L, start, p, cache);
+    FkResult res = iterate(L, start, p);
     if (res.status != FkStatus::Ok) return res;
     // Jump: rotation angle between the poses and the translation difference.
     const Mat3 dR = p.R * start.R.transpose();

@@ -28,63 +28,6 @@ struct FkOptions {
     double min_pivot_ratio = 1e-9;       // smallest/largest |U_ii| of the LU
 };
 
-// // LU with partial pivoting of a 6x6 matrix, unrolled by the compiler (fixed bounds); Eigen's
-// general PartialPivLU costs about twice as much at this size. Returns the pivot ratio
-// min|U_ii| / max|U_ii| (0 for an exactly singular matrix).
-struct Lu6 {
-    double a[6][6];
-    int perm[6];
-    double factor(const Mat6& m) {
-        for (int r = 0; r < 6; ++r)
-            for (int c = 0; c < 6; ++c) a[r][c] = m(r, c);
-        for (int r = 0; r < 6; ++r) perm[r] = r;
-        double umin = 1e300, umax = 0.0;
-        for (int k = 0; k < 6; ++k) {
-            int p = k;
-            double best = std::fabs(a[k][k]);
-            for (int r = k + 1; r < 6; ++r)
-                if (std::fabs(a[r][k]) > best) { best = std::fabs(a[r][k]); p = r; }
-            if (p != k) {
-                for (int c = 0; c < 6; ++c) std::swap(a[k][c], a[p][c]);
-                std::swap(perm[k], perm[p]);
-            }
-            umin = best < umin ? best : umin;
-            umax = best > umax ? best : umax;
-            if (best == 0.0) return 0.0;
-            const double inv = 1.0 / a[k][k];
-            for (int r = k + 1; r < 6; ++r) {
-                const double l = a[r][k] * inv;
-                a[r][k] = l;
-                for (int c = k + 1; c < 6; ++c) a[r][c] -= l * a[k][c];
-            }
-        }
-        return umin / umax;
-    }
-    Vec6 solve(const Vec6& b) const {
-        double y[6];
-        for (int r = 0; r < 6; ++r) {
-            double s = b(perm[r]);
-            for (int c = 0; c < r; ++c) s -= a[r][c] * y[c];
-            y[r] = s;
-        }
-        Vec6 x;
-        for (int r = 5; r >= 0; --r) {
-            double s = y[r];
-            for (int c = r + 1; c < 6; ++c) s -= a[r][c] * x(c);
-            x(r) = s / a[r][r];
-        }
-        return x;
-    }
-};
-
-// Factors of the Jacobian kept between calls by one FK user (the servo, the supervisor): a warm
-// start reuses them, so a tracking solve needs no factorisation while the pose moves slowly.
-struct FkCache {
-    Lu6 lu;
-    Mat3 at = Mat3::Identity();  // rotation where the factors were taken
-    bool valid = false;
-};
-
 struct FkResult {
     FkStatus status = FkStatus::NoConvergence;
     int iterations = 0;       // Newton steps (LU solves) taken
@@ -98,15 +41,14 @@ public:
 
     // Newton from `start` (the previous solution). On Ok, `out` holds the pose; otherwise `out` is
     // left as it was.
-    // With a cache, the factors of an earlier call are reused while they still converge fast.
-    FkResult solve(const Lengths& lengths, const Pose& start, Pose& out, FkCache* cache = nullptr) const;
+    FkResult solve(const Lengths& lengths, const Pose& start, Pose& out) const;
 
     // Cold start: Newton from the stored seed poses nearest in leg-length space; the first
     // solution that passes the physical checks is returned. Other assembly branches are rejected.
     FkResult solveCold(const Lengths& lengths, Pose& out) const;
 
     // Newton iteration only, no physical or jump check (for tests and diagnostics).
-    FkResult iterate(const Lengths& lengths, const Pose& start, Pose& out, FkCache* cache = nullptr) const;
+    FkResult iterate(const Lengths& lengths, const Pose& start, Pose& out) const;
 
     // Physical check of a converged pose: platform above the base, pointing above the horizon, u-joints,
     // hexpol and horizontal translation within what the mechanism can reach.

@@ -82,39 +82,6 @@ static void BM_FKWarm(benchmark::State& st) {
 }
 BENCHMARK(BM_FKWarm);
 
-// The servo's use: consecutive 5 ms ticks of a 0.67 deg/s slew, the Jacobian factors cached between
-// calls (refactored only when convergence slows).
-static void BM_FKWarmTracking(benchmark::State& st) {
-    const Geometry& g = geometry();
-    ForwardKinematics fk(g);
-    FkCache cache;
-    const double rate = 0.67 * kDeg * 0.005;
-    std::vector<Lengths> path;
-    for (int k = 0; k < 20000; ++k) {  // 100 s: El 35 -> 85 while Az turns
-        MountAngles m{0.3 + 0.6 * rate * k, 35 * kDeg + 0.8 * rate * k * 0.6, 10 * kDeg};
-        LegSet l;
-        inverseKinematics(g, poseFromMount(g, m), l);
-        path.push_back(l.length);
-    }
-    Pose pose;
-    fk.solveCold(path[0], pose);
-    size_t k = 1;
-    int iters = 0, worst = 0;
-    long n = 0;
-    for (auto _ : st) {
-        Pose out;
-        FkResult r = fk.solve(path[k], pose, out, &cache);
-        pose = out;
-        iters += r.iterations;
-        worst = std::max(worst, r.iterations);
-        ++n;
-        if (++k == path.size()) { k = 1; fk.solveCold(path[0], pose); }
-    }
-    st.counters["iterations_mean"] = double(iters) / double(n);
-    st.counters["iterations_worst"] = worst;
-}
-BENCHMARK(BM_FKWarmTracking);
-
 static void BM_FKCold(benchmark::State& st) {
     const Geometry& g = geometry();
     ForwardKinematics fk(g);

@@ -187,3 +187,4 @@ TEST(KinFk, WarmSolveAllocatesNothing) {
     CHECK_EQUAL(0u, scope.count());
     CHECK(r.status == FkStatus::Ok);
 }
+
