@@ -8,4 +8,5 @@ int cmdIk(int argc, char** argv);
 int cmdFk(int argc, char** argv);
 int cmdSky(int argc, char** argv);
 int cmdWorkspace(int argc, char** argv);
+int cmdCorrections(int argc, char** argv);
 }  // namespace sim::hextool

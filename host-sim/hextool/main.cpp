@@ -11,6 +11,7 @@ constexpr Command kCommands[] = {
     {"ik", sim::hextool::cmdIk, "ik AZ EL HEXPOL: six jack lengths (m) and u-joint angles (deg)"},
     {"fk", sim::hextool::cmdFk, "fk L1 .. L6: AZ EL HEXPOL (deg) and iterations"},
     {"workspace", sim::hextool::cmdWorkspace, "workspace [--geometry FILE] [--step DEG]: leg and u-joint ranges over the sky"},
+    {"corrections", sim::hextool::cmdCorrections, "corrections check FILE | apply [--set FILE] --az DEG --el DEG --hexpol DEG [...]"},
     {"sky", sim::hextool::cmdSky, "sky --utc ISO8601 --ra H --dec DEG [...]: observed AZ EL HA DEC PA"},
 };
 void usage(FILE* f) {

@@ -1,0 +1,164 @@
+#include "corrections/jack.hpp"
+
+#include <cmath>
+
+namespace corr {
+
+const char* statusText(Status s) {
+    switch (s) {
+        case Status::Ok: return "ok";
+        case Status::NoConvergence: return "inverse did not converge";
+        case Status::BadInput: return "non-finite input";
+    }
+    return "unknown";
+}
+
+double pitchCorrection(const PitchPolynomial& p, double length, double* slope) {
+    double u = (length - p.centre_m) / p.half_range_m;
+    bool clamped = false;
+    if (u > 1.0) { u = 1.0; clamped = true; }
+    if (u < -1.0) { u = -1.0; clamped = true; }
+    // dL = u Q(u), Q(u) = a_1 + a_2 u + ... + a_10 u^9, by Horner in w = u^2 on the even and odd
+    // halves, Q = E(w) + u O(w) (two independent chains of five: half the latency of plain Horner,
+    // same accuracy for |u| <= 1).
+    const double w = u * u;
+    const auto& a = p.a;
+    const double e = (((a[8] * w + a[6]) * w + a[4]) * w + a[2]) * w + a[0];
+    const double o = (((a[9] * w + a[7]) * w + a[5]) * w + a[3]) * w + a[1];
+    const double q = e + u * o;
+    if (slope) {
+        // d(uQ)/du = sum k a_k u^(k-1) = E'(w) + u O'(w) with the k-weighted coefficients.
+        const double de = ((((9 * a[8]) * w + 7 * a[6]) * w + 5 * a[4]) * w + 3 * a[2]) * w + a[0];
+        const double dO = ((((10 * a[9]) * w + 8 * a[7]) * w + 6 * a[5]) * w + 4 * a[3]) * w + 2 * a[1];
+        *slope = clamped ? 0.0 : (de + u * dO) / p.half_range_m;
+    }
+    return u * q;
+}
+
+double thermalCorrection(const std::array<double, 3>& P, const std::array<double, 3>& temp_c, double alpha,
+                         double reference_c, double length, double* slope) {
+    const double t1 = temp_c[0] - reference_c, t2 = temp_c[1] - reference_c, t3 = temp_c[2] - reference_c;
+    // Antiderivative G of dT(x), G(P1) = 0; the integral from 0 to L is G(L) - G(0).
+    const double g2 = 0.5 * (P[1] - P[0]) * (t1 + t2);
+    const double g3 = g2 + 0.5 * (P[2] - P[1]) * (t2 + t3);
+    auto dT = [&](double x) {
+        if (x <= P[0]) return t1;
+        if (x <= P[1]) return t1 + (t2 - t1) * (x - P[0]) / (P[1] - P[0]);
+        if (x <= P[2]) return t2 + (t3 - t2) * (x - P[1]) / (P[2] - P[1]);
+        return t3;
+    };
+    auto G = [&](double x) {
+        if (x <= P[0]) return t1 * (x - P[0]);
+        if (x <= P[1]) return 0.5 * (x - P[0]) * (t1 + dT(x));
+        if (x <= P[2]) return g2 + 0.5 * (x - P[1]) * (t2 + dT(x));
+        return g3 + t3 * (x - P[2]);
+    };
+    if (slope) *slope = alpha * dT(length);
+    return alpha * (G(length) - G(0.0));
+}
+
+double rotationCorrection(double beta_ref, double beta, double screw_pitch_m) {
+    return kin::wrapPi(beta_ref - beta) * screw_pitch_m / (2.0 * kin::kPi);
+}
+
+namespace {
+// dL_tot of jack i at encoder length L (rotation passed in: it does not depend on L), and its slope.
+double jackTotal(const JackParams& p, const Switches& sw, const Inputs& in, int i, double L, double rot,
+                 double& pitch, double& thermal, double* slope = nullptr) {
+    double sp = 0.0, st = 0.0;
+    pitch = sw.on(kPitch) ? pitchCorrection(p.pitch[i], L, slope ? &sp : nullptr) : 0.0;
+    thermal = sw.on(kThermal) ? thermalCorrection(p.sensor_pos_m[i], in.jack_temp_c[i], p.alpha_per_k,
+                                                  p.reference_c, L, slope ? &st : nullptr)
+                              : 0.0;
+    if (slope) *slope = sp + st;
+    return pitch + thermal + rot;
+}
+double rotationOf(const JackParams& p, const Switches& sw, const Inputs& in, int i) {
+    return sw.on(kRotation) ? rotationCorrection(p.beta_ref[i], in.beta[i], p.screw_pitch_m) : 0.0;
+}
+}  // namespace
+
+void jackTerms(const JackParams& p, const Switches& sw, const Inputs& in, const Lengths& l_enc, Values& v) {
+    for (int i = 0; i < kJacks; ++i) {
+        double rot = rotationOf(p, sw, in, i);
+        v.dl_rotation[i] = rot;
+        v.dl_tot[i] = jackTotal(p, sw, in, i, l_enc[i], rot, v.dl_pitch[i], v.dl_thermal[i]);
+    }
+}
+
+void jackForward(const JackParams& p, const Switches& sw, const Inputs& in, const Lengths& l_enc, Lengths& l_act,
+                 Values& v) {
+    jackTerms(p, sw, in, l_enc, v);
+    for (int i = 0; i < kJacks; ++i) l_act[i] = l_enc[i] + v.dl_tot[i];
+}
+
+Status jackInverse(const JackParams& p, const Switches& sw, const Inputs& in, const Lengths& l_act, Lengths& l_enc,
+                   Values& v) {
+    // The fixed point L = L_act - dL(L) contracts (|d dL/dL| <= ~0.01: the parser bounds the pitch
+    // slope, alpha dT ~ 1e-4); each step is taken in Newton form, L -= F / (1 + dL'), which needs one
+    // evaluation less than the plain step for the same 1e-10 m. The six jacks advance in lockstep so
+    // that their (latency-bound) polynomial evaluations overlap.
+    for (int i = 0; i < kJacks; ++i)
+        if (!std::isfinite(l_act[i]) || !std::isfinite(in.beta[i])) {
+            l_enc = l_act;
+            return Status::BadInput;
+        }
+    Lengths slope{};
+    bool pending[kJacks];
+    for (int i = 0; i < kJacks; ++i) {
+        v.dl_rotation[i] = rotationOf(p, sw, in, i);
+        l_enc[i] = l_act[i];
+        v.dl_tot[i] = jackTotal(p, sw, in, i, l_enc[i], v.dl_rotation[i], v.dl_pitch[i], v.dl_thermal[i], &slope[i]);
+    }
+    int it = 0;
+    bool ok = false;
+    double f[kJacks];
+    for (;; ++it) {
+        bool all = true;
+        for (int i = 0; i < kJacks; ++i) {
+            f[i] = l_enc[i] + v.dl_tot[i] - l_act[i];
+            pending[i] = !(std::fabs(f[i]) <= kJackTolerance);
+            all = all && !pending[i];
+        }
+        if (all) { ok = true; break; }
+        if (it == kJackMaxIterations) break;  // the last iterate stays consistent with v.dl_*
+        for (int i = 0; i < kJacks; ++i) {
+            if (!pending[i]) continue;
+            const double d = 1.0 + slope[i];
+            l_enc[i] -= (d > 0.5 && d < 1.5) ? f[i] / d : f[i];  // plain fixed-point step if the slope is odd
+            v.dl_tot[i] = jackTotal(p, sw, in, i, l_enc[i], v.dl_rotation[i], v.dl_pitch[i], v.dl_thermal[i],
+                                    &slope[i]);
+        }
+    }
+    v.jack_iterations = it;
+    return ok ? Status::Ok : Status::NoConvergence;
+}
+
+void coneParams(const kin::GeometryParams& reference, const JackParams& p, double cone_temp_c,
+                kin::GeometryParams& out) {
+    out = reference;
+    const double s = 1.0 + p.cone_alpha_per_k * (cone_temp_c - p.cone_reference_c);
+    for (int i = 0; i < kJacks; ++i) {
+        out.base[i][0] = reference.base[i][0] * s;
+        out.base[i][1] = reference.base[i][1] * s;
+    }
+}
+
+kin::GeometryError coneGeometry(const kin::GeometryParams& reference, const JackParams& p, double cone_temp_c,
+                                kin::Geometry& out) {
+    kin::GeometryParams shifted;
+    coneParams(reference, p, cone_temp_c, shifted);
+    return kin::buildGeometry(shifted, out);
+}
+
+bool coneTemperature(const double* temps_c, int n, double& mean_c) {
+    double sum = 0.0;
+    int k = 0;
+    for (int i = 0; i < n; ++i)
+        if (std::isfinite(temps_c[i])) { sum += temps_c[i]; ++k; }
+    if (k == 0) return false;
+    mean_c = sum / k;
+    return true;
+}
+
+}  // namespace corr

@@ -1,0 +1,70 @@
+// Jack-level corrections (seed Appendix B, B1-B5, B10, B13): pitch-error polynomial, thermal
+// expansion along the jack, undetected spindle rotation, support-cone expansion, their sum, and its
+// application on the feedback path and inversion on the command path. Pure functions, no heap.
+#pragma once
+#include "corrections/types.hpp"
+#include "kinematics/geometry.hpp"
+
+namespace corr {
+
+constexpr int kPitchOrder = 10;
+
+// B1, normalised (DESIGN.md section 9): u = (L - centre)/half_range, clamped to [-1, 1] (the
+// calibrated range; beyond it the correction is held), dL = sum_{k=1..10} a[k-1] u^k, by Horner in
+// u^2 on the even and odd halves.
+struct PitchPolynomial {
+    double centre_m = 4.5;
+    double half_range_m = 1.7;
+    std::array<double, kPitchOrder> a{};  // m
+};
+
+struct JackParams {
+    std::array<PitchPolynomial, 6> pitch;
+    std::array<std::array<double, 3>, 6> sensor_pos_m{};  // P1 < P2 < P3, m from the jack's zero
+    double alpha_per_k = kSteelAlpha;                     // jack steel
+    double reference_c = kReferenceTempC;
+    std::array<double, 6> beta_ref{};                     // rad (B3)
+    double screw_pitch_m = kScrewPitch;
+    double cone_alpha_per_k = kSteelAlpha;                // support cone (B4, B5)
+    double cone_reference_c = kReferenceTempC;
+    JackParams() {
+        for (auto& p : sensor_pos_m) p = {0.5, 2.5, 4.5};
+    }
+};
+
+// B1 at encoder length L (m); `slope` (optional) gets d(dL)/dL.
+double pitchCorrection(const PitchPolynomial& p, double length, double* slope = nullptr);
+
+// B2: alpha * integral_0^L dT(x) dx with dT piecewise linear through (P_k, T_k - reference),
+// constant beyond the outer sensors. `slope` (optional) gets alpha dT(L).
+double thermalCorrection(const std::array<double, 3>& pos_m, const std::array<double, 3>& temp_c,
+                         double alpha_per_k, double reference_c, double length, double* slope = nullptr);
+
+// B3: (beta_ref - beta) p / 2 pi, the difference wrapped to (-pi, pi].
+double rotationCorrection(double beta_ref, double beta, double screw_pitch_m);
+
+// Per-jack terms at encoder lengths `l_enc` into v.dl_* (disabled ones are 0).
+void jackTerms(const JackParams& p, const Switches& sw, const Inputs& in, const Lengths& l_enc, Values& v);
+
+// Feedback path (B13): L_act = L_enc + dL_tot(L_enc). Fills v.dl_*.
+void jackForward(const JackParams& p, const Switches& sw, const Inputs& in, const Lengths& l_enc,
+                 Lengths& l_act, Values& v);
+
+// Command path: solves L_enc + dL_tot(L_enc) = L_act per jack by fixed-point iteration, each step in
+// Newton form with the analytic slope (at most kJackMaxIterations, to kJackTolerance). On failure
+// l_enc holds the last iterate.
+constexpr int kJackMaxIterations = 10;
+constexpr double kJackTolerance = 1e-10;  // m
+Status jackInverse(const JackParams& p, const Switches& sw, const Inputs& in, const Lengths& l_act,
+                   Lengths& l_enc, Values& v);
+
+// B4/B5: the lower u-joints' x, y scaled by 1 + alpha (T - T0) with the cone's mean temperature.
+// Off the loop (1 Hz), when kCone is on: the kinematics then uses the returned geometry.
+void coneParams(const kin::GeometryParams& reference, const JackParams& p, double cone_temp_c,
+                kin::GeometryParams& out);
+kin::GeometryError coneGeometry(const kin::GeometryParams& reference, const JackParams& p,
+                                double cone_temp_c, kin::Geometry& out);
+// Mean of the finite readings among n cone sensors (C); false if none is finite.
+bool coneTemperature(const double* temps_c, int n, double& mean_c);
+
+}  // namespace corr

@@ -1,0 +1,88 @@
+#include "corrections/model.hpp"
+
+#include <cmath>
+
+namespace corr {
+
+Angles makeAngles(double az, double el, double hexpol, double s_hp, double c_hp) {
+    Angles a;
+    a.az = az;
+    a.el = el;
+    a.hexpol = hexpol;
+    a.s_az = std::sin(az);
+    a.c_az = std::cos(az);
+    a.s_el = std::sin(el);
+    a.c_el = std::cos(el);
+    a.s_ap = a.s_az * c_hp + a.c_az * s_hp;
+    a.c_ap = a.c_az * c_hp - a.s_az * s_hp;
+    return a;
+}
+
+ModelPrepared prepareModel(const ModelCoefficients& m, const Inputs& in) {
+    ModelPrepared w;
+    w.windup_az = std::tanh(in.az_rate / m.windup_rate);
+    w.windup_el = std::tanh(in.el_rate / m.windup_rate);
+    w.wind_v2 = in.wind_speed_mps * in.wind_speed_mps;
+    w.s_wind = std::sin(in.wind_from);
+    w.c_wind = std::cos(in.wind_from);
+    return w;
+}
+
+SkyOffset modelOffset(const ModelCoefficients& m, const Angles& a, const ModelPrepared& w) {
+    const double sA = a.s_az, cA = a.c_az, sE = a.s_el, cE = a.c_el;
+    const double s2E = 2 * sE * cE, c2E = cE * cE - sE * sE;
+    const double s2A = 2 * sA * cA, c2A = cA * cA - sA * sA;
+    SkyOffset o;
+    // Cone azimuth misorientation.
+    o.xi += m.ia * cE;
+    o.xi_el += -m.ia * sE;
+    // Cone tilt (North, East): the small rotation w = (-AN, AW, 0) of the mount frame.
+    const double tx = m.aw * cA - m.an * sA;
+    o.xi += sE * tx;
+    o.xi_az += sE * (-m.aw * sA - m.an * cA);
+    o.xi_el += cE * tx;
+    o.eta += -(m.an * cA + m.aw * sA);
+    o.eta_az += m.an * sA - m.aw * cA;
+    // Collimation in the platform frame (rotates with ObsPol = Az + hexpol).
+    const double cxi = m.ca_x * a.c_ap + m.ca_y * a.s_ap;
+    const double ceta = m.ca_y * a.c_ap - m.ca_x * a.s_ap;
+    o.xi += cxi;
+    o.eta += ceta;
+    o.xi_az += ceta;
+    o.eta_az += -cxi;
+    // Tilt-axis skew.
+    o.xi += m.npae * sE;
+    o.xi_el += m.npae * cE;
+    // Gravity.
+    o.eta += m.gc * cE + m.gs * sE;
+    o.eta_el += -m.gc * sE + m.gs * cE;
+    // 2-phi twist.
+    o.xi += m.tc * c2E + m.ts * s2E;
+    o.xi_el += -2 * m.tc * s2E + 2 * m.ts * c2E;
+    // Linear in hexpol.
+    o.xi += m.hp_xi * a.hexpol;
+    o.eta += m.hp_eta * a.hexpol;
+    // Jack-encoder windup (rates are inputs: no Az/El derivative besides cos El).
+    o.xi += m.wa * cE * w.windup_az;
+    o.xi_el += -m.wa * sE * w.windup_az;
+    o.eta += m.we * w.windup_el;
+    // Encoder alignment.
+    o.xi += m.ea * cE * c2A;
+    o.xi_az += -2 * m.ea * cE * s2A;
+    o.xi_el += -m.ea * sE * c2A;
+    o.eta += m.ee * c2E;
+    o.eta_el += -2 * m.ee * s2E;
+    // Wind.
+    if (m.kx != 0.0 || m.ke != 0.0) {
+        const double v2 = w.wind_v2;
+        const double sw = w.s_wind, cw = w.c_wind;
+        const double sd = sA * cw - cA * sw, cd = cA * cw + sA * sw;  // sin, cos (Az - Az_w)
+        o.xi += m.kx * v2 * sd * sd;
+        o.xi_az += 2 * m.kx * v2 * sd * cd;
+        o.eta += m.ke * v2 * cd * cd;
+        o.eta_az += -2 * m.ke * v2 * sd * cd;
+    }
+    return o;
+}
+
+}  // namespace corr

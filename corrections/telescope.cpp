@@ -1,0 +1,257 @@
+#include "corrections/telescope.hpp"
+
+#include <cmath>
+
+namespace corr {
+
+using kin::kArcsec;
+using kin::kPi;
+
+double waterVapourHpa(const RefractionParams& r, const Weather& w) {
+    const double psat = r.sat_c0 * std::pow(10.0, r.sat_c1 * w.temp_c / (r.sat_c2 + w.temp_c));
+    return w.humidity_pct / 100.0 * psat;
+}
+
+double radioRef0(const RefractionParams& r, const Weather& w) {
+    const double T = w.temp_c + 273.15;
+    const double N = 1.0 + (r.k_dry * w.pressure_hpa + r.k_wet * waterVapourHpa(r, w) / T) / T;
+    return (N * N - 1.0) / (2.0 * N * N);
+}
+
+double opticalScale(const RefractionParams& r, const Weather& w) {
+    return r.optical_factor * (w.pressure_hpa / 1013.2) * (283.15 / (w.temp_c + 273.15));
+}
+
+double radioRefraction(double ref0, double el) { return ref0 * std::cos(el) / std::sin(el); }
+
+double opticalRefraction(double scale, double el) {
+    const double t = std::cos(el) / std::sin(el);  // tan z
+    return scale * (60.101 * t - 0.0668 * t * t * t) * kArcsec;
+}
+
+namespace {
+
+// Cheap wraps (no fmod, which costs more than the rest of an IT lookup): exact for the usual
+// inputs within a turn or two, floor() for the rest.
+inline double wrapTurn(double a) {  // [0, 2 pi)
+    constexpr double kTwoPi = 2 * kPi;
+    if (a >= 0 && a < kTwoPi) return a;
+    double r = a - kTwoPi * std::floor(a / kTwoPi);
+    return (r >= kTwoPi || r < 0) ? 0.0 : r;
+}
+inline double wrapHalf(double a) {  // [-pi, pi)
+    return wrapTurn(a + kPi) - kPi;
+}
+
+// Position of x on a strictly increasing axis: lower node i, upper node i1, fraction t and dt/dx
+// (0 where clamped).
+struct AxisPos {
+    int i = 0, i1 = 0;
+    double t = 0.0, dt = 0.0;
+};
+
+AxisPos clampedAxis(const double* x, int n, double v) {
+    AxisPos p;
+    if (n <= 1 || !(v > x[0])) return p;  // also catches NaN
+    if (v >= x[n - 1]) {
+        p.i = p.i1 = n - 1;
+        return p;
+    }
+    // Guess from a uniform spacing, then walk: 0-1 steps on near-uniform axes, bounded by n.
+    int lo = static_cast<int>((v - x[0]) / (x[n - 1] - x[0]) * (n - 1));
+    if (lo > n - 2) lo = n - 2;
+    if (lo < 0) lo = 0;
+    for (int k = 0; k < n && v < x[lo]; ++k) --lo;
+    for (int k = 0; k < n && v >= x[lo + 1]; ++k) ++lo;
+    const int hi = lo + 1;  // x[lo] <= v < x[hi]
+    p.i = lo;
+    p.i1 = lo + 1;
+    const double w = x[hi] - x[lo];
+    p.t = (v - x[lo]) / w;
+    p.dt = 1.0 / w;
+    return p;
+}
+
+AxisPos azimuthAxis(const double* x, int n, double az) {
+    AxisPos p;
+    if (n <= 1 || !std::isfinite(az)) return p;
+    const double a = wrapTurn(az - x[0]) + x[0];  // in [x0, x0 + 2 pi)
+    if (a >= x[n - 1]) {  // the wrap segment from the last node to the first + 2 pi
+        const double w = x[0] + 2 * kPi - x[n - 1];
+        p.i = n - 1;
+        p.i1 = 0;
+        p.t = (a - x[n - 1]) / w;
+        p.dt = 1.0 / w;
+        return p;
+    }
+    p = clampedAxis(x, n, a);
+    return p;
+}
+
+}  // namespace
+
+ItSample interpolate(const InterpolationTable& t, double az, double el, double hexpol) {
+    const AxisPos pa = azimuthAxis(t.az.data(), t.n_az, az);
+    const AxisPos pe = clampedAxis(t.el.data(), t.n_el, el);
+    const AxisPos pp = clampedAxis(t.pol.data(), t.n_pol, hexpol);
+    // Reduce along hexpol (4 corner pairs), then El (2), then Az (1); partials from the differences.
+    double z[2][2], e[2][2];  // [az corner][el corner] after the hexpol step
+    const int ia[2] = {pa.i, pa.i1}, ie[2] = {pe.i, pe.i1};
+    for (int i = 0; i < 2; ++i)
+        for (int j = 0; j < 2; ++j) {
+            const int k0 = InterpolationTable::index(ia[i], ie[j], pp.i);
+            const int k1 = InterpolationTable::index(ia[i], ie[j], pp.i1);
+            z[i][j] = t.daz[k0] + pp.t * (t.daz[k1] - t.daz[k0]);
+            e[i][j] = t.del[k0] + pp.t * (t.del[k1] - t.del[k0]);
+        }
+    ItSample s;
+    double za[2], ea[2];  // per Az corner, after the El step
+    for (int i = 0; i < 2; ++i) {
+        za[i] = z[i][0] + pe.t * (z[i][1] - z[i][0]);
+        ea[i] = e[i][0] + pe.t * (e[i][1] - e[i][0]);
+    }
+    s.daz = za[0] + pa.t * (za[1] - za[0]);
+    s.del = ea[0] + pa.t * (ea[1] - ea[0]);
+    s.daz_az = (za[1] - za[0]) * pa.dt;
+    s.del_az = (ea[1] - ea[0]) * pa.dt;
+    const double wa0 = 1 - pa.t;
+    s.daz_el = (wa0 * (z[0][1] - z[0][0]) + pa.t * (z[1][1] - z[1][0])) * pe.dt;
+    s.del_el = (wa0 * (e[0][1] - e[0][0]) + pa.t * (e[1][1] - e[1][0])) * pe.dt;
+    return s;
+}
+
+namespace {
+
+// What stays constant while the inverse iterates: refraction coefficient, hexpol trig, windup.
+struct Prepared {
+    bool refraction = false, optical = false, ot = false, it = false, model = false;
+    double ref_coeff = 0.0;
+    double s_hp = 0.0, c_hp = 1.0;
+    ModelPrepared model_in;
+};
+
+Prepared prepare(const TelescopeParams& p, const Switches& sw, const Inputs& in) {
+    Prepared q;
+    q.optical = sw.mode == Mode::Optical;
+    q.refraction = sw.on(kRefraction);
+    q.ot = q.optical && sw.on(kOt);
+    q.it = sw.on(kIt);
+    q.model = sw.on(kModel);
+    if (q.refraction)
+        q.ref_coeff = q.optical ? opticalScale(p.refraction, in.weather) : radioRef0(p.refraction, in.weather);
+    q.s_hp = std::sin(in.hexpol);
+    q.c_hp = std::cos(in.hexpol);
+    if (q.model) q.model_in = prepareModel(p.model, in);
+    return q;
+}
+
+TelescopeSample evaluate(const TelescopeParams& p, const Prepared& q, const Inputs& in, double az, double el,
+                         Values& v) {
+    const Angles a = makeAngles(az, el, in.hexpol, q.s_hp, q.c_hp);
+    const double cmin = std::cos(kSecLimitEl);
+    const bool open = a.c_el > cmin;
+    const double sec = 1.0 / (open ? a.c_el : cmin);
+    const double dsec = open ? a.s_el * sec * sec : 0.0;  // d sec / d El
+    TelescopeSample s;
+    v.del_refraction = 0.0;
+    if (q.refraction) {
+        // True minus mount = -R: the mount sees the apparent (raised) direction.
+        const double inv_s2 = 1.0 / (a.s_el * a.s_el);
+        if (q.optical) {
+            const double t = a.c_el / a.s_el;
+            v.del_refraction = -q.ref_coeff * (60.101 * t - 0.0668 * t * t * t) * kArcsec;
+            s.j[1][1] += q.ref_coeff * (60.101 - 3 * 0.0668 * t * t) * kArcsec * inv_s2;
+        } else {
+            v.del_refraction = -q.ref_coeff * a.c_el / a.s_el;
+            s.j[1][1] += q.ref_coeff * inv_s2;
+        }
+    }
+    v.daz_ot = v.del_ot = 0.0;
+    if (q.ot) {
+        const double xi = p.ot.hx * a.c_ap + p.ot.hy * a.s_ap;
+        const double eta = p.ot.hy * a.c_ap - p.ot.hx * a.s_ap;
+        v.daz_ot = xi * sec;
+        v.del_ot = eta;
+        s.j[0][0] += eta * sec;
+        s.j[0][1] += xi * dsec;
+        s.j[1][0] += -xi;
+    }
+    v.daz_it = v.del_it = 0.0;
+    if (q.it) {
+        const ItSample t = interpolate(p.it, az, el, in.hexpol);
+        v.daz_it = t.daz;
+        v.del_it = t.del;
+        s.j[0][0] += t.daz_az;
+        s.j[0][1] += t.daz_el;
+        s.j[1][0] += t.del_az;
+        s.j[1][1] += t.del_el;
+    }
+    v.daz_model = v.del_model = 0.0;
+    if (q.model) {
+        const SkyOffset o = modelOffset(p.model, a, q.model_in);
+        v.daz_model = o.xi * sec;
+        v.del_model = o.eta;
+        s.j[0][0] += o.xi_az * sec;
+        s.j[0][1] += o.xi_el * sec + o.xi * dsec;
+        s.j[1][0] += o.eta_az;
+        s.j[1][1] += o.eta_el;
+    }
+    // B11, B12 (with the model terms added to both sums).
+    v.daz_tot = v.daz_ot + v.daz_it + v.daz_model;
+    v.del_tot = v.del_refraction + v.del_ot + v.del_it + v.del_model;
+    s.daz = v.daz_tot;
+    s.del = v.del_tot;
+    return s;
+}
+
+}  // namespace
+
+TelescopeSample telescopeSample(const TelescopeParams& p, const Switches& sw, const Inputs& in, double az, double el,
+                                Values* v) {
+    Values tmp;
+    return evaluate(p, prepare(p, sw, in), in, az, el, v ? *v : tmp);
+}
+
+void telescopeForward(const TelescopeParams& p, const Switches& sw, const Inputs& in, double az, double el,
+                      double& az_act, double& el_act, Values& v) {
+    const TelescopeSample s = evaluate(p, prepare(p, sw, in), in, az, el, v);
+    az_act = wrapTurn(az + s.daz);
+    el_act = el + s.del;
+}
+
+Status telescopeInverse(const TelescopeParams& p, const Switches& sw, const Inputs& in, double az_act,
+                        double el_act, double& az, double& el, Values& v) {
+    if (!std::isfinite(az_act) || !std::isfinite(el_act) || !std::isfinite(in.hexpol)) return Status::BadInput;
+    const Prepared q = prepare(p, sw, in);
+    double x = az_act, y = el_act;
+    Status st = Status::NoConvergence;
+    int steps = 0;
+    for (int it = 0; it <= kTelescopeMaxIterations; ++it) {
+        const TelescopeSample s = evaluate(p, q, in, x, y, v);
+        const double fx = wrapHalf(x + s.daz - az_act);
+        const double fy = y + s.del - el_act;
+        if (!std::isfinite(fx) || !std::isfinite(fy)) break;
+        if (std::fabs(fx) <= kTelescopeTolerance && std::fabs(fy) <= kTelescopeTolerance) {
+            st = Status::Ok;
+            break;
+        }
+        if (it == kTelescopeMaxIterations) break;
+        // Newton step with J = I + d(corrections)/d(az, el); fixed-point step if J is near singular.
+        const double a = 1 + s.j[0][0], b = s.j[0][1], c = s.j[1][0], d = 1 + s.j[1][1];
+        const double det = a * d - b * c;
+        double dx = -fx, dy = -fy;
+        if (std::fabs(det) > 1e-3) {
+            dx = -(d * fx - b * fy) / det;
+            dy = -(-c * fx + a * fy) / det;
+        }
+        x += dx;
+        y += dy;
+        ++steps;
+    }
+    v.telescope_iterations = steps;
+    az = wrapTurn(x);
+    el = y;
+    return st;
+}
+
+}  // namespace corr

@@ -1,0 +1,253 @@
+#include "CppUTest/TestHarness.h"
+#include "corrections/correction_set.hpp"
+#include "kinematics/mount.hpp"
+#include "kinematics/ik.hpp"
+#include "tests/support/alloc_counter.hpp"
+
+namespace corrtest {
+const corr::CorrectionSet& richSet();
+corr::Inputs richInputs();
+}
+
+using namespace corr;
+
+TEST_GROUP(CorrPitch) {};
+
+// B1, Horner on u = (L - 4.5)/1.7. L = 5.35 m: u = 0.85/1.7 = 0.5.
+// dL = 2e-5 * 0.5 - 1e-5 * 0.25 + 3e-6 * 0.5^10 = 1e-5 - 2.5e-6 + 2.9296875e-9 = 7.5029296875e-6 m.
+// slope = (a1 + 2 a2 u + 10 a10 u^9)/h = (2e-5 - 1e-5 + 3e-5/512)/1.7 = 1.005859375e-5/1.7 = 5.9168198529e-6.
+TEST(CorrPitch, HandValue) {
+    PitchPolynomial p;
+    p.centre_m = 4.5;
+    p.half_range_m = 1.7;
+    p.a[0] = 2e-5;
+    p.a[1] = -1e-5;
+    p.a[9] = 3e-6;
+    double slope = 0;
+    DOUBLES_EQUAL(7.5029296875e-6, pitchCorrection(p, 5.35, &slope), 1e-18);
+    DOUBLES_EQUAL(5.9168198529e-6, slope, 1e-15);
+    // Beyond the calibrated range the value at u = +-1 is held: a1 + a2 + a10 = 1.3e-5, slope 0.
+    DOUBLES_EQUAL(1.3e-5, pitchCorrection(p, 7.0, &slope), 1e-18);
+    DOUBLES_EQUAL(0.0, slope, 0.0);
+    // u = -1: -a1 + a2 + a10 = -2e-5 - 1e-5 + 3e-6 = -2.7e-5.
+    DOUBLES_EQUAL(-2.7e-5, pitchCorrection(p, 1.0), 1e-18);
+}
+
+// Horner against the plain power sum with all ten coefficients, and the slope against a difference.
+TEST(CorrPitch, HornerMatchesPowerSumAndSlope) {
+    const PitchPolynomial& p = corrtest::richSet().jack.pitch[2];
+    for (double L = 2.8; L <= 6.2; L += 0.17) {
+        double u = (L - p.centre_m) / p.half_range_m, sum = 0, uk = 1;
+        for (int k = 0; k < kPitchOrder; ++k) { uk *= u; sum += p.a[k] * uk; }
+        double slope;
+        DOUBLES_EQUAL(sum, pitchCorrection(p, L, &slope), 1e-17);
+        const double h = 1e-5;
+        DOUBLES_EQUAL((pitchCorrection(p, L + h) - pitchCorrection(p, L - h)) / (2 * h), slope, 1e-10);
+    }
+}
+
+TEST_GROUP(CorrThermal) {
+    std::array<double, 3> P{{0.5, 2.5, 4.5}};
+    std::array<double, 3> T{{19.0, 21.0, 18.0}};  // dT = 2, 4, 1 K against 17 C
+};
+
+// Integral of the piecewise-linear dT from 0 to L, by hand:
+// [0, 0.5]: 2 * 0.5 = 1.0; [0.5, 2.5]: (2 + 4)/2 * 2 = 6.0; [2.5, 4.5]: (4 + 1)/2 * 2 = 5.0;
+// [4.5, 4.8]: 1 * 0.3 = 0.3. Sum 12.3 K m, times 12e-6/K = 1.476e-4 m.
+TEST(CorrThermal, HandValues) {
+    double slope;
+    DOUBLES_EQUAL(1.476e-4, thermalCorrection(P, T, 12e-6, 17.0, 4.8, &slope), 1e-16);
+    DOUBLES_EQUAL(12e-6 * 1.0, slope, 1e-18);
+    // L = 1.5: 1.0 + (2 + 3)/2 * 1.0 = 3.5 K m (dT(1.5) = 2 + 2 * 1/2 = 3) -> 4.2e-5 m.
+    DOUBLES_EQUAL(4.2e-5, thermalCorrection(P, T, 12e-6, 17.0, 1.5, &slope), 1e-16);
+    DOUBLES_EQUAL(12e-6 * 3.0, slope, 1e-18);
+    // L = 0.3, below P1: 2 * 0.3 = 0.6 K m -> 7.2e-6 m.
+    DOUBLES_EQUAL(7.2e-6, thermalCorrection(P, T, 12e-6, 17.0, 0.3), 1e-17);
+    // L = 3.5: 7.0 + (4 + 2.5)/2 * 1.0 = 10.25 K m (dT(3.5) = 4 - 3 * 1/2 = 2.5) -> 1.23e-4 m.
+    DOUBLES_EQUAL(1.23e-4, thermalCorrection(P, T, 12e-6, 17.0, 3.5), 1e-16);
+}
+
+// Uniform temperature: alpha dT L exactly; the integral is continuous at the sensors.
+TEST(CorrThermal, UniformAndContinuous) {
+    std::array<double, 3> uniform{{27.0, 27.0, 27.0}};
+    DOUBLES_EQUAL(12e-6 * 10.0 * 4.8, thermalCorrection(P, uniform, 12e-6, 17.0, 4.8), 1e-16);
+    for (double x : P) {
+        double a = thermalCorrection(P, T, 12e-6, 17.0, x - 1e-9), b = thermalCorrection(P, T, 12e-6, 17.0, x + 1e-9);
+        DOUBLES_EQUAL(a, b, 1e-12);  // a jump would be ~alpha dT P ~ 1e-5 m
+    }
+}
+
+// Physical sign: a warmer jack is longer, so for the same actual length it needs less encoder length.
+TEST(CorrThermal, WarmerJackIsLonger) {
+    std::array<double, 3> warm{{25.0, 26.0, 27.0}}, cold{{5.0, 6.0, 7.0}};
+    CHECK(thermalCorrection(P, warm, kSteelAlpha, 17.0, 4.8) > 0);
+    CHECK(thermalCorrection(P, cold, kSteelAlpha, 17.0, 4.8) < 0);
+    JackParams jp;
+    Switches sw;
+    sw.enabled = kThermal;
+    Inputs in;
+    for (auto& t : in.jack_temp_c) t = warm;
+    Lengths enc, act;
+    enc.fill(4.8);
+    Values v;
+    jackForward(jp, sw, in, enc, act, v);
+    for (int i = 0; i < 6; ++i) CHECK(act[i] > enc[i]);
+    Lengths back;
+    LONGS_EQUAL(static_cast<int>(Status::Ok), static_cast<int>(jackInverse(jp, sw, in, enc, back, v)));
+    for (int i = 0; i < 6; ++i) CHECK(back[i] < enc[i]);
+}
+
+TEST_GROUP(CorrRotation) {};
+
+// B3: (0.3 - 0.1) rad * 0.020 m / 2 pi = 6.366197723675814e-4 m.
+TEST(CorrRotation, HandValueAndWrap) {
+    DOUBLES_EQUAL(6.366197723675814e-4, rotationCorrection(0.3, 0.1, 0.020), 1e-18);
+    // 3.1 - (-3.1) = 6.2 rad wraps to 6.2 - 2 pi = -0.083185307 rad -> * 0.0031830989 = -2.647871e-4 m.
+    DOUBLES_EQUAL((6.2 - 2 * kin::kPi) * 0.020 / (2 * kin::kPi), rotationCorrection(3.1, -3.1, 0.020), 1e-18);
+    DOUBLES_EQUAL(-2.647871e-4, rotationCorrection(3.1, -3.1, 0.020), 1e-10);
+}
+
+// With beta_ref taken from kin::legTwist at neutral, the rotation term is zero there and follows the
+// twist elsewhere: dL_r = (beta_neutral - beta) p / 2 pi, and a pure lift does not twist the legs.
+TEST(CorrRotation, FromLegTwist) {
+    kin::Geometry g;
+    kin::buildGeometry(kin::kDefaultGeometry, g);
+    auto twist = [&](const kin::MountAngles& m, Lengths& beta) {
+        kin::Pose pose = kin::poseFromMount(g, m);
+        kin::LegSet legs;
+        kin::inverseKinematics(g, pose, legs);
+        kin::UJointSet uj;
+        kin::ujointAngles(g, pose, legs, uj);
+        kin::legTwist(g, pose, legs, uj, beta);
+    };
+    Lengths b0, b1;
+    twist(kin::MountAngles{0, kin::kPi / 2, 0}, b0);
+    twist(kin::MountAngles{120 * kin::kDeg, 40 * kin::kDeg, 20 * kin::kDeg}, b1);
+    JackParams jp;
+    for (int i = 0; i < 6; ++i) jp.beta_ref[i] = b0[i];
+    Switches sw;
+    sw.enabled = kRotation;
+    Inputs in;
+    in.beta = b0;
+    Lengths L, act;
+    L.fill(4.8);
+    Values v;
+    jackForward(jp, sw, in, L, act, v);
+    for (int i = 0; i < 6; ++i) DOUBLES_EQUAL(0.0, v.dl_rotation[i], 1e-15);
+    in.beta = b1;
+    jackForward(jp, sw, in, L, act, v);
+    double largest = 0;
+    for (int i = 0; i < 6; ++i) {
+        DOUBLES_EQUAL(kin::wrapPi(b0[i] - b1[i]) * 0.020 / (2 * kin::kPi), v.dl_rotation[i], 1e-15);
+        largest = std::fmax(largest, std::fabs(v.dl_rotation[i]));
+    }
+    CHECK(largest > 1e-6);  // the tilt does twist the spindles by a measurable amount
+}
+
+TEST_GROUP(CorrCone) {};
+
+// B4/B5: at 27 C the scale is 1 + 12e-6 * 10 = 1.00012; z is unchanged; a warmer cone pushes the
+// lower joints outward, a colder one inward.
+TEST(CorrCone, ScalesLowerJointsRadially) {
+    JackParams jp;
+    kin::GeometryParams warm, cold;
+    coneParams(kin::kDefaultGeometry, jp, 27.0, warm);
+    coneParams(kin::kDefaultGeometry, jp, 7.0, cold);
+    for (int i = 0; i < 6; ++i) {
+        const double* b = kin::kDefaultGeometry.base[i];
+        DOUBLES_EQUAL(b[0] * 1.00012, warm.base[i][0], 1e-15);
+        DOUBLES_EQUAL(b[1] * 1.00012, warm.base[i][1], 1e-15);
+        DOUBLES_EQUAL(b[2], warm.base[i][2], 0.0);
+        const double r0 = std::hypot(b[0], b[1]);
+        CHECK(std::hypot(warm.base[i][0], warm.base[i][1]) > r0);
+        CHECK(std::hypot(cold.base[i][0], cold.base[i][1]) < r0);
+        DOUBLES_EQUAL(r0 * 12e-6 * 10, std::hypot(warm.base[i][0], warm.base[i][1]) - r0, 1e-12);
+        // The platform joints are untouched.
+        DOUBLES_EQUAL(kin::kDefaultGeometry.platform[i][0], warm.platform[i][0], 0.0);
+    }
+    kin::Geometry g;
+    LONGS_EQUAL(static_cast<int>(kin::GeometryError::Ok), static_cast<int>(coneGeometry(kin::kDefaultGeometry, jp, 27.0, g)));
+    DOUBLES_EQUAL(kin::kDefaultGeometry.base[0][0] * 1.00012, g.base[0].x(), 1e-15);
+}
+
+TEST(CorrCone, MeanTemperatureSkipsBadSensors) {
+    const double t[4] = {10.0, std::nan(""), 14.0, 18.0};
+    double mean = 0;
+    CHECK(coneTemperature(t, 4, mean));
+    DOUBLES_EQUAL(14.0, mean, 1e-15);
+    const double bad[2] = {std::nan(""), INFINITY};
+    CHECK_FALSE(coneTemperature(bad, 2, mean));
+}
+
+TEST_GROUP(CorrJackPath) {
+    const CorrectionSet& set = corrtest::richSet();
+    Inputs in = corrtest::richInputs();
+    Switches sw;
+};
+
+// B10/B13: the sum of the three terms, each one switchable.
+TEST(CorrJackPath, SumAndSwitches) {
+    Lengths enc, act;
+    for (int i = 0; i < 6; ++i) enc[i] = 3.0 + 0.5 * i;
+    Values v;
+    jackForward(set.jack, sw, in, enc, act, v);
+    for (int i = 0; i < 6; ++i) {
+        DOUBLES_EQUAL(pitchCorrection(set.jack.pitch[i], enc[i]), v.dl_pitch[i], 0.0);
+        DOUBLES_EQUAL(thermalCorrection(set.jack.sensor_pos_m[i], in.jack_temp_c[i], kSteelAlpha, 17.0, enc[i]),
+                      v.dl_thermal[i], 0.0);
+        DOUBLES_EQUAL(rotationCorrection(set.jack.beta_ref[i], in.beta[i], 0.020), v.dl_rotation[i], 0.0);
+        DOUBLES_EQUAL(v.dl_pitch[i] + v.dl_thermal[i] + v.dl_rotation[i], v.dl_tot[i], 1e-18);
+        DOUBLES_EQUAL(enc[i] + v.dl_tot[i], act[i], 1e-15);
+        CHECK(v.dl_pitch[i] != 0 && v.dl_thermal[i] != 0 && v.dl_rotation[i] != 0);
+    }
+    const unsigned bits[3] = {kPitch, kThermal, kRotation};
+    for (unsigned b : bits) {
+        Switches off;
+        off.enabled = kAllCorrections & ~b;
+        jackForward(set.jack, off, in, enc, act, v);
+        for (int i = 0; i < 6; ++i) {
+            const double* term = b == kPitch ? &v.dl_pitch[i] : b == kThermal ? &v.dl_thermal[i] : &v.dl_rotation[i];
+            DOUBLES_EQUAL(0.0, *term, 0.0);
+        }
+    }
+    Switches none;
+    none.enabled = 0;
+    jackForward(set.jack, none, in, enc, act, v);
+    for (int i = 0; i < 6; ++i) DOUBLES_EQUAL(enc[i], act[i], 0.0);
+}
+
+// Command path then feedback path returns the actual length within 1 nm over the whole travel.
+TEST(CorrJackPath, RoundTripOverTravel) {
+    int worst = 0;
+    for (double L = 2.8; L <= 6.2 + 1e-9; L += 0.01) {
+        Lengths act, enc, back;
+        for (int i = 0; i < 6; ++i) act[i] = std::fmin(6.2, L + 0.003 * i);
+        Values v;
+        LONGS_EQUAL(static_cast<int>(Status::Ok), static_cast<int>(jackInverse(set.jack, sw, in, act, enc, v)));
+        worst = std::max(worst, v.jack_iterations);
+        jackForward(set.jack, sw, in, enc, back, v);
+        for (int i = 0; i < 6; ++i) DOUBLES_EQUAL(act[i], back[i], 1e-9);
+    }
+    CHECK(worst <= 4);
+}
+
+TEST(CorrJackPath, NonFiniteInputReported) {
+    Lengths act, enc;
+    act.fill(4.8);
+    act[3] = std::nan("");
+    Values v;
+    LONGS_EQUAL(static_cast<int>(Status::BadInput), static_cast<int>(jackInverse(set.jack, sw, in, act, enc, v)));
+}
+
+TEST(CorrJackPath, NoAllocation) {
+    Lengths act, enc, back;
+    act.fill(4.8);
+    Values v;
+    testsupport::AllocationScope scope;
+    for (int k = 0; k < 1000; ++k) {
+        act[k % 6] = 3.0 + 0.003 * k;
+        jackInverse(set.jack, sw, in, act, enc, v);
+        jackForward(set.jack, sw, in, enc, back, v);
+    }
+    LONGS_EQUAL(0, static_cast<long>(scope.count()));
+}

@@ -1,0 +1,481 @@
+#include "CppUTest/TestHarness.h"
+#include "corrections/correction_set.hpp"
+#include "kinematics/fk.hpp"
+#include "kinematics/mount.hpp"
+#include "tests/support/alloc_counter.hpp"
+
+namespace corrtest {
+const corr::CorrectionSet& richSet();
+corr::Inputs richInputs();
+}
+
+using namespace corr;
+using kin::kArcsec;
+using kin::kDeg;
+
+namespace {
+const double kAs = kArcsec;
+Switches only(unsigned bits, Mode mode = Mode::Radio) {
+    Switches s;
+    s.enabled = bits;
+    s.mode = mode;
+    return s;
+}
+}  // namespace
+
+TEST_GROUP(CorrRefraction) {};
+
+// B6 by hand for 680 hPa, 5 C, 40 %:
+// exponent 7.5 * 5 / 242.3 = 0.154766818; P_sat = 6.1078 * 10^0.154766818 = 8.7227139 hPa;
+// w_v = 0.4 * 8.7227139 = 3.4890855 hPa; T = 278.15 K; 7.8e-5 * 680 = 0.05304;
+// 0.39 * 3.4890855 / 278.15 = 0.0048921207; N - 1 = 0.0579321207 / 278.15 = 2.08276544e-4;
+// ref0 = (N^2 - 1)/(2 N^2) = 2.08211493e-4 rad = 42.9467"; at El 45 deg R = 42.9467", at 30 deg 74.3859".
+TEST(CorrRefraction, RadioHandValue) {
+    RefractionParams r;
+    Weather w{680.0, 5.0, 40.0};
+    DOUBLES_EQUAL(3.4890855, waterVapourHpa(r, w), 1e-6);
+    const double ref0 = radioRef0(r, w);
+    DOUBLES_EQUAL(2.08211493e-4, ref0, 1e-12);
+    DOUBLES_EQUAL(42.9467, radioRefraction(ref0, 45 * kDeg) / kAs, 1e-3);
+    DOUBLES_EQUAL(74.3859, radioRefraction(ref0, 30 * kDeg) / kAs, 1e-3);
+    DOUBLES_EQUAL(0.0, radioRefraction(ref0, 90 * kDeg) / kAs, 1e-9);
+}
+
+// B7 by hand, 680 hPa, 5 C, factor 1: scale = 680/1013.2 * 283.15/278.15 = 0.68320531;
+// El 45: 0.68320531 * (60.101 - 0.0668) = 41.0157"; El 30: tan z = 1.7320508,
+// 60.101 * 1.7320508 - 0.0668 * 5.1961524 = 103.74798 -> 70.8832".
+TEST(CorrRefraction, OpticalHandValue) {
+    RefractionParams r;
+    Weather w{680.0, 5.0, 40.0};
+    const double k = opticalScale(r, w);
+    DOUBLES_EQUAL(0.68320531, k, 1e-8);
+    DOUBLES_EQUAL(41.0157, opticalRefraction(k, 45 * kDeg) / kAs, 1e-3);
+    DOUBLES_EQUAL(70.8832, opticalRefraction(k, 30 * kDeg) / kAs, 1e-3);
+}
+
+// Independent check: ERFA's eraRefco (radio for wavelength > 100 um; 1e6 um = 1 mm) at Mauna Loa.
+TEST(CorrRefraction, RadioWithinThreePercentOfErfa) {
+    RefractionParams r;
+    double worst = 0;
+    for (double tc = 0; tc <= 10; tc += 5)
+        for (double rh = 10; rh <= 80; rh += 35) {
+            Weather w{680.0, tc, rh};
+            double refa, refb;
+            eraRefco(680.0, tc, rh / 100.0, 1e6, &refa, &refb);
+            const double ref0 = radioRef0(r, w);
+            for (double el = 30; el <= 89; el += 1) {
+                const double tz = std::tan((90 - el) * kDeg);
+                const double erfa = refa * tz + refb * tz * tz * tz;
+                const double ours = radioRefraction(ref0, el * kDeg);
+                worst = std::fmax(worst, std::fabs(ours / erfa - 1));
+            }
+        }
+    CHECK(worst < 0.03);
+}
+
+// B7 against ERFA at 0.55 um: within 5 % with factor 1 (Seidelmann's 60.1" vs ERFA's 58.3" at
+// standard conditions); the seed's printed factor 1.2 would be about 24 % high.
+TEST(CorrRefraction, OpticalNearErfa) {
+    RefractionParams r;
+    for (double tc = 0; tc <= 10; tc += 5) {
+        Weather w{680.0, tc, 40};
+        double refa, refb;
+        eraRefco(680.0, tc, 0.4, 0.55, &refa, &refb);
+        for (double el = 30; el <= 89; el += 1) {
+            const double tz = std::tan((90 - el) * kDeg);
+            const double erfa = refa * tz + refb * tz * tz * tz;
+            CHECK(std::fabs(opticalRefraction(opticalScale(r, w), el * kDeg) / erfa - 1) < 0.05);
+        }
+    }
+}
+
+// Refraction raises the apparent elevation: the command path raises the mount by R, the telemetry
+// term (true minus mount) is -R, and R shrinks toward the zenith.
+TEST(CorrRefraction, RaisesApparentElevation) {
+    TelescopeParams p;
+    Inputs in;
+    double prev = 1e9;
+    for (double el = 30; el <= 85; el += 5) {
+        double az, elm;
+        Values v;
+        LONGS_EQUAL(static_cast<int>(Status::Ok),
+                    static_cast<int>(telescopeInverse(p, only(kRefraction), in, 1.0, el * kDeg, az, elm, v)));
+        const double raise = elm - el * kDeg;
+        CHECK(raise > 0);
+        DOUBLES_EQUAL(-raise, v.del_refraction, 1e-3 * kAs);
+        CHECK(raise < prev);
+        prev = raise;
+        DOUBLES_EQUAL(1.0, az, 1e-15);
+    }
+}
+
+TEST_GROUP(CorrOt) {};
+
+// B8/B9 by hand: H = (300", -420"), Az 30, hexpol 15 (Az + pol = 45 deg, c = s = 0.70710678), El 60:
+// xi = 300 c - 420 s = -84.85281"; dAz = xi / cos 60 = -169.70563"; dEl = -420 c - 300 s = -509.11688".
+TEST(CorrOt, HandValue) {
+    TelescopeParams p;
+    p.ot.hx = 300 * kAs;
+    p.ot.hy = -420 * kAs;
+    Inputs in;
+    in.hexpol = 15 * kDeg;
+    Values v;
+    telescopeSample(p, only(kOt, Mode::Optical), in, 30 * kDeg, 60 * kDeg, &v);
+    DOUBLES_EQUAL(-169.70563, v.daz_ot / kAs, 1e-4);
+    DOUBLES_EQUAL(-509.11688, v.del_ot / kAs, 1e-4);
+    // Radio mode: no OT collimation whatever the enable bit says.
+    telescopeSample(p, only(kOt, Mode::Radio), in, 30 * kDeg, 60 * kDeg, &v);
+    DOUBLES_EQUAL(0.0, v.daz_ot, 0.0);
+    DOUBLES_EQUAL(0.0, v.del_ot, 0.0);
+}
+
+// B8/B9 is a rigid tilt of the OT in the platform frame: the OT axis R (e_z + (a, b, 0)) seen from
+// the mount's axis R e_z, with H_x = a and H_y = -b (platform x and -y at neutral), for the pose
+// convention of kin::mountRotation. Small tilts (6") keep the second-order residue below 0.001".
+TEST(CorrOt, RigidPlatformTilt) {
+    const double a = 4 * kAs, b = -4.5 * kAs;
+    TelescopeParams p;
+    p.ot.hx = a;
+    p.ot.hy = -b;
+    for (double az = 0; az < 360; az += 40)
+        for (double el = 30; el <= 88; el += 14.5)
+            for (double hp = -30; hp <= 30; hp += 20) {
+                kin::MountAngles m{az * kDeg, el * kDeg, hp * kDeg};
+                const kin::Mat3 R = kin::mountRotation(m);
+                const kin::Vec3 d = (R * kin::Vec3(a, b, 1.0)).normalized();
+                const double az_true = std::atan2(d.x(), d.y()), el_true = std::asin(d.z());
+                Inputs in;
+                in.hexpol = m.hexpol;
+                Values v;
+                telescopeSample(p, only(kOt, Mode::Optical), in, m.az, m.el, &v);
+                // Residue ~H^2 tan El / 2 (0.0025" at 88 deg); a sign slip would leave ~9".
+                DOUBLES_EQUAL(0.0, kin::wrapPi(az_true - m.az - v.daz_ot) * std::cos(m.el) / kAs, 0.005);
+                DOUBLES_EQUAL(0.0, (el_true - m.el - v.del_ot) / kAs, 0.005);
+            }
+}
+
+TEST_GROUP(CorrIt) {
+    InterpolationTable t;
+    // g = 1 + 0.1 az + 0.2 el - 0.05 pol (arcsec, angles in deg): multilinear, so trilinear
+    // interpolation inside a cell reproduces it exactly.
+    static double g(double az, double el, double pol) { return 1 + 0.1 * az + 0.2 * el - 0.05 * pol; }
+    void setup() override {
+        const double az[] = {10, 100, 250}, el[] = {30, 60, 80}, pol[] = {-20, 20};
+        t.n_az = 3;
+        t.n_el = 3;
+        t.n_pol = 2;
+        for (int k = 0; k < 3; ++k) { t.az[k] = az[k] * kDeg; t.el[k] = el[k] * kDeg; }
+        for (int k = 0; k < 2; ++k) t.pol[k] = pol[k] * kDeg;
+        for (int ip = 0; ip < 2; ++ip)
+            for (int ie = 0; ie < 3; ++ie)
+                for (int ia = 0; ia < 3; ++ia) {
+                    const int idx = InterpolationTable::index(ia, ie, ip);
+                    t.daz[idx] = g(az[ia], el[ie], pol[ip]) * kAs;
+                    t.del[idx] = -2 * g(az[ia], el[ie], pol[ip]) * kAs;
+                }
+    }
+};
+
+// Inside a cell: (55, 45, 0) -> 1 + 5.5 + 9 - 0 = 15.5"; (175, 70, 10) -> 1 + 17.5 + 14 - 0.5 = 32".
+TEST(CorrIt, InsideCells) {
+    ItSample s = interpolate(t, 55 * kDeg, 45 * kDeg, 0);
+    DOUBLES_EQUAL(15.5, s.daz / kAs, 1e-9);
+    DOUBLES_EQUAL(-31.0, s.del / kAs, 1e-9);
+    s = interpolate(t, 175 * kDeg, 70 * kDeg, 10 * kDeg);
+    DOUBLES_EQUAL(32.0, s.daz / kAs, 1e-9);
+    // Partials: 0.1"/deg in Az and 0.2"/deg in El, as rad/rad.
+    DOUBLES_EQUAL(0.1 / kDeg * kAs, s.daz_az, 1e-12);
+    DOUBLES_EQUAL(0.2 / kDeg * kAs, s.daz_el, 1e-12);
+}
+
+// Az wraps from the last node (250) to the first + 360 (370), a 120 deg segment:
+// at 310, t = 0.5: (g(250) + g(10))/2 with el 30, pol -20: g(250) = 1 + 25 + 6 + 1 = 33, g(10) = 9
+// -> 21"; at 0 (= 360): t = 110/120, 33/12 + 9 * 11/12 = 11". Continuous at the first node.
+TEST(CorrIt, AzimuthWraps) {
+    DOUBLES_EQUAL(21.0, interpolate(t, 310 * kDeg, 30 * kDeg, -20 * kDeg).daz / kAs, 1e-9);
+    DOUBLES_EQUAL(11.0, interpolate(t, 0.0, 30 * kDeg, -20 * kDeg).daz / kAs, 1e-9);
+    DOUBLES_EQUAL(11.0, interpolate(t, 2 * kin::kPi, 30 * kDeg, -20 * kDeg).daz / kAs, 1e-9);
+    DOUBLES_EQUAL(11.0, interpolate(t, -2 * kin::kPi, 30 * kDeg, -20 * kDeg).daz / kAs, 1e-9);
+    const double below = interpolate(t, 10 * kDeg - 1e-9, 30 * kDeg, -20 * kDeg).daz;
+    const double above = interpolate(t, 10 * kDeg + 1e-9, 30 * kDeg, -20 * kDeg).daz;
+    DOUBLES_EQUAL(below, above, 1e-12);  // slope * 2e-9 rad ~ 6e-14
+}
+
+// El and hexpol are clamped at the edges (value held, partial zero).
+TEST(CorrIt, ClampedEdges) {
+    ItSample lo = interpolate(t, 55 * kDeg, 20 * kDeg, -40 * kDeg);
+    DOUBLES_EQUAL(g(55, 30, -20), lo.daz / kAs, 1e-9);
+    DOUBLES_EQUAL(0.0, lo.daz_el, 0.0);
+    ItSample hi = interpolate(t, 55 * kDeg, 89 * kDeg, 40 * kDeg);
+    DOUBLES_EQUAL(g(55, 80, 20), hi.daz / kAs, 1e-9);
+}
+
+TEST_GROUP(CorrModel) {
+    Inputs in = corrtest::richInputs();  // rates 0.05 and -0.02 deg/s, wind 8 m/s from 75 deg
+    // Az 30, El 60, hexpol 10: sin Az = 0.5, cos Az = cos El... = 0.8660254, cos El = 0.5.
+    SkyOffset at(const ModelCoefficients& m) {
+        Angles a = makeAngles(30 * kDeg, 60 * kDeg, 10 * kDeg, std::sin(10 * kDeg), std::cos(10 * kDeg));
+        Inputs x = in;
+        x.hexpol = 10 * kDeg;
+        return modelOffset(m, a, prepareModel(m, x));
+    }
+};
+
+// One golden value per term (arcsec), worked by hand from the basis functions in model.hpp.
+TEST(CorrModel, GoldenValues) {
+    ModelCoefficients m;
+    m.ia = 60 * kAs;  // xi = 60 cos 60 = 30
+    DOUBLES_EQUAL(30.0, at(m).xi / kAs, 1e-9);
+    m = ModelCoefficients();
+    m.an = 12 * kAs;  // xi = -12 sin60 sin30 = -5.1961524, eta = -12 cos30 = -10.3923048
+    DOUBLES_EQUAL(-5.1961524, at(m).xi / kAs, 1e-6);
+    DOUBLES_EQUAL(-10.3923048, at(m).eta / kAs, 1e-6);
+    m = ModelCoefficients();
+    m.aw = -8 * kAs;  // xi = -8 sin60 cos30 = -6, eta = +8 sin30 = 4
+    DOUBLES_EQUAL(-6.0, at(m).xi / kAs, 1e-9);
+    DOUBLES_EQUAL(4.0, at(m).eta / kAs, 1e-9);
+    m = ModelCoefficients();
+    m.ca_x = 20 * kAs;  // Az + pol = 40: c = 0.76604444, s = 0.64278761
+    m.ca_y = -15 * kAs; // xi = 15.3208889 - 9.6418141 = 5.6790748; eta = -11.4906666 - 12.8557522
+    DOUBLES_EQUAL(5.6790748, at(m).xi / kAs, 1e-6);
+    DOUBLES_EQUAL(-24.3464188, at(m).eta / kAs, 1e-6);
+    m = ModelCoefficients();
+    m.npae = 10 * kAs;  // xi = 10 sin60
+    DOUBLES_EQUAL(8.6602540, at(m).xi / kAs, 1e-6);
+    m = ModelCoefficients();
+    m.gc = 25 * kAs;  // eta = 25 * 0.5 - 6 * 0.8660254 = 7.3038476
+    m.gs = -6 * kAs;
+    DOUBLES_EQUAL(7.3038476, at(m).eta / kAs, 1e-6);
+    DOUBLES_EQUAL(0.0, at(m).xi, 0.0);
+    m = ModelCoefficients();
+    m.tc = 4 * kAs;  // xi = 4 cos120 - 3 sin120 = -2 - 2.5980762
+    m.ts = -3 * kAs;
+    DOUBLES_EQUAL(-4.5980762, at(m).xi / kAs, 1e-6);
+    m = ModelCoefficients();
+    m.hp_xi = 0.5 * kAs / kDeg;  // 0.5"/deg * 10 deg = 5; -0.3 * 10 = -3
+    m.hp_eta = -0.3 * kAs / kDeg;
+    DOUBLES_EQUAL(5.0, at(m).xi / kAs, 1e-9);
+    DOUBLES_EQUAL(-3.0, at(m).eta / kAs, 1e-9);
+    m = ModelCoefficients();
+    m.wa = -0.54 * kAs;  // xi = -0.54 * 0.5 * tanh(5) = -0.26997548
+    m.we = -0.99 * kAs;  // eta = -0.99 * tanh(-2) = 0.95438730
+    DOUBLES_EQUAL(-0.26997548, at(m).xi / kAs, 1e-7);
+    DOUBLES_EQUAL(0.95438730, at(m).eta / kAs, 1e-7);
+    m = ModelCoefficients();
+    m.ea = 1.4 * kAs;  // xi = 1.4 * 0.5 * cos60 = 0.35; eta = 0.8 cos120 = -0.4
+    m.ee = 0.8 * kAs;
+    DOUBLES_EQUAL(0.35, at(m).xi / kAs, 1e-9);
+    DOUBLES_EQUAL(-0.4, at(m).eta / kAs, 1e-9);
+    m = ModelCoefficients();
+    m.kx = 0.02 * kAs;  // Az - Az_w = -45: xi = 0.02 * 64 * 0.5 = 0.64; eta = -0.01 * 32 = -0.32
+    m.ke = -0.01 * kAs;
+    DOUBLES_EQUAL(0.64, at(m).xi / kAs, 1e-9);
+    DOUBLES_EQUAL(-0.32, at(m).eta / kAs, 1e-9);
+}
+
+// Sign convention: AN, AW are a rigid tilt of the cone, top toward North / East by the coefficient.
+// The true direction of a mount direction p is S p with S the small rotation tilting e_z that way.
+TEST(CorrModel, ConeTiltIsRigidRotation) {
+    ModelCoefficients m;
+    m.an = 2 * kAs;  // small, so that the second-order residue stays below 0.001"
+    m.aw = -3 * kAs;
+    // e_z -> north by AN: rotation about +x by -AN; -> east by AW: rotation about +y by +AW.
+    const kin::Mat3 S = (Eigen::AngleAxisd(-m.an, kin::Vec3::UnitX()) * Eigen::AngleAxisd(m.aw, kin::Vec3::UnitY())).toRotationMatrix();
+    DOUBLES_EQUAL(m.an, (S * kin::Vec3::UnitZ()).y(), 1e-9);  // the cone axis leans north...
+    DOUBLES_EQUAL(m.aw, (S * kin::Vec3::UnitZ()).x(), 1e-9);  // ...and east
+    for (double az = 0; az < 360; az += 30)
+        for (double el = 30; el <= 85; el += 11) {
+            const kin::Vec3 d = S * kin::directionFromAzEl(az * kDeg, el * kDeg);
+            Angles a = makeAngles(az * kDeg, el * kDeg, 0, 0, 1);
+            SkyOffset o = modelOffset(m, a, prepareModel(m, Inputs()));
+            // A sign slip would leave ~4".
+            DOUBLES_EQUAL(kin::wrapPi(std::atan2(d.x(), d.y()) - az * kDeg) * std::cos(el * kDeg), o.xi, 0.001 * kAs);
+            DOUBLES_EQUAL(std::asin(d.z()) - el * kDeg, o.eta, 0.001 * kAs);
+        }
+}
+
+// Windup follows the direction of motion, and is smooth (zero) at rest: no limit cycle.
+TEST(CorrModel, WindupSignAndSmoothness) {
+    ModelCoefficients m;
+    m.wa = 2 * kAs;
+    m.we = 1 * kAs;
+    Angles a = makeAngles(0.3, 0.9, 0, 0, 1);
+    Inputs x;
+    x.az_rate = x.el_rate = 0;
+    DOUBLES_EQUAL(0.0, modelOffset(m, a, prepareModel(m, x)).xi, 0.0);
+    x.az_rate = 1 * kDeg;
+    x.el_rate = -1 * kDeg;
+    SkyOffset o = modelOffset(m, a, prepareModel(m, x));
+    DOUBLES_EQUAL(2 * kAs * std::cos(0.9), o.xi, 1e-6 * kAs);
+    DOUBLES_EQUAL(-1 * kAs, o.eta, 1e-6 * kAs);
+    x.az_rate = 0.001 * kDeg;  // a tenth of the rate scale: tanh(0.1) = 0.0996680
+    DOUBLES_EQUAL(2 * std::cos(0.9) * 0.0996680, modelOffset(m, a, prepareModel(m, x)).xi / kAs, 1e-6);
+}
+
+// Every term's partials against central differences (they drive the Newton inverse).
+TEST(CorrModel, PartialsMatchDifferences) {
+    const ModelCoefficients& m = corrtest::richSet().telescope.model;
+    const double h = 1e-6;
+    for (double az = 5; az < 360; az += 50)
+        for (double el = 31; el <= 89; el += 9) {
+            auto eval = [&](double A, double E) {
+                Angles a = makeAngles(A, E, in.hexpol, std::sin(in.hexpol), std::cos(in.hexpol));
+                return modelOffset(m, a, prepareModel(m, in));
+            };
+            const double A = az * kDeg, E = el * kDeg;
+            SkyOffset o = eval(A, E);
+            SkyOffset pa = eval(A + h, E), ma = eval(A - h, E), pe = eval(A, E + h), me = eval(A, E - h);
+            DOUBLES_EQUAL((pa.xi - ma.xi) / (2 * h), o.xi_az, 1e-9);
+            DOUBLES_EQUAL((pe.xi - me.xi) / (2 * h), o.xi_el, 1e-9);
+            DOUBLES_EQUAL((pa.eta - ma.eta) / (2 * h), o.eta_az, 1e-9);
+            DOUBLES_EQUAL((pe.eta - me.eta) / (2 * h), o.eta_el, 1e-9);
+        }
+}
+
+TEST_GROUP(CorrTelescope) {
+    const CorrectionSet& set = corrtest::richSet();
+    Inputs in = corrtest::richInputs();
+};
+
+// B11/B12 sums, B14/B15 application, and each enable bit.
+TEST(CorrTelescope, SumsAndSwitches) {
+    Switches sw;
+    sw.mode = Mode::Optical;
+    Values v;
+    double az, el;
+    telescopeForward(set.telescope, sw, in, 1.0, 0.8, az, el, v);
+    DOUBLES_EQUAL(v.daz_ot + v.daz_it + v.daz_model, v.daz_tot, 1e-18);
+    DOUBLES_EQUAL(v.del_refraction + v.del_ot + v.del_it + v.del_model, v.del_tot, 1e-18);
+    DOUBLES_EQUAL(1.0 + v.daz_tot, az, 1e-15);
+    DOUBLES_EQUAL(0.8 + v.del_tot, el, 1e-15);
+    CHECK(v.del_refraction < 0 && v.daz_ot != 0 && v.daz_it != 0 && v.daz_model != 0);
+    const unsigned bits[4] = {kRefraction, kOt, kIt, kModel};
+    for (unsigned b : bits) {
+        Switches off = sw;
+        off.enabled &= ~b;
+        Values w;
+        telescopeForward(set.telescope, off, in, 1.0, 0.8, az, el, w);
+        const double zero_el = b == kRefraction ? w.del_refraction : b == kOt ? w.del_ot : b == kIt ? w.del_it : w.del_model;
+        DOUBLES_EQUAL(0.0, zero_el, 0.0);
+        // The other terms are unchanged.
+        if (b != kIt) DOUBLES_EQUAL(v.daz_it, w.daz_it, 0.0);
+        if (b != kModel) DOUBLES_EQUAL(v.del_model, w.del_model, 0.0);
+    }
+    // Radio mode: radio refraction (B6), no OT.
+    Switches radio;
+    telescopeForward(set.telescope, radio, in, 1.0, 0.8, az, el, v);
+    DOUBLES_EQUAL(0.0, v.daz_ot, 0.0);
+    DOUBLES_EQUAL(-radioRefraction(radioRef0(set.telescope.refraction, in.weather), 0.8), v.del_refraction, 1e-18);
+}
+
+// The analytic Jacobian of all corrections together against central differences.
+TEST(CorrTelescope, JacobianMatchesDifferences) {
+    Switches sw;
+    sw.mode = Mode::Optical;
+    const double h = 1e-7;
+    for (double az = 3; az < 360; az += 37)  // off the IT nodes, where the slopes jump
+        for (double el = 31; el <= 89; el += 6.3) {
+            const double A = az * kDeg, E = el * kDeg;
+            TelescopeSample s = telescopeSample(set.telescope, sw, in, A, E);
+            TelescopeSample pa = telescopeSample(set.telescope, sw, in, A + h, E);
+            TelescopeSample ma = telescopeSample(set.telescope, sw, in, A - h, E);
+            TelescopeSample pe = telescopeSample(set.telescope, sw, in, A, E + h);
+            TelescopeSample me = telescopeSample(set.telescope, sw, in, A, E - h);
+            DOUBLES_EQUAL((pa.daz - ma.daz) / (2 * h), s.j[0][0], 1e-6);
+            DOUBLES_EQUAL((pe.daz - me.daz) / (2 * h), s.j[0][1], 1e-5);
+            DOUBLES_EQUAL((pa.del - ma.del) / (2 * h), s.j[1][0], 1e-6);
+            DOUBLES_EQUAL((pe.del - me.del) / (2 * h), s.j[1][1], 1e-6);
+        }
+}
+
+// Command path then feedback path over the workspace (Az 0-360, El 30-90, hexpol +-30), all
+// corrections on, both modes: the input back within 0.001", in at most 5 Newton steps.
+TEST(CorrTelescope, RoundTripOverWorkspace) {
+    int worst = 0;
+    double worst_err = 0;
+    for (int mode = 0; mode < 2; ++mode) {
+        Switches sw;
+        sw.mode = mode ? Mode::Optical : Mode::Radio;
+        for (double az = 0; az < 360; az += 7.5)
+            for (double el = 30; el <= 90 + 1e-9; el += 2.5)
+                for (double hp = -30; hp <= 30 + 1e-9; hp += 15) {
+                    Inputs x = in;
+                    x.hexpol = hp * kDeg;
+                    double maz, mel, aaz, ael;
+                    Values v;
+                    const Status st = telescopeInverse(set.telescope, sw, x, az * kDeg, el * kDeg, maz, mel, v);
+                    if (st != Status::Ok) {
+                        char msg[96];
+                        std::snprintf(msg, sizeof msg, "no convergence at %g %g %g mode %d", az, el, hp, mode);
+                        FAIL(msg);
+                    }
+                    worst = std::max(worst, v.telescope_iterations);
+                    telescopeForward(set.telescope, sw, x, maz, mel, aaz, ael, v);
+                    const double e = std::fmax(std::fabs(kin::wrapPi(aaz - az * kDeg)), std::fabs(ael - el * kDeg));
+                    worst_err = std::fmax(worst_err, e);
+                }
+    }
+    CHECK(worst_err < 0.001 * kAs);
+    CHECK(worst <= kTelescopeMaxIterations);
+}
+
+// Full chain with the kinematics: desired -> telescope inverse -> pose (cone-expanded geometry) ->
+// IK -> jack inverse -> encoder lengths; then jack forward -> FK -> mount angles -> telescope
+// forward: the desired position back within 0.001" and the actual lengths within 1 nm.
+TEST(CorrTelescope, FullChainRoundTrip) {
+    kin::Geometry g;
+    LONGS_EQUAL(static_cast<int>(kin::GeometryError::Ok),
+                static_cast<int>(coneGeometry(kin::kDefaultGeometry, set.jack, 26.0, g)));
+    kin::ForwardKinematics fk(g);
+    Switches sw;
+    sw.mode = Mode::Optical;
+    const double els[] = {30, 45, 60, 75, 89.5};
+    for (double az = 0; az < 360; az += 45)
+        for (double el : els)
+            for (double hp = -30; hp <= 30; hp += 30) {
+                Inputs x = in;
+                x.hexpol = hp * kDeg;
+                Values v;
+                double maz, mel;
+                CHECK(telescopeInverse(set.telescope, sw, x, az * kDeg, el * kDeg, maz, mel, v) == Status::Ok);
+                const kin::MountAngles m{maz, mel, hp * kDeg};
+                const kin::Pose pose = kin::poseFromMount(g, m);
+                kin::LegSet legs;
+                kin::inverseKinematics(g, pose, legs);
+                kin::UJointSet uj;
+                kin::ujointAngles(g, pose, legs, uj);
+                kin::legTwist(g, pose, legs, uj, x.beta);
+                Lengths enc, act;
+                CHECK(jackInverse(set.jack, sw, x, legs.length, enc, v) == Status::Ok);
+                jackForward(set.jack, sw, x, enc, act, v);
+                for (int i = 0; i < 6; ++i) DOUBLES_EQUAL(legs.length[i], act[i], 1e-9);
+                kin::Pose back;
+                kin::FkResult r = fk.solve(act, pose, back);
+                CHECK(r.status == kin::FkStatus::Ok);
+                kin::MountAngles mb;
+                kin::mountFromPose(g, back, maz, mb);
+                double aaz, ael;
+                telescopeForward(set.telescope, sw, x, mb.az, mb.el, aaz, ael, v);
+                DOUBLES_EQUAL(0.0, kin::wrapPi(aaz - az * kDeg) / kAs, 0.001 / std::fmax(std::cos(el * kDeg), 1e-3));
+                DOUBLES_EQUAL(el * kDeg, ael, 0.001 * kAs);
+            }
+}
+
+TEST(CorrTelescope, NonFiniteInputReported) {
+    double az, el;
+    Values v;
+    CHECK(telescopeInverse(set.telescope, Switches(), in, std::nan(""), 1.0, az, el, v) == Status::BadInput);
+}
+
+TEST(CorrTelescope, NoAllocation) {
+    Switches sw;
+    sw.mode = Mode::Optical;
+    Values v;
+    double maz, mel, aaz, ael;
+    testsupport::AllocationScope scope;
+    for (int k = 0; k < 2000; ++k) {
+        telescopeInverse(set.telescope, sw, in, 0.01 * k, 0.6 + 0.0004 * k, maz, mel, v);
+        telescopeForward(set.telescope, sw, in, maz, mel, aaz, ael, v);
+    }
+    LONGS_EQUAL(0, static_cast<long>(scope.count()));
+}
