@@ -42,12 +42,15 @@ $(BUILD)/lib/libhostsim.a: $(HOSTSIM_OBJ)
 LIBS := $(BUILD)/lib/libhostsim.a $(BUILD)/lib/libfirmware.a $(BUILD)/lib/libsafety.a \
         $(BUILD)/lib/libcorrections.a $(BUILD)/lib/libhal.a $(BUILD)/lib/libkinematics.a
 
+# Programs: one folder each under host-sim/. Fragments in mk/*.mk may add programs (PROGRAMS +=),
+# their extra libraries (NAME_LDLIBS), targets and test groups, so that a part owns its build lines.
 PROGRAMS := hextool hexsim
+-include $(wildcard mk/*.mk)
 define prog_rule
-$(1)_SRC := $$(wildcard host-sim/$(1)/*.cpp)
+$(1)_SRC ?= $$(wildcard host-sim/$(1)/*.cpp)
 $(1)_OBJ := $$(patsubst %.cpp,$(BUILD)/obj/%.o,$$($(1)_SRC))
 $(BUILD)/$(1): $$($(1)_OBJ) $(LIBS)
-	$(CXX) $(CXXFLAGS) -o $$@ $$($(1)_OBJ) $(LIBS) $(LDLIBS)
+	$(CXX) $(CXXFLAGS) -o $$@ $$($(1)_OBJ) $(LIBS) $(LDLIBS) $$($(1)_LDLIBS)
 endef
 $(foreach p,$(PROGRAMS),$(eval $(call prog_rule,$(p))))
 

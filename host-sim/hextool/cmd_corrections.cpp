@@ -1,5 +1,6 @@
 // hextool corrections: `check FILE` validates a correction set and prints each section's summary;
 // `apply` runs the command path for one position and prints every contribution (name value unit).
+#include "host-sim/cli.hpp"
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -302,3 +303,7 @@ int cmdCorrections(int argc, char** argv) {
 }
 
 }  // namespace sim::hextool
+
+namespace {
+const sim::CliRegistrar kRegCorrections(sim::hextoolCommands(), {"corrections", sim::hextool::cmdCorrections, "corrections check FILE | apply [--set FILE] --az DEG --el DEG --hexpol DEG [...]: correction sets"});
+}  // namespace

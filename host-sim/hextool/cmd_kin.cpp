@@ -8,7 +8,7 @@
 #include <sstream>
 #include <string>
 
-#include "host-sim/hextool/commands.hpp"
+#include "host-sim/cli.hpp"
 #include "kinematics/fk.hpp"
 #include "kinematics/mount.hpp"
 
@@ -132,3 +132,9 @@ int cmdFk(int argc, char** argv) {
 }
 
 }  // namespace sim::hextool
+
+namespace {
+const sim::CliRegistrar kRegGeometry(sim::hextoolCommands(), {"geometry", sim::hextool::cmdGeometry, "geometry [--file FILE]: the mount geometry"});
+const sim::CliRegistrar kRegIk(sim::hextoolCommands(), {"ik", sim::hextool::cmdIk, "ik [--geometry FILE] AZ EL HEXPOL: six jack lengths (m) and u-joint angles (deg)"});
+const sim::CliRegistrar kRegFk(sim::hextoolCommands(), {"fk", sim::hextool::cmdFk, "fk [--geometry FILE] L1 .. L6: AZ EL HEXPOL (deg) and iterations"});
+}  // namespace

@@ -7,7 +7,7 @@
 #include <cstring>
 #include <string>
 
-#include "host-sim/hextool/commands.hpp"
+#include "host-sim/cli.hpp"
 #include "kinematics/sky.hpp"
 
 namespace sim::hextool {
@@ -147,3 +147,7 @@ int cmdSky(int argc, char** argv) {
 }
 
 }  // namespace sim::hextool
+
+namespace {
+const sim::CliRegistrar kRegSky(sim::hextoolCommands(), {"sky", sim::hextool::cmdSky, "sky --utc ISO8601 --ra HOURS --dec DEG [...]: observed AZ EL HA DEC PA (deg)"});
+}  // namespace

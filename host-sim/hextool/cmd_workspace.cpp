@@ -1,6 +1,7 @@
 // hextool workspace [--geometry FILE] [--step DEG]: leg-length and u-joint ranges over the sky.
 // One line `AZ EL LMIN LMAX UJMAX` (deg, m, m, deg) per (Az, El), the extremes taken over hexpol
 // -30..30 deg, then `summary LMIN LMAX UJMAX` over the whole scan.
+#include "host-sim/cli.hpp"
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -107,3 +108,7 @@ int cmdWorkspace(int argc, char** argv) {
 }
 
 }  // namespace sim::hextool
+
+namespace {
+const sim::CliRegistrar kRegWorkspace(sim::hextoolCommands(), {"workspace", sim::hextool::cmdWorkspace, "workspace [--geometry FILE] [--step DEG]: leg and u-joint ranges over the sky"});
+}  // namespace

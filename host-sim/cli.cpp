@@ -1,0 +1,46 @@
+#include "host-sim/cli.hpp"
+
+#include <algorithm>
+#include <cstdio>
+#include <cstring>
+
+namespace sim {
+
+CliRegistry& hextoolCommands() {
+    static CliRegistry r;
+    return r;
+}
+CliRegistry& hexsimCommands() {
+    static CliRegistry r;
+    return r;
+}
+
+void CliRegistry::usage(const char* program) const {
+    std::printf("usage: %s COMMAND [ARGS]\n", program);
+    std::vector<CliCommand> sorted = m_cmds;
+    std::sort(sorted.begin(), sorted.end(), [](const CliCommand& a, const CliCommand& b) { return std::strcmp(a.name, b.name) < 0; });
+    for (const auto& c : sorted) std::printf("  %s\n", c.help);
+}
+
+int CliRegistry::dispatch(const char* program, int argc, char** argv, const char* fallback) const {
+    const char* name = argc >= 2 ? argv[1] : fallback;
+    int skip = argc >= 2 ? 2 : 1;
+    if (argc >= 2 && argv[1][0] == '-' && fallback && std::strcmp(argv[1], "--help")) {
+        name = fallback;  // options only: they belong to the default command
+        skip = 1;
+    }
+    if (!name) {
+        std::fprintf(stderr, "%s: missing command (try: %s help)\n", program, program);
+        return 2;
+    }
+    if (!std::strcmp(name, "help") || !std::strcmp(name, "--help")) {
+        usage(program);
+        return 0;
+    }
+    for (const auto& c : m_cmds)
+        if (!std::strcmp(name, c.name)) return c.fn(argc - skip, argv + skip);
+    std::fprintf(stderr, "%s: unknown command '%s' (try: %s help)\n", program, name, program);
+    return 2;
+}
+
+}  // namespace sim
