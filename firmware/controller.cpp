@@ -5,21 +5,23 @@ namespace fw {
 namespace {
 // Period and offset in 5 ms ticks, budget in us (DESIGN.md section 6). Safety runs after the servo
 // in the same tick, before the setpoints leave (the servo's setVelocity is vetoed by safety's hold).
-constexpr std::array<TaskSpec, 4> kTasks = {{
+constexpr std::array<TaskSpec, 5> kTasks = {{
     {"servo", 1, 0, 1000, nullptr, nullptr},
     {"safety", 1, 0, 200, nullptr, nullptr},
     {"comms", 1, 0, 200, nullptr, nullptr},
     {"telemetry", 20, 1, 200, nullptr, nullptr},
+    {"slow", 200, 3, 2000, nullptr, nullptr},
 }};
 }  // namespace
 
 Controller::Controller(const kin::Geometry& g, const Devices& dev, const ServoConfig& scfg, const ModeLimits& mlim)
     : m_g(g), m_dev(dev), m_modes(g, mlim), m_servo(g, m_modes, dev.drives, dev.main, scfg), m_sched(*dev.cpu) {
-    std::array<TaskSpec, 4> table = kTasks;
+    std::array<TaskSpec, 5> table = kTasks;
     table[0].fn = &Controller::taskServo;
     table[1].fn = &Controller::taskSafety;
     table[2].fn = &Controller::taskComms;
     table[3].fn = &Controller::taskTelemetry;
+    table[4].fn = &Controller::taskSlow;
     m_sched.init(table.data(), table.size(), this);
     m_servo_task = m_sched.findTask("servo");
 }
@@ -70,6 +72,8 @@ void Controller::taskComms(void* p) {
         if (r != CommandResult::Ok) ++c->m_rejected;
     }
 }
+
+void Controller::taskSlow(void* p) { static_cast<Controller*>(p)->m_servo.slowUpdate(); }
 
 void Controller::taskTelemetry(void* p) {
     auto* c = static_cast<Controller*>(p);

@@ -5,7 +5,10 @@
 #include "firmware/scheduler.hpp"
 #include "firmware/servo.hpp"
 #include "firmware/telemetry.hpp"
+#include "hal/clock.hpp"
 #include "hal/limit_switches.hpp"
+#include "hal/temperature.hpp"
+#include "hal/weather.hpp"
 
 namespace fw {
 
@@ -21,6 +24,9 @@ struct Devices {
     std::array<hal::AbsoluteEncoder*, 6> main{};
     std::array<hal::AbsoluteEncoder*, 6> aux{};
     hal::LimitSwitches* limits = nullptr;
+    hal::TemperatureSensors* temperatures = nullptr;  // optional: thermal corrections
+    hal::WeatherStation* weather = nullptr;           // optional: refraction, wind
+    hal::Clock* clock = nullptr;                      // UTC for astronomy (optional until tracking)
     hal::CpuTimer* cpu = nullptr;
 };
 
@@ -36,6 +42,7 @@ public:
     std::uint32_t commandsRejected() const { return m_rejected; }
 
     const Servo& servo() const { return m_servo; }
+    Servo& servo() { return m_servo; }
     const ModeManager& modes() const { return m_modes; }
     Scheduler& scheduler() { return m_sched; }
     TelemetryRing& telemetry() { return m_telemetry; }
@@ -46,6 +53,7 @@ private:
     static void taskSafety(void* self);
     static void taskComms(void* self);
     static void taskTelemetry(void* self);
+    static void taskSlow(void* self);  // 1 Hz: slow corrections (thermal), apparent place
 
     const kin::Geometry& m_g;
     Devices m_dev;

@@ -57,6 +57,8 @@ bool Servo::init() {
     return true;
 }
 
+void Servo::slowUpdate() {}
+
 void Servo::hold() {
     for (int i = 0; i < 6; ++i) {
         m_drives[i]->setVelocity(0.0);

@@ -55,6 +55,8 @@ public:
     void tick();
     // Zero velocity to every drive (used by the safety veto).
     void hold();
+    // 1 Hz: slowly varying inputs of the corrections (temperatures, weather).
+    void slowUpdate();
 
     const ServoState& state() const { return m_state; }
     const ModeManager& modes() const { return m_modes; }
