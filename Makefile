@@ -18,7 +18,7 @@ LDLIBS  := -lerfa -lpthread
 
 LIB_DIRS := kinematics corrections safety hal firmware
 define lib_rule
-$(1)_SRC := $$(filter-out $(1)/main_%.cpp,$$(wildcard $(1)/*.cpp))
+$(1)_SRC := $$(filter-out %/main_%.cpp,$$(shell find $(1) -name '*.cpp' 2>/dev/null))
 $(1)_OBJ := $$(patsubst %.cpp,$(BUILD)/obj/%.o,$$($(1)_SRC))
 $(BUILD)/lib/lib$(1).a: $$($(1)_OBJ)
 	@mkdir -p $$(@D)

@@ -3,6 +3,11 @@
 # apt-get update runs only when something is missing (a fresh machine has empty lists).
 set -euo pipefail
 pkgs=(g++ make libeigen3-dev cpputest liberfa-dev libbenchmark-dev python3-matplotlib python3-numpy)
+# Parts add their own packages in mk/*.deps (one package a line, '#' comments).
+for f in "$(dirname "$0")"/../mk/*.deps; do
+  [ -f "$f" ] || continue
+  while read -r p _; do [ -n "$p" ] && [ "${p#\#}" = "$p" ] && pkgs+=("$p"); done < "$f"
+done
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
