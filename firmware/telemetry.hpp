@@ -17,6 +17,11 @@ struct TelemetryRecord {
     std::array<double, 6> len_target{}, len_main{}, len_aux{};  // m
     std::array<double, 6> speed_cmd{};               // m/s
     std::array<double, 6> following{};               // m
+    double cmd_skypol = 0, act_skypol = 0;           // rad (tracking modes; 0 otherwise)
+    double tracking_error = 0;                       // rad on the sky, commanded vs actual
+    double time_to_limit_s = -1;                     // s until El 30 / hexpol 30 on the current track (-1: none)
+    double dAz_tot = 0, dEl_tot = 0;                 // rad, telescope-level corrections in force
+    std::array<double, 6> dL_tot{};                  // m, jack-level corrections in force
     std::uint32_t faults = 0;
     double time_scale = 1.0, saturation = 1.0;
     std::int64_t servo_last_ns = 0, servo_max_ns = 0;  // execution time of the servo task
