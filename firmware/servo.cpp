@@ -7,27 +7,88 @@ namespace fw {
 
 Servo::Servo(const kin::Geometry& g, ModeManager& modes, const std::array<hal::JackDrive*, 6>& drives,
              const std::array<hal::AbsoluteEncoder*, 6>& main, const ServoConfig& cfg)
-    : m_g(g), m_modes(modes), m_drives(drives), m_main(main), m_cfg(cfg), m_fk(g) {}
+    : m_nominal(g), m_geo(g), m_modes(modes), m_drives(drives), m_main(main), m_cfg(cfg), m_fk(m_geo) {
+    m_state.switches.enabled = 0;  // no set: pass-through
+}
+
+void Servo::setCorrections(corr::CorrectionBuffer* buffer) {
+    m_corr = buffer;
+    if (m_corr && m_corr->generation() > 0) {
+        m_state.switches = m_corr->active().defaults;
+        m_state.corrections_generation = m_corr->generation();
+    } else {
+        m_state.switches.enabled = 0;
+    }
+}
+
+void Servo::attachSensors(hal::TemperatureSensors* temps, hal::WeatherStation* weather) {
+    m_temps = temps;
+    m_weather = weather;
+}
 
 bool Servo::readLengths(kin::Lengths& L) {
     for (int i = 0; i < 6; ++i) {
         hal::EncoderReading r = m_main[i]->read();
         if (!r.valid) return false;
-        // Jack-level corrections (B13) hook in here: L_act = L_enc + dL_tot.
         L[i] = m_cfg.main_scale.toMetres(r.counts);
     }
     return true;
 }
 
-bool Servo::targetLengths(const Setpoint& sp, kin::Lengths& L) const {
-    kin::LegSet legs;
-    kin::inverseKinematics(m_g, setpointPose(m_g, sp), legs);
-    for (int i = 0; i < 6; ++i) {
-        // Inverse jack corrections hook in here: L_enc = L_act - dL_tot.
-        L[i] = legs.length[i];
-        if (!(L[i] >= m_g.leg_min - 1e-6 && L[i] <= m_g.leg_max)) return false;
+// Command path: desired (actual) position -> telescope corrections inverted (B14/B15) -> mount
+// angles -> pose -> IK -> actual lengths -> jack corrections inverted (B13) -> encoder lengths.
+bool Servo::targetLengths(const Setpoint& sp, kin::Lengths& L) {
+    Setpoint m = sp;
+    const corr::CorrectionSet* cs = set();
+    corr::Values v;
+    if (cs && sp.lift_m == 0.0) {
+        m_in.hexpol = sp.angles.hexpol;
+        if (corr::telescopeInverse(cs->telescope, m_state.switches, m_in, sp.angles.az, sp.angles.el, m.angles.az,
+                                   m.angles.el, v) != corr::Status::Ok)
+            return false;
     }
+    kin::LegSet legs;
+    kin::inverseKinematics(m_geo, setpointPose(m_geo, m), legs);
+    if (cs) {
+        if (corr::jackInverse(cs->jack, m_state.switches, m_in, legs.length, L, v) != corr::Status::Ok) return false;
+    } else {
+        L = legs.length;
+    }
+    for (int i = 0; i < 6; ++i)
+        if (!(L[i] >= m_geo.leg_min - 1e-6 && L[i] <= m_geo.leg_max)) return false;
     return true;
+}
+
+void Servo::slowUpdate() {
+    if (m_temps) {
+        hal::TemperatureSnapshot t{};
+        if (m_temps->read(t) == hal::Status::Ok) {
+            for (int i = 0; i < 6; ++i)
+                for (int k = 0; k < 3; ++k)
+                    if (t.jack[i][k].valid) m_in.jack_temp_c[i][k] = t.jack[i][k].celsius();
+            // B4/B5: the lower joints follow the cone's mean temperature.
+            const corr::CorrectionSet* cs = set();
+            double cone[hal::kConeSensorCount];
+            for (int k = 0; k < hal::kConeSensorCount; ++k) cone[k] = t.cone[k].valid ? t.cone[k].celsius() : std::nan("");
+            double mean_c;
+            kin::Geometry g;
+            if (cs && m_state.switches.on(corr::kCone) && corr::coneTemperature(cone, hal::kConeSensorCount, mean_c) &&
+                corr::coneGeometry(m_nominal_params, cs->jack, mean_c, g) == kin::GeometryError::Ok)
+                m_geo = g;
+            else if (!(cs && m_state.switches.on(corr::kCone)))
+                m_geo = m_nominal;
+        }
+    }
+    if (m_weather) {
+        hal::WeatherReading w{};
+        if (m_weather->read(w) == hal::Status::Ok && w.valid) {
+            m_in.weather.pressure_hpa = w.pressure_pa / 100.0;
+            m_in.weather.temp_c = w.temperature_k - 273.15;
+            m_in.weather.humidity_pct = w.relative_humidity * 100.0;
+            m_in.wind_speed_mps = w.wind_speed_mps;
+            m_in.wind_from = w.wind_direction;
+        }
+    }
 }
 
 bool Servo::init() {
@@ -37,14 +98,16 @@ bool Servo::init() {
         return false;
     }
     kin::Pose pose;
-    if (m_fk.solveCold(L, pose).status != kin::FkStatus::Ok) {
+    kin::Lengths Lact = L;
+    if (const corr::CorrectionSet* cs = set()) corr::jackForward(cs->jack, m_state.switches, m_in, L, Lact, m_state.corrections);
+    if (m_fk.solveCold(Lact, pose).status != kin::FkStatus::Ok) {
         m_state.faults |= kFaultFk;
         return false;
     }
     m_state.actual_pose = pose;
     m_state.measured = L;
     Setpoint sp;
-    kin::mountFromPose(m_g, pose, 0.0, sp.angles);
+    kin::mountFromPose(m_geo, pose, 0.0, sp.angles);
     // A pose at the zenith lowered along z is on the stow path: hold it as a lift.
     if (sp.angles.el > kin::kPi / 2 - 1e-6) {
         sp.lift_m = pose.t.z();
@@ -57,7 +120,7 @@ bool Servo::init() {
     return true;
 }
 
-void Servo::slowUpdate() {}
+
 
 void Servo::hold() {
     for (int i = 0; i < 6; ++i) {
@@ -70,6 +133,11 @@ void Servo::hold() {
 void Servo::tick() {
     ServoState& s = m_state;
     const double dt = m_cfg.dt_s;
+    // A newly loaded correction set takes effect here, between ticks, never within one.
+    if (m_corr && m_corr->swapIfPending()) {
+        s.switches = m_corr->active().defaults;
+        s.corrections_generation = m_corr->generation();
+    }
 
     // Feedback path: encoders -> lengths -> FK (warm) -> mount angles.
     kin::Lengths L;
@@ -79,9 +147,12 @@ void Servo::tick() {
         return;
     }
     s.measured = L;
+    const corr::CorrectionSet* cs = set();
+    kin::Lengths Lact = L;
+    if (cs) corr::jackForward(cs->jack, s.switches, m_in, L, Lact, s.corrections);  // B13
     kin::Pose pose;
-    kin::FkResult fr = m_fk.solve(L, s.actual_pose, pose);
-    if (fr.status != kin::FkStatus::Ok) fr = m_fk.solveCold(L, pose);
+    kin::FkResult fr = m_fk.solve(Lact, s.actual_pose, pose);
+    if (fr.status != kin::FkStatus::Ok) fr = m_fk.solveCold(Lact, pose);
     if (fr.status != kin::FkStatus::Ok) {
         s.faults |= kFaultFk;
         hold();
@@ -89,7 +160,20 @@ void Servo::tick() {
     }
     s.fk_iterations = fr.iterations;
     s.actual_pose = pose;
-    kin::mountFromPose(m_g, pose, s.actual.az, s.actual);
+    kin::mountFromPose(m_geo, pose, s.mount.az, s.mount);
+    s.actual = s.mount;
+    if (cs) {
+        // B3 needs the spindle twist of the current pose; B14/B15 give the actual position.
+        kin::LegSet legs;
+        kin::inverseKinematics(m_geo, pose, legs);
+        kin::UJointSet uj;
+        kin::ujointAngles(m_geo, pose, legs, uj);
+        kin::legTwist(m_geo, pose, legs, uj, m_in.beta);
+        m_in.hexpol = s.mount.hexpol;
+        if (s.mount.el < kin::kPi / 2 - 1e-9 || s.commanded_lift_m == 0.0)
+            corr::telescopeForward(cs->telescope, s.switches, m_in, s.mount.az, s.mount.el, s.actual.az, s.actual.el,
+                                   s.corrections);
+    }
 
     bool enabled = true;
     for (auto* d : m_drives) {

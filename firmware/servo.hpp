@@ -3,9 +3,12 @@
 #pragma once
 #include <array>
 #include <cstdint>
+#include "corrections/correction_set.hpp"
 #include "firmware/modes.hpp"
 #include "hal/encoder.hpp"
 #include "hal/jack_drive.hpp"
+#include "hal/temperature.hpp"
+#include "hal/weather.hpp"
 #include "kinematics/fk.hpp"
 
 namespace fw {
@@ -35,13 +38,17 @@ struct ServoState {
     kin::Lengths following{};    // target - measured (m)
     kin::MountAngles commanded;  // the setpoint's mount angles
     double commanded_lift_m = 0;
-    kin::MountAngles actual;     // from FK of the measured lengths
+    kin::MountAngles actual;     // actual position: FK of the corrected lengths + telescope corrections
+    kin::MountAngles mount;      // mount position (before telescope corrections, B14/B15)
     kin::Pose actual_pose;
     double time_scale = 1.0;     // path-time scaling applied (1 = on schedule)
     double saturation = 1.0;     // uniform velocity scaling applied (1 = none)
     int fk_iterations = 0;
     std::uint32_t faults = 0;
     bool enabled = false;        // all drives in OperationEnabled
+    corr::Values corrections;    // feedback-path values in force this tick (telemetry)
+    corr::Switches switches;     // mode and enabled corrections
+    unsigned corrections_generation = 0;  // CorrectionBuffer generation in use (0: none)
 };
 
 class Servo {
@@ -55,17 +62,32 @@ public:
     void tick();
     // Zero velocity to every drive (used by the safety veto).
     void hold();
-    // 1 Hz: slowly varying inputs of the corrections (temperatures, weather).
+    // 1 Hz: slowly varying inputs of the corrections (temperatures, weather, the cone geometry).
     void slowUpdate();
+
+    // Corrections (seed Appendix B): the set in force is buffer->active(); a newly published set is
+    // swapped in at the start of a tick. nullptr: no corrections (pass-through).
+    void setCorrections(corr::CorrectionBuffer* buffer);
+    // Parameters of the nominal geometry (the cone correction rescales their lower joints); the
+    // default geometry's unless a loaded geometry is used.
+    void setNominalParams(const kin::GeometryParams& p) { m_nominal_params = p; }
+    // Switch corrections on and off and choose radio/optical mode at run time.
+    void setSwitches(const corr::Switches& sw) { m_state.switches = sw; }
+    // Sensors for the thermal corrections and refraction (optional; without them reference values).
+    void attachSensors(hal::TemperatureSensors* temps, hal::WeatherStation* weather);
+    const kin::Geometry& geometry() const { return m_geo; }
 
     const ServoState& state() const { return m_state; }
     const ModeManager& modes() const { return m_modes; }
 
 private:
     bool readLengths(kin::Lengths& L);
-    bool targetLengths(const Setpoint& sp, kin::Lengths& L) const;
+    bool targetLengths(const Setpoint& sp, kin::Lengths& L);
+    // The set in force; nullptr before one has been loaded (generation 0): pass-through.
+    const corr::CorrectionSet* set() const { return m_corr && m_corr->generation() > 0 ? &m_corr->active() : nullptr; }
 
-    const kin::Geometry& m_g;
+    const kin::Geometry& m_nominal;  // as loaded; m_geo is it with the cone's thermal shift (B4/B5)
+    kin::Geometry m_geo;
     ModeManager& m_modes;
     std::array<hal::JackDrive*, 6> m_drives;
     std::array<hal::AbsoluteEncoder*, 6> m_main;
@@ -75,6 +97,11 @@ private:
     kin::Lengths m_prev_cmd{};
     kin::Lengths m_prev_target{};
     bool m_have_target = false;
+    corr::CorrectionBuffer* m_corr = nullptr;
+    corr::Inputs m_in;
+    hal::TemperatureSensors* m_temps = nullptr;
+    hal::WeatherStation* m_weather = nullptr;
+    kin::GeometryParams m_nominal_params = kin::kDefaultGeometry;
 };
 
 }  // namespace fw

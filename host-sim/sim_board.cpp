@@ -2,15 +2,35 @@
 
 namespace sim {
 
+namespace {
+// Physical inputs of the plant's jack errors at a pose: temperatures and the spindle twist.
+corr::Inputs plantInputs(const SimConfig& cfg, const kin::Geometry& g, const kin::Pose& pose) {
+    corr::Inputs in;
+    for (auto& j : in.jack_temp_c) j.fill(cfg.plant_temperature_k - 273.15);
+    kin::LegSet legs;
+    kin::inverseKinematics(g, pose, legs);
+    kin::UJointSet uj;
+    kin::ujointAngles(g, pose, legs, uj);
+    kin::legTwist(g, pose, legs, uj, in.beta);
+    return in;
+}
+}  // namespace
+
 SimBoard::SimBoard(const SimConfig& cfg) : m_cfg(cfg) {
-    kin::buildGeometry(kin::kDefaultGeometry, m_nominal);
+    kin::buildGeometry(cfg.controller_geometry, m_nominal);
     kin::buildGeometry(cfg.true_geometry, m_true);
     // Start pose: stow or neutral, in the true geometry.
     kin::Pose start;
     if (cfg.start_stowed) start.t = kin::Vec3(0, 0, m_true.stow_dz);
     kin::LegSet legs;
     kin::inverseKinematics(m_true, start, legs);
-    for (int i = 0; i < 6; ++i) m_plants[i] = JackPlant(cfg.plant, legs.length[i]);
+    kin::Lengths start_len = legs.length;
+    if (cfg.plant_jack_errors) {
+        corr::Inputs in = plantInputs(cfg, m_true, start);
+        corr::Values v;
+        corr::jackInverse(*cfg.plant_jack_errors, corr::Switches{}, in, legs.length, start_len, v);
+    }
+    for (int i = 0; i < 6; ++i) m_plants[i] = JackPlant(cfg.plant, start_len[i]);
     fw::Devices dev;
     std::array<const JackPlant*, 6> pp{};
     for (int i = 0; i < 6; ++i) {
@@ -24,8 +44,17 @@ SimBoard::SimBoard(const SimConfig& cfg) : m_cfg(cfg) {
     }
     m_limits = std::make_unique<SimLimitSwitches>(pp, m_clock);
     dev.limits = m_limits.get();
+    m_temps = std::make_unique<SimTemperatures>(m_clock, cfg.plant_temperature_k);
+    m_weather = std::make_unique<SimWeather>(m_clock);
+    dev.temperatures = m_temps.get();
+    dev.weather = m_weather.get();
+    dev.clock = &m_clock;
     dev.cpu = cfg.real_cpu_timer ? static_cast<hal::CpuTimer*>(&m_real_cpu) : &m_sim_cpu;
     m_ctrl = std::make_unique<fw::Controller>(m_nominal, dev, cfg.servo, cfg.limits);
+    m_corrections = std::make_unique<corr::CorrectionBuffer>();
+    m_ctrl->servo().attachSensors(m_temps.get(), m_weather.get());
+    m_ctrl->servo().setNominalParams(cfg.controller_geometry);
+    m_ctrl->servo().setCorrections(m_corrections.get());
     m_true_fk = std::make_unique<kin::ForwardKinematics>(m_true);
     m_truth.pose = start;
 }
@@ -35,12 +64,22 @@ bool SimBoard::init() {
     return m_ctrl->init();
 }
 
-void SimBoard::updateTruth() {
+kin::Lengths SimBoard::trueLengths(const kin::Pose& near) {
     kin::Lengths L;
-    for (int i = 0; i < 6; ++i) {
-        L[i] = m_plants[i].lengthM();
-        m_truth.speed[i] = m_plants[i].velocityMps();
+    for (int i = 0; i < 6; ++i) L[i] = m_plants[i].lengthM();
+    if (m_cfg.plant_jack_errors) {
+        corr::Inputs in = plantInputs(m_cfg, m_true, near);  // twist of the previous pose: it moves slowly
+        corr::Values v;
+        kin::Lengths Lt;
+        corr::jackForward(*m_cfg.plant_jack_errors, corr::Switches{}, in, L, Lt, v);
+        return Lt;
     }
+    return L;
+}
+
+void SimBoard::updateTruth() {
+    kin::Lengths L = trueLengths(m_truth.pose);
+    for (int i = 0; i < 6; ++i) m_truth.speed[i] = m_plants[i].velocityMps();
     m_truth.length = L;
     kin::Pose p;
     if (m_true_fk->solve(L, m_truth.pose, p).status == kin::FkStatus::Ok ||

@@ -3,6 +3,7 @@
 #pragma once
 #include <array>
 #include <memory>
+#include "corrections/correction_set.hpp"
 #include "firmware/controller.hpp"
 #include "hal/posix_clock.hpp"
 #include "host-sim/jack_plant.hpp"
@@ -12,7 +13,12 @@
 namespace sim {
 
 struct SimConfig {
-    kin::GeometryParams true_geometry = kin::kDefaultGeometry;  // the plant's; the controller has nominal
+    kin::GeometryParams true_geometry = kin::kDefaultGeometry;        // the plant's
+    kin::GeometryParams controller_geometry = kin::kDefaultGeometry;  // what the controller believes
+    // Jack-level errors of the plant (B1 pitch, B2 thermal, B3 rotation physics): the plant's jack
+    // integrates worm rotation; its true length is that plus these terms (nullptr: none).
+    const corr::JackParams* plant_jack_errors = nullptr;
+    double plant_temperature_k = 290.15;  // every jack and cone sensor, and the jacks' true temperature
     JackPlantParams plant;
     bool start_stowed = true;
     bool real_cpu_timer = true;   // task timings from CLOCK_MONOTONIC (else deterministic zeros)
@@ -44,11 +50,17 @@ public:
     std::uint32_t tick() const { return m_tick; }
     double timeS() const { return m_tick * 0.005; }
     const kin::Geometry& nominalGeometry() const { return m_nominal; }
+    // The controller's correction sets: load() a text into it, or fill beginLoad() and publish().
+    corr::CorrectionBuffer& corrections() { return *m_corrections; }
+    SimTemperatures& temperatures() { return *m_temps; }
+    SimWeather& weather() { return *m_weather; }
+    SimClock& clock() { return m_clock; }
     const kin::Geometry& trueGeometry() const { return m_true; }
     std::array<JackPlant, 6>& plants() { return m_plants; }
 
 private:
     void updateTruth();
+    kin::Lengths trueLengths(const kin::Pose& near);
 
     SimConfig m_cfg;
     kin::Geometry m_nominal, m_true;
@@ -60,6 +72,9 @@ private:
     std::array<std::unique_ptr<SimMainEncoder>, 6> m_main;
     std::array<std::unique_ptr<SimAuxEncoder>, 6> m_aux;
     std::unique_ptr<SimLimitSwitches> m_limits;
+    std::unique_ptr<SimTemperatures> m_temps;
+    std::unique_ptr<SimWeather> m_weather;
+    std::unique_ptr<corr::CorrectionBuffer> m_corrections;
     std::unique_ptr<fw::Controller> m_ctrl;
     std::unique_ptr<kin::ForwardKinematics> m_true_fk;
     Truth m_truth;
