@@ -14,7 +14,7 @@ FWFLAGS := -fno-exceptions -fno-rtti
 LDLIBS  := -lerfa -lpthread
 
 .DEFAULT_GOAL := all
-.PHONY: all test test-asan bench deps clean sim
+.PHONY: all test test-asan bench deps clean sim fuzz
 
 LIB_DIRS := kinematics corrections safety hal firmware
 define lib_rule
@@ -93,6 +93,10 @@ test-asan: deps
 bench: deps
 	@$(MAKE) --no-print-directory $(BUILD)/bench/benchmarks
 	$(BUILD)/bench/benchmarks --benchmark_min_time=0.2
+
+# libFuzzer targets (tests/fuzz/*.cc) with clang: FUZZ_RUNS executions each (default 1e6).
+fuzz: deps
+	@bash scripts/fuzz.sh
 
 sim: deps
 	@$(MAKE) --no-print-directory $(BUILD)/hexsim
