@@ -122,6 +122,14 @@ bool Servo::init() {
 
 
 
+void Servo::override(const kin::Lengths& v) {
+    for (int i = 0; i < 6; ++i) {
+        m_drives[i]->setVelocity(v[i]);
+        m_prev_cmd[i] = v[i];
+        m_state.command[i] = v[i];
+    }
+}
+
 void Servo::hold() {
     for (int i = 0; i < 6; ++i) {
         m_drives[i]->setVelocity(0.0);
@@ -141,7 +149,8 @@ void Servo::tick() {
 
     // Feedback path: encoders -> lengths -> FK (warm) -> mount angles.
     kin::Lengths L;
-    if (!readLengths(L)) {
+    s.encoders_ok = readLengths(L);
+    if (!s.encoders_ok) {
         s.faults |= kFaultEncoderInvalid;
         hold();
         return;

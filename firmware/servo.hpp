@@ -46,6 +46,7 @@ struct ServoState {
     int fk_iterations = 0;
     std::uint32_t faults = 0;
     bool enabled = false;        // all drives in OperationEnabled
+    bool encoders_ok = false;    // the main encoders were read and valid this tick
     corr::Values corrections;    // feedback-path values in force this tick (telemetry)
     corr::Switches switches;     // mode and enabled corrections
     unsigned corrections_generation = 0;  // CorrectionBuffer generation in use (0: none)
@@ -62,6 +63,9 @@ public:
     void tick();
     // Zero velocity to every drive (used by the safety veto).
     void hold();
+    // Replaces this tick's setpoints (safety recovery: only moves back inside the limits); the
+    // acceleration ramp continues from what was really sent.
+    void override(const kin::Lengths& v_mps);
     // 1 Hz: slowly varying inputs of the corrections (temperatures, weather, the cone geometry).
     void slowUpdate();
 

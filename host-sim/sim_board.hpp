@@ -55,6 +55,11 @@ public:
     SimTemperatures& temperatures() { return *m_temps; }
     SimWeather& weather() { return *m_weather; }
     SimClock& clock() { return m_clock; }
+    // Devices, for fault injection.
+    SimAuxEncoder& aux(int i) { return *m_aux[i]; }
+    SimMainEncoder& mainEncoder(int i) { return *m_main[i]; }
+    SimJackDrive& drive(int i) { return *m_drives[i]; }
+    SimLimitSwitches& limits() { return *m_limits; }
     const kin::Geometry& trueGeometry() const { return m_true; }
     std::array<JackPlant, 6>& plants() { return m_plants; }
 
