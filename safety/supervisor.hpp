@@ -1,0 +1,161 @@
+// safety::Supervisor: the independent safety path as pure logic. Aux encoders -> its own forward
+// kinematics -> limits, discrepancy, interlocks, timeouts, watchdog, environment -> veto, quick stop,
+// allowed velocities, latched fault log, state machine (docs/safety.md).
+#pragma once
+#include <array>
+#include <cstdint>
+#include "hal/encoder.hpp"
+#include "hal/jack_drive.hpp"
+#include "hal/limit_switches.hpp"
+#include "kinematics/fk.hpp"
+#include "safety/types.hpp"
+
+namespace safety {
+
+constexpr int kMaxNodes = 16;  // CANopen nodes monitored (6 drives, 6 aux encoders, I/O, spare)
+constexpr std::int32_t kNodeNotMonitored = -1;
+
+// Everything the supervisor looks at in one tick.
+struct Input {
+    std::int64_t now_ns = 0;  // monotonic
+    std::array<hal::EncoderReading, 6> aux{};  // auxiliary encoders (second bus)
+    kin::Lengths main_m{};                      // main encoder lengths as the servo reports them
+    bool main_valid = true;
+    hal::LimitSnapshot limits{};
+    std::array<hal::DriveState, 6> drive_state{};
+    std::array<std::uint16_t, 6> drive_fault{};
+    kin::Lengths velocity_cmd_mps{};            // the setpoints about to be sent
+    std::uint32_t servo_consecutive_overruns = 0;
+    // Per node ages in ms; kNodeNotMonitored (-1) for nodes not on the bus (host-sim: 0).
+    std::array<std::int32_t, kMaxNodes> heartbeat_age_ms{};
+    std::array<std::int32_t, kMaxNodes> pdo_age_ms{};
+    std::array<std::uint16_t, kMaxNodes> emcy_code{};  // last EMCY error code per node, 0 = none
+    bool weather_fitted = true;  // false: no station in this build (wind checks off)
+    double wind_mps = 0.0;
+    bool wind_valid = false;
+    bool ambient_fitted = true;  // false: no ambient sensor in this build
+    double ambient_k = 288.15;
+    bool ambient_valid = false;
+    bool has_target = true;      // false: no setpoint yet (target check off)
+    kin::MountAngles target;     // the commanded setpoint's mount angles
+};
+
+struct Output {
+    bool veto = false;        // send zero velocity to every drive
+    bool quick_stop = false;  // quick stop every drive and keep the servo off
+    bool restricted = false;  // allowed differs from the commanded velocities (envelope, recovery)
+    kin::Lengths allowed_mps{};  // what may be sent this tick (zero when vetoed)
+    State state = State::Normal;
+    bool stow_request = false;    // wind or temperature hold: the controller must stow
+    bool unstow_inhibit = false;  // refuse every command except Stow and Stop
+    std::uint32_t active = 0;     // causeBit() of every condition seen this tick
+    std::uint32_t latched = 0;    // causeBit() of every latched fault cause
+    Cause first_cause = Cause::None;
+    int log_size = 0;
+    // Diagnostics from the independent path (valid when aux_pose_valid).
+    bool aux_pose_valid = false;
+    kin::MountAngles aux_angles;
+    kin::Lengths aux_m{};
+    double ujoint_max_rad = 0.0;
+    double main_aux_max_m = 0.0;
+    double main_aux_pointing_rad = 0.0;
+    double aux_speed_max_mps = 0.0;
+};
+
+enum class ResetResult : std::uint8_t {
+    Accepted,          // back to Normal/Warning, or into Recovery when outside the soft limits
+    NothingToReset,
+    CausePersists,     // a latched non-position cause is still present (see refusal cause)
+    EStopPressed,
+    LimitNeedsOverride // a limit switch is still open: reset with override to recover
+};
+const char* resetResultName(ResetResult r);
+
+enum class CommandCheck : std::uint8_t {
+    Ok,
+    NotANumber,
+    BelowElevationLimit,
+    AboveZenith,
+    HexpolOutOfRange,
+    UnstowInhibited,  // wind/temperature hold or wind sensor invalid
+    SupervisorFault   // Fault or EStop: no new motion commands (Recovery accepts them, moves limited)
+};
+const char* commandCheckName(CommandCheck c);
+
+class Supervisor {
+public:
+    // The geometry is copied: the supervisor owns its geometry, its FK and its state.
+    explicit Supervisor(const kin::Geometry& g, const Limits& lim = Limits(),
+                        const hal::EncoderScale& aux_scale = hal::auxEncoderScale());
+
+    // One tick. Never allocates. The returned reference stays valid until the next call.
+    const Output& tick(const Input& in);
+
+    // Explicit reset, judged on the last tick's conditions. `limit_override`: accept a reset with a
+    // limit switch still open (operator key) so that Recovery can move the mount off the switch.
+    ResetResult reset(std::int64_t now_ns, bool limit_override = false);
+    Cause resetRefusalCause() const { return m_refusal; }
+
+    // Pre-check of a Preset target (the comms side calls it before accepting the command).
+    CommandCheck checkCommand(const kin::MountAngles& target) const;
+    // Stow and Stop are always allowed except in EStop.
+    bool stowAllowed() const { return m_state != State::EStop; }
+
+    State state() const { return m_state; }
+    const FaultLog& log() const { return m_log; }
+    const Output& output() const { return m_out; }
+    const Limits& limits() const { return m_lim; }
+
+private:
+    struct Excess {  // amounts beyond a limit (>= 0), per constraint
+        double leg = 0, el = 0, hexpol = 0, ujoint = 0;
+        bool any() const { return leg > 0 || el > 0 || hexpol > 0 || ujoint > 0; }
+    };
+    void raise(Cause c, int index, double value, double limit);
+    bool auxPose(const Input& in);
+    Excess hardExcess(const kin::Lengths& L, const kin::MountAngles& m, double ujoint) const;
+    Excess softExcess(const kin::Lengths& L, const kin::MountAngles& m, double ujoint) const;
+    bool predictStop(const kin::Lengths& v, kin::Lengths& Lstop, kin::MountAngles& m, double& uj) const;
+    void envelope(const Input& in, kin::Lengths& allowed);
+    void recoveryMove(const Input& in, kin::Lengths& allowed);
+    void environment(const Input& in);
+    void updateState();
+
+    kin::Geometry m_g;
+    Limits m_lim;
+    hal::EncoderScale m_scale;
+    kin::ForwardKinematics m_fk;
+    Output m_out;
+    FaultLog m_log;
+    State m_state = State::Normal;
+    std::uint32_t m_active = 0;   // this tick
+    std::uint32_t m_latched = 0;
+    Cause m_refusal = Cause::None;
+    // Independent path state.
+    bool m_have_pose = false;
+    kin::Pose m_pose;
+    kin::LegSet m_legs;
+    kin::UJointSet m_uj;
+    kin::MountAngles m_angles;
+    kin::Lengths m_L{};
+    // Aux speed: ring of the last lengths and times.
+    static constexpr int kSpeedRing = 16;
+    std::array<kin::Lengths, kSpeedRing> m_hist{};
+    std::array<std::int64_t, kSpeedRing> m_hist_t{};
+    int m_hist_n = 0, m_hist_head = 0;
+    kin::Lengths m_prev_cmd{};
+    std::int64_t m_now = 0;
+    hal::LimitSnapshot m_last_limits{};
+    // Recovery: the position causes present at the accepted reset (not re-latched while recovering).
+    std::uint32_t m_exempt = 0;
+    std::uint16_t m_exempt_ujoint = 0;
+    std::uint8_t m_exempt_low = 0, m_exempt_high = 0;
+    // Environment holds.
+    bool m_wind_hold = false;
+    std::int64_t m_wind_calm_since = -1;
+    bool m_ambient_hold = false;
+    std::int64_t m_ambient_ok_since = -1;
+    bool m_wind_sensor_bad = false;
+};
+
+}  // namespace safety
