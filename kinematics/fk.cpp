@@ -134,7 +134,7 @@ FkResult ForwardKinematics::iterate(const Lengths& L, const Pose& start, Pose& o
     Vec6 f;
     Lu6 lu;
     bool factored = false;
-    double previous = 0.0;
+    double previous = 1e300;
     for (int it = 0; it <= m_opt.max_iterations; ++it) {
         inverseKinematics(m_g, p, legs);
         double worst = 0.0;
@@ -159,12 +159,21 @@ FkResult ForwardKinematics::iterate(const Lengths& L, const Pose& start, Pose& o
             }
             factored = true;
         }
+        const double ratio = worst / previous;  // contraction of the last step (previous = inf at first)
         previous = worst;
         const Vec6 step = lu.solve(-f);
         // The translation step moves the rotation point; the rotation step turns about it.
         p.t += step.head<3>();
         p.R = expSo3(step.tail<3>()) * p.R;
         ++res.iterations;
+        // Deep in the quadratic/chord regime the next residual is about ratio * worst; when that is
+        // 100 times below the tolerance the check costs more than it can find.
+        if (it > 0 && ratio < 1e-3 && ratio * worst < 1e-2 * m_opt.tolerance_m) {
+            res.residual_m = ratio * worst;
+            res.status = FkStatus::Ok;
+            out = p;
+            return res;
+        }
     }
     res.status = FkStatus::NoConvergence;
     return res;
@@ -190,9 +199,8 @@ FkResult ForwardKinematics::solve(const Lengths& L, const Pose& start, Pose& out
     FkResult res = iterate(L, start, p);
     if (res.status != FkStatus::Ok) return res;
     // Jump: rotation angle between the poses and the translation difference.
-    const Mat3 dR = p.R * start.R.transpose();
-    // trace(dR) = 1 + 2 cos(angle): compare cosines, no acos on the hot path.
-    if (0.5 * (dR.trace() - 1.0) < m_cos_jump || (p.t - start.t).norm() > m_opt.max_jump_m) {
+    // trace(R Rs^T) = sum of the elementwise product = 1 + 2 cos(angle): compare cosines.
+    if (0.5 * (p.R.cwiseProduct(start.R).sum() - 1.0) < m_cos_jump || (p.t - start.t).norm() > m_opt.max_jump_m) {
         res.status = FkStatus::Jump;
         return res;
     }
