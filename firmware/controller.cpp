@@ -39,7 +39,12 @@ bool Controller::submit(const Command& c) {
     return true;
 }
 
-void Controller::taskServo(void* p) { static_cast<Controller*>(p)->m_servo.tick(); }
+void Controller::taskServo(void* p) {
+    auto* c = static_cast<Controller*>(p);
+    if (c->m_dev.clock) c->m_modes.setUtc(c->m_dev.clock->utcNs());
+    c->m_cmd_now = c->m_servo.state().commanded;  // what this tick's measurement should show
+    c->m_servo.tick();
+}
 
 // Minimal supervisor until the safety issue: any limit switch tripped or a servo fault holds the
 // jacks still and latches.
@@ -58,17 +63,68 @@ void Controller::taskSafety(void* p) {
     }
 }
 
+namespace {
+CommandClass classOf(Command::Kind k) {
+    switch (k) {
+        case Command::Kind::Stop: return CommandClass::Stop;
+        case Command::Kind::SetLocal: return CommandClass::TakeLocal;
+        case Command::Kind::SetRemote: return CommandClass::GiveRemote;
+        case Command::Kind::ProtrackClear:
+        case Command::Kind::ProtrackAppend:
+        case Command::Kind::ProtrackStart: return CommandClass::Protrack;
+        default: return CommandClass::Motion;
+    }
+}
+}  // namespace
+
+CommandResult Controller::execute(const Command& cmd) {
+    CommandResult r = m_modes.permit(cmd.source, classOf(cmd.kind));
+    if (r != CommandResult::Ok) return r;
+    TrackTarget t;
+    t.pol = cmd.pol;
+    t.pol_value = cmd.pol_value;
+    switch (cmd.kind) {
+        case Command::Kind::Preset: return m_modes.preset(kin::MountAngles{cmd.az, cmd.el, cmd.hexpol});
+        case Command::Kind::Stow: return m_modes.stow();
+        case Command::Kind::Stop: return m_modes.stop();
+        case Command::Kind::Neutral: return m_modes.neutral();
+        case Command::Kind::TrackRaDec:
+            t.kind = TargetKind::RaDec;
+            t.star = kin::Star{cmd.ra, cmd.dec, cmd.pmra_masyr, cmd.pmdec_masyr, cmd.parallax_mas, cmd.rv_kms};
+            return m_modes.track(t);
+        case Command::Kind::TrackHaDec:
+            t.kind = TargetKind::HaDec;
+            t.ha = cmd.ha;
+            t.dec = cmd.dec;
+            return m_modes.track(t);
+        case Command::Kind::TrackAzEl:
+            t.kind = TargetKind::AzEl;
+            t.az = cmd.az;
+            t.el = cmd.el;
+            return m_modes.track(t);
+        case Command::Kind::Offsets: return m_modes.setOffsets(cmd.az, cmd.el, cmd.hexpol);
+        case Command::Kind::ProtrackClear: return m_modes.protrackClear();
+        case Command::Kind::ProtrackAppend:
+            return m_modes.protrackAppend(ProtrackPoint{cmd.utc_ns, cmd.az, cmd.el, cmd.hexpol});
+        case Command::Kind::ProtrackStart: return m_modes.protrackStart();
+        case Command::Kind::SetLocal: return m_modes.setControl(cmd.source, Source::Local);
+        case Command::Kind::SetRemote: return m_modes.setControl(cmd.source, Source::Remote);
+    }
+    return CommandResult::BadArgument;
+}
+
 void Controller::taskComms(void* p) {
     auto* c = static_cast<Controller*>(p);
+    // 1 Hz astrometry, in two ticks of its own so that neither exceeds the comms budget.
+    const std::uint32_t phase = c->m_tick % 200;
+    if (phase == 7) c->m_modes.updateAstrometry();
+    if (phase == 107) c->m_modes.updateTimeToLimit();
     Command cmd;
     while (c->m_queue.pop(cmd)) {
-        CommandResult r = CommandResult::Ok;
-        switch (cmd.kind) {
-            case Command::Kind::Preset: r = c->m_modes.preset(kin::MountAngles{cmd.az, cmd.el, cmd.hexpol}); break;
-            case Command::Kind::Stow: r = c->m_modes.stow(); break;
-            case Command::Kind::Stop: r = c->m_modes.stop(); break;
-        }
+        const CommandResult r = c->execute(cmd);
         c->m_last_result = r;
+        c->m_last_id = cmd.id;
+        ++c->m_taken;
         if (r != CommandResult::Ok) ++c->m_rejected;
     }
 }
@@ -102,6 +158,20 @@ void Controller::taskTelemetry(void* p) {
     const TaskStats& ts = c->m_sched.taskStats(static_cast<std::size_t>(c->m_servo_task));
     r.servo_last_ns = ts.last_ns;
     r.servo_max_ns = ts.max_ns;
+    // Tracking figures: the error on the sky of this tick's measurement against its setpoint, and
+    // skypol = ObsPol - PA of the commanded and the actual position.
+    r.tracking_error = kin::directionFromAzEl(c->m_cmd_now.az, c->m_cmd_now.el)
+                           .cross(kin::directionFromAzEl(s.actual.az, s.actual.el))
+                           .norm();
+    const Mode m = c->m_modes.mode();
+    if (m == Mode::Track || m == Mode::Protrack) {
+        const double lat = c->m_modes.tracker().site().lat_rad;
+        r.cmd_skypol = kin::skypol(kin::obsPol(c->m_cmd_now.az, c->m_cmd_now.hexpol),
+                                   parallacticAngleAzEl(c->m_cmd_now.az, c->m_cmd_now.el, lat));
+        r.act_skypol = kin::skypol(kin::obsPol(s.actual.az, s.actual.hexpol),
+                                   parallacticAngleAzEl(s.actual.az, s.actual.el, lat));
+    }
+    r.time_to_limit_s = c->m_modes.timeToLimit();
     c->m_telemetry.push(r);
 }
 

@@ -1,5 +1,5 @@
-// The controller: mode manager, servo, a minimal supervisor, the command queue, telemetry and the
-// scheduler with its task table. Devices come in by reference from the board file of each build.
+// The controller: mode manager, servo, a minimal supervisor, the command queue (local / remote
+// commands), telemetry and the scheduler with its task table. Devices come in by reference from the board file of each build.
 #pragma once
 #include <array>
 #include "firmware/scheduler.hpp"
@@ -12,10 +12,32 @@
 
 namespace fw {
 
-// A command for the mode manager, queued by the comms side and taken by the comms task.
+// A command for the mode manager, queued by the comms side and taken by the comms task. Angles in
+// rad, times in UTC ns; `source` says who gave it (local operator or remote TCS).
 struct Command {
-    enum class Kind : std::uint8_t { Preset, Stow, Stop } kind = Kind::Stop;
-    double az = 0, el = 0, hexpol = 0;  // rad (Preset)
+    enum class Kind : std::uint8_t {
+        Preset,          // az, el, hexpol
+        Stow,
+        Stop,
+        Neutral,
+        TrackRaDec,      // ra, dec (ICRS J2000), pmra_masyr (mu_alpha*), pmdec_masyr, parallax_mas, rv_kms; pol
+        TrackHaDec,      // ha, dec (apparent); pol
+        TrackAzEl,       // az, el; pol
+        Offsets,         // az = dAz on the sky (dAz cos El), el = dEl, hexpol = d hexpol
+        ProtrackClear,
+        ProtrackAppend,  // utc_ns, az, el, hexpol
+        ProtrackStart,
+        SetLocal,        // the operator takes control
+        SetRemote        // control handed to the TCS
+    } kind = Kind::Stop;
+    Source source = Source::Local;
+    double az = 0, el = 0, hexpol = 0;
+    double ra = 0, dec = 0, ha = 0;
+    double pmra_masyr = 0, pmdec_masyr = 0, parallax_mas = 0, rv_kms = 0;
+    PolMode pol = PolMode::HexpolConst;
+    double pol_value = 0;      // rad: hexpol or skypol
+    std::int64_t utc_ns = 0;   // ProtrackAppend
+    std::uint32_t id = 0;      // echoed in lastResultId()
 };
 
 // Devices of one build, by reference.
@@ -39,11 +61,18 @@ public:
     void runTick(std::uint32_t tick);    // runs the tasks due at this tick
     bool submit(const Command& c);       // false when the queue is full
     CommandResult lastResult() const { return m_last_result; }
+    std::uint32_t lastResultId() const { return m_last_id; }
     std::uint32_t commandsRejected() const { return m_rejected; }
+    std::uint32_t commandsTaken() const { return m_taken; }
+    // Replaces Devices::clock (UTC for Star-track and Protrack); nullptr: none.
+    void setClock(hal::Clock* clock) { m_dev.clock = clock; }
+    // Applies one command now (what the comms task does with each queued command).
+    CommandResult execute(const Command& c);
 
     const Servo& servo() const { return m_servo; }
     Servo& servo() { return m_servo; }
     const ModeManager& modes() const { return m_modes; }
+    ModeManager& modes() { return m_modes; }
     Scheduler& scheduler() { return m_sched; }
     TelemetryRing& telemetry() { return m_telemetry; }
     std::uint32_t safetyFaults() const { return m_safety_faults; }
@@ -64,6 +93,9 @@ private:
     Ring<Command, 16> m_queue;
     CommandResult m_last_result = CommandResult::Ok;
     std::uint32_t m_rejected = 0;
+    std::uint32_t m_taken = 0;
+    std::uint32_t m_last_id = 0;
+    kin::MountAngles m_cmd_now;  // the setpoint for this tick's measurement (last tick's "next")
     std::uint32_t m_safety_faults = 0;
     std::uint32_t m_tick = 0;
     int m_servo_task = 0;

@@ -11,6 +11,9 @@ const char* modeName(Mode m) {
         case Mode::Stow: return "stow";
         case Mode::Stop: return "stop";
         case Mode::Hold: return "hold";
+        case Mode::Neutral: return "neutral";
+        case Mode::Track: return "track";
+        case Mode::Protrack: return "protrack";
     }
     return "?";
 }
@@ -23,24 +26,104 @@ const char* commandResultText(CommandResult r) {
         case CommandResult::LegOutOfRange: return "a jack would leave its travel (2.8-6.2 m less margin)";
         case CommandResult::UJointOutOfRange: return "a u-joint would exceed its 52 deg limit";
         case CommandResult::NotANumber: return "not a finite number";
-        case CommandResult::NotReady: return "no position yet";
+        case CommandResult::NotReady: return "not ready (no position, no UTC clock or no apparent place)";
+        case CommandResult::LimitTooSoon: return "the track would reach a limit too soon (min_track_s)";
+        case CommandResult::NotInControl: return "refused: the other side (local/remote) has control";
+        case CommandResult::RemoteOnly: return "protrack is allowed only in remote control, from the TCS";
+        case CommandResult::StackFull: return "protrack stack full (2000 points)";
+        case CommandResult::TimeNotIncreasing: return "protrack point time not after the last point (or in the past)";
+        case CommandResult::TooFastOnSky: return "protrack points faster than 0.67 deg/s on the sky";
+        case CommandResult::TooFastForJacks: return "protrack points faster than a jack can follow";
+        case CommandResult::NotEnoughPoints: return "protrack needs at least two points";
+        case CommandResult::FirstPointTooSoon: return "the slew cannot reach the first protrack point in time";
+        case CommandResult::NotTracking: return "offsets only in star-track or protrack";
+        case CommandResult::BadArgument: return "argument out of range";
     }
     return "?";
 }
 
-ModeManager::ModeManager(const kin::Geometry& g, const ModeLimits& lim) : m_g(g), m_lim(lim) {}
+const char* modeEventText(ModeEvent e) {
+    switch (e) {
+        case ModeEvent::None: return "none";
+        case ModeEvent::Arrived: return "arrived";
+        case ModeEvent::Stopped: return "stopped on command";
+        case ModeEvent::ElevationLimit: return "stopped: the track reached the 30 deg elevation limit";
+        case ModeEvent::HexpolLimit: return "stopped: the track reached the +-30 deg hexpol limit";
+        case ModeEvent::ProtrackEnded: return "protrack ended: last point reached, holding";
+    }
+    return "?";
+}
+
+namespace {
+bool finite3(double a, double b, double c) { return std::isfinite(a) && std::isfinite(b) && std::isfinite(c); }
+std::int64_t ns(double s) { return static_cast<std::int64_t>(std::llround(s * 1e9)); }
+}  // namespace
+
+ModeManager::ModeManager(const kin::Geometry& g, const ModeLimits& lim) : m_g(g), m_lim(lim) {
+    m_off_profile.plan(0, 1, 1);
+}
 
 void ModeManager::initFrom(const Setpoint& actual) {
     m_hold = actual;
     m_count = 0;
     m_index = 0;
     m_t = 0;
+    m_elapsed = 0;
+    m_overlay_on = false;
     m_mode = Mode::Idle;
     m_init = true;
 }
 
-Setpoint ModeManager::peek(double dt) const {
-    if (m_count == 0) return m_hold;
+void ModeManager::event(ModeEvent e) {
+    m_event = e;
+    m_event_utc = m_utc;
+}
+
+bool ModeManager::moving() const {
+    if (m_count > 0 || m_overlay_on) return true;
+    return m_mode == Mode::Track || m_mode == Mode::Protrack;
+}
+
+// ---- setpoints ----------------------------------------------------------------------------------
+
+void ModeManager::offsetAt(double t, double out[3]) const {
+    const double D = m_off_profile.duration() > 0 ? 1.0 : 0.0;
+    double f = 1.0;
+    if (D > 0) {
+        double dist = 0;
+        for (int i = 0; i < 3; ++i) dist = std::fmax(dist, std::fabs(m_off_to[i] - m_off_from[i]));
+        f = dist > 0 ? m_off_profile.position(t) / dist : 1.0;
+    }
+    for (int i = 0; i < 3; ++i) out[i] = m_off_from[i] + f * (m_off_to[i] - m_off_from[i]);
+}
+
+void ModeManager::offsets(double& daz_sky, double& del, double& dhexpol) const {
+    double o[3];
+    offsetAt(m_off_t, o);
+    daz_sky = o[0];
+    del = o[1];
+    dhexpol = o[2];
+}
+
+void ModeManager::applyOffsets(kin::MountAngles& m, double t) const {
+    double o[3];
+    offsetAt(t, o);
+    if (o[0] == 0 && o[1] == 0 && o[2] == 0) return;
+    m.el += o[1];
+    const double c = std::cos(m.el > 89.9 * kin::kDeg ? 89.9 * kin::kDeg : m.el);
+    m.az = kin::wrap2pi(m.az + o[0] / c);
+    m.hexpol += o[2];
+}
+
+Setpoint ModeManager::trackAt(std::int64_t utc) const {
+    TargetPlace p;
+    if (!m_tracker.place(m_target, utc, p)) return m_hold;
+    Setpoint sp;
+    sp.angles = p.angles;
+    return sp;
+}
+
+Setpoint ModeManager::pathAt(double dt) const {
     double t = m_t + dt;
     int i = m_index, n = m_count;
     while (n > 1 && t > m_seg[i].duration()) {
@@ -48,31 +131,133 @@ Setpoint ModeManager::peek(double dt) const {
         ++i;
         --n;
     }
-    return m_seg[i].at(t);
+    Setpoint sp = m_seg[i].at(t);
+    if (m_mode == Mode::Track) {
+        // Join a moving target: the slew goes to where the target will be at arrival; the target's
+        // own motion is blended in with zero slope at both ends, so the setpoint leaves at rest and
+        // arrives with the target's velocity.
+        const double tp = m_elapsed + dt;
+        const double T = (m_arrive_utc - m_path_utc0) * 1e-9;
+        if (tp > m_slew_start && T > m_slew_start) {
+            const double w = smoothstep((tp - m_slew_start) / (T - m_slew_start));
+            TargetPlace p;
+            if (w > 0 && m_tracker.place(m_target, m_path_utc0 + ns(tp), p)) {
+                sp.angles.az = kin::wrap2pi(sp.angles.az + w * kin::wrapPi(p.angles.az - m_arrive_place.angles.az));
+                sp.angles.el += w * (p.angles.el - m_arrive_place.angles.el);
+                sp.angles.hexpol += w * kin::wrapPi(p.angles.hexpol - m_arrive_place.angles.hexpol);
+            }
+        }
+    }
+    return sp;
+}
+
+Setpoint ModeManager::peek(double dt) const {
+    if (!m_init) return m_hold;
+    Setpoint sp;
+    const double tp = m_elapsed + dt;
+    if (m_count > 0) {
+        sp = pathAt(dt);
+    } else if (m_mode == Mode::Track) {
+        sp = trackAt(m_utc + ns(dt));
+    } else if (m_mode == Mode::Protrack) {
+        double rates[3];
+        if (m_stack.eval(m_utc + ns(dt), sp.angles, rates) == ProtrackStack::Where::Empty) sp = m_hold;
+    } else {
+        sp = m_hold;
+    }
+    if (m_mode == Mode::Track || m_mode == Mode::Protrack) applyOffsets(sp.angles, m_off_t + dt);
+    if (m_overlay_on && tp < m_overlay.duration()) {
+        kin::Vec3 dp;
+        double dh = 0, dl = 0;
+        m_overlay.remaining(tp, dp, dh, dl);
+        const double az = sp.angles.az;
+        anglesFromPointing((pointingOf(sp.angles) + dp).normalized(), az, sp.angles);
+        sp.angles.hexpol += dh;
+        sp.lift_m += dl;
+    }
+    return sp;
+}
+
+Motion ModeManager::motionNow() const {
+    const double h = 0.005;
+    Motion m;
+    m.at = peek(0.0);
+    const Setpoint b = peek(h);
+    m.dp = (pointingOf(b.angles) - pointingOf(m.at.angles)) / h;
+    m.dhexpol = kin::wrapPi(b.angles.hexpol - m.at.angles.hexpol) / h;
+    m.dlift = (b.lift_m - m.at.lift_m) / h;
+    return m;
+}
+
+double ModeManager::coastTime(const Motion& m) const {
+    const double v = std::fmax(m.dp.norm(), std::fabs(m.dhexpol));
+    double T = std::fmax(kin::kPi * v / (2 * m_lim.sky_accel), kin::kPi * std::sqrt(v / (2 * m_lim.sky_jerk)));
+    T = std::fmax(T, kin::kPi * std::fabs(m.dlift) / (2 * m_lim.lift_accel_mps2));
+    return std::fmax(T, 0.1);
 }
 
 void ModeManager::advance(double dt) {
-    if (m_count == 0) return;
-    m_t += dt;
-    while (m_count > 0 && m_t >= m_seg[m_index].duration()) {
-        m_hold = m_seg[m_index].at(m_seg[m_index].duration());
-        m_t -= m_seg[m_index].duration();
-        ++m_index;
-        --m_count;
+    if (!m_init) return;
+    m_elapsed += dt;
+    m_off_t += dt;
+    if (m_overlay_on && m_elapsed >= m_overlay.duration()) m_overlay_on = false;
+    if (m_count > 0) {
+        m_t += dt;
+        while (m_count > 0 && m_t >= m_seg[m_index].duration()) {
+            m_hold = m_seg[m_index].at(m_seg[m_index].duration());
+            m_t -= m_seg[m_index].duration();
+            ++m_index;
+            --m_count;
+        }
+        if (m_count == 0) {
+            m_t = 0;
+            m_index = 0;
+        }
     }
-    if (m_count == 0) {
-        m_t = 0;
-        m_index = 0;
+    if (m_mode == Mode::Track && m_count == 0) {
+        // Limit watch: stop while the coast still ends inside the limits.
+        const Motion mo = motionNow();
+        const double T = coastTime(mo);
+        Setpoint ahead = trackAt(m_utc + ns(dt + T));
+        applyOffsets(ahead.angles, m_off_t + dt + T);
+        const bool el_out = ahead.angles.el < m_lim.el_min;
+        const bool hp_out = std::fabs(ahead.angles.hexpol) > m_lim.hexpol_max;
+        if (el_out || hp_out) {
+            m_limit_cross_utc = m_utc + ns(dt + T);
+            coastStop(el_out ? ModeEvent::ElevationLimit : ModeEvent::HexpolLimit);
+        }
+        return;
+    }
+    if (m_mode == Mode::Protrack && m_count == 0) {
+        m_stack.consume(m_utc + ns(dt));
+        if (m_stack.size() == 0 || m_utc + ns(dt) >= m_stack.lastUtc()) {
+            m_hold = peek(0.0);  // the last point, at rest (zero end slope)
+            m_overlay_on = false;
+            m_mode = Mode::Hold;
+            event(ModeEvent::ProtrackEnded);
+        }
+        return;
+    }
+    if (m_count == 0 && !m_overlay_on &&
+        (m_mode == Mode::Preset || m_mode == Mode::Stow || m_mode == Mode::Neutral || m_mode == Mode::Stop)) {
+        if (m_mode == Mode::Stop) m_hold = peek(0.0);  // the stop's reason was recorded when it began
+        else event(ModeEvent::Arrived);
         m_mode = Mode::Hold;
+        m_elapsed = 0;
     }
 }
 
 double ModeManager::remaining() const {
-    if (m_count == 0) return 0;
-    double r = m_seg[m_index].duration() - m_t;
-    for (int k = 1; k < m_count; ++k) r += m_seg[m_index + k].duration();
+    double r = 0;
+    if (m_count > 0) {
+        r = m_seg[m_index].duration() - m_t;
+        for (int k = 1; k < m_count; ++k) r += m_seg[m_index + k].duration();
+    }
+    if (m_overlay_on) r = std::fmax(r, m_overlay.duration() - m_elapsed);
     return r;
 }
+
+// ---- checks and planning ------------------------------------------------------------------------
 
 CommandResult ModeManager::checkTarget(const Setpoint& sp) const {
     kin::Pose p = setpointPose(m_g, sp);
@@ -87,92 +272,373 @@ CommandResult ModeManager::checkTarget(const Setpoint& sp) const {
     return CommandResult::Ok;
 }
 
+CommandResult ModeManager::checkAngles(const kin::MountAngles& m) const {
+    if (!finite3(m.az, m.el, m.hexpol)) return CommandResult::NotANumber;
+    if (m.el < m_lim.el_min - 1e-12 || m.el > kin::kPi / 2 + 1e-12) return CommandResult::BelowElevationLimit;
+    if (std::fabs(m.hexpol) > m_lim.hexpol_max + 1e-12) return CommandResult::HexpolOutOfRange;
+    Setpoint sp;
+    sp.angles = m;
+    return checkTarget(sp);
+}
+
 CommandResult ModeManager::checkPath(const Segment& s) const {
     for (int k = 0; k <= m_lim.path_samples; ++k) {
-        CommandResult r = checkTarget(s.at(s.duration() * k / m_lim.path_samples));
+        Setpoint sp = s.at(s.duration() * k / m_lim.path_samples);
+        CommandResult r = checkTarget(sp);
         if (r != CommandResult::Ok) return r;
+        if (s.kind() == SegmentKind::Slew) {
+            if (sp.angles.el < m_lim.el_min - 1e-9) return CommandResult::BelowElevationLimit;
+            if (std::fabs(sp.angles.hexpol) > m_lim.hexpol_max + 1e-9) return CommandResult::HexpolOutOfRange;
+        }
     }
     return CommandResult::Ok;
 }
 
-void ModeManager::start(Mode m) {
-    m_mode = m;
+namespace {
+// Largest leg rate (m/s) and acceleration (m/s^2) along a planned segment, from central differences
+// of the inverse kinematics over 20 ms at path_samples + 1 instants.
+void legExtremes(const kin::Geometry& g, const Segment& s, int samples, double& vmax, double& amax) {
+    vmax = amax = 0;
+    const double T = s.duration(), h = 0.02;
+    if (!(T > 0)) return;
+    kin::LegSet a, b, c;
+    for (int k = 0; k <= samples; ++k) {
+        const double t = T * k / samples;
+        kin::inverseKinematics(g, setpointPose(g, s.at(t - h)), a);
+        kin::inverseKinematics(g, setpointPose(g, s.at(t)), b);
+        kin::inverseKinematics(g, setpointPose(g, s.at(t + h)), c);
+        for (int i = 0; i < 6; ++i) {
+            vmax = std::fmax(vmax, std::fabs(c.length[i] - a.length[i]) / (2 * h));
+            amax = std::fmax(amax, std::fabs(c.length[i] - 2 * b.length[i] + a.length[i]) / (h * h));
+        }
+    }
+}
+}  // namespace
+
+CommandResult ModeManager::planTo(const Setpoint& from, const kin::MountAngles& b, std::array<Segment, 2>& seg,
+                                  int& n) const {
+    n = 0;
+    kin::MountAngles a = from.angles;
+    if (from.lift_m < -1e-9) {  // below neutral (stowed or on the way): lift first, at hexpol 0
+        seg[n++].lift(from.lift_m, 0.0, m_lim.leg_speed_mps, m_lim.lift_accel_mps2, m_lim.lift_accel_mps2);
+        a = kin::MountAngles{b.az, kin::kPi / 2, 0.0};
+    }
+    Segment slew;
+    double rate = m_lim.sky_rate, acc = m_lim.sky_accel, jerk = m_lim.sky_jerk;
+    slew.slew(a, b, rate, acc, jerk);
+    // Slow the whole profile down where a jack would exceed its planned speed or acceleration: leg
+    // rates scale with k and accelerations with k^2 when the profile's rate, accel, jerk scale by
+    // k, k^2, k^3.
+    for (int it = 0; it < 4; ++it) {
+        double lv = 0, la = 0;
+        legExtremes(m_g, slew, m_lim.path_samples, lv, la);
+        double k = 1.0;
+        if (lv > m_lim.leg_speed_mps) k = std::fmin(k, m_lim.leg_speed_mps / lv);
+        if (la > m_lim.leg_accel_mps2) k = std::fmin(k, std::sqrt(m_lim.leg_accel_mps2 / la));
+        if (k >= 0.999) break;
+        k *= 0.99;
+        rate *= k;
+        acc *= k * k;
+        jerk *= k * k * k;
+        slew.slew(a, b, rate, acc, jerk);
+    }
+    CommandResult r = checkPath(slew);
+    if (r != CommandResult::Ok) return r;
+    seg[n++] = slew;
+    return CommandResult::Ok;
+}
+
+Setpoint ModeManager::beginFromMotion() {
+    // Only called once a command has been accepted: it replaces the overlay.
+    if (!moving()) {
+        m_overlay_on = false;
+        return current();
+    }
+    const Motion mo = motionNow();
+    Coast c;
+    c.start(mo, coastTime(mo));
+    m_overlay = c;
+    m_overlay_on = true;
+    return c.end();
+}
+
+void ModeManager::install(Mode m, const std::array<Segment, 2>& seg, int n) {
+    m_seg = seg;
+    m_count = n;
     m_index = 0;
     m_t = 0;
+    m_elapsed = 0;
+    m_mode = m;
+    for (int i = 0; i < 3; ++i) m_off_from[i] = m_off_to[i] = 0;
+    m_off_profile.plan(0, 1, 1);
+    m_off_t = 0;
 }
 
 namespace {
-// Largest leg rate per unit of path parameter along a slew, from differences of IK (m per rad).
-double maxLegPerUnit(const kin::Geometry& g, const Segment& s, int samples) {
-    double worst = 0;
-    kin::LegSet a, b;
-    const double T = s.duration();
-    if (!(T > 0)) return 0;
-    for (int k = 0; k < samples; ++k) {
-        const double t0 = T * k / samples, t1 = T * (k + 1) / samples;
-        kin::inverseKinematics(g, setpointPose(g, s.at(t0)), a);
-        kin::inverseKinematics(g, setpointPose(g, s.at(t1)), b);
-        for (int i = 0; i < 6; ++i) worst = std::fmax(worst, std::fabs(b.length[i] - a.length[i]) / (t1 - t0));
-    }
-    return worst;  // m/s at the planned rate
+// Where a plan would start (the end of the blend from the current motion), without changing state.
+Setpoint blendEnd(const ModeManager& mm, const Motion& mo, double T, bool moving) {
+    if (!moving) return mm.current();
+    Coast c;
+    c.start(mo, T);
+    return c.end();
 }
 }  // namespace
 
 CommandResult ModeManager::preset(const kin::MountAngles& target) {
     if (!m_init) return CommandResult::NotReady;
-    if (!std::isfinite(target.az) || !std::isfinite(target.el) || !std::isfinite(target.hexpol))
-        return CommandResult::NotANumber;
-    if (target.el < m_lim.el_min - 1e-12 || target.el > kin::kPi / 2 + 1e-12) return CommandResult::BelowElevationLimit;
-    if (std::fabs(target.hexpol) > m_lim.hexpol_max + 1e-12) return CommandResult::HexpolOutOfRange;
     kin::MountAngles b{kin::wrap2pi(target.az), target.el, target.hexpol};
-    Setpoint from = current();
+    CommandResult r = checkAngles(b);
+    if (r != CommandResult::Ok) return r;
+    const Motion mo = motionNow();
+    const Setpoint from = blendEnd(*this, mo, coastTime(mo), moving());
     std::array<Segment, 2> seg;
     int n = 0;
-    kin::MountAngles a = from.angles;
-    if (from.lift_m < -1e-9) {  // below neutral (stowed or on the way): lift first, at hexpol 0
-        seg[n++].lift(from.lift_m, 0.0, m_lim.leg_speed_mps, m_lim.lift_accel_mps2);
-        a = kin::MountAngles{b.az, kin::kPi / 2, 0.0};
-    }
-    Segment slew;
-    slew.slew(a, b, m_lim.sky_rate, m_lim.sky_accel);
-    // Slow the slew down where a jack would exceed the planned speed.
-    double legmax = maxLegPerUnit(m_g, slew, m_lim.path_samples);
-    if (legmax > m_lim.leg_speed_mps)
-        slew.slew(a, b, m_lim.sky_rate * m_lim.leg_speed_mps / legmax, m_lim.sky_accel);
-    CommandResult r = checkPath(slew);
+    r = planTo(from, b, seg, n);
     if (r != CommandResult::Ok) return r;
-    seg[n++] = slew;
-    m_seg = seg;
-    m_count = n;
-    start(Mode::Preset);
+    beginFromMotion();
+    install(Mode::Preset, seg, n);
+    return CommandResult::Ok;
+}
+
+CommandResult ModeManager::neutral() {
+    if (!m_init) return CommandResult::NotReady;
+    const Motion mo = motionNow();
+    const Setpoint from = blendEnd(*this, mo, coastTime(mo), moving());
+    std::array<Segment, 2> seg;
+    int n = 0;
+    CommandResult r = planTo(from, kin::MountAngles{from.angles.az, kin::kPi / 2, 0.0}, seg, n);
+    if (r != CommandResult::Ok) return r;
+    beginFromMotion();
+    install(Mode::Neutral, seg, n);
     return CommandResult::Ok;
 }
 
 CommandResult ModeManager::stow() {
     if (!m_init) return CommandResult::NotReady;
-    Setpoint from = current();
+    const Setpoint from = beginFromMotion();
     std::array<Segment, 2> seg;
     int n = 0;
     double z = from.lift_m;
     if (from.angles.el < kin::kPi / 2 - 1e-12 || std::fabs(from.angles.hexpol) > 1e-12) {
-        seg[n++].slew(from.angles, kin::MountAngles{from.angles.az, kin::kPi / 2, 0.0}, m_lim.sky_rate, m_lim.sky_accel);
+        seg[n++].slew(from.angles, kin::MountAngles{from.angles.az, kin::kPi / 2, 0.0}, m_lim.sky_rate, m_lim.sky_accel,
+                      m_lim.sky_jerk);
         z = 0.0;
     }
-    seg[n++].lift(z, m_g.stow_dz, m_lim.leg_speed_mps, m_lim.lift_accel_mps2);
-    m_seg = seg;
-    m_count = n;
-    start(Mode::Stow);
+    seg[n++].lift(z, m_g.stow_dz, m_lim.leg_speed_mps, m_lim.lift_accel_mps2, m_lim.lift_accel_mps2);
+    install(Mode::Stow, seg, n);
     return CommandResult::Ok;
+}
+
+void ModeManager::coastStop(ModeEvent why) {
+    const Motion mo = motionNow();
+    Coast c;
+    c.start(mo, coastTime(mo));
+    m_overlay = c;
+    m_overlay_on = true;
+    m_hold = c.end();
+    m_count = 0;
+    m_index = 0;
+    m_t = 0;
+    m_elapsed = 0;
+    m_mode = Mode::Stop;
+    event(why);
 }
 
 CommandResult ModeManager::stop() {
     if (!m_init) return CommandResult::NotReady;
-    if (m_count > 0) {
-        m_seg[m_index].stopAt(m_t);
-        m_count = 1;  // drop what follows
+    const bool path_mode = m_mode == Mode::Preset || m_mode == Mode::Stow || m_mode == Mode::Neutral || m_mode == Mode::Stop;
+    if (path_mode && m_count > 0) {
+        m_seg[m_index].stopAt(m_t);  // along the path itself
+        m_count = 1;                 // drop what follows
+        m_mode = Mode::Stop;
+        event(ModeEvent::Stopped);
+    } else if (moving()) {
+        coastStop(ModeEvent::Stopped);
+    } else {
+        m_mode = Mode::Hold;
     }
-    m_mode = m_count > 0 ? Mode::Stop : Mode::Hold;
     return CommandResult::Ok;
+}
+
+// ---- Star-track ---------------------------------------------------------------------------------
+
+void ModeManager::updateAstrometry() {
+    if (m_have_utc) m_tracker.update(m_utc);
+}
+
+void ModeManager::updateTimeToLimit() {
+    if (m_mode != Mode::Track || !m_tracker.ready()) return;
+    double o[3];
+    offsetAt(m_off_t, o);
+    m_ttl = m_tracker.timeToLimit(m_target, m_utc, m_lim.el_min - o[1], m_lim.hexpol_max, o[2], m_lim.limit_horizon_s);
+    m_ttl_utc = m_utc;
+}
+
+double ModeManager::timeToLimit() const {
+    if (m_mode != Mode::Track || m_ttl < 0) return -1;
+    const double r = m_ttl - (m_utc - m_ttl_utc) * 1e-9;
+    return r > 0 ? r : 0;
+}
+
+bool ModeManager::targetNow(TargetPlace& out) const {
+    if (m_mode != Mode::Track) return false;
+    if (!m_tracker.place(m_target, m_utc, out)) return false;
+    applyOffsets(out.angles, m_off_t);
+    return true;
+}
+
+CommandResult ModeManager::track(const TrackTarget& t) {
+    if (!m_init || !m_have_utc) return CommandResult::NotReady;
+    if (!std::isfinite(t.pol_value)) return CommandResult::NotANumber;
+    switch (t.kind) {
+        case TargetKind::RaDec:
+            if (!finite3(t.star.ra_rad, t.star.dec_rad, t.star.pmra_masyr) ||
+                !finite3(t.star.pmdec_masyr, t.star.parallax_mas, t.star.rv_kms))
+                return CommandResult::NotANumber;
+            if (std::fabs(t.star.dec_rad) > kin::kPi / 2) return CommandResult::BadArgument;
+            break;
+        case TargetKind::HaDec:
+            if (!std::isfinite(t.ha) || !std::isfinite(t.dec)) return CommandResult::NotANumber;
+            if (std::fabs(t.dec) > kin::kPi / 2) return CommandResult::BadArgument;
+            break;
+        case TargetKind::AzEl:
+            if (!std::isfinite(t.az) || !std::isfinite(t.el)) return CommandResult::NotANumber;
+            break;
+    }
+    if (!m_tracker.ready() || std::llabs(m_utc - m_tracker.updateUtcNs()) > 2 * kin::kNsPerSecond)
+        if (m_tracker.update(m_utc) == kin::TimeStatus::BadDate) return CommandResult::NotReady;
+    TargetPlace now;
+    if (!m_tracker.place(t, m_utc, now)) return CommandResult::NotReady;
+    CommandResult r = checkAngles(now.angles);
+    if (r != CommandResult::Ok) return r;
+    const double ttl = m_tracker.timeToLimit(t, m_utc, m_lim.el_min, m_lim.hexpol_max, 0.0, m_lim.limit_horizon_s);
+    if (ttl >= 0 && ttl < m_lim.min_track_s) return CommandResult::LimitTooSoon;
+    // Slew to where the target will be on arrival: a few fixed-point iterations on the duration.
+    const Motion mo = motionNow();
+    const Setpoint from = blendEnd(*this, mo, coastTime(mo), moving());
+    std::array<Segment, 2> seg;
+    int n = 0;
+    double T = 0;
+    TargetPlace arrive = now;
+    for (int it = 0; it < 3; ++it) {
+        if (!m_tracker.place(t, m_utc + ns(T), arrive)) return CommandResult::NotReady;
+        r = checkAngles(arrive.angles);
+        if (r != CommandResult::Ok) return r;
+        r = planTo(from, arrive.angles, seg, n);
+        if (r != CommandResult::Ok) return r;
+        T = 0;
+        for (int k = 0; k < n; ++k) T += seg[k].duration();
+    }
+    beginFromMotion();
+    install(Mode::Track, seg, n);
+    m_target = t;
+    m_path_utc0 = m_utc;
+    m_arrive_utc = m_utc + ns(T);
+    m_arrive_place = arrive;
+    m_slew_start = n == 2 ? seg[0].duration() : 0.0;
+    m_ttl = ttl;
+    m_ttl_utc = m_utc;
+    m_ttl_at_start = ttl;
+    m_track_start_utc = m_utc;
+    m_limit_cross_utc = 0;
+    return CommandResult::Ok;
+}
+
+CommandResult ModeManager::setOffsets(double daz_sky, double del, double dhexpol) {
+    if (!finite3(daz_sky, del, dhexpol)) return CommandResult::NotANumber;
+    if (m_mode != Mode::Track && m_mode != Mode::Protrack) return CommandResult::NotTracking;
+    if (std::fabs(del) > 10 * kin::kDeg || std::fabs(daz_sky) > 10 * kin::kDeg) return CommandResult::BadArgument;
+    double o[3];
+    offsetAt(m_off_t, o);
+    const double to[3] = {daz_sky, del, dhexpol};
+    double dist = 0;
+    for (int i = 0; i < 3; ++i) {
+        m_off_from[i] = o[i];
+        m_off_to[i] = to[i];
+        dist = std::fmax(dist, std::fabs(to[i] - o[i]));
+    }
+    m_off_profile.plan(dist, m_lim.sky_rate, m_lim.sky_accel, m_lim.sky_jerk);
+    m_off_t = 0;
+    return CommandResult::Ok;
+}
+
+// ---- Protrack -----------------------------------------------------------------------------------
+
+CommandResult ModeManager::protrackClear() {
+    if (m_mode == Mode::Protrack) {
+        const CommandResult r = stop();
+        if (r != CommandResult::Ok) return r;
+    }
+    m_stack.clear();
+    return CommandResult::Ok;
+}
+
+CommandResult ModeManager::protrackAppend(const ProtrackPoint& p) {
+    if (!m_init) return CommandResult::NotReady;
+    kin::MountAngles m{kin::wrap2pi(p.az), p.el, p.hexpol};
+    CommandResult r = checkAngles(m);
+    if (r != CommandResult::Ok) return r;
+    if (m_stack.full()) return CommandResult::StackFull;
+    if (m_stack.size() > 0) {
+        const ProtrackPoint& q = m_stack.back();
+        const double dt = (p.utc_ns - q.utc_ns) * 1e-9;
+        if (!(dt > 0)) return CommandResult::TimeNotIncreasing;
+        const kin::MountAngles a{kin::wrap2pi(q.az), q.el, q.hexpol};
+        const double arc = kin::Geodesic(a, m).angle();
+        if (arc / dt > m_lim.sky_rate * (1 + 1e-9) || std::fabs(m.hexpol - a.hexpol) / dt > m_lim.sky_rate * (1 + 1e-9))
+            return CommandResult::TooFastOnSky;
+        Setpoint sa, sb;
+        sa.angles = a;
+        sb.angles = m;
+        kin::LegSet la, lb;
+        kin::inverseKinematics(m_g, setpointPose(m_g, sa), la);
+        kin::inverseKinematics(m_g, setpointPose(m_g, sb), lb);
+        for (int i = 0; i < 6; ++i)
+            if (std::fabs(lb.length[i] - la.length[i]) / dt > m_lim.leg_speed_mps) return CommandResult::TooFastForJacks;
+    } else if (m_mode == Mode::Protrack && p.utc_ns <= m_utc) {
+        return CommandResult::TimeNotIncreasing;
+    }
+    m_stack.push(ProtrackPoint{p.utc_ns, m.az, m.el, m.hexpol});
+    return CommandResult::Ok;
+}
+
+CommandResult ModeManager::protrackStart() {
+    if (!m_init || !m_have_utc) return CommandResult::NotReady;
+    if (m_stack.size() < 2) return CommandResult::NotEnoughPoints;
+    const ProtrackPoint& p0 = m_stack.point(0);
+    const Motion mo = motionNow();
+    const Setpoint from = blendEnd(*this, mo, coastTime(mo), moving());
+    std::array<Segment, 2> seg;
+    int n = 0;
+    CommandResult r = planTo(from, kin::MountAngles{kin::wrap2pi(p0.az), p0.el, p0.hexpol}, seg, n);
+    if (r != CommandResult::Ok) return r;
+    double T = 0;
+    for (int k = 0; k < n; ++k) T += seg[k].duration();
+    if (m_utc + ns(T) > p0.utc_ns) return CommandResult::FirstPointTooSoon;
+    beginFromMotion();
+    install(Mode::Protrack, seg, n);
+    return CommandResult::Ok;
+}
+
+// ---- local / remote -----------------------------------------------------------------------------
+
+CommandResult ModeManager::permit(Source from, CommandClass c) const {
+    switch (c) {
+        case CommandClass::Stop: return CommandResult::Ok;  // either side may always stop
+        case CommandClass::TakeLocal: return from == Source::Local ? CommandResult::Ok : CommandResult::NotInControl;
+        case CommandClass::GiveRemote:
+            return from == Source::Local || m_control == Source::Remote ? CommandResult::Ok : CommandResult::NotInControl;
+        case CommandClass::Motion: return from == m_control ? CommandResult::Ok : CommandResult::NotInControl;
+        case CommandClass::Protrack:
+            return from == Source::Remote && m_control == Source::Remote ? CommandResult::Ok : CommandResult::RemoteOnly;
+    }
+    return CommandResult::NotInControl;
+}
+
+CommandResult ModeManager::setControl(Source from, Source to) {
+    const CommandResult r = permit(from, to == Source::Local ? CommandClass::TakeLocal : CommandClass::GiveRemote);
+    if (r == CommandResult::Ok) m_control = to;
+    return r;
 }
 
 }  // namespace fw

@@ -1,15 +1,18 @@
-// The mode manager: Stop, Stow and Preset (geodesic), holding after arrival. It owns the motion path
-// and its time; the servo asks for setpoints ahead and advances the path time (time-scaled when a
-// jack saturates, so the platform stays on its path).
+// The mode manager: Preset (geodesic, S-curve, blended from the current motion), Stow, Neutral, Stop,
+// Star-track (hexpol or skypol const, time to limit, limit stop), Protrack (2000-point spline stack),
+// offsets and local/remote control. It owns the motion path and its time; the servo asks for
+// setpoints ahead (peek) and advances the path time (time-scaled when a jack saturates).
 #pragma once
 #include <array>
 #include <cstdint>
+#include "firmware/protrack.hpp"
+#include "firmware/track.hpp"
 #include "firmware/trajectory.hpp"
 #include "kinematics/ik.hpp"
 
 namespace fw {
 
-enum class Mode : std::uint8_t { Idle, Preset, Stow, Stop, Hold };
+enum class Mode : std::uint8_t { Idle, Preset, Stow, Stop, Hold, Neutral, Track, Protrack };
 const char* modeName(Mode m);
 
 enum class CommandResult : std::uint8_t {
@@ -19,19 +22,42 @@ enum class CommandResult : std::uint8_t {
     LegOutOfRange,        // a leg outside its travel less the margin at the target or on the path
     UJointOutOfRange,     // a u-joint beyond its limit at the target or on the path
     NotANumber,
-    NotReady              // the controller has no position yet
+    NotReady,             // no position yet, or (tracking) no UTC clock / apparent place
+    LimitTooSoon,         // the track would reach a limit within ModeLimits::min_track_s
+    NotInControl,         // the other side (local / remote) has control
+    RemoteOnly,           // Protrack: only from the TCS in remote control
+    StackFull,            // Protrack: 2000 points already
+    TimeNotIncreasing,    // Protrack: a point not after the last one
+    TooFastOnSky,         // Protrack: faster than 0.67 deg/s between points
+    TooFastForJacks,      // Protrack: a jack faster than its planned speed between points
+    NotEnoughPoints,      // Protrack start: fewer than two points
+    FirstPointTooSoon,    // Protrack start: the slew cannot reach the first point in time
+    NotTracking,          // offsets outside Star-track / Protrack
+    BadArgument           // a value outside its range (e.g. Dec beyond +-90 deg)
 };
 const char* commandResultText(CommandResult r);
+
+// What ended or changed a motion (the last one is kept, with its UTC).
+enum class ModeEvent : std::uint8_t { None, Arrived, Stopped, ElevationLimit, HexpolLimit, ProtrackEnded };
+const char* modeEventText(ModeEvent e);
+
+// Who gives commands: the operator on the controller (local) or the TCS (remote).
+enum class Source : std::uint8_t { Local, Remote };
+enum class CommandClass : std::uint8_t { Stop, TakeLocal, GiveRemote, Motion, Protrack };
 
 struct ModeLimits {
     double el_min = 30.0 * kin::kDeg;        // rad
     double hexpol_max = 30.0 * kin::kDeg;    // rad
     double leg_margin_m = 0.05;              // kept from both ends of travel
     double sky_rate = 0.67 * kin::kDeg;      // rad/s, the slew limit on the sky
-    double sky_accel = 0.2 * kin::kDeg;      // rad/s^2
+    double sky_accel = 0.2 * kin::kDeg;      // rad/s^2 (peak of the S-curve)
+    double sky_jerk = 0.2 * kin::kDeg;       // rad/s^3 (peak of the S-curve)
     double leg_speed_mps = 0.018;            // planned jack speed (90% of the 20 mm/s drive limit)
+    double leg_accel_mps2 = 0.040;           // planned jack acceleration (80% of 50 mm/s^2)
     double lift_accel_mps2 = 0.010;
-    int path_samples = 48;                   // checks of the path against the workspace
+    int path_samples = 48;                   // checks of the path against the workspace and jack limits
+    double min_track_s = 60.0;               // a track reaching a limit sooner is refused (s)
+    double limit_horizon_s = 12 * 3600.0;    // time-to-limit search horizon (s)
 };
 
 class ModeManager {
@@ -42,36 +68,119 @@ public:
     void initFrom(const Setpoint& actual);
     bool initialised() const { return m_init; }
 
+    // UTC of this tick (the controller sets it before the servo runs); without it no tracking.
+    void setUtc(std::int64_t utc_ns) { m_utc = utc_ns; m_have_utc = true; }
+    bool haveUtc() const { return m_have_utc; }
+    std::int64_t utc() const { return m_utc; }
+    // 1 Hz steps (kept apart, each well under 100 us): the apparent place, then the time to limit.
+    void updateAstrometry();
+    void updateTimeToLimit();
+    Tracker& tracker() { return m_tracker; }
+
     CommandResult preset(const kin::MountAngles& target);
     CommandResult stow();
+    CommandResult neutral();
     CommandResult stop();
+    CommandResult track(const TrackTarget& target);
+    // Offsets on the sky (rad): dAz * cos(El) and dEl, and hexpol (rad); ramped in smoothly.
+    CommandResult setOffsets(double daz_sky, double del, double dhexpol);
+    CommandResult protrackClear();
+    CommandResult protrackAppend(const ProtrackPoint& p);  // validated; a refused point changes nothing
+    CommandResult protrackStart();
+    const ProtrackStack& protrack() const { return m_stack; }
+
+    // Local / remote: who may give which command.
+    Source control() const { return m_control; }
+    CommandResult permit(Source from, CommandClass c) const;
+    CommandResult setControl(Source from, Source to);
 
     // Setpoint `dt` seconds of path time ahead of now, without advancing.
     Setpoint peek(double dt) const;
-    // Advances the path time by dt (s); finishing the last segment switches to Hold.
+    // Advances the path time by dt (s); finishing a path switches to Hold (tracking modes go on).
     void advance(double dt);
     Setpoint current() const { return peek(0.0); }
 
     Mode mode() const { return m_mode; }
-    bool moving() const { return m_count > 0; }
-    // Time left on the path (s), 0 when holding.
+    bool moving() const;
+    bool joining() const { return (m_mode == Mode::Track || m_mode == Mode::Protrack) && m_count > 0; }
+    // Time left on the path (s), 0 when holding; in tracking modes the join's.
     double remaining() const;
     // Checks a pose target against the workspace (the same checks a Preset makes).
     CommandResult checkTarget(const Setpoint& sp) const;
 
+    // Seconds until the current track reaches a limit (-1: none known), as of this tick.
+    double timeToLimit() const;
+    // Time to limit predicted when the track was accepted, and the UTC it was predicted for.
+    double predictedTimeToLimit() const { return m_ttl_at_start; }
+    std::int64_t trackStartUtc() const { return m_track_start_utc; }
+    ModeEvent lastEvent() const { return m_event; }
+    std::int64_t lastEventUtc() const { return m_event_utc; }
+    // For a limit stop: the UTC at which the commanded track would have crossed the limit.
+    std::int64_t limitCrossingUtc() const { return m_limit_cross_utc; }
+    // The target's place now (Track) incl. offsets; false outside Star-track.
+    bool targetNow(TargetPlace& out) const;
+    // Offsets in force now (rad).
+    void offsets(double& daz_sky, double& del, double& dhexpol) const;
+
 private:
     CommandResult checkPath(const Segment& s) const;
-    void start(Mode m);
+    CommandResult checkAngles(const kin::MountAngles& m) const;
+    // Where a new plan starts: the end of a blend from the current motion, which is kept as overlay.
+    Setpoint beginFromMotion();
+    Motion motionNow() const;
+    // Plans (lift if below neutral) + slew from `from` to b; jack-limited; false with the reason.
+    CommandResult planTo(const Setpoint& from, const kin::MountAngles& b, std::array<Segment, 2>& seg, int& n) const;
+    void install(Mode m, const std::array<Segment, 2>& seg, int n);
+    void coastStop(ModeEvent why);
+    Setpoint pathAt(double dt) const;          // segments (+ the join blend)
+    Setpoint trackAt(std::int64_t utc) const;  // target + offsets
+    void applyOffsets(kin::MountAngles& m, double tp) const;
+    void offsetAt(double t, double out[3]) const;
+    void event(ModeEvent e);
+    double coastTime(const Motion& m) const;
 
     const kin::Geometry& m_g;
     ModeLimits m_lim;
     bool m_init = false;
     Mode m_mode = Mode::Idle;
+    Source m_control = Source::Local;
     std::array<Segment, 2> m_seg;
     int m_count = 0;        // segments left, starting at m_index
     int m_index = 0;
     double m_t = 0.0;       // time within the current segment (s)
+    double m_elapsed = 0.0; // path time since the plan started (s)
     Setpoint m_hold;        // where we are when not moving
+    // Blend from the motion in progress when the plan started (its remaining displacement).
+    Coast m_overlay;
+    bool m_overlay_on = false;
+
+    // Time and astrometry.
+    std::int64_t m_utc = 0;
+    bool m_have_utc = false;
+    Tracker m_tracker;
+
+    // Star-track.
+    TrackTarget m_target;
+    std::int64_t m_path_utc0 = 0;    // UTC at the start of the join path
+    std::int64_t m_arrive_utc = 0;   // UTC at which the join reaches the target
+    double m_slew_start = 0;         // path time at which the join's slew segment starts (s)
+    TargetPlace m_arrive_place;
+    double m_ttl = -1;               // time to limit at m_ttl_utc (s)
+    std::int64_t m_ttl_utc = 0;
+    double m_ttl_at_start = -1;
+    std::int64_t m_track_start_utc = 0;
+    std::int64_t m_limit_cross_utc = 0;
+
+    // Protrack.
+    ProtrackStack m_stack;
+
+    // Offsets: from -> to along a profile, time since the change.
+    double m_off_from[3] = {0, 0, 0}, m_off_to[3] = {0, 0, 0};
+    Profile m_off_profile;
+    double m_off_t = 0;
+
+    ModeEvent m_event = ModeEvent::None;
+    std::int64_t m_event_utc = 0;
 };
 
 }  // namespace fw

@@ -1,5 +1,6 @@
 #include "host-sim/run.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <thread>
@@ -7,6 +8,10 @@
 namespace sim {
 
 namespace {
+std::chrono::steady_clock::time_point wall0Clock() {
+    static const std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
+    return t0;
+}
 double skyError(const kin::MountAngles& a, const kin::MountAngles& b) {
     return kin::directionFromAzEl(a.az, a.el).cross(kin::directionFromAzEl(b.az, b.el)).norm();
 }
@@ -20,6 +25,8 @@ void writeRecord(std::FILE* f, const fw::TelemetryRecord& r, bool timings) {
     for (double v : r.speed_cmd) std::fprintf(f, ",%.6f", v * 1e3);
     for (double v : r.following) std::fprintf(f, ",%.3f", v * 1e6);
     std::fprintf(f, ",%u,%.6f,%.6f", r.faults, r.time_scale, r.saturation);
+    std::fprintf(f, ",%.9f,%.9f,%.4f,%.2f", r.cmd_skypol * d, r.act_skypol * d, r.tracking_error / kin::kArcsec,
+                 r.time_to_limit_s);
     if (timings) std::fprintf(f, ",%lld,%lld", static_cast<long long>(r.servo_last_ns), static_cast<long long>(r.servo_max_ns));
     std::fprintf(f, "\n");
 }
@@ -30,10 +37,92 @@ void writeCsvHeader(std::FILE* f, bool timings) {
     const char* groups[] = {"len_target_m", "len_main_m", "len_aux_m", "speed_cmd_mmps", "following_um"};
     for (const char* g : groups)
         for (int i = 1; i <= 6; ++i) std::fprintf(f, ",%s_%d", g, i);
-    std::fprintf(f, ",faults,time_scale,saturation");
+    std::fprintf(f, ",faults,time_scale,saturation,cmd_skypol_deg,act_skypol_deg,tracking_error_as,time_to_limit_s");
     if (timings) std::fprintf(f, ",servo_last_ns,servo_max_ns");
     std::fprintf(f, "\n");
 }
+
+namespace {
+double paOf(const kin::MountAngles& m) { return fw::parallacticAngleAzEl(m.az, m.el, kin::kMaunaLoa.lat_rad); }
+double skypolOf(const kin::MountAngles& m) { return kin::skypol(kin::obsPol(m.az, m.hexpol), paOf(m)); }
+
+// The raster of a `protrack raster` step: boustrophedon rows on the sky, times from t0 (UTC ns).
+std::vector<fw::Command> rasterPoints(const ScenarioStep& st, std::int64_t t0) {
+    std::vector<fw::Command> out;
+    const int per_row = st.points / st.rows;
+    int k = 0;
+    for (int r = 0; r < st.rows; ++r) {
+        const int n = r == st.rows - 1 ? st.points - per_row * (st.rows - 1) : per_row;
+        const double el = st.el_deg + (st.rows > 1 ? st.height_deg * (r / double(st.rows - 1) - 0.5) : 0.0);
+        for (int j = 0; j < n; ++j, ++k) {
+            double x = st.width_deg * (n > 1 ? j / double(n - 1) - 0.5 : 0.0);
+            if (r % 2) x = -x;
+            fw::Command c;
+            c.kind = fw::Command::Kind::ProtrackAppend;
+            c.az = (st.az_deg + x / std::cos(el * kin::kDeg)) * kin::kDeg;
+            c.el = el * kin::kDeg;
+            c.hexpol = 0;
+            c.utc_ns = t0 + static_cast<std::int64_t>(std::llround((st.lead_s + k * st.dt_s) * 1e9));
+            out.push_back(c);
+        }
+    }
+    return out;
+}
+
+fw::Command commandOf(const ScenarioStep& st, fw::Source src, std::int64_t utc_now) {
+    fw::Command c;
+    c.source = src;
+    const double d = kin::kDeg;
+    switch (st.kind) {
+        case ScenarioStep::Kind::Preset:
+            c.kind = fw::Command::Kind::Preset;
+            c.az = st.az_deg * d;
+            c.el = st.el_deg * d;
+            c.hexpol = st.hexpol_deg * d;
+            break;
+        case ScenarioStep::Kind::Stow: c.kind = fw::Command::Kind::Stow; break;
+        case ScenarioStep::Kind::Neutral: c.kind = fw::Command::Kind::Neutral; break;
+        case ScenarioStep::Kind::Local: c.kind = fw::Command::Kind::SetLocal; c.source = fw::Source::Local; break;
+        case ScenarioStep::Kind::Remote: c.kind = fw::Command::Kind::SetRemote; c.source = fw::Source::Local; break;
+        case ScenarioStep::Kind::Track:
+            c.pol = st.skypol ? fw::PolMode::SkypolConst : fw::PolMode::HexpolConst;
+            c.pol_value = st.pol_deg * d;
+            if (st.target == ScenarioStep::Target::RaDec) {
+                c.kind = fw::Command::Kind::TrackRaDec;
+                c.ra = st.a_deg * d;
+                c.dec = st.b_deg * d;
+                c.pmra_masyr = st.pmra_masyr;
+                c.pmdec_masyr = st.pmdec_masyr;
+            } else if (st.target == ScenarioStep::Target::HaDec) {
+                c.kind = fw::Command::Kind::TrackHaDec;
+                c.ha = st.a_deg * d;
+                c.dec = st.b_deg * d;
+            } else {
+                c.kind = fw::Command::Kind::TrackAzEl;
+                c.az = st.a_deg * d;
+                c.el = st.b_deg * d;
+            }
+            break;
+        case ScenarioStep::Kind::Offset:
+            c.kind = fw::Command::Kind::Offsets;
+            c.az = st.daz_as * kin::kArcsec;
+            c.el = st.del_as * kin::kArcsec;
+            c.hexpol = st.hexpol_deg * d;
+            break;
+        case ScenarioStep::Kind::ProtrackClear: c.kind = fw::Command::Kind::ProtrackClear; break;
+        case ScenarioStep::Kind::ProtrackStart: c.kind = fw::Command::Kind::ProtrackStart; break;
+        case ScenarioStep::Kind::ProtrackPoint:
+            c.kind = fw::Command::Kind::ProtrackAppend;
+            c.utc_ns = utc_now + static_cast<std::int64_t>(std::llround(st.t_s * 1e9));
+            c.az = st.az_deg * d;
+            c.el = st.el_deg * d;
+            c.hexpol = st.hexpol_deg * d;
+            break;
+        default: c.kind = fw::Command::Kind::Stop; break;
+    }
+    return c;
+}
+}  // namespace
 
 RunResult runScenario(SimBoard& board, const Scenario& sc, const RunOptions& opt) {
     RunResult res;
@@ -44,12 +133,24 @@ RunResult runScenario(SimBoard& board, const Scenario& sc, const RunOptions& opt
     double motion_end_s = 0;  // when the last motion ended (for 'after')
     bool was_moving = false;
     bool done = false;
-    const double dt = 0.005;
-    const auto wall0 = std::chrono::steady_clock::now();
+    fw::Source source = fw::Source::Local;
+    const std::int64_t utc0 = board.clock().utcNs() - static_cast<std::int64_t>(board.tick()) * fw::kTickNs;
+    // Protrack streaming: points waiting, and how many of the current chunk are still to go.
+    std::vector<fw::Command> pending;
+    size_t pending_next = 0;
+    int chunk = 0, chunk_left = 0;
+    std::uint32_t id = 0, taken_before = 0, rejected_before = 0;
+    std::uint32_t step_id = 0;      // id of the last scenario command (its result goes in the phase)
+    double tracking_since = -1;     // s: when the current tracking (after the join) began
+    fw::ModeEvent last_event = fw::ModeEvent::None;
+    std::int64_t last_event_utc = 0;
     auto closePhase = [&](double now) {
         cur.duration_s = now - cur.start_s;
         cur.rms_following_m = cur.n_f ? std::sqrt(cur.sum_f2 / cur.n_f) : 0;
         cur.rms_sky_rad = cur.n_s ? std::sqrt(cur.sum_s2 / cur.n_s) : 0;
+        cur.trk_rms_rad = cur.n_t ? std::sqrt(cur.sum_t2 / cur.n_t) : 0;
+        cur.skypol_rms_rad = cur.n_t ? std::sqrt(cur.sum_p2 / cur.n_t) : 0;
+        cur.trk_s = cur.n_t * 0.005;
         res.phases.push_back(cur);
     };
     while (!done) {
@@ -67,26 +168,45 @@ RunResult runScenario(SimBoard& board, const Scenario& sc, const RunOptions& opt
             cur.start_s = now;
             ++next;
             if (st.kind == ScenarioStep::Kind::End) { done = true; break; }
-            fw::Command c;
-            if (st.kind == ScenarioStep::Kind::Preset) {
-                c.kind = fw::Command::Kind::Preset;
-                c.az = st.az_deg * kin::kDeg;
-                c.el = st.el_deg * kin::kDeg;
-                c.hexpol = st.hexpol_deg * kin::kDeg;
-            } else if (st.kind == ScenarioStep::Kind::Stow) {
-                c.kind = fw::Command::Kind::Stow;
-            } else {
-                c.kind = fw::Command::Kind::Stop;
+            if (st.kind == ScenarioStep::Kind::ProtrackRaster) {
+                std::vector<fw::Command> pts = rasterPoints(st, board.clock().utcNs());
+                for (auto& c : pts) c.source = source;
+                pending.insert(pending.end(), pts.begin(), pts.end());
+                chunk = st.chunk;
+                cur.result = "streaming " + std::to_string(pts.size()) + " points in chunks of " + std::to_string(chunk);
+                continue;
             }
+            fw::Command c = commandOf(st, source, board.clock().utcNs());
+            if (st.kind == ScenarioStep::Kind::Local) source = fw::Source::Local;
+            if (st.kind == ScenarioStep::Kind::Remote) source = fw::Source::Remote;
+            c.id = step_id = ++id;
             ctrl.submit(c);
             was_moving = true;  // motion_end is re-armed once the command has been taken
             motion_end_s = 1e300;
         }
         if (done) break;
+        // Stream protrack points as a TCS would: a new chunk when fewer than two chunks are ahead.
+        if (chunk_left == 0 && pending_next < pending.size() &&
+            ctrl.modes().protrack().size() + chunk <= std::min(3 * chunk, fw::ProtrackStack::kCapacity))
+            chunk_left = chunk;
+        while (chunk_left > 0 && pending_next < pending.size()) {
+            fw::Command c = pending[pending_next];
+            c.id = ++id;
+            if (!ctrl.submit(c)) break;  // queue full: the rest next tick
+            ++pending_next;
+            --chunk_left;
+            ++res.points_sent;
+        }
+        taken_before = ctrl.commandsTaken();
+        rejected_before = ctrl.commandsRejected();
         board.step();
-        if (opt.realtime) std::this_thread::sleep_until(wall0 + std::chrono::microseconds(5000ull * board.tick()));
+        if (opt.realtime) std::this_thread::sleep_until(wall0Clock() + std::chrono::microseconds(5000ull * board.tick()));
+        if (ctrl.commandsTaken() != taken_before) {
+            const std::uint32_t rej = ctrl.commandsRejected() - rejected_before;
+            if (ctrl.lastResultId() == step_id && cur.result.empty()) cur.result = fw::commandResultText(ctrl.lastResult());
+            if (ctrl.lastResultId() != step_id) res.points_rejected += rej;
+        }
         const fw::ServoState& s = ctrl.servo().state();
-        if (cur.result.empty() && next > 0) cur.result = fw::commandResultText(ctrl.lastResult());
         // Motion end: the mode manager has no path left.
         if (was_moving && !ctrl.modes().moving()) { motion_end_s = board.timeS(); was_moving = false; }
         const Truth& t = board.truth();
@@ -101,6 +221,31 @@ RunResult runScenario(SimBoard& board, const Scenario& sc, const RunOptions& opt
         cur.max_sky_rad = std::fmax(cur.max_sky_rad, e);
         cur.sum_s2 += e * e;
         ++cur.n_s;
+        const fw::Mode m = ctrl.modes().mode();
+        const bool tracking = (m == fw::Mode::Track || m == fw::Mode::Protrack) && !ctrl.modes().joining();
+        if (!tracking) tracking_since = -1;
+        else if (tracking_since < 0) tracking_since = board.timeS();
+        if (tracking && board.timeS() - tracking_since >= 1.0) {
+            cur.trk_max_rad = std::fmax(cur.trk_max_rad, e);
+            cur.sum_t2 += e * e;
+            const double p = std::fabs(kin::wrapPi(skypolOf(s.commanded) - skypolOf(t.angles)));
+            cur.skypol_max_rad = std::fmax(cur.skypol_max_rad, p);
+            cur.sum_p2 += p * p;
+            ++cur.n_t;
+        }
+        if (ctrl.modes().lastEvent() != last_event || ctrl.modes().lastEventUtc() != last_event_utc) {
+            last_event = ctrl.modes().lastEvent();
+            last_event_utc = ctrl.modes().lastEventUtc();
+            RunEvent ev;
+            ev.t_s = (last_event_utc - utc0) * 1e-9;
+            ev.text = fw::modeEventText(last_event);
+            if (last_event == fw::ModeEvent::ElevationLimit || last_event == fw::ModeEvent::HexpolLimit) {
+                const double ttl = ctrl.modes().predictedTimeToLimit();
+                ev.predicted_limit_s = ttl >= 0 ? (ctrl.modes().trackStartUtc() - utc0) * 1e-9 + ttl : -1;
+                ev.actual_limit_s = (ctrl.modes().limitCrossingUtc() - utc0) * 1e-9;
+            }
+            res.events.push_back(ev);
+        }
         if (t.limit_tripped) ++cur.limit_ticks;
         cur.faults |= s.faults | ctrl.safetyFaults();
         fw::TelemetryRecord rec;
@@ -114,19 +259,34 @@ RunResult runScenario(SimBoard& board, const Scenario& sc, const RunOptions& opt
     if (opt.progress) std::fprintf(stderr, "\r%60s\r", "");
     res.sim_time_s = board.timeS();
     if (!done) closePhase(board.timeS());
-    (void)dt;
     return res;
 }
 
 void printSummary(std::FILE* f, const RunResult& r) {
-    std::fprintf(f, "%-24s %9s %9s %10s %10s %10s %10s %7s %8s  %s\n", "phase", "dur_s", "vmax_mmps", "ferr_max_um",
-                 "ferr_rms_um", "sky_max_as", "sky_rms_as", "limits", "faults", "result");
+    std::fprintf(f, "%-30s %9s %9s %10s %10s %10s %10s %7s %8s %9s %9s %9s  %s\n", "phase", "dur_s", "vmax_mmps",
+                 "ferr_max_um", "ferr_rms_um", "sky_max_as", "sky_rms_as", "limits", "faults", "trk_rms_as",
+                 "trk_max_as", "skyp_rms_as", "result");
     for (const auto& p : r.phases) {
         if (p.name == "start" && p.duration_s == 0) continue;
-        std::fprintf(f, "%-24s %9.2f %9.3f %10.3f %10.3f %10.3f %10.3f %7u %8x  %s\n", p.name.c_str(), p.duration_s,
-                     p.max_speed_mps * 1e3, p.max_following_m * 1e6, p.rms_following_m * 1e6, p.max_sky_rad / kin::kArcsec,
-                     p.rms_sky_rad / kin::kArcsec, p.limit_ticks, p.faults, p.result.empty() ? "-" : p.result.c_str());
+        char trk[3][16] = {"-", "-", "-"};
+        if (p.n_t) {
+            std::snprintf(trk[0], sizeof trk[0], "%.4f", p.trk_rms_rad / kin::kArcsec);
+            std::snprintf(trk[1], sizeof trk[1], "%.4f", p.trk_max_rad / kin::kArcsec);
+            std::snprintf(trk[2], sizeof trk[2], "%.4f", p.skypol_rms_rad / kin::kArcsec);
+        }
+        std::fprintf(f, "%-30s %9.2f %9.3f %10.3f %10.3f %10.3f %10.3f %7u %8x %9s %9s %9s  %s\n", p.name.c_str(),
+                     p.duration_s, p.max_speed_mps * 1e3, p.max_following_m * 1e6, p.rms_following_m * 1e6,
+                     p.max_sky_rad / kin::kArcsec, p.rms_sky_rad / kin::kArcsec, p.limit_ticks, p.faults, trk[0], trk[1],
+                     trk[2], p.result.empty() ? "-" : p.result.c_str());
     }
+    for (const auto& e : r.events) {
+        std::fprintf(f, "event at %.3f s: %s", e.t_s, e.text.c_str());
+        if (e.actual_limit_s >= 0)
+            std::fprintf(f, " (limit crossing of the track at %.3f s; predicted at the start: %.3f s)", e.actual_limit_s,
+                         e.predicted_limit_s);
+        std::fprintf(f, "\n");
+    }
+    if (r.points_sent) std::fprintf(f, "protrack: %u points streamed, %u rejected\n", r.points_sent, r.points_rejected);
 }
 
 }  // namespace sim

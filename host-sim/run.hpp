@@ -18,9 +18,12 @@ struct PhaseStats {
     std::uint32_t limit_ticks = 0;
     std::uint32_t faults = 0;
     std::string result;                       // command result (ok or the refusal)
+    // Tracking (Star-track / Protrack after the join and 1 s of settling): commanded vs true.
+    double trk_max_rad = 0, trk_rms_rad = 0, skypol_max_rad = 0, skypol_rms_rad = 0;
+    double trk_s = 0;                         // s of tracking scored
     // accumulators
-    double sum_f2 = 0, sum_s2 = 0;
-    std::uint64_t n_f = 0, n_s = 0;
+    double sum_f2 = 0, sum_s2 = 0, sum_t2 = 0, sum_p2 = 0;
+    std::uint64_t n_f = 0, n_s = 0, n_t = 0;
 };
 
 struct RunOptions {
@@ -31,8 +34,18 @@ struct RunOptions {
     bool realtime = false;               // pace each 5 ms tick to the wall clock
 };
 
+// A mode event seen during the run (arrival, stop, limit stop, protrack end) with what was predicted.
+struct RunEvent {
+    double t_s = 0;
+    std::string text;
+    double predicted_limit_s = -1;  // limit stops: UTC of the predicted crossing - run start (s)
+    double actual_limit_s = -1;     // limit stops: UTC at which the track crossed the limit - run start (s)
+};
+
 struct RunResult {
     std::vector<PhaseStats> phases;
+    std::vector<RunEvent> events;
+    std::uint32_t points_sent = 0, points_rejected = 0;  // protrack streaming
     double sim_time_s = 0;
     std::uint64_t telemetry_records = 0;
     bool timed_out = false;

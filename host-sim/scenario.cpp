@@ -67,10 +67,81 @@ bool parseScenario(const std::string& text, const std::string& filename, Scenari
             st.az_deg = v[0];
             st.el_deg = v[1];
             st.hexpol_deg = v[2];
-        } else if (cmd == "stow" || cmd == "stop" || cmd == "end") {
+        } else if (cmd == "stow" || cmd == "stop" || cmd == "end" || cmd == "neutral" || cmd == "local" || cmd == "remote") {
             if (nargs != 0) return fail(cmd + " takes no arguments");
-            st.kind = cmd == "stow" ? ScenarioStep::Kind::Stow : cmd == "stop" ? ScenarioStep::Kind::Stop : ScenarioStep::Kind::End;
+            st.kind = cmd == "stow"      ? ScenarioStep::Kind::Stow
+                      : cmd == "stop"    ? ScenarioStep::Kind::Stop
+                      : cmd == "neutral" ? ScenarioStep::Kind::Neutral
+                      : cmd == "local"   ? ScenarioStep::Kind::Local
+                      : cmd == "remote"  ? ScenarioStep::Kind::Remote
+                                         : ScenarioStep::Kind::End;
             ended = st.kind == ScenarioStep::Kind::End;
+        } else if (cmd == "track") {
+            // track radec RA DEC [pm PMRA PMDEC] (hexpol|skypol) DEG | track hadec HA DEC ... | track azel AZ EL ...
+            st.kind = ScenarioStep::Kind::Track;
+            if (nargs < 5) return fail("track needs radec|hadec|azel A B (hexpol|skypol) DEG");
+            const std::string& tk = w[3];
+            if (tk == "radec") st.target = ScenarioStep::Target::RaDec;
+            else if (tk == "hadec") st.target = ScenarioStep::Target::HaDec;
+            else if (tk == "azel") st.target = ScenarioStep::Target::AzEl;
+            else return fail("track target must be radec, hadec or azel, got '" + tk + "'");
+            if (!number(w[4], st.a_deg)) return fail("track: first coordinate is not a finite number: '" + w[4] + "'");
+            if (!number(w[5], st.b_deg)) return fail("track: second coordinate is not a finite number: '" + w[5] + "'");
+            if (st.b_deg < -90 || st.b_deg > 90) return fail("track: Dec/El must be within -90..90 deg");
+            size_t k = 6;
+            if (k < w.size() && w[k] == "pm") {
+                if (st.target != ScenarioStep::Target::RaDec) return fail("track: pm only with radec");
+                if (k + 2 >= w.size() || !number(w[k + 1], st.pmra_masyr) || !number(w[k + 2], st.pmdec_masyr))
+                    return fail("track: pm needs PMRA PMDEC in mas/yr");
+                k += 3;
+            }
+            if (k + 2 != w.size()) return fail("track: expected (hexpol|skypol) DEG at the end");
+            if (w[k] == "skypol") st.skypol = true;
+            else if (w[k] != "hexpol") return fail("track: polarisation must be hexpol or skypol, got '" + w[k] + "'");
+            if (!number(w[k + 1], st.pol_deg)) return fail("track: polarisation angle is not a finite number");
+        } else if (cmd == "offset") {
+            st.kind = ScenarioStep::Kind::Offset;
+            if (nargs != 2 && nargs != 3) return fail("offset needs DAZ_ARCSEC DEL_ARCSEC [DHEXPOL_DEG]");
+            if (!number(w[3], st.daz_as) || !number(w[4], st.del_as) || (nargs == 3 && !number(w[5], st.hexpol_deg)))
+                return fail("offset: not a finite number");
+        } else if (cmd == "protrack") {
+            if (nargs < 1) return fail("protrack needs clear, start, point or raster");
+            const std::string& sub = w[3];
+            if (sub == "clear" || sub == "start") {
+                if (nargs != 1) return fail("protrack " + sub + " takes no arguments");
+                st.kind = sub == "clear" ? ScenarioStep::Kind::ProtrackClear : ScenarioStep::Kind::ProtrackStart;
+            } else if (sub == "point") {
+                st.kind = ScenarioStep::Kind::ProtrackPoint;
+                if (nargs != 5) return fail("protrack point needs T AZ EL HEXPOL (s after the command, deg)");
+                double v[4];
+                for (int q = 0; q < 4; ++q)
+                    if (!number(w[4 + q], v[q])) return fail("protrack point: not a finite number: '" + w[4 + q] + "'");
+                st.t_s = v[0];
+                st.az_deg = v[1];
+                st.el_deg = v[2];
+                st.hexpol_deg = v[3];
+            } else if (sub == "raster") {
+                // raster AZ EL WIDTH HEIGHT ROWS POINTS DT CHUNK LEAD
+                st.kind = ScenarioStep::Kind::ProtrackRaster;
+                if (nargs != 10) return fail("protrack raster needs AZ EL WIDTH HEIGHT ROWS POINTS DT CHUNK LEAD");
+                double v[9];
+                for (int q = 0; q < 9; ++q)
+                    if (!number(w[4 + q], v[q])) return fail("protrack raster: not a finite number: '" + w[4 + q] + "'");
+                st.az_deg = v[0];
+                st.el_deg = v[1];
+                st.width_deg = v[2];
+                st.height_deg = v[3];
+                st.rows = static_cast<int>(v[4]);
+                st.points = static_cast<int>(v[5]);
+                st.dt_s = v[6];
+                st.chunk = static_cast<int>(v[7]);
+                st.lead_s = v[8];
+                if (st.rows < 1 || st.points < 2 || st.points < st.rows || st.points > 100000)
+                    return fail("protrack raster: need 1 <= ROWS <= POINTS, 2 <= POINTS <= 100000");
+                if (!(st.dt_s > 0) || st.chunk < 1 || st.lead_s < 0) return fail("protrack raster: DT > 0, CHUNK >= 1, LEAD >= 0");
+            } else {
+                return fail("protrack: unknown sub-command '" + sub + "'");
+            }
         } else {
             return fail("unknown command '" + cmd + "'");
         }

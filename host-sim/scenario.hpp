@@ -9,8 +9,23 @@ namespace sim {
 struct ScenarioStep {
     enum class Timing { At, After } timing = Timing::At;
     double time_s = 0;         // At: absolute simulated time; After: delay after the previous motion ends
-    enum class Kind { Preset, Stow, Stop, End } kind = Kind::End;
-    double az_deg = 0, el_deg = 0, hexpol_deg = 0;
+    enum class Kind {
+        Preset, Stow, Stop, End, Neutral, Track, Offset, Local, Remote,
+        ProtrackClear, ProtrackStart, ProtrackPoint, ProtrackRaster
+    } kind = Kind::End;
+    double az_deg = 0, el_deg = 0, hexpol_deg = 0;  // Preset, Track azel, ProtrackPoint
+    // Track: the target and the polarisation rule.
+    enum class Target { RaDec, HaDec, AzEl } target = Target::RaDec;
+    double a_deg = 0, b_deg = 0;            // RA or HA or Az, Dec or El (deg)
+    double pmra_masyr = 0, pmdec_masyr = 0; // proper motion (radec), mu_alpha* and mu_delta
+    bool skypol = false;                    // false: hexpol const
+    double pol_deg = 0;
+    // Offset: dAz on the sky and dEl (arcsec), d hexpol (deg) -> az_deg/el_deg hold arcsec here.
+    double daz_as = 0, del_as = 0;
+    // Protrack point: t_s after the command; raster: centre az/el, size, rows, points, step, chunk, lead.
+    double t_s = 0;
+    double width_deg = 0, height_deg = 0, dt_s = 0, lead_s = 0;
+    int rows = 0, points = 0, chunk = 0;
     int line = 0;
     std::string text;          // the command as written, for the summary
 };

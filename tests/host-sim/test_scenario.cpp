@@ -1,3 +1,4 @@
+#include <fstream>
 #include "CppUTest/TestHarness.h"
 #include "host-sim/scenario.hpp"
 
@@ -38,4 +39,68 @@ TEST(SimScenario, BadLinesNameFileLineAndReason) {
     reject("at 0 end\nat 1 stow\n", "f.scn:2: command after 'end'");
     reject("at -1 stow\nat 1 end\n", "must not be negative");
     reject("# nothing\n", "no commands");
+}
+
+TEST(SimScenario, DefaultFileIsTheBuiltInDefault) {
+    std::ifstream in("host-sim/scenarios/default.scn");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    CHECK_EQUAL(std::string(kDefaultScenario), ss.str());
+}
+
+TEST(SimScenario, ModeCommandsParse) {
+    const char* text =
+        "at 0 remote\n"
+        "at 0 track radec 165 0 pm 100 -50 skypol 173.3\n"
+        "at 5 offset 10 -20 0.5\n"
+        "at 6 track hadec -30 10 hexpol 5\n"
+        "at 7 track azel 100 45 hexpol 0\n"
+        "at 8 protrack raster 200 60 2 1 20 2000 0.5 200 300\n"
+        "at 9 protrack point 10 100 50 0\n"
+        "at 9 protrack start\n"
+        "at 10 protrack clear\n"
+        "at 11 neutral\n"
+        "at 12 local\n"
+        "at 13 end\n";
+    CHECK_TEXT(parseScenario(text, "m.scn", sc, err), err.c_str());
+    CHECK_EQUAL(12u, sc.steps.size());
+    const ScenarioStep& t = sc.steps[1];
+    CHECK(t.kind == ScenarioStep::Kind::Track);
+    CHECK(t.target == ScenarioStep::Target::RaDec);
+    DOUBLES_EQUAL(165, t.a_deg, 0);
+    DOUBLES_EQUAL(-50, t.pmdec_masyr, 0);
+    CHECK(t.skypol);
+    DOUBLES_EQUAL(173.3, t.pol_deg, 0);
+    DOUBLES_EQUAL(-20, sc.steps[2].del_as, 0);
+    CHECK(sc.steps[3].target == ScenarioStep::Target::HaDec);
+    CHECK_FALSE(sc.steps[3].skypol);
+    CHECK_EQUAL(2000, sc.steps[5].points);
+    CHECK_EQUAL(200, sc.steps[5].chunk);
+    CHECK(sc.steps[6].kind == ScenarioStep::Kind::ProtrackPoint);
+    CHECK(sc.steps[9].kind == ScenarioStep::Kind::Neutral);
+}
+
+TEST(SimScenario, BadModeCommandsNameTheReason) {
+    reject("at 0 track radec 1 2 hexpol\nat 1 end\n", "track needs");
+    reject("at 0 track moon 1 2 hexpol 0\nat 1 end\n", "radec, hadec or azel");
+    reject("at 0 track radec 1 95 hexpol 0\nat 1 end\n", "within -90..90");
+    reject("at 0 track azel 1 45 pm 1 2 hexpol 0\nat 1 end\n", "pm only with radec");
+    reject("at 0 track radec 1 2 spin 0\nat 1 end\n", "hexpol or skypol");
+    reject("at 0 offset 1\nat 1 end\n", "offset needs");
+    reject("at 0 protrack fly\nat 1 end\n", "unknown sub-command");
+    reject("at 0 protrack raster 1 2 3 4 5 1 0.5 10 0\nat 1 end\n", "ROWS <= POINTS");
+    reject("at 0 protrack point 1 2 3\nat 1 end\n", "protrack point needs");
+    reject("at 0 neutral now\nat 1 end\n", "neutral takes no arguments");
+}
+
+// Every scenario shipped in host-sim/scenarios parses.
+TEST(SimScenario, ShippedScenariosParse) {
+    for (const char* f : {"host-sim/scenarios/track30.scn", "host-sim/scenarios/protrack.scn",
+                          "host-sim/scenarios/limits.scn", "host-sim/scenarios/default.scn"}) {
+        std::ifstream in(f);
+        CHECK_TEXT(in.good(), f);
+        std::stringstream ss;
+        ss << in.rdbuf();
+        CHECK_TEXT(parseScenario(ss.str(), f, sc, err), err.c_str());
+    }
 }
