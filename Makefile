@@ -18,7 +18,7 @@ LDLIBS  := -lerfa -lpthread
 
 LIB_DIRS := kinematics corrections safety hal firmware
 define lib_rule
-$(1)_SRC := $$(filter-out %/main_%.cpp,$$(shell find $(1) -name '*.cpp' 2>/dev/null))
+$(1)_SRC := $$(foreach f,$$(shell find $(1) -name '*.cpp' 2>/dev/null),$$(if $$(filter main_%,$$(notdir $$(f))),,$$(f)))
 $(1)_OBJ := $$(patsubst %.cpp,$(BUILD)/obj/%.o,$$($(1)_SRC))
 $(BUILD)/lib/lib$(1).a: $$($(1)_OBJ)
 	@mkdir -p $$(@D)
@@ -53,6 +53,14 @@ $(BUILD)/$(1): $$($(1)_OBJ) $(LIBS)
 	$(CXX) $(CXXFLAGS) -o $$@ $$($(1)_OBJ) $(LIBS) $(LDLIBS) $$($(1)_LDLIBS)
 endef
 $(foreach p,$(PROGRAMS),$(eval $(call prog_rule,$(p))))
+
+# Statically linked programs from the same objects (the initramfs of the SocketCAN test).
+define static_rule
+$(BUILD)/static/$(1): $$($(1)_OBJ) $(LIBS)
+	@mkdir -p $$(@D)
+	$(CXX) $(CXXFLAGS) -static -o $$@ $$($(1)_OBJ) $(LIBS) $(LDLIBS) $$($(1)_LDLIBS)
+endef
+$(foreach p,$(PROGRAMS),$(eval $(call static_rule,$(p))))
 
 # Unit tests: every tests/**/*.cpp except the benches, in one CppUTest runner.
 # malloc and friends are wrapped so that tests can count allocations (tests/support/alloc_counter).

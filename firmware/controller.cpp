@@ -15,7 +15,12 @@ constexpr std::array<TaskSpec, 5> kTasks = {{
 }  // namespace
 
 Controller::Controller(const kin::Geometry& g, const Devices& dev, const ServoConfig& scfg, const ModeLimits& mlim)
-    : m_g(g), m_dev(dev), m_modes(g, mlim), m_servo(g, m_modes, dev.drives, dev.main, scfg), m_sched(*dev.cpu) {
+    : m_g(g),
+      m_dev(dev),
+      m_modes(g, mlim),
+      m_servo(g, m_modes, dev.drives, dev.main, scfg),
+      m_monitor(g, safety::MonitorDevices{dev.aux, dev.limits, dev.drives, dev.weather, dev.temperatures}),
+      m_sched(*dev.cpu) {
     std::array<TaskSpec, 5> table = kTasks;
     table[0].fn = &Controller::taskServo;
     table[1].fn = &Controller::taskSafety;
@@ -48,19 +53,31 @@ void Controller::taskServo(void* p) {
 
 // Minimal supervisor until the safety issue: any limit switch tripped or a servo fault holds the
 // jacks still and latches.
+// The supervisor, after the servo and before the setpoints leave: its own FK on the auxiliary
+// encoders, every check of docs/safety.md; it may veto, restrict or quick-stop whatever the servo sent.
 void Controller::taskSafety(void* p) {
     auto* c = static_cast<Controller*>(p);
-    std::uint32_t f = c->m_servo.state().faults;
-    if (c->m_dev.limits) {
-        hal::LimitSnapshot snap{};
-        if (c->m_dev.limits->read(snap) != hal::Status::Ok || snap.anyTripped()) f |= 1u << 16;
+    const ServoState& st = c->m_servo.state();
+    safety::ServoSnapshot s;
+    s.now_ns = c->m_dev.clock ? c->m_dev.clock->monotonicNs() : static_cast<std::int64_t>(c->m_tick) * kTickNs;
+    s.main_m = st.measured;
+    s.main_valid = st.encoders_ok;
+    s.velocity_cmd_mps = st.command;
+    s.consecutive_overruns = c->m_sched.consecutiveOverruns(static_cast<std::size_t>(c->m_servo_task));
+    s.has_target = c->m_modes.initialised();
+    s.target = st.commanded;
+    const safety::Output& o = c->m_monitor.tick(s);
+    c->m_safety_out = o;
+    if (o.quick_stop)
+        for (auto* d : c->m_dev.drives) d->quickStop();
+    if (o.veto) c->m_servo.hold();
+    else if (o.restricted) c->m_servo.override(o.allowed_mps);
+    if (o.stow_request && c->m_modes.mode() != Mode::Stow) c->m_modes.stow();
+    if (c->m_pending_enable && !o.quick_stop) {
+        for (auto* d : c->m_dev.drives) d->enable();
+        c->m_pending_enable = false;
     }
-    if (f) {
-        c->m_safety_faults |= f;
-        c->m_servo.hold();
-    } else if (c->m_safety_faults) {
-        c->m_servo.hold();  // latched: stays still until a reset (safety issue)
-    }
+    c->m_safety_faults = st.faults | o.latched;
 }
 
 namespace {
@@ -80,6 +97,14 @@ CommandClass classOf(Command::Kind k) {
 CommandResult Controller::execute(const Command& cmd) {
     CommandResult r = m_modes.permit(cmd.source, classOf(cmd.kind));
     if (r != CommandResult::Ok) return r;
+    // The supervisor's word on motion: stow/stop always (but in e-stop), others not during a hold.
+    const safety::Supervisor& sup = m_monitor.supervisor();
+    const bool motion = classOf(cmd.kind) == CommandClass::Motion || classOf(cmd.kind) == CommandClass::Protrack;
+    if (cmd.kind == Command::Kind::Stow && !sup.stowAllowed()) return CommandResult::SafetyRefused;
+    if (motion && cmd.kind != Command::Kind::Stow && m_safety_out.unstow_inhibit) return CommandResult::SafetyRefused;
+    if (cmd.kind == Command::Kind::Preset &&
+        sup.checkCommand(kin::MountAngles{cmd.az, cmd.el, cmd.hexpol}) != safety::CommandCheck::Ok)
+        return CommandResult::SafetyRefused;
     TrackTarget t;
     t.pol = cmd.pol;
     t.pol_value = cmd.pol_value;
@@ -109,6 +134,23 @@ CommandResult Controller::execute(const Command& cmd) {
         case Command::Kind::ProtrackStart: return m_modes.protrackStart();
         case Command::Kind::SetLocal: return m_modes.setControl(cmd.source, Source::Local);
         case Command::Kind::SetRemote: return m_modes.setControl(cmd.source, Source::Remote);
+        case Command::Kind::Reset: {
+            const std::int64_t now =
+                m_dev.clock ? m_dev.clock->monotonicNs() : static_cast<std::int64_t>(m_tick) * kTickNs;
+            const safety::ResetResult rr = m_monitor.supervisor().reset(now, cmd.limit_override);
+            if (rr != safety::ResetResult::Accepted && rr != safety::ResetResult::NothingToReset)
+                return CommandResult::ResetRefused;
+            for (auto* d : m_dev.drives) d->faultReset();
+            m_pending_enable = true;
+            return CommandResult::Ok;
+        }
+        case Command::Kind::Corrections: {
+            corr::Switches sw;
+            sw.enabled = cmd.corrections_enabled & corr::kAllCorrections;
+            sw.mode = cmd.optical ? corr::Mode::Optical : corr::Mode::Radio;
+            m_servo.setSwitches(sw);
+            return CommandResult::Ok;
+        }
     }
     return CommandResult::BadArgument;
 }

@@ -9,6 +9,7 @@
 #include "hal/limit_switches.hpp"
 #include "hal/temperature.hpp"
 #include "hal/weather.hpp"
+#include "safety/monitor.hpp"
 
 namespace fw {
 
@@ -28,7 +29,9 @@ struct Command {
         ProtrackAppend,  // utc_ns, az, el, hexpol
         ProtrackStart,
         SetLocal,        // the operator takes control
-        SetRemote        // control handed to the TCS
+        SetRemote,       // control handed to the TCS
+        Reset,           // fault reset (limit_override: recover from an open limit switch)
+        Corrections      // corrections_enabled (corr::k* bits), optical (radio when false)
     } kind = Kind::Stop;
     Source source = Source::Local;
     double az = 0, el = 0, hexpol = 0;
@@ -38,6 +41,9 @@ struct Command {
     double pol_value = 0;      // rad: hexpol or skypol
     std::int64_t utc_ns = 0;   // ProtrackAppend
     std::uint32_t id = 0;      // echoed in lastResultId()
+    bool limit_override = false;         // Reset
+    unsigned corrections_enabled = 0;    // Corrections
+    bool optical = false;                // Corrections
 };
 
 // Devices of one build, by reference.
@@ -75,7 +81,9 @@ public:
     ModeManager& modes() { return m_modes; }
     Scheduler& scheduler() { return m_sched; }
     TelemetryRing& telemetry() { return m_telemetry; }
-    std::uint32_t safetyFaults() const { return m_safety_faults; }
+    std::uint32_t safetyFaults() const { return m_safety_faults; }  // servo faults | latched causes
+    const safety::SafetyMonitor& safety() const { return m_monitor; }
+    const safety::Output& safetyOutput() const { return m_safety_out; }
 
 private:
     static void taskServo(void* self);
@@ -88,6 +96,9 @@ private:
     Devices m_dev;
     ModeManager m_modes;
     Servo m_servo;
+    safety::SafetyMonitor m_monitor;
+    safety::Output m_safety_out;
+    bool m_pending_enable = false;  // after an accepted reset: re-enable the drives
     Scheduler m_sched;
     TelemetryRing m_telemetry;
     Ring<Command, 16> m_queue;

@@ -38,6 +38,8 @@ const char* commandResultText(CommandResult r) {
         case CommandResult::FirstPointTooSoon: return "the slew cannot reach the first protrack point in time";
         case CommandResult::NotTracking: return "offsets only in star-track or protrack";
         case CommandResult::BadArgument: return "argument out of range";
+        case CommandResult::SafetyRefused: return "refused by the safety supervisor";
+        case CommandResult::ResetRefused: return "fault reset refused: a cause persists";
     }
     return "?";
 }
@@ -315,7 +317,7 @@ void legExtremes(const kin::Geometry& g, const Segment& s, int samples, double& 
 }
 }  // namespace
 
-CommandResult ModeManager::planTo(const Setpoint& from, const kin::MountAngles& b, std::array<Segment, 2>& seg,
+CommandResult ModeManager::planTo(const Setpoint& from, const kin::MountAngles& b, Segments& seg,
                                   int& n) const {
     n = 0;
     kin::MountAngles a = from.angles;
@@ -362,7 +364,7 @@ Setpoint ModeManager::beginFromMotion() {
     return c.end();
 }
 
-void ModeManager::install(Mode m, const std::array<Segment, 2>& seg, int n) {
+void ModeManager::install(Mode m, const Segments& seg, int n) {
     m_seg = seg;
     m_count = n;
     m_index = 0;
@@ -391,7 +393,7 @@ CommandResult ModeManager::preset(const kin::MountAngles& target) {
     if (r != CommandResult::Ok) return r;
     const Motion mo = motionNow();
     const Setpoint from = blendEnd(*this, mo, coastTime(mo), moving());
-    std::array<Segment, 2> seg;
+    Segments seg;
     int n = 0;
     r = planTo(from, b, seg, n);
     if (r != CommandResult::Ok) return r;
@@ -404,7 +406,7 @@ CommandResult ModeManager::neutral() {
     if (!m_init) return CommandResult::NotReady;
     const Motion mo = motionNow();
     const Setpoint from = blendEnd(*this, mo, coastTime(mo), moving());
-    std::array<Segment, 2> seg;
+    Segments seg;
     int n = 0;
     CommandResult r = planTo(from, kin::MountAngles{from.angles.az, kin::kPi / 2, 0.0}, seg, n);
     if (r != CommandResult::Ok) return r;
@@ -416,7 +418,7 @@ CommandResult ModeManager::neutral() {
 CommandResult ModeManager::stow() {
     if (!m_init) return CommandResult::NotReady;
     const Setpoint from = beginFromMotion();
-    std::array<Segment, 2> seg;
+    Segments seg;
     int n = 0;
     double z = from.lift_m;
     if (from.angles.el < kin::kPi / 2 - 1e-12 || std::fabs(from.angles.hexpol) > 1e-12) {
@@ -424,7 +426,12 @@ CommandResult ModeManager::stow() {
                       m_lim.sky_jerk);
         z = 0.0;
     }
-    seg[n++].lift(z, m_g.stow_dz, m_lim.leg_speed_mps, m_lim.lift_accel_mps2, m_lim.lift_accel_mps2);
+    const double approach = m_g.stow_dz + m_lim.stow_approach_m;
+    if (z > approach) {
+        seg[n++].lift(z, approach, m_lim.leg_speed_mps, m_lim.lift_accel_mps2, m_lim.lift_accel_mps2);
+        z = approach;
+    }
+    seg[n++].lift(z, m_g.stow_dz, m_lim.stow_approach_speed_mps, m_lim.lift_accel_mps2, m_lim.lift_accel_mps2);
     install(Mode::Stow, seg, n);
     return CommandResult::Ok;
 }
@@ -516,7 +523,7 @@ CommandResult ModeManager::track(const TrackTarget& t) {
     // Slew to where the target will be on arrival: a few fixed-point iterations on the duration.
     const Motion mo = motionNow();
     const Setpoint from = blendEnd(*this, mo, coastTime(mo), moving());
-    std::array<Segment, 2> seg;
+    Segments seg;
     int n = 0;
     double T = 0;
     TargetPlace arrive = now;
@@ -608,7 +615,7 @@ CommandResult ModeManager::protrackStart() {
     const ProtrackPoint& p0 = m_stack.point(0);
     const Motion mo = motionNow();
     const Setpoint from = blendEnd(*this, mo, coastTime(mo), moving());
-    std::array<Segment, 2> seg;
+    Segments seg;
     int n = 0;
     CommandResult r = planTo(from, kin::MountAngles{kin::wrap2pi(p0.az), p0.el, p0.hexpol}, seg, n);
     if (r != CommandResult::Ok) return r;

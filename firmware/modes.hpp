@@ -33,7 +33,9 @@ enum class CommandResult : std::uint8_t {
     NotEnoughPoints,      // Protrack start: fewer than two points
     FirstPointTooSoon,    // Protrack start: the slew cannot reach the first point in time
     NotTracking,          // offsets outside Star-track / Protrack
-    BadArgument           // a value outside its range (e.g. Dec beyond +-90 deg)
+    BadArgument,          // a value outside its range (e.g. Dec beyond +-90 deg)
+    SafetyRefused,        // the supervisor refuses it (target outside its limits, stow hold, e-stop)
+    ResetRefused          // fault reset refused: a cause persists (see the supervisor's refusal cause)
 };
 const char* commandResultText(CommandResult r);
 
@@ -55,10 +57,17 @@ struct ModeLimits {
     double leg_speed_mps = 0.018;            // planned jack speed (90% of the 20 mm/s drive limit)
     double leg_accel_mps2 = 0.040;           // planned jack acceleration (80% of 50 mm/s^2)
     double lift_accel_mps2 = 0.010;
+    // The last part of a stow at a crawl: the supervisor allows at most 5 mm/s of outward jack speed
+    // within 20 mm of the end of travel (docs/safety.md), 40 mm of lift is about 27 mm of leg.
+    double stow_approach_m = 0.040;
+    double stow_approach_speed_mps = 0.003;
     int path_samples = 48;                   // checks of the path against the workspace and jack limits
     double min_track_s = 60.0;               // a track reaching a limit sooner is refused (s)
     double limit_horizon_s = 12 * 3600.0;    // time-to-limit search horizon (s)
 };
+
+// A motion is at most three segments: lift, slew, and the final stow approach.
+using Segments = std::array<Segment, 3>;
 
 class ModeManager {
 public:
@@ -129,8 +138,8 @@ private:
     Setpoint beginFromMotion();
     Motion motionNow() const;
     // Plans (lift if below neutral) + slew from `from` to b; jack-limited; false with the reason.
-    CommandResult planTo(const Setpoint& from, const kin::MountAngles& b, std::array<Segment, 2>& seg, int& n) const;
-    void install(Mode m, const std::array<Segment, 2>& seg, int n);
+    CommandResult planTo(const Setpoint& from, const kin::MountAngles& b, Segments& seg, int& n) const;
+    void install(Mode m, const Segments& seg, int n);
     void coastStop(ModeEvent why);
     Setpoint pathAt(double dt) const;          // segments (+ the join blend)
     Setpoint trackAt(std::int64_t utc) const;  // target + offsets
@@ -144,7 +153,7 @@ private:
     bool m_init = false;
     Mode m_mode = Mode::Idle;
     Source m_control = Source::Local;
-    std::array<Segment, 2> m_seg;
+    Segments m_seg;
     int m_count = 0;        // segments left, starting at m_index
     int m_index = 0;
     double m_t = 0.0;       // time within the current segment (s)

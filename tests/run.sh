@@ -9,7 +9,7 @@ run_group() {  # name, command...: the group's last "X: N passed, M failed[, K s
   local out; out=$(mktemp)
   "$@" 2>&1 | tee "$out"
   local rc=${PIPESTATUS[0]}
-  local line; line=$(grep -E '^[a-z-]+: [0-9]+ passed, [0-9]+ failed' "$out" | tail -n 1)
+  local line; line=$(grep -E '^[A-Za-z0-9_-]+: [0-9]+ passed, [0-9]+ failed' "$out" | tail -n 1)
   rm -f "$out"
   if [ -z "$line" ]; then echo "$name: no summary line (exit $rc), counted as one failure"; fail=$((fail+1)); return; fi
   local p f s

@@ -1,0 +1,64 @@
+// fw::canopen::MountNetwork: the mount's two CANopen buses as one unit for a board file: can0 (six
+// CiA 402 drives, their main encoders) and can1 (six CiA 406 aux encoders, the CiA 401 I/O node), with
+// the per-tick order poll -> controller -> cycle (RPDOs, SYNC) and the boot of both buses.
+#pragma once
+#include <array>
+#include <cstdint>
+#include "firmware/canopen/cia401_io.hpp"
+#include "firmware/canopen/cia402_drive.hpp"
+#include "firmware/canopen/cia406_encoder.hpp"
+#include "firmware/canopen/master.hpp"
+#include "firmware/canopen/node_config.hpp"
+#include "firmware/controller.hpp"
+
+namespace fw {
+namespace canopen {
+
+struct NetworkParams {
+    BusTiming timing;
+    MasterConfig master;
+    std::array<hal::EncoderScale, 6> main_scale{};  // per jack (calibration offsets)
+    std::array<hal::EncoderScale, 6> aux_scale{};
+    NetworkParams() {
+        main_scale.fill(hal::mainEncoderScale());
+        aux_scale.fill(hal::auxEncoderScale());
+    }
+};
+
+class MountNetwork {
+public:
+    MountNetwork(hal::CanBus& can0, hal::CanBus& can1, const NetworkParams& p = NetworkParams());
+    MountNetwork(const MountNetwork&) = delete;
+    MountNetwork& operator=(const MountNetwork&) = delete;
+
+    void startBoot(std::int64_t now_ns);
+    bool bootDone() const { return m_m0.bootDone() && m_m1.bootDone(); }
+    bool bootFailed() const { return m_m0.bootFailed() || m_m1.bootFailed(); }
+    bool anyLost() const { return m_m0.anyLost() || m_m1.anyLost(); }
+
+    // Start of a tick: receive and dispatch both buses.
+    void poll(std::int64_t now_ns);
+    // End of a tick (after the controller): RPDOs and SYNC on both buses, heartbeats, timeouts.
+    void cycle(std::int64_t now_ns);
+    // Safe stop on everything still reachable: zero velocity, quick stop, then NMT stop of all nodes.
+    void quickStopAll();
+    void stopAllNodes();
+
+    // The devices into a fw::Devices (drives, main, aux, limits); the other members are left alone.
+    void fillDevices(Devices& dev);
+
+    Master& master0() { return m_m0; }
+    Master& master1() { return m_m1; }
+    Cia402Drive& drive(int i) { return m_drive[static_cast<std::size_t>(i)]; }
+    Cia406Encoder& aux(int i) { return m_aux[static_cast<std::size_t>(i)]; }
+    Cia401Io& io() { return m_io; }
+
+private:
+    Master m_m0, m_m1;
+    std::array<Cia402Drive, 6> m_drive;
+    std::array<Cia406Encoder, 6> m_aux;
+    Cia401Io m_io;
+};
+
+}  // namespace canopen
+}  // namespace fw

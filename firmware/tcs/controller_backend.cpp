@@ -1,0 +1,159 @@
+#include "firmware/tcs/controller_backend.hpp"
+
+#include <cstdio>
+
+namespace fw {
+namespace tcs {
+
+namespace {
+constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+
+std::size_t put(char* buf, std::size_t cap, const char* text) {
+    int n = std::snprintf(buf, cap, "%s", text);
+    return n < 0 ? 0 : static_cast<std::size_t>(n);
+}
+}  // namespace
+
+bool ControllerBackend::submit(const Command& c, Inflight who) {
+    if (m_inflight != Inflight::None) return false;
+    if (!m_ctrl.submit(c)) return false;
+    m_inflight = who;
+    m_taken = false;
+    return true;
+}
+
+bool ControllerBackend::submitInternal(const Command& c) { return submit(c, Inflight::Internal); }
+
+Exec ControllerBackend::execute(const Request& r, char* reply, std::size_t cap) {
+    Command c;
+    switch (r.op) {
+        case Op::Preset:
+            c.kind = Command::Kind::Preset;
+            c.az = r.az;
+            c.el = r.el;
+            c.hexpol = r.hexpol;
+            break;
+        case Op::Stow: c.kind = Command::Kind::Stow; break;
+        case Op::Stop: c.kind = Command::Kind::Stop; break;
+        case Op::Neutral: c.kind = Command::Kind::Neutral; break;
+        case Op::Track:
+            c.kind = r.frame == TrackFrame::RaDec ? Command::Kind::TrackRaDec
+                     : r.frame == TrackFrame::HaDec ? Command::Kind::TrackHaDec
+                                                    : Command::Kind::TrackAzEl;
+            c.ra = r.ra;
+            c.ha = r.ha;
+            c.dec = r.dec;
+            c.az = r.az;
+            c.el = r.el;
+            c.pmra_masyr = r.pmra_masyr;
+            c.pmdec_masyr = r.pmdec_masyr;
+            c.pol = r.pol == PolMode::Skypol ? fw::PolMode::SkypolConst : fw::PolMode::HexpolConst;
+            c.pol_value = r.pol_value;
+            break;
+        case Op::Offset:
+            c.kind = Command::Kind::Offsets;
+            c.az = r.daz;
+            c.el = r.del;
+            c.hexpol = r.hexpol;
+            break;
+        case Op::ProtrackClear: c.kind = Command::Kind::ProtrackClear; break;
+        case Op::ProtrackLoad: {  // LOAD = CLEAR, then the point: both queued, the point's result replied
+            Command clear;
+            clear.kind = Command::Kind::ProtrackClear;
+            clear.source = Source::Remote;
+            if (m_inflight != Inflight::None || !m_ctrl.submit(clear)) return Exec::Busy;
+        }
+            [[fallthrough]];
+        case Op::ProtrackAppend:
+            c.kind = Command::Kind::ProtrackAppend;
+            c.utc_ns = static_cast<std::int64_t>(r.utc_s * 1e9);
+            c.az = r.az;
+            c.el = r.el;
+            c.hexpol = r.hexpol;
+            break;
+        case Op::ProtrackStart: c.kind = Command::Kind::ProtrackStart; break;
+        case Op::Reset: c.kind = Command::Kind::Reset; break;
+        case Op::CorrSwitch: {
+            corr::Switches sw = m_ctrl.servo().state().switches;
+            sw.enabled = r.on ? (sw.enabled | r.corr_bits) : (sw.enabled & ~r.corr_bits);
+            m_ctrl.servo().setSwitches(sw);
+            std::snprintf(reply, cap, "OK CORR 0x%02x\r\n", sw.enabled & 0xFFu);
+            return Exec::Done;
+        }
+        case Op::CorrMode: {
+            corr::Switches sw = m_ctrl.servo().state().switches;
+            sw.mode = r.optical ? corr::Mode::Optical : corr::Mode::Radio;
+            m_ctrl.servo().setSwitches(sw);
+            put(reply, cap, r.optical ? "OK CORR MODE OPTICAL\r\n" : "OK CORR MODE RADIO\r\n");
+            return Exec::Done;
+        }
+        case Op::Dut1:
+            m_dut1_s = r.dut1_s;
+            m_ctrl.modes().tracker().setSite(m_site, m_dut1_s);
+            std::snprintf(reply, cap, "OK DUT1 %.6f\r\n", m_dut1_s);
+            return Exec::Done;
+        case Op::Site:
+            m_site = kin::Site{r.lat, r.lon, r.height_m};
+            m_ctrl.modes().tracker().setSite(m_site, m_dut1_s);
+            std::snprintf(reply, cap, "OK SITE %.6f %.6f %.1f\r\n", r.lat * kRadToDeg, r.lon * kRadToDeg, r.height_m);
+            return Exec::Done;
+        default: {
+            char why[kMaxReason];
+            std::snprintf(why, sizeof why, "%s not available yet (the controller has no such mode)", opName(r.op));
+            formatError(reply, cap, ErrCode::NotAvailable, why);
+            return Exec::Done;
+        }
+    }
+    c.source = Source::Remote;  // everything from the TCS is remote
+    if (!submit(c, Inflight::Client)) return Exec::Busy;
+    m_req = r;
+    return Exec::Pending;
+}
+
+void ControllerBackend::afterTick() {
+    if (m_inflight != Inflight::None && !m_taken) {
+        // One command in the queue and the comms task runs every tick: it has been taken now.
+        if (m_inflight == Inflight::Internal) {
+            m_internal_result = m_ctrl.lastResult();
+            m_inflight = Inflight::None;
+        } else {
+            m_result = m_ctrl.lastResult();
+            m_taken = true;
+        }
+    }
+    TelemetryRecord rec;
+    for (std::size_t k = 0; k < TelemetryRing::capacity() && m_ctrl.telemetry().pop(rec); ++k) {
+        m_latest = rec;
+        m_latest_utc_ns = m_utc_ns;
+    }
+}
+
+bool ControllerBackend::completed(char* reply, std::size_t cap) {
+    if (m_inflight != Inflight::Client || !m_taken) return false;
+    m_inflight = Inflight::None;
+    m_taken = false;
+    const char* name = opName(m_req.op);
+    if (m_result == CommandResult::Ok) {
+        if (m_req.op == Op::Preset)
+            std::snprintf(reply, cap, "OK PRESET %.7f %.7f %.7f\r\n", m_req.az * kRadToDeg, m_req.el * kRadToDeg,
+                          m_req.hexpol * kRadToDeg);
+        else
+            std::snprintf(reply, cap, "OK %s\r\n", name);
+        return true;
+    }
+    char why[kMaxReason];
+    std::snprintf(why, sizeof why, "%s refused by the controller: %s", name, commandResultText(m_result));
+    formatError(reply, cap, m_result == CommandResult::NotReady ? ErrCode::NotReady : ErrCode::Rejected, why);
+    return true;
+}
+
+void ControllerBackend::status(StatusSnapshot& out) {
+    out = StatusSnapshot();
+    out.rec = m_latest;
+    out.utc_ns = m_latest_utc_ns;
+    out.corr_enabled = m_ctrl.servo().state().switches.enabled;
+    out.optical = m_ctrl.servo().state().switches.mode == corr::Mode::Optical;
+}
+
+}  // namespace tcs
+}  // namespace fw

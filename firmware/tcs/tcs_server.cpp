@@ -1,0 +1,353 @@
+#include "firmware/tcs/tcs_server.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+
+namespace fw {
+namespace tcs {
+
+namespace {
+constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+constexpr int kReadsPerPoll = 2;
+}  // namespace
+
+// ---- allowlist -------------------------------------------------------------------------------
+
+bool Allowlist::add(std::uint32_t addr, int prefix) {
+    if (m_n >= kCapacity || prefix < 0 || prefix > 32) return false;
+    const std::uint32_t mask = prefix == 0 ? 0u : (0xFFFFFFFFu << (32 - prefix));
+    m_net[m_n++] = Net{addr & mask, mask};
+    return true;
+}
+
+bool Allowlist::allows(std::uint32_t ip) const {
+    for (std::size_t i = 0; i < m_n; ++i)
+        if ((ip & m_net[i].mask) == m_net[i].addr) return true;
+    return false;
+}
+
+bool Allowlist::parse(const char* text, char* why) {
+    Allowlist next;
+    const char* p = text ? text : "";
+    std::size_t item = 0;
+    while (true) {
+        const char* end = p;
+        while (*end && *end != ',') ++end;
+        const std::size_t len = static_cast<std::size_t>(end - p);
+        const char* slash = p;
+        while (slash < end && *slash != '/') ++slash;
+        std::uint32_t addr = 0;
+        int prefix = 32;
+        bool ok = len > 0 && hal::parseIpv4(p, static_cast<std::size_t>(slash - p), addr);
+        if (ok && slash < end) {
+            const char* d = slash + 1;
+            int v = 0, digits = 0;
+            for (; d < end && digits < 3; ++d, ++digits) {
+                if (*d < '0' || *d > '9') break;
+                v = v * 10 + (*d - '0');
+            }
+            ok = digits > 0 && d == end && v <= 32;
+            prefix = v;
+        }
+        ++item;
+        if (!ok || !next.add(addr, prefix)) {
+            if (why)
+                std::snprintf(why, kMaxReason, ok ? "allowlist: more than %zu networks" : "allowlist item %zu '%.*s' is not A.B.C.D[/0..32]",
+                              ok ? kCapacity : item, static_cast<int>(len > 40 ? 40 : len), p);
+            return false;
+        }
+        if (!*end) break;
+        p = end + 1;
+    }
+    *this = next;
+    return true;
+}
+
+// ---- status line -----------------------------------------------------------------------------
+
+std::size_t formatStatus(char* buf, std::size_t cap, const char* prefix, const StatusSnapshot& s) {
+    const TelemetryRecord& r = s.rec;
+    const double d = kRadToDeg;
+    const long long utc_s = static_cast<long long>(s.utc_ns / 1000000000);
+    const long utc_us = static_cast<long>((s.utc_ns % 1000000000) / 1000);
+    int n = std::snprintf(
+        buf, cap,
+        "%s utc=%lld.%06ld t=%.3f tick=%u mode=%s cmd=%.7f,%.7f,%.7f act=%.7f,%.7f,%.7f skypol=%.7f,%.7f "
+        "len=%.6f,%.6f,%.6f,%.6f,%.6f,%.6f track_err_arcsec=%.3f ttl_s=%.1f faults=0x%08x control=%s track=%s "
+        "onsource=%d corr=0x%02x corrmode=%s\r\n",
+        prefix, utc_s, utc_us, static_cast<double>(r.time_ns) * 1e-9, static_cast<unsigned>(r.tick), modeName(r.mode),
+        r.cmd_az * d, r.cmd_el * d, r.cmd_hexpol * d, r.act_az * d, r.act_el * d, r.act_hexpol * d, r.cmd_skypol * d,
+        r.act_skypol * d, r.len_main[0], r.len_main[1], r.len_main[2], r.len_main[3], r.len_main[4], r.len_main[5],
+        r.tracking_error * d * 3600.0, r.time_to_limit_s, static_cast<unsigned>(r.faults), s.remote ? "remote" : "local",
+        s.track, s.on_source ? 1 : 0, s.corr_enabled & 0xFFu, s.optical ? "optical" : "radio");
+    if (n < 0) return 0;
+    return static_cast<std::size_t>(n) < cap ? static_cast<std::size_t>(n) : cap - 1;
+}
+
+// ---- server ----------------------------------------------------------------------------------
+
+TcsServer::TcsServer(hal::StreamServer& io, Backend& backend, const TcsConfig& cfg)
+    : m_io(io), m_backend(backend), m_cfg(cfg) {
+    if (m_cfg.max_clients > hal::kMaxStreamSlots) m_cfg.max_clients = hal::kMaxStreamSlots;
+    if (m_cfg.max_clients < 1) m_cfg.max_clients = 1;
+    m_allow.add(0x7F000000u, 8);  // 127.0.0.0/8 until configured
+}
+
+int TcsServer::clients() const {
+    int n = 0;
+    for (const Session& s : m_s) n += s.open ? 1 : 0;
+    return n;
+}
+
+void TcsServer::drop(int slot) {
+    m_io.close(slot);
+    Session& s = m_s[slot];
+    s.open = false;
+    s.in_len = s.out_len = 0;  // a partial line dies with the connection: nothing is executed
+    if (m_pending_slot == slot) m_pending_slot = -1;  // its reply has nowhere to go
+}
+
+bool TcsServer::reply(int slot, const char* text, std::size_t len) {
+    Session& s = m_s[slot];
+    if (!s.open) return false;
+    if (s.out_len + len > kOutBuf) {  // the client does not read its replies
+        ++m_count.dropped_clients;
+        drop(slot);
+        return false;
+    }
+    std::memcpy(s.out + s.out_len, text, len);
+    s.out_len += len;
+    return true;
+}
+
+bool TcsServer::replyError(int slot, ErrCode code, const char* reason) {
+    ++m_count.errors;
+    const std::size_t n = formatError(m_line, sizeof m_line, code, reason);
+    return reply(slot, m_line, n);
+}
+
+void TcsServer::acceptNew(std::int64_t now_ns) {
+    for (int k = 0; k < hal::kMaxStreamSlots; ++k) {
+        std::uint32_t peer = 0;
+        const int slot = m_io.accept(peer);
+        if (slot < 0) return;
+        if (slot >= hal::kMaxStreamSlots) { m_io.close(slot); continue; }
+        if (clients() >= m_cfg.max_clients) {
+            char msg[kMaxReply];
+            char why[64];
+            std::snprintf(why, sizeof why, "too many clients (at most %d)", m_cfg.max_clients);
+            const std::size_t n = formatError(msg, sizeof msg, ErrCode::Busy, why);
+            m_io.write(slot, msg, n);
+            m_io.close(slot);
+            ++m_count.refused_clients;
+            continue;
+        }
+        Session& s = m_s[slot];
+        s.open = true;
+        s.allowed = m_allow.allows(peer);
+        s.discarding = s.quit = false;
+        s.peer = peer;
+        s.in_len = s.out_len = 0;
+        s.tokens = m_cfg.burst;
+        s.last_ns = now_ns;
+        s.sub_period_ns = 0;
+        s.next_status_ns = now_ns;
+        ++m_count.accepted;
+    }
+}
+
+void TcsServer::readInput(int slot) {
+    Session& s = m_s[slot];
+    for (int k = 0; k < kReadsPerPoll && s.open && !s.quit; ++k) {
+        if (s.in_len >= kInBuf) return;  // full: lines are waiting to be handled
+        const long n = m_io.read(slot, s.in + s.in_len, kInBuf - s.in_len);
+        if (n < 0) { drop(slot); return; }
+        if (n == 0) return;
+        // A line over the limit is refused as soon as it is known to be too long, then skipped.
+        std::size_t start = s.in_len;
+        s.in_len += static_cast<std::size_t>(n);
+        if (s.discarding) {
+            std::size_t i = start;
+            while (i < s.in_len && s.in[i] != '\n') ++i;
+            if (i == s.in_len) { s.in_len = start; continue; }
+            std::memmove(s.in + start, s.in + i + 1, s.in_len - i - 1);
+            s.in_len = start + (s.in_len - i - 1);
+            s.discarding = false;
+        }
+    }
+}
+
+void TcsServer::handleLines(int slot, std::int64_t now_ns) {
+    Session& s = m_s[slot];
+    for (int k = 0; k < m_cfg.lines_per_poll && s.open && !s.quit; ++k) {
+        std::size_t nl = 0;
+        while (nl < s.in_len && s.in[nl] != '\n') ++nl;
+        if (nl == s.in_len) {  // no complete line
+            if (s.in_len > kMaxLine + 1) {  // +1: a '\r' before the '\n'
+                ++m_count.lines;
+                replyError(slot, ErrCode::TooLong, "line is longer than 256 bytes");
+                s.in_len = 0;
+                s.discarding = true;
+            }
+            return;
+        }
+        if (handleLine(slot, s.in, nl, now_ns) == LineResult::Retry) return;
+        if (!s.open) return;
+        std::memmove(s.in, s.in + nl + 1, s.in_len - nl - 1);
+        s.in_len -= nl + 1;
+    }
+}
+
+TcsServer::LineResult TcsServer::handleLine(int slot, const char* line, std::size_t len, std::int64_t now_ns) {
+    Session& s = m_s[slot];
+    std::size_t b = 0;
+    while (b < len && (line[b] == ' ' || line[b] == '\t' || line[b] == '\r')) ++b;
+    if (b == len) return LineResult::Handled;  // blank lines are ignored (no reply)
+
+    ParseError err;
+    const bool parsed = parseLine(line, len, m_req, err);
+    const bool needs_backend = parsed && opChangesState(m_req.op) && m_req.op != Op::Control &&
+                               s.allowed && (m_remote || m_req.op == Op::Stop);
+    if (needs_backend && m_pending) return LineResult::Retry;  // one command in the controller at a time
+
+    // Rate limit (token bucket on the poll clock), charged once per line.
+    const double dt = static_cast<double>(now_ns - s.last_ns) * 1e-9;
+    s.last_ns = now_ns;
+    if (dt > 0) s.tokens = std::fmin(m_cfg.burst, s.tokens + dt * m_cfg.rate_per_s);
+    ++m_count.lines;
+    if (s.tokens < 1.0) {
+        ++m_count.rate_limited;
+        char why[96];
+        std::snprintf(why, sizeof why, "rate limit: at most %.0f commands per second (burst %.0f); line dropped",
+                      m_cfg.rate_per_s, m_cfg.burst);
+        replyError(slot, ErrCode::RateLimited, why);
+        return LineResult::Handled;
+    }
+    s.tokens -= 1.0;
+
+    if (!parsed) {
+        replyError(slot, err.code, err.reason);
+        return LineResult::Handled;
+    }
+    char text[kMaxReply];
+    if (opChangesState(m_req.op) && !s.allowed) {
+        char why[kMaxReason];
+        std::snprintf(why, sizeof why, "%s: client %u.%u.%u.%u is outside the allowlist (status only)", opName(m_req.op),
+                      (s.peer >> 24) & 255u, (s.peer >> 16) & 255u, (s.peer >> 8) & 255u, s.peer & 255u);
+        replyError(slot, ErrCode::NotAllowed, why);
+        return LineResult::Handled;
+    }
+    switch (m_req.op) {
+        case Op::Ping: {
+            const int n = std::snprintf(text, sizeof text, "OK PONG access=%s control=%s\r\n",
+                                        s.allowed ? "command" : "status", m_remote ? "remote" : "local");
+            reply(slot, text, static_cast<std::size_t>(n));
+            return LineResult::Handled;
+        }
+        case Op::Status: {
+            StatusSnapshot snap;
+            m_backend.status(snap);
+            snap.remote = m_remote;
+            reply(slot, text, formatStatus(text, sizeof text, "OK STATUS", snap));
+            return LineResult::Handled;
+        }
+        case Op::Subscribe: {
+            s.sub_period_ns = m_req.rate_hz > 0 ? static_cast<std::int64_t>(1e9 / m_req.rate_hz + 0.5) : 0;
+            s.next_status_ns = now_ns;
+            const int n = std::snprintf(text, sizeof text, "OK SUBSCRIBE %g\r\n", m_req.rate_hz);
+            reply(slot, text, static_cast<std::size_t>(n));
+            return LineResult::Handled;
+        }
+        case Op::Quit:
+            reply(slot, "OK BYE\r\n", 8);
+            s.quit = true;
+            return LineResult::Handled;
+        case Op::Control: {
+            m_remote = m_req.on;
+            const int n = std::snprintf(text, sizeof text, "OK CONTROL %s\r\n", m_remote ? "REMOTE" : "LOCAL");
+            reply(slot, text, static_cast<std::size_t>(n));
+            return LineResult::Handled;
+        }
+        default: break;
+    }
+    if (!m_remote && m_req.op != Op::Stop) {
+        char why[kMaxReason];
+        std::snprintf(why, sizeof why, "%s: the ACU is under local control (CONTROL REMOTE hands it back; STOP always works)",
+                      opName(m_req.op));
+        replyError(slot, ErrCode::Local, why);
+        return LineResult::Handled;
+    }
+    text[0] = '\0';
+    const Exec e = m_backend.execute(m_req, text, sizeof text);
+    if (e == Exec::Busy) {
+        s.tokens += 1.0;  // not charged: the line is retried
+        --m_count.lines;
+        return LineResult::Retry;
+    }
+    if (e == Exec::Pending) {
+        m_pending = true;
+        m_pending_slot = slot;
+        return LineResult::Handled;
+    }
+    reply(slot, text, std::strlen(text));
+    return LineResult::Handled;
+}
+
+void TcsServer::streamStatus(std::int64_t now_ns) {
+    bool have = false;
+    StatusSnapshot snap;
+    std::size_t n = 0;
+    for (int i = 0; i < hal::kMaxStreamSlots; ++i) {
+        Session& s = m_s[i];
+        if (!s.open || s.sub_period_ns <= 0 || now_ns < s.next_status_ns) continue;
+        if (!have) {
+            m_backend.status(snap);
+            snap.remote = m_remote;
+            n = formatStatus(m_line, sizeof m_line, "TLM", snap);
+            have = true;
+        }
+        s.next_status_ns += s.sub_period_ns;
+        if (s.next_status_ns <= now_ns) s.next_status_ns = now_ns + s.sub_period_ns;  // fell behind: no burst
+        if (s.out_len + n > kOutBuf) { ++m_count.status_skipped; continue; }  // a slow reader loses records, not replies
+        std::memcpy(s.out + s.out_len, m_line, n);
+        s.out_len += n;
+        ++m_count.status_lines;
+    }
+}
+
+void TcsServer::flush(int slot) {
+    Session& s = m_s[slot];
+    if (!s.open) return;
+    if (s.out_len > 0) {
+        const long n = m_io.write(slot, s.out, s.out_len);
+        if (n < 0) { drop(slot); return; }
+        const std::size_t w = static_cast<std::size_t>(n);
+        std::memmove(s.out, s.out + w, s.out_len - w);
+        s.out_len -= w;
+    }
+    if (s.quit && s.out_len == 0) drop(slot);
+}
+
+void TcsServer::poll(std::int64_t now_ns) {
+    if (m_pending) {
+        char text[kMaxReply];
+        text[0] = '\0';
+        if (m_backend.completed(text, sizeof text)) {
+            m_pending = false;
+            if (m_pending_slot >= 0) reply(m_pending_slot, text, std::strlen(text));
+            m_pending_slot = -1;
+        }
+    }
+    acceptNew(now_ns);
+    for (int i = 0; i < hal::kMaxStreamSlots; ++i) {
+        if (!m_s[i].open) continue;
+        readInput(i);
+        if (m_s[i].open) handleLines(i, now_ns);
+    }
+    streamStatus(now_ns);
+    for (int i = 0; i < hal::kMaxStreamSlots; ++i) flush(i);
+}
+
+}  // namespace tcs
+}  // namespace fw

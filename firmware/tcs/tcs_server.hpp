@@ -1,0 +1,127 @@
+// The TCS server (docs/icd.md): client sessions over a polled hal::StreamServer, line assembly into
+// fixed buffers, per-client rate limit, the allowlist (others read status only), local/remote, status
+// subscriptions; commands go to a Backend (the controller side), one at a time. No heap.
+#pragma once
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include "firmware/tcs/icd.hpp"
+#include "firmware/telemetry.hpp"
+#include "hal/tcp_server.hpp"
+
+namespace fw {
+namespace tcs {
+
+// IPv4 networks allowed to command the mount (others may only PING, STATUS, SUBSCRIBE, QUIT).
+class Allowlist {
+public:
+    static constexpr std::size_t kCapacity = 8;
+    // "A.B.C.D/N,A.B.C.D,..." (no prefix: /32). Replaces the list; false and unchanged on bad text,
+    // with the reason in `why` (kMaxReason bytes) when given.
+    bool parse(const char* text, char* why = nullptr);
+    bool add(std::uint32_t addr, int prefix);  // false when full or prefix outside 0..32
+    void clear() { m_n = 0; }
+    bool allows(std::uint32_t ipv4) const;
+    std::size_t size() const { return m_n; }
+private:
+    struct Net { std::uint32_t addr, mask; };
+    std::array<Net, kCapacity> m_net{};
+    std::size_t m_n = 0;
+};
+
+// What a status line carries: the telemetry record plus what the ACU's TCS side knows.
+struct StatusSnapshot {
+    TelemetryRecord rec;
+    std::int64_t utc_ns = 0;         // UTC of the record (0: no clock)
+    bool on_source = false;          // a track target is set and the actual position is within 1 arcsec of it
+    const char* track = "none";      // what tracks: "none", "emulated" (hexsim serve) or "controller"
+    unsigned corr_enabled = 0;       // corr:: enable bits in force
+    bool optical = false;
+    bool remote = true;              // filled in by the server
+};
+// "<prefix> utc=... mode=... cmd=... act=... len=... faults=...\r\n"; returns the length.
+std::size_t formatStatus(char* buf, std::size_t cap, const char* prefix, const StatusSnapshot& s);
+
+enum class Exec : std::uint8_t {
+    Done,     // the reply (OK ... or ERR ...) is in the reply buffer
+    Pending,  // handed to the controller's queue; the reply comes from completed()
+    Busy,     // cannot take it now (queue full); the server keeps the line and retries next poll
+};
+
+// The controller side of the ICD. execute() gets only parsed, allowed, rate-checked, state-changing
+// requests other than CONTROL (the server owns local/remote).
+class Backend {
+public:
+    virtual ~Backend() = default;
+    virtual Exec execute(const Request& r, char* reply, std::size_t cap) = 0;
+    // After Pending: true once the controller has taken the command, with the reply filled.
+    virtual bool completed(char* reply, std::size_t cap) = 0;
+    virtual void status(StatusSnapshot& out) = 0;
+};
+
+struct TcsConfig {
+    int max_clients = 4;          // sessions at once (at most hal::kMaxStreamSlots)
+    double rate_per_s = 20.0;     // sustained command lines per second per client
+    double burst = 20.0;          // lines a client may send at once before the rate applies
+    int lines_per_poll = 8;       // lines handled per client per poll (bounds the work per tick)
+};
+
+struct TcsCounters {
+    std::uint32_t accepted = 0, refused_clients = 0, lines = 0, errors = 0, rate_limited = 0;
+    std::uint32_t dropped_clients = 0, status_lines = 0, status_skipped = 0;
+};
+
+class TcsServer {
+public:
+    TcsServer(hal::StreamServer& io, Backend& backend, const TcsConfig& cfg = TcsConfig());
+    Allowlist& allowlist() { return m_allow; }
+    // Accepts, reads, handles complete lines, streams status, writes. Non-blocking, bounded.
+    void poll(std::int64_t now_ns);
+    bool remote() const { return m_remote; }
+    int clients() const;
+    const TcsCounters& counters() const { return m_count; }
+
+    static constexpr std::size_t kInBuf = 1024;  // bytes buffered per client (a few lines)
+    static constexpr std::size_t kOutBuf = 4096; // reply backlog per client; a client beyond it is dropped
+
+private:
+    struct Session {
+        bool open = false;
+        bool allowed = false;
+        bool discarding = false;   // inside a line over kMaxLine bytes: dropped up to its '\n'
+        bool quit = false;         // close once the output is flushed
+        std::uint32_t peer = 0;
+        std::size_t in_len = 0, out_len = 0;
+        double tokens = 0;
+        std::int64_t last_ns = 0;
+        std::int64_t sub_period_ns = 0, next_status_ns = 0;
+        char in[kInBuf];
+        char out[kOutBuf];
+    };
+    enum class LineResult : std::uint8_t { Handled, Retry };
+
+    void acceptNew(std::int64_t now_ns);
+    void readInput(int slot);
+    void handleLines(int slot, std::int64_t now_ns);
+    LineResult handleLine(int slot, const char* line, std::size_t len, std::int64_t now_ns);
+    bool reply(int slot, const char* text, std::size_t len);
+    bool replyError(int slot, ErrCode code, const char* reason);
+    void streamStatus(std::int64_t now_ns);
+    void flush(int slot);
+    void drop(int slot);
+
+    hal::StreamServer& m_io;
+    Backend& m_backend;
+    TcsConfig m_cfg;
+    Allowlist m_allow;
+    std::array<Session, hal::kMaxStreamSlots> m_s;
+    int m_pending_slot = -1;  // the session whose command the controller holds (-1: none)
+    bool m_pending = false;
+    bool m_remote = true;
+    TcsCounters m_count;
+    Request m_req;
+    char m_line[kMaxReply];
+};
+
+}  // namespace tcs
+}  // namespace fw

@@ -1,0 +1,86 @@
+// hal::SimCanNetwork and hal::SimCanBus: an in-process CAN bus for host-sim and tests. Every frame sent
+// on one endpoint reaches every other endpoint of the network (as SocketCAN delivers to other sockets),
+// timestamped with the network's clock; fault injection: transmit queue full, bus-off, error frames.
+#pragma once
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include "hal/can.hpp"
+#include "hal/clock.hpp"
+
+namespace hal {
+
+class CanLogWriter;
+class SimCanNetwork;
+
+class SimCanBus final : public CanBus {
+public:
+    static constexpr std::size_t kRxCapacity = 512;
+
+    CanTx send(const CanFrame& f) override;
+    bool receive(CanRxFrame& out) override;
+    CanBusState state() const override { return m_state; }
+    const CanBusStats& stats() const override { return m_stats; }
+    const char* name() const override;
+
+    // Fault injection. The next n sends return QueueFull (nothing is sent).
+    void failNextSends(std::uint32_t n) { m_fail_sends = n; }
+    // Queue an error frame for this endpoint (as the kernel reports a controller event).
+    void injectErrorFrame(std::uint32_t err_class, std::uint8_t ctrl_byte = 0);
+    // Detached from the medium: sends return Error and nothing arrives (a node that died or a cut cable).
+    void setDetached(bool d) { m_detached = d; }
+    // Receive filters (up to 8, none = everything passes). Returns false when too many.
+    bool setFilters(const CanFilter* filters, std::size_t n);
+    std::size_t pending() const { return m_count; }
+
+private:
+    friend class SimCanNetwork;
+    bool deliver(const CanFrame& f, std::int64_t ts);
+    bool passes(const CanFrame& f) const;
+
+    SimCanNetwork* m_net = nullptr;
+    std::array<CanRxFrame, kRxCapacity> m_rx{};
+    std::size_t m_head = 0, m_count = 0;
+    std::array<CanFilter, 8> m_filters{};
+    std::size_t m_filter_count = 0;
+    CanBusState m_state = CanBusState::ErrorActive;
+    CanBusStats m_stats{};
+    std::uint32_t m_fail_sends = 0;
+    bool m_detached = false;
+};
+
+class SimCanNetwork {
+public:
+    static constexpr std::size_t kMaxEndpoints = 16;
+    // name: the interface name in logs; clock: the timestamps (sim or real time).
+    SimCanNetwork(const char* name, const Clock& clock) : m_name(name), m_clock(clock) {}
+    SimCanNetwork(const SimCanNetwork&) = delete;
+    SimCanNetwork& operator=(const SimCanNetwork&) = delete;
+
+    // A new endpoint on this medium, or nullptr when all kMaxEndpoints are used.
+    SimCanBus* attach();
+    // Every frame on the medium is also written here (candump -l format) when set.
+    void setLog(CanLogWriter* log) { m_log = log; }
+    const char* name() const { return m_name; }
+    std::uint64_t framesOnBus() const { return m_frames; }
+    std::uint64_t bitsOnBus() const { return m_bits; }  // worst-case stuffed bits, for the bus-load figure
+
+private:
+    friend class SimCanBus;
+    void broadcast(const SimCanBus* from, const CanFrame& f);
+
+    const char* m_name;
+    const Clock& m_clock;
+    std::array<SimCanBus, kMaxEndpoints> m_ep{};
+    std::size_t m_used = 0;
+    CanLogWriter* m_log = nullptr;
+    std::uint64_t m_frames = 0, m_bits = 0;
+};
+
+// Bits of a classic CAN data frame on the wire, worst-case bit stuffing (11-bit id):
+// 47 + 8 dlc + floor((34 + 8 dlc - 1) / 4) (29-bit: 67 + 8 dlc + floor((54 + 8 dlc - 1) / 4)).
+constexpr std::uint32_t canFrameBitsWorstCase(std::uint8_t dlc, bool ext = false) {
+    return ext ? 67u + 8u * dlc + (54u + 8u * dlc - 1u) / 4u : 47u + 8u * dlc + (34u + 8u * dlc - 1u) / 4u;
+}
+
+}  // namespace hal

@@ -1,0 +1,507 @@
+#include "host-sim/can_nodes.hpp"
+
+#include "firmware/canopen/cia402_drive.hpp"
+#include "firmware/canopen/node_config.hpp"
+#include "firmware/canopen/pdo.hpp"
+
+namespace sim {
+
+using namespace fw::canopen;
+
+namespace {
+constexpr std::uint32_t kInvalid = 0x80000000u;
+std::uint32_t sizeMask(std::uint8_t size) { return size >= 4 ? 0xFFFFFFFFu : ((1u << (8 * size)) - 1u); }
+}  // namespace
+
+SimCanopenNode::SimCanopenNode(std::uint8_t id, std::uint32_t device_type, std::uint32_t product)
+    : m_id(id), m_device_type(device_type), m_product(product) {
+    m_od.reserve(160);
+    add(0x1000, 0, 4, false, device_type);
+    add(0x1001, 0, 1, false, 0);
+    add(0x1006, 0, 4, true, 0);
+    add(0x1007, 0, 4, true, 0);
+    add(0x1016, 0, 1, false, 1);
+    add(0x1016, 1, 4, true, 0);
+    add(0x1017, 0, 2, true, 0);
+    add(0x1018, 0, 1, false, 4);
+    add(0x1018, 1, 4, false, kVendorId);
+    add(0x1018, 2, 4, false, product);
+    add(0x1018, 3, 4, false, 1);
+    add(0x1018, 4, 4, false, id);
+    for (std::uint16_t p = 0; p < 4; ++p) {
+        add(static_cast<std::uint16_t>(0x1400 + p), 1, 4, true, kInvalid | (kCobRpdo1 + 0x100u * p + id));
+        add(static_cast<std::uint16_t>(0x1400 + p), 2, 1, true, 0xFF);
+        add(static_cast<std::uint16_t>(0x1800 + p), 1, 4, true, kInvalid | (kCobTpdo1 + 0x100u * p + id));
+        add(static_cast<std::uint16_t>(0x1800 + p), 2, 1, true, 0xFF);
+        for (std::uint8_t s = 0; s <= 8; ++s) {
+            add(static_cast<std::uint16_t>(0x1600 + p), s, s == 0 ? 1 : 4, true, 0);
+            add(static_cast<std::uint16_t>(0x1A00 + p), s, s == 0 ? 1 : 4, true, 0);
+        }
+    }
+}
+
+void SimCanopenNode::add(std::uint16_t index, std::uint8_t sub, std::uint8_t size, bool writable, std::uint32_t value) {
+    m_od.push_back(OdEntry{index, sub, size, writable, value});
+    m_defaults = m_od;  // construction only
+}
+
+OdEntry* SimCanopenNode::find(std::uint16_t index, std::uint8_t sub) {
+    for (auto& e : m_od)
+        if (e.index == index && e.sub == sub) return &e;
+    return nullptr;
+}
+
+std::uint32_t SimCanopenNode::get(std::uint16_t index, std::uint8_t sub) {
+    const OdEntry* e = find(index, sub);
+    return e ? e->value : 0;
+}
+
+void SimCanopenNode::set(std::uint16_t index, std::uint8_t sub, std::uint32_t v) {
+    if (OdEntry* e = find(index, sub)) e->value = v & sizeMask(e->size);
+}
+
+void SimCanopenNode::setIdentityProduct(std::uint32_t p) {
+    m_product = p;
+    set(0x1018, 2, p);
+    for (auto& e : m_defaults)
+        if (e.index == 0x1018 && e.sub == 2) e.value = p;
+}
+
+void SimCanopenNode::send(hal::CanBus& bus, const hal::CanFrame& f) {
+    if (!m_silent) bus.send(f);
+}
+
+void SimCanopenNode::sendEmcy(hal::CanBus& bus, std::uint16_t code, std::uint8_t reg) {
+    Emcy e;
+    e.code = code;
+    e.error_register = reg;
+    set(0x1001, 0, reg);
+    send(bus, emcyFrame(m_id, e));
+}
+
+void SimCanopenNode::resetCommunication(hal::CanBus& bus, std::int64_t now_ns) {
+    // Communication objects (0x1000-0x1FFF) back to their defaults.
+    for (std::size_t i = 0; i < m_od.size() && i < m_defaults.size(); ++i)
+        if (m_od[i].index < 0x2000) m_od[i].value = m_defaults[i].value;
+    m_rpdo_pending.fill(false);
+    m_master_seen = false;
+    m_master_lost = false;
+    m_nmt = NmtState::PreOperational;
+    send(bus, heartbeatFrame(m_id, NmtState::BootUp));
+    m_next_hb_ns = now_ns;
+}
+
+void SimCanopenNode::powerOn(hal::CanBus& bus, std::int64_t now_ns) {
+    m_od = m_defaults;
+    onResetApplication();
+    resetCommunication(bus, now_ns);
+}
+
+void SimCanopenNode::handle(hal::CanBus& bus, const hal::CanFrame& f, std::int64_t now_ns) {
+    if (m_silent || f.isError() || f.isExt() || f.isRtr()) return;
+    NmtCommand cmd;
+    std::uint8_t node = 0;
+    if (decodeNmt(f, cmd, node)) {
+        if (node != 0 && node != m_id) return;
+        switch (cmd) {
+            case NmtCommand::Start: m_nmt = NmtState::Operational; break;
+            case NmtCommand::Stop: m_nmt = NmtState::Stopped; break;
+            case NmtCommand::PreOperational: m_nmt = NmtState::PreOperational; break;
+            case NmtCommand::ResetNode: powerOn(bus, now_ns); break;
+            case NmtCommand::ResetCommunication: resetCommunication(bus, now_ns); break;
+        }
+        return;
+    }
+    const std::uint32_t cob = f.cobId();
+    if (m_nmt == NmtState::Stopped) return;
+    if (isSync(f)) {
+        if (m_nmt != NmtState::Operational) return;
+        ++m_syncs;
+        for (int p = 0; p < 4; ++p)
+            if (m_rpdo_pending[static_cast<std::size_t>(p)]) {
+                applyRpdo(m_rpdo_latch[static_cast<std::size_t>(p)], p);
+                m_rpdo_pending[static_cast<std::size_t>(p)] = false;
+            }
+        onSync(bus, now_ns);
+        sendTpdos(bus);
+        return;
+    }
+    std::uint8_t hb_node = 0;
+    NmtState hb_state;
+    if (decodeHeartbeat(f, hb_node, hb_state)) {
+        const std::uint32_t c = get(0x1016, 1);
+        if (c != 0 && ((c >> 16) & 0x7F) == hb_node) {
+            m_master_seen = true;
+            m_master_lost = false;
+            m_master_hb_ns = now_ns;
+        }
+        return;
+    }
+    SdoMessage m;
+    if (decodeSdo(f, false, node, m)) {
+        if (node == m_id) sdo(bus, m);
+        return;
+    }
+    if (m_nmt != NmtState::Operational) return;
+    for (int p = 0; p < 4; ++p) {
+        const std::uint32_t c = get(static_cast<std::uint16_t>(0x1400 + p), 1);
+        if (!(c & kInvalid) && (c & 0x7FF) == cob) {
+            m_rpdo_latch[static_cast<std::size_t>(p)] = f;  // synchronous: applied at the next SYNC
+            m_rpdo_pending[static_cast<std::size_t>(p)] = true;
+            return;
+        }
+    }
+}
+
+void SimCanopenNode::timers(hal::CanBus& bus, std::int64_t now_ns) {
+    if (m_silent || m_nmt == NmtState::Unknown) return;
+    const std::uint32_t hb = get(0x1017, 0);
+    if (hb > 0 && now_ns >= m_next_hb_ns) {
+        send(bus, heartbeatFrame(m_id, m_nmt));
+        m_next_hb_ns = now_ns + static_cast<std::int64_t>(hb) * 1'000'000;
+    }
+    const std::uint32_t c = get(0x1016, 1);
+    const std::int64_t timeout = static_cast<std::int64_t>(c & 0xFFFF) * 1'000'000;
+    if (c != 0 && timeout > 0 && m_master_seen && !m_master_lost && now_ns - m_master_hb_ns > timeout) {
+        m_master_lost = true;
+        sendEmcy(bus, 0x8130, 0x11);  // heartbeat error; error register: generic + communication
+        onMasterLost(bus, now_ns);
+    }
+}
+
+void SimCanopenNode::sdo(hal::CanBus& bus, const SdoMessage& m) {
+    if (m_nmt != NmtState::PreOperational && m_nmt != NmtState::Operational) return;
+    ++m_sdo_requests;
+    SdoMessage r;
+    r.index = m.index;
+    r.sub = m.sub;
+    auto abort = [&](std::uint32_t code) {
+        r.kind = SdoKind::Abort;
+        r.abort_code = code;
+        send(bus, sdoReplyFrame(m_id, r));
+    };
+    if (m.kind == SdoKind::Abort) return;  // the client gave up: nothing in flight on our side
+    if (m_abort_code && m.index == m_abort_index && m.sub == m_abort_sub) return abort(m_abort_code);
+    OdEntry* e = find(m.index, m.sub);
+    if (!e) {
+        bool any = false;
+        for (auto& x : m_od) any = any || x.index == m.index;
+        return abort(any ? sdo_abort::kNoSub : sdo_abort::kNoObject);
+    }
+    if (m.kind == SdoKind::UploadRequest) {
+        r.kind = SdoKind::UploadResponse;
+        r.size = e->size;
+        r.value = e->value;
+        send(bus, sdoReplyFrame(m_id, r));
+        return;
+    }
+    if (m.kind != SdoKind::DownloadRequest) return abort(sdo_abort::kCommand);
+    if (!e->writable) return abort(sdo_abort::kReadOnly);
+    if (m.size != e->size) return abort(m.size > e->size ? sdo_abort::kLengthHigh : sdo_abort::kLengthLow);
+    // PDO mapping rules: a mapping changes only while its PDO is invalid and sub 0 is 0.
+    const bool is_map = (m.index >= 0x1600 && m.index <= 0x1603) || (m.index >= 0x1A00 && m.index <= 0x1A03);
+    if (is_map) {
+        const std::uint16_t comm = static_cast<std::uint16_t>(m.index - 0x200);
+        if (!(get(comm, 1) & kInvalid)) return abort(sdo_abort::kDeviceState);
+        if (m.sub == 0) {
+            if (m.value > 8) return abort(sdo_abort::kMapLength);
+            std::uint32_t bits = 0;
+            for (std::uint8_t s = 1; s <= m.value; ++s) {
+                const std::uint32_t me = get(m.index, s);
+                const OdEntry* t = find(static_cast<std::uint16_t>(me >> 16), static_cast<std::uint8_t>(me >> 8));
+                if (!t || (me & 0xFF) != 8u * t->size) return abort(sdo_abort::kNoMap);
+                bits += me & 0xFF;
+            }
+            if (bits > 64) return abort(sdo_abort::kMapLength);
+        } else if (get(m.index, 0) != 0) {
+            return abort(sdo_abort::kDeviceState);
+        }
+    }
+    if (const std::uint32_t code = checkWrite(m.index, m.sub, m.value)) return abort(code);
+    e->value = m.value & sizeMask(e->size);
+    r.kind = SdoKind::DownloadResponse;
+    send(bus, sdoReplyFrame(m_id, r));
+}
+
+void SimCanopenNode::applyRpdo(const hal::CanFrame& f, int p) {
+    const std::uint16_t map = static_cast<std::uint16_t>(0x1600 + p);
+    const std::uint32_t n = get(map, 0);
+    std::uint32_t byte = 0;
+    for (std::uint8_t s = 1; s <= n && s <= 8; ++s) {
+        const std::uint32_t me = get(map, s);
+        const std::uint32_t len = (me & 0xFF) / 8;
+        if (byte + len > f.dlc) return;  // short RPDO: ignored (CiA 301 would send EMCY 0x8210)
+        std::uint32_t v = 0;
+        for (std::uint32_t k = 0; k < len; ++k) v |= static_cast<std::uint32_t>(f.data[byte + k]) << (8 * k);
+        set(static_cast<std::uint16_t>(me >> 16), static_cast<std::uint8_t>(me >> 8), v);
+        byte += len;
+    }
+}
+
+void SimCanopenNode::sendTpdos(hal::CanBus& bus) {
+    for (int p = 0; p < 4; ++p) {
+        const std::uint16_t comm = static_cast<std::uint16_t>(0x1800 + p), map = static_cast<std::uint16_t>(0x1A00 + p);
+        const std::uint32_t c = get(comm, 1);
+        if (c & kInvalid) continue;
+        const std::uint32_t type = get(comm, 2);
+        if (type != 1) continue;  // only "every SYNC" is simulated
+        hal::CanFrame f;
+        f.id = c & 0x7FF;
+        std::uint32_t byte = 0;
+        const std::uint32_t n = get(map, 0);
+        for (std::uint8_t s = 1; s <= n && s <= 8; ++s) {
+            const std::uint32_t me = get(map, s);
+            const std::uint32_t len = (me & 0xFF) / 8;
+            const std::uint32_t v = get(static_cast<std::uint16_t>(me >> 16), static_cast<std::uint8_t>(me >> 8));
+            for (std::uint32_t k = 0; k < len && byte < 8; ++k) f.data[byte++] = static_cast<std::uint8_t>(v >> (8 * k));
+        }
+        f.dlc = static_cast<std::uint8_t>(byte);
+        if (m_bad_dlc && f.dlc > 0) --f.dlc;
+        send(bus, f);
+        if (m_dup_tpdo) send(bus, f);
+    }
+}
+
+// --- CiA 402 drive ---
+
+SimDriveNode::SimDriveNode(std::uint8_t id, JackPlant& plant)
+    : SimCanopenNode(id, 0x00020192, kProductDrive), m_plant(plant) {
+    add(kObjControlword, 0, 2, true, 0);
+    add(kObjStatusword, 0, 2, false, statuswordFor(hal::DriveState::SwitchOnDisabled));
+    add(kObjModes, 0, 1, true, 0);
+    add(kObjModesDisplay, 0, 1, false, 0);
+    add(kObjPositionActual, 0, 4, false, 0);
+    add(kObjTargetVelocity, 0, 4, true, 0);
+    add(kObjAbortConnection, 0, 2, true, 1);
+    add(kObjQuickStopOption, 0, 2, true, 2);
+}
+
+void SimDriveNode::onResetApplication() {
+    m_plant.commandDisable();
+    m_state = m_plant.driveState() == hal::DriveState::Fault ? hal::DriveState::Fault : hal::DriveState::SwitchOnDisabled;
+    m_prev_cw = 0;
+}
+
+std::uint32_t SimDriveNode::checkWrite(std::uint16_t index, std::uint8_t, std::uint32_t value) {
+    const auto sv = static_cast<std::int32_t>(static_cast<std::int16_t>(value & 0xFFFF));
+    if (index == kObjModes) {
+        const auto mode = static_cast<std::int8_t>(value & 0xFF);
+        if (mode != 0 && mode != kModeCsv) return sdo_abort::kValueRange;  // this drive does CSV only
+        if (m_state == hal::DriveState::OperationEnabled) return sdo_abort::kDeviceState;
+    }
+    if (index == kObjAbortConnection && (sv < 0 || sv > 3)) return sdo_abort::kValueRange;
+    if (index == kObjQuickStopOption && (sv < 0 || sv > 7)) return sdo_abort::kValueRange;
+    return 0;
+}
+
+void SimDriveNode::onMasterLost(hal::CanBus&, std::int64_t) {
+    const auto reaction = static_cast<std::int16_t>(get(kObjAbortConnection, 0));
+    if (m_state != hal::DriveState::OperationEnabled) return;
+    if (reaction == 3) {
+        m_plant.commandQuickStop();
+        m_state = hal::DriveState::QuickStopActive;
+    } else if (reaction == 2) {
+        m_plant.commandDisable();
+        m_state = hal::DriveState::SwitchOnDisabled;
+    } else if (reaction == 1) {
+        m_plant.injectFault(hal::drive_fault::kCommunication);
+        m_state = hal::DriveState::Fault;
+    }
+}
+
+void SimDriveNode::controlword(hal::CanBus& bus, std::uint16_t c) {
+    using S = hal::DriveState;
+    const bool reset_edge = (c & 0x80) && !(m_prev_cw & 0x80);
+    m_prev_cw = c;
+    if (m_state == S::Fault) {
+        if (reset_edge) {
+            m_plant.commandFaultReset();
+            if (m_plant.driveState() != S::Fault) {
+                m_state = S::SwitchOnDisabled;
+                sendEmcy(bus, 0x0000, 0x00);  // error reset
+            }
+        }
+        return;
+    }
+    const bool disable_voltage = (c & 0x02) == 0;
+    const bool quick_stop = (c & 0x06) == 0x02;
+    const bool shutdown = (c & 0x87) == 0x06;
+    const bool switch_on = (c & 0x8F) == 0x07;
+    const bool enable_op = (c & 0x8F) == 0x0F;
+    switch (m_state) {
+        case S::NotReady: m_state = S::SwitchOnDisabled; break;
+        case S::SwitchOnDisabled:
+            if (shutdown) m_state = S::ReadyToSwitchOn;
+            break;
+        case S::ReadyToSwitchOn:
+            if (disable_voltage || quick_stop) m_state = S::SwitchOnDisabled;
+            else if (switch_on || enable_op) m_state = S::SwitchedOn;
+            break;
+        case S::SwitchedOn:
+            if (disable_voltage || quick_stop) m_state = S::SwitchOnDisabled;
+            else if (shutdown) m_state = S::ReadyToSwitchOn;
+            else if (enable_op) {
+                if (m_plant.driveState() != S::OperationEnabled) m_plant.commandEnable();
+                if (m_plant.driveState() == S::OperationEnabled) m_state = S::OperationEnabled;
+            }
+            break;
+        case S::OperationEnabled:
+            if (quick_stop) { m_plant.commandQuickStop(); m_state = S::QuickStopActive; }
+            else if (disable_voltage) { m_plant.commandDisable(); m_state = S::SwitchOnDisabled; }
+            else if (shutdown) { m_plant.commandDisable(); m_state = S::ReadyToSwitchOn; }
+            else if (switch_on) { m_plant.commandDisable(); m_state = S::SwitchedOn; }
+            break;
+        case S::QuickStopActive:
+            if (disable_voltage && !quick_stop) { m_plant.commandDisable(); m_state = S::SwitchOnDisabled; }
+            break;
+        case S::Fault: break;
+    }
+}
+
+void SimDriveNode::onSync(hal::CanBus& bus, std::int64_t) {
+    using S = hal::DriveState;
+    // The plant's own faults (injected, end of travel) come first: Fault + EMCY once.
+    if (m_plant.driveState() == S::Fault && m_state != S::Fault) {
+        m_state = S::Fault;
+        ++m_emcy_sent;
+        sendEmcy(bus, m_plant.faultCode(), 0x01);
+    }
+    const auto c = static_cast<std::uint16_t>(get(kObjControlword, 0));
+    controlword(bus, c);
+    if (m_state == S::QuickStopActive && m_plant.driveState() == S::SwitchOnDisabled) m_state = S::SwitchOnDisabled;
+    // Mode: follows 0x6060 except in Operation enabled.
+    if (m_state != S::OperationEnabled) set(kObjModesDisplay, 0, get(kObjModes, 0));
+    if (m_state == S::OperationEnabled) {
+        const bool halt = (c & 0x0100) != 0;
+        const auto target = static_cast<std::int32_t>(get(kObjTargetVelocity, 0));
+        const double v = halt || static_cast<std::int8_t>(get(kObjModesDisplay, 0)) != kModeCsv
+                             ? 0.0
+                             : VelocityScale{m_plant.params().main_scale.metres_per_count}.toMps(target);
+        m_plant.commandVelocity(v);
+    }
+    set(kObjStatusword, 0, statuswordFor(m_state) | sw::kVoltageEnabled | sw::kRemote);
+    set(kObjPositionActual, 0, static_cast<std::uint32_t>(static_cast<std::int32_t>(m_plant.mainCounts())));
+}
+
+// --- CiA 406 encoder ---
+
+SimEncoderNode::SimEncoderNode(std::uint8_t id, const JackPlant& plant)
+    : SimCanopenNode(id, 0x00010196, kProductEncoder), m_plant(plant) {
+    add(kObjEncoderPosition, 0, 4, false, 0);
+}
+
+void SimEncoderNode::onSync(hal::CanBus&, std::int64_t) {
+    set(kObjEncoderPosition, 0, static_cast<std::uint32_t>(m_plant.auxCounts()));
+}
+
+// --- CiA 401 I/O ---
+
+SimIoNode::SimIoNode(std::uint8_t id, const std::array<const JackPlant*, hal::kJackCount>& plants)
+    : SimCanopenNode(id, 0x000F0191, kProductIo), m_plants(plants) {
+    add(kObjDigitalInputs, 0, 1, false, 4);
+    for (std::uint8_t s = 1; s <= 4; ++s) add(kObjDigitalInputs, s, 1, false, 0);
+}
+
+void SimIoNode::onSync(hal::CanBus&, std::int64_t) {
+    hal::LimitSnapshot s{};
+    s.ujoint_mask = m_ujoint;
+    s.estop = m_estop;
+    for (int i = 0; i < hal::kJackCount; ++i) {
+        const JackPlant* p = m_plants[static_cast<std::size_t>(i)];
+        if (!p) continue;
+        if (p->lowEndSwitch()) s.jack_low_mask = static_cast<std::uint8_t>(s.jack_low_mask | (1u << i));
+        if (p->highEndSwitch()) s.jack_high_mask = static_cast<std::uint8_t>(s.jack_high_mask | (1u << i));
+    }
+    std::uint8_t w[4];
+    limitsToWire(s, w);
+    for (std::uint8_t k = 0; k < 4; ++k) set(kObjDigitalInputs, static_cast<std::uint8_t>(k + 1), w[k]);
+}
+
+// --- the mount ---
+
+namespace {
+std::array<const JackPlant*, 6> constPlants(const std::array<JackPlant*, 6>& p) {
+    return {{p[0], p[1], p[2], p[3], p[4], p[5]}};
+}
+}  // namespace
+
+SimMountNodes::SimMountNodes(std::array<JackPlant*, 6> plants, hal::CanBus& can0, hal::CanBus& can1)
+    : m_plants(plants),
+      m_can0(can0),
+      m_can1(can1),
+      m_drives{{SimDriveNode(kDriveNodeBase + 0, *plants[0]), SimDriveNode(kDriveNodeBase + 1, *plants[1]),
+                SimDriveNode(kDriveNodeBase + 2, *plants[2]), SimDriveNode(kDriveNodeBase + 3, *plants[3]),
+                SimDriveNode(kDriveNodeBase + 4, *plants[4]), SimDriveNode(kDriveNodeBase + 5, *plants[5])}},
+      m_encoders{{SimEncoderNode(kEncoderNodeBase + 0, *plants[0]), SimEncoderNode(kEncoderNodeBase + 1, *plants[1]),
+                  SimEncoderNode(kEncoderNodeBase + 2, *plants[2]), SimEncoderNode(kEncoderNodeBase + 3, *plants[3]),
+                  SimEncoderNode(kEncoderNodeBase + 4, *plants[4]), SimEncoderNode(kEncoderNodeBase + 5, *plants[5])}},
+      m_io(kIoNode, constPlants(plants)) {}
+
+void SimMountNodes::powerOn(std::int64_t now_ns) {
+    for (auto& d : m_drives) d.powerOn(m_can0, now_ns);
+    for (auto& e : m_encoders) e.powerOn(m_can1, now_ns);
+    m_io.powerOn(m_can1, now_ns);
+}
+
+void SimMountNodes::setAllSilent(bool s) {
+    for (auto& d : m_drives) d.setSilent(s);
+    for (auto& e : m_encoders) e.setSilent(s);
+    m_io.setSilent(s);
+}
+
+void SimMountNodes::process(std::int64_t now_ns, bool step_plants) {
+    hal::CanRxFrame rx;
+    for (int k = 0; k < 1024 && m_can0.receive(rx); ++k) {
+        for (auto& d : m_drives) d.handle(m_can0, rx.frame, now_ns);
+        if (isSync(rx.frame)) {
+            ++m_syncs;
+            if (step_plants)
+                for (auto* p : m_plants) p->step();
+        }
+    }
+    for (int k = 0; k < 1024 && m_can1.receive(rx); ++k) {
+        for (auto& e : m_encoders) e.handle(m_can1, rx.frame, now_ns);
+        m_io.handle(m_can1, rx.frame, now_ns);
+    }
+    for (auto& d : m_drives) d.timers(m_can0, now_ns);
+    for (auto& e : m_encoders) e.timers(m_can1, now_ns);
+    m_io.timers(m_can1, now_ns);
+}
+
+SimCanopenLink::SimCanopenLink(std::array<JackPlant*, 6> plants, const hal::Clock& clock,
+                               const fw::canopen::NetworkParams& params)
+    : m_bus0("can0", clock),
+      m_bus1("can1", clock),
+      m_master0(m_bus0.attach()),
+      m_master1(m_bus1.attach()),
+      m_slave0(m_bus0.attach()),
+      m_slave1(m_bus1.attach()),
+      m_net(*m_master0, *m_master1, params),
+      m_nodes(plants, *m_slave0, *m_slave1) {}
+
+bool SimCanopenLink::boot(SimClock& clock, int max_steps) {
+    m_nodes.powerOn(clock.monotonicNs());
+    m_net.startBoot(clock.monotonicNs());
+    m_nodes.process(clock.monotonicNs());
+    for (m_boot_steps = 0; m_boot_steps < max_steps; ++m_boot_steps) {
+        const std::int64_t now = clock.monotonicNs();
+        m_net.poll(now);
+        if (m_net.bootFailed()) return false;
+        if (m_net.bootDone()) break;
+        m_net.cycle(now);
+        m_nodes.process(now);
+        clock.advance(5'000'000);
+    }
+    if (!m_net.bootDone()) return false;
+    // Two more cycles so that every driver holds a first TPDO (encoders valid) before the servo starts.
+    for (int k = 0; k < 2; ++k) {
+        const std::int64_t now = clock.monotonicNs();
+        m_net.cycle(now);
+        m_nodes.process(now);
+        clock.advance(5'000'000);
+        m_net.poll(clock.monotonicNs());
+    }
+    return true;
+}
+
+}  // namespace sim

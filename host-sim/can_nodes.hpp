@@ -1,0 +1,199 @@
+// Simulated CANopen slaves for host-sim, attached to the sim::JackPlant models: CiA 402 drives, CiA 406
+// aux encoders and a CiA 401 I/O node, each with NMT, an expedited SDO server on its object dictionary,
+// heartbeat producer (drives also consume the master's), EMCY on faults and SYNC-driven PDOs mapped as
+// the master configured them. They run over any hal::CanBus (hal::SimCanBus or hal::SocketCan).
+#pragma once
+#include <array>
+#include <cstdint>
+#include <vector>
+#include "firmware/canopen/frames.hpp"
+#include "firmware/canopen/mount_network.hpp"
+#include "hal/can.hpp"
+#include "hal/limit_switches.hpp"
+#include "hal/sim_can_bus.hpp"
+#include "host-sim/jack_plant.hpp"
+#include "host-sim/sim_clock.hpp"
+
+namespace sim {
+
+struct OdEntry {
+    std::uint16_t index;
+    std::uint8_t sub;
+    std::uint8_t size;  // bytes 1..4
+    bool writable;
+    std::uint32_t value;
+};
+
+// One CANopen slave: NMT state machine, SDO server, heartbeat, PDO mapping. Devices override the hooks.
+class SimCanopenNode {
+public:
+    SimCanopenNode(std::uint8_t id, std::uint32_t device_type, std::uint32_t product);
+    virtual ~SimCanopenNode() = default;
+
+    std::uint8_t id() const { return m_id; }
+    fw::canopen::NmtState nmtState() const { return m_nmt; }
+    // Power-on: object dictionary to defaults, boot-up message.
+    void powerOn(hal::CanBus& bus, std::int64_t now_ns);
+    // One received frame (every node of a bus sees every frame).
+    void handle(hal::CanBus& bus, const hal::CanFrame& f, std::int64_t now_ns);
+    // Timers: heartbeat producer, heartbeat consumer.
+    void timers(hal::CanBus& bus, std::int64_t now_ns);
+
+    // Fault injection.
+    void setSilent(bool s) { m_silent = s; }                   // dead: hears and says nothing
+    bool silent() const { return m_silent; }
+    void abortOn(std::uint16_t index, std::uint8_t sub, std::uint32_t code) { m_abort_index = index; m_abort_sub = sub; m_abort_code = code; }
+    void setTpdoDlcError(bool on) { m_bad_dlc = on; }          // TPDOs one byte short
+    void setDuplicateTpdo(bool on) { m_dup_tpdo = on; }        // each TPDO sent twice
+    void setIdentityProduct(std::uint32_t p);                  // 0x1018:02 reads this
+
+    // Object dictionary access (tests, devices).
+    OdEntry* find(std::uint16_t index, std::uint8_t sub);
+    std::uint32_t get(std::uint16_t index, std::uint8_t sub);
+    void set(std::uint16_t index, std::uint8_t sub, std::uint32_t v);
+    std::uint32_t sdoRequests() const { return m_sdo_requests; }
+    std::uint32_t syncs() const { return m_syncs; }
+
+protected:
+    void add(std::uint16_t index, std::uint8_t sub, std::uint8_t size, bool writable, std::uint32_t value);
+    // Device hooks. onSync runs in Operational, after the RPDOs received since the last SYNC are applied
+    // to the dictionary and before the TPDOs are sampled.
+    virtual void onSync(hal::CanBus& bus, std::int64_t now_ns) { (void)bus; (void)now_ns; }
+    // Extra validation of an SDO write; 0 or an abort code.
+    virtual std::uint32_t checkWrite(std::uint16_t index, std::uint8_t sub, std::uint32_t value) {
+        (void)index; (void)sub; (void)value; return 0;
+    }
+    virtual void onMasterLost(hal::CanBus& bus, std::int64_t now_ns) { (void)bus; (void)now_ns; }
+    virtual void onResetApplication() {}
+    void sendEmcy(hal::CanBus& bus, std::uint16_t code, std::uint8_t reg);
+    void send(hal::CanBus& bus, const hal::CanFrame& f);
+
+private:
+    void resetCommunication(hal::CanBus& bus, std::int64_t now_ns);
+    void sdo(hal::CanBus& bus, const fw::canopen::SdoMessage& m);
+    void applyRpdo(const hal::CanFrame& f, int pdo);
+    void sendTpdos(hal::CanBus& bus);
+
+    std::uint8_t m_id;
+    std::uint32_t m_device_type, m_product;
+    std::vector<OdEntry> m_od;       // built at construction, never resized after
+    std::vector<OdEntry> m_defaults;
+    fw::canopen::NmtState m_nmt = fw::canopen::NmtState::Unknown;
+    std::int64_t m_next_hb_ns = 0;
+    std::int64_t m_master_hb_ns = 0;
+    bool m_master_seen = false, m_master_lost = false;
+    std::array<hal::CanFrame, 4> m_rpdo_latch{};
+    std::array<bool, 4> m_rpdo_pending{};
+    bool m_silent = false, m_bad_dlc = false, m_dup_tpdo = false;
+    std::uint16_t m_abort_index = 0;
+    std::uint8_t m_abort_sub = 0;
+    std::uint32_t m_abort_code = 0;
+    std::uint32_t m_sdo_requests = 0, m_syncs = 0;
+};
+
+class SimDriveNode final : public SimCanopenNode {
+public:
+    SimDriveNode(std::uint8_t id, JackPlant& plant);
+    hal::DriveState state() const { return m_state; }
+    std::uint32_t emcySent() const { return m_emcy_sent; }
+
+protected:
+    void onSync(hal::CanBus& bus, std::int64_t now_ns) override;
+    std::uint32_t checkWrite(std::uint16_t index, std::uint8_t sub, std::uint32_t value) override;
+    void onMasterLost(hal::CanBus& bus, std::int64_t now_ns) override;
+    void onResetApplication() override;
+
+private:
+    void controlword(hal::CanBus& bus, std::uint16_t cw);
+    JackPlant& m_plant;
+    hal::DriveState m_state = hal::DriveState::SwitchOnDisabled;
+    std::uint16_t m_prev_cw = 0;
+    std::uint32_t m_emcy_sent = 0;
+};
+
+class SimEncoderNode final : public SimCanopenNode {
+public:
+    SimEncoderNode(std::uint8_t id, const JackPlant& plant);
+protected:
+    void onSync(hal::CanBus& bus, std::int64_t now_ns) override;
+private:
+    const JackPlant& m_plant;
+};
+
+class SimIoNode final : public SimCanopenNode {
+public:
+    SimIoNode(std::uint8_t id, const std::array<const JackPlant*, hal::kJackCount>& plants);
+    void setUJointMask(std::uint16_t m) { m_ujoint = m & hal::kUJointAllMask; }
+    void setEstop(bool e) { m_estop = e; }
+protected:
+    void onSync(hal::CanBus& bus, std::int64_t now_ns) override;
+private:
+    std::array<const JackPlant*, hal::kJackCount> m_plants;
+    std::uint16_t m_ujoint = 0;
+    bool m_estop = false;
+};
+
+// All the mount's nodes on their two buses: six drives on can0; six aux encoders and the I/O node on can1.
+class SimMountNodes {
+public:
+    SimMountNodes(std::array<JackPlant*, 6> plants, hal::CanBus& can0, hal::CanBus& can1);
+    void powerOn(std::int64_t now_ns);
+    // Drain both buses, run every node's timers. With step_plants, each SYNC on can0 also steps the
+    // plants by one dt after the PDOs are sampled (the separate-process mode: the SYNC is the clock).
+    void process(std::int64_t now_ns, bool step_plants = false);
+
+    SimDriveNode& drive(int i) { return m_drives[static_cast<std::size_t>(i)]; }
+    SimEncoderNode& encoder(int i) { return m_encoders[static_cast<std::size_t>(i)]; }
+    SimIoNode& io() { return m_io; }
+    void setAllSilent(bool s);
+    std::uint64_t syncsSeen() const { return m_syncs; }
+
+private:
+    std::array<JackPlant*, 6> m_plants;
+    hal::CanBus& m_can0;
+    hal::CanBus& m_can1;
+    std::array<SimDriveNode, 6> m_drives;
+    std::array<SimEncoderNode, 6> m_encoders;
+    SimIoNode m_io;
+    std::uint64_t m_syncs = 0;
+};
+
+// The whole simulated CANopen path in one process, for a lock-step board: two SimCanNetworks, the
+// firmware's MountNetwork (masters + drivers) on one endpoint of each, the SimMountNodes on another.
+// Per tick: beforeTick(now) -> controller tick -> afterTick(now) -> plants step -> clock advance.
+class SimCanopenLink {
+public:
+    SimCanopenLink(std::array<JackPlant*, 6> plants, const hal::Clock& clock,
+                   const fw::canopen::NetworkParams& params = fw::canopen::NetworkParams());
+    SimCanopenLink(const SimCanopenLink&) = delete;
+    SimCanopenLink& operator=(const SimCanopenLink&) = delete;
+
+    // Power the nodes on and boot both buses, advancing clock by 5 ms per step (plants not stepped).
+    // False when a node failed or max_steps passed; the events say which node, object and abort code.
+    bool boot(SimClock& clock, int max_steps = 400);
+    void beforeTick(std::int64_t now_ns) { m_net.poll(now_ns); }
+    void afterTick(std::int64_t now_ns) {
+        m_net.cycle(now_ns);
+        m_nodes.process(now_ns);
+    }
+    // Drives, main and aux encoders and limit switches into dev.
+    void fillDevices(fw::Devices& dev) { m_net.fillDevices(dev); }
+
+    fw::canopen::MountNetwork& network() { return m_net; }
+    SimMountNodes& nodes() { return m_nodes; }
+    hal::SimCanNetwork& bus0() { return m_bus0; }
+    hal::SimCanNetwork& bus1() { return m_bus1; }
+    int bootSteps() const { return m_boot_steps; }
+
+private:
+    hal::SimCanNetwork m_bus0, m_bus1;
+    hal::SimCanBus* m_master0;
+    hal::SimCanBus* m_master1;
+    hal::SimCanBus* m_slave0;
+    hal::SimCanBus* m_slave1;
+    fw::canopen::MountNetwork m_net;
+    SimMountNodes m_nodes;
+    int m_boot_steps = 0;
+};
+
+}  // namespace sim

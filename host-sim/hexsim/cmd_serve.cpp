@@ -1,0 +1,148 @@
+// hexsim serve [--listen ADDR:PORT] [--allow CIDR,...] [--start stow|neutral] [--duration S]: the
+// controller with the simulated mount in real time (one 5 ms tick per 5 ms of wall time), serving the
+// TCS interface (docs/icd.md). TRACK is emulated here with Presets until the controller tracks.
+#include <signal.h>
+#include <time.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+#include "firmware/tcs/controller_backend.hpp"
+#include "hal/tcp_server.hpp"
+#include "host-sim/cli.hpp"
+#include "host-sim/sim_board.hpp"
+#include "kinematics/sky.hpp"
+
+namespace {
+volatile sig_atomic_t g_stop = 0;
+void onSignal(int) { g_stop = 1; }
+
+constexpr double kArcsec = kin::kDeg / 3600.0;
+
+
+// The simulation's backend: the controller's (by composition: it is built without RTTI) plus the
+// simulator's fault injection (SIM FAULT).
+class ServeBackend final : public fw::tcs::Backend {
+public:
+    explicit ServeBackend(sim::SimBoard& b) : m_board(b), m_ctrl(b.controller()), m_base(b.controller()) {}
+    fw::tcs::ControllerBackend& base() { return m_base; }
+    bool completed(char* reply, std::size_t cap) override { return m_base.completed(reply, cap); }
+
+    fw::tcs::Exec execute(const fw::tcs::Request& r, char* reply, std::size_t cap) override {
+        using fw::tcs::Op;
+        if (r.op == Op::SimFault) {
+            m_board.plants()[static_cast<std::size_t>(r.jack - 1)].injectFault(static_cast<std::uint16_t>(r.fault_code));
+            std::snprintf(reply, cap, "OK SIM FAULT %d 0x%04x\r\n", r.jack, r.fault_code);
+            return fw::tcs::Exec::Done;
+        }
+        return m_base.execute(r, reply, cap);
+    }
+
+    void status(fw::tcs::StatusSnapshot& out) override {
+        m_base.status(out);
+        const fw::Mode m = m_ctrl.modes().mode();
+        const bool tracking = m == fw::Mode::Track || m == fw::Mode::Protrack;
+        out.track = tracking ? "controller" : "none";
+        out.on_source = tracking && !m_ctrl.modes().joining() && out.rec.tracking_error < 1.0 * kArcsec;
+    }
+
+private:
+    sim::SimBoard& m_board;
+    fw::Controller& m_ctrl;
+    fw::tcs::ControllerBackend m_base;
+};
+
+int usage(const char* why) {
+    std::fprintf(stderr, "hexsim: %s\nusage: hexsim serve [--listen ADDR:PORT] [--allow CIDR,...] [--start stow|neutral] [--duration S]\n", why);
+    return 2;
+}
+
+std::int64_t nowNs(clockid_t id) {
+    timespec ts{};
+    clock_gettime(id, &ts);
+    return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+}
+
+int cmdServe(int argc, char** argv) {
+    std::string listen = "127.0.0.1:7700", allow = "127.0.0.0/8";
+    bool stowed = true;
+    double duration = 0;
+    bool seen_listen = false, seen_allow = false;
+    for (int a = 0; a < argc; ++a) {
+        std::string o = argv[a];
+        if (a + 1 >= argc) return usage(("'" + o + "' needs a value or is unknown").c_str());
+        const std::string v = argv[++a];
+        if (o == "--listen" && !seen_listen) { listen = v; seen_listen = true; }
+        else if (o == "--allow" && !seen_allow) { allow = v; seen_allow = true; }
+        else if (o == "--start") {
+            if (v == "stow") stowed = true;
+            else if (v == "neutral") stowed = false;
+            else return usage(("--start wants stow or neutral, not '" + v + "'").c_str());
+        } else if (o == "--duration") {
+            char* end = nullptr;
+            duration = std::strtod(v.c_str(), &end);
+            if (*end || v.empty() || !(duration >= 0) || !std::isfinite(duration))
+                return usage(("--duration is not a number of seconds >= 0: '" + v + "'").c_str());
+        } else return usage(("unknown or repeated option '" + o + "'").c_str());
+    }
+    std::uint32_t addr = 0;
+    std::uint16_t port = 0;
+    if (!hal::parseIpv4Port(listen.c_str(), addr, port)) return usage(("--listen is not A.B.C.D:PORT: '" + listen + "'").c_str());
+
+    sim::SimConfig cfg;
+    cfg.start_stowed = stowed;
+    sim::SimBoard board(cfg);
+    board.clock().setUtc(nowNs(CLOCK_REALTIME));  // the controller's astronomy runs on real UTC here
+    if (!board.init()) { std::fprintf(stderr, "hexsim: the controller could not establish its position\n"); return 1; }
+    {   // The operator on the controller hands control to the TCS.
+        fw::Command remote;
+        remote.kind = fw::Command::Kind::SetRemote;
+        remote.source = fw::Source::Local;
+        board.controller().submit(remote);
+    }
+    hal::TcpServer io;
+    ServeBackend backend(board);
+    fw::tcs::TcsServer tcs(io, backend);
+    char why[fw::tcs::kMaxReason] = {};
+    if (!tcs.allowlist().parse(allow.c_str(), why)) return usage(why);
+    if (io.listen(addr, port) != hal::Status::Ok) {
+        std::fprintf(stderr, "hexsim: cannot listen on %s: %s\n", listen.c_str(), std::strerror(io.lastErrno()));
+        return 1;
+    }
+    std::printf("hexsim serve: listening on %u.%u.%u.%u:%u (allow %s), mount %s\n", (addr >> 24) & 255u, (addr >> 16) & 255u,
+                (addr >> 8) & 255u, addr & 255u, io.port(), allow.c_str(), stowed ? "stowed" : "at neutral");
+    std::fflush(stdout);
+    struct sigaction sa{};
+    sa.sa_handler = onSignal;
+    sigaction(SIGINT, &sa, nullptr);
+    sigaction(SIGTERM, &sa, nullptr);
+    signal(SIGPIPE, SIG_IGN);
+
+    const std::int64_t t0 = nowNs(CLOCK_MONOTONIC);
+    std::int64_t next = t0;
+    std::uint64_t slips = 0;
+    while (!g_stop) {
+        const std::int64_t utc = nowNs(CLOCK_REALTIME);
+        backend.base().setUtcNs(utc);
+        tcs.poll(static_cast<std::int64_t>(board.tick()) * fw::kTickNs);
+        board.step();
+        backend.base().afterTick();
+        next += fw::kTickNs;
+        if (duration > 0 && (next - t0) * 1e-9 >= duration) break;
+        const std::int64_t now = nowNs(CLOCK_MONOTONIC);
+        if (now > next + fw::kTickNs) { ++slips; next = now; }  // fell behind (a slow machine): no catch-up burst
+        timespec ts{static_cast<time_t>(next / 1000000000), static_cast<long>(next % 1000000000)};
+        clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
+    }
+    const fw::tcs::TcsCounters& c = tcs.counters();
+    std::printf("hexsim serve: %.1f s, %u ticks, %llu slips; clients %u (refused %u), lines %u, errors %u, rate-limited %u\n",
+                board.timeS(), board.tick(), static_cast<unsigned long long>(slips), c.accepted, c.refused_clients, c.lines,
+                c.errors, c.rate_limited);
+    return 0;
+}
+
+const sim::CliRegistrar kRegServe(sim::hexsimCommands(),
+                                  {"serve", cmdServe, "serve [--listen ADDR:PORT] [--allow CIDR,...] [--start stow|neutral] [--duration S]: the simulated mount in real time, serving the TCS interface (docs/icd.md)"});
+}  // namespace

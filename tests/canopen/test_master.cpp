@@ -1,0 +1,345 @@
+// The CANopen master against the simulated nodes on the in-process bus: boot and configuration, SDO
+// aborts and timeouts, heartbeat loss, EMCY, bus-off, bad frames; and the whole controller over CANopen.
+#include "CppUTest/TestHarness.h"
+#include "firmware/canopen/mount_network.hpp"
+#include "hal/can_log.hpp"
+#include "host-sim/can_nodes.hpp"
+#include "host-sim/run.hpp"
+#include "kinematics/ik.hpp"
+#include "tests/support/alloc_counter.hpp"
+
+using namespace fw::canopen;
+
+namespace {
+struct Plants {
+    std::array<sim::JackPlant, 6> p;
+    std::array<sim::JackPlant*, 6> ptr() { return {{&p[0], &p[1], &p[2], &p[3], &p[4], &p[5]}}; }
+};
+struct Net {
+    sim::SimClock clock;
+    Plants plants;
+    sim::SimCanopenLink link;
+    Net() : link(plants.ptr(), clock) {}
+    void tick() {
+        const std::int64_t t = clock.monotonicNs();
+        link.beforeTick(t);
+        link.afterTick(t);
+        for (auto& p : plants.p) p.step();
+        clock.advance(5'000'000);
+    }
+    bool findEvent(Master& m, EventKind k, Event& out) {
+        Event e;
+        bool found = false;
+        while (m.popEvent(e))
+            if (e.kind == k && !found) { out = e; found = true; }
+        return found;
+    }
+};
+}  // namespace
+
+TEST_GROUP(CanopenMaster) {};
+
+TEST(CanopenMaster, BootsEveryNodeAndConfiguresPdosByDictionary) {
+    Net n;
+    CHECK(n.link.boot(n.clock));
+    CHECK(n.link.network().bootDone());
+    CHECK(n.link.bootSteps() < 80);  // ~32 SDOs per drive at one per cycle, all nodes in parallel
+    // The nodes hold what the master wrote.
+    sim::SimDriveNode& d = n.link.nodes().drive(2);
+    UNSIGNED_LONGS_EQUAL(9, d.get(0x6060, 0));
+    UNSIGNED_LONGS_EQUAL(0x203, d.get(0x1400, 1));
+    UNSIGNED_LONGS_EQUAL(0x60FF0020u, d.get(0x1600, 2));
+    UNSIGNED_LONGS_EQUAL(3, d.get(0x1A00, 0));
+    UNSIGNED_LONGS_EQUAL(50, d.get(0x1017, 0));
+    UNSIGNED_LONGS_EQUAL((0x7Fu << 16) | 125u, d.get(0x1016, 1));
+    CHECK(d.nmtState() == NmtState::Operational);
+    CHECK(n.link.nodes().io().nmtState() == NmtState::Operational);
+    // The devices are live: encoders valid, limits valid and untripped at neutral.
+    for (int i = 0; i < 6; ++i) {
+        CHECK(n.link.network().drive(i).read().valid);
+        LONGS_EQUAL(n.plants.p[static_cast<std::size_t>(i)].mainCounts(), n.link.network().drive(i).read().counts);
+        LONGS_EQUAL(n.plants.p[static_cast<std::size_t>(i)].auxCounts(), n.link.network().aux(i).read().counts);
+        CHECK(n.link.network().drive(i).state() == hal::DriveState::SwitchOnDisabled);
+    }
+    hal::LimitSnapshot s;
+    CHECK(n.link.network().io().read(s) == hal::Status::Ok);
+    CHECK_FALSE(s.anyTripped());
+    UNSIGNED_LONGS_EQUAL(0, n.link.network().master0().stats().bad_frames);
+    UNSIGNED_LONGS_EQUAL(0, n.link.network().master1().stats().unknown_cob);
+}
+
+TEST(CanopenMaster, RefusedWriteIsReportedByNodeObjectAndAbortCode) {
+    Net n;
+    n.link.nodes().drive(3).abortOn(0x6060, 0, sdo_abort::kValueRange);
+    CHECK_FALSE(n.link.boot(n.clock));
+    CHECK(n.link.network().bootFailed());
+    Master& m = n.link.network().master0();
+    const NodeStatus& st = m.node(3);
+    CHECK(st.phase == BootPhase::Failed);
+    CHECK(st.failure == BootFailure::SdoAbort);
+    UNSIGNED_LONGS_EQUAL(0x6060, st.fail_index);
+    UNSIGNED_LONGS_EQUAL(sdo_abort::kValueRange, st.fail_code);
+    Event e;
+    CHECK(n.findEvent(m, EventKind::BootFailed, e));
+    char buf[200];
+    formatEvent(e, "can0", buf, sizeof buf);
+    STRCMP_EQUAL("can0 node 4 boot failed: SDO abort at 0x6060:00 abort 0x06090030 (invalid value for parameter)", buf);
+    // Safe state: that drive never left Switch on disabled and was never started.
+    CHECK(n.link.nodes().drive(3).nmtState() == NmtState::PreOperational);
+    CHECK(n.link.network().drive(3).enable() == hal::Status::Ok);  // accepted, but no RPDO goes to it
+    for (int k = 0; k < 20; ++k) n.tick();
+    CHECK(n.link.nodes().drive(3).state() == hal::DriveState::SwitchOnDisabled);
+}
+
+TEST(CanopenMaster, SilentNodeFailsWithNoBootUpAndSdoTimeoutIsReported) {
+    Net n;
+    n.link.nodes().encoder(4).setSilent(true);
+    CHECK_FALSE(n.link.boot(n.clock, 500));
+    const NodeStatus& st = n.link.network().master1().node(4);
+    CHECK(st.failure == BootFailure::NoBootUp);
+
+    // An SDO to a node that stops answering mid-transfer times out with its abort code.
+    Net m;
+    CHECK(m.link.boot(m.clock));
+    Master& ms = m.link.network().master1();
+    m.link.nodes().io().setSilent(true);
+    CHECK(ms.sdoUpload(kIoNode, 0x1018, 1, m.clock.monotonicNs()));
+    CHECK_FALSE(ms.sdoUpload(kIoNode, 0x1018, 2, m.clock.monotonicNs()));  // one in flight per node
+    for (int k = 0; k < 11; ++k) m.tick();
+    CHECK(ms.sdoResult(kIoNode).status == SdoStatus::TimedOut);
+    UNSIGNED_LONGS_EQUAL(sdo_abort::kTimeout, ms.sdoResult(kIoNode).abort_code);
+}
+
+TEST(CanopenMaster, IdentityMismatchFailsTheBoot) {
+    Net n;
+    n.link.nodes().drive(0).setIdentityProduct(0x406);
+    CHECK_FALSE(n.link.boot(n.clock));
+    CHECK(n.link.network().master0().node(0).failure == BootFailure::IdentityMismatch);
+    UNSIGNED_LONGS_EQUAL(0x406, n.link.network().master0().node(0).fail_code);
+}
+
+TEST(CanopenMaster, SdoUploadAndAbortFromTheServer) {
+    Net n;
+    CHECK(n.link.boot(n.clock));
+    Master& m = n.link.network().master0();
+    CHECK(m.sdoUpload(2, 0x1018, 2, n.clock.monotonicNs()));
+    n.tick();
+    n.tick();
+    CHECK(m.sdoResult(2).status == SdoStatus::Done);
+    UNSIGNED_LONGS_EQUAL(kProductDrive, m.sdoResult(2).value);
+    CHECK(m.sdoDownload(2, 0x6041, 0, 2, 0, n.clock.monotonicNs()));  // read-only
+    n.tick();
+    n.tick();
+    CHECK(m.sdoResult(2).status == SdoStatus::Aborted);
+    UNSIGNED_LONGS_EQUAL(sdo_abort::kReadOnly, m.sdoResult(2).abort_code);
+    CHECK(m.sdoUpload(2, 0x2000, 0, n.clock.monotonicNs()));
+    n.tick();
+    n.tick();
+    UNSIGNED_LONGS_EQUAL(sdo_abort::kNoObject, m.sdoResult(2).abort_code);
+}
+
+TEST(CanopenMaster, HeartbeatLossIsDetectedWithinThreePeriodsAndFaultsTheDrive) {
+    Net n;
+    CHECK(n.link.boot(n.clock));
+    for (int k = 0; k < 40; ++k) n.tick();
+    CHECK_FALSE(n.link.network().anyLost());
+    n.link.nodes().drive(1).setSilent(true);
+    const std::int64_t t0 = n.clock.monotonicNs();
+    int k = 0;
+    while (!n.link.network().master0().node(1).lost && k < 100) { n.tick(); ++k; }
+    const double dt_ms = (n.clock.monotonicNs() - t0) / 1e6;
+    CHECK(n.link.network().master0().node(1).lost);
+    CHECK(dt_ms <= 150.0);  // 3 x 50 ms
+    CHECK(dt_ms >= 100.0);  // and not before 2 periods
+    CHECK(n.link.network().drive(1).state() == hal::DriveState::Fault);
+    UNSIGNED_LONGS_EQUAL(hal::drive_fault::kCommunication, n.link.network().drive(1).faultCode());
+    Event e;
+    CHECK(n.findEvent(n.link.network().master0(), EventKind::HeartbeatLost, e));
+    UNSIGNED_LONGS_EQUAL(2, e.node);
+    CHECK_FALSE(n.link.network().master0().node(0).lost);
+}
+
+TEST(CanopenMaster, DriveDetectsMasterLossAndQuickStops) {
+    Net n;
+    CHECK(n.link.boot(n.clock));
+    n.link.network().drive(0).enable();
+    for (int k = 0; k < 10; ++k) n.tick();
+    CHECK(n.link.nodes().drive(0).state() == hal::DriveState::OperationEnabled);
+    // The master goes quiet (nodes keep running on their own timers).
+    for (int k = 0; k < 40; ++k) {
+        n.link.nodes().process(n.clock.monotonicNs());
+        n.clock.advance(5'000'000);
+    }
+    CHECK(n.link.nodes().drive(0).state() != hal::DriveState::OperationEnabled);
+    CHECK(n.link.nodes().drive(0).state() != hal::DriveState::Fault);  // 0x6007 = 3: quick stop, not fault
+}
+
+TEST(CanopenMaster, EmcyFromAPlantFaultReachesTheDriver) {
+    Net n;
+    CHECK(n.link.boot(n.clock));
+    n.plants.p[4].injectFault(hal::drive_fault::kOverTemperature);
+    for (int k = 0; k < 3; ++k) n.tick();
+    CHECK(n.link.network().drive(4).state() == hal::DriveState::Fault);
+    UNSIGNED_LONGS_EQUAL(hal::drive_fault::kOverTemperature, n.link.network().drive(4).faultCode());
+    UNSIGNED_LONGS_EQUAL(1, n.link.network().master0().stats().emcy);
+    // Fault reset through the edge; the plant's fault is gone, the drive comes back.
+    CHECK(n.link.network().drive(4).faultReset() == hal::Status::Ok);
+    for (int k = 0; k < 5; ++k) n.tick();
+    CHECK(n.link.network().drive(4).state() == hal::DriveState::SwitchOnDisabled);
+    CHECK(n.link.network().drive(4).enable() == hal::Status::Ok);
+    for (int k = 0; k < 10; ++k) n.tick();
+    CHECK(n.link.network().drive(4).state() == hal::DriveState::OperationEnabled);
+}
+
+TEST(CanopenMaster, BusOffLosesEveryNodeOfThatBus) {
+    Net n;
+    CHECK(n.link.boot(n.clock));
+    // Error passive first (a warning), then bus off.
+    hal::SimCanBus* ep = nullptr;
+    (void)ep;
+    // The master endpoint is the first one attached to bus0: reach it through the master's bus.
+    auto& bus = static_cast<hal::SimCanBus&>(n.link.network().master0().bus());
+    bus.injectErrorFrame(hal::can_err::kCtrl, hal::can_err::kCtrlRxPassive);
+    n.tick();
+    CHECK_FALSE(n.link.network().anyLost());
+    bus.injectErrorFrame(hal::can_err::kBusOff);
+    n.tick();
+    for (int i = 0; i < 6; ++i) CHECK(n.link.network().drive(i).state() == hal::DriveState::Fault);
+    CHECK_FALSE(n.link.network().master1().anyLost());
+    Event e;
+    CHECK(n.findEvent(n.link.network().master0(), EventKind::BusOff, e));
+}
+
+TEST(CanopenMaster, BadFramesAreCountedAndNeverCrash) {
+    Net n;
+    CHECK(n.link.boot(n.clock));
+    n.link.nodes().encoder(0).setTpdoDlcError(true);
+    n.link.nodes().encoder(1).setDuplicateTpdo(true);
+    for (int k = 0; k < 10; ++k) n.tick();
+    Master& m = n.link.network().master1();
+    CHECK(m.stats().bad_frames >= 9);
+    CHECK_FALSE(n.link.network().aux(0).read().valid);
+    CHECK(n.link.network().aux(1).read().valid);
+    CHECK(n.link.network().aux(1).duplicates() >= 9);
+    // Junk straight onto the bus: unknown ids, wrong DLCs, another SYNC producer, stray SDO replies.
+    hal::SimCanBus* junk = n.link.bus1().attach();
+    hal::CanFrame f;
+    std::uint32_t seed = 12345;
+    for (int k = 0; k < 2000; ++k) {
+        seed = seed * 1103515245u + 12345u;
+        f.id = (seed >> 8) & 0x7FF;
+        f.dlc = static_cast<std::uint8_t>((seed >> 20) % 9);
+        for (auto& b : f.data) b = static_cast<std::uint8_t>(seed >> 3);
+        junk->send(f);
+        if (k % 50 == 0) n.tick();
+    }
+    n.tick();
+    const MasterStats& s = m.stats();
+    CHECK(s.unknown_cob + s.bad_frames + s.unexpected + s.sdo_unexpected > 1000);
+}
+
+TEST_GROUP(CanopenClosedLoop) {};
+
+namespace {
+// The controller on the CANopen path: plant <- SimMountNodes <- SimCanNetwork -> MountNetwork -> Controller.
+struct CanBoard {
+    kin::Geometry g;
+    sim::SimClock clock;
+    sim::SimCpuTimer cpu;
+    Plants plants;
+    std::unique_ptr<sim::SimCanopenLink> link;
+    std::unique_ptr<fw::Controller> ctrl;
+    std::uint32_t tick = 0;
+    explicit CanBoard(bool stowed) {
+        kin::buildGeometry(kin::kDefaultGeometry, g);
+        kin::Pose start;
+        if (stowed) start.t = kin::Vec3(0, 0, g.stow_dz);
+        kin::LegSet legs;
+        kin::inverseKinematics(g, start, legs);
+        sim::JackPlantParams pp;
+        pp.min_length_m = 2.79;
+        for (int i = 0; i < 6; ++i) plants.p[static_cast<std::size_t>(i)] = sim::JackPlant(pp, legs.length[i]);
+        link = std::make_unique<sim::SimCanopenLink>(plants.ptr(), clock);
+        fw::Devices dev;
+        link->fillDevices(dev);
+        dev.cpu = &cpu;
+        ctrl = std::make_unique<fw::Controller>(g, dev);
+    }
+    bool init() { return link->boot(clock) && ctrl->init(); }
+    void step() {
+        const std::int64_t t = clock.monotonicNs();
+        link->beforeTick(t);
+        ctrl->runTick(tick++);
+        link->afterTick(t);
+        for (auto& p : plants.p) p.step();
+        clock.advance(fw::kTickNs);
+    }
+};
+fw::Command preset(double az, double el, double hp) {
+    fw::Command c;
+    c.kind = fw::Command::Kind::Preset;
+    c.az = az * kin::kDeg;
+    c.el = el * kin::kDeg;
+    c.hexpol = hp * kin::kDeg;
+    return c;
+}
+}  // namespace
+
+TEST(CanopenClosedLoop, PresetAndStowOverCanopenMatchTheDirectPath) {
+    CanBoard b(false);
+    CHECK(b.init());
+    CHECK(b.ctrl->submit(preset(200, 50, 10)));
+    b.step();
+    testsupport::AllocationScope scope;
+    double vmax = 0;
+    for (int n = 0; b.ctrl->modes().moving() && n < 300 * 200; ++n) {
+        b.step();
+        for (auto& p : b.plants.p) vmax = std::fmax(vmax, std::fabs(p.velocityMps()));
+    }
+    for (int n = 0; n < 400; ++n) b.step();
+    UNSIGNED_LONGS_EQUAL(0, scope.count());  // masters, drivers, nodes, controller: no heap in the loop
+    const fw::ServoState& s = b.ctrl->servo().state();
+    for (double f : s.following) CHECK(std::fabs(f) <= 2e-6);
+    CHECK(vmax <= 0.020);
+    CHECK(vmax > 0.005);
+    UNSIGNED_LONGS_EQUAL(0, s.faults | b.ctrl->safetyFaults());
+
+    // Same target on the direct (sim_hal) path: the jacks end within a micron of each other.
+    sim::SimConfig cfg;
+    cfg.start_stowed = false;
+    cfg.real_cpu_timer = false;
+    sim::SimBoard direct(cfg);
+    CHECK(direct.init());
+    CHECK(direct.controller().submit(preset(200, 50, 10)));
+    direct.step();
+    for (int n = 0; direct.controller().modes().moving() && n < 300 * 200; ++n) direct.step();
+    for (int n = 0; n < 400; ++n) direct.step();
+    for (int i = 0; i < 6; ++i)
+        DOUBLES_EQUAL(direct.plants()[static_cast<std::size_t>(i)].lengthM(), b.plants.p[static_cast<std::size_t>(i)].lengthM(), 2e-6);
+
+    fw::Command stow;
+    stow.kind = fw::Command::Kind::Stow;
+    CHECK(b.ctrl->submit(stow));
+    b.step();
+    for (int n = 0; b.ctrl->modes().moving() && n < 400 * 200; ++n) b.step();
+    for (int n = 0; n < 200; ++n) b.step();
+    for (auto& p : b.plants.p) DOUBLES_EQUAL(2.8, p.lengthM(), 1e-3);
+}
+
+TEST(CanopenClosedLoop, NodeDeathStopsTheMountWithinThreeHeartbeats) {
+    CanBoard b(false);
+    CHECK(b.init());
+    CHECK(b.ctrl->submit(preset(0, 60, 0)));
+    for (int n = 0; n < 600; ++n) b.step();  // moving at speed
+    double v0 = 0;
+    for (auto& p : b.plants.p) v0 = std::fmax(v0, std::fabs(p.velocityMps()));
+    CHECK(v0 > 0.005);
+    b.link->nodes().setAllSilent(true);
+    int n = 0;
+    while (b.ctrl->safetyFaults() == 0 && n < 100) { b.step(); ++n; }
+    CHECK(n * 5 <= 20);  // stale PDOs invalidate the encoders two SYNCs later: the servo holds
+    CHECK(b.ctrl->safetyFaults() != 0);
+    while (!b.link->network().anyLost() && n < 100) { b.step(); ++n; }
+    CHECK(n * 5 <= 150);  // and the heartbeat loss is reported within three 50 ms periods
+    CHECK(b.link->network().anyLost());
+}

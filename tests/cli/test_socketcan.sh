@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# The real SocketCAN test (make test-socketcan, tests/socketcan/run.sh) where qemu and the kernel package
+# are installed; otherwise it reports itself skipped, never passed. Arg: build dir (unused: own static tree).
+cd "$(dirname "$0")/../.." || exit 1
+out=$(bash tests/socketcan/run.sh 2>&1); rc=$?
+printf '%s\n' "$out" | grep -E '^(socketcan|FAIL)' 
+line=$(printf '%s\n' "$out" | grep -E '^socketcan: [0-9]+ passed' | tail -n 1)
+if [ -z "$line" ]; then echo "socketcan: 0 passed, 1 failed"; exit 1; fi
+case "$line" in *skipped*) echo "$line"; exit 0;; esac
+if [ "$rc" -ne 0 ]; then echo "$line"; exit 1; fi
+n=$(sed -E 's/^socketcan: ([0-9]+) passed.*/\1/' <<<"$line")
+echo "socketcan: $n passed, 0 failed, 0 skipped"

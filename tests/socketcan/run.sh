@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# make test-socketcan: boots Debian's kernel under qemu-system-x86_64 (no KVM) with a busybox initramfs,
+# the can/can-raw/can-dev/vcan modules, static hexacu and hexsim and candump; runs hexsim nodes and hexacu
+# on vcan0/vcan1 through boot, enable, a Preset and a Stow, kills the nodes, and checks the candump log
+# (tests/socketcan/check_log.py). Ends with "socketcan: N passed, M failed, K skipped".
+set -u
+cd "$(dirname "$0")/../.."
+out=build/socketcan
+skip() { echo "socketcan: skipped: $*"; echo "socketcan: 0 passed, 0 failed, 1 skipped"; exit 0; }
+K=$(ls /lib/modules 2>/dev/null | sort -V | tail -n 1)
+[ -n "$K" ] && [ -f "/boot/vmlinuz-$K" ] || skip "no linux-image-amd64 kernel in /boot"
+command -v qemu-system-x86_64 >/dev/null || skip "qemu-system-x86_64 not installed"
+[ -x /bin/busybox ] || [ -x /usr/bin/busybox ] || skip "busybox-static not installed"
+command -v candump >/dev/null || skip "can-utils not installed"
+command -v cpio >/dev/null || skip "cpio not installed"
+BB=$(command -v busybox)
+file -L "$BB" 2>/dev/null | grep -q "dynamically" && skip "busybox is not the static build (busybox-static)"
+
+mkdir -p "$out"
+# Static builds of the two programs in their own tree (the default build stays dynamic).
+make --no-print-directory -s build/static/hexacu build/static/hexsim >"$out/build.log" 2>&1 \
+  || { cat "$out/build.log"; echo "socketcan: 0 passed, 1 failed"; exit 1; }
+
+root=$out/root
+rm -rf "$root"; mkdir -p "$root"/{bin,lib,lib64,proc,sys,dev,tmp,mod}
+cp "$BB" "$root/bin/busybox"
+for a in sh mount insmod ip sleep cat grep kill gzip base64 stty poweroff date wc head tail seq echo ps; do ln -s busybox "$root/bin/$a"; done
+cp build/static/hexacu build/static/hexsim "$root/bin/"
+strip "$root/bin/hexacu" "$root/bin/hexsim"
+cp "$(command -v candump)" "$root/bin/"
+for l in $(ldd "$(command -v candump)" | grep -oE '/[^ ]+'); do mkdir -p "$root$(dirname "$l")"; cp -L "$l" "$root$l"; done
+M=/lib/modules/$K/kernel
+for m in net/can/can.ko net/can/can-raw.ko drivers/net/can/dev/can-dev.ko drivers/net/can/vcan.ko; do
+  f=$M/$m; [ -f "$f" ] || f=$(ls "$f".* 2>/dev/null | head -n 1)
+  [ -f "$f" ] || skip "module $m missing"
+  case "$f" in *.xz) xz -dc "$f" > "$root/mod/$(basename "$m")";; *.zst) zstd -dcq "$f" > "$root/mod/$(basename "$m")";; *) cp "$f" "$root/mod/";; esac
+done
+cp tests/socketcan/init.sh "$root/init"; chmod +x "$root/init"
+(cd "$root" && find . | cpio -o -H newc 2>/dev/null | gzip -1) > "$out/initramfs.gz"
+
+rm -f "$out/console.txt" "$out/log.b64"
+start=$(date +%s.%N)
+timeout 110 qemu-system-x86_64 -machine q35 -smp 2 -m 512 -nographic -no-reboot -kernel "/boot/vmlinuz-$K" \
+  -initrd "$out/initramfs.gz" -append "console=ttyS0 quiet panic=-1" \
+  -serial "file:$out/console.txt" -serial "file:$out/log.b64" -monitor none >/dev/null 2>&1
+rc=$?
+end=$(date +%s.%N)
+echo "socketcan: qemu exit $rc, wall time $(echo "$end - $start" | bc) s"
+tr -d "\r" < "$out/console.txt" | sed -n "/^=== acu/,/^=== end/p"
+base64 -di "$out/log.b64" 2>/dev/null | gunzip -c > "$out/candump.log" 2>/dev/null
+/usr/bin/python3 tests/socketcan/check_log.py "$out/candump.log" "$out/console.txt"
