@@ -2,8 +2,20 @@
 # Source lists are wildcards per folder, so adding a file to a folder needs no edit here.
 
 ARCH    ?= $(shell uname -m)
+ifeq ($(ARCH),aarch64)
+ifneq ($(shell uname -m),aarch64)
+# Cross build with Debian's g++-aarch64-linux-gnu and the arm64 multiarch -dev packages; tests run
+# under qemu-aarch64-static (make deps ARCH=aarch64 installs all of it).
+CXX     := aarch64-linux-gnu-g++
+BUILD   ?= build/aarch64
+TEST_RUNNER := env QEMU_LD_PREFIX=/usr/aarch64-linux-gnu qemu-aarch64-static
+endif
+endif
 BUILD   ?= build
+CXX     ?= g++
+ifeq ($(origin CXX),default)
 CXX     := g++
+endif
 CXXSTD  := -std=c++17
 OPT     ?= -O2
 CPPFLAGS := -I. -isystem /usr/include/eigen3 -MMD -MP
@@ -85,11 +97,11 @@ $(BUILD)/obj/%.o: %.cpp
 all: $(addprefix $(BUILD)/,$(PROGRAMS)) $(BUILD)/tests/unit_tests
 
 deps:
-	@bash scripts/deps.sh
+	@ARCH=$(ARCH) bash scripts/deps.sh
 
 test: deps
 	@$(MAKE) --no-print-directory all
-	@bash tests/run.sh $(BUILD)
+	@TEST_RUNNER="$(TEST_RUNNER)" bash tests/run.sh $(BUILD)
 
 # Kinematics tests under AddressSanitizer and UBSan, in their own build tree.
 test-asan: deps

@@ -49,6 +49,12 @@ SimBoard::SimBoard(const SimConfig& cfg) : m_cfg(cfg) {
     dev.temperatures = m_temps.get();
     dev.weather = m_weather.get();
     dev.clock = &m_clock;
+    if (cfg.canopen) {
+        std::array<JackPlant*, 6> plants{};
+        for (int i = 0; i < 6; ++i) plants[i] = &m_plants[i];
+        m_link = std::make_unique<SimCanopenLink>(plants, m_clock);
+        m_link->fillDevices(dev);  // drives, main and aux encoders, limit switches over CANopen
+    }
     dev.cpu = cfg.real_cpu_timer ? static_cast<hal::CpuTimer*>(&m_real_cpu) : &m_sim_cpu;
     m_ctrl = std::make_unique<fw::Controller>(m_nominal, dev, cfg.servo, cfg.limits);
     m_corrections = std::make_unique<corr::CorrectionBuffer>();
@@ -60,6 +66,14 @@ SimBoard::SimBoard(const SimConfig& cfg) : m_cfg(cfg) {
 }
 
 bool SimBoard::init() {
+    if (m_link && !m_link->boot(m_clock)) return false;
+    if (m_link) {  // the first PDOs carry the encoders to the controller
+        const std::int64_t t = m_clock.monotonicNs();
+        m_link->beforeTick(t);
+        m_link->afterTick(t);
+        m_clock.advance(fw::kTickNs);
+        m_link->beforeTick(m_clock.monotonicNs());
+    }
     updateTruth();
     return m_ctrl->init();
 }
@@ -101,13 +115,17 @@ void SimBoard::updateTruth() {
         if (over(uj.upper[i])) mask |= static_cast<std::uint16_t>(1u << (6 + i));
     }
     m_limits->setUJointMask(mask);
+    if (m_link) m_link->nodes().io().setUJointMask(mask);
     hal::LimitSnapshot snap{};
     m_limits->read(snap);
     m_truth.limit_tripped = snap.anyTripped();
 }
 
 void SimBoard::step() {
+    const std::int64_t t = m_clock.monotonicNs();
+    if (m_link) m_link->beforeTick(t);  // receive: PDOs of the last SYNC into the drivers
     m_ctrl->runTick(m_tick);
+    if (m_link) m_link->afterTick(t);   // SYNC, RPDOs out, the nodes answer
     for (auto& p : m_plants) p.step();
     m_clock.advance(fw::kTickNs);
     ++m_tick;

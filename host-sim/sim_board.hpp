@@ -6,6 +6,7 @@
 #include "corrections/correction_set.hpp"
 #include "firmware/controller.hpp"
 #include "hal/posix_clock.hpp"
+#include "host-sim/can_nodes.hpp"
 #include "host-sim/jack_plant.hpp"
 #include "host-sim/sim_clock.hpp"
 #include "host-sim/sim_hal.hpp"
@@ -22,6 +23,10 @@ struct SimConfig {
     JackPlantParams plant;
     bool start_stowed = true;
     bool real_cpu_timer = true;   // task timings from CLOCK_MONOTONIC (else deterministic zeros)
+    // The controller's devices: false = the simulated HAL directly; true = the firmware's CANopen
+    // master and CiA 402/406/401 drivers over the in-process bus to simulated nodes on the plant
+    // (measurements then arrive one tick later, as on the mount).
+    bool canopen = false;
     fw::ServoConfig servo;
     fw::ModeLimits limits;
     SimConfig() {
@@ -60,6 +65,8 @@ public:
     SimMainEncoder& mainEncoder(int i) { return *m_main[i]; }
     SimJackDrive& drive(int i) { return *m_drives[i]; }
     SimLimitSwitches& limits() { return *m_limits; }
+    // The CANopen link (nullptr unless SimConfig::canopen): nodes, buses and the master, for faults.
+    SimCanopenLink* canopen() { return m_link.get(); }
     const kin::Geometry& trueGeometry() const { return m_true; }
     std::array<JackPlant, 6>& plants() { return m_plants; }
 
@@ -77,6 +84,7 @@ private:
     std::array<std::unique_ptr<SimMainEncoder>, 6> m_main;
     std::array<std::unique_ptr<SimAuxEncoder>, 6> m_aux;
     std::unique_ptr<SimLimitSwitches> m_limits;
+    std::unique_ptr<SimCanopenLink> m_link;
     std::unique_ptr<SimTemperatures> m_temps;
     std::unique_ptr<SimWeather> m_weather;
     std::unique_ptr<corr::CorrectionBuffer> m_corrections;

@@ -8,6 +8,10 @@ for f in "$(dirname "$0")"/../mk/*.deps; do
   [ -f "$f" ] || continue
   while read -r p _; do [ -n "$p" ] && [ "${p#\#}" = "$p" ] && pkgs+=("$p"); done < "$f"
 done
+# A cross build for aarch64 has its own packages (arm64 multiarch): scripts/aarch64.sh.
+if [ "${ARCH:-}" = "aarch64" ] && [ "$(uname -m)" != "aarch64" ] && [ -f "$(dirname "$0")/aarch64.sh" ]; then
+  bash "$(dirname "$0")/aarch64.sh" deps
+fi
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -19,8 +19,12 @@ run_group() {  # name, command...: the group's last "X: N passed, M failed[, K s
   pass=$((pass+p)); fail=$((fail+f)); skip=$((skip+${s:-0}))
   if [ "$rc" -ne 0 ] && [ "$f" -eq 0 ]; then echo "$name: exit $rc with no failed test, counted as one failure"; fail=$((fail+1)); fi
 }
-run_group unit "$build/tests/unit_tests"
+# TEST_RUNNER (e.g. qemu-aarch64-static for a cross build) runs the unit tests; the command-line
+# tests need native programs, so a cross build runs the unit tests only.
+run_group unit ${TEST_RUNNER:-} "$build/tests/unit_tests"
+[ -n "${TEST_RUNNER:-}" ] && set -- && cli_skip=1
 for t in tests/cli/test_*.sh; do
+  [ -n "${cli_skip:-}" ] && break
   [ -f "$t" ] && run_group "$(basename "$t" .sh)" bash "$t" "$build"
 done
 echo

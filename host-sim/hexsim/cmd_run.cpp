@@ -1,4 +1,4 @@
-// hexsim run [--scenario FILE] [--seed N] [--telemetry FILE.csv] [--realtime] [--timings]: a scenario
+// hexsim run [--scenario FILE] [--seed N] [--telemetry FILE.csv] [--realtime] [--timings] [--direct]: a scenario
 // in lock-step against the simulated mount, with a summary table (docs/sim.md).
 #include <unistd.h>
 
@@ -15,14 +15,14 @@
 
 namespace {
 int usage(const char* why) {
-    std::fprintf(stderr, "hexsim: %s\nusage: hexsim run [--scenario FILE] [--seed N] [--telemetry FILE.csv] [--realtime] [--timings]\n", why);
+    std::fprintf(stderr, "hexsim: %s\nusage: hexsim run [--scenario FILE] [--seed N] [--telemetry FILE.csv] [--realtime] [--timings] [--direct]\n", why);
     return 2;
 }
 
 int cmdRun(int argc, char** argv) {
     int a = 0;
     std::string scenario_file, csv = "build/sim/telemetry.csv";
-    bool realtime = false, timings = false;
+    bool realtime = false, timings = false, direct = false;
     unsigned long seed = 1;
     for (; a < argc; ++a) {
         std::string o = argv[a];
@@ -39,6 +39,7 @@ int cmdRun(int argc, char** argv) {
             if (*end || !*v) return usage((std::string("--seed is not a whole number: '") + v + "'").c_str());
         } else if (o == "--realtime") realtime = true;
         else if (o == "--timings") timings = true;
+        else if (o == "--direct") direct = true;
         else return usage((std::string("unknown option '") + o + "'").c_str());
     }
     (void)seed;  // no random element in the default plant yet; kept for scenarios with noise
@@ -63,6 +64,7 @@ int cmdRun(int argc, char** argv) {
     sim::writeCsvHeader(f, timings);
 
     sim::SimConfig cfg;
+    cfg.canopen = !direct;  // the firmware's CANopen path unless --direct
     sim::SimBoard board(cfg);
     if (!board.init()) {
         std::fprintf(stderr, "hexsim: the controller could not establish its position\n");
@@ -91,5 +93,5 @@ int cmdRun(int argc, char** argv) {
 }
 
 const sim::CliRegistrar kRegRun(sim::hexsimCommands(),
-                                {"run", cmdRun, "run [--scenario FILE] [--seed N] [--telemetry FILE.csv] [--realtime] [--timings]: a scenario against the simulated mount"});
+                                {"run", cmdRun, "run [--scenario FILE] [--seed N] [--telemetry FILE.csv] [--realtime] [--timings] [--direct]: a scenario against the simulated mount"});
 }  // namespace

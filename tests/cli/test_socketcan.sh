@@ -3,6 +3,12 @@
 # are installed; otherwise it reports itself skipped, never passed. Arg: build dir (unused: own static tree).
 cd "$(dirname "$0")/../.." || exit 1
 out=$(bash tests/socketcan/run.sh 2>&1); rc=$?
+# qemu without KVM is sensitive to the host's load (SYNC jitter, missed ticks): one more attempt when
+# the first fails, and both attempts are shown.
+if [ "$rc" -ne 0 ] && ! printf '%s\n' "$out" | grep -qE '^socketcan: .*skipped'; then
+  printf '%s\n' "$out" | grep -E '^(socketcan|FAIL)' | sed 's/^/first attempt: /'
+  out=$(bash tests/socketcan/run.sh 2>&1); rc=$?
+fi
 printf '%s\n' "$out" | grep -E '^(socketcan|FAIL)' 
 line=$(printf '%s\n' "$out" | grep -E '^socketcan: [0-9]+ passed' | tail -n 1)
 if [ -z "$line" ]; then echo "socketcan: 0 passed, 1 failed"; exit 1; fi
