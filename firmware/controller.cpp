@@ -214,6 +214,9 @@ void Controller::taskTelemetry(void* p) {
                                    parallacticAngleAzEl(s.actual.az, s.actual.el, lat));
     }
     r.time_to_limit_s = c->m_modes.timeToLimit();
+    r.corrections = s.corrections;
+    r.corrections_enabled = s.switches.enabled;
+    r.optical = s.switches.mode == corr::Mode::Optical;
     c->m_telemetry.push(r);
 }
 

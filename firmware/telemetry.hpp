@@ -4,6 +4,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include "corrections/types.hpp"
 #include "firmware/modes.hpp"
 
 namespace fw {
@@ -20,8 +21,9 @@ struct TelemetryRecord {
     double cmd_skypol = 0, act_skypol = 0;           // rad (tracking modes; 0 otherwise)
     double tracking_error = 0;                       // rad on the sky, commanded vs actual
     double time_to_limit_s = -1;                     // s until El 30 / hexpol 30 on the current track (-1: none)
-    double dAz_tot = 0, dEl_tot = 0;                 // rad, telescope-level corrections in force
-    std::array<double, 6> dL_tot{};                  // m, jack-level corrections in force
+    corr::Values corrections;                        // every correction's value in force (rad, m)
+    unsigned corrections_enabled = 0;                // corr::k* bits switched on
+    bool optical = false;                            // correction mode: optical (else radio)
     std::uint32_t faults = 0;
     double time_scale = 1.0, saturation = 1.0;
     std::int64_t servo_last_ns = 0, servo_max_ns = 0;  // execution time of the servo task

@@ -27,6 +27,14 @@ void writeRecord(std::FILE* f, const fw::TelemetryRecord& r, bool timings) {
     std::fprintf(f, ",%u,%.6f,%.6f", r.faults, r.time_scale, r.saturation);
     std::fprintf(f, ",%.9f,%.9f,%.4f,%.2f", r.cmd_skypol * d, r.act_skypol * d, r.tracking_error / kin::kArcsec,
                  r.time_to_limit_s);
+    // Corrections in force (arcsec, um), as the seed's pointing computer shows them.
+    const corr::Values& c = r.corrections;
+    const double as = 1.0 / kin::kArcsec;
+    std::fprintf(f, ",0x%02x,%s,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f", r.corrections_enabled,
+                 r.optical ? "optical" : "radio", c.del_refraction * as, c.daz_ot * as, c.del_ot * as, c.daz_it * as,
+                 c.del_it * as, c.daz_model * as, c.del_model * as, c.daz_tot * as, c.del_tot * as);
+    for (const auto* v : {&c.dl_pitch, &c.dl_thermal, &c.dl_rotation, &c.dl_tot})
+        for (double x : *v) std::fprintf(f, ",%.4f", x * 1e6);
     if (timings) std::fprintf(f, ",%lld,%lld", static_cast<long long>(r.servo_last_ns), static_cast<long long>(r.servo_max_ns));
     std::fprintf(f, "\n");
 }
@@ -38,6 +46,10 @@ void writeCsvHeader(std::FILE* f, bool timings) {
     for (const char* g : groups)
         for (int i = 1; i <= 6; ++i) std::fprintf(f, ",%s_%d", g, i);
     std::fprintf(f, ",faults,time_scale,saturation,cmd_skypol_deg,act_skypol_deg,tracking_error_as,time_to_limit_s");
+    std::fprintf(f, ",corr_enabled,corr_mode,dEl_refraction_as,dAz_ot_as,dEl_ot_as,dAz_it_as,dEl_it_as,dAz_model_as,"
+                    "dEl_model_as,dAz_tot_as,dEl_tot_as");
+    for (const char* g : {"dL_pitch_um", "dL_thermal_um", "dL_rotation_um", "dL_tot_um"})
+        for (int i = 1; i <= 6; ++i) std::fprintf(f, ",%s_%d", g, i);
     if (timings) std::fprintf(f, ",servo_last_ns,servo_max_ns");
     std::fprintf(f, "\n");
 }
