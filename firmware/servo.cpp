@@ -54,8 +54,9 @@ bool Servo::targetLengths(const Setpoint& sp, kin::Lengths& L) {
     } else {
         L = legs.length;
     }
+    // The travel limits are on the physical lengths; the encoder lengths differ by the corrections.
     for (int i = 0; i < 6; ++i)
-        if (!(L[i] >= m_geo.leg_min - 1e-6 && L[i] <= m_geo.leg_max)) return false;
+        if (!(legs.length[i] >= m_geo.leg_min - 1e-6 && legs.length[i] <= m_geo.leg_max)) return false;
     return true;
 }
 

@@ -26,7 +26,9 @@ for axis, r, title in ((ax[0], raw, "without IT"), (ax[1], after, "with IT (cros
     axis.set_theta_zero_location("N"); axis.set_theta_direction(-1)
     axis.plot(t, np.full_like(t, A), "k-", lw=1, label="OT signature %.2f'" % A)
     axis.scatter(obspol, r, s=9, c="C3")
-    axis.set_rlim(min(r.min(), A) - 1.5, max(r.max(), A) + 0.5)
+    # Around the OT circle when there is one; from 0 when the errors are small (a verification run).
+    hi = max(r.max(), A)
+    axis.set_rlim(max(0.0, min(r.min(), A) - 1.5), hi + max(0.5 if A > 1 else 0.0, 0.15 * hi))
     axis.set_title("total raw error (arcmin), %s\nangle = Az + hexpol" % title, fontsize=10)
     axis.legend(loc="lower right", fontsize=8)
 fig.tight_layout(); fig.savefig(os.path.join(d, "pointing_polar.png"), dpi=110); plt.close(fig)

@@ -8,6 +8,7 @@
 #include <set>
 #include <sstream>
 
+#include "kinematics/fk.hpp"
 #include "kinematics/ik.hpp"
 #include "kinematics/mount.hpp"
 
@@ -129,6 +130,54 @@ std::unique_ptr<corr::CorrectionSet> pointingBaseSet() {
     kin::legTwist(g, p0, l0, u0, b0);
     for (int i = 0; i < 6; ++i) s->jack.beta_ref[i] = b0[i];
     return s;
+}
+
+namespace {
+double phaseOf(double x, double y) { return std::atan2(-y, -x); }  // phi = direction + pi
+}  // namespace
+double EffectiveCollimation::otAmplitude() const { return std::hypot(ot_x, ot_y); }
+double EffectiveCollimation::otPhase() const { return phaseOf(ot_x, ot_y); }
+double EffectiveCollimation::axisAmplitude() const { return std::hypot(axis_x, axis_y); }
+double EffectiveCollimation::amplitude() const { return std::hypot(ot_x + axis_x, ot_y + axis_y); }
+double EffectiveCollimation::phase() const { return phaseOf(ot_x + axis_x, ot_y + axis_y); }
+
+bool effectiveCollimation(const PointingErrors& e, const kin::GeometryParams& true_geometry,
+                          const std::vector<kin::MountAngles>& poses, EffectiveCollimation& out, std::string& err) {
+    if (poses.empty()) { err = "no poses"; return false; }
+    kin::Geometry nom, tru;
+    if (kin::buildGeometry(kin::kDefaultGeometry, nom) != kin::GeometryError::Ok ||
+        kin::buildGeometry(true_geometry, tru) != kin::GeometryError::Ok) {
+        err = "the true geometry is unusable";
+        return false;
+    }
+    const kin::ForwardKinematics fk(tru);
+    std::vector<kin::Vec3> v;
+    for (const kin::MountAngles& m : poses) {
+        kin::LegSet legs;
+        kin::inverseKinematics(nom, kin::poseFromMount(nom, m), legs);
+        kin::Pose p;
+        if (fk.solve(legs.length, kin::poseFromMount(tru, m), p).status != kin::FkStatus::Ok) {
+            err = "the true geometry's FK failed at a commanded pose";
+            return false;
+        }
+        const kin::Mat3 R = p.R * tru.align;  // true platform frame, as otLineOfSight uses it
+        v.push_back(R.transpose() * (kin::pointingVector(tru, p) - kin::directionFromAzEl(m.az, m.el)));
+    }
+    kin::Vec3 mean = kin::Vec3::Zero();
+    for (const auto& x : v) mean += x;
+    mean /= static_cast<double>(v.size());
+    double s2 = 0;
+    for (const auto& x : v) s2 += (x - mean).head<2>().squaredNorm();
+    EffectiveCollimation c;
+    const double t = e.ot_tilt_arcmin * kArcmin, td = e.ot_tilt_dir_deg * kDeg;
+    c.ot_x = t * std::cos(td);
+    c.ot_y = t * std::sin(td);
+    c.axis_x = mean.x();
+    c.axis_y = mean.y();
+    c.axis_spread = std::sqrt(s2 / v.size());
+    c.poses = static_cast<int>(v.size());
+    out = c;
+    return true;
 }
 
 void otLineOfSight(const PointingErrors& e, const kin::Geometry& g, const kin::Pose& pose, double az, double el,

@@ -5,6 +5,7 @@
 #include <memory>
 #include <random>
 #include <string>
+#include <vector>
 #include "corrections/correction_set.hpp"
 #include "kinematics/geometry.hpp"
 
@@ -49,5 +50,26 @@ std::unique_ptr<corr::CorrectionSet> pointingBaseSet();
 // and structural errors; ccd_x, ccd_y get the CCD axes on the sky (unit vectors).
 void otLineOfSight(const PointingErrors& e, const kin::Geometry& true_geo, const kin::Pose& true_pose, double az,
                    double el, double hexpol, kin::Vec3& los, kin::Vec3& ccd_x, kin::Vec3& ccd_y);
+
+// The collimation a pointing run can see (docs/pointing.md, "What the OT fit recovers"): the injected
+// OT tilt plus the tilt of the true pointing axis against the nominal one that the u-joint position
+// errors cause. For each commanded pose the ACU's lengths (nominal IK) are put through the true
+// geometry's FK; the true axis minus the commanded direction, in the true platform frame, is averaged
+// over the poses: the mean is fixed in the platform (a collimation no run can tell from an OT tilt),
+// the spread about it is pose-dependent (it goes to the IT). Amplitudes rad; phases are eq. (2)'s phi
+// (the star's offset is minus the tilt: phi = tilt direction + 180 deg), wrapped to (-pi, pi].
+struct EffectiveCollimation {
+    double ot_x = 0, ot_y = 0;      // injected OT tilt, true platform frame (rad)
+    double axis_x = 0, axis_y = 0;  // mean u-joint axis tilt, true platform frame (rad)
+    double axis_spread = 0;         // rms over the poses of the axis tilt about its mean (rad)
+    int poses = 0;
+    double otAmplitude() const;
+    double otPhase() const;
+    double axisAmplitude() const;
+    double amplitude() const;  // |OT + axis|: what eq. (2)'s A should recover
+    double phase() const;      // its phi
+};
+bool effectiveCollimation(const PointingErrors& e, const kin::GeometryParams& true_geometry,
+                          const std::vector<kin::MountAngles>& poses, EffectiveCollimation& out, std::string& err);
 
 }  // namespace sim

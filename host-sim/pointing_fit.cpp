@@ -266,7 +266,8 @@ void itSkyCorrection(const corr::InterpolationTable& t, double az, double el, do
 }
 
 bool crossValidateIt(const std::vector<PointingSample>& raw, bool with_tilt, const ItGridSpec& grid,
-                     const ShepardOptions& opt, int k, unsigned seed, CvResult& out, std::string& err) {
+                     const ShepardOptions& opt, int k, unsigned seed, CvResult& out, std::string& err,
+                     const std::vector<std::string>& pre_terms) {
     const int n = static_cast<int>(raw.size());
     if (k < 2 || k > n) { err = "cross-validation needs 2 <= k <= images"; return false; }
     std::vector<int> idx(n);
@@ -286,8 +287,12 @@ bool crossValidateIt(const std::vector<PointingSample>& raw, bool with_tilt, con
         for (int i = 0; i < n; ++i)
             if (fold[i] != f) train.push_back(raw[i]);
         OtFit ot;
-        if (!fitOtSignature(train, with_tilt, ot, err) ||
-            !buildIt(itResiduals(train, ot), grid, pols, opt, *table, err)) {
+        ModelFit pre;
+        ModelFitOptions popt;
+        popt.terms = pre_terms;
+        std::vector<PointingSample> adjusted;
+        if (!fitOtSignature(train, with_tilt, ot, err) || !fitPreItModel(itResiduals(train, ot), popt, pre, adjusted, err) ||
+            !buildIt(adjusted, grid, pols, opt, *table, err)) {
             err = "fold " + std::to_string(f + 1) + ": " + err;
             return false;
         }
@@ -297,6 +302,12 @@ bool crossValidateIt(const std::vector<PointingSample>& raw, bool with_tilt, con
             double sx, se, cx, ce;
             otSignature(ot, s.az, s.hexpol, sx, se);
             itSkyCorrection(*table, s.az, s.el, s.hexpol, cx, ce);
+            if (!pre_terms.empty()) {
+                const corr::Angles a = corr::makeAngles(s.az, s.el, s.hexpol, std::sin(s.hexpol), std::cos(s.hexpol));
+                const corr::SkyOffset o = corr::modelOffset(pre.coef, a, corr::prepareModel(pre.coef, corr::Inputs()));
+                cx += o.xi;
+                ce += o.eta;
+            }
             PointingSample e = s;
             e.xi = s.xi - (sx - ot.c_az - cx);
             e.eta = s.eta - (se - ot.c_el - ce);
@@ -336,13 +347,30 @@ bool fitModel(const std::vector<PointingSample>& raw, const ModelFitOptions& opt
         y(2 * i) = -raw[i].xi;  // model terms are "true minus mount"
         y(2 * i + 1) = -raw[i].eta;
     }
-    // Terms the data cannot see (a zero column, e.g. hexpol terms in a hexpol-0 run) are left out.
+    // Terms the data cannot see (a zero column, e.g. hexpol terms in a hexpol-0 run, whose hexpol is 0
+    // only to the servo's 1e-6 deg) are left out: relative to the largest column, and absolutely below an
+    // rms of kHexpolZeroTol (the bases are rad per rad, so a column that small is "hexpol 0").
     std::vector<int> cols;
     double maxnorm = 0;
     for (int j = 0; j < p0; ++j) maxnorm = std::max(maxnorm, J.col(j).norm());
+    const double floor = kHexpolZeroTol * std::sqrt(2.0 * n);
     for (int j = 0; j < p0; ++j)
-        if (J.col(j).norm() > 1e-4 * maxnorm) cols.push_back(j);
+        if (J.col(j).norm() > std::max(1e-4 * maxnorm, floor)) cols.push_back(j);
     const int p = static_cast<int>(cols.size());
+    if (p == 0) {  // nothing the data can see: every term undetermined, the model is zero
+        ModelFit f;
+        for (const auto& t : opt.terms) {
+            TermEstimate te;
+            te.name = t;
+            te.determined = false;
+            f.terms.push_back(te);
+        }
+        f.weights.assign(n, 1.0);
+        f.n_used = n;
+        f.sky_rms = f.psd = skyRms(raw);
+        out = std::move(f);
+        return true;
+    }
     if (2 * n <= p) { err = "the model fit needs more than " + std::to_string(p) + " equations"; return false; }
     Eigen::MatrixXd A(2 * n, p);
     Eigen::VectorXd D(p);
@@ -429,6 +457,28 @@ bool fitModel(const std::vector<PointingSample>& raw, const ModelFitOptions& opt
     return true;
 }
 
+bool fitPreItModel(const std::vector<PointingSample>& residuals, const ModelFitOptions& opt, ModelFit& fit,
+                   std::vector<PointingSample>& adjusted, std::string& err) {
+    ModelFit f;
+    std::vector<PointingSample> out = residuals;
+    if (!opt.terms.empty()) {
+        if (!fitModel(residuals, opt, f, err)) {
+            err = "pre-IT model: " + err;
+            return false;
+        }
+        // The model is "true minus mount" and cancels the residual: the IT gets residual + model.
+        for (auto& x : out) {
+            const corr::Angles a = corr::makeAngles(x.az, x.el, x.hexpol, std::sin(x.hexpol), std::cos(x.hexpol));
+            const corr::SkyOffset o = corr::modelOffset(f.coef, a, corr::prepareModel(f.coef, corr::Inputs()));
+            x.xi += o.xi;
+            x.eta += o.eta;
+        }
+    }
+    fit = std::move(f);
+    adjusted = std::move(out);
+    return true;
+}
+
 std::unique_ptr<corr::CorrectionSet> makeCorrectionSet(const OtFit& ot, const corr::InterpolationTable& it,
                                                        const ModelFit* model, const std::string& label) {
     auto s = std::make_unique<corr::CorrectionSet>();
@@ -437,7 +487,10 @@ std::unique_ptr<corr::CorrectionSet> makeCorrectionSet(const OtFit& ot, const co
     s->defaults.enabled = corr::kOt | corr::kIt;
     s->telescope.ot = ot.tilt();
     s->telescope.it = it;
-    if (model) s->telescope.model = model->coef;
+    if (model) {
+        s->telescope.model = model->coef;
+        s->defaults.enabled |= corr::kModel;
+    }
     return s;
 }
 

@@ -69,8 +69,11 @@ struct CvResult {
     int folds = 0, predicted = 0;
     std::vector<PointingSample> errors;  // prediction errors (raw - predicted), per image
 };
+// With `pre_terms` non-empty the pre-IT model is fitted in each fold too (from the training images only)
+// and added to the prediction.
 bool crossValidateIt(const std::vector<PointingSample>& raw, bool with_tilt, const ItGridSpec& grid,
-                     const ShepardOptions& opt, int k, unsigned seed, CvResult& out, std::string& err);
+                     const ShepardOptions& opt, int k, unsigned seed, CvResult& out, std::string& err,
+                     const std::vector<std::string>& pre_terms = {});
 
 // Weighted least squares of corrections model terms (corr::ModelCoefficients) to "true minus mount"
 // = -raw. Columns are normalised; Tikhonov adds lambda^2 |x|^2 on the normalised coefficients; IRLS
@@ -98,8 +101,18 @@ bool fitModel(const std::vector<PointingSample>& raw, const ModelFitOptions& opt
 // A term's on-sky basis (xi, eta) at a position, through corr::modelOffset.
 bool modelBasis(const std::string& term, double az, double el, double hexpol, double& xi, double& eta);
 
-// Correction set: mode optical, enabled ot + it (the model is written for the record, not enabled: it
-// overlaps the IT); OT tilt from the signature, the IT, the fitted model coefficients.
+// The pre-IT model (docs/pointing.md, "Several hexpols"): model terms fitted to the eq. (3) residuals
+// before gridding, so that the IT only carries what they do not. Fig. 11's hexpol-linear error is a
+// constant dEl per slice, which is singular at the zenith as a vector field on the sky (e_El turns with
+// Az there): the sky Shepard cannot reproduce it near the zenith, a model term can. `adjusted` gets the
+// residuals minus what the fitted terms explain (the IT input); terms the data do not determine (hexpol
+// terms at one slice) stay 0. Empty `terms`: `adjusted` = residuals, `fit.coef` all 0.
+inline std::vector<std::string> defaultPreItTerms() { return {"hp_xi", "hp_eta"}; }
+bool fitPreItModel(const std::vector<PointingSample>& residuals, const ModelFitOptions& opt, ModelFit& fit,
+                   std::vector<PointingSample>& adjusted, std::string& err);
+
+// Correction set: mode optical, enabled ot + it; OT tilt from the signature, the IT, and with `model`
+// its coefficients, enabled (hextool passes the pre-IT model: the full model overlaps the IT).
 std::unique_ptr<corr::CorrectionSet> makeCorrectionSet(const OtFit& ot, const corr::InterpolationTable& it,
                                                        const ModelFit* model, const std::string& label);
 std::string formatSet(const corr::CorrectionSet& s);

@@ -21,7 +21,7 @@ bool number(const std::string& s, double& v) {
     char* end = nullptr;
     errno = 0;
     v = std::strtod(s.c_str(), &end);
-    return *end == '\0' && errno == 0 && std::isfinite(v);
+    return end == s.c_str() + s.size() && errno == 0 && std::isfinite(v);
 }
 
 struct Column {
@@ -50,6 +50,15 @@ bool parsePointingRun(const std::string& text, const std::string& name, Pointing
         ++ln;
         std::string t = trim(line);
         if (t.empty()) continue;
+        // Control characters (NUL included) would not survive the writer or a terminal: reject them.
+        for (const char c : t) {
+            const unsigned char u = static_cast<unsigned char>(c);
+            if ((u < 0x20 && c != '\t') || u == 0x7f) {
+                char buf[64];
+                std::snprintf(buf, sizeof buf, "control character 0x%02x in the line", u);
+                return fail(buf);
+            }
+        }
         if (t[0] == '#') {
             if (have_columns) return fail("header line after the column row");
             std::string kv = trim(t.substr(1));

@@ -72,10 +72,39 @@ bool simulatePointingRun(const PointingRunOptions& opt, PointingRun& out, Pointi
     std::snprintf(buf, sizeof buf, "%.6f,%.6f", kLatDeg, kLonDeg);
     run.header.emplace_back("site_lat_lon_deg", buf);
     run.header.emplace_back("acu_set", probe.label);
+    // Whether the ACU already corrects the OT collimation (a verification run): then the injected
+    // collimation is not what the run's fit should recover.
+    run.header.emplace_back("acu_corrects_ot",
+                            probe.defaults.mode == corr::Mode::Optical && probe.defaults.on(corr::kOt) ? "1" : "0");
+    // What the OT fit should recover (docs/pointing.md): the OT tilt plus the fixed axis tilt of the
+    // u-joint errors, over the run's stars at hexpol 0 (the poses eq. (2) is fitted at).
+    const auto stars = spiralStars(opt.stars);
+    {
+        std::vector<kin::MountAngles> poses;
+        for (const auto& st : stars) {
+            kin::MountAngles m;
+            m.az = st.first;
+            m.el = st.second;
+            m.hexpol = 0.0;
+            poses.push_back(m);
+        }
+        EffectiveCollimation ec;
+        if (!effectiveCollimation(opt.errors, plant.true_geometry, poses, ec, err)) return false;
+        const double am = kDeg / 60.0;
+        auto put = [&](const char* k, double v) {
+            std::snprintf(buf, sizeof buf, "%.6f", v);
+            run.header.emplace_back(k, buf);
+        };
+        put("injected_ot_amplitude_arcmin", ec.otAmplitude() / am);
+        put("injected_ot_phase_deg", ec.otPhase() / kDeg);
+        put("injected_axis_tilt_arcmin", ec.axisAmplitude() / am);
+        put("injected_axis_spread_arcmin", ec.axis_spread / am);
+        put("injected_effective_amplitude_arcmin", ec.amplitude() / am);
+        put("injected_effective_phase_deg", ec.phase() / kDeg);
+    }
     std::mt19937 rng(opt.seed);
     std::normal_distribution<double> noise(0.0, opt.errors.noise_arcsec);
     const auto wall0 = std::chrono::steady_clock::now();
-    const auto stars = spiralStars(opt.stars);
     const double max_preset_s = 600.0;
     for (size_t si = 0; si < stars.size(); ++si) {
         for (double hp_deg : opt.hexpol_deg) {
@@ -100,6 +129,13 @@ bool simulatePointingRun(const PointingRunOptions& opt, PointingRun& out, Pointi
             while (!still() && board.timeS() - t0 < max_preset_s) board.step();
             const int settle = static_cast<int>(opt.settle_s / 0.005);
             for (int i = 0; i < settle; ++i) board.step();
+            // A latched fault stops the mount where it is: every later image would be garbage.
+            if (board.controller().safetyFaults() != 0) {
+                std::snprintf(buf, sizeof buf, "the simulated controller latched faults 0x%x at star %zu (hexpol %g deg)",
+                              static_cast<unsigned>(board.controller().safetyFaults()), si + 1, hp_deg);
+                err = buf;
+                return false;
+            }
             if (board.controller().lastResult() != fw::CommandResult::Ok) {
                 ++stats.rejected;
                 continue;

@@ -1,4 +1,4 @@
-// hexsim run [--scenario FILE] [--seed N] [--telemetry FILE.csv] [--realtime] [--timings] [--direct]: a scenario
+// hexsim run [--scenario FILE] [--seed N] [--telemetry FILE.csv] [--realtime] [--timings] [--direct] [--corrections FILE]: a scenario
 // in lock-step against the simulated mount, with a summary table (docs/sim.md).
 #include <unistd.h>
 
@@ -15,7 +15,7 @@
 
 namespace {
 int usage(const char* why) {
-    std::fprintf(stderr, "hexsim: %s\nusage: hexsim run [--scenario FILE] [--seed N] [--telemetry FILE.csv] [--realtime] [--timings] [--direct]\n", why);
+    std::fprintf(stderr, "hexsim: %s\nusage: hexsim run [--scenario FILE] [--seed N] [--telemetry FILE.csv] [--realtime] [--timings] [--direct] [--corrections FILE]\n", why);
     return 2;
 }
 
@@ -23,6 +23,7 @@ int cmdRun(int argc, char** argv) {
     int a = 0;
     std::string scenario_file, csv = "build/sim/telemetry.csv";
     bool realtime = false, timings = false, direct = false;
+    std::string corrections_file;
     unsigned long seed = 1;
     for (; a < argc; ++a) {
         std::string o = argv[a];
@@ -40,6 +41,7 @@ int cmdRun(int argc, char** argv) {
         } else if (o == "--realtime") realtime = true;
         else if (o == "--timings") timings = true;
         else if (o == "--direct") direct = true;
+        else if (o == "--corrections") corrections_file = value("--corrections");
         else return usage((std::string("unknown option '") + o + "'").c_str());
     }
     (void)seed;  // no random element in the default plant yet; kept for scenarios with noise
@@ -66,6 +68,20 @@ int cmdRun(int argc, char** argv) {
     sim::SimConfig cfg;
     cfg.canopen = !direct;  // the firmware's CANopen path unless --direct
     sim::SimBoard board(cfg);
+    if (!corrections_file.empty()) {  // a correction set at start-up (docs/corrections.md)
+        std::ifstream cin(corrections_file);
+        if (!cin) return usage((std::string("cannot read corrections '") + corrections_file + "'").c_str());
+        std::stringstream cs;
+        cs << cin.rdbuf();
+        const std::string ctext = cs.str();
+        corr::ParseError cerr;
+        if (!board.corrections().load(ctext.data(), ctext.size(), cerr)) {
+            std::fprintf(stderr, "hexsim: %s:%d: %s\n", corrections_file.c_str(), cerr.line, cerr.reason);
+            return 2;
+        }
+        board.corrections().swapIfPending();
+        board.controller().servo().setCorrections(&board.corrections());
+    }
     if (!board.init()) {
         std::fprintf(stderr, "hexsim: the controller could not establish its position\n");
         return 1;
@@ -93,5 +109,5 @@ int cmdRun(int argc, char** argv) {
 }
 
 const sim::CliRegistrar kRegRun(sim::hexsimCommands(),
-                                {"run", cmdRun, "run [--scenario FILE] [--seed N] [--telemetry FILE.csv] [--realtime] [--timings] [--direct]: a scenario against the simulated mount"});
+                                {"run", cmdRun, "run [--scenario FILE] [--seed N] [--telemetry FILE.csv] [--realtime] [--timings] [--direct] [--corrections FILE]: a scenario against the simulated mount"});
 }  // namespace

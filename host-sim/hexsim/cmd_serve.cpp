@@ -37,6 +37,7 @@ public:
             std::snprintf(reply, cap, "OK SIM FAULT %d 0x%04x\r\n", r.jack, r.fault_code);
             return fw::tcs::Exec::Done;
         }
+        if (r.op == Op::CorrLoad) return loadCorrections(r.path, reply, cap);
         return m_base.execute(r, reply, cap);
     }
 
@@ -49,6 +50,31 @@ public:
     }
 
 private:
+    // CORR LOAD: read and parse the file here, off the loop, into the inactive buffer; the servo swaps
+    // it in between two ticks. A bad file leaves the set in force untouched.
+    fw::tcs::Exec loadCorrections(const char* path, char* reply, std::size_t cap) {
+        std::FILE* f = std::fopen(path, "rb");
+        if (!f) {
+            char why[fw::tcs::kMaxReason];
+            std::snprintf(why, sizeof why, "CORR LOAD: cannot read '%.100s'", path);
+            fw::tcs::formatError(reply, cap, fw::tcs::ErrCode::Rejected, why);
+            return fw::tcs::Exec::Done;
+        }
+        std::string text;
+        char buf[65536];
+        for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, f)) > 0;) text.append(buf, n);
+        std::fclose(f);
+        corr::ParseError err;
+        if (!m_board.corrections().load(text.data(), text.size(), err)) {
+            char why[fw::tcs::kMaxReason];
+            std::snprintf(why, sizeof why, "CORR LOAD: line %d: %.100s", err.line, err.reason);
+            fw::tcs::formatError(reply, cap, fw::tcs::ErrCode::Rejected, why);
+            return fw::tcs::Exec::Done;
+        }
+        std::snprintf(reply, cap, "OK CORR LOAD %.150s\r\n", path);
+        return fw::tcs::Exec::Done;
+    }
+
     sim::SimBoard& m_board;
     fw::Controller& m_ctrl;
     fw::tcs::ControllerBackend m_base;

@@ -1,5 +1,5 @@
 // hextool pointing fit RUN.csv [--it-grid SPEC] [--out-set FILE] [--base-set FILE] [--tilt] [--tikhonov L]
-// [--irls] [--folds K] [--report DIR]: the seed's section 4.2 analysis of a pointing run (docs/pointing.md).
+// [--irls] [--folds K] [--pre-model TERMS|none] [--report DIR]: the seed's section 4.2 analysis of a pointing run (docs/pointing.md).
 #include <sys/stat.h>
 
 #include <cmath>
@@ -20,7 +20,7 @@ using kin::kDeg;
 constexpr double kArcmin = kDeg / 60.0;
 const char* kUsage =
     "usage: hextool pointing fit RUN.csv [--it-grid AZSTEP,ELMIN,ELMAX,ELSTEP] [--out-set FILE] [--base-set FILE] "
-    "[--tilt] [--tikhonov L] [--irls] [--folds K] [--report DIR]";
+    "[--tilt] [--tikhonov L] [--irls] [--folds K] [--pre-model TERMS|none] [--report DIR]";
 int usage(const std::string& why) {
     std::fprintf(stderr, "hextool pointing: %s (%s)\n", why.c_str(), kUsage);
     return 2;
@@ -47,6 +47,8 @@ int cmdFit(int argc, char** argv) {
     bool tilt = false;
     sim::ModelFitOptions mopt;
     int folds = 10;
+    sim::ModelFitOptions popt;  // the pre-IT model (docs/pointing.md, "Several hexpols")
+    popt.terms = sim::defaultPreItTerms();
     std::string err;
     for (int a = 1; a < argc; ++a) {
         const std::string o = argv[a];
@@ -63,6 +65,18 @@ int cmdFit(int argc, char** argv) {
         else if (o == "--tikhonov") {
             mopt.tikhonov = std::strtod(v.c_str(), &end);
             if (*end || v.empty() || !std::isfinite(mopt.tikhonov) || mopt.tikhonov < 0) return usage("--tikhonov must be a number >= 0, got '" + v + "'");
+        } else if (o == "--pre-model") {
+            popt.terms.clear();
+            if (v != "none") {
+                std::stringstream ss(v);
+                std::string item;
+                while (std::getline(ss, item, ',')) popt.terms.push_back(item);
+                if (popt.terms.empty()) return usage("--pre-model wants a comma list of model terms or 'none'");
+                for (const auto& t : popt.terms) {
+                    double x, y;
+                    if (!sim::modelBasis(t, 0, 1, 0, x, y)) return usage("--pre-model: unknown model term '" + t + "'");
+                }
+            }
         } else if (o == "--folds") {
             folds = static_cast<int>(std::strtol(v.c_str(), &end, 10));
             if (*end || v.empty() || folds < 2) return usage("--folds must be a whole number >= 2, got '" + v + "'");
@@ -86,17 +100,23 @@ int cmdFit(int argc, char** argv) {
     if (!sim::fitOtSignature(raw, tilt, ot, err)) return usage(run_path + ": " + err);
     const auto res = sim::itResiduals(raw, ot);
     const auto pols = sim::hexpolSlices(raw);
+    sim::ModelFit pre;
+    std::vector<sim::PointingSample> it_in;
+    if (!sim::fitPreItModel(res, popt, pre, it_in, err)) return usage(run_path + ": " + err);
+    bool pre_used = false;
+    for (const auto& t : pre.terms) pre_used = pre_used || t.determined;
     auto it = std::make_unique<corr::InterpolationTable>();
     sim::ShepardOptions sopt;
-    if (!sim::buildIt(res, grid, pols, sopt, *it, err)) return usage(run_path + ": " + err);
+    if (!sim::buildIt(it_in, grid, pols, sopt, *it, err)) return usage(run_path + ": " + err);
     sim::CvResult cv;
-    if (!sim::crossValidateIt(raw, tilt, grid, sopt, std::min<int>(folds, static_cast<int>(raw.size())), 1, cv, err))
+    if (!sim::crossValidateIt(raw, tilt, grid, sopt, std::min<int>(folds, static_cast<int>(raw.size())), 1, cv, err,
+                              pre_used ? popt.terms : std::vector<std::string>()))
         return usage(run_path + ": " + err);
     sim::ModelFit mf;
     if (!sim::fitModel(raw, mopt, mf, err)) return usage(run_path + ": " + err);
     // The table at the images themselves (not cross-validated): how well it fits its own nodes.
     double fit2 = 0;
-    for (const auto& s : res) {
+    for (const auto& s : it_in) {
         double cx, ce;
         sim::itSkyCorrection(*it, s.az, s.el, s.hexpol, cx, ce);
         fit2 += (s.xi + cx) * (s.xi + cx) + (s.eta + ce) * (s.eta + ce);
@@ -116,8 +136,38 @@ int cmdFit(int argc, char** argv) {
         std::printf("tilt_amplitude_arcmin %.4f arcmin\n", ot.b / kArcmin);
         std::printf("tilt_phase_deg %.3f deg\n", ot.psi / kDeg);
     }
+    // The truth a simulated run records (docs/pointing.md): printed beside the fit, never used by it.
+    double eff_a = NAN, eff_phi = NAN;
+    bool acu_ot = false;
+    for (const auto& kv : run.header) {
+        if (kv.first == "acu_corrects_ot") acu_ot = kv.second == "1";
+        if (kv.first.rfind("injected_", 0) != 0) continue;
+        const bool deg = kv.first.size() > 4 && kv.first.compare(kv.first.size() - 4, 4, "_deg") == 0;
+        std::printf("%s %s %s\n", kv.first.c_str(), kv.second.c_str(), deg ? "deg" : "arcmin");
+        char* end = nullptr;
+        const double v = std::strtod(kv.second.c_str(), &end);
+        if (*end || kv.second.empty()) continue;
+        if (kv.first == "injected_effective_amplitude_arcmin") eff_a = v * kArcmin;
+        if (kv.first == "injected_effective_phase_deg") eff_phi = v * kDeg;
+    }
+    if (std::isfinite(eff_a) && std::isfinite(eff_phi) && !acu_ot) {
+        // Fitted minus injected effective collimation: amplitude, phase, and the 2-D vector difference.
+        std::printf("ot_amplitude_error_arcmin %.4f arcmin\n", (ot.a - eff_a) / kArcmin);
+        std::printf("ot_phase_error_deg %.3f deg\n", std::remainder(ot.phi - eff_phi, 2 * kin::kPi) / kDeg);
+        std::printf("ot_vector_error_arcmin %.4f arcmin\n",
+                    std::hypot(ot.a * std::cos(ot.phi) - eff_a * std::cos(eff_phi),
+                               ot.a * std::sin(ot.phi) - eff_a * std::sin(eff_phi)) / kArcmin);
+    }
     std::printf("ot_fit_rms_arcmin %.4f arcmin\n", ot.rms / kArcmin);
     std::printf("residual_rms_arcmin %.4f arcmin\n", sim::skyRms(res) / kArcmin);
+    for (const auto& t : pre.terms) {
+        if (!t.determined) continue;
+        const bool hp = t.name.rfind("hp_", 0) == 0;
+        const double u = hp ? kArcsec / kDeg : kArcsec;
+        std::printf("pre_model_%s %.3f %s\npre_model_%s_sigma %.3f %s\n", t.name.c_str(), t.value / u,
+                    hp ? "arcsec/deg" : "arcsec", t.name.c_str(), t.sigma / u, hp ? "arcsec/deg" : "arcsec");
+    }
+    if (pre_used) std::printf("it_input_rms_arcmin %.4f arcmin\n", sim::skyRms(it_in) / kArcmin);
     std::printf("it_fit_rms_arcmin %.4f arcmin\n", std::sqrt(fit2 / res.size()) / kArcmin);
     std::printf("it_cv_rms_arcmin %.4f arcmin\n", cv.rms / kArcmin);
     std::printf("it_cv_folds %d count\n", cv.folds);
@@ -136,11 +186,13 @@ int cmdFit(int argc, char** argv) {
         std::printf("model_%s_sigma %.3f %s\n", t.name.c_str(), t.sigma / u, hp ? "arcsec/deg" : "arcsec");
     }
     if (!out_set.empty()) {
-        std::unique_ptr<corr::CorrectionSet> set = sim::makeCorrectionSet(ot, *it, &mf, "hextool pointing fit " + run_path);
+        std::unique_ptr<corr::CorrectionSet> set = sim::makeCorrectionSet(ot, *it, pre_used ? &pre : nullptr, "hextool pointing fit " + run_path);
         set->jack = base->jack;
         set->telescope.refraction = base->telescope.refraction;
+        // The pre-IT model is applied with the IT; the full model is printed, not loaded (it overlaps the IT).
         set->defaults.enabled = base->defaults.enabled | corr::kOt | corr::kIt;
-        set->defaults.enabled &= ~corr::kModel;
+        if (pre_used) set->defaults.enabled |= corr::kModel;
+        else set->defaults.enabled &= ~corr::kModel;
         const std::string text = sim::formatSet(*set);
         auto check = std::make_unique<corr::CorrectionSet>();
         corr::ParseError pe;

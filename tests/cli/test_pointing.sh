@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The pointing workflow end to end (docs/pointing.md): simulated run -> hextool pointing fit -> the
-# set loaded into the simulated ACU -> a second run, with the issue's targets; plus bad input.
+# The pointing workflow end to end (docs/pointing.md): the verification loop (simulated run -> hextool
+# pointing fit -> the set loaded into the simulated ACU -> a second run) with the issue's targets, the
+# OT fit without u-joint errors, and bad input. Run from the repository root (make test does).
 set -u
 build=${1:-build}
 source "$(dirname "$0")/lib.bash"
@@ -13,29 +14,44 @@ within() {
   if [ -n "$v" ] && awk -v v="$v" -v lo="$3" -v hi="$4" 'BEGIN { exit !(v >= lo && v <= hi) }'; then ok; else bad "$1 = '$v' not in [$3, $4] ($2)"; fi
 }
 
-if "$sim" pointing-run --stars 100 --seed 1 --out "$tmp/run1.csv" >"$tmp/sim1.txt" 2>&1; then ok; else bad "pointing-run: $(cat "$tmp/sim1.txt")"; fi
-if "$tool" pointing fit "$tmp/run1.csv" --out-set "$tmp/set.txt" --report "$tmp/rep" >"$tmp/fit1.txt" 2>&1; then ok; else bad "fit: $(cat "$tmp/fit1.txt")"; fi
+# The verification loop (host-sim/pointing_loop.sh): run 1 -> fit -> set -> run 2 with the set on.
+if bash host-sim/pointing_loop.sh --build "$build" --out "$tmp/loop" --report >"$tmp/loop.txt" 2>&1; then ok; else bad "pointing_loop: $(cat "$tmp/loop.txt")"; fi
+grep '^run1 ' "$tmp/loop.txt" | cut -d' ' -f2- >"$tmp/fit1.txt"
+grep '^run2 ' "$tmp/loop.txt" | cut -d' ' -f2- >"$tmp/fit2.txt"
 within residual_rms_arcmin "$tmp/fit1.txt" 0.6 1.4
 within it_cv_rms_arcmin "$tmp/fit1.txt" 0 0.1
-within ot_amplitude_arcmin "$tmp/fit1.txt" 8.7 9.35    # injected 9' (u-joint errors add collimation)
-within ot_phase_deg "$tmp/fit1.txt" -147 -143          # injected: direction 35 deg -> phase -145 deg
 within raw_rms_arcmin "$tmp/fit1.txt" 8 11
-for p in polar hexpol vectors; do [ -s "$tmp/rep/pointing_$p.png" ] && ok || bad "no pointing_$p.png"; done
-grep -q "^begin it" "$tmp/set.txt" && ok || bad "the set has no IT"
-# Verification: the set loaded into the ACU (optical mode, OT and IT on), a second run.
-if "$sim" pointing-run --stars 100 --seed 2 --set "$tmp/set.txt" --out "$tmp/run2.csv" >"$tmp/sim2.txt" 2>&1; then ok; else bad "second run: $(cat "$tmp/sim2.txt")"; fi
-if "$tool" pointing fit "$tmp/run2.csv" >"$tmp/fit2.txt" 2>&1; then ok; else bad "fit 2: $(cat "$tmp/fit2.txt")"; fi
+# The OT fit against what a run can recover: the 9' OT tilt plus the fixed axis tilt of the u-joint
+# errors (docs/pointing.md, "What the OT fit recovers"), within 0.3' and 2 deg.
+within injected_ot_amplitude_arcmin "$tmp/fit1.txt" 9 9
+within ot_amplitude_error_arcmin "$tmp/fit1.txt" -0.3 0.3
+within ot_phase_error_deg "$tmp/fit1.txt" -2 2
+within ot_vector_error_arcmin "$tmp/fit1.txt" 0 0.3
+for p in polar hexpol vectors; do [ -s "$tmp/loop/report1/pointing_$p.png" ] && ok || bad "no pointing_$p.png"; done
+grep -q "^begin it" "$tmp/loop/set.txt" && ok || bad "the set has no IT"
 within raw_rms_arcmin "$tmp/fit2.txt" 0 0.1
+grep -q '^ot_amplitude_error' "$tmp/fit2.txt" && bad "run 2 (OT corrected) compared with the injected OT" || ok
 echo "run 1: $(grep -E '^(raw_rms|residual_rms|it_cv_rms|ot_amplitude|ot_phase)_' "$tmp/fit1.txt" | tr '\n' ' ')"
-echo "run 2 (IT loaded): $(grep -E '^(raw_rms|residual_rms)_' "$tmp/fit2.txt" | tr '\n' ' ')"
+echo "run 2 (set loaded): $(grep -E '^(raw_rms|residual_rms)_' "$tmp/fit2.txt" | tr '\n' ' ')"
+
+# Without u-joint errors the fit recovers the 9' OT tilt itself (60 stars keep this fast).
+printf 'ujoint_sigma_mm 0\n' >"$tmp/nouj.errors"
+if "$sim" pointing-run --stars 60 --errors "$tmp/nouj.errors" --out "$tmp/nouj.csv" >"$tmp/sim3.txt" 2>&1; then ok; else bad "no-u-joint run: $(cat "$tmp/sim3.txt")"; fi
+"$tool" pointing fit "$tmp/nouj.csv" >"$tmp/fit3.txt" 2>&1 || bad "fit 3: $(cat "$tmp/fit3.txt")"
+within injected_axis_tilt_arcmin "$tmp/fit3.txt" 0 0
+within ot_amplitude_arcmin "$tmp/fit3.txt" 8.7 9.3
+within ot_phase_deg "$tmp/fit3.txt" -147 -143
+echo "no u-joint errors: $(grep -E '^ot_(amplitude|phase)_(arcmin|deg) ' "$tmp/fit3.txt" | tr '\n' ' ')"
 
 # Bad input: exit 2, one line naming the problem.
 printf '# gamma_deg=0\nutc,star,ra_h,dec_deg,az_deg,el_deg,hexpol_deg,dx_arcsec,dy_arcsec\nt,S,1,2,3,x,0,1,1\n' >"$tmp/bad.csv"
 expect_bad_input "bad row" "$tool" pointing fit "$tmp/bad.csv"
 "$tool" pointing fit "$tmp/bad.csv" 2>&1 | grep -q "bad.csv:3: el_deg is not a finite number" && ok || bad "row error not named"
 expect_bad_input "missing file" "$tool" pointing fit "$tmp/none.csv"
-expect_bad_input "bad grid" "$tool" pointing fit "$tmp/run1.csv" --it-grid 7,30,90,5
-expect_bad_input "unknown option" "$tool" pointing fit "$tmp/run1.csv" --bogus 1
+expect_bad_input "bad grid" "$tool" pointing fit "$tmp/loop/run1.csv" --it-grid 7,30,90,5
+expect_bad_input "unknown option" "$tool" pointing fit "$tmp/loop/run1.csv" --bogus 1
+expect_bad_input "bad pre-model term" "$tool" pointing fit "$tmp/loop/run1.csv" --pre-model hp_eta,bogus
+expect_exit 2 "loop: bad run option" bash host-sim/pointing_loop.sh --build "$build" --out "$tmp/bad" --stars 5
 expect_bad_input "no --out" "$sim" pointing-run --stars 20
 expect_bad_input "bad stars" "$sim" pointing-run --stars 5 --out "$tmp/x.csv"
 expect_bad_input "bad hexpol" "$sim" pointing-run --hexpol 0,45 --out "$tmp/x.csv"

@@ -10,7 +10,7 @@ const char* kGood =
     "2024-06-01T10:00:00Z,S001,12.5,20,10,60,0,12.25,-3.5\n"
     "\n"
     "2024-06-01T10:01:00Z,S002,13,-10,350,35,-20,-1,2\n";
-std::string withRow(const char* row) {
+std::string withRow(const std::string& row) {
     return std::string("# gamma_deg=0\n") + kPointingColumns + "\n2024-06-01T10:00:00Z,S1,1,2,3,40,0,1,1\n" + row + "\n";
 }
 }  // namespace
@@ -69,6 +69,10 @@ TEST(PointingRun, BadRowsNameLineAndReason) {
     reject(withRow("2024,,1,2,3,40,0,1,1"), "r.csv:4: star is empty");
     reject(withRow("2024,S2,1,2,3,40,0,4000,1"), "dx_arcsec 4000 outside");
     reject(withRow("# gamma_deg=3"), "r.csv:4: header line after the column row");
+    // Found by tests/fuzz/fuzz_pointing_run.cc: a NUL inside a field was accepted and lost by the writer.
+    reject(withRow(std::string("2024,S") + '\0' + "2,1,2,3,40,0,1,1"), "r.csv:4: control character 0x00");
+    reject(withRow("2024,S2,1,2,3,40,0,1\x01,1"), "r.csv:4: control character 0x01 in the line");
+    reject(withRow("2024,S2\r,1,2,3,40,0,1,1"), "r.csv:4: control character 0x0d");
 }
 
 TEST(PointingRun, BadHeaders) {
