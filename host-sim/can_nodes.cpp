@@ -42,12 +42,19 @@ SimCanopenNode::SimCanopenNode(std::uint8_t id, std::uint32_t device_type, std::
 
 void SimCanopenNode::add(std::uint16_t index, std::uint8_t sub, std::uint8_t size, bool writable, std::uint32_t value) {
     m_od.push_back(OdEntry{index, sub, size, writable, value});
+    m_find_cache.fill(nullptr);  // the vector may have moved
     m_defaults = m_od;  // construction only
 }
 
 OdEntry* SimCanopenNode::find(std::uint16_t index, std::uint8_t sub) {
+    const std::size_t key = (index * 31u + sub) & 63u;
+    OdEntry* c = m_find_cache[key];
+    if (c && c->index == index && c->sub == sub) return c;
     for (auto& e : m_od)
-        if (e.index == index && e.sub == sub) return &e;
+        if (e.index == index && e.sub == sub) {
+            m_find_cache[key] = &e;
+            return &e;
+        }
     return nullptr;
 }
 
@@ -93,6 +100,7 @@ void SimCanopenNode::resetCommunication(hal::CanBus& bus, std::int64_t now_ns) {
 
 void SimCanopenNode::powerOn(hal::CanBus& bus, std::int64_t now_ns) {
     m_od = m_defaults;
+    m_find_cache.fill(nullptr);
     onResetApplication();
     resetCommunication(bus, now_ns);
 }

@@ -77,6 +77,8 @@ private:
     std::uint8_t m_id;
     std::uint32_t m_device_type, m_product;
     std::vector<OdEntry> m_od;       // built at construction, never resized after
+    // Direct-mapped cache of find(): the PDO path looks up the same few entries every SYNC.
+    std::array<OdEntry*, 64> m_find_cache{};
     std::vector<OdEntry> m_defaults;
     fw::canopen::NmtState m_nmt = fw::canopen::NmtState::Unknown;
     std::int64_t m_next_hb_ns = 0;
