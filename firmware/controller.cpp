@@ -73,6 +73,12 @@ void Controller::taskSafety(void* p) {
     if (o.veto) c->m_servo.hold();
     else if (o.restricted) c->m_servo.override(o.allowed_mps);
     if (o.stow_request && c->m_modes.mode() != Mode::Stow) c->m_modes.stow();
+    if (c->m_pending_reset) {
+        c->m_pending_reset = false;
+        const safety::ResetResult rr = c->m_monitor.supervisor().reset(s.now_ns, c->m_pending_override);
+        if (rr == safety::ResetResult::Accepted || rr == safety::ResetResult::NothingToReset) c->m_pending_enable = true;
+        else c->m_last_result = CommandResult::ResetRefused;
+    }
     if (c->m_pending_enable && !o.quick_stop) {
         for (auto* d : c->m_dev.drives) d->enable();
         c->m_pending_enable = false;
@@ -99,7 +105,9 @@ CommandResult Controller::execute(const Command& cmd) {
     if (r != CommandResult::Ok) return r;
     // The supervisor's word on motion: stow/stop always (but in e-stop), others not during a hold.
     const safety::Supervisor& sup = m_monitor.supervisor();
-    const bool motion = classOf(cmd.kind) == CommandClass::Motion || classOf(cmd.kind) == CommandClass::Protrack;
+    // Reset and correction switches move nothing: never held back by a stow hold.
+    const bool motion = (classOf(cmd.kind) == CommandClass::Motion || classOf(cmd.kind) == CommandClass::Protrack) &&
+                        cmd.kind != Command::Kind::Reset && cmd.kind != Command::Kind::Corrections;
     if (cmd.kind == Command::Kind::Stow && !sup.stowAllowed()) return CommandResult::SafetyRefused;
     if (motion && cmd.kind != Command::Kind::Stow && m_safety_out.unstow_inhibit) return CommandResult::SafetyRefused;
     if (cmd.kind == Command::Kind::Preset &&
@@ -137,10 +145,22 @@ CommandResult Controller::execute(const Command& cmd) {
         case Command::Kind::Reset: {
             const std::int64_t now =
                 m_dev.clock ? m_dev.clock->monotonicNs() : static_cast<std::int64_t>(m_tick) * kTickNs;
+            // Drive faults first (a drive still in Fault would keep the supervisor's cause alive);
+            // the supervisor then judges the reset on this tick's conditions.
+            bool drive_fault = false;
+            for (auto* d : m_dev.drives)
+                if (d->state() == hal::DriveState::Fault) {
+                    d->faultReset();
+                    drive_fault = true;
+                }
+            if (drive_fault) {
+                m_pending_reset = true;  // the supervisor's reset follows in the next safety task
+                m_pending_override = cmd.limit_override;
+                return CommandResult::Ok;
+            }
             const safety::ResetResult rr = m_monitor.supervisor().reset(now, cmd.limit_override);
             if (rr != safety::ResetResult::Accepted && rr != safety::ResetResult::NothingToReset)
                 return CommandResult::ResetRefused;
-            for (auto* d : m_dev.drives) d->faultReset();
             m_pending_enable = true;
             return CommandResult::Ok;
         }

@@ -99,6 +99,8 @@ private:
     safety::SafetyMonitor m_monitor;
     safety::Output m_safety_out;
     bool m_pending_enable = false;  // after an accepted reset: re-enable the drives
+    bool m_pending_reset = false;   // drive faults were reset: the supervisor's reset follows
+    bool m_pending_override = false;
     Scheduler m_sched;
     TelemetryRing m_telemetry;
     Ring<Command, 16> m_queue;

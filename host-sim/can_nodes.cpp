@@ -162,7 +162,9 @@ void SimCanopenNode::handle(hal::CanBus& bus, const hal::CanFrame& f, std::int64
 }
 
 void SimCanopenNode::timers(hal::CanBus& bus, std::int64_t now_ns) {
-    if (m_silent || m_nmt == NmtState::Unknown) return;
+    // A silent node (its CAN link dead) hears nothing: its heartbeat consumer still runs, so the
+    // master's heartbeat times out and the node takes its communication-loss reaction (0x6007).
+    if (m_nmt == NmtState::Unknown) return;
     const std::uint32_t hb = get(0x1017, 0);
     if (hb > 0 && now_ns >= m_next_hb_ns) {
         send(bus, heartbeatFrame(m_id, m_nmt));

@@ -65,6 +65,8 @@ public:
     SimMainEncoder& mainEncoder(int i) { return *m_main[i]; }
     SimJackDrive& drive(int i) { return *m_drives[i]; }
     SimLimitSwitches& limits() { return *m_limits; }
+    // The deterministic CPU timer (SimConfig::real_cpu_timer = false): charge() it to inject overruns.
+    SimCpuTimer& simCpu() { return m_sim_cpu; }
     // The CANopen link (nullptr unless SimConfig::canopen): nodes, buses and the master, for faults.
     SimCanopenLink* canopen() { return m_link.get(); }
     const kin::Geometry& trueGeometry() const { return m_true; }

@@ -217,7 +217,7 @@ bool Supervisor::auxPose(const Input& in) {
     // Aux speed over a window of ticks (quantisation 0.46 um / 20 ms = 0.02 mm/s).
     const int w = m_lim.speed_window_ticks < 1 ? 1 : (m_lim.speed_window_ticks >= kSpeedRing ? kSpeedRing - 1 : m_lim.speed_window_ticks);
     m_hist[static_cast<std::size_t>(m_hist_head)] = m_L;
-    m_hist_t[static_cast<std::size_t>(m_hist_head)] = in.aux[0].timestamp_ns;
+    m_hist_t[static_cast<std::size_t>(m_hist_head)] = in.now_ns;  // the tick's time: one stale node must not skew the others
     const int head = m_hist_head;
     m_hist_head = (m_hist_head + 1) % kSpeedRing;
     if (m_hist_n < kSpeedRing) ++m_hist_n;
