@@ -20,7 +20,7 @@ CXXSTD  := -std=c++17
 OPT     ?= -O2
 CPPFLAGS := -I. -isystem /usr/include/eigen3 -MMD -MP
 WARN    := -Wall -Wextra -Werror
-CXXFLAGS := $(CXXSTD) $(OPT) -g $(WARN)
+CXXFLAGS := $(CXXSTD) $(OPT) -g $(WARN) -ffp-contract=off
 # The loop libraries: no exceptions, no RTTI (DESIGN.md section 5).
 FWFLAGS := -fno-exceptions -fno-rtti
 LDLIBS  := -lerfa -lpthread

@@ -1,8 +1,10 @@
-// The target binary: `hexacu --bus CAN0,CAN1 [--config FILE] [--sequence preset:AZ:EL:HP,stow] [--duration S]`.
-// Board file of the target: SocketCAN buses, the CANopen MountNetwork, the fw::Controller on its devices,
-// mlockall + SCHED_FIFO when permitted, the 5 ms loop on PosixClock (clock_nanosleep TIMER_ABSTIME) via
-// fw::TickLoop; aborts on any heap allocation after initialisation. Exit: 0 done, 2 bad usage / no bus,
-// 3 node lost (heartbeat), 4 boot failed.
+// The target binary: `hexacu --bus CAN0,CAN1 [--config FILE] [--sequence preset:AZ:EL:HP,stow] [--duration S]`,
+// or `hexacu --rt-check SECONDS [--sequence ...]`: the same loop against the simulated nodes on the in-process
+// bus (hal::SimCanNetwork, sim::SimMountNodes, plants stepped at each SYNC), printing the wake-up latency
+// distribution and the missed deadlines (docs/performance.md). Board file of the target: SocketCAN buses,
+// the CANopen MountNetwork, the fw::Controller on its devices, mlockall + SCHED_FIFO when permitted, the
+// 5 ms loop on PosixClock (clock_nanosleep TIMER_ABSTIME) via fw::TickLoop; aborts on any heap call after
+// initialisation. Exit: 0 done, 2 bad usage / no bus, 3 node lost (heartbeat), 4 boot failed.
 #include <sched.h>
 #include <sys/mman.h>
 
@@ -16,32 +18,129 @@
 #include "firmware/controller.hpp"
 #include "firmware/scheduler.hpp"
 #include "hal/posix_clock.hpp"
+#include "hal/sim_can_bus.hpp"
 #include "hal/socketcan.hpp"
+#include "host-sim/can_nodes.hpp"
 #include "kinematics/geometry.hpp"
+#include "kinematics/ik.hpp"
 
 namespace {
 bool g_heap_locked = false;
 }
 
-// No heap after initialisation (DESIGN.md section 5): linked with -Wl,--wrap=malloc (mk/can.mk), every
-// malloc (operator new included) goes through here and aborts once the loop runs. Only hexacu's link
-// references __wrap_malloc, so this object is never pulled into another program.
+// No heap after initialisation (DESIGN.md section 5). Linked with -Wl,--wrap=malloc,--wrap=calloc,
+// --wrap=realloc,--wrap=free (mk/can.mk, mk/perf.mk): every C heap call of the program's own objects (and
+// of libc itself in the static build) comes here; operator new/delete are replaced below, so C++
+// allocations made from inside libstdc++.so are caught too. Once the loop runs, any of them aborts.
+// Only hexacu's link references __wrap_malloc, so this object is never pulled into another program.
 extern "C" void* __real_malloc(std::size_t n);
-extern "C" void* __wrap_malloc(std::size_t n) {
-    if (g_heap_locked) {
-        static const char msg[] = "hexacu: heap allocation after init, aborting\n";
+extern "C" void* __real_calloc(std::size_t n, std::size_t s);
+extern "C" void* __real_realloc(void* p, std::size_t n);
+extern "C" void __real_free(void* p);
+namespace {
+[[noreturn]] void heapTrap(const char* call) {
+    g_heap_locked = false;
+    static const char head[] = "hexacu: heap allocation after init (";
+    static const char tail[] = "), aborting\n";
+    (void)!fwrite(head, 1, sizeof head - 1, stderr);
+    (void)!fwrite(call, 1, std::strlen(call), stderr);
+    (void)!fwrite(tail, 1, sizeof tail - 1, stderr);
+    abort();
+}
+void* newOrDie(std::size_t n) {
+    if (g_heap_locked) heapTrap("operator new");
+    void* p = __real_malloc(n ? n : 1);
+    if (!p) {
+        static const char msg[] = "hexacu: out of memory in operator new, aborting\n";
         (void)!fwrite(msg, 1, sizeof msg - 1, stderr);
         abort();
     }
+    return p;
+}
+void deleteChecked(void* p) {
+    if (!p) return;
+    if (g_heap_locked) heapTrap("operator delete");
+    __real_free(p);
+}
+}  // namespace
+extern "C" void* __wrap_malloc(std::size_t n) {
+    if (g_heap_locked) heapTrap("malloc");
     return __real_malloc(n);
 }
+extern "C" void* __wrap_calloc(std::size_t n, std::size_t s) {
+    if (g_heap_locked) heapTrap("calloc");
+    return __real_calloc(n, s);
+}
+extern "C" void* __wrap_realloc(void* p, std::size_t n) {
+    if (g_heap_locked) heapTrap("realloc");
+    return __real_realloc(p, n);
+}
+extern "C" void __wrap_free(void* p) {
+    if (p && g_heap_locked) heapTrap("free");
+    __real_free(p);
+}
+// -fno-exceptions here: an allocation failure aborts instead of throwing std::bad_alloc.
+void* operator new(std::size_t n) { return newOrDie(n); }
+void* operator new[](std::size_t n) { return newOrDie(n); }
+void* operator new(std::size_t n, const std::nothrow_t&) noexcept { return newOrDie(n); }
+void* operator new[](std::size_t n, const std::nothrow_t&) noexcept { return newOrDie(n); }
+void operator delete(void* p) noexcept { deleteChecked(p); }
+void operator delete[](void* p) noexcept { deleteChecked(p); }
+void operator delete(void* p, std::size_t) noexcept { deleteChecked(p); }
+void operator delete[](void* p, std::size_t) noexcept { deleteChecked(p); }
+void* operator new(std::size_t n, std::align_val_t al) {
+    if (g_heap_locked) heapTrap("operator new (aligned)");
+    void* p = nullptr;
+    const std::size_t a = static_cast<std::size_t>(al) < sizeof(void*) ? sizeof(void*) : static_cast<std::size_t>(al);
+    if (posix_memalign(&p, a, n ? n : 1) != 0) heapTrap("operator new (aligned): out of memory");
+    return p;
+}
+void* operator new[](std::size_t n, std::align_val_t al) { return operator new(n, al); }
+void operator delete(void* p, std::align_val_t) noexcept { deleteChecked(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { deleteChecked(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { deleteChecked(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { deleteChecked(p); }
 
 namespace {
 
 int usage(const char* why) {
-    std::fprintf(stderr, "hexacu: %s\nusage: hexacu --bus CAN0,CAN1 [--config FILE] [--sequence preset:AZ:EL:HP,stow] [--duration S]\n", why);
+    std::fprintf(stderr,
+                 "hexacu: %s\nusage: hexacu --bus CAN0,CAN1 [--config FILE] [--sequence preset:AZ:EL:HP,stow] [--duration S]\n"
+                 "       hexacu --rt-check SECONDS [--sequence ...]\n",
+                 why);
     return 2;
 }
+
+// --rt-check: wake-up latency histogram, 100 ns bins up to 20 ms (allocated before the loop).
+constexpr std::int64_t kLatBinNs = 100;
+constexpr std::size_t kLatBins = 200'000;
+struct LatencyHistogram {
+    std::uint32_t* bins = nullptr;
+    std::uint64_t n = 0, over = 0;
+    std::int64_t max_ns = 0;
+    double sum_ns = 0;
+    void add(std::int64_t ns) {
+        const std::size_t b = static_cast<std::size_t>(ns / kLatBinNs);
+        if (b < kLatBins) ++bins[b];
+        else ++over;
+        ++n;
+        sum_ns += static_cast<double>(ns);
+        if (ns > max_ns) max_ns = ns;
+    }
+    // Upper edge of the bin holding quantile q, us (the maximum when in the overflow).
+    double quantileUs(double q) const {
+        const double want = q * static_cast<double>(n);
+        double acc = 0;
+        for (std::size_t b = 0; b < kLatBins; ++b) {
+            acc += bins[b];
+            if (acc >= want && acc > 0) {
+                const double edge = static_cast<double>((b + 1) * kLatBinNs);
+                return (edge < static_cast<double>(max_ns) ? edge : static_cast<double>(max_ns)) / 1e3;
+            }
+        }
+        return static_cast<double>(max_ns) / 1e3;
+    }
+};
 
 struct Step {
     fw::Command cmd;
@@ -51,6 +150,9 @@ struct App {
     hal::PosixClock clock;
     hal::MonotonicCpuTimer cpu;
     hal::SocketCan can0, can1;
+    hal::CanBus* bus0 = &can0;
+    hal::CanBus* bus1 = &can1;
+    sim::SimMountNodes* nodes = nullptr;  // --rt-check: the simulated nodes, run after each cycle
     kin::Geometry geom;
     fw::canopen::MountNetwork* net = nullptr;
     fw::Controller* ctrl = nullptr;
@@ -72,7 +174,7 @@ void printEvents(App& a) {
     char buf[200];
     for (int b = 0; b < 2; ++b) {
         fw::canopen::Master& m = b == 0 ? a.net->master0() : a.net->master1();
-        const char* name = b == 0 ? a.can0.name() : a.can1.name();
+        const char* name = b == 0 ? a.bus0->name() : a.bus1->name();
         while (m.popEvent(e)) {
             fw::canopen::formatEvent(e, name, buf, sizeof buf);
             std::fprintf(stderr, "hexacu: %.3f s %s\n", (e.time_ns - a.t0) / 1e9, buf);
@@ -145,6 +247,7 @@ void taskCycle(void* p) {
         case App::Phase::Done: break;
     }
     a.net->cycle(now);
+    if (a.nodes) a.nodes->process(now, true);  // the SYNC just sent steps the plants
     printEvents(a);
     std::fflush(stdout);
 }
@@ -177,7 +280,7 @@ int main(int argc, char** argv) {
     App& a = g_app;
     const char* bus = nullptr;
     const char* config = nullptr;
-    double duration_s = 0;
+    double duration_s = 0, rt_check_s = 0;
     for (int i = 1; i < argc; ++i) {
         const char* o = argv[i];
         if (i + 1 >= argc) return usage((std::string("option needs a value: ") + o).c_str());
@@ -186,6 +289,11 @@ int main(int argc, char** argv) {
         else if (!std::strcmp(o, "--config")) config = v;
         else if (!std::strcmp(o, "--sequence")) {
             if (!parseSequence(a, v)) return usage((std::string("bad --sequence '") + v + "'").c_str());
+        } else if (!std::strcmp(o, "--rt-check")) {
+            char* end = nullptr;
+            rt_check_s = std::strtod(v, &end);
+            if (*end || !(rt_check_s > 0) || rt_check_s > 86400)
+                return usage((std::string("--rt-check takes seconds in (0, 86400]: '") + v + "'").c_str());
         } else if (!std::strcmp(o, "--duration")) {
             char* end = nullptr;
             duration_s = std::strtod(v, &end);
@@ -194,7 +302,9 @@ int main(int argc, char** argv) {
             return usage((std::string("unknown option '") + o + "'").c_str());
         }
     }
-    if (!bus) return usage("--bus CAN0,CAN1 is required");
+    const bool rt = rt_check_s > 0;
+    if (rt && bus) return usage("--rt-check runs on the simulated bus: give no --bus");
+    if (!rt && !bus) return usage("--bus CAN0,CAN1 is required");
     if (config) {
         std::FILE* f = std::fopen(config, "r");
         if (!f) return usage((std::string("cannot read config '") + config + "'").c_str());
@@ -213,13 +323,43 @@ int main(int argc, char** argv) {
         }
         std::fclose(f);
     }
-    char names[64];
-    std::snprintf(names, sizeof names, "%s", bus);
-    char* comma = std::strchr(names, ',');
-    if (!comma) return usage((std::string("--bus needs two interfaces, CAN0,CAN1: '") + bus + "'").c_str());
-    *comma = '\0';
-    if (a.can0.open(names) != hal::Status::Ok) return usage(a.can0.errorText());
-    if (a.can1.open(comma + 1) != hal::Status::Ok) return usage(a.can1.errorText());
+    kin::buildGeometry(kin::kDefaultGeometry, a.geom);
+    LatencyHistogram lat;
+    if (rt) {
+        // The simulated nodes on the in-process bus, on the heap before init (they would add about
+        // 0.4 MB to the target's bss as statics): the plants start stowed and step at each SYNC.
+        if (a.step_count == 0) parseSequence(a, "preset:120:45:0,preset:300:75:20,stow");
+        duration_s = rt_check_s;
+        auto* n0 = new hal::SimCanNetwork("can0", a.clock);
+        auto* n1 = new hal::SimCanNetwork("can1", a.clock);
+        a.bus0 = n0->attach();
+        a.bus1 = n1->attach();
+        hal::SimCanBus* s0 = n0->attach();
+        hal::SimCanBus* s1 = n1->attach();
+        kin::Pose stow;
+        stow.t = kin::Vec3(0, 0, a.geom.stow_dz);
+        kin::LegSet legs;
+        kin::inverseKinematics(a.geom, stow, legs);
+        sim::JackPlantParams pp;
+        pp.min_length_m = 2.79;  // the retracted stop 10 mm beyond stow, as in host-sim
+        auto* plants = new std::array<sim::JackPlant, 6>;
+        std::array<sim::JackPlant*, 6> pptr{};
+        for (int i = 0; i < 6; ++i) {
+            (*plants)[static_cast<std::size_t>(i)] = sim::JackPlant(pp, legs.length[i]);
+            pptr[static_cast<std::size_t>(i)] = &(*plants)[static_cast<std::size_t>(i)];
+        }
+        a.nodes = new sim::SimMountNodes(pptr, *s0, *s1);
+        lat.bins = static_cast<std::uint32_t*>(std::calloc(kLatBins, sizeof(std::uint32_t)));
+        if (!lat.bins) return usage("--rt-check: no memory for the latency histogram");
+    } else {
+        char names[64];
+        std::snprintf(names, sizeof names, "%s", bus);
+        char* comma = std::strchr(names, ',');
+        if (!comma) return usage((std::string("--bus needs two interfaces, CAN0,CAN1: '") + bus + "'").c_str());
+        *comma = '\0';
+        if (a.can0.open(names) != hal::Status::Ok) return usage(a.can0.errorText());
+        if (a.can1.open(comma + 1) != hal::Status::Ok) return usage(a.can1.errorText());
+    }
 
     if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
         std::fprintf(stderr, "hexacu: warning: mlockall failed (%s): pages may fault in the loop\n", std::strerror(errno));
@@ -229,8 +369,7 @@ int main(int argc, char** argv) {
     if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0)
         std::fprintf(stderr, "hexacu: warning: SCHED_FIFO not permitted (%s): running at normal priority\n", std::strerror(errno));
 
-    kin::buildGeometry(kin::kDefaultGeometry, a.geom);
-    static fw::canopen::MountNetwork net(a.can0, a.can1);
+    static fw::canopen::MountNetwork net(*a.bus0, *a.bus1);
     fw::Devices dev;
     net.fillDevices(dev);
     dev.clock = &a.clock;
@@ -243,15 +382,21 @@ int main(int argc, char** argv) {
     const std::array<fw::TaskSpec, 1> table = {{{"cycle", 1, 0, 2000, &taskCycle, &a}}};
     if (outer.init(table) != hal::Status::Ok) return 2;
     fw::TickLoop loop(outer, a.clock);
-    std::printf("hexacu: buses %s %s, booting\n", a.can0.name(), a.can1.name());
+    std::printf("hexacu: buses %s %s%s, booting\n", a.bus0->name(), a.bus1->name(), rt ? " (simulated nodes, --rt-check)" : "");
     std::fflush(stdout);
     a.t0 = a.clock.monotonicNs();
     a.end_ns = duration_s > 0 ? a.t0 + static_cast<std::int64_t>(duration_s * 1e9) : 0;
+    if (a.nodes) a.nodes->powerOn(a.t0);
     net.startBoot(a.t0);
     loop.start(a.t0 + fw::kTickNs);
+    std::uint64_t overdue = 0;  // cycles that ended after the next deadline
     g_heap_locked = true;
     while (a.phase != App::Phase::Done) {
         if (loop.step() != hal::Status::Ok) break;
+        if (rt) {
+            lat.add(outer.stats().last_wake_latency_ns);
+            if (a.clock.monotonicNs() > loop.nextDeadlineNs()) ++overdue;
+        }
     }
     g_heap_locked = false;
     const fw::SchedulerStats& st = outer.stats();
@@ -262,5 +407,15 @@ int main(int argc, char** argv) {
     std::printf("hexacu: can0 sync %llu rx %llu bad %u unknown %u queue-full %u\n",
                 static_cast<unsigned long long>(m0.sync_sent), static_cast<unsigned long long>(m0.rx_frames),
                 m0.bad_frames, m0.unknown_cob, m0.tx_queue_full);
+    if (rt) {
+        const fw::SchedulerStats& rs = outer.stats();
+        std::printf("rt-check: %.1f s, %llu cycles of %lld us: wake-up latency (us) p50 %.1f p99 %.1f p99.9 %.1f max %.1f "
+                    "mean %.1f; missed deadlines %u (late wake-ups %u, cycles ending after the next deadline %llu); "
+                    "max cycle %.1f us\n",
+                    rt_check_s, static_cast<unsigned long long>(lat.n), static_cast<long long>(fw::kTickNs / 1000),
+                    lat.quantileUs(0.5), lat.quantileUs(0.99), lat.quantileUs(0.999), lat.max_ns / 1e3,
+                    lat.n ? lat.sum_ns / static_cast<double>(lat.n) / 1e3 : 0.0, rs.missed_ticks, rs.late_wakeups,
+                    static_cast<unsigned long long>(overdue), rs.max_tick_exec_ns / 1e3);
+    }
     return a.exit_code;
 }

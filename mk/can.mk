@@ -1,7 +1,7 @@
 # CAN part (issue 5): the target binary hexacu, the SocketCAN test under qemu.
 PROGRAMS += hexacu
 hexacu_SRC := firmware/main_hexacu.cpp
-hexacu_LDLIBS := -Wl,--wrap=malloc
+hexacu_LDLIBS := -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free
 # The SocketCAN test links build/static/hexacu and build/static/hexsim from the same objects (Makefile).
 
 .PHONY: test-socketcan

@@ -1,0 +1,34 @@
+# Performance and the target (issue 10): the allocation trap in hexsim, the full-tick distribution,
+# the real-time check against cyclictest, the size / stack report, the aarch64 cross build under qemu.
+# Docs: docs/performance.md. Packages: mk/perf.deps.
+
+# hexsim: every C heap call goes through host-sim/alloc_trap.cpp (operator new/delete are replaced
+# there in any link), so an allocation inside an armed region aborts with a message.
+PERF_WRAP := -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free
+hexsim_LDLIBS += $(PERF_WRAP)
+
+.PHONY: rt-compare size-report stack-report ticks-report determinism-aarch64 perf-report
+
+# hexacu --rt-check and cyclictest -i 5000 side by side in one run (RT_SECONDS each, default 30).
+RT_SECONDS ?= 30
+rt-compare: $(BUILD)/hexacu
+	@bash scripts/perf_rt_compare.sh $(BUILD) $(RT_SECONDS)
+
+# text / data / bss of hexacu for x86-64 and aarch64 (builds both), and what dominates the static data.
+size-report:
+	@bash scripts/perf_size.sh
+
+# The largest stack frames (-fstack-usage) of the loop libraries and hexacu, in build/stack/.
+stack-report:
+	@bash scripts/perf_stack.sh
+
+# Full-tick distribution over TICKS_HOURS simulated hours of the default scenario and track30.
+TICKS_HOURS ?= 1
+ticks-report: $(BUILD)/hexsim
+	@bash scripts/perf_ticks.sh $(BUILD) $(TICKS_HOURS)
+
+# Default-scenario telemetry of x86-64 against aarch64 (qemu), within 1e-9 relative.
+determinism-aarch64:
+	@bash scripts/aarch64.sh determinism
+
+# hexacu's allocation trap wraps malloc, calloc, realloc and free (mk/can.mk).

@@ -1,0 +1,140 @@
+// The allocation trap (host-sim/alloc_trap.hpp) in the real program: build/hexsim (next to this runner's
+// folder) is run as a child with a debug option that allocates after init, and for a long run that must
+// not allocate at all.
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+extern char** environ;
+
+#include "host-sim/alloc_trap.hpp"
+
+#include "CppUTest/TestHarness.h"
+
+namespace {
+struct Child {
+    int status = 0;
+    std::string out, err;
+    bool signalled(int sig) const { return WIFSIGNALED(status) && WTERMSIG(status) == sig; }
+    bool exited(int code) const { return WIFEXITED(status) && WEXITSTATUS(status) == code; }
+};
+
+// build/PROGRAM, found from this runner's own path (build/tests/unit_tests).
+std::string programPath(const char* program) {
+    char buf[4096];
+    const ssize_t n = readlink("/proc/self/exe", buf, sizeof buf - 1);
+    if (n <= 0) return "build/hexsim";
+    std::string p(buf, static_cast<std::size_t>(n));
+    p = p.substr(0, p.rfind('/'));  // build/tests
+    p = p.substr(0, p.rfind('/'));  // build
+    return p + "/" + program;
+}
+
+std::string drain(int fd) {
+    std::string s;
+    char b[4096];
+    ssize_t n;
+    while ((n = read(fd, b, sizeof b)) > 0) s.append(b, static_cast<std::size_t>(n));
+    close(fd);
+    return s;
+}
+
+// Runs build/PROGRAM with args (posix_spawn: fork() hangs under qemu-aarch64-static 7.2 on this
+// kernel, posix_spawn works); stdout and stderr captured (stderr read after stdout closes: the outputs
+// are small). Under `make test ARCH=aarch64` (QEMU_LD_PREFIX set by the runner, no binfmt_misc) the
+// aarch64 program is started through qemu-aarch64-static.
+Child runProgram(const char* program, const std::vector<std::string>& args) {
+    Child c;
+    const std::string prog = programPath(program);
+    std::vector<std::string> words;
+    if (std::getenv("QEMU_LD_PREFIX")) words.push_back("qemu-aarch64-static");
+    words.push_back(prog);
+    words.insert(words.end(), args.begin(), args.end());
+    std::vector<char*> argv;
+    for (auto& w : words) argv.push_back(const_cast<char*>(w.c_str()));
+    argv.push_back(nullptr);
+    int po[2], pe[2];
+    if (pipe(po) != 0 || pipe(pe) != 0) FAIL("pipe failed");
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_adddup2(&fa, po[1], 1);
+    posix_spawn_file_actions_adddup2(&fa, pe[1], 2);
+    posix_spawn_file_actions_addclose(&fa, po[0]);
+    posix_spawn_file_actions_addclose(&fa, pe[0]);
+    pid_t pid = 0;
+    const int rc = posix_spawnp(&pid, argv[0], &fa, nullptr, argv.data(), environ);
+    posix_spawn_file_actions_destroy(&fa);
+    close(po[1]);
+    close(pe[1]);
+    if (rc != 0) {
+        close(po[0]);
+        close(pe[0]);
+        FAIL((std::string("cannot start ") + argv[0] + ": " + std::strerror(rc)).c_str());
+    }
+    c.out = drain(po[0]);
+    c.err = drain(pe[0]);
+    waitpid(pid, &c.status, 0);
+    return c;
+}
+Child runHexsim(const std::vector<std::string>& args) { return runProgram("hexsim", args); }
+}  // namespace
+
+TEST_GROUP(AllocTrap) {};
+
+TEST(AllocTrap, OperatorNewAfterInitAbortsWithAMessage) {
+    Child c = runHexsim({"ticks", "--hours", "0.001", "--alloc-after-init", "new"});
+    CHECK_TEXT(c.signalled(SIGABRT), ("status " + std::to_string(c.status) + " stderr: " + c.err).c_str());
+    CHECK_TEXT(c.err.find("alloc trap: heap call after init: operator new(16 bytes) while armed in 'hexsim ticks: tick loop'") !=
+                   std::string::npos,
+               c.err.c_str());
+    CHECK(c.out.find("full tick execution time") == std::string::npos);  // it never got to the report
+}
+
+TEST(AllocTrap, MallocAfterInitAbortsWithAMessage) {
+    Child c = runHexsim({"ticks", "--hours", "0.001", "--alloc-after-init", "malloc"});
+    CHECK_TEXT(c.signalled(SIGABRT), ("status " + std::to_string(c.status) + " stderr: " + c.err).c_str());
+    CHECK_TEXT(c.err.find("heap call after init: malloc(16 bytes)") != std::string::npos, c.err.c_str());
+}
+
+// 12 simulated minutes (144 000 ticks: the default scenario (623 s) and the start of a second, slews, holds, stow) with
+// the trap armed over every tick: the run ends normally and reports zero heap calls.
+TEST(AllocTrap, LongRunNeverTripsTheTrap) {
+    Child c = runHexsim({"ticks", "--hours", "0.2"});
+    CHECK_TEXT(c.exited(0), ("status " + std::to_string(c.status) + " stderr: " + c.err).c_str());
+    CHECK_TEXT(c.out.find("armed over 144000 ticks, 0 heap calls, C calls wrapped") != std::string::npos, c.out.c_str());
+    CHECK_TEXT(c.out.find("2 repetitions") != std::string::npos, c.out.c_str());
+}
+
+TEST(AllocTrap, BadOptionIsRefusedWithOneLineNamingIt) {
+    Child c = runHexsim({"ticks", "--alloc-after-init", "calloc"});
+    CHECK(c.exited(2));
+    CHECK_TEXT(c.err.find("--alloc-after-init takes new or malloc: 'calloc'") != std::string::npos, c.err.c_str());
+}
+
+TEST(AllocTrap, PauseDisarmsAndRearms) {
+    // In this runner CppUTest's operator new and the counting __wrap_malloc take precedence over the
+    // trap's, so arming here is harmless; only the arm / pause bookkeeping is checked.
+    CHECK_FALSE(sim::alloc_trap::armed());
+    sim::alloc_trap::arm("test");
+    CHECK(sim::alloc_trap::armed());
+    {
+        sim::alloc_trap::Pause p;
+        CHECK_FALSE(sim::alloc_trap::armed());
+    }
+    CHECK(sim::alloc_trap::armed());
+    sim::alloc_trap::disarm();
+    {
+        sim::alloc_trap::Pause p;  // not armed before: stays disarmed after
+    }
+    CHECK_FALSE(sim::alloc_trap::armed());
+}
+
+// The target binary's trap (firmware/main_hexacu.cpp) over its real 5 ms loop: one second of the full
+// controller against the simulated CANopen nodes (boot, enable, a preset under way) ends normally.
+TEST(AllocTrap, HexacuRtCheckLoopNeverTripsTheTrap) {
+    Child c = runProgram("hexacu", {"--rt-check", "1"});
+    CHECK_TEXT(c.exited(0), ("status " + std::to_string(c.status) + " stderr: " + c.err).c_str());
+    CHECK(c.err.find("heap allocation after init") == std::string::npos);
+    CHECK_TEXT(c.out.find("rt-check: 1.0 s, ") != std::string::npos, c.out.c_str());
+    CHECK_TEXT(c.out.find("command 0 submitted") != std::string::npos, c.out.c_str());  // booted and moving
+}
