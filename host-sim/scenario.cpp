@@ -3,6 +3,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
+#include <fstream>
 #include <sstream>
 
 namespace sim {
@@ -154,6 +155,18 @@ bool parseScenario(const std::string& text, const std::string& filename, Scenari
     if (!ended) { lineno = lineno ? lineno : 0; return fail("missing 'end' (the run needs a defined end)"); }
     out = sc;
     return true;
+}
+
+bool loadScenario(const std::string& file, Scenario& out, std::string& error) {
+    if (file.empty()) return parseScenario(kDefaultScenario, "default", out, error);
+    std::ifstream in(file);
+    if (!in) {
+        error = "cannot read scenario '" + file + "'";
+        return false;
+    }
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return parseScenario(ss.str(), file, out, error);
 }
 
 }  // namespace sim

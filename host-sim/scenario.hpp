@@ -37,6 +37,10 @@ struct Scenario {
 // Parses `text`; on error returns false and sets `error` to "FILE:LINE: reason".
 bool parseScenario(const std::string& text, const std::string& filename, Scenario& out, std::string& error);
 
+// Reads and parses a scenario file (the built-in default when `file` is empty); on error false with
+// "cannot read scenario 'FILE'" or "FILE:LINE: reason" in `error`.
+bool loadScenario(const std::string& file, Scenario& out, std::string& error);
+
 // The default scenario of `make sim`: stowed -> Preset (120, 45, 0) -> hold 60 s -> Preset (300, 75, 20)
 // -> hold 60 s -> Stow.
 extern const char* const kDefaultScenario;

@@ -45,18 +45,9 @@ int cmdRun(int argc, char** argv) {
         else return usage((std::string("unknown option '") + o + "'").c_str());
     }
     (void)seed;  // no random element in the default plant yet; kept for scenarios with noise
-    std::string text = sim::kDefaultScenario, name = "default";
-    if (!scenario_file.empty()) {
-        std::ifstream in(scenario_file);
-        if (!in) return usage((std::string("cannot read scenario '") + scenario_file + "'").c_str());
-        std::stringstream ss;
-        ss << in.rdbuf();
-        text = ss.str();
-        name = scenario_file;
-    }
     sim::Scenario sc;
     std::string err;
-    if (!sim::parseScenario(text, name, sc, err)) {
+    if (!sim::loadScenario(scenario_file, sc, err)) {
         std::fprintf(stderr, "hexsim: %s\n", err.c_str());
         return 2;
     }

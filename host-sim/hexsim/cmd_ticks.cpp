@@ -141,18 +141,10 @@ int cmdTicks(int argc, char** argv) {
             return usage("unknown option '" + o + "'");
         }
     }
-    std::string text = sim::kDefaultScenario, name = "default";
-    if (!scenario_file.empty()) {
-        std::ifstream in(scenario_file);
-        if (!in) return usage("cannot read scenario '" + scenario_file + "'");
-        std::stringstream ss;
-        ss << in.rdbuf();
-        text = ss.str();
-        name = scenario_file;
-    }
+    const std::string name = scenario_file.empty() ? std::string("default") : scenario_file;
     sim::Scenario sc;
     std::string err;
-    if (!sim::parseScenario(text, name, sc, err)) {
+    if (!sim::loadScenario(scenario_file, sc, err)) {
         std::fprintf(stderr, "hexsim: ticks: %s\n", err.c_str());
         return 2;
     }
