@@ -119,6 +119,9 @@ int cmdServe(int argc, char** argv) {
 
     sim::SimConfig cfg;
     cfg.start_stowed = stowed;
+    // The simulated controller's task times are not the target's: on a shared host a descheduled
+    // tick would trip the supervisor's overrun watchdog. Deterministic timer here.
+    cfg.real_cpu_timer = false;
     sim::SimBoard board(cfg);
     board.clock().setUtc(nowNs(CLOCK_REALTIME));  // the controller's astronomy runs on real UTC here
     if (!board.init()) { std::fprintf(stderr, "hexsim: the controller could not establish its position\n"); return 1; }
