@@ -1,6 +1,9 @@
 #include "host-sim/cli.hpp"
 
 #include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <cstring>
 
@@ -13,6 +16,13 @@ CliRegistry& hextoolCommands() {
 CliRegistry& hexsimCommands() {
     static CliRegistry r;
     return r;
+}
+
+bool parseNumber(const char* s, double& v) {
+    char* end = nullptr;
+    errno = 0;
+    v = std::strtod(s, &end);
+    return end != s && *end == '\0' && errno == 0 && std::isfinite(v);
 }
 
 void CliRegistry::usage(const char* program) const {

@@ -24,6 +24,9 @@ private:
 CliRegistry& hextoolCommands();
 CliRegistry& hexsimCommands();
 
+// A whole argument as a finite decimal number (nothing left over, no overflow, no NaN or inf).
+bool parseNumber(const char* s, double& v);
+
 struct CliRegistrar {
     CliRegistrar(CliRegistry& r, const CliCommand& c) { r.add(c); }
 };

@@ -30,12 +30,7 @@ int fail(const char* fmt, const char* a = "", const char* b = "") {
     return 2;
 }
 
-bool number(const char* s, double& v) {
-    char* end = nullptr;
-    errno = 0;
-    v = std::strtod(s, &end);
-    return end != s && *end == '\0' && errno == 0 && std::isfinite(v);
-}
+bool number(const char* s, double& v) { return sim::parseNumber(s, v); }
 
 bool readFile(const char* path, std::string& text) {
     std::ifstream in(path, std::ios::binary);

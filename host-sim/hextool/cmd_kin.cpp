@@ -22,12 +22,7 @@ int fail(const char* fmt, const char* a = "", const char* b = "") {
     return 2;
 }
 
-bool number(const char* s, double& v) {
-    char* end = nullptr;
-    errno = 0;
-    v = std::strtod(s, &end);
-    return end != s && *end == '\0' && errno == 0 && std::isfinite(v);
-}
+bool number(const char* s, double& v) { return sim::parseNumber(s, v); }
 
 // Loads --geometry FILE if it leads the arguments; otherwise the default. Returns 0 or the exit code.
 int loadGeometry(int& argc, char**& argv, kin::GeometryParams& params, kin::Geometry& g) {

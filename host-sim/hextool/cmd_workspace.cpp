@@ -28,12 +28,7 @@ int wsFail(const char* what, const char* arg = "") {
     return 2;
 }
 
-bool wsNumber(const char* s, double& v) {
-    char* end = nullptr;
-    errno = 0;
-    v = std::strtod(s, &end);
-    return end != s && *end == '\0' && errno == 0 && std::isfinite(v);
-}
+bool wsNumber(const char* s, double& v) { return sim::parseNumber(s, v); }
 
 // Number of grid points from lo to hi inclusive for `step` (hi included when it is within 1e-9 of a step).
 int gridCount(double lo, double hi, double step) {
