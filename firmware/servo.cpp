@@ -174,11 +174,13 @@ void Servo::tick() {
     s.actual = s.mount;
     if (cs) {
         // B3 needs the spindle twist of the current pose; B14/B15 give the actual position.
-        kin::LegSet legs;
-        kin::inverseKinematics(m_geo, pose, legs);
-        kin::UJointSet uj;
-        kin::ujointAngles(m_geo, pose, legs, uj);
-        kin::legTwist(m_geo, pose, legs, uj, m_in.beta);
+        if (s.switches.on(corr::kRotation)) {  // the twist feeds only B3
+            kin::LegSet legs;
+            kin::inverseKinematics(m_geo, pose, legs);
+            kin::UJointSet uj;
+            kin::ujointAngles(m_geo, pose, legs, uj);
+            kin::legTwist(m_geo, pose, legs, uj, m_in.beta);
+        }
         m_in.hexpol = s.mount.hexpol;
         if (s.mount.el < kin::kPi / 2 - 1e-9 || s.commanded_lift_m == 0.0)
             corr::telescopeForward(cs->telescope, s.switches, m_in, s.mount.az, s.mount.el, s.actual.az, s.actual.el,
