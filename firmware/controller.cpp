@@ -51,8 +51,6 @@ void Controller::taskServo(void* p) {
     c->m_servo.tick();
 }
 
-// Minimal supervisor until the safety issue: any limit switch tripped or a servo fault holds the
-// jacks still and latches.
 // The supervisor, after the servo and before the setpoints leave: its own FK on the auxiliary
 // encoders, every check of docs/safety.md; it may veto, restrict or quick-stop whatever the servo sent.
 void Controller::taskSafety(void* p) {

@@ -156,13 +156,16 @@ struct App {
     kin::Geometry geom;
     fw::canopen::MountNetwork* net = nullptr;
     fw::Controller* ctrl = nullptr;
-    enum class Phase { Boot, Running, Stopping, Done } phase = Phase::Boot;
+    enum class Phase { Boot, Settle, Running, Stopping, Done } phase = Phase::Boot;
+    std::uint32_t settle_cycles = 0;
     int exit_code = 0;
     std::uint32_t tick = 0;
     std::uint32_t stop_ticks = 0;
     Step steps[16];
     int step_count = 0, step_pos = 0;
     bool step_started = false;
+    bool result_shown = false;
+    int faults_shown = 0;  // entries of the supervisor's fault log already printed
     std::int64_t t0 = 0, end_ns = 0;
     std::uint64_t cycles = 0;
 };
@@ -182,6 +185,18 @@ void printEvents(App& a) {
     }
 }
 
+// Every new entry of the supervisor's fault log (first cause and every later one), once.
+void printFaults(App& a) {
+    if (!a.ctrl) return;
+    const safety::FaultLog& log = a.ctrl->safety().supervisor().log();
+    if (log.size() < a.faults_shown) a.faults_shown = 0;  // cleared by a reset
+    for (; a.faults_shown < log.size(); ++a.faults_shown) {
+        const safety::FaultEntry& e = log.at(a.faults_shown);
+        std::printf("hexacu: %.3f s safety fault %s (index %d, value %g, limit %g)\n", (e.time_ns - a.t0) / 1e9,
+                    safety::causeName(e.cause), e.index, e.value, e.limit);
+    }
+}
+
 // The one task of the outer table: bus in, controller tick, bus out.
 void taskCycle(void* p) {
     App& a = *static_cast<App*>(p);
@@ -195,19 +210,27 @@ void taskCycle(void* p) {
                 a.exit_code = 4;
                 a.phase = App::Phase::Stopping;
             } else if (a.net->bootDone() && a.cycles > 2) {
-                std::printf("hexacu: boot done in %.3f s\n", (now - a.t0) / 1e9);
-                if (!a.ctrl->init()) {
+                const bool ok = a.ctrl->init();
+                std::printf("hexacu: boot done in %.3f s, controller init %.1f ms\n", (now - a.t0) / 1e9,
+                            (a.clock.monotonicNs() - now) / 1e6);
+                if (!ok) {
                     std::fprintf(stderr, "hexacu: controller init failed (position unknown)\n");
                     a.exit_code = 4;
                     a.phase = App::Phase::Stopping;
                 } else {
-                    a.phase = App::Phase::Running;
+                    a.phase = App::Phase::Settle;
                 }
             } else if (now - a.t0 > 5'000'000'000LL) {
                 std::fprintf(stderr, "hexacu: boot timed out\n");
                 a.exit_code = 4;
                 a.phase = App::Phase::Stopping;
             }
+            break;
+        case App::Phase::Settle:
+            // The init (cold FK, drive enable) may overrun the cycle, and the cycle after it then starts
+            // right after its SYNC, before any node could answer: the controller's first tick waits two
+            // cycles for readings that answer a SYNC sent after the init (drives hold zero velocity).
+            if (++a.settle_cycles >= 2) a.phase = App::Phase::Running;
             break;
         case App::Phase::Running:
             a.ctrl->runTick(a.tick++);
@@ -221,11 +244,17 @@ void taskCycle(void* p) {
             if (a.step_pos < a.step_count) {
                 if (!a.step_started) {
                     if (a.ctrl->servo().state().enabled) {
+                        a.steps[a.step_pos].cmd.id = static_cast<std::uint32_t>(a.step_pos + 1);
                         a.ctrl->submit(a.steps[a.step_pos].cmd);
                         a.step_started = true;
+                        a.result_shown = false;
                         std::printf("hexacu: %.3f s command %d submitted\n", (now - a.t0) / 1e9, a.step_pos);
                     }
-                } else if (!a.ctrl->modes().moving() && a.tick % 20 == 0) {
+                } else if (!a.result_shown && a.ctrl->lastResultId() == static_cast<std::uint32_t>(a.step_pos + 1)) {
+                    a.result_shown = true;
+                    std::printf("hexacu: %.3f s command %d: %s\n", (now - a.t0) / 1e9, a.step_pos,
+                                fw::commandResultText(a.ctrl->lastResult()));
+                } else if (a.result_shown && !a.ctrl->modes().moving() && a.tick % 20 == 0) {
                     std::printf("hexacu: %.3f s command %d done\n", (now - a.t0) / 1e9, a.step_pos);
                     ++a.step_pos;
                     a.step_started = false;
@@ -246,6 +275,7 @@ void taskCycle(void* p) {
             break;
         case App::Phase::Done: break;
     }
+    printFaults(a);
     a.net->cycle(now);
     if (a.nodes) a.nodes->process(now, true);  // the SYNC just sent steps the plants
     printEvents(a);

@@ -1,5 +1,6 @@
 #include "safety/supervisor.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <Eigen/LU>
 #include "kinematics/mount.hpp"
@@ -161,13 +162,20 @@ Supervisor::Excess Supervisor::softExcess(const kin::Lengths& L, const kin::Moun
 
 bool Supervisor::auxPose(const Input& in) {
     bool ok = true;
+    // Stale: older than aux_max_age_s and older than the tick that many nominal ticks back.
     const std::int64_t max_age_ns = static_cast<std::int64_t>(m_lim.aux_max_age_s * 1e9);
+    std::int64_t oldest_ok_ns = in.now_ns - max_age_ns;
+    const std::uint32_t back = static_cast<std::uint32_t>(m_lim.aux_max_age_s / m_lim.dt_s + 0.5);
+    if (back >= 1 && back < m_tick_ns.size() && m_ticks_seen >= back)
+        oldest_ok_ns = std::min(oldest_ok_ns, m_tick_ns[(m_ticks_seen - back) % m_tick_ns.size()]);
+    m_tick_ns[m_ticks_seen % m_tick_ns.size()] = in.now_ns;
+    ++m_ticks_seen;
     for (int i = 0; i < 6; ++i) {
         const hal::EncoderReading& r = in.aux[static_cast<std::size_t>(i)];
         if (!r.valid) {
             raise(Cause::AuxInvalid, i, 0.0, 0.0);
             ok = false;
-        } else if (in.now_ns - r.timestamp_ns > max_age_ns) {
+        } else if (r.timestamp_ns < oldest_ok_ns) {
             raise(Cause::AuxInvalid, i, static_cast<double>(in.now_ns - r.timestamp_ns) * 1e-9, m_lim.aux_max_age_s);
             ok = false;
         } else if (r.counts <= m_scale.min_count || r.counts >= m_scale.max_count) {

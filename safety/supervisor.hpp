@@ -138,6 +138,10 @@ private:
     kin::UJointSet m_uj;
     kin::MountAngles m_angles;
     kin::Lengths m_L{};
+    // Times of the last ticks (ring): a reading is stale when older than max-age ticks, so a late
+    // tick (the loop's own delay, the watchdog's business) does not age the data it could not ask for.
+    std::array<std::int64_t, 16> m_tick_ns{};
+    std::uint32_t m_ticks_seen = 0;
     // Aux speed: ring of the last lengths and times.
     static constexpr int kSpeedRing = 16;
     std::array<kin::Lengths, kSpeedRing> m_hist{};

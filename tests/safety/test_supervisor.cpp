@@ -483,6 +483,32 @@ TEST(SafetySensors, AuxInvalidStaleOrSaturated) {
     CHECK(c.latched(Cause::AuxInvalid));
 }
 
+// Staleness counts ticks, not wall time alone: a tick that runs 28 ms late (the loop's delay, the
+// watchdog's business) sees the readings that answered the last SYNC, and they are not stale; a reading
+// that missed four regular ticks is.
+TEST(SafetySensors, AuxStalenessCountsTicksNotTheLoopsOwnDelay) {
+    Rig r;
+    for (int k = 0; k < 6; ++k) r.step();
+    const std::int64_t answered = r.in.now_ns + 1'000'000;  // TPDO 1 ms after the last SYNC
+    r.in.now_ns += 28'000'000;
+    for (auto& x : r.in.aux) x.timestamp_ns = answered;
+    r.sup.tick(r.in);
+    CHECK_FALSE(r.active(Cause::AuxInvalid));
+    CHECK(r.sup.output().aux_pose_valid);
+
+    Rig s;
+    for (int k = 0; k < 6; ++k) s.step();
+    const std::int64_t last = s.in.now_ns;
+    for (int k = 0; k < 4; ++k) {
+        s.in.now_ns += kTick;
+        for (auto& x : s.in.aux) x.timestamp_ns = last;
+        s.in.aux[3].timestamp_ns = last - 1;  // jack 4's encoder stopped answering a tick earlier
+        s.sup.tick(s.in);
+    }
+    CHECK(s.latched(Cause::AuxInvalid));
+    CHECK_EQUAL(3, s.sup.log().at(0).index);
+}
+
 TEST(SafetySensors, MainNotANumberOrInvalid) {
     Rig a;
     a.in.main_m[0] = std::nan("");

@@ -40,12 +40,12 @@ cp tests/socketcan/init.sh "$root/init"; chmod +x "$root/init"
 
 rm -f "$out/console.txt" "$out/log.b64"
 start=$(date +%s.%N)
-timeout 110 qemu-system-x86_64 -machine q35 -smp 2 -m 512 -nographic -no-reboot -kernel "/boot/vmlinuz-$K" \
+timeout 300 qemu-system-x86_64 -machine q35 -smp 1 -icount shift=1,sleep=off -m 512 -nographic -no-reboot -kernel "/boot/vmlinuz-$K" \
   -initrd "$out/initramfs.gz" -append "console=ttyS0 quiet panic=-1" \
   -serial "file:$out/console.txt" -serial "file:$out/log.b64" -monitor none >/dev/null 2>&1
 rc=$?
 end=$(date +%s.%N)
 echo "socketcan: qemu exit $rc, wall time $(echo "$end - $start" | bc) s"
-tr -d "\r" < "$out/console.txt" | sed -n "/^=== acu/,/^=== end/p"
+tr -d "\r" < "$out/console.txt" | sed -n "s/.*=== acu/=== acu/; /^=== acu/,/^=== end/p"
 base64 -di "$out/log.b64" 2>/dev/null | gunzip -c > "$out/candump.log" 2>/dev/null
 /usr/bin/python3 tests/socketcan/check_log.py "$out/candump.log" "$out/console.txt"
