@@ -153,15 +153,21 @@ int cmdServe(int argc, char** argv) {
     std::int64_t next = t0;
     std::uint64_t slips = 0;
     while (!g_stop) {
-        const std::int64_t utc = nowNs(CLOCK_REALTIME);
-        backend.base().setUtcNs(utc);
+        backend.base().setUtcNs(board.clock().utcNs());  // the controller's own UTC: replies and records agree with it
         tcs.poll(static_cast<std::int64_t>(board.tick()) * fw::kTickNs);
         board.step();
         backend.base().afterTick();
         next += fw::kTickNs;
         if (duration > 0 && (next - t0) * 1e-9 >= duration) break;
         const std::int64_t now = nowNs(CLOCK_MONOTONIC);
-        if (now > next + fw::kTickNs) { ++slips; next = now; }  // fell behind (a slow machine): no catch-up burst
+        if (now > next + fw::kTickNs) {
+            // Fell behind (a descheduled process on a shared host): no catch-up burst, and the board's
+            // UTC is re-anchored to the real one, as a stalled controller finds the sky moved on; without
+            // it every slip would leave the mount tracking a sky that lags the reported UTC.
+            ++slips;
+            next = now;
+            board.clock().setUtc(nowNs(CLOCK_REALTIME));
+        }
         timespec ts{static_cast<time_t>(next / 1000000000), static_cast<long>(next % 1000000000)};
         clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
     }
