@@ -4,9 +4,9 @@
 #                                   qemu-user-static (make deps ARCH=aarch64 calls this); apt-get update
 #                                   runs only when something is missing
 #   scripts/aarch64.sh run PROG ARGS  one aarch64 program under qemu-aarch64-static
-#   scripts/aarch64.sh determinism  default-scenario telemetry of build/hexsim against build/aarch64/hexsim
-#                                   and build/aarch64-nofma/hexsim (-ffp-contract=off), all built from the
-#                                   same tree: byte comparison, then numbers within 1e-9 relative
+#   scripts/aarch64.sh determinism  default-scenario telemetry of build/hexsim against build/aarch64/hexsim,
+#                                   both built from the same tree (-ffp-contract=off, the project's flags):
+#                                   byte comparison, then numbers within 1e-9 relative (Az as a sky angle)
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 cross_pkgs=(g++-aarch64-linux-gnu libcpputest-dev:arm64 liberfa-dev:arm64 qemu-user-static)
@@ -53,22 +53,19 @@ compare_one() {  # LABEL AARCH64_PROGRAM
   /usr/bin/python3 "$here/scripts/perf_csv_compare.py" build/perf/telemetry_x86_64.csv "build/perf/telemetry_$1.csv" 1e-9 | sed 's/^/  /' || true
 }
 
-# Both aarch64 builds are made from the same tree as the native one, just before the runs: the
-# default flags (GCC contracts a*b+c into fused multiply-adds on aarch64) and -ffp-contract=off.
+# The aarch64 build is made from the same tree as the native one, just before the runs; the project's
+# -ffp-contract=off keeps GCC from fusing a*b+c into multiply-adds on aarch64.
 determinism() {
   cd "$here"
   make --no-print-directory -j2 build/hexsim >/dev/null
   make --no-print-directory -j2 ARCH=aarch64 build/aarch64/hexsim >/dev/null
-  make --no-print-directory -j2 ARCH=aarch64 BUILD=build/aarch64-nofma OPT="-O2 -ffp-contract=off" build/aarch64-nofma/hexsim >/dev/null
   mkdir -p build/perf
   # Private copies: other builds in the same tree may relink build/hexsim while this runs.
   snapshot build/hexsim build/perf/hexsim.x86_64
   snapshot build/aarch64/hexsim build/perf/hexsim.aarch64
-  snapshot build/aarch64-nofma/hexsim build/perf/hexsim.aarch64_nofma
   build/perf/hexsim.x86_64 run --telemetry build/perf/telemetry_x86_64.csv > build/perf/summary_x86_64.txt
   echo "determinism: default scenario, x86-64 build/hexsim: $(wc -l < build/perf/telemetry_x86_64.csv) lines of telemetry"
   compare_one aarch64 build/perf/hexsim.aarch64
-  compare_one aarch64_nofma build/perf/hexsim.aarch64_nofma
 }
 
 case "${1:-}" in

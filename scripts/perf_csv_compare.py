@@ -1,9 +1,27 @@
 #!/usr/bin/python3
 """Compares two telemetry CSVs field by field: same header, same rows, same text fields, numbers within
-REL relative (scale max(|a|, |b|); both zero counts as equal). Prints the worst field and exits 1 when
-any number is outside. Usage: perf_csv_compare.py A.csv B.csv [REL]"""
+REL relative (scale max(|a|, |b|); both zero counts as equal). Az columns (NAME ending in az_deg) are
+compared as sky angles: the difference taken modulo 360 deg and times cos El (the column with az
+replaced by el), relative to at least 1 deg, since Az at the zenith is undefined and 0 and 360 deg are
+one angle. Prints the worst
+field and exits 1 when any number is outside. Usage: perf_csv_compare.py A.csv B.csv [REL]"""
 import csv
+import math
 import sys
+
+
+def az_on_sky(head, j, a, b, x, y):
+    """Sky-angle difference of two Az values (deg) in column j, or None when j is not an Az column."""
+    name = head[j]
+    if not name.endswith("az_deg"):
+        return None
+    el_name = name[: -len("az_deg")] + "el_deg"
+    if el_name not in head:
+        return None
+    k = head.index(el_name)
+    el = 0.5 * (float(a[k]) + float(b[k]))
+    d = (x - y + 180.0) % 360.0 - 180.0
+    return abs(d) * math.cos(math.radians(el))
 
 
 def main():
@@ -38,7 +56,12 @@ def main():
             numbers += 1
             differing += 1
             scale = max(abs(fx), abs(fy))
-            r = abs(fx - fy) / scale if scale > 0 else 0.0
+            d = az_on_sky(head, j, a, b, fx, fy)
+            if d is None:
+                d = abs(fx - fy)
+            else:
+                scale = max(scale, 1.0)  # an Az near 0 deg: relative to 1 deg, not to the Az itself
+            r = d / scale if scale > 0 else 0.0
             if r > rel:
                 outside += 1
             if r > worst:
