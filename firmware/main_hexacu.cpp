@@ -1,10 +1,13 @@
-// The target binary: `hexacu --bus CAN0,CAN1 [--config FILE] [--sequence preset:AZ:EL:HP,stow] [--duration S]`,
-// or `hexacu --rt-check SECONDS [--sequence ...]`: the same loop against the simulated nodes on the in-process
-// bus (hal::SimCanNetwork, sim::SimMountNodes, plants stepped at each SYNC), printing the wake-up latency
-// distribution and the missed deadlines (docs/performance.md). Board file of the target: SocketCAN buses,
-// the CANopen MountNetwork, the fw::Controller on its devices, mlockall + SCHED_FIFO when permitted, the
-// 5 ms loop on PosixClock (clock_nanosleep TIMER_ABSTIME) via fw::TickLoop; aborts on any heap call after
-// initialisation. Exit: 0 done, 2 bad usage / no bus, 3 node lost (heartbeat), 4 boot failed.
+// The target binary: `hexacu --bus CAN0,CAN1 [--config FILE] [--sequence preset:AZ:EL:HP,stow] [--duration S]
+// [--listen ADDR:PORT [--allow CIDR,...]]`, or `hexacu --rt-check SECONDS [--start stow|neutral] [--sequence ...]
+// [--listen ...]`: the same loop against the simulated nodes on the in-process bus (hal::SimCanNetwork,
+// sim::SimMountNodes, plants stepped at each SYNC, starting stowed or at neutral), printing the wake-up latency distribution and the missed deadlines
+// (docs/performance.md). Board file of the target: SocketCAN buses, the CANopen MountNetwork, the
+// fw::Controller on its devices, with --listen the TCS interface (docs/icd.md: fw::tcs::TcsServer on
+// hal::TcpServer, polled each running cycle before the controller's tick; control goes to the TCS once the
+// sequence, if any, is done), mlockall + SCHED_FIFO when permitted, the 5 ms loop on PosixClock
+// (clock_nanosleep TIMER_ABSTIME) via fw::TickLoop; aborts on any heap call after initialisation.
+// Exit: 0 done, 2 bad usage / no bus / cannot listen, 3 node lost (heartbeat), 4 boot failed.
 #include <sched.h>
 #include <sys/mman.h>
 
@@ -17,9 +20,12 @@
 #include "firmware/canopen/mount_network.hpp"
 #include "firmware/controller.hpp"
 #include "firmware/scheduler.hpp"
+#include "firmware/tcs/controller_backend.hpp"
+#include "firmware/tcs/tcs_server.hpp"
 #include "hal/posix_clock.hpp"
 #include "hal/sim_can_bus.hpp"
 #include "hal/socketcan.hpp"
+#include "hal/tcp_server.hpp"
 #include "host-sim/can_nodes.hpp"
 #include "kinematics/geometry.hpp"
 #include "kinematics/ik.hpp"
@@ -106,7 +112,8 @@ namespace {
 int usage(const char* why) {
     std::fprintf(stderr,
                  "hexacu: %s\nusage: hexacu --bus CAN0,CAN1 [--config FILE] [--sequence preset:AZ:EL:HP,stow] [--duration S]\n"
-                 "       hexacu --rt-check SECONDS [--sequence ...]\n",
+                 "              [--listen ADDR:PORT [--allow CIDR,...]]\n"
+                 "       hexacu --rt-check SECONDS [--start stow|neutral] [--sequence ...] [--listen ADDR:PORT [--allow CIDR,...]]\n",
                  why);
     return 2;
 }
@@ -145,6 +152,7 @@ struct LatencyHistogram {
 struct Step {
     fw::Command cmd;
 };
+constexpr std::uint32_t kHandoverId = 0xFFFFu;  // command id of the hand-over to the TCS (steps are 1..16)
 
 struct App {
     hal::PosixClock clock;
@@ -156,6 +164,9 @@ struct App {
     kin::Geometry geom;
     fw::canopen::MountNetwork* net = nullptr;
     fw::Controller* ctrl = nullptr;
+    fw::tcs::ControllerBackend* be = nullptr;  // every command goes through it (one in the queue at a time)
+    fw::tcs::TcsServer* tcs = nullptr;         // --listen: polled before each running tick
+    bool handover_sent = false, handover_shown = false;  // --listen: SetRemote after the sequence, its result
     enum class Phase { Boot, Settle, Running, Stopping, Done } phase = Phase::Boot;
     std::uint32_t settle_cycles = 0;
     int exit_code = 0;
@@ -233,7 +244,21 @@ void taskCycle(void* p) {
             if (++a.settle_cycles >= 2) a.phase = App::Phase::Running;
             break;
         case App::Phase::Running:
+            if (a.tcs) {
+                if (!a.handover_sent && a.step_pos == a.step_count) {
+                    // The operator's sequence (if any) is done: control goes to the TCS (the controller
+                    // starts local). Submitted before the poll, so the TCS's first command comes after it.
+                    fw::Command remote;
+                    remote.kind = fw::Command::Kind::SetRemote;
+                    remote.source = fw::Source::Local;
+                    remote.id = kHandoverId;
+                    a.handover_sent = a.be->submitInternal(remote);
+                }
+                a.be->setUtcNs(a.clock.utcNs());
+                a.tcs->poll(now);  // a command taken here reaches the controller in this tick
+            }
             a.ctrl->runTick(a.tick++);
+            a.be->afterTick();
             if (a.net->anyLost()) {
                 std::fprintf(stderr, "hexacu: %.3f s node lost (heartbeat): quick stop, stopping\n", (now - a.t0) / 1e9);
                 a.exit_code = 3;
@@ -243,9 +268,9 @@ void taskCycle(void* p) {
             }
             if (a.step_pos < a.step_count) {
                 if (!a.step_started) {
-                    if (a.ctrl->servo().state().enabled) {
-                        a.steps[a.step_pos].cmd.id = static_cast<std::uint32_t>(a.step_pos + 1);
-                        a.ctrl->submit(a.steps[a.step_pos].cmd);
+                    a.steps[a.step_pos].cmd.id = static_cast<std::uint32_t>(a.step_pos + 1);
+                    // The backend holds one command at a time: while a TCS command is in flight, next cycle.
+                    if (a.ctrl->servo().state().enabled && a.be->submitInternal(a.steps[a.step_pos].cmd)) {
                         a.step_started = true;
                         a.result_shown = false;
                         std::printf("hexacu: %.3f s command %d submitted\n", (now - a.t0) / 1e9, a.step_pos);
@@ -260,6 +285,10 @@ void taskCycle(void* p) {
                     a.step_started = false;
                     if (a.step_pos == a.step_count) std::printf("hexacu: sequence done\n");
                 }
+            } else if (a.tcs && a.handover_sent && !a.handover_shown && a.ctrl->lastResultId() == kHandoverId) {
+                a.handover_shown = true;
+                std::printf("hexacu: %.3f s control to the TCS: %s\n", (now - a.t0) / 1e9,
+                            fw::commandResultText(a.ctrl->lastResult()));
             }
             if (a.end_ns && now >= a.end_ns) {
                 a.phase = App::Phase::Stopping;
@@ -310,6 +339,9 @@ int main(int argc, char** argv) {
     App& a = g_app;
     const char* bus = nullptr;
     const char* config = nullptr;
+    const char* listen = nullptr;
+    const char* allow = nullptr;
+    const char* start = nullptr;  // --rt-check: where the simulated plants start (stow by default)
     double duration_s = 0, rt_check_s = 0;
     for (int i = 1; i < argc; ++i) {
         const char* o = argv[i];
@@ -324,6 +356,14 @@ int main(int argc, char** argv) {
             rt_check_s = std::strtod(v, &end);
             if (*end || !(rt_check_s > 0) || rt_check_s > 86400)
                 return usage((std::string("--rt-check takes seconds in (0, 86400]: '") + v + "'").c_str());
+        } else if (!std::strcmp(o, "--listen") || !std::strcmp(o, "--allow")) {
+            const char*& dst = o[2] == 'l' ? listen : allow;
+            if (dst) return usage((std::string("repeated option '") + o + "'").c_str());
+            dst = v;
+        } else if (!std::strcmp(o, "--start")) {
+            if (std::strcmp(v, "stow") && std::strcmp(v, "neutral"))
+                return usage((std::string("--start wants stow or neutral, not '") + v + "'").c_str());
+            start = v;
         } else if (!std::strcmp(o, "--duration")) {
             char* end = nullptr;
             duration_s = std::strtod(v, &end);
@@ -334,7 +374,25 @@ int main(int argc, char** argv) {
     }
     const bool rt = rt_check_s > 0;
     if (rt && bus) return usage("--rt-check runs on the simulated bus: give no --bus");
+    if (start && !rt) return usage("--start places the simulated mount of --rt-check: not with --bus");
     if (!rt && !bus) return usage("--bus CAN0,CAN1 is required");
+    // The TCS interface (docs/icd.md): address and allowlist checked and the port bound before any bus
+    // is opened; clients wait in the listen backlog until the controller runs.
+    static hal::TcpServer io;
+    fw::tcs::Allowlist allowlist;
+    if (allow && !listen) return usage("--allow is for the TCS interface: give --listen ADDR:PORT too");
+    if (listen) {
+        std::uint32_t addr = 0;
+        std::uint16_t port = 0;
+        if (!hal::parseIpv4Port(listen, addr, port))
+            return usage((std::string("--listen is not A.B.C.D:PORT: '") + listen + "'").c_str());
+        char why[fw::tcs::kMaxReason] = {};
+        if (!allowlist.parse(allow ? allow : "127.0.0.0/8", why)) return usage((std::string("--allow: ") + why).c_str());
+        if (io.listen(addr, port) != hal::Status::Ok)
+            return usage((std::string("cannot listen on ") + listen + ": " + std::strerror(io.lastErrno())).c_str());
+        std::printf("hexacu: TCS interface on %u.%u.%u.%u:%u (allow %s)\n", (addr >> 24) & 255u, (addr >> 16) & 255u,
+                    (addr >> 8) & 255u, addr & 255u, io.port(), allow ? allow : "127.0.0.0/8");
+    }
     if (config) {
         std::FILE* f = std::fopen(config, "r");
         if (!f) return usage((std::string("cannot read config '") + config + "'").c_str());
@@ -357,8 +415,9 @@ int main(int argc, char** argv) {
     LatencyHistogram lat;
     if (rt) {
         // The simulated nodes on the in-process bus, on the heap before init (they would add about
-        // 0.4 MB to the target's bss as statics): the plants start stowed and step at each SYNC.
-        if (a.step_count == 0) parseSequence(a, "preset:120:45:0,preset:300:75:20,stow");
+        // 0.4 MB to the target's bss as statics): the plants start stowed (or at neutral, --start
+        // neutral) and step at each SYNC.
+        if (a.step_count == 0 && !listen) parseSequence(a, "preset:120:45:0,preset:300:75:20,stow");
         duration_s = rt_check_s;
         auto* n0 = new hal::SimCanNetwork("can0", a.clock);
         auto* n1 = new hal::SimCanNetwork("can1", a.clock);
@@ -366,10 +425,10 @@ int main(int argc, char** argv) {
         a.bus1 = n1->attach();
         hal::SimCanBus* s0 = n0->attach();
         hal::SimCanBus* s1 = n1->attach();
-        kin::Pose stow;
-        stow.t = kin::Vec3(0, 0, a.geom.stow_dz);
+        kin::Pose pose;  // neutral: the identity pose (zenith, hexpol 0)
+        if (!start || !std::strcmp(start, "stow")) pose.t = kin::Vec3(0, 0, a.geom.stow_dz);
         kin::LegSet legs;
-        kin::inverseKinematics(a.geom, stow, legs);
+        kin::inverseKinematics(a.geom, pose, legs);
         sim::JackPlantParams pp;
         pp.min_length_m = 2.79;  // the retracted stop 10 mm beyond stow, as in host-sim
         auto* plants = new std::array<sim::JackPlant, 6>;
@@ -405,8 +464,15 @@ int main(int argc, char** argv) {
     dev.clock = &a.clock;
     dev.cpu = &a.cpu;
     static fw::Controller ctrl(a.geom, dev);
+    static fw::tcs::ControllerBackend backend(ctrl);
     a.net = &net;
     a.ctrl = &ctrl;
+    a.be = &backend;
+    static fw::tcs::TcsServer tcs(io, backend);
+    if (listen) {
+        tcs.allowlist() = allowlist;
+        a.tcs = &tcs;
+    }
 
     fw::Scheduler outer(a.cpu);
     const std::array<fw::TaskSpec, 1> table = {{{"cycle", 1, 0, 2000, &taskCycle, &a}}};

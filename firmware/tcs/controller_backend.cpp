@@ -7,6 +7,7 @@ namespace tcs {
 
 namespace {
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+constexpr double kOnSourceRad = 1.0 / 3600.0 / kRadToDeg;  // onsource=1 within 1 arcsec of the target
 
 std::size_t put(char* buf, std::size_t cap, const char* text) {
     int n = std::snprintf(buf, cap, "%s", text);
@@ -151,6 +152,10 @@ void ControllerBackend::status(StatusSnapshot& out) {
     out = StatusSnapshot();
     out.rec = m_latest;
     out.utc_ns = m_latest_utc_ns;
+    const Mode m = m_ctrl.modes().mode();
+    const bool tracking = m == Mode::Track || m == Mode::Protrack;
+    out.track = tracking ? "controller" : "none";
+    out.on_source = tracking && !m_ctrl.modes().joining() && out.rec.tracking_error < kOnSourceRad;
     out.corr_enabled = m_ctrl.servo().state().switches.enabled;
     out.optical = m_ctrl.servo().state().switches.mode == corr::Mode::Optical;
 }

@@ -18,6 +18,7 @@ public:
     // SITE -> applied here (Done); everything else: ERR 40 not available yet.
     Exec execute(const Request& r, char* reply, std::size_t cap) override;
     bool completed(char* reply, std::size_t cap) override;
+    // The newest record; track = controller in Track / Protrack, onsource within 1 arcsec once joined.
     void status(StatusSnapshot& out) override;
 
     // Call after every controller tick: takes the result of the command in flight (the comms task

@@ -19,14 +19,12 @@ namespace {
 volatile sig_atomic_t g_stop = 0;
 void onSignal(int) { g_stop = 1; }
 
-constexpr double kArcsec = kin::kDeg / 3600.0;
-
 
 // The simulation's backend: the controller's (by composition: it is built without RTTI) plus the
 // simulator's fault injection (SIM FAULT).
 class ServeBackend final : public fw::tcs::Backend {
 public:
-    explicit ServeBackend(sim::SimBoard& b) : m_board(b), m_ctrl(b.controller()), m_base(b.controller()) {}
+    explicit ServeBackend(sim::SimBoard& b) : m_board(b), m_base(b.controller()) {}
     fw::tcs::ControllerBackend& base() { return m_base; }
     bool completed(char* reply, std::size_t cap) override { return m_base.completed(reply, cap); }
 
@@ -41,13 +39,7 @@ public:
         return m_base.execute(r, reply, cap);
     }
 
-    void status(fw::tcs::StatusSnapshot& out) override {
-        m_base.status(out);
-        const fw::Mode m = m_ctrl.modes().mode();
-        const bool tracking = m == fw::Mode::Track || m == fw::Mode::Protrack;
-        out.track = tracking ? "controller" : "none";
-        out.on_source = tracking && !m_ctrl.modes().joining() && out.rec.tracking_error < 1.0 * kArcsec;
-    }
+    void status(fw::tcs::StatusSnapshot& out) override { m_base.status(out); }
 
 private:
     // CORR LOAD: read and parse the file here, off the loop, into the inactive buffer; the servo swaps
@@ -76,7 +68,6 @@ private:
     }
 
     sim::SimBoard& m_board;
-    fw::Controller& m_ctrl;
     fw::tcs::ControllerBackend m_base;
 };
 

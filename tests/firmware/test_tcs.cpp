@@ -374,3 +374,46 @@ TEST(TcsController, PresetReachesTheSetpointsWithinOneTick) {
     l = io.lines(s);
     STRCMP_EQUAL("OK RESET", l.back().c_str());
 }
+
+// The status says what tracks: none while idle or in a Preset; controller in Star-track, on source
+// (onsource=1) only once the track has joined and the actual position is within 1 arcsec.
+TEST(TcsController, StatusSaysWhatTracksAndWhenOnSource) {
+    sim::SimConfig cfg;
+    cfg.start_stowed = false;
+    cfg.real_cpu_timer = false;
+    sim::SimBoard board(cfg);
+    CHECK(board.init());
+    fw::Command remote;
+    remote.kind = fw::Command::Kind::SetRemote;
+    remote.source = fw::Source::Local;
+    board.controller().submit(remote);
+    board.step();
+    ControllerBackend be(board.controller());
+    be.afterTick();
+    StatusSnapshot st;
+    be.status(st);
+    STRCMP_EQUAL("none", st.track);
+    CHECK_FALSE(st.on_source);
+
+    Request r;
+    ParseError e;
+    CHECK(parse("TRACK AZEL 100 80", r, e));
+    char reply[kMaxReply];
+    CHECK(be.execute(r, reply, sizeof reply) == Exec::Pending);
+    board.step();
+    be.afterTick();
+    CHECK(be.completed(reply, sizeof reply));
+    STRCMP_EQUAL("OK TRACK\r\n", reply);
+    be.status(st);
+    STRCMP_EQUAL("controller", st.track);
+    CHECK_FALSE(st.on_source);  // still joining the track
+    int ticks = 0;
+    for (; ticks < 12000 && !st.on_source; ++ticks) {  // up to 60 s of simulated time
+        board.step();
+        be.afterTick();
+        be.status(st);
+    }
+    CHECK(st.on_source);
+    CHECK_FALSE(board.controller().modes().joining());
+    CHECK(st.rec.tracking_error < 1.0 / 3600.0 * kD);
+}
