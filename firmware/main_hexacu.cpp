@@ -458,7 +458,17 @@ int main(int argc, char** argv) {
     if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0)
         std::fprintf(stderr, "hexacu: warning: SCHED_FIFO not permitted (%s): running at normal priority\n", std::strerror(errno));
 
-    static fw::canopen::MountNetwork net(*a.bus0, *a.bus1);
+    fw::canopen::NetworkParams np;
+    if (rt) {
+        // The in-process nodes run only when the loop does: a stall of the whole process (a loaded host;
+        // 100 ms seen on the 2-core VM) silences the nodes and the master together, which the 125 ms
+        // heartbeat timeouts would report as lost nodes. 500 ms both ways here (the master consumes the
+        // nodes' 50 ms heartbeats, the drives the master's); the target's bus keeps 125 ms.
+        np.master.heartbeat_timeout_num = 10;
+        np.master.heartbeat_timeout_den = 1;
+        np.timing.master_heartbeat_timeout_ms = 500;
+    }
+    static fw::canopen::MountNetwork net(*a.bus0, *a.bus1, np);
     fw::Devices dev;
     net.fillDevices(dev);
     dev.clock = &a.clock;

@@ -152,8 +152,9 @@ void ControllerBackend::status(StatusSnapshot& out) {
     out = StatusSnapshot();
     out.rec = m_latest;
     out.utc_ns = m_latest_utc_ns;
-    const Mode m = m_ctrl.modes().mode();
-    const bool tracking = m == Mode::Track || m == Mode::Protrack;
+    // From the record's mode, so that one status line agrees with itself; joining() is the controller's now.
+    const Mode m = out.rec.mode;
+    const bool tracking = (m == Mode::Track || m == Mode::Protrack) && m == m_ctrl.modes().mode();
     out.track = tracking ? "controller" : "none";
     out.on_source = tracking && !m_ctrl.modes().joining() && out.rec.tracking_error < kOnSourceRad;
     out.corr_enabled = m_ctrl.servo().state().switches.enabled;

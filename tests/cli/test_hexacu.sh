@@ -212,7 +212,7 @@ fa = fields(c.ask("STATUS") or "OK STATUS act=0,0,0 mode=x")
 time.sleep(1.0)
 fb = fields(c.ask("STATUS") or "OK STATUS act=0,0,0 mode=x")
 pa, pb = triple(fa, "act"), triple(fb, "act")
-rest = all(abs(x - y) < 1e-4 for x, y in zip(pa, pb))
+rest = all(abs(x - y) < 2e-3 for x, y in zip(pa, pb))  # deg in 1 s: holding, not slewing
 short = angdiff(pb[0], 300.0) > 1.0 or abs(pb[1] - 80.0) > 1.0
 say(rest and short and fb.get("mode") != "preset",
     "after STOP: at rest (%s -> %s), short of 300/80, mode %s" % (pa, pb, fb.get("mode")))
@@ -281,9 +281,10 @@ attempt() {
   ! grep -q 'command 0 submitted' "$d/acu.log" && pass "no default sequence" || fail "--listen without --sequence ran the default sequence"
 }
 
-# A loaded host can hold the 5 ms loop off its core long enough for the simulated nodes' heartbeats to
-# lapse (the nodes run after each cycle; 125 ms): hexacu then stops with "node lost" (exit 3), which is
-# the loop's protection working, not the TCS failing. Then, and only then, one more attempt; both shown.
+# A loaded host can hold the whole process off its cores for 100 ms (the in-process nodes with it);
+# --rt-check allows 500 ms of heartbeat silence for that, but a longer stall still stops hexacu with
+# "node lost" (exit 3): the protection working, not the TCS failing. Then, and only then, one more
+# attempt; both shown.
 attempt "$tmp/a1" >"$tmp/a1.out" 2>&1
 if grep -q '^FAIL' "$tmp/a1.out" && grep -qh 'node lost (heartbeat)' "$tmp/a1"/acu*.err 2>/dev/null; then
   grep -E '^FAIL|node lost|max wake latency' "$tmp/a1.out" "$tmp/a1"/acu*.log "$tmp/a1"/acu*.err -h | sed 's/^/first attempt: /'
