@@ -1,8 +1,8 @@
 // The target binary: `hexacu --bus CAN0,CAN1 [--config FILE] [--sequence preset:AZ:EL:HP,stow] [--duration S]
 // [--listen ADDR:PORT [--allow CIDR,...]]`, or `hexacu --rt-check SECONDS [--start stow|neutral] [--sequence ...]
 // [--listen ...]`: the same loop against the simulated nodes on the in-process bus (hal::SimCanNetwork,
-// sim::SimMountNodes, plants stepped at each SYNC, starting stowed or at neutral), printing the wake-up latency distribution and the missed deadlines
-// (docs/performance.md). Board file of the target: SocketCAN buses, the CANopen MountNetwork, the
+// sim::SimMountNodes, plants stepped at each SYNC, starting stowed or at neutral), printing the wake-up
+// latency distribution and the missed deadlines (docs/performance.md). Board file of the target: SocketCAN buses, the CANopen MountNetwork, the
 // fw::Controller on its devices, with --listen the TCS interface (docs/icd.md: fw::tcs::TcsServer on
 // hal::TcpServer, polled each running cycle before the controller's tick; control goes to the TCS once the
 // sequence, if any, is done), mlockall + SCHED_FIFO when permitted, the 5 ms loop on PosixClock
@@ -376,23 +376,6 @@ int main(int argc, char** argv) {
     if (rt && bus) return usage("--rt-check runs on the simulated bus: give no --bus");
     if (start && !rt) return usage("--start places the simulated mount of --rt-check: not with --bus");
     if (!rt && !bus) return usage("--bus CAN0,CAN1 is required");
-    // The TCS interface (docs/icd.md): address and allowlist checked and the port bound before any bus
-    // is opened; clients wait in the listen backlog until the controller runs.
-    static hal::TcpServer io;
-    fw::tcs::Allowlist allowlist;
-    if (allow && !listen) return usage("--allow is for the TCS interface: give --listen ADDR:PORT too");
-    if (listen) {
-        std::uint32_t addr = 0;
-        std::uint16_t port = 0;
-        if (!hal::parseIpv4Port(listen, addr, port))
-            return usage((std::string("--listen is not A.B.C.D:PORT: '") + listen + "'").c_str());
-        char why[fw::tcs::kMaxReason] = {};
-        if (!allowlist.parse(allow ? allow : "127.0.0.0/8", why)) return usage((std::string("--allow: ") + why).c_str());
-        if (io.listen(addr, port) != hal::Status::Ok)
-            return usage((std::string("cannot listen on ") + listen + ": " + std::strerror(io.lastErrno())).c_str());
-        std::printf("hexacu: TCS interface on %u.%u.%u.%u:%u (allow %s)\n", (addr >> 24) & 255u, (addr >> 16) & 255u,
-                    (addr >> 8) & 255u, addr & 255u, io.port(), allow ? allow : "127.0.0.0/8");
-    }
     if (config) {
         std::FILE* f = std::fopen(config, "r");
         if (!f) return usage((std::string("cannot read config '") + config + "'").c_str());
@@ -410,6 +393,23 @@ int main(int argc, char** argv) {
             }
         }
         std::fclose(f);
+    }
+    // The TCS interface (docs/icd.md): address and allowlist checked and the port bound before any bus
+    // is opened; clients wait in the listen backlog until the controller runs.
+    static hal::TcpServer io;
+    fw::tcs::Allowlist allowlist;
+    if (allow && !listen) return usage("--allow is for the TCS interface: give --listen ADDR:PORT too");
+    if (listen) {
+        std::uint32_t addr = 0;
+        std::uint16_t port = 0;
+        if (!hal::parseIpv4Port(listen, addr, port))
+            return usage((std::string("--listen is not A.B.C.D:PORT: '") + listen + "'").c_str());
+        char why[fw::tcs::kMaxReason] = {};
+        if (!allowlist.parse(allow ? allow : "127.0.0.0/8", why)) return usage((std::string("--allow: ") + why).c_str());
+        if (io.listen(addr, port) != hal::Status::Ok)
+            return usage((std::string("cannot listen on ") + listen + ": " + std::strerror(io.lastErrno())).c_str());
+        std::printf("hexacu: TCS interface on %u.%u.%u.%u:%u (allow %s)\n", (addr >> 24) & 255u, (addr >> 16) & 255u,
+                    (addr >> 8) & 255u, addr & 255u, io.port(), allow ? allow : "127.0.0.0/8");
     }
     kin::buildGeometry(kin::kDefaultGeometry, a.geom);
     LatencyHistogram lat;

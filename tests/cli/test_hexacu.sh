@@ -114,11 +114,20 @@ STATUS_RE = re.compile(r"^OK STATUS utc=\d+\.\d{6} t=\d+\.\d{3} tick=\d+ mode=[a
                        r"track_err_arcsec=\S+ ttl_s=\S+ faults=0x[0-9a-f]{8} control=(remote|local) track=\S+ "
                        r"onsource=[01] corr=0x[0-9a-f]{2} corrmode=(radio|optical)$")
 
+def first_record(c):
+    """STATUS until the controller's first record is in (tick > 0): the loop runs, telemetry flows."""
+    st, end = None, time.monotonic() + 15
+    while time.monotonic() < end:
+        st = c.ask("STATUS")
+        if st and st.startswith("OK STATUS") and int(fields(st).get("tick", "0")) > 0: break
+        time.sleep(0.2)
+    return st
+
 if mode == "status-only":  # a client outside the allowlist
     c = Client()
     r = c.ask("PING")
     say(r == "OK PONG access=status control=remote", "outside the allowlist: PING says access=status (%r)" % r)
-    before = fields(c.ask("STATUS") or "OK STATUS")
+    before = fields(first_record(c) or "OK STATUS")
     r = c.ask("PRESET 100 60 0") or ""
     say(r.startswith("ERR 20 PRESET: client 127.0.0.1 is outside the allowlist"), "outside the allowlist: PRESET refused with ERR 20 (%r)" % r)
     r = c.ask("STOP") or ""
@@ -134,12 +143,7 @@ c = Client()
 r = c.ask("PING")
 say(r == "OK PONG access=command control=remote", "PING -> OK PONG access=command control=remote (%r)" % r)
 
-# The controller's first record (tick > 0): the loop is running and the telemetry flows.
-st, end = None, time.monotonic() + 15
-while time.monotonic() < end:
-    st = c.ask("STATUS")
-    if st and st.startswith("OK STATUS") and int(fields(st).get("tick", "0")) > 0: break
-    time.sleep(0.2)
+st = first_record(c)
 say(bool(st) and STATUS_RE.match(st) is not None, "STATUS -> one OK STATUS line with every field of the ICD (%r)" % st)
 f0 = fields(st or "OK STATUS")
 say(f0.get("faults") == "0x00000000", "STATUS: no faults at start (%s)" % f0.get("faults"))
