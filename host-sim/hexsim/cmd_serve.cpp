@@ -1,6 +1,6 @@
 // hexsim serve [--listen ADDR:PORT] [--allow CIDR,...] [--start stow|neutral] [--duration S]: the
 // controller with the simulated mount in real time (one 5 ms tick per 5 ms of wall time), serving the
-// TCS interface (docs/icd.md). TRACK is emulated here with Presets until the controller tracks.
+// TCS interface (docs/icd.md), with the simulator-only SIM FAULT and CORR LOAD commands.
 #include <signal.h>
 #include <time.h>
 
