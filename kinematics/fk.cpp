@@ -18,7 +18,11 @@ const char* fkStatusText(FkStatus s) {
 }
 
 ForwardKinematics::ForwardKinematics(const Geometry& g, const FkOptions& opt)
-    : m_g(g), m_opt(opt), m_cos_jump(std::cos(opt.max_jump_rad)) {
+    : m_g(g),
+      m_opt(opt),
+      m_cos_jump(std::cos(opt.max_jump_rad)),
+      m_len_lo(g.leg_min - opt.length_margin_m),
+      m_len_hi(g.leg_max + opt.length_margin_m) {
     int k = 0;
     for (int a = 0; a < 12; ++a)
         for (int e = 0; e < 4; ++e)
@@ -39,75 +43,120 @@ ForwardKinematics::ForwardKinematics(const Geometry& g, const FkOptions& opt)
 
 bool ForwardKinematics::lengthsValid(const Lengths& L) const {
     for (double l : L)
-        if (!std::isfinite(l) || l < m_g.leg_min - m_opt.length_margin_m || l > m_g.leg_max + m_opt.length_margin_m)
-            return false;
+        if (!(l >= m_len_lo && l <= m_len_hi)) return false;  // also false for NaN; +-inf is out of range
     return true;
 }
 
 namespace {
-// Rotation by the vector w (axis * angle), Rodrigues.
-Mat3 expSo3(const Vec3& w) {
-    double th2 = w.squaredNorm();
-    Mat3 K;
-    K << 0, -w.z(), w.y(), w.z(), 0, -w.x(), -w.y(), w.x(), 0;
+// Left-multiplies R by the rotation exp([w]x) = I + a [w]x + b [w]x^2 (Rodrigues). With
+// [w]x^2 = w w^T - |w|^2 I each column r of R becomes (1 - b |w|^2) r + a w x r + b w (w . r):
+// one cross and one dot product per column, no 3x3 matrix products.
+void rotateLeft(const Vec3& w, Mat3& R) {
+    const double th2 = w.squaredNorm();
     double a, b;
     if (th2 < 1e-6) {  // series: the next terms are below th^6/5040 < 2e-22 here
         a = 1.0 - th2 / 6.0 + th2 * th2 / 120.0;
         b = 0.5 - th2 / 24.0 + th2 * th2 / 720.0;
     } else {
-        double th = std::sqrt(th2);
+        const double th = std::sqrt(th2);
         a = std::sin(th) / th;
         b = (1.0 - std::cos(th)) / th2;
     }
-    return Mat3::Identity() + a * K + b * K * K;
+    const double d = 1.0 - b * th2;
+    for (int c = 0; c < 3; ++c) {
+        const Vec3 r = R.col(c);
+        R.col(c) = d * r + a * w.cross(r) + (b * w.dot(r)) * w;
+    }
 }
 
-// LU with partial pivoting of a 6x6 matrix, unrolled by the compiler (fixed bounds); Eigen's
-// general PartialPivLU costs about twice as much at this size. Returns the pivot ratio
-// min|U_ii| / max|U_ii| (0 for an exactly singular matrix).
+// Leg vectors of one residual evaluation: just what the Jacobian needs. The same arithmetic as
+// inverseKinematics without storing a full LegSet (upper joints, lengths) every iteration.
+struct LegVectors {
+    Vec3 unit[kJacks];  // lower -> upper joint, unit
+    Vec3 arm[kJacks];   // R (p_i0 - C)
+};
+
+// f_i = L_i(pose) - L_i (m) and the leg vectors of the pose; returns max |f_i|.
+double residual(const Geometry& g, const Pose& p, const Lengths& L, LegVectors& lv, double f[kJacks]) {
+    const Vec3 centre = g.c + p.t;
+    double worst = 0.0;
+    for (int i = 0; i < kJacks; ++i) {
+        lv.arm[i] = p.R * g.arm0[i];
+        const Vec3 d = centre + lv.arm[i] - g.base[i];
+        const double len = d.norm();
+        lv.unit[i] = d * (1.0 / len);
+        f[i] = len - L[i];
+        const double e = std::fabs(f[i]);
+        if (!(e <= worst)) worst = e;  // NaN propagates (std::max would drop it)
+    }
+    return worst;
+}
+
+// LU with partial pivoting of the 6x6 Jacobian (rows [u_i^T, (arm_i x u_i)^T], the rows of
+// kin::jacobian), built in place. Fixed bounds, loops unrolled: a general-size LU (Eigen's
+// PartialPivLU) and the copy of a Mat6 cost more than the arithmetic at this size. The reciprocal
+// pivots are kept so that the substitutions multiply instead of dividing (the divisions are on the
+// critical path of the back substitution).
 struct Lu6 {
-    double a[6][6];
-    int perm[6];
-    double factor(const Mat6& m) {
-        for (int r = 0; r < 6; ++r)
-            for (int c = 0; c < 6; ++c) a[r][c] = m(r, c);
-        for (int r = 0; r < 6; ++r) perm[r] = r;
+    double a[kJacks][kJacks];
+    double inv_pivot[kJacks] = {};  // (initialised: GCC cannot see that factor() runs first)
+    int perm[kJacks];
+
+    // Returns the pivot ratio min|U_kk| / max|U_kk| (0 for an exactly singular matrix).
+    double factor(const LegVectors& lv) {
+        for (int r = 0; r < kJacks; ++r) {
+            const Vec3 m = lv.arm[r].cross(lv.unit[r]);
+            for (int c = 0; c < 3; ++c) {
+                a[r][c] = lv.unit[r](c);
+                a[r][c + 3] = m(c);
+            }
+            perm[r] = r;
+        }
         double umin = 1e300, umax = 0.0;
-        for (int k = 0; k < 6; ++k) {
+#pragma GCC unroll 6
+        for (int k = 0; k < kJacks; ++k) {
             int p = k;
             double best = std::fabs(a[k][k]);
-            for (int r = k + 1; r < 6; ++r)
+#pragma GCC unroll 6
+            for (int r = k + 1; r < kJacks; ++r)
                 if (std::fabs(a[r][k]) > best) { best = std::fabs(a[r][k]); p = r; }
             if (p != k) {
-                for (int c = 0; c < 6; ++c) std::swap(a[k][c], a[p][c]);
+#pragma GCC unroll 6
+                for (int c = 0; c < kJacks; ++c) std::swap(a[k][c], a[p][c]);
                 std::swap(perm[k], perm[p]);
             }
             umin = best < umin ? best : umin;
             umax = best > umax ? best : umax;
             if (best == 0.0) return 0.0;
             const double inv = 1.0 / a[k][k];
-            for (int r = k + 1; r < 6; ++r) {
+            inv_pivot[k] = inv;
+#pragma GCC unroll 6
+            for (int r = k + 1; r < kJacks; ++r) {
                 const double l = a[r][k] * inv;
                 a[r][k] = l;
-                for (int c = k + 1; c < 6; ++c) a[r][c] -= l * a[k][c];
+#pragma GCC unroll 6
+                for (int c = k + 1; c < kJacks; ++c) a[r][c] -= l * a[k][c];
             }
         }
         return umin / umax;
     }
-    Vec6 solve(const Vec6& b) const {
-        double y[6];
-        for (int r = 0; r < 6; ++r) {
-            double s = b(perm[r]);
+    // x = -J^-1 f: the Newton step for the residual f.
+    void solveNegated(const double f[kJacks], double x[kJacks]) const {
+        double y[kJacks];
+#pragma GCC unroll 6
+        for (int r = 0; r < kJacks; ++r) {
+            double s = -f[perm[r]];
+#pragma GCC unroll 6
             for (int c = 0; c < r; ++c) s -= a[r][c] * y[c];
             y[r] = s;
         }
-        Vec6 x;
-        for (int r = 5; r >= 0; --r) {
+#pragma GCC unroll 6
+        for (int r = kJacks - 1; r >= 0; --r) {
             double s = y[r];
-            for (int c = r + 1; c < 6; ++c) s -= a[r][c] * x(c);
-            x(r) = s / a[r][r];
+#pragma GCC unroll 6
+            for (int c = r + 1; c < kJacks; ++c) s -= a[r][c] * x[c];
+            x[r] = s * inv_pivot[r];
         }
-        return x;
     }
 };
 
@@ -129,19 +178,13 @@ FkResult ForwardKinematics::iterate(const Lengths& L, const Pose& start, Pose& o
     }
     Pose p = start;
     orthonormalize(p.R);
-    LegSet legs;
-    Mat6 J;
-    Vec6 f;
+    LegVectors lv;
+    double f[kJacks], step[kJacks];
     Lu6 lu;
     bool factored = false;
     double previous = 1e300;
     for (int it = 0; it <= m_opt.max_iterations; ++it) {
-        inverseKinematics(m_g, p, legs);
-        double worst = 0.0;
-        for (int i = 0; i < kJacks; ++i) {
-            f(i) = legs.length[i] - L[i];
-            worst = std::max(worst, std::fabs(f(i)));
-        }
+        const double worst = residual(m_g, p, L, lv, f);
         res.residual_m = worst;
         if (worst <= m_opt.tolerance_m) {
             res.status = FkStatus::Ok;
@@ -152,8 +195,7 @@ FkResult ForwardKinematics::iterate(const Lengths& L, const Pose& start, Pose& o
         // Refactor unless the last step shrank the residual 1000-fold: near the solution the
         // Jacobian barely changes, and the old factors (a chord step) converge as fast.
         if (!factored || worst > 1e-3 * previous) {
-            jacobian(legs, J);
-            if (!(lu.factor(J) > m_opt.min_pivot_ratio)) {
+            if (!(lu.factor(lv) > m_opt.min_pivot_ratio)) {
                 res.status = FkStatus::NearSingular;
                 return res;
             }
@@ -161,10 +203,10 @@ FkResult ForwardKinematics::iterate(const Lengths& L, const Pose& start, Pose& o
         }
         const double ratio = worst / previous;  // contraction of the last step (previous = inf at first)
         previous = worst;
-        const Vec6 step = lu.solve(-f);
+        lu.solveNegated(f, step);
         // The translation step moves the rotation point; the rotation step turns about it.
-        p.t += step.head<3>();
-        p.R = expSo3(step.tail<3>()) * p.R;
+        p.t += Vec3(step[0], step[1], step[2]);
+        rotateLeft(Vec3(step[3], step[4], step[5]), p.R);
         ++res.iterations;
         // Deep in the quadratic/chord regime the next residual is about ratio * worst; when that is
         // 100 times below the tolerance the check costs more than it can find.

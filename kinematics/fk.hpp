@@ -62,6 +62,7 @@ private:
     const Geometry& m_g;
     FkOptions m_opt;
     double m_cos_jump;  // cos(max_jump_rad)
+    double m_len_lo, m_len_hi;  // accepted lengths (m): leg range widened by length_margin_m
     std::array<Pose, kSeeds> m_seed_pose;
     std::array<Lengths, kSeeds> m_seed_len;
 };
