@@ -8,7 +8,7 @@ namespace kin {
 const char* fkStatusText(FkStatus s) {
     switch (s) {
         case FkStatus::Ok: return "ok";
-        case FkStatus::BadInput: return "leg length not finite or outside the physical range";
+        case FkStatus::BadInput: return "leg length not finite or outside the physical range, or start pose not finite";
         case FkStatus::NoConvergence: return "no convergence within the iteration cap";
         case FkStatus::NearSingular: return "near-singular configuration";
         case FkStatus::NonPhysical: return "solution is not a physical assembly of the mount";
@@ -94,12 +94,13 @@ double residual(const Geometry& g, const Pose& p, const Lengths& L, LegVectors& 
 
 // LU with partial pivoting of the 6x6 Jacobian (rows [u_i^T, (arm_i x u_i)^T], the rows of
 // kin::jacobian), built in place. Fixed bounds, loops unrolled: a general-size LU (Eigen's
-// PartialPivLU) and the copy of a Mat6 cost more than the arithmetic at this size. The reciprocal
-// pivots are kept so that the substitutions multiply instead of dividing (the divisions are on the
-// critical path of the back substitution).
+// PartialPivLU) and the copy of a Mat6 cost more than the arithmetic at this size. Rows are never
+// moved: perm[k] names the row holding the k-th pivot, so a row exchange swaps two ints instead of
+// 2 x 6 doubles. The reciprocal pivots are kept so that the substitutions multiply instead of
+// dividing (the divisions would sit on the critical path of the back substitution).
 struct Lu6 {
-    double a[kJacks][kJacks];
-    double inv_pivot[kJacks] = {};  // (initialised: GCC cannot see that factor() runs first)
+    double a[kJacks][kJacks];  // row perm[k]: U_k (columns >= k) and the multipliers L_k (columns < k)
+    double inv_pivot[kJacks] = {};  // 1 / U_kk (initialised: GCC cannot see that factor() runs first)
     int perm[kJacks];
 
     // Returns the pivot ratio min|U_kk| / max|U_kk| (0 for an exactly singular matrix).
@@ -116,26 +117,24 @@ struct Lu6 {
 #pragma GCC unroll 6
         for (int k = 0; k < kJacks; ++k) {
             int p = k;
-            double best = std::fabs(a[k][k]);
+            double best = std::fabs(a[perm[k]][k]);
 #pragma GCC unroll 6
             for (int r = k + 1; r < kJacks; ++r)
-                if (std::fabs(a[r][k]) > best) { best = std::fabs(a[r][k]); p = r; }
-            if (p != k) {
-#pragma GCC unroll 6
-                for (int c = 0; c < kJacks; ++c) std::swap(a[k][c], a[p][c]);
-                std::swap(perm[k], perm[p]);
-            }
+                if (std::fabs(a[perm[r]][k]) > best) { best = std::fabs(a[perm[r]][k]); p = r; }
+            std::swap(perm[k], perm[p]);
             umin = best < umin ? best : umin;
             umax = best > umax ? best : umax;
-            if (best == 0.0) return 0.0;
-            const double inv = 1.0 / a[k][k];
+            if (!(best > 0.0)) return 0.0;  // exactly singular (or NaN): reported as NearSingular
+            const double* pivot_row = a[perm[k]];
+            const double inv = 1.0 / pivot_row[k];
             inv_pivot[k] = inv;
 #pragma GCC unroll 6
             for (int r = k + 1; r < kJacks; ++r) {
-                const double l = a[r][k] * inv;
-                a[r][k] = l;
+                double* row = a[perm[r]];
+                const double l = row[k] * inv;
+                row[k] = l;
 #pragma GCC unroll 6
-                for (int c = k + 1; c < kJacks; ++c) a[r][c] -= l * a[k][c];
+                for (int c = k + 1; c < kJacks; ++c) row[c] -= l * pivot_row[c];
             }
         }
         return umin / umax;
@@ -145,16 +144,18 @@ struct Lu6 {
         double y[kJacks];
 #pragma GCC unroll 6
         for (int r = 0; r < kJacks; ++r) {
+            const double* row = a[perm[r]];
             double s = -f[perm[r]];
 #pragma GCC unroll 6
-            for (int c = 0; c < r; ++c) s -= a[r][c] * y[c];
+            for (int c = 0; c < r; ++c) s -= row[c] * y[c];
             y[r] = s;
         }
 #pragma GCC unroll 6
         for (int r = kJacks - 1; r >= 0; --r) {
+            const double* row = a[perm[r]];
             double s = y[r];
 #pragma GCC unroll 6
-            for (int c = r + 1; c < kJacks; ++c) s -= a[r][c] * x[c];
+            for (int c = r + 1; c < kJacks; ++c) s -= row[c] * x[c];
             x[r] = s * inv_pivot[r];
         }
     }
@@ -186,6 +187,10 @@ FkResult ForwardKinematics::iterate(const Lengths& L, const Pose& start, Pose& o
     for (int it = 0; it <= m_opt.max_iterations; ++it) {
         const double worst = residual(m_g, p, L, lv, f);
         res.residual_m = worst;
+        if (!std::isfinite(worst)) {  // the lengths are finite: a non-finite start, or a diverged step
+            res.status = it == 0 ? FkStatus::BadInput : FkStatus::NoConvergence;
+            return res;
+        }
         if (worst <= m_opt.tolerance_m) {
             res.status = FkStatus::Ok;
             out = p;

@@ -8,7 +8,7 @@ namespace kin {
 
 enum class FkStatus {
     Ok,
-    BadInput,       // a length is not finite or outside the physical range
+    BadInput,       // a length is not finite or outside the physical range, or the start pose is not finite
     NoConvergence,  // the iteration cap was reached
     NearSingular,   // the Jacobian's pivots collapsed: a singular configuration
     NonPhysical,    // converged, but to an assembly the mount cannot be in (u-joints, platform below)

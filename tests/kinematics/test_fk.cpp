@@ -188,3 +188,19 @@ TEST(KinFk, WarmSolveAllocatesNothing) {
     CHECK(r.status == FkStatus::Ok);
 }
 
+
+// A start pose with a NaN (a corrupted previous solution) is bad input, not a converged pose: the
+// residual's max must not drop the NaN, and the output stays untouched.
+TEST(KinFk, NonFiniteStartPoseIsBadInput) {
+    ForwardKinematics fk(g);
+    Pose start = poseFromMount(g, MountAngles{1, 0.9, 0.1}), out;
+    const Lengths L = lengthsOf(start);
+    out.t = Vec3(9, 9, 9);
+    const double keep = start.R(1, 0);
+    start.R(1, 0) = std::nan("");  // column 0 (column 2 is rebuilt by the re-orthonormalisation)
+    CHECK(fk.solve(L, start, out).status == FkStatus::BadInput);
+    start.R(1, 0) = keep;
+    start.t.y() = INFINITY;
+    CHECK(fk.iterate(L, start, out).status == FkStatus::BadInput);
+    DOUBLES_EQUAL(9.0, out.t.x(), 0);
+}
