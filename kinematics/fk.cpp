@@ -93,8 +93,8 @@ double residual(const Geometry& g, const Pose& p, const Lengths& L, LegVectors& 
 }
 
 // LU with partial pivoting of the 6x6 Jacobian (rows [u_i^T, (arm_i x u_i)^T], the rows of
-// kin::jacobian), built in place. Fixed bounds, loops unrolled: a general-size LU (Eigen's
-// PartialPivLU) and the copy of a Mat6 cost more than the arithmetic at this size. Rows are never
+// kin::jacobian), written straight into the factor (no Mat6 and no copy). Fixed bounds, loops
+// unrolled: at this size loop control and copies cost as much as the arithmetic. Rows are never
 // moved: perm[k] names the row holding the k-th pivot, so a row exchange swaps two ints instead of
 // 2 x 6 doubles. The reciprocal pivots are kept so that the substitutions multiply instead of
 // dividing (the divisions would sit on the critical path of the back substitution).
