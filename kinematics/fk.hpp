@@ -8,7 +8,7 @@ namespace kin {
 
 enum class FkStatus {
     Ok,
-    BadInput,       // a length is not finite or outside the physical range
+    BadInput,       // a length is not finite or outside the physical range, or the start pose is not finite
     NoConvergence,  // the iteration cap was reached
     NearSingular,   // the Jacobian's pivots collapsed: a singular configuration
     NonPhysical,    // converged, but to an assembly the mount cannot be in (u-joints, platform below)
@@ -62,6 +62,7 @@ private:
     const Geometry& m_g;
     FkOptions m_opt;
     double m_cos_jump;  // cos(max_jump_rad)
+    double m_len_lo, m_len_hi;  // accepted lengths (m): leg range widened by length_margin_m
     std::array<Pose, kSeeds> m_seed_pose;
     std::array<Lengths, kSeeds> m_seed_len;
 };
