@@ -64,6 +64,7 @@ void Controller::taskSafety(void* p) {
     s.consecutive_overruns = c->m_sched.consecutiveOverruns(static_cast<std::size_t>(c->m_servo_task));
     s.has_target = c->m_modes.initialised();
     s.target = st.commanded;
+    if (c->m_dev.nodes) c->m_dev.nodes->readHealth(s.nodes);
     const safety::Output& o = c->m_monitor.tick(s);
     c->m_safety_out = o;
     if (o.quick_stop)

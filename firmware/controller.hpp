@@ -7,6 +7,7 @@
 #include "firmware/telemetry.hpp"
 #include "hal/clock.hpp"
 #include "hal/limit_switches.hpp"
+#include "hal/node_health.hpp"
 #include "hal/temperature.hpp"
 #include "hal/weather.hpp"
 #include "safety/monitor.hpp"
@@ -56,6 +57,7 @@ struct Devices {
     hal::WeatherStation* weather = nullptr;           // optional: refraction, wind
     hal::Clock* clock = nullptr;                      // UTC for astronomy (optional until tracking)
     hal::CpuTimer* cpu = nullptr;
+    hal::NodeHealth* nodes = nullptr;                 // optional: field-bus node liveness for the supervisor
 };
 
 class Controller {

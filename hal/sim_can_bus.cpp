@@ -7,7 +7,7 @@ namespace hal {
 const char* SimCanBus::name() const { return m_net ? m_net->name() : "sim"; }
 
 CanTx SimCanBus::send(const CanFrame& f) {
-    if (m_detached || !m_net || m_state == CanBusState::BusOff || f.dlc > 8 || f.isError()) {
+    if (m_detached || !m_net || m_state == CanBusState::BusOff || m_bus_off_pending || f.dlc > 8 || f.isError()) {
         ++m_stats.tx_errors;
         return CanTx::Error;
     }
@@ -55,6 +55,7 @@ bool SimCanBus::passes(const CanFrame& f) const {
 
 bool SimCanBus::deliver(const CanFrame& f, std::int64_t ts) {
     if (m_detached || !passes(f)) return false;
+    if (!f.isError() && (m_bus_off_pending || m_state == CanBusState::BusOff)) return false;  // off the bus
     if (m_count == kRxCapacity) {
         ++m_stats.rx_overruns;
         return false;
@@ -71,13 +72,31 @@ SimCanBus* SimCanNetwork::attach() {
     return b;
 }
 
+void SimCanNetwork::setLossRate(double rate, std::uint64_t seed) {
+    if (!(rate > 0.0)) rate = 0.0;  // NaN and negatives: no loss
+    if (rate > 1.0) rate = 1.0;
+    m_loss_rate = rate;
+    // A uniform 64-bit draw below the threshold loses the delivery; ~0 (rate 1) loses every one.
+    const double t = rate * 18446744073709551616.0;  // 2^64
+    m_loss_threshold = t >= 18446744073709551615.0 ? ~0ull : static_cast<std::uint64_t>(t);
+    m_rng = SplitMix64(seed);
+}
+
 void SimCanNetwork::broadcast(const SimCanBus* from, const CanFrame& f) {
     const std::int64_t ts = m_clock.utcNs();
     ++m_frames;
     m_bits += canFrameBitsWorstCase(f.dlc, f.isExt());
     if (m_log) m_log->write(ts, m_name, f);
-    for (std::size_t i = 0; i < m_used; ++i)
-        if (&m_ep[i] != from) m_ep[i].deliver(f, ts);
+    for (std::size_t i = 0; i < m_used; ++i) {
+        if (&m_ep[i] == from) continue;
+        if (m_loss_threshold != 0) {
+            if (m_loss_threshold == ~0ull || m_rng.next() < m_loss_threshold) {
+                ++m_lost;
+                continue;
+            }
+        }
+        m_ep[i].deliver(f, ts);
+    }
 }
 
 }  // namespace hal

@@ -1,12 +1,14 @@
 // hal::SimCanNetwork and hal::SimCanBus: an in-process CAN bus for host-sim and tests. Every frame sent
 // on one endpoint reaches every other endpoint of the network (as SocketCAN delivers to other sockets),
-// timestamped with the network's clock; fault injection: transmit queue full, bus-off, error frames.
+// timestamped with the network's clock; fault injection: transmit queue full, bus-off, error frames,
+// and a deterministic (seeded) random loss of frame deliveries.
 #pragma once
 #include <array>
 #include <cstddef>
 #include <cstdint>
 #include "hal/can.hpp"
 #include "hal/clock.hpp"
+#include "hal/splitmix64.hpp"
 
 namespace hal {
 
@@ -27,6 +29,11 @@ public:
     void failNextSends(std::uint32_t n) { m_fail_sends = n; }
     // Queue an error frame for this endpoint (as the kernel reports a controller event).
     void injectErrorFrame(std::uint32_t err_class, std::uint8_t ctrl_byte = 0);
+    // Bus-off of this endpoint's controller: an error frame with can_err::kBusOff is queued (what SocketCAN
+    // reports); from then on the endpoint neither sends (Error) nor receives, until restartBus().
+    void injectBusOff() { injectErrorFrame(can_err::kBusOff); m_bus_off_pending = true; }
+    // Controller restarted after bus-off (error frame can_err::kRestarted): error active again.
+    void restartBus() { m_bus_off_pending = false; injectErrorFrame(can_err::kRestarted); }
     // Detached from the medium: sends return Error and nothing arrives (a node that died or a cut cable).
     void setDetached(bool d) { m_detached = d; }
     // Receive filters (up to 8, none = everything passes). Returns false when too many.
@@ -47,6 +54,7 @@ private:
     CanBusStats m_stats{};
     std::uint32_t m_fail_sends = 0;
     bool m_detached = false;
+    bool m_bus_off_pending = false;  // injectBusOff(): off the medium even before the error frame is read
 };
 
 class SimCanNetwork {
@@ -64,6 +72,12 @@ public:
     const char* name() const { return m_name; }
     std::uint64_t framesOnBus() const { return m_frames; }
     std::uint64_t bitsOnBus() const { return m_bits; }  // worst-case stuffed bits, for the bus-load figure
+    // Random loss: each delivery of a data frame to an endpoint is dropped with probability `rate`
+    // (0..1; a receive-side loss, as a receive overrun or a frame the receiver missed), drawn from a
+    // generator seeded with `seed`: the same seed and traffic lose the same frames. 0 = no loss.
+    void setLossRate(double rate, std::uint64_t seed);
+    double lossRate() const { return m_loss_rate; }
+    std::uint64_t deliveriesLost() const { return m_lost; }
 
 private:
     friend class SimCanBus;
@@ -75,6 +89,10 @@ private:
     std::size_t m_used = 0;
     CanLogWriter* m_log = nullptr;
     std::uint64_t m_frames = 0, m_bits = 0;
+    double m_loss_rate = 0.0;
+    std::uint64_t m_loss_threshold = 0;  // a draw below this loses the delivery
+    SplitMix64 m_rng;
+    std::uint64_t m_lost = 0;
 };
 
 // Bits of a classic CAN data frame on the wire, worst-case bit stuffing (11-bit id):

@@ -113,8 +113,15 @@ void SimCanopenNode::handle(hal::CanBus& bus, const hal::CanFrame& f, std::int64
         if (node != 0 && node != m_id) return;
         switch (cmd) {
             case NmtCommand::Start: m_nmt = NmtState::Operational; break;
-            case NmtCommand::Stop: m_nmt = NmtState::Stopped; break;
-            case NmtCommand::PreOperational: m_nmt = NmtState::PreOperational; break;
+            // CiA 402: leaving Operational is a connection abort (the 0x6007 reaction), as a master loss.
+            case NmtCommand::Stop:
+                if (m_nmt == NmtState::Operational) onMasterLost(bus, now_ns);
+                m_nmt = NmtState::Stopped;
+                break;
+            case NmtCommand::PreOperational:
+                if (m_nmt == NmtState::Operational) onMasterLost(bus, now_ns);
+                m_nmt = NmtState::PreOperational;
+                break;
             case NmtCommand::ResetNode: powerOn(bus, now_ns); break;
             case NmtCommand::ResetCommunication: resetCommunication(bus, now_ns); break;
         }

@@ -185,6 +185,16 @@ public:
     SimMountNodes& nodes() { return m_nodes; }
     hal::SimCanNetwork& bus0() { return m_bus0; }
     hal::SimCanNetwork& bus1() { return m_bus1; }
+    // Endpoints on bus 0 (can0) or 1 (can1), for fault injection (bus-off, error frames, detaching):
+    // the controller's (the master's CAN controller) and the one the simulated nodes share.
+    hal::SimCanBus& masterEndpoint(int bus) { return bus == 0 ? *m_master0 : *m_master1; }
+    hal::SimCanBus& nodeEndpoint(int bus) { return bus == 0 ? *m_slave0 : *m_slave1; }
+    // Random frame loss on both buses (hal::SimCanNetwork::setLossRate; each bus its own sequence).
+    void setFrameLoss(double rate, std::uint64_t seed) {
+        m_bus0.setLossRate(rate, seed);
+        m_bus1.setLossRate(rate, seed ^ 0xC0FFEEull);
+    }
+    std::uint64_t deliveriesLost() const { return m_bus0.deliveriesLost() + m_bus1.deliveriesLost(); }
     int bootSteps() const { return m_boot_steps; }
 
 private:

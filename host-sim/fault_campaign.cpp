@@ -142,6 +142,7 @@ struct FaultSpec {
     std::function<void(Rig&, int k)> during;  // called before every step of the window
     double ramp_limit_ms = -1;           // drift faults: the time the drift reaches the threshold
     std::uint32_t also_ok = 0;           // first causes accepted when an expected cause latched in the same tick
+    std::function<std::string(Rig&)> check;  // extra criterion at the end of the window: "" or why it failed
 };
 
 std::int64_t countsFor(double metres, bool aux) {
@@ -229,6 +230,8 @@ FaultRow runRow(const FaultSpec& f, Moment m, std::uint64_t seed) {
     if (row.reaction.empty()) row.reaction = reactionOf(o, c);
     else row.reaction += "; " + reactionOf(o, c);
     if (f.flood) row.reaction += ", flood " + std::to_string(flood_sent) + " sent " + std::to_string(flood_rejected) + " queue-full";
+    if (SimCanopenLink* link = r.board->canopen())
+        if (link->deliveriesLost() > 0) row.reaction += ", " + std::to_string(link->deliveriesLost()) + " frame deliveries lost";
     row.excursion_mm = r.exc.mm();
     row.excursion_arcsec = r.exc.arcsec();
     row.telemetry_lost = r.lost();
@@ -261,6 +264,7 @@ FaultRow runRow(const FaultSpec& f, Moment m, std::uint64_t seed) {
     if (r.nan_setpoint) why += "NaN setpoint; ";
     if (f.end == End::Still && !still) why += "not still; ";
     if (f.end == End::Stowed && !stowed) why += "not stowed; ";
+    if (f.check) why += f.check(r);
     row.why = why;
     row.pass = why.empty();
     return row;
@@ -268,14 +272,55 @@ FaultRow runRow(const FaultSpec& f, Moment m, std::uint64_t seed) {
 
 std::vector<FaultSpec> specs() {
     std::vector<FaultSpec> v;
-    const std::string can_link =
-        "SimCanopenLink keeps its SimCanBus endpoints private and hal::SimCanNetwork has no loss/bus-off "
-        "injection on the medium (needs SimCanopenLink::master0()/slave0() accessors)";
-    { FaultSpec f; f.name = "CAN frame loss 10 %"; f.not_injectable = can_link; v.push_back(f); }
-    { FaultSpec f; f.name = "CAN bus-off"; f.not_injectable = can_link; v.push_back(f); }
-    { FaultSpec f; f.name = "servo overruns"; f.not_injectable =
-        "SimBoard's SimCpuTimer (m_sim_cpu) has no accessor to charge() it; the scheduler cannot be slowed from outside";
+    // Servo overruns: every read of the deterministic CPU timer costs 1.2 ms, so every task run measures
+    // 1.2 ms (the servo's budget is 1 ms) on every tick from the injection on.
+    { FaultSpec f; f.name = "servo overruns (1.2 ms per run)"; f.causes = causeBit(Cause::Watchdog);
+      f.limit_ms = 15;  // the tick of the 3rd consecutive overrun (safety::Limits::overrun_max)
+      f.inject = [](Rig& r, std::uint64_t) { r.board->simCpu().setCostPerReadNs(1'200'000); };
+      f.check = [](Rig& r) -> std::string {
+          fw::Scheduler& s = r.board->controller().scheduler();
+          const int servo = s.findTask("servo");
+          return s.taskStats(static_cast<std::size_t>(servo)).consecutive_overruns >= 3 ? "" : "servo did not overrun; ";
+      };
       v.push_back(f); }
+    // Frame loss: every delivery of a frame to an endpoint (the master's, the nodes') on both buses is
+    // lost with this probability. 0.1 % must be ridden through (isolated losses are what the adapters'
+    // stale-cycle counts tolerate); 10 % must stop the mount with a named CAN cause (docs/faults.md).
+    { FaultSpec f; f.name = "CAN frame loss 0.1 %"; f.canopen = true; f.warning = true; f.end = End::Continues;
+      f.limit_ms = -1; f.causes = 0;
+      f.inject = [](Rig& r, std::uint64_t s) { r.board->canopen()->setFrameLoss(0.001, s); };
+      f.check = [](Rig& r) -> std::string {
+          return r.board->canopen()->deliveriesLost() > 0 ? "" : "no frame lost; ";
+      };
+      v.push_back(f); }
+    { FaultSpec f; f.name = "CAN frame loss 10 %"; f.canopen = true;
+      f.causes = causeBit(Cause::MainInvalid) | causeBit(Cause::AuxInvalid) | causeBit(Cause::PdoTimeout) |
+                 causeBit(Cause::Heartbeat) | causeBit(Cause::DriveFault) | causeBit(Cause::LimitIoLost) |
+                 causeBit(Cause::Emcy);
+      // Random: a drive's main encoder reads invalid once 3 TPDOs in a row are missed, a node is lost
+      // after 2 heartbeats in a row. Measured over 240 rows (docs/faults.md): median 145 ms, max 1005 ms.
+      f.limit_ms = 2000;
+      f.inject = [](Rig& r, std::uint64_t s) { r.board->canopen()->setFrameLoss(0.10, s); };
+      v.push_back(f); }
+    // Bus-off of the controller's CAN controller (the error frame SocketCAN reports): the master loses
+    // every node of that bus. can0: the drives cannot be commanded; they stop on their own when the
+    // master heartbeat times out (0x1016 125 ms, 0x6007 = quick stop).
+    for (int bus = 0; bus < 2; ++bus) {
+        FaultSpec f;
+        f.canopen = true;
+        f.limit_ms = 10;
+        f.name = bus == 0 ? "CAN bus-off can0 (controller)" : "CAN bus-off can1 (controller)";
+        f.causes = bus == 0 ? causeBit(Cause::DriveFault) | causeBit(Cause::Heartbeat) | causeBit(Cause::MainInvalid)
+                            : causeBit(Cause::LimitIoLost) | causeBit(Cause::AuxInvalid) | causeBit(Cause::Heartbeat);
+        f.inject = [bus](Rig& r, std::uint64_t) { r.board->canopen()->masterEndpoint(bus).injectBusOff(); };
+        f.check = [bus](Rig& r) -> std::string {
+            fw::canopen::Master& m = bus == 0 ? r.board->canopen()->network().master0() : r.board->canopen()->network().master1();
+            for (std::size_t i = 0; i < m.nodeCount(); ++i)
+                if (!m.node(i).lost) return "master did not report node " + std::to_string(m.nodeConfig(i).id) + " lost; ";
+            return "";
+        };
+        v.push_back(f);
+    }
     for (int which = 0; which < 3; ++which) {
         FaultSpec f;
         f.canopen = true;

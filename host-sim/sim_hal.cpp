@@ -4,19 +4,6 @@
 
 namespace sim {
 
-std::uint64_t SplitMix64::next() {
-    std::uint64_t z = (m_state += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-}
-
-std::int64_t SplitMix64::symmetric(std::int64_t amplitude) {
-    if (amplitude <= 0) return 0;
-    const std::uint64_t span = static_cast<std::uint64_t>(amplitude) * 2u + 1u;
-    return static_cast<std::int64_t>(next() % span) - amplitude;  // modulo bias is negligible here
-}
-
 // ---- SimJackDrive ----
 hal::Status SimJackDrive::gate() {
     if (m_offline) return hal::Status::Timeout;

@@ -8,22 +8,15 @@
 #include "hal/encoder.hpp"
 #include "hal/jack_drive.hpp"
 #include "hal/limit_switches.hpp"
+#include "hal/splitmix64.hpp"
 #include "hal/temperature.hpp"
 #include "hal/weather.hpp"
 #include "host-sim/jack_plant.hpp"
 
 namespace sim {
 
-// Deterministic pseudo-random numbers (splitmix64): same seed, same sequence on every platform.
-class SplitMix64 {
-public:
-    explicit SplitMix64(std::uint64_t seed = 0x9E3779B97F4A7C15ull) : m_state(seed) {}
-    std::uint64_t next();
-    // Uniform integer in [-amplitude, amplitude] (amplitude >= 0).
-    std::int64_t symmetric(std::int64_t amplitude);
-private:
-    std::uint64_t m_state;
-};
+// Deterministic pseudo-random numbers (splitmix64, hal/splitmix64.hpp).
+using SplitMix64 = hal::SplitMix64;
 
 class SimJackDrive final : public hal::JackDrive {
 public:

@@ -2,6 +2,9 @@
 
 namespace safety {
 
+static_assert(hal::kNodeSlots == static_cast<std::size_t>(kMaxNodes), "node-health slots are the supervisor's node table");
+static_assert(hal::kNodeAbsent == kNodeNotMonitored, "an absent slot is a node not monitored");
+
 SafetyMonitor::SafetyMonitor(const kin::Geometry& g, const MonitorDevices& dev, const Limits& lim,
                              const hal::EncoderScale& aux_scale)
     : m_dev(dev), m_sup(g, lim, aux_scale) {
@@ -30,9 +33,9 @@ const Output& SafetyMonitor::tick(const ServoSnapshot& s) {
     in.main_valid = s.main_valid;
     in.velocity_cmd_mps = s.velocity_cmd_mps;
     in.servo_consecutive_overruns = s.consecutive_overruns;
-    in.heartbeat_age_ms = s.heartbeat_age_ms;
-    in.pdo_age_ms = s.pdo_age_ms;
-    in.emcy_code = s.emcy_code;
+    in.heartbeat_age_ms = s.nodes.heartbeat_age_ms;
+    in.pdo_age_ms = s.nodes.pdo_age_ms;
+    in.emcy_code = s.nodes.emcy_code;
     in.has_target = s.has_target;
     in.target = s.target;
     in.weather_fitted = m_dev.weather != nullptr;

@@ -5,6 +5,7 @@
 #include "hal/encoder.hpp"
 #include "hal/jack_drive.hpp"
 #include "hal/limit_switches.hpp"
+#include "hal/node_health.hpp"
 #include "hal/temperature.hpp"
 #include "hal/weather.hpp"
 #include "safety/supervisor.hpp"
@@ -30,9 +31,9 @@ struct ServoSnapshot {
     std::uint32_t consecutive_overruns = 0;  // fw::Scheduler::consecutiveOverruns(servo task)
     bool has_target = true;
     kin::MountAngles target;           // fw::ServoState::commanded
-    std::array<std::int32_t, kMaxNodes> heartbeat_age_ms{};  // all 0 in host-sim
-    std::array<std::int32_t, kMaxNodes> pdo_age_ms{};
-    std::array<std::uint16_t, kMaxNodes> emcy_code{};
+    // Field-bus node liveness (fw::Devices::nodes, the CANopen master); default: every slot absent
+    // (hal::kNodeAbsent = kNodeNotMonitored), as on a board without a field bus.
+    hal::NodeHealthSnapshot nodes;
 };
 
 class SafetyMonitor {

@@ -130,6 +130,30 @@ bool Master::popEvent(Event& out) {
     return true;
 }
 
+NodeHealthEntry Master::health(std::size_t i) const {
+    NodeHealthEntry h;
+    if (i >= m_count) return h;
+    const NodeStatus& st = m_nodes[i].status;
+    h.emcy_code = st.last_emcy.code;
+    if (st.lost || st.phase == BootPhase::Failed) {
+        h.heartbeat_age_ms = hal::kNodeLostAgeMs;
+        h.pdo_age_ms = hal::kNodeLostAgeMs;
+        return h;
+    }
+    if (st.phase != BootPhase::Done) {
+        h.heartbeat_age_ms = 0;
+        h.pdo_age_ms = 0;
+        return h;
+    }
+    auto ageMs = [this](std::int64_t t) -> std::int32_t {
+        const std::int64_t ms = (m_last_poll_ns - t) / 1'000'000;
+        return ms < 0 ? 0 : (ms > hal::kNodeLostAgeMs - 1 ? hal::kNodeLostAgeMs - 1 : static_cast<std::int32_t>(ms));
+    };
+    h.heartbeat_age_ms = ageMs(st.last_heartbeat_ns);
+    h.pdo_age_ms = ageMs(st.last_pdo_ns);
+    return h;
+}
+
 bool Master::sendNmt(NmtCommand cmd, std::uint8_t node) { return sendFrame(nmtFrame(cmd, node)); }
 
 bool Master::sdoDownload(std::uint8_t node, std::uint16_t index, std::uint8_t sub, std::uint8_t size,
@@ -204,6 +228,13 @@ void Master::markLost(Node& n, NodeLoss why, std::int64_t now_ns) {
                                                               : EventKind::StateChange,
                     n.cfg.id, 0, 0, static_cast<std::uint32_t>(n.status.nmt)});
     if (n.listener) n.listener->onNodeLost(why);
+    // A node lost by its heartbeat may still be alive (its heartbeats lost on a bad bus) and no longer gets
+    // RPDOs: NMT Stop makes it leave Operational, which a CiA 402 drive treats as a connection abort
+    // (0x6007 = quick stop). Repeated in cycle() while it still reports Operational.
+    if (why != NodeLoss::BusOff) {
+        sendNmt(NmtCommand::Stop, n.cfg.id);
+        n.status.stop_sent_ns = now_ns;
+    }
 }
 
 void Master::onHeartbeat(Node& n, NmtState s, std::int64_t now_ns) {
@@ -279,6 +310,7 @@ void Master::dispatch(const hal::CanRxFrame& rx, std::int64_t now_ns) {
 }
 
 void Master::poll(std::int64_t now_ns) {
+    m_last_poll_ns = now_ns;
     hal::CanRxFrame rx;
     for (std::size_t k = 0; k < kMaxRxPerPoll && m_bus.receive(rx); ++k) {
         ++m_stats.rx_frames;
@@ -405,6 +437,7 @@ void Master::bootStep(Node& n, std::int64_t now_ns) {
             if (n.status.nmt == NmtState::Operational) {
                 n.status.phase = BootPhase::Done;
                 n.status.last_heartbeat_ns = now_ns;
+                n.status.last_pdo_ns = now_ns;
                 pushEvent(Event{now_ns, EventKind::BootDone, n.cfg.id, 0, 0, 0});
                 if (n.listener) n.listener->onOperational();
             } else if (now_ns >= n.phase_deadline_ns) {
@@ -444,6 +477,11 @@ void Master::cycle(std::int64_t now_ns) {
             a.sub = n.sdo.req.sub;
             a.abort_code = sdo_abort::kTimeout;
             sendFrame(sdoRequestFrame(n.cfg.id, a));
+        }
+        if (n.status.lost && n.status.nmt == NmtState::Operational && m_cfg.master_heartbeat_ms > 0 &&
+            now_ns - n.status.stop_sent_ns >= static_cast<std::int64_t>(m_cfg.master_heartbeat_ms) * 1'000'000) {
+            sendNmt(NmtCommand::Stop, n.cfg.id);
+            n.status.stop_sent_ns = now_ns;
         }
         if (n.status.phase == BootPhase::Done && !n.status.lost && n.cfg.heartbeat_ms > 0) {
             const std::int64_t timeout = static_cast<std::int64_t>(n.cfg.heartbeat_ms) * 1'000'000 *

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include "firmware/canopen/frames.hpp"
 #include "hal/can.hpp"
+#include "hal/node_health.hpp"
 
 namespace fw {
 namespace canopen {
@@ -121,10 +122,20 @@ struct NodeStatus {
     std::uint8_t fail_sub = 0;
     std::uint32_t fail_code = 0;
     bool lost = false;
+    std::int64_t stop_sent_ns = 0;  // lost: the last NMT Stop sent to it (repeated while it reports Operational)
     std::int64_t last_heartbeat_ns = 0;
     std::uint32_t heartbeats = 0;
-    Emcy last_emcy{};
+    std::int64_t last_pdo_ns = 0;   // last TPDO its driver accepted (set to the boot end when it starts)
+    std::uint32_t pdos = 0;
+    Emcy last_emcy{};               // an error-reset EMCY (code 0) clears the code
     std::uint32_t emcy_count = 0;
+};
+
+// A node's liveness as the safety supervisor reads it (hal::NodeHealthSnapshot, one slot).
+struct NodeHealthEntry {
+    std::int32_t heartbeat_age_ms = -1;  // hal::kNodeLostAgeMs when lost or its boot failed
+    std::int32_t pdo_age_ms = -1;
+    std::uint16_t emcy_code = 0;
 };
 
 class Master {
@@ -160,6 +171,9 @@ public:
     const NodeStatus& node(std::size_t i) const { return m_nodes[i < kMaxNodes ? i : 0].status; }
     const NodeConfig& nodeConfig(std::size_t i) const { return m_nodes[i < kMaxNodes ? i : 0].cfg; }
     int indexOf(std::uint8_t id) const;
+    // Node i's heartbeat and PDO age at the last poll(), and its current EMCY code. A node still booting
+    // reads ages 0 (not yet monitored by its own consumer either), a lost or failed node kNodeLostAgeMs.
+    NodeHealthEntry health(std::size_t i) const;
     hal::CanBus& bus() { return m_bus; }
     const MasterConfig& config() const { return m_cfg; }
 
@@ -200,6 +214,7 @@ private:
     std::array<Event, 64> m_events{};
     std::size_t m_ev_head = 0, m_ev_count = 0;
     std::int64_t m_next_heartbeat_ns = 0;
+    std::int64_t m_last_poll_ns = 0;
     bool m_booting = false;
     bool m_bus_off_reported = false;
     bool m_passive_reported = false;

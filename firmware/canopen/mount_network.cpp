@@ -73,6 +73,24 @@ void MountNetwork::fillDevices(Devices& dev) {
         dev.aux[i] = &m_aux[i];
     }
     dev.limits = &m_io;
+    dev.nodes = this;
+}
+
+void MountNetwork::readHealth(hal::NodeHealthSnapshot& out) const {
+    out = hal::NodeHealthSnapshot();
+    auto put = [&out](std::size_t slot, const Master& m, int id) {
+        const int i = m.indexOf(static_cast<std::uint8_t>(id));
+        if (i < 0) return;
+        const NodeHealthEntry h = m.health(static_cast<std::size_t>(i));
+        out.heartbeat_age_ms[slot] = h.heartbeat_age_ms;
+        out.pdo_age_ms[slot] = h.pdo_age_ms;
+        out.emcy_code[slot] = h.emcy_code;
+    };
+    for (std::size_t i = 0; i < 6; ++i) {
+        put(hal::kSlotDrive0 + i, m_m0, kDriveNodeBase + static_cast<int>(i));
+        put(hal::kSlotAux0 + i, m_m1, kEncoderNodeBase + static_cast<int>(i));
+    }
+    put(hal::kSlotIo, m_m1, kIoNode);
 }
 
 }  // namespace canopen

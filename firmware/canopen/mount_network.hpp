@@ -25,7 +25,8 @@ struct NetworkParams {
     }
 };
 
-class MountNetwork {
+// Also the node-health source of the safety supervisor (hal::NodeHealth, slots of hal/node_health.hpp).
+class MountNetwork final : public hal::NodeHealth {
 public:
     MountNetwork(hal::CanBus& can0, hal::CanBus& can1, const NetworkParams& p = NetworkParams());
     MountNetwork(const MountNetwork&) = delete;
@@ -44,8 +45,10 @@ public:
     void quickStopAll();
     void stopAllNodes();
 
-    // The devices into a fw::Devices (drives, main, aux, limits); the other members are left alone.
+    // The devices into a fw::Devices (drives, main, aux, limits, node health); the others are left alone.
     void fillDevices(Devices& dev);
+    // hal::NodeHealth: drives -> slots 0-5, aux encoders 6-11, I/O node 12 (Master::health()).
+    void readHealth(hal::NodeHealthSnapshot& out) const override;
 
     Master& master0() { return m_m0; }
     Master& master1() { return m_m1; }

@@ -277,3 +277,60 @@ TEST(SimCanBus, DeliversToOthersWithTimestampsQueueFullAndBusOff) {
     UNSIGNED_LONGS_EQUAL(0x191, rx.frame.id);
     CHECK_FALSE(c->receive(rx));
 }
+
+TEST(SimCanBus, FrameLossIsSeededAndNearItsRate) {
+    sim::SimClock clock;
+    auto received = [&clock](double rate, std::uint64_t seed, std::uint64_t& lost, std::uint32_t& first_pattern) {
+        hal::SimCanNetwork net("can1", clock);
+        hal::SimCanBus* a = net.attach();
+        hal::SimCanBus* b = net.attach();
+        net.setLossRate(rate, seed);
+        std::uint32_t got = 0;
+        first_pattern = 0;
+        hal::CanRxFrame rx;
+        for (std::uint32_t k = 0; k < 10000; ++k) {
+            a->send(syncFrame());
+            const bool arrived = b->receive(rx);
+            if (arrived) ++got;
+            if (k < 32 && arrived) first_pattern |= 1u << k;
+        }
+        lost = net.deliveriesLost();
+        return got;
+    };
+    std::uint64_t lost = 0, lost2 = 0;
+    std::uint32_t pat = 0, pat2 = 0, pat3 = 0;
+    const std::uint32_t got = received(0.10, 42, lost, pat);
+    UNSIGNED_LONGS_EQUAL(10000u - got, lost);
+    CHECK(got > 8850u && got < 9150u);  // 9000 expected, binomial sd 30
+    CHECK_EQUAL(got, received(0.10, 42, lost2, pat2));  // same seed: the same frames lost
+    UNSIGNED_LONGS_EQUAL(pat, pat2);
+    received(0.10, 43, lost2, pat3);
+    CHECK(pat3 != pat);                                  // another seed: another pattern
+    UNSIGNED_LONGS_EQUAL(10000u, received(0.0, 42, lost2, pat2));
+    UNSIGNED_LONGS_EQUAL(0u, lost2);
+    UNSIGNED_LONGS_EQUAL(0u, received(1.0, 42, lost2, pat2));
+    UNSIGNED_LONGS_EQUAL(10000u, received(std::nan(""), 42, lost2, pat2));  // NaN rate: no loss
+}
+
+TEST(SimCanBus, BusOffEndpointNeitherSendsNorReceivesUntilRestarted) {
+    sim::SimClock clock;
+    hal::SimCanNetwork net("can0", clock);
+    hal::SimCanBus* a = net.attach();
+    hal::SimCanBus* b = net.attach();
+    a->injectBusOff();
+    CHECK(a->send(syncFrame()) == hal::CanTx::Error);   // off the bus at once
+    CHECK(b->send(syncFrame()) == hal::CanTx::Sent);
+    hal::CanRxFrame rx;
+    CHECK(a->receive(rx));                               // only the error frame arrives
+    CHECK(rx.frame.isError());
+    CHECK(a->state() == hal::CanBusState::BusOff);
+    CHECK_FALSE(a->receive(rx));
+    UNSIGNED_LONGS_EQUAL(1u, a->stats().bus_off_events);
+    a->restartBus();
+    CHECK(a->receive(rx));
+    CHECK(a->state() == hal::CanBusState::ErrorActive);
+    CHECK(b->send(syncFrame()) == hal::CanTx::Sent);
+    CHECK(a->receive(rx));
+    CHECK_FALSE(rx.frame.isError());
+    CHECK(a->send(syncFrame()) == hal::CanTx::Sent);
+}

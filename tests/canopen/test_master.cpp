@@ -210,6 +210,71 @@ TEST(CanopenMaster, BusOffLosesEveryNodeOfThatBus) {
     CHECK(n.findEvent(n.link.network().master0(), EventKind::BusOff, e));
 }
 
+TEST(CanopenMaster, NodeHealthGivesHeartbeatAndPdoAgesEmcyAndLossPerSlot) {
+    Net n;
+    CHECK(n.link.boot(n.clock));
+    for (int k = 0; k < 12; ++k) n.tick();
+    n.link.beforeTick(n.clock.monotonicNs());  // ages are taken at the last poll
+    hal::NodeHealthSnapshot h;
+    n.link.network().readHealth(h);
+    for (std::size_t s = 0; s < 13; ++s) {
+        CHECK(h.heartbeat_age_ms[s] >= 0 && h.heartbeat_age_ms[s] <= 50);  // 50 ms producers
+        LONGS_EQUAL(0, h.pdo_age_ms[s]);  // the TPDO of the last SYNC arrived in this poll
+        UNSIGNED_LONGS_EQUAL(0, h.emcy_code[s]);
+    }
+    for (std::size_t s = 13; s < hal::kNodeSlots; ++s) {
+        LONGS_EQUAL(hal::kNodeAbsent, h.heartbeat_age_ms[s]);
+        LONGS_EQUAL(hal::kNodeAbsent, h.pdo_age_ms[s]);
+    }
+    n.link.afterTick(n.clock.monotonicNs());
+    n.clock.advance(5'000'000);
+    // Aux encoder 3 (node 0x14, slot 9) falls silent: its PDO age grows 5 ms per tick, then it is lost.
+    n.link.nodes().encoder(3).setSilent(true);
+    int lost_at = -1;
+    for (int k = 1; k <= 40 && lost_at < 0; ++k) {
+        n.tick();
+        n.link.network().readHealth(h);
+        if (h.heartbeat_age_ms[9] == hal::kNodeLostAgeMs) lost_at = k;
+        else LONGS_EQUAL(5 * (k - 1), h.pdo_age_ms[9]);  // the TPDO already sent arrives in the first tick
+        LONGS_EQUAL(0, h.pdo_age_ms[8]);
+    }
+    CHECK(lost_at * 5 > 100 && lost_at * 5 <= 150);  // 2.5 x 50 ms consumer timeout, sampled per tick
+    LONGS_EQUAL(hal::kNodeLostAgeMs, h.pdo_age_ms[9]);
+    // EMCY of drive 4 (slot 4), then the error-reset EMCY after the fault reset clears it.
+    n.plants.p[4].injectFault(hal::drive_fault::kOverTemperature);
+    for (int k = 0; k < 3; ++k) n.tick();
+    n.link.network().readHealth(h);
+    UNSIGNED_LONGS_EQUAL(hal::drive_fault::kOverTemperature, h.emcy_code[4]);
+    UNSIGNED_LONGS_EQUAL(0, h.emcy_code[3]);
+    CHECK(n.link.network().drive(4).faultReset() == hal::Status::Ok);
+    for (int k = 0; k < 5; ++k) n.tick();
+    n.link.network().readHealth(h);
+    UNSIGNED_LONGS_EQUAL(0, h.emcy_code[4]);
+}
+
+TEST(CanopenMaster, AliveNodeDeclaredLostIsStoppedByNmtAndQuickStops) {
+    Net n;
+    CHECK(n.link.boot(n.clock));
+    n.link.network().drive(0).enable();
+    for (int k = 0; k < 10; ++k) n.tick();
+    n.link.network().drive(0).setVelocity(0.01);
+    for (int k = 0; k < 80; ++k) n.tick();  // the plant accelerates at 0.05 m/s^2
+    CHECK(n.link.nodes().drive(0).state() == hal::DriveState::OperationEnabled);
+    CHECK(n.plants.p[0].velocityMps() > 0.005);
+    // The drives' heartbeats no longer reach the master (everything else does): the master declares
+    // them lost, stops sending their RPDOs, and must stop them by NMT (the drive still hears the master).
+    const hal::CanFilter pass[3] = {{0x180, 0x780}, {0x080, 0x780}, {0x580, 0x780}};
+    CHECK(n.link.masterEndpoint(0).setFilters(pass, 3));
+    int k = 0;
+    while (!n.link.network().master0().node(0).lost && k < 100) { n.tick(); ++k; }
+    CHECK(n.link.network().master0().node(0).lost);
+    for (int j = 0; j < 3; ++j) n.tick();
+    CHECK(n.link.nodes().drive(0).nmtState() == NmtState::Stopped);
+    CHECK(n.link.nodes().drive(0).state() != hal::DriveState::OperationEnabled);  // 0x6007 = 3: quick stop
+    for (int j = 0; j < 200; ++j) n.tick();
+    DOUBLES_EQUAL(0.0, n.plants.p[0].velocityMps(), 1e-9);
+}
+
 TEST(CanopenMaster, BadFramesAreCountedAndNeverCrash) {
     Net n;
     CHECK(n.link.boot(n.clock));
@@ -324,6 +389,28 @@ TEST(CanopenClosedLoop, PresetAndStowOverCanopenMatchTheDirectPath) {
     for (int n = 0; b.ctrl->modes().moving() && n < 400 * 200; ++n) b.step();
     for (int n = 0; n < 200; ++n) b.step();
     for (auto& p : b.plants.p) DOUBLES_EQUAL(2.8, p.lengthM(), 1e-3);
+}
+
+TEST(CanopenClosedLoop, SupervisorNamesTheSilentNodeByPdoAgeThenHeartbeat) {
+    CanBoard b(false);
+    CHECK(b.init());
+    for (int n = 0; n < 20; ++n) b.step();
+    CHECK_EQUAL(0u, b.ctrl->safetyOutput().latched);
+    b.link->nodes().io().setSilent(true);  // the I/O node: slot 12
+    auto logged = [&b](safety::Cause c, int& index) {
+        const safety::FaultLog& log = b.ctrl->safety().supervisor().log();
+        for (int i = 0; i < log.size(); ++i)
+            if (log.at(i).cause == c) { index = log.at(i).index; return true; }
+        return false;
+    };
+    int n = 0, idx = -1;
+    while (!logged(safety::Cause::PdoTimeout, idx) && n < 100) { b.step(); ++n; }
+    LONGS_EQUAL(12, idx);
+    LONGS_EQUAL(6, n);  // the TPDO already sent arrives in the first tick; age 25 ms > 20 ms five ticks later
+    while (!logged(safety::Cause::Heartbeat, idx) && n < 100) { b.step(); ++n; }
+    LONGS_EQUAL(12, idx);
+    CHECK(n * 5 <= 150);  // the master's consumer declared it lost (2.5 x 50 ms)
+    CHECK(b.ctrl->safetyOutput().quick_stop);
 }
 
 TEST(CanopenClosedLoop, NodeDeathStopsTheMountWithinThreeHeartbeats) {

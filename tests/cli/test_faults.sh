@@ -1,7 +1,6 @@
 #!/usr/bin/env bash
 # hexsim faults (the fault-injection campaign) and a one-simulated-hour soak (issue 8, docs/faults.md).
-# The campaign exits 1 while any row fails or cannot be injected: this script checks every injectable
-# row of the classes that must pass, and that the table names the NOT INJECTABLE ones with a reason.
+# The campaign exits 1 when any row fails or cannot be injected; every row must pass (exit 0).
 set -u
 build=${1:-build}
 source "$(dirname "$0")/lib.bash"
@@ -9,20 +8,22 @@ sim="$build/hexsim"
 
 out=$("$sim" faults --seed 1 2>&1); rc=$?
 echo "$out" | grep -q "^fault .*detect_ms" && ok || bad "faults: no table header"
-if echo "$out" | grep -q " 0 not passed$"; then want_rc=0; else want_rc=1; fi
-[ "$rc" -eq "$want_rc" ] && ok || bad "faults: exit $rc, the table's last line wants $want_rc"
+[ "$rc" -eq 0 ] && ok || bad "faults: exit $rc: $(echo "$out" | grep -v ' PASS: ' | head -8)"
+echo "$out" | grep -q "^[0-9]* rows, 0 not passed$" && ok || bad "faults: not every row passed: $(echo "$out" | tail -1)"
+! echo "$out" | grep -q "NOT INJECTABLE" && ok || bad "faults: NOT INJECTABLE rows: $(echo "$out" | grep 'NOT INJECTABLE')"
 # Every class below must pass at every moment (3 moments each).
 for cls in "drive fault" "main encoder jump" "main encoder noise" "main encoder stuck" "aux encoder drifts" \
            "limit switch opens" "ambient sensor open" "jack temperature sensor open" "wind gust" "command flood" \
-           "power-up, aux 2" "heartbeat stop: I/O node"; do
+           "power-up, aux 2" "heartbeat stop: I/O node" "heartbeat stop: aux encoder" "heartbeat stop: drive" \
+           "servo overruns" "CAN frame loss 0.1 %" "CAN frame loss 10 %" "CAN bus-off can0" "CAN bus-off can1"; do
   n=$(echo "$out" | grep -F "$cls" | grep -c " PASS: ")
   want=3; [ "$cls" = "power-up, aux 2" ] && want=1
   [ "$n" -eq "$want" ] && ok || bad "faults: '$cls' passes $n of $want rows: $(echo "$out" | grep -F "$cls" | grep -v ' PASS: ' | head -2)"
 done
-# Rows that cannot be injected say so with a reason and are not counted as passed.
-for cls in "CAN frame loss" "CAN bus-off" "servo overruns"; do
-  echo "$out" | grep -F "$cls" | grep -q "NOT INJECTABLE: ." && ok || bad "faults: '$cls' not reported NOT INJECTABLE"
-done
+# The rows' first causes name the fault.
+[ "$(echo "$out" | grep -F "servo overruns" | grep -c " Watchdog ")" -eq 3 ] && ok || bad "faults: servo overruns not Watchdog at every moment"
+n=$(echo "$out" | grep -F "CAN frame loss 0.1 %" | grep -c " none .* frame deliveries lost")
+[ "$n" -eq 3 ] && ok || bad "faults: 0.1 % loss rows did not lose frames without a latch: $(echo "$out" | grep -F 'CAN frame loss 0.1')"
 # Zero excursion beyond a hard limit on every injectable row (leg tolerance 0.5 mm, angles 0.01 arcsec).
 bad_exc=$(echo "$out" | awk '/ (PASS|FAIL): / { for (i = 1; i <= NF; i++) if ($i ~ /^(PASS|FAIL):$/) { e = $(i-4); a = $(i-3); if (e + 0 > 0.5 || a + 0 > 0.01) print } }')
 [ -z "$bad_exc" ] && ok || bad "faults: hard limit crossed: $bad_exc"

@@ -28,15 +28,30 @@ TEST(FaultCampaign, DriveFaultTripsAndTheMountEndsStill) {
     }
 }
 
-TEST(FaultCampaign, NotInjectableRowsAreNeverCountedAsPassed) {
+TEST(FaultCampaign, ServoOverrunsTripTheWatchdogOnTheThirdTick) {
+    const auto rows = sim::runFaultCampaign(7, false, "servo overruns");
+    CHECK_EQUAL(3u, rows.size());
+    for (const auto& r : rows) {
+        STRCMP_EQUAL("Watchdog", r.cause.c_str());
+        DOUBLES_EQUAL(15.0, r.detected_ms, 1e-9);  // 3 ticks of 5 ms
+        STRCMP_EQUAL("still", r.end.c_str());
+        CHECK_TRUE(r.pass);
+    }
+}
+
+TEST(FaultCampaign, BusOffIsReportedByTheMasterAndStopsTheMount) {
     const auto rows = sim::runFaultCampaign(7, false, "CAN bus-off");
-    CHECK_EQUAL(1u, rows.size());
-    CHECK_FALSE(rows[0].injectable);
-    CHECK_FALSE(rows[0].pass);
-    CHECK(!rows[0].reason.empty());
+    CHECK_EQUAL(6u, rows.size());
+    for (const auto& r : rows) {
+        CHECK(r.injectable);
+        CHECK(r.detected_ms > 0 && r.detected_ms <= 10.0);
+        STRCMP_EQUAL("still", r.end.c_str());
+        CHECK(r.excursion_mm <= 0.5);
+        CHECK_TRUE(r.pass);
+    }
     std::FILE* devnull = std::fopen("/dev/null", "w");
     CHECK(devnull != nullptr);
-    CHECK_EQUAL(1, sim::printFaultTable(devnull, rows));
+    CHECK_EQUAL(0, sim::printFaultTable(devnull, rows));
     std::fclose(devnull);
 }
 

@@ -1,0 +1,41 @@
+// hal::NodeHealth: the liveness of the field-bus nodes (CANopen heartbeat, cyclic PDO, EMCY) in a fixed
+// slot table, for the safety supervisor's bus checks (safety::Input heartbeat_age_ms / pdo_age_ms / emcy_code).
+#pragma once
+#include <array>
+#include <cstddef>
+#include <cstdint>
+
+namespace hal {
+
+// Slots: 0-5 jack drives (jack i), 6-11 auxiliary encoders (jack i), 12 limit-switch I/O node,
+// 13 sensor node (temperatures, weather), 14-15 spare.
+constexpr std::size_t kNodeSlots = 16;
+constexpr std::size_t kSlotDrive0 = 0, kSlotAux0 = 6, kSlotIo = 12, kSlotSensors = 13;
+constexpr std::int32_t kNodeAbsent = -1;              // slot not used: no check
+constexpr std::int32_t kNodeLostAgeMs = 0x7FFFFFFF;   // the master declared the node lost (older than any timeout)
+
+struct NodeHealthSnapshot {
+    // ms since the node's last heartbeat; kNodeLostAgeMs once the master has declared it lost
+    // (heartbeat-consumer timeout, bus-off, unexpected NMT state) or its boot failed.
+    std::array<std::int32_t, kNodeSlots> heartbeat_age_ms;
+    // ms since the node's last accepted cyclic PDO (TPDO); counted from the end of its boot.
+    std::array<std::int32_t, kNodeSlots> pdo_age_ms;
+    // The node's current EMCY error code: the last EMCY received, 0 = none or cleared by an
+    // error-reset EMCY (code 0x0000).
+    std::array<std::uint16_t, kNodeSlots> emcy_code;
+    NodeHealthSnapshot() {
+        heartbeat_age_ms.fill(kNodeAbsent);
+        pdo_age_ms.fill(kNodeAbsent);
+        emcy_code.fill(0);
+    }
+};
+
+class NodeHealth {
+public:
+    virtual ~NodeHealth() = default;
+    // Every slot of out (absent slots kNodeAbsent). Ages are taken at the last bus poll (the start of
+    // this tick). No allocation, no bus traffic.
+    virtual void readHealth(NodeHealthSnapshot& out) const = 0;
+};
+
+}  // namespace hal
