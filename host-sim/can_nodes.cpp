@@ -4,6 +4,8 @@
 #include "firmware/canopen/node_config.hpp"
 #include "firmware/canopen/pdo.hpp"
 
+#include <limits>
+
 namespace sim {
 
 using namespace fw::canopen;
@@ -13,9 +15,9 @@ constexpr std::uint32_t kInvalid = 0x80000000u;
 std::uint32_t sizeMask(std::uint8_t size) { return size >= 4 ? 0xFFFFFFFFu : ((1u << (8 * size)) - 1u); }
 }  // namespace
 
-SimCanopenNode::SimCanopenNode(std::uint8_t id, std::uint32_t device_type, std::uint32_t product)
-    : m_id(id), m_device_type(device_type), m_product(product) {
-    m_od.reserve(160);
+SimCanopenNode::SimCanopenNode(std::uint8_t id, std::uint32_t device_type, std::uint32_t product, int tpdos)
+    : m_id(id), m_device_type(device_type), m_product(product), m_tpdo_count(tpdos < 4 ? 4 : (tpdos > 8 ? 8 : tpdos)) {
+    m_od.reserve(static_cast<std::size_t>(120 + 20 * m_tpdo_count + 40));
     add(0x1000, 0, 4, false, device_type);
     add(0x1001, 0, 1, false, 0);
     add(0x1006, 0, 4, true, 0);
@@ -31,12 +33,13 @@ SimCanopenNode::SimCanopenNode(std::uint8_t id, std::uint32_t device_type, std::
     for (std::uint16_t p = 0; p < 4; ++p) {
         add(static_cast<std::uint16_t>(0x1400 + p), 1, 4, true, kInvalid | (kCobRpdo1 + 0x100u * p + id));
         add(static_cast<std::uint16_t>(0x1400 + p), 2, 1, true, 0xFF);
-        add(static_cast<std::uint16_t>(0x1800 + p), 1, 4, true, kInvalid | (kCobTpdo1 + 0x100u * p + id));
+        for (std::uint8_t s = 0; s <= 8; ++s) add(static_cast<std::uint16_t>(0x1600 + p), s, s == 0 ? 1 : 4, true, 0);
+    }
+    for (std::uint16_t p = 0; p < m_tpdo_count; ++p) {
+        // TPDO5.. have no pre-defined COB-ID (CiA 301): invalid 0 until configured.
+        add(static_cast<std::uint16_t>(0x1800 + p), 1, 4, true, kInvalid | (p < 4 ? kCobTpdo1 + 0x100u * p + id : 0u));
         add(static_cast<std::uint16_t>(0x1800 + p), 2, 1, true, 0xFF);
-        for (std::uint8_t s = 0; s <= 8; ++s) {
-            add(static_cast<std::uint16_t>(0x1600 + p), s, s == 0 ? 1 : 4, true, 0);
-            add(static_cast<std::uint16_t>(0x1A00 + p), s, s == 0 ? 1 : 4, true, 0);
-        }
+        for (std::uint8_t s = 0; s <= 8; ++s) add(static_cast<std::uint16_t>(0x1A00 + p), s, s == 0 ? 1 : 4, true, 0);
     }
 }
 
@@ -112,7 +115,10 @@ void SimCanopenNode::handle(hal::CanBus& bus, const hal::CanFrame& f, std::int64
     if (decodeNmt(f, cmd, node)) {
         if (node != 0 && node != m_id) return;
         switch (cmd) {
-            case NmtCommand::Start: m_nmt = NmtState::Operational; break;
+            case NmtCommand::Start:
+                if (m_nmt != NmtState::Operational) m_op_syncs = 0;
+                m_nmt = NmtState::Operational;
+                break;
             // CiA 402: leaving Operational is a connection abort (the 0x6007 reaction), as a master loss.
             case NmtCommand::Stop:
                 if (m_nmt == NmtState::Operational) onMasterLost(bus, now_ns);
@@ -139,6 +145,7 @@ void SimCanopenNode::handle(hal::CanBus& bus, const hal::CanFrame& f, std::int64
             }
         onSync(bus, now_ns);
         sendTpdos(bus);
+        ++m_op_syncs;
         return;
     }
     std::uint8_t hb_node = 0;
@@ -256,12 +263,12 @@ void SimCanopenNode::applyRpdo(const hal::CanFrame& f, int p) {
 }
 
 void SimCanopenNode::sendTpdos(hal::CanBus& bus) {
-    for (int p = 0; p < 4; ++p) {
+    for (int p = 0; p < m_tpdo_count; ++p) {
         const std::uint16_t comm = static_cast<std::uint16_t>(0x1800 + p), map = static_cast<std::uint16_t>(0x1A00 + p);
         const std::uint32_t c = get(comm, 1);
         if (c & kInvalid) continue;
         const std::uint32_t type = get(comm, 2);
-        if (type != 1) continue;  // only "every SYNC" is simulated
+        if (type < 1 || type > 240 || m_op_syncs % type != 0) continue;  // synchronous types only: every type-th SYNC
         hal::CanFrame f;
         f.id = c & 0x7FF;
         std::uint32_t byte = 0;
@@ -434,6 +441,47 @@ void SimIoNode::onSync(hal::CanBus&, std::int64_t) {
     for (std::uint8_t k = 0; k < 4; ++k) set(kObjDigitalInputs, static_cast<std::uint8_t>(k + 1), w[k]);
 }
 
+// --- sensor node (CiA 401 analogue inputs) ---
+
+SimSensorNode::SimSensorNode(std::uint8_t id) : SimCanopenNode(id, 0x00080191, kProductSensors, kSensorTpdos) {
+    add(kObjAnalogInputs, 0, 1, false, kSensorChannels);
+    for (int ch = 1; ch <= kSensorChannels; ++ch)
+        add(kObjAnalogInputs, static_cast<std::uint8_t>(ch), 2, false, static_cast<std::uint16_t>(kSensorNoReading));
+}
+
+void SimSensorNode::onSync(hal::CanBus&, std::int64_t) {
+    hal::TemperatureSnapshot t{};
+    hal::WeatherReading w{};
+    if (m_temps) {
+        if (m_temps->read(t) != hal::Status::Ok) t = hal::TemperatureSnapshot{};
+    } else {
+        const hal::TemperatureReading r = hal::TemperatureReading::fromKelvin(288.15);
+        for (auto& j : t.jack) j.fill(r);
+        t.cone.fill(r);
+        t.ambient = r;
+    }
+    if (m_weather) {
+        if (m_weather->read(w) != hal::Status::Ok) w.valid = false;
+    } else {
+        w = hal::WeatherReading{101325.0, 288.15, 0.5, 0.0, 0.0, true, 0};
+    }
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    auto put = [this](int ch, double si) {
+        set(kObjAnalogInputs, static_cast<std::uint8_t>(ch), static_cast<std::uint16_t>(sensorToWire(ch, si)));
+    };
+    auto temp = [nan](const hal::TemperatureReading& r) { return r.valid ? r.kelvin : nan; };
+    for (int i = 0; i < hal::kJackCount; ++i)
+        for (int s = 0; s < hal::kSensorsPerJack; ++s)
+            put(sensorJackChannel(i, s), temp(t.jack[static_cast<std::size_t>(i)][static_cast<std::size_t>(s)]));
+    for (int c = 0; c < hal::kConeSensorCount; ++c) put(kSensorChCone0 + c, temp(t.cone[static_cast<std::size_t>(c)]));
+    put(kSensorChAmbient, temp(t.ambient));
+    put(kSensorChAirTemp, w.valid ? w.temperature_k : nan);
+    put(kSensorChPressure, w.valid ? w.pressure_pa : nan);
+    put(kSensorChHumidity, w.valid ? w.relative_humidity : nan);
+    put(kSensorChWindSpeed, w.valid ? w.wind_speed_mps : nan);
+    put(kSensorChWindDir, w.valid ? w.wind_direction : nan);
+}
+
 // --- the mount ---
 
 namespace {
@@ -452,18 +500,21 @@ SimMountNodes::SimMountNodes(std::array<JackPlant*, 6> plants, hal::CanBus& can0
       m_encoders{{SimEncoderNode(kEncoderNodeBase + 0, *plants[0]), SimEncoderNode(kEncoderNodeBase + 1, *plants[1]),
                   SimEncoderNode(kEncoderNodeBase + 2, *plants[2]), SimEncoderNode(kEncoderNodeBase + 3, *plants[3]),
                   SimEncoderNode(kEncoderNodeBase + 4, *plants[4]), SimEncoderNode(kEncoderNodeBase + 5, *plants[5])}},
-      m_io(kIoNode, constPlants(plants)) {}
+      m_io(kIoNode, constPlants(plants)),
+      m_sensors(kSensorNode) {}
 
 void SimMountNodes::powerOn(std::int64_t now_ns) {
     for (auto& d : m_drives) d.powerOn(m_can0, now_ns);
     for (auto& e : m_encoders) e.powerOn(m_can1, now_ns);
     m_io.powerOn(m_can1, now_ns);
+    m_sensors.powerOn(m_can1, now_ns);
 }
 
 void SimMountNodes::setAllSilent(bool s) {
     for (auto& d : m_drives) d.setSilent(s);
     for (auto& e : m_encoders) e.setSilent(s);
     m_io.setSilent(s);
+    m_sensors.setSilent(s);
 }
 
 void SimMountNodes::process(std::int64_t now_ns, bool step_plants) {
@@ -479,10 +530,12 @@ void SimMountNodes::process(std::int64_t now_ns, bool step_plants) {
     for (int k = 0; k < 1024 && m_can1.receive(rx); ++k) {
         for (auto& e : m_encoders) e.handle(m_can1, rx.frame, now_ns);
         m_io.handle(m_can1, rx.frame, now_ns);
+        m_sensors.handle(m_can1, rx.frame, now_ns);
     }
     for (auto& d : m_drives) d.timers(m_can0, now_ns);
     for (auto& e : m_encoders) e.timers(m_can1, now_ns);
     m_io.timers(m_can1, now_ns);
+    m_sensors.timers(m_can1, now_ns);
 }
 
 SimCanopenLink::SimCanopenLink(std::array<JackPlant*, 6> plants, const hal::Clock& clock,

@@ -11,6 +11,8 @@
 #include "hal/can.hpp"
 #include "hal/limit_switches.hpp"
 #include "hal/sim_can_bus.hpp"
+#include "hal/temperature.hpp"
+#include "hal/weather.hpp"
 #include "host-sim/jack_plant.hpp"
 #include "host-sim/sim_clock.hpp"
 
@@ -27,7 +29,8 @@ struct OdEntry {
 // One CANopen slave: NMT state machine, SDO server, heartbeat, PDO mapping. Devices override the hooks.
 class SimCanopenNode {
 public:
-    SimCanopenNode(std::uint8_t id, std::uint32_t device_type, std::uint32_t product);
+    // tpdos: TPDOs in the dictionary (0x1800.. / 0x1A00..; 4 pre-defined, up to 8).
+    SimCanopenNode(std::uint8_t id, std::uint32_t device_type, std::uint32_t product, int tpdos = 4);
     virtual ~SimCanopenNode() = default;
 
     std::uint8_t id() const { return m_id; }
@@ -91,6 +94,8 @@ private:
     std::uint8_t m_abort_sub = 0;
     std::uint32_t m_abort_code = 0;
     std::uint32_t m_sdo_requests = 0, m_syncs = 0;
+    int m_tpdo_count = 4;
+    std::uint32_t m_op_syncs = 0;  // SYNCs since Operational (transmission type N: every N-th, the first included)
 };
 
 class SimDriveNode final : public SimCanopenNode {
@@ -135,7 +140,23 @@ private:
     bool m_estop = false;
 };
 
-// All the mount's nodes on their two buses: six drives on can0; six aux encoders and the I/O node on can1.
+// The sensor node (CiA 401 analogue inputs 0x6401:01-1C, channel plan in firmware/canopen/pdo.hpp): the
+// values of the temperature sensors and the weather station it is given, sampled at each SYNC; a NaN or
+// invalid reading goes on the wire as 0x8000. Without sources: 15 C everywhere, 1013.25 hPa, 50 %,
+// calm (so that a separate-process `hexsim nodes` has a plausible station).
+class SimSensorNode final : public SimCanopenNode {
+public:
+    explicit SimSensorNode(std::uint8_t id);
+    void setSources(hal::TemperatureSensors* temps, hal::WeatherStation* weather) { m_temps = temps; m_weather = weather; }
+protected:
+    void onSync(hal::CanBus& bus, std::int64_t now_ns) override;
+private:
+    hal::TemperatureSensors* m_temps = nullptr;
+    hal::WeatherStation* m_weather = nullptr;
+};
+
+// All the mount's nodes on their two buses: six drives on can0; six aux encoders, the I/O node and the
+// sensor node on can1.
 class SimMountNodes {
 public:
     SimMountNodes(std::array<JackPlant*, 6> plants, hal::CanBus& can0, hal::CanBus& can1);
@@ -147,6 +168,7 @@ public:
     SimDriveNode& drive(int i) { return m_drives[static_cast<std::size_t>(i)]; }
     SimEncoderNode& encoder(int i) { return m_encoders[static_cast<std::size_t>(i)]; }
     SimIoNode& io() { return m_io; }
+    SimSensorNode& sensors() { return m_sensors; }
     void setAllSilent(bool s);
     std::uint64_t syncsSeen() const { return m_syncs; }
 
@@ -157,6 +179,7 @@ private:
     std::array<SimDriveNode, 6> m_drives;
     std::array<SimEncoderNode, 6> m_encoders;
     SimIoNode m_io;
+    SimSensorNode m_sensors;
     std::uint64_t m_syncs = 0;
 };
 

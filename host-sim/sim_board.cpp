@@ -53,12 +53,13 @@ SimBoard::SimBoard(const SimConfig& cfg) : m_cfg(cfg) {
         std::array<JackPlant*, 6> plants{};
         for (int i = 0; i < 6; ++i) plants[i] = &m_plants[i];
         m_link = std::make_unique<SimCanopenLink>(plants, m_clock);
-        m_link->fillDevices(dev);  // drives, main and aux encoders, limit switches over CANopen
+        m_link->nodes().sensors().setSources(m_temps.get(), m_weather.get());  // the sensor node reads these
+        m_link->fillDevices(dev);  // drives, main and aux encoders, limit switches, sensors over CANopen
     }
     dev.cpu = cfg.real_cpu_timer ? static_cast<hal::CpuTimer*>(&m_real_cpu) : &m_sim_cpu;
     m_ctrl = std::make_unique<fw::Controller>(m_nominal, dev, cfg.servo, cfg.limits);
     m_corrections = std::make_unique<corr::CorrectionBuffer>();
-    m_ctrl->servo().attachSensors(m_temps.get(), m_weather.get());
+    m_ctrl->servo().attachSensors(dev.temperatures, dev.weather);  // over CANopen when cfg.canopen
     m_ctrl->servo().setNominalParams(cfg.controller_geometry);
     m_ctrl->servo().setCorrections(m_corrections.get());
     m_true_fk = std::make_unique<kin::ForwardKinematics>(m_true);

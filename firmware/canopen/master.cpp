@@ -280,9 +280,21 @@ void Master::dispatch(const hal::CanRxFrame& rx, std::int64_t now_ns) {
             if (n->listener) n->listener->onEmcy(e, now_ns);
             return;
         }
+        case kCobRpdo1: case kCobRpdo2: case kCobRpdo3: case kCobRpdo4:
+            if (!n || !n->cfg.tpdos_on_rpdo_cobs) {
+                if (n) ++m_stats.unexpected;
+                else ++m_stats.unknown_cob;
+                return;
+            }
+            [[fallthrough]];  // this node's TPDO5..8
         case kCobTpdo1: case kCobTpdo2: case kCobTpdo3: case kCobTpdo4: {
             if (!n || !n->listener) { ++m_stats.unknown_cob; return; }
-            if (f.isRtr() || !n->listener->onPdo(rx, now_ns)) ++m_stats.bad_frames;
+            if (f.isRtr() || !n->listener->onPdo(rx, now_ns)) {
+                ++m_stats.bad_frames;
+            } else {
+                n->status.last_pdo_ns = now_ns;
+                ++n->status.pdos;
+            }
             return;
         }
         case kCobSdoTx: {
@@ -301,7 +313,7 @@ void Master::dispatch(const hal::CanRxFrame& rx, std::int64_t now_ns) {
             onHeartbeat(*n, s, now_ns);
             return;
         }
-        case kCobRpdo1: case kCobRpdo2: case kCobRpdo3: case kCobRpdo4: case kCobSdoRx:
+        case kCobSdoRx:
             if (n) { ++m_stats.unexpected; return; }
             ++m_stats.unknown_cob;
             return;

@@ -14,7 +14,7 @@ namespace fw {
 namespace canopen {
 
 constexpr std::size_t kMaxNodes = 8;
-constexpr std::size_t kMaxConfigWrites = 40;
+constexpr std::size_t kMaxConfigWrites = 64;  // the sensor node: 1 + 7 TPDOs x 9
 
 struct SdoWrite {
     std::uint16_t index;
@@ -29,6 +29,7 @@ struct NodeConfig {
     std::uint32_t vendor_id = 0;     // 0x1018:01 must read this (0 = not checked)
     std::uint32_t product_code = 0;  // 0x1018:02 must read this (0 = not checked)
     std::uint16_t heartbeat_ms = 0;  // the node's producer time written at configuration (0 = none)
+    bool tpdos_on_rpdo_cobs = false; // a node without RPDOs sending TPDO5.. on its RPDO1.. COB-IDs
     std::array<SdoWrite, kMaxConfigWrites> writes{};
     std::size_t write_count = 0;
     bool add(std::uint16_t index, std::uint8_t sub, std::uint8_t size, std::uint32_t value) {

@@ -25,7 +25,8 @@ MountNetwork::MountNetwork(hal::CanBus& can0, hal::CanBus& can1, const NetworkPa
                Cia402Drive(driveParams(3, p)), Cia402Drive(driveParams(4, p)), Cia402Drive(driveParams(5, p))}},
       m_aux{{Cia406Encoder(encParams(0, p)), Cia406Encoder(encParams(1, p)), Cia406Encoder(encParams(2, p)),
              Cia406Encoder(encParams(3, p)), Cia406Encoder(encParams(4, p)), Cia406Encoder(encParams(5, p))}},
-      m_io(kIoNode) {
+      m_io(kIoNode),
+      m_sensors(kSensorNode) {
     NodeConfig c;
     for (int i = 0; i < 6; ++i) {
         driveNodeConfig(static_cast<std::uint8_t>(kDriveNodeBase + i), p.timing, c);
@@ -37,6 +38,8 @@ MountNetwork::MountNetwork(hal::CanBus& can0, hal::CanBus& can1, const NetworkPa
     }
     ioNodeConfig(kIoNode, p.timing, c);
     m_m1.addNode(c, &m_io);
+    sensorNodeConfig(kSensorNode, p.timing, c);
+    m_m1.addNode(c, &m_sensors);
 }
 
 void MountNetwork::startBoot(std::int64_t now_ns) {
@@ -73,6 +76,8 @@ void MountNetwork::fillDevices(Devices& dev) {
         dev.aux[i] = &m_aux[i];
     }
     dev.limits = &m_io;
+    dev.temperatures = &m_sensors;
+    dev.weather = &m_sensors;
     dev.nodes = this;
 }
 

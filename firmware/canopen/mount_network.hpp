@@ -1,10 +1,12 @@
 // fw::canopen::MountNetwork: the mount's two CANopen buses as one unit for a board file: can0 (six
-// CiA 402 drives, their main encoders) and can1 (six CiA 406 aux encoders, the CiA 401 I/O node), with
+// CiA 402 drives, their main encoders) and can1 (six CiA 406 aux encoders, the CiA 401 I/O node, the
+// CiA 401 sensor node: temperatures and weather), with
 // the per-tick order poll -> controller -> cycle (RPDOs, SYNC) and the boot of both buses.
 #pragma once
 #include <array>
 #include <cstdint>
 #include "firmware/canopen/cia401_io.hpp"
+#include "firmware/canopen/cia401_sensors.hpp"
 #include "firmware/canopen/cia402_drive.hpp"
 #include "firmware/canopen/cia406_encoder.hpp"
 #include "firmware/canopen/master.hpp"
@@ -45,9 +47,11 @@ public:
     void quickStopAll();
     void stopAllNodes();
 
-    // The devices into a fw::Devices (drives, main, aux, limits, node health); the others are left alone.
+    // The devices into a fw::Devices (drives, main, aux, limits, temperatures, weather, node health);
+    // the others are left alone.
     void fillDevices(Devices& dev);
-    // hal::NodeHealth: drives -> slots 0-5, aux encoders 6-11, I/O node 12 (Master::health()).
+    // hal::NodeHealth: drives -> slots 0-5, aux encoders 6-11, I/O node 12 (Master::health()). The
+    // sensor node's slot 13 stays absent: its loss reads as invalid sensors (warnings, docs/safety.md).
     void readHealth(hal::NodeHealthSnapshot& out) const override;
 
     Master& master0() { return m_m0; }
@@ -55,12 +59,14 @@ public:
     Cia402Drive& drive(int i) { return m_drive[static_cast<std::size_t>(i)]; }
     Cia406Encoder& aux(int i) { return m_aux[static_cast<std::size_t>(i)]; }
     Cia401Io& io() { return m_io; }
+    Cia401Sensors& sensors() { return m_sensors; }
 
 private:
     Master m_m0, m_m1;
     std::array<Cia402Drive, 6> m_drive;
     std::array<Cia406Encoder, 6> m_aux;
     Cia401Io m_io;
+    Cia401Sensors m_sensors;
 };
 
 }  // namespace canopen

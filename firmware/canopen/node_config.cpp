@@ -10,9 +10,10 @@ constexpr std::uint32_t kCobInvalid = 0x80000000u;  // bit 31 of a PDO COB-ID: P
 
 // Disable, set type, remap, re-enable: the order CiA 301 requires for changing a mapping.
 template <std::size_t N>
-void mapPdo(NodeConfig& c, std::uint16_t comm, std::uint16_t map, std::uint32_t cob, const std::uint32_t (&entries)[N]) {
+void mapPdo(NodeConfig& c, std::uint16_t comm, std::uint16_t map, std::uint32_t cob, const std::uint32_t (&entries)[N],
+            std::uint8_t type = 1) {
     c.add(comm, 1, 4, kCobInvalid | cob);
-    c.add(comm, 2, 1, 1);  // synchronous, every SYNC
+    c.add(comm, 2, 1, type);  // synchronous, every `type`-th SYNC
     c.add(map, 0, 1, 0);
     for (std::size_t i = 0; i < N; ++i) c.add(map, static_cast<std::uint8_t>(i + 1), 4, entries[i]);
     c.add(map, 0, 1, static_cast<std::uint32_t>(N));
@@ -59,6 +60,18 @@ void ioNodeConfig(std::uint8_t node, const BusTiming& t, NodeConfig& c) {
     common(node, "io", kProductIo, t, c);
     mapPdo(c, 0x1800, 0x1A00, kCobTpdo1 + node, kIoTpdoMap);
     c.add(0x1801, 1, 4, kCobInvalid | (kCobTpdo2 + node));
+}
+
+void sensorNodeConfig(std::uint8_t node, const BusTiming& t, NodeConfig& c) {
+    common(node, "sensors", kProductSensors, t, c);
+    c.tpdos_on_rpdo_cobs = true;  // TPDO5-7 use the RPDO1-3 COB-IDs of this node
+    for (int k = 0; k < kSensorTpdos; ++k) {
+        std::uint32_t map[kSensorChannelsPerTpdo];
+        for (int j = 0; j < kSensorChannelsPerTpdo; ++j)
+            map[j] = mapEntry(kObjAnalogInputs, static_cast<std::uint8_t>(1 + k * kSensorChannelsPerTpdo + j), 16);
+        mapPdo(c, static_cast<std::uint16_t>(0x1800 + k), static_cast<std::uint16_t>(0x1A00 + k), sensorTpdoCob(node, k),
+               map, kSensorTransmissionType);
+    }
 }
 
 }  // namespace canopen

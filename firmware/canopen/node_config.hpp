@@ -7,14 +7,17 @@
 namespace fw {
 namespace canopen {
 
-// Node ids: can0 drives 1-6 (jack i = node 1 + i); can1 aux encoders 0x11-0x16, I/O node 0x20.
+// Node ids: can0 drives 1-6 (jack i = node 1 + i); can1 aux encoders 0x11-0x16, I/O node 0x20,
+// sensor node 0x21 (temperatures, weather).
 constexpr std::uint8_t kDriveNodeBase = 0x01;
 constexpr std::uint8_t kEncoderNodeBase = 0x11;
 constexpr std::uint8_t kIoNode = 0x20;
+constexpr std::uint8_t kSensorNode = 0x21;
 
 // Identities (0x1018:01 vendor, :02 product) of the mount's nodes; the simulated nodes report these.
 constexpr std::uint32_t kVendorId = 0x00A1B1BA;
-constexpr std::uint32_t kProductDrive = 0x00000402, kProductEncoder = 0x00000406, kProductIo = 0x00000401;
+constexpr std::uint32_t kProductDrive = 0x00000402, kProductEncoder = 0x00000406, kProductIo = 0x00000401,
+                        kProductSensors = 0x00010401;
 
 struct BusTiming {
     std::uint32_t sync_period_us = 5000;   // 0x1006 on the nodes (the master's tick)
@@ -30,6 +33,7 @@ struct BusTiming {
 void driveNodeConfig(std::uint8_t node, const BusTiming& t, NodeConfig& cfg);
 void encoderNodeConfig(std::uint8_t node, const BusTiming& t, NodeConfig& cfg);
 void ioNodeConfig(std::uint8_t node, const BusTiming& t, NodeConfig& cfg);
+void sensorNodeConfig(std::uint8_t node, const BusTiming& t, NodeConfig& cfg);
 
 }  // namespace canopen
 }  // namespace fw

@@ -92,5 +92,52 @@ bool decodeIoTpdo(const hal::CanFrame& f, hal::LimitSnapshot& s) {
     return true;
 }
 
+namespace {
+struct SensorScale {
+    double scale, offset, min_si, max_si;  // SI = raw * scale + offset; accepted SI range
+};
+SensorScale sensorScale(int ch) {
+    constexpr double kPi = 3.14159265358979323846;
+    if (ch >= kSensorChJack0 && ch <= kSensorChAirTemp) return {0.01, 273.15, 273.15 - 327.67, 273.15 + 327.67};
+    if (ch == kSensorChPressure) return {10.0, 0.0, 0.0, 327670.0};
+    if (ch == kSensorChHumidity) return {1e-4, 0.0, 0.0, 1.0};
+    if (ch == kSensorChWindSpeed) return {0.01, 0.0, 0.0, 327.67};
+    return {0.1 * kPi / 180.0, 0.0, 0.0, 2.0 * kPi};  // wind direction
+}
+}  // namespace
+
+bool sensorFromWire(int channel, std::int16_t raw, double& si) {
+    if (channel < 1 || channel > kSensorChannels || raw == kSensorNoReading) return false;
+    const SensorScale k = sensorScale(channel);
+    si = static_cast<double>(raw) * k.scale + k.offset;
+    return true;
+}
+
+std::int16_t sensorToWire(int channel, double si) {
+    if (channel < 1 || channel > kSensorChannels || !(si == si)) return kSensorNoReading;
+    const SensorScale k = sensorScale(channel);
+    if (!(si >= k.min_si && si <= k.max_si)) return kSensorNoReading;
+    double r = (si - k.offset) / k.scale;
+    r = r < 0 ? r - 0.5 : r + 0.5;
+    long v = static_cast<long>(r);
+    if (channel == kSensorChWindDir && v >= 3600) v -= 3600;  // 360.0 deg is 0.0 deg
+    if (v <= -32768 || v > 32767) return kSensorNoReading;
+    return static_cast<std::int16_t>(v);
+}
+
+double sensorResolution(int channel) { return sensorScale(channel).scale; }
+
+std::uint32_t sensorTpdoCob(std::uint8_t node, int k) {
+    const std::uint32_t base = k < 4 ? kCobTpdo1 + 0x100u * static_cast<std::uint32_t>(k)
+                                     : kCobRpdo1 + 0x100u * static_cast<std::uint32_t>(k - 4);
+    return base + (node & 0x7Fu);
+}
+
+int sensorTpdoIndex(std::uint8_t node, std::uint32_t cob) {
+    for (int k = 0; k < kSensorTpdos; ++k)
+        if (sensorTpdoCob(node, k) == cob) return k;
+    return -1;
+}
+
 }  // namespace canopen
 }  // namespace fw

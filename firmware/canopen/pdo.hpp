@@ -1,6 +1,7 @@
 // The fixed PDO plan of the mount (docs/can.md): drive RPDO1/TPDO1 (CiA 402), aux encoder TPDO1
 // (CiA 406), I/O node TPDO1 (CiA 401), their encode/decode, and the mapping entries written at
-// configuration. Every PDO is synchronous (transmission type 1: sampled / applied at each SYNC).
+// configuration; the sensor node's analogue channels (temperatures, weather) and their scaling. Every
+// PDO is synchronous (type 1: sampled / applied at each SYNC) except the sensor node's (every 20th SYNC).
 #pragma once
 #include <cstdint>
 #include "hal/can.hpp"
@@ -69,6 +70,34 @@ bool decodeIoTpdo(const hal::CanFrame& f, hal::LimitSnapshot& s);
 // The four wire bytes for a snapshot and back (used by the sim node's object dictionary).
 void limitsToWire(const hal::LimitSnapshot& s, std::uint8_t out[4]);
 void wireToLimits(const std::uint8_t in[4], hal::LimitSnapshot& s);
+
+// Sensor node (can1, node 0x21): CiA 401 analogue inputs 16-bit, 0x6401:01..1C (INTEGER16), 28
+// channels, 4 per TPDO (DLC 8) in 7 TPDOs sent every 20th SYNC (100 ms). TPDO1-4 on the pre-defined
+// COB-IDs 0x180/0x280/0x380/0x480 + node, TPDO5-7 on 0x200/0x300/0x400 + node (the node has no RPDOs,
+// so its RPDO COB-IDs are free). Channels (1-based sub-index):
+//   1 + 3 i + s  jack i (0-5) sensor s (0-2, from the lower end)      0.01 K, 0 = 0 C (centi-Celsius)
+//   19-22 cone 0-3, 23 ambient, 24 weather station air temperature    0.01 K, 0 = 0 C
+//   25 air pressure 10 Pa (0.1 hPa); 26 relative humidity 0.01 %; 27 wind speed 0.01 m/s;
+//   28 wind direction (from, North through East) 0.1 deg, 0..3599.
+// 0x8000 (-32768) is "no reading" (open or shorted sensor, station fault): it decodes as invalid, and a
+// value that does not fit a channel's range (or NaN) is sent as 0x8000, never clamped.
+constexpr std::uint16_t kObjAnalogInputs = 0x6401;
+constexpr int kSensorChannels = 28, kSensorTpdos = 7, kSensorChannelsPerTpdo = 4;
+constexpr std::uint8_t kSensorTpdoDlc = 8;
+constexpr std::uint8_t kSensorTransmissionType = 20;  // every 20th SYNC
+constexpr std::int16_t kSensorNoReading = -32768;
+constexpr int kSensorChJack0 = 1, kSensorChCone0 = 19, kSensorChAmbient = 23, kSensorChAirTemp = 24,
+              kSensorChPressure = 25, kSensorChHumidity = 26, kSensorChWindSpeed = 27, kSensorChWindDir = 28;
+constexpr int sensorJackChannel(int jack, int sensor) { return kSensorChJack0 + 3 * jack + sensor; }
+// SI value = raw x scale + offset (K, Pa, fraction, m/s, rad); false for 0x8000 or a channel out of 1..28.
+bool sensorFromWire(int channel, std::int16_t raw, double& si);
+// Nearest raw count; kSensorNoReading for NaN/inf or a value outside the channel's range.
+std::int16_t sensorToWire(int channel, double si);
+// The resolution of a channel in SI units (half of it is the worst round-trip error).
+double sensorResolution(int channel);
+// TPDO k (0..6) of the sensor node: COB-ID, and the inverse (-1: not a sensor TPDO of that node).
+std::uint32_t sensorTpdoCob(std::uint8_t node, int k);
+int sensorTpdoIndex(std::uint8_t node, std::uint32_t cob);
 
 }  // namespace canopen
 }  // namespace fw

@@ -430,3 +430,116 @@ TEST(CanopenClosedLoop, NodeDeathStopsTheMountWithinThreeHeartbeats) {
     CHECK(n * 5 <= 150);  // and the heartbeat loss is reported within three 50 ms periods
     CHECK(b.link->network().anyLost());
 }
+
+TEST_GROUP(CanopenSensors) {};
+
+// The sensor node (0x21, CiA 401 analogue inputs) carries the simulation's temperatures and weather
+// to fw::canopen::Cia401Sensors with the resolution of docs/can.md.
+TEST(CanopenSensors, ValuesRoundTripWithTheDocumentedResolution) {
+    Net n;
+    sim::SimTemperatures temps(n.clock, 280.0);
+    sim::SimWeather weather(n.clock);
+    for (int i = 0; i < 6; ++i)
+        for (int s = 0; s < 3; ++s) temps.setJack(i, s, 263.15 + 3.1234 * i + 0.4567 * s);  // -10 C .. +7 C
+    temps.setCone(2, 301.239);
+    temps.setAmbient(271.004);
+    hal::WeatherReading w{};
+    w.pressure_pa = 68012.0;
+    w.temperature_k = 278.3333;
+    w.relative_humidity = 0.30127;
+    w.wind_speed_mps = 12.345;
+    w.wind_direction = 4.0;  // rad
+    weather.set(w);
+    n.link.nodes().sensors().setSources(&temps, &weather);
+    CHECK(n.link.boot(n.clock));
+    for (int k = 0; k < 3; ++k) n.tick();
+    n.link.beforeTick(n.clock.monotonicNs());
+    Cia401Sensors& cs = n.link.network().sensors();
+    hal::TemperatureSnapshot t;
+    CHECK(cs.read(t) == hal::Status::Ok);
+    for (int i = 0; i < 6; ++i)
+        for (int s = 0; s < 3; ++s) {
+            CHECK(t.jack[i][s].valid);
+            DOUBLES_EQUAL(263.15 + 3.1234 * i + 0.4567 * s, t.jack[i][s].kelvin, 0.005 + 1e-9);  // 0.01 K steps
+        }
+    DOUBLES_EQUAL(301.239, t.cone[2].kelvin, 0.005 + 1e-9);
+    DOUBLES_EQUAL(280.0, t.cone[0].kelvin, 1e-9);
+    DOUBLES_EQUAL(271.004, t.ambient.kelvin, 0.005 + 1e-9);
+    hal::WeatherReading r;
+    CHECK(cs.read(r) == hal::Status::Ok);
+    CHECK(r.valid);
+    DOUBLES_EQUAL(68012.0, r.pressure_pa, 5.0 + 1e-9);        // 10 Pa steps
+    DOUBLES_EQUAL(278.3333, r.temperature_k, 0.005 + 1e-9);
+    DOUBLES_EQUAL(0.30127, r.relative_humidity, 0.00005 + 1e-12);  // 0.01 % steps
+    DOUBLES_EQUAL(12.345, r.wind_speed_mps, 0.005 + 1e-9);    // 0.01 m/s steps
+    DOUBLES_EQUAL(4.0, r.wind_direction, 0.05 * kin::kDeg + 1e-12);  // 0.1 deg steps
+    // A change reaches the controller within one transmission period (20 SYNCs = 100 ms).
+    weather.setWind(31.0, 1.0);
+    for (int k = 0; k < 21; ++k) n.tick();
+    n.link.beforeTick(n.clock.monotonicNs());
+    CHECK(cs.read(r) == hal::Status::Ok);
+    DOUBLES_EQUAL(31.0, r.wind_speed_mps, 0.005 + 1e-9);
+    CHECK_EQUAL(0u, n.link.network().master1().stats().bad_frames);
+    CHECK_EQUAL(0u, n.link.network().master1().stats().unknown_cob);
+    CHECK_EQUAL(0u, n.link.network().master1().stats().unexpected);
+}
+
+TEST(CanopenSensors, OpenSensorReadsInvalidAndALostNodeMakesEverythingInvalid) {
+    Net n;
+    sim::SimTemperatures temps(n.clock, 280.0);
+    sim::SimWeather weather(n.clock);
+    n.link.nodes().sensors().setSources(&temps, &weather);
+    CHECK(n.link.boot(n.clock));
+    temps.setJack(4, 1, std::nan(""));   // open sensor
+    temps.setAmbient(1000.0);            // shorted: out of the plausible range
+    for (int k = 0; k < 21; ++k) n.tick();  // the next transmission (every 20th SYNC)
+    n.link.beforeTick(n.clock.monotonicNs());
+    Cia401Sensors& cs = n.link.network().sensors();
+    hal::TemperatureSnapshot t;
+    CHECK(cs.read(t) == hal::Status::Ok);
+    CHECK_FALSE(t.jack[4][1].valid);
+    CHECK(t.jack[4][0].valid);
+    CHECK_FALSE(t.ambient.valid);
+    hal::WeatherReading r;
+    CHECK(cs.read(r) == hal::Status::Ok);
+    CHECK(r.valid);
+    weather.setOffline(true);            // station fault: every weather channel 0x8000
+    for (int k = 0; k < 21; ++k) n.tick();
+    CHECK(cs.read(r) == hal::Status::Ok);
+    CHECK_FALSE(r.valid);
+    // The node dies: stale after 3 transmission periods, lost after its heartbeat times out.
+    weather.setOffline(false);
+    n.link.nodes().sensors().setSilent(true);
+    int k = 0;
+    while (cs.read(t) == hal::Status::Ok && k < 100) { n.tick(); ++k; }
+    CHECK(k * 5 <= 150);  // heartbeat 2.5 x 50 ms
+    CHECK(cs.lost());
+    for (const auto& j : t.jack)
+        for (const auto& s : j) CHECK_FALSE(s.valid);
+    CHECK_FALSE(t.ambient.valid);
+    CHECK(cs.read(r) == hal::Status::Timeout);
+    CHECK_FALSE(r.valid);
+}
+
+TEST(CanopenSensors, ChannelScalingRejectsWhatDoesNotFit) {
+    LONGS_EQUAL(kSensorNoReading, sensorToWire(kSensorChAmbient, std::nan("")));
+    LONGS_EQUAL(kSensorNoReading, sensorToWire(kSensorChAmbient, 273.15 + 400.0));  // beyond +327.67 C
+    LONGS_EQUAL(-1000, sensorToWire(kSensorChAmbient, 263.15));                     // -10.00 C
+    LONGS_EQUAL(kSensorNoReading, sensorToWire(kSensorChHumidity, 1.2));
+    LONGS_EQUAL(kSensorNoReading, sensorToWire(kSensorChWindSpeed, -1.0));
+    LONGS_EQUAL(0, sensorToWire(kSensorChWindDir, 2.0 * 3.14159265358979323846));   // 360 deg is 0 deg
+    LONGS_EQUAL(10132, sensorToWire(kSensorChPressure, 101320.0));
+    LONGS_EQUAL(10133, sensorToWire(kSensorChPressure, 101325.0));  // half a step rounds away from 0
+    LONGS_EQUAL(kSensorNoReading, sensorToWire(0, 1.0));
+    double v = 0;
+    CHECK_FALSE(sensorFromWire(kSensorChAmbient, kSensorNoReading, v));
+    CHECK(sensorFromWire(kSensorChAmbient, -1000, v));
+    DOUBLES_EQUAL(263.15, v, 1e-9);
+    // Seven TPDOs: four on the TPDO COB-IDs, three on the node's (unused) RPDO COB-IDs; all distinct.
+    UNSIGNED_LONGS_EQUAL(0x1A1, sensorTpdoCob(0x21, 0));
+    UNSIGNED_LONGS_EQUAL(0x4A1, sensorTpdoCob(0x21, 3));
+    UNSIGNED_LONGS_EQUAL(0x221, sensorTpdoCob(0x21, 4));
+    UNSIGNED_LONGS_EQUAL(0x421, sensorTpdoCob(0x21, 6));
+    for (int k = 0; k < kSensorTpdos; ++k) LONGS_EQUAL(k, sensorTpdoIndex(0x21, sensorTpdoCob(0x21, k)));
+    LONGS_EQUAL(-1, sensorTpdoIndex(0x21, 0x521));
+}

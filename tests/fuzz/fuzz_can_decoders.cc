@@ -1,5 +1,5 @@
 // libFuzzer target for every CAN decoder: CANopen frames, PDOs, the candump log parser, and the master's
-// dispatch with the CiA 402 / 406 / 401 drivers behind it (not part of the unit-test build: .cc).
+// dispatch with the CiA 402 / 406 / 401 drivers and the sensor adapter behind it (not part of the unit-test build: .cc).
 //   clang++ -std=c++17 -O1 -g -fsanitize=fuzzer,address,undefined -I. -isystem /usr/include/eigen3 \
 //     tests/fuzz/fuzz_can_decoders.cc firmware/canopen/*.cpp hal/sim_can_bus.cpp hal/can_log.cpp \
 //     firmware/scheduler.cpp -o build/fuzz_can_decoders && build/fuzz_can_decoders -runs=200000
@@ -45,6 +45,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         fw::canopen::decodeDriveTpdo(f, t);
         hal::LimitSnapshot s;
         fw::canopen::decodeIoTpdo(f, s);
+        double si = 0;
+        const int ch = static_cast<int>(data[i + 3] % 32);  // 0 and 29-31: out of range
+        fw::canopen::sensorFromWire(ch, static_cast<std::int16_t>(f.data[1] | (f.data[2] << 8)), si);
+        fw::canopen::sensorTpdoIndex(0x21, f.id);
         ((data[i + 2] & 0x80) ? j1 : j0)->send(f);
         clock.t += 1'000'000;
         net.poll(clock.t);
@@ -53,6 +57,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         while (j0->receive(rx)) {}
         while (j1->receive(rx)) {}
     }
+    hal::TemperatureSnapshot ts;
+    net.sensors().read(ts);  // the sensor adapter behind the dispatch (TPDOs 0x1A1.., 0x221..)
+    hal::WeatherReading wr;
+    net.sensors().read(wr);
     fw::canopen::Event ev;
     while (net.master0().popEvent(ev)) {}
     while (net.master1().popEvent(ev)) {}
