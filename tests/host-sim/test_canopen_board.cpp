@@ -1,6 +1,7 @@
 // The simulation over the firmware's CANopen path (SimConfig::canopen): the default scenario gives the
 // same results as the direct simulated HAL.
 #include "CppUTest/TestHarness.h"
+#include <limits>
 #include "host-sim/run.hpp"
 
 using namespace sim;
@@ -35,4 +36,29 @@ TEST(SimCanopenBoard, DefaultScenarioOverCanopenMatchesTheDirectPath) {
         CHECK_EQUAL(0u, c.phases[i].limit_ticks);
     }
     for (int i = 0; i < 6; ++i) DOUBLES_EQUAL(ld[i], lc[i], 5e-6);  // m: both end stowed, within 5 um
+}
+
+// On the CANopen path the supervisor and the servo read temperatures and weather from the sensor node:
+// a change of the board's sensors reaches them within one transmission period (20 SYNCs, 100 ms).
+TEST(SimCanopenBoard, SensorsReachTheSupervisorOverTheSensorNode) {
+    SimConfig cfg;
+    cfg.real_cpu_timer = false;
+    cfg.canopen = true;
+    cfg.start_stowed = false;
+    SimBoard b(cfg);
+    CHECK(b.init());
+    for (int k = 0; k < 30; ++k) b.step();
+    const safety::Output& o = b.controller().safetyOutput();
+    CHECK_EQUAL(0u, o.active & (safety::causeBit(safety::Cause::WindSensor) | safety::causeBit(safety::Cause::AmbientSensor)));
+    b.weather().setWind(35.0, 1.0);
+    b.temperatures().setAmbient(std::numeric_limits<double>::quiet_NaN());
+    int k = 0;
+    while (!(o.active & safety::causeBit(safety::Cause::WindHigh)) && k < 100) { b.step(); ++k; }
+    CHECK(o.active & safety::causeBit(safety::Cause::WindHigh));
+    CHECK(o.active & safety::causeBit(safety::Cause::AmbientSensor));  // NaN went on the wire as 0x8000
+    CHECK(k * 5 <= 105);
+    CHECK(o.stow_request);
+    hal::WeatherReading w;
+    CHECK(b.canopen()->network().sensors().read(w) == hal::Status::Ok);
+    DOUBLES_EQUAL(35.0, w.wind_speed_mps, 0.005 + 1e-9);
 }
