@@ -153,6 +153,7 @@ void SimCanopenNode::handle(hal::CanBus& bus, const hal::CanFrame& f, std::int64
     if (decodeHeartbeat(f, hb_node, hb_state)) {
         const std::uint32_t c = get(0x1016, 1);
         if (c != 0 && ((c >> 16) & 0x7F) == hb_node) {
+            if (m_master_lost) sendEmcy(bus, 0x0000, 0x00);  // the heartbeat error has cleared: error reset
             m_master_seen = true;
             m_master_lost = false;
             m_master_hb_ns = now_ns;

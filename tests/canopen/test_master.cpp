@@ -172,6 +172,15 @@ TEST(CanopenMaster, DriveDetectsMasterLossAndQuickStops) {
     }
     CHECK(n.link.nodes().drive(0).state() != hal::DriveState::OperationEnabled);
     CHECK(n.link.nodes().drive(0).state() != hal::DriveState::Fault);  // 0x6007 = 3: quick stop, not fault
+    // Its EMCY 0x8130 (heartbeat error) is the node's current code until the master's heartbeat is
+    // back: then the node sends the error-reset EMCY and the code clears (the supervisor's Emcy cause).
+    n.tick();  // the master's first poll: the EMCY; its first cycle: its heartbeat
+    hal::NodeHealthSnapshot h;
+    n.link.network().readHealth(h);
+    UNSIGNED_LONGS_EQUAL(0x8130, h.emcy_code[0]);
+    n.tick();
+    n.link.network().readHealth(h);
+    UNSIGNED_LONGS_EQUAL(0, h.emcy_code[0]);
 }
 
 TEST(CanopenMaster, EmcyFromAPlantFaultReachesTheDriver) {
