@@ -172,6 +172,15 @@ TEST(CanopenMaster, DriveDetectsMasterLossAndQuickStops) {
     }
     CHECK(n.link.nodes().drive(0).state() != hal::DriveState::OperationEnabled);
     CHECK(n.link.nodes().drive(0).state() != hal::DriveState::Fault);  // 0x6007 = 3: quick stop, not fault
+    // Its EMCY 0x8130 (heartbeat error) is the node's current code until the master's heartbeat is
+    // back: then the node sends the error-reset EMCY and the code clears (the supervisor's Emcy cause).
+    n.tick();  // the master's first poll: the EMCY; its first cycle: its heartbeat
+    hal::NodeHealthSnapshot h;
+    n.link.network().readHealth(h);
+    UNSIGNED_LONGS_EQUAL(0x8130, h.emcy_code[0]);
+    n.tick();
+    n.link.network().readHealth(h);
+    UNSIGNED_LONGS_EQUAL(0, h.emcy_code[0]);
 }
 
 TEST(CanopenMaster, EmcyFromAPlantFaultReachesTheDriver) {
@@ -208,6 +217,71 @@ TEST(CanopenMaster, BusOffLosesEveryNodeOfThatBus) {
     CHECK_FALSE(n.link.network().master1().anyLost());
     Event e;
     CHECK(n.findEvent(n.link.network().master0(), EventKind::BusOff, e));
+}
+
+TEST(CanopenMaster, NodeHealthGivesHeartbeatAndPdoAgesEmcyAndLossPerSlot) {
+    Net n;
+    CHECK(n.link.boot(n.clock));
+    for (int k = 0; k < 12; ++k) n.tick();
+    n.link.beforeTick(n.clock.monotonicNs());  // ages are taken at the last poll
+    hal::NodeHealthSnapshot h;
+    n.link.network().readHealth(h);
+    for (std::size_t s = 0; s < 13; ++s) {
+        CHECK(h.heartbeat_age_ms[s] >= 0 && h.heartbeat_age_ms[s] <= 50);  // 50 ms producers
+        LONGS_EQUAL(0, h.pdo_age_ms[s]);  // the TPDO of the last SYNC arrived in this poll
+        UNSIGNED_LONGS_EQUAL(0, h.emcy_code[s]);
+    }
+    for (std::size_t s = 13; s < hal::kNodeSlots; ++s) {
+        LONGS_EQUAL(hal::kNodeAbsent, h.heartbeat_age_ms[s]);
+        LONGS_EQUAL(hal::kNodeAbsent, h.pdo_age_ms[s]);
+    }
+    n.link.afterTick(n.clock.monotonicNs());
+    n.clock.advance(5'000'000);
+    // Aux encoder 3 (node 0x14, slot 9) falls silent: its PDO age grows 5 ms per tick, then it is lost.
+    n.link.nodes().encoder(3).setSilent(true);
+    int lost_at = -1;
+    for (int k = 1; k <= 40 && lost_at < 0; ++k) {
+        n.tick();
+        n.link.network().readHealth(h);
+        if (h.heartbeat_age_ms[9] == hal::kNodeLostAgeMs) lost_at = k;
+        else LONGS_EQUAL(5 * (k - 1), h.pdo_age_ms[9]);  // the TPDO already sent arrives in the first tick
+        LONGS_EQUAL(0, h.pdo_age_ms[8]);
+    }
+    CHECK(lost_at * 5 > 100 && lost_at * 5 <= 150);  // 2.5 x 50 ms consumer timeout, sampled per tick
+    LONGS_EQUAL(hal::kNodeLostAgeMs, h.pdo_age_ms[9]);
+    // EMCY of drive 4 (slot 4), then the error-reset EMCY after the fault reset clears it.
+    n.plants.p[4].injectFault(hal::drive_fault::kOverTemperature);
+    for (int k = 0; k < 3; ++k) n.tick();
+    n.link.network().readHealth(h);
+    UNSIGNED_LONGS_EQUAL(hal::drive_fault::kOverTemperature, h.emcy_code[4]);
+    UNSIGNED_LONGS_EQUAL(0, h.emcy_code[3]);
+    CHECK(n.link.network().drive(4).faultReset() == hal::Status::Ok);
+    for (int k = 0; k < 5; ++k) n.tick();
+    n.link.network().readHealth(h);
+    UNSIGNED_LONGS_EQUAL(0, h.emcy_code[4]);
+}
+
+TEST(CanopenMaster, AliveNodeDeclaredLostIsStoppedByNmtAndQuickStops) {
+    Net n;
+    CHECK(n.link.boot(n.clock));
+    n.link.network().drive(0).enable();
+    for (int k = 0; k < 10; ++k) n.tick();
+    n.link.network().drive(0).setVelocity(0.01);
+    for (int k = 0; k < 80; ++k) n.tick();  // the plant accelerates at 0.05 m/s^2
+    CHECK(n.link.nodes().drive(0).state() == hal::DriveState::OperationEnabled);
+    CHECK(n.plants.p[0].velocityMps() > 0.005);
+    // The drives' heartbeats no longer reach the master (everything else does): the master declares
+    // them lost, stops sending their RPDOs, and must stop them by NMT (the drive still hears the master).
+    const hal::CanFilter pass[3] = {{0x180, 0x780}, {0x080, 0x780}, {0x580, 0x780}};
+    CHECK(n.link.masterEndpoint(0).setFilters(pass, 3));
+    int k = 0;
+    while (!n.link.network().master0().node(0).lost && k < 100) { n.tick(); ++k; }
+    CHECK(n.link.network().master0().node(0).lost);
+    for (int j = 0; j < 3; ++j) n.tick();
+    CHECK(n.link.nodes().drive(0).nmtState() == NmtState::Stopped);
+    CHECK(n.link.nodes().drive(0).state() != hal::DriveState::OperationEnabled);  // 0x6007 = 3: quick stop
+    for (int j = 0; j < 200; ++j) n.tick();
+    DOUBLES_EQUAL(0.0, n.plants.p[0].velocityMps(), 1e-9);
 }
 
 TEST(CanopenMaster, BadFramesAreCountedAndNeverCrash) {
@@ -326,6 +400,28 @@ TEST(CanopenClosedLoop, PresetAndStowOverCanopenMatchTheDirectPath) {
     for (auto& p : b.plants.p) DOUBLES_EQUAL(2.8, p.lengthM(), 1e-3);
 }
 
+TEST(CanopenClosedLoop, SupervisorNamesTheSilentNodeByPdoAgeThenHeartbeat) {
+    CanBoard b(false);
+    CHECK(b.init());
+    for (int n = 0; n < 20; ++n) b.step();
+    CHECK_EQUAL(0u, b.ctrl->safetyOutput().latched);
+    b.link->nodes().io().setSilent(true);  // the I/O node: slot 12
+    auto logged = [&b](safety::Cause c, int& index) {
+        const safety::FaultLog& log = b.ctrl->safety().supervisor().log();
+        for (int i = 0; i < log.size(); ++i)
+            if (log.at(i).cause == c) { index = log.at(i).index; return true; }
+        return false;
+    };
+    int n = 0, idx = -1;
+    while (!logged(safety::Cause::PdoTimeout, idx) && n < 100) { b.step(); ++n; }
+    LONGS_EQUAL(12, idx);
+    LONGS_EQUAL(6, n);  // the TPDO already sent arrives in the first tick; age 25 ms > 20 ms five ticks later
+    while (!logged(safety::Cause::Heartbeat, idx) && n < 100) { b.step(); ++n; }
+    LONGS_EQUAL(12, idx);
+    CHECK(n * 5 <= 150);  // the master's consumer declared it lost (2.5 x 50 ms)
+    CHECK(b.ctrl->safetyOutput().quick_stop);
+}
+
 TEST(CanopenClosedLoop, NodeDeathStopsTheMountWithinThreeHeartbeats) {
     CanBoard b(false);
     CHECK(b.init());
@@ -342,4 +438,117 @@ TEST(CanopenClosedLoop, NodeDeathStopsTheMountWithinThreeHeartbeats) {
     while (!b.link->network().anyLost() && n < 100) { b.step(); ++n; }
     CHECK(n * 5 <= 150);  // and the heartbeat loss is reported within three 50 ms periods
     CHECK(b.link->network().anyLost());
+}
+
+TEST_GROUP(CanopenSensors) {};
+
+// The sensor node (0x21, CiA 401 analogue inputs) carries the simulation's temperatures and weather
+// to fw::canopen::Cia401Sensors with the resolution of docs/can.md.
+TEST(CanopenSensors, ValuesRoundTripWithTheDocumentedResolution) {
+    Net n;
+    sim::SimTemperatures temps(n.clock, 280.0);
+    sim::SimWeather weather(n.clock);
+    for (int i = 0; i < 6; ++i)
+        for (int s = 0; s < 3; ++s) temps.setJack(i, s, 263.15 + 3.1234 * i + 0.4567 * s);  // -10 C .. +7 C
+    temps.setCone(2, 301.239);
+    temps.setAmbient(271.004);
+    hal::WeatherReading w{};
+    w.pressure_pa = 68012.0;
+    w.temperature_k = 278.3333;
+    w.relative_humidity = 0.30127;
+    w.wind_speed_mps = 12.345;
+    w.wind_direction = 4.0;  // rad
+    weather.set(w);
+    n.link.nodes().sensors().setSources(&temps, &weather);
+    CHECK(n.link.boot(n.clock));
+    for (int k = 0; k < 3; ++k) n.tick();
+    n.link.beforeTick(n.clock.monotonicNs());
+    Cia401Sensors& cs = n.link.network().sensors();
+    hal::TemperatureSnapshot t;
+    CHECK(cs.read(t) == hal::Status::Ok);
+    for (int i = 0; i < 6; ++i)
+        for (int s = 0; s < 3; ++s) {
+            CHECK(t.jack[i][s].valid);
+            DOUBLES_EQUAL(263.15 + 3.1234 * i + 0.4567 * s, t.jack[i][s].kelvin, 0.005 + 1e-9);  // 0.01 K steps
+        }
+    DOUBLES_EQUAL(301.239, t.cone[2].kelvin, 0.005 + 1e-9);
+    DOUBLES_EQUAL(280.0, t.cone[0].kelvin, 1e-9);
+    DOUBLES_EQUAL(271.004, t.ambient.kelvin, 0.005 + 1e-9);
+    hal::WeatherReading r;
+    CHECK(cs.read(r) == hal::Status::Ok);
+    CHECK(r.valid);
+    DOUBLES_EQUAL(68012.0, r.pressure_pa, 5.0 + 1e-9);        // 10 Pa steps
+    DOUBLES_EQUAL(278.3333, r.temperature_k, 0.005 + 1e-9);
+    DOUBLES_EQUAL(0.30127, r.relative_humidity, 0.00005 + 1e-12);  // 0.01 % steps
+    DOUBLES_EQUAL(12.345, r.wind_speed_mps, 0.005 + 1e-9);    // 0.01 m/s steps
+    DOUBLES_EQUAL(4.0, r.wind_direction, 0.05 * kin::kDeg + 1e-12);  // 0.1 deg steps
+    // A change reaches the controller within one transmission period (20 SYNCs = 100 ms).
+    weather.setWind(31.0, 1.0);
+    for (int k = 0; k < 21; ++k) n.tick();
+    n.link.beforeTick(n.clock.monotonicNs());
+    CHECK(cs.read(r) == hal::Status::Ok);
+    DOUBLES_EQUAL(31.0, r.wind_speed_mps, 0.005 + 1e-9);
+    CHECK_EQUAL(0u, n.link.network().master1().stats().bad_frames);
+    CHECK_EQUAL(0u, n.link.network().master1().stats().unknown_cob);
+    CHECK_EQUAL(0u, n.link.network().master1().stats().unexpected);
+}
+
+TEST(CanopenSensors, OpenSensorReadsInvalidAndALostNodeMakesEverythingInvalid) {
+    Net n;
+    sim::SimTemperatures temps(n.clock, 280.0);
+    sim::SimWeather weather(n.clock);
+    n.link.nodes().sensors().setSources(&temps, &weather);
+    CHECK(n.link.boot(n.clock));
+    temps.setJack(4, 1, std::nan(""));   // open sensor
+    temps.setAmbient(1000.0);            // shorted: out of the plausible range
+    for (int k = 0; k < 21; ++k) n.tick();  // the next transmission (every 20th SYNC)
+    n.link.beforeTick(n.clock.monotonicNs());
+    Cia401Sensors& cs = n.link.network().sensors();
+    hal::TemperatureSnapshot t;
+    CHECK(cs.read(t) == hal::Status::Ok);
+    CHECK_FALSE(t.jack[4][1].valid);
+    CHECK(t.jack[4][0].valid);
+    CHECK_FALSE(t.ambient.valid);
+    hal::WeatherReading r;
+    CHECK(cs.read(r) == hal::Status::Ok);
+    CHECK(r.valid);
+    weather.setOffline(true);            // station fault: every weather channel 0x8000
+    for (int k = 0; k < 21; ++k) n.tick();
+    CHECK(cs.read(r) == hal::Status::Ok);
+    CHECK_FALSE(r.valid);
+    // The node dies: stale after 3 transmission periods, lost after its heartbeat times out.
+    weather.setOffline(false);
+    n.link.nodes().sensors().setSilent(true);
+    int k = 0;
+    while (cs.read(t) == hal::Status::Ok && k < 100) { n.tick(); ++k; }
+    CHECK(k * 5 <= 150);  // heartbeat 2.5 x 50 ms
+    CHECK(cs.lost());
+    for (const auto& j : t.jack)
+        for (const auto& s : j) CHECK_FALSE(s.valid);
+    CHECK_FALSE(t.ambient.valid);
+    CHECK(cs.read(r) == hal::Status::Timeout);
+    CHECK_FALSE(r.valid);
+}
+
+TEST(CanopenSensors, ChannelScalingRejectsWhatDoesNotFit) {
+    LONGS_EQUAL(kSensorNoReading, sensorToWire(kSensorChAmbient, std::nan("")));
+    LONGS_EQUAL(kSensorNoReading, sensorToWire(kSensorChAmbient, 273.15 + 400.0));  // beyond +327.67 C
+    LONGS_EQUAL(-1000, sensorToWire(kSensorChAmbient, 263.15));                     // -10.00 C
+    LONGS_EQUAL(kSensorNoReading, sensorToWire(kSensorChHumidity, 1.2));
+    LONGS_EQUAL(kSensorNoReading, sensorToWire(kSensorChWindSpeed, -1.0));
+    LONGS_EQUAL(0, sensorToWire(kSensorChWindDir, 2.0 * 3.14159265358979323846));   // 360 deg is 0 deg
+    LONGS_EQUAL(10132, sensorToWire(kSensorChPressure, 101320.0));
+    LONGS_EQUAL(10133, sensorToWire(kSensorChPressure, 101325.0));  // half a step rounds away from 0
+    LONGS_EQUAL(kSensorNoReading, sensorToWire(0, 1.0));
+    double v = 0;
+    CHECK_FALSE(sensorFromWire(kSensorChAmbient, kSensorNoReading, v));
+    CHECK(sensorFromWire(kSensorChAmbient, -1000, v));
+    DOUBLES_EQUAL(263.15, v, 1e-9);
+    // Seven TPDOs: four on the TPDO COB-IDs, three on the node's (unused) RPDO COB-IDs; all distinct.
+    UNSIGNED_LONGS_EQUAL(0x1A1, sensorTpdoCob(0x21, 0));
+    UNSIGNED_LONGS_EQUAL(0x4A1, sensorTpdoCob(0x21, 3));
+    UNSIGNED_LONGS_EQUAL(0x221, sensorTpdoCob(0x21, 4));
+    UNSIGNED_LONGS_EQUAL(0x421, sensorTpdoCob(0x21, 6));
+    for (int k = 0; k < kSensorTpdos; ++k) LONGS_EQUAL(k, sensorTpdoIndex(0x21, sensorTpdoCob(0x21, k)));
+    LONGS_EQUAL(-1, sensorTpdoIndex(0x21, 0x521));
 }
