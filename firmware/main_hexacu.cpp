@@ -474,6 +474,7 @@ int main(int argc, char** argv) {
     dev.clock = &a.clock;
     dev.cpu = &a.cpu;
     static fw::Controller ctrl(a.geom, dev);
+    ctrl.servo().attachSensors(dev.temperatures, dev.weather);  // thermal and refraction from the sensor node
     static fw::tcs::ControllerBackend backend(ctrl);
     a.net = &net;
     a.ctrl = &ctrl;

@@ -29,7 +29,7 @@ for n in range(1, 7):
     check(any(f[2] == 0x600 + n and f[3][:5] == bytes([0x2F, 0x60, 0x60, 0x00, 0x09]) for f in can0), "0x6060 = 9 to drive %d" % n)
     check(any(f[2] == 0x580 + n and f[3][:4] == bytes([0x60, 0x60, 0x60, 0x00]) for f in can0), "drive %d acknowledged 0x6060" % n)
     check(any(f[2] == 0 and f[3] == bytes([1, n]) for f in can0), "NMT start drive %d" % n)
-for n in list(range(0x11, 0x17)) + [0x20]:
+for n in list(range(0x11, 0x17)) + [0x20, 0x21]:
     check(any(f[2] == 0 and f[3] == bytes([1, n]) for f in can1), "NMT start node 0x%02X on vcan1" % n)
 sdo = sum(1 for f in frames if 0x601 <= f[2] <= 0x67F)
 print("socketcan: boot: %d SDO requests, first SYNC at %.3f s" % (sdo, next(f[0] for f in can0 if f[2] == 0x80) - t0))
