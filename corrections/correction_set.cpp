@@ -46,7 +46,7 @@ struct Key {
 
 class Parser {
 public:
-    Parser(const char* text, std::size_t size, Draft& d, double* daz, double* del, ParseError& err)
+    Parser(const char* text, std::size_t size, Draft& d, ItValue* daz, ItValue* del, ParseError& err)
         : m_text(text), m_size(size), m_d(d), m_daz(daz), m_del(del), m_err(err) {}
     bool run();
 
@@ -69,8 +69,8 @@ private:
     const char* m_text;
     std::size_t m_size;
     Draft& m_d;
-    double* m_daz;
-    double* m_del;
+    ItValue* m_daz;
+    ItValue* m_del;
     ParseError& m_err;
 
     int m_line = 0;
@@ -337,7 +337,7 @@ bool Parser::sectionLine() {
                 if (m_node_seen[idx / 8] & (1u << (idx % 8))) return fail("duplicate node %.40s", m_w[1]);
                 m_node_seen[idx / 8] |= static_cast<std::uint8_t>(1u << (idx % 8));
                 ++m_nodes;
-                if (m_daz) { m_daz[idx] = vz * kArcsec; m_del[idx] = ve * kArcsec; }
+                if (m_daz) { m_daz[idx] = static_cast<ItValue>(vz * kArcsec); m_del[idx] = static_cast<ItValue>(ve * kArcsec); }
                 return true;
             }
             return fail("unknown key '%.40s' in section '%.20s'", key, "it");
@@ -451,8 +451,8 @@ bool parseCorrectionSet(const char* text, std::size_t size, CorrectionSet& out, 
     Draft d;
     ParseError e;
     InterpolationTable& it = out.telescope.it;
-    it.daz.fill(0.0);
-    it.del.fill(0.0);
+    it.daz.fill(0.0f);
+    it.del.fill(0.0f);
     Parser p2(text, size, d, it.daz.data(), it.del.data(), e);
     if (!p2.run()) {  // not reachable: pass 1 accepted the same text
         err = e;

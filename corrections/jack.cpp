@@ -35,41 +35,73 @@ double pitchCorrection(const PitchPolynomial& p, double length, double* slope) {
     return u * q;
 }
 
+namespace {
+// dT(x) and its antiderivative G(x) (G(P1) = 0).
+void profileAt(const ThermalProfile& t, double x, double& dT, double& G) {
+    const auto& P = t.pos;
+    if (x <= P[0]) {
+        dT = t.dt[0];
+        G = dT * (x - P[0]);
+    } else if (x <= P[1]) {
+        dT = t.dt[0] + t.k12 * (x - P[0]);
+        G = 0.5 * (x - P[0]) * (t.dt[0] + dT);
+    } else if (x <= P[2]) {
+        dT = t.dt[1] + t.k23 * (x - P[1]);
+        G = t.g2 + 0.5 * (x - P[1]) * (t.dt[1] + dT);
+    } else {
+        dT = t.dt[2];
+        G = t.g3 + dT * (x - P[2]);
+    }
+}
+}  // namespace
+
+ThermalProfile thermalProfile(const std::array<double, 3>& P, const std::array<double, 3>& temp_c, double alpha,
+                              double reference_c) {
+    ThermalProfile t;
+    t.pos = P;
+    for (int k = 0; k < 3; ++k) t.dt[k] = temp_c[k] - reference_c;
+    t.k12 = (t.dt[1] - t.dt[0]) / (P[1] - P[0]);
+    t.k23 = (t.dt[2] - t.dt[1]) / (P[2] - P[1]);
+    t.g2 = 0.5 * (P[1] - P[0]) * (t.dt[0] + t.dt[1]);
+    t.g3 = t.g2 + 0.5 * (P[2] - P[1]) * (t.dt[1] + t.dt[2]);
+    t.alpha = alpha;
+    double dT0;
+    profileAt(t, 0.0, dT0, t.g0);  // the integral from 0 to L is G(L) - G(0)
+    return t;
+}
+
+double thermalCorrection(const ThermalProfile& t, double length, double* slope) {
+    double dT, G;
+    profileAt(t, length, dT, G);
+    if (slope) *slope = t.alpha * dT;
+    return t.alpha * (G - t.g0);
+}
+
 double thermalCorrection(const std::array<double, 3>& P, const std::array<double, 3>& temp_c, double alpha,
                          double reference_c, double length, double* slope) {
-    const double t1 = temp_c[0] - reference_c, t2 = temp_c[1] - reference_c, t3 = temp_c[2] - reference_c;
-    // Antiderivative G of dT(x), G(P1) = 0; the integral from 0 to L is G(L) - G(0).
-    const double g2 = 0.5 * (P[1] - P[0]) * (t1 + t2);
-    const double g3 = g2 + 0.5 * (P[2] - P[1]) * (t2 + t3);
-    auto dT = [&](double x) {
-        if (x <= P[0]) return t1;
-        if (x <= P[1]) return t1 + (t2 - t1) * (x - P[0]) / (P[1] - P[0]);
-        if (x <= P[2]) return t2 + (t3 - t2) * (x - P[1]) / (P[2] - P[1]);
-        return t3;
-    };
-    auto G = [&](double x) {
-        if (x <= P[0]) return t1 * (x - P[0]);
-        if (x <= P[1]) return 0.5 * (x - P[0]) * (t1 + dT(x));
-        if (x <= P[2]) return g2 + 0.5 * (x - P[1]) * (t2 + dT(x));
-        return g3 + t3 * (x - P[2]);
-    };
-    if (slope) *slope = alpha * dT(length);
-    return alpha * (G(length) - G(0.0));
+    return thermalCorrection(thermalProfile(P, temp_c, alpha, reference_c), length, slope);
 }
 
 double rotationCorrection(double beta_ref, double beta, double screw_pitch_m) {
-    return kin::wrapPi(beta_ref - beta) * screw_pitch_m / (2.0 * kin::kPi);
+    double d = beta_ref - beta;
+    if (!(d > -kin::kPi && d <= kin::kPi)) d = kin::wrapPi(d);  // fmod only where a wrap is needed
+    return d * screw_pitch_m / (2.0 * kin::kPi);
+}
+
+JackSlow jackSlow(const JackParams& p, const Inputs& in) {
+    JackSlow s;
+    for (int i = 0; i < kJacks; ++i)
+        s.thermal[i] = thermalProfile(p.sensor_pos_m[i], in.jack_temp_c[i], p.alpha_per_k, p.reference_c);
+    return s;
 }
 
 namespace {
 // dL_tot of jack i at encoder length L (rotation passed in: it does not depend on L), and its slope.
-double jackTotal(const JackParams& p, const Switches& sw, const Inputs& in, int i, double L, double rot,
+double jackTotal(const JackParams& p, const JackSlow& s, const Switches& sw, int i, double L, double rot,
                  double& pitch, double& thermal, double* slope = nullptr) {
     double sp = 0.0, st = 0.0;
     pitch = sw.on(kPitch) ? pitchCorrection(p.pitch[i], L, slope ? &sp : nullptr) : 0.0;
-    thermal = sw.on(kThermal) ? thermalCorrection(p.sensor_pos_m[i], in.jack_temp_c[i], p.alpha_per_k,
-                                                  p.reference_c, L, slope ? &st : nullptr)
-                              : 0.0;
+    thermal = sw.on(kThermal) ? thermalCorrection(s.thermal[i], L, slope ? &st : nullptr) : 0.0;
     if (slope) *slope = sp + st;
     return pitch + thermal + rot;
 }
@@ -78,37 +110,41 @@ double rotationOf(const JackParams& p, const Switches& sw, const Inputs& in, int
 }
 }  // namespace
 
-void jackTerms(const JackParams& p, const Switches& sw, const Inputs& in, const Lengths& l_enc, Values& v) {
+void jackTerms(const JackParams& p, const JackSlow& slow, const Switches& sw, const Inputs& in, const Lengths& l_enc,
+               Values& v) {
     for (int i = 0; i < kJacks; ++i) {
         double rot = rotationOf(p, sw, in, i);
         v.dl_rotation[i] = rot;
-        v.dl_tot[i] = jackTotal(p, sw, in, i, l_enc[i], rot, v.dl_pitch[i], v.dl_thermal[i]);
+        v.dl_tot[i] = jackTotal(p, slow, sw, i, l_enc[i], rot, v.dl_pitch[i], v.dl_thermal[i]);
     }
 }
 
-void jackForward(const JackParams& p, const Switches& sw, const Inputs& in, const Lengths& l_enc, Lengths& l_act,
-                 Values& v) {
-    jackTerms(p, sw, in, l_enc, v);
+void jackForward(const JackParams& p, const JackSlow& slow, const Switches& sw, const Inputs& in, const Lengths& l_enc,
+                 Lengths& l_act, Values& v) {
+    jackTerms(p, slow, sw, in, l_enc, v);
     for (int i = 0; i < kJacks; ++i) l_act[i] = l_enc[i] + v.dl_tot[i];
 }
 
-Status jackInverse(const JackParams& p, const Switches& sw, const Inputs& in, const Lengths& l_act, Lengths& l_enc,
-                   Values& v) {
+Status jackInverse(const JackParams& p, const JackSlow& slow, const Switches& sw, const Inputs& in,
+                   const Lengths& l_act, Lengths& l_enc, Values& v) {
     // The fixed point L = L_act - dL(L) contracts (|d dL/dL| <= ~0.01: the parser bounds the pitch
     // slope, alpha dT ~ 1e-4); each step is taken in Newton form, L -= F / (1 + dL'), which needs one
     // evaluation less than the plain step for the same 1e-10 m. The six jacks advance in lockstep so
-    // that their (latency-bound) polynomial evaluations overlap.
+    // that their (latency-bound) polynomial evaluations overlap. The slope is computed only where a
+    // step follows (the value is the same with or without it): the check after the last step needs
+    // none.
     for (int i = 0; i < kJacks; ++i)
         if (!std::isfinite(l_act[i]) || !std::isfinite(in.beta[i])) {
             l_enc = l_act;
             return Status::BadInput;
         }
     Lengths slope{};
-    bool pending[kJacks];
+    bool pending[kJacks], have_slope[kJacks];
     for (int i = 0; i < kJacks; ++i) {
         v.dl_rotation[i] = rotationOf(p, sw, in, i);
         l_enc[i] = l_act[i];
-        v.dl_tot[i] = jackTotal(p, sw, in, i, l_enc[i], v.dl_rotation[i], v.dl_pitch[i], v.dl_thermal[i], &slope[i]);
+        v.dl_tot[i] = jackTotal(p, slow, sw, i, l_enc[i], v.dl_rotation[i], v.dl_pitch[i], v.dl_thermal[i], &slope[i]);
+        have_slope[i] = true;
     }
     int it = 0;
     bool ok = false;
@@ -124,14 +160,35 @@ Status jackInverse(const JackParams& p, const Switches& sw, const Inputs& in, co
         if (it == kJackMaxIterations) break;  // the last iterate stays consistent with v.dl_*
         for (int i = 0; i < kJacks; ++i) {
             if (!pending[i]) continue;
+            if (!have_slope[i])
+                jackTotal(p, slow, sw, i, l_enc[i], v.dl_rotation[i], v.dl_pitch[i], v.dl_thermal[i], &slope[i]);
             const double d = 1.0 + slope[i];
             l_enc[i] -= (d > 0.5 && d < 1.5) ? f[i] / d : f[i];  // plain fixed-point step if the slope is odd
-            v.dl_tot[i] = jackTotal(p, sw, in, i, l_enc[i], v.dl_rotation[i], v.dl_pitch[i], v.dl_thermal[i],
-                                    &slope[i]);
+            v.dl_tot[i] = jackTotal(p, slow, sw, i, l_enc[i], v.dl_rotation[i], v.dl_pitch[i], v.dl_thermal[i]);
+            have_slope[i] = false;
         }
     }
     v.jack_iterations = it;
     return ok ? Status::Ok : Status::NoConvergence;
+}
+
+void spindleTwist(const kin::Geometry& g, const kin::Pose& pose, const kin::LegSet& legs, Lengths& beta) {
+    // x axis of the frame a u-joint carries along the leg (kin::ujointAngles, kin::legTwist: frame
+    // Rx(a1) Ry(a2) e_x with a2 = asin(dx), a1 = atan2(-dy, dz)), in closed form, in the joint's frame.
+    auto carriedX = [](const kin::Vec3& d) {
+        const double dx = d.x() > 1.0 ? 1.0 : d.x() < -1.0 ? -1.0 : d.x();
+        const double r = std::sqrt(d.y() * d.y() + d.z() * d.z());
+        const double c2 = std::sqrt(1.0 - dx * dx);  // cos a2
+        return r > 0 ? kin::Vec3(c2, -d.y() * dx / r, -d.z() * dx / r) : kin::Vec3(c2, 0.0, -dx);
+    };
+    for (int i = 0; i < kJacks; ++i) {
+        const kin::Vec3& u = legs.unit[i];
+        const kin::Mat3& fl = g.lower_frame[i];
+        const kin::Mat3& fu = g.upper_frame[i];  // moves with the platform: R fu
+        const kin::Vec3 xl = fl * carriedX(fl.transpose() * u);
+        const kin::Vec3 xu = pose.R * (fu * carriedX(fu.transpose() * (pose.R.transpose() * u)));
+        beta[i] = std::atan2(xl.cross(xu).dot(u), xl.dot(xu));
+    }
 }
 
 void coneParams(const kin::GeometryParams& reference, const JackParams& p, double cone_temp_c,

@@ -4,6 +4,7 @@
 #pragma once
 #include "corrections/types.hpp"
 #include "kinematics/geometry.hpp"
+#include "kinematics/ik.hpp"
 
 namespace corr {
 
@@ -39,24 +40,64 @@ double pitchCorrection(const PitchPolynomial& p, double length, double* slope = 
 // constant beyond the outer sensors. `slope` (optional) gets alpha dT(L).
 double thermalCorrection(const std::array<double, 3>& pos_m, const std::array<double, 3>& temp_c,
                          double alpha_per_k, double reference_c, double length, double* slope = nullptr);
+// The same, prepared once per temperature reading (1 Hz): the profile dT(x) of one jack, its
+// antiderivative at the sensors and at 0, so that a per-tick evaluation has no division.
+struct ThermalProfile {
+    std::array<double, 3> pos{};  // P1 < P2 < P3, m
+    std::array<double, 3> dt{};   // T_k - reference, K
+    double k12 = 0.0, k23 = 0.0;  // slopes of dT between P1, P2 and P2, P3, K/m
+    double g2 = 0.0, g3 = 0.0;    // G(P2), G(P3) with G(P1) = 0, K m
+    double g0 = 0.0;              // G(0), K m
+    double alpha = 0.0;           // 1/K
+};
+ThermalProfile thermalProfile(const std::array<double, 3>& pos_m, const std::array<double, 3>& temp_c,
+                              double alpha_per_k, double reference_c);
+double thermalCorrection(const ThermalProfile& t, double length, double* slope = nullptr);
 
 // B3: (beta_ref - beta) p / 2 pi, the difference wrapped to (-pi, pi].
 double rotationCorrection(double beta_ref, double beta, double screw_pitch_m);
 
+// What the jack corrections need from the slow inputs (the jack temperatures) and the set: computed
+// at 1 Hz and whenever the set changes (Servo::slowUpdate, a set swap), not every tick. The
+// overloads below without it compute it on each call (tests, tools).
+struct JackSlow {
+    std::array<ThermalProfile, 6> thermal;
+};
+JackSlow jackSlow(const JackParams& p, const Inputs& in);
+
 // Per-jack terms at encoder lengths `l_enc` into v.dl_* (disabled ones are 0).
-void jackTerms(const JackParams& p, const Switches& sw, const Inputs& in, const Lengths& l_enc, Values& v);
+void jackTerms(const JackParams& p, const JackSlow& slow, const Switches& sw, const Inputs& in,
+               const Lengths& l_enc, Values& v);
+inline void jackTerms(const JackParams& p, const Switches& sw, const Inputs& in, const Lengths& l_enc, Values& v) {
+    jackTerms(p, jackSlow(p, in), sw, in, l_enc, v);
+}
 
 // Feedback path (B13): L_act = L_enc + dL_tot(L_enc). Fills v.dl_*.
-void jackForward(const JackParams& p, const Switches& sw, const Inputs& in, const Lengths& l_enc,
-                 Lengths& l_act, Values& v);
+void jackForward(const JackParams& p, const JackSlow& slow, const Switches& sw, const Inputs& in,
+                 const Lengths& l_enc, Lengths& l_act, Values& v);
+inline void jackForward(const JackParams& p, const Switches& sw, const Inputs& in, const Lengths& l_enc,
+                        Lengths& l_act, Values& v) {
+    jackForward(p, jackSlow(p, in), sw, in, l_enc, l_act, v);
+}
 
 // Command path: solves L_enc + dL_tot(L_enc) = L_act per jack by fixed-point iteration, each step in
 // Newton form with the analytic slope (at most kJackMaxIterations, to kJackTolerance). On failure
 // l_enc holds the last iterate.
 constexpr int kJackMaxIterations = 10;
 constexpr double kJackTolerance = 1e-10;  // m
-Status jackInverse(const JackParams& p, const Switches& sw, const Inputs& in, const Lengths& l_act,
-                   Lengths& l_enc, Values& v);
+Status jackInverse(const JackParams& p, const JackSlow& slow, const Switches& sw, const Inputs& in,
+                   const Lengths& l_act, Lengths& l_enc, Values& v);
+inline Status jackInverse(const JackParams& p, const Switches& sw, const Inputs& in, const Lengths& l_act,
+                          Lengths& l_enc, Values& v) {
+    return jackInverse(p, jackSlow(p, in), sw, in, l_act, l_enc, v);
+}
+
+// B3's input: the spindle twist beta_i at `pose` (the value of kin::legTwist, to 1e-12 rad), from
+// the leg directions `legs` of the same pose without the u-joint angles: the frame a u-joint carries
+// along the leg follows from the leg direction d = (dx, dy, dz) in the joint's frame as
+// (r, -dx dy / r, -dx dz / r), r = sqrt(dy^2 + dz^2), so no asin, atan2, sin or cos but the final
+// atan2 per jack (test CorrRotation.TwistMatchesKinematics).
+void spindleTwist(const kin::Geometry& g, const kin::Pose& pose, const kin::LegSet& legs, Lengths& beta);
 
 // B4/B5: the lower u-joints' x, y scaled by 1 + alpha (T - T0) with the cone's mean temperature.
 // Off the loop (1 Hz), when kCone is on: the kinematics then uses the returned geometry.

@@ -18,6 +18,30 @@ Angles makeAngles(double az, double el, double hexpol, double s_hp, double c_hp)
     return a;
 }
 
+namespace {
+void advanceTrig(double& s, double& c, double d) {
+    const double d2 = d * d;
+    const double sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0));
+    const double cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0);
+    const double s1 = s * cd + c * sd;
+    c = c * cd - s * sd;
+    s = s1;
+}
+}  // namespace
+
+void advanceAngles(Angles& a, double daz, double del, double s_hp, double c_hp) {
+    if (!(std::fabs(daz) <= kTrigStep && std::fabs(del) <= kTrigStep)) {
+        a = makeAngles(a.az + daz, a.el + del, a.hexpol, s_hp, c_hp);
+        return;
+    }
+    a.az += daz;
+    a.el += del;
+    advanceTrig(a.s_az, a.c_az, daz);
+    advanceTrig(a.s_el, a.c_el, del);
+    a.s_ap = a.s_az * c_hp + a.c_az * s_hp;
+    a.c_ap = a.c_az * c_hp - a.s_az * s_hp;
+}
+
 ModelPrepared prepareModel(const ModelCoefficients& m, const Inputs& in) {
     ModelPrepared w;
     w.windup_az = std::tanh(in.az_rate / m.windup_rate);

@@ -43,6 +43,11 @@ struct Angles {
     double s_ap, c_ap;  // sin, cos (Az + hexpol)
 };
 Angles makeAngles(double az, double el, double hexpol, double s_hp, double c_hp);
+// The same at (az + daz, el + del): for steps up to kTrigStep by the angle-sum formulas with sin, cos
+// of the step from their Taylor series (first omitted terms d^7/7!, d^6/6! below 1e-19; the result
+// within a few 1e-16 of sin, cos), otherwise a fresh makeAngles. The inverse's iterations use it.
+constexpr double kTrigStep = 2e-3;  // rad
+void advanceAngles(Angles& a, double daz, double del, double s_hp, double c_hp);
 
 // What the terms need from the rate and wind inputs, prepared once per call (not per iteration).
 struct ModelPrepared {

@@ -101,8 +101,9 @@ ItSample interpolate(const InterpolationTable& t, double az, double el, double h
         for (int j = 0; j < 2; ++j) {
             const int k0 = InterpolationTable::index(ia[i], ie[j], pp.i);
             const int k1 = InterpolationTable::index(ia[i], ie[j], pp.i1);
-            z[i][j] = t.daz[k0] + pp.t * (t.daz[k1] - t.daz[k0]);
-            e[i][j] = t.del[k0] + pp.t * (t.del[k1] - t.del[k0]);
+            const double z0 = t.daz[k0], z1 = t.daz[k1], e0 = t.del[k0], e1 = t.del[k1];  // in double
+            z[i][j] = z0 + pp.t * (z1 - z0);
+            e[i][j] = e0 + pp.t * (e1 - e0);
         }
     ItSample s;
     double za[2], ea[2];  // per Az corner, after the El step
@@ -130,24 +131,25 @@ struct Prepared {
     ModelPrepared model_in;
 };
 
-Prepared prepare(const TelescopeParams& p, const Switches& sw, const Inputs& in) {
+Prepared prepare(const TelescopeParams& p, const TelescopeSlow& slow, const Switches& sw, const Inputs& in) {
     Prepared q;
     q.optical = sw.mode == Mode::Optical;
     q.refraction = sw.on(kRefraction);
     q.ot = q.optical && sw.on(kOt);
     q.it = sw.on(kIt);
     q.model = sw.on(kModel);
-    if (q.refraction)
-        q.ref_coeff = q.optical ? opticalScale(p.refraction, in.weather) : radioRef0(p.refraction, in.weather);
+    if (q.refraction) q.ref_coeff = q.optical ? slow.optical_scale : slow.radio_ref0;
     q.s_hp = std::sin(in.hexpol);
     q.c_hp = std::cos(in.hexpol);
-    if (q.model) q.model_in = prepareModel(p.model, in);
+    if (q.model) {
+        q.model_in = slow.model;
+        q.model_in.windup_az = std::tanh(in.az_rate / p.model.windup_rate);
+        q.model_in.windup_el = std::tanh(in.el_rate / p.model.windup_rate);
+    }
     return q;
 }
 
-TelescopeSample evaluate(const TelescopeParams& p, const Prepared& q, const Inputs& in, double az, double el,
-                         Values& v) {
-    const Angles a = makeAngles(az, el, in.hexpol, q.s_hp, q.c_hp);
+TelescopeSample evaluate(const TelescopeParams& p, const Prepared& q, const Angles& a, Values& v) {
     const double cmin = std::cos(kSecLimitEl);
     const bool open = a.c_el > cmin;
     const double sec = 1.0 / (open ? a.c_el : cmin);
@@ -178,7 +180,7 @@ TelescopeSample evaluate(const TelescopeParams& p, const Prepared& q, const Inpu
     }
     v.daz_it = v.del_it = 0.0;
     if (q.it) {
-        const ItSample t = interpolate(p.it, az, el, in.hexpol);
+        const ItSample t = interpolate(p.it, a.az, a.el, a.hexpol);
         v.daz_it = t.daz;
         v.del_it = t.del;
         s.j[0][0] += t.daz_az;
@@ -206,28 +208,40 @@ TelescopeSample evaluate(const TelescopeParams& p, const Prepared& q, const Inpu
 
 }  // namespace
 
+TelescopeSlow telescopeSlow(const TelescopeParams& p, const Inputs& in) {
+    TelescopeSlow s;
+    s.radio_ref0 = radioRef0(p.refraction, in.weather);
+    s.optical_scale = opticalScale(p.refraction, in.weather);
+    s.model = prepareModel(p.model, in);
+    return s;
+}
+
 TelescopeSample telescopeSample(const TelescopeParams& p, const Switches& sw, const Inputs& in, double az, double el,
                                 Values* v) {
     Values tmp;
-    return evaluate(p, prepare(p, sw, in), in, az, el, v ? *v : tmp);
+    const Prepared q = prepare(p, telescopeSlow(p, in), sw, in);
+    return evaluate(p, q, makeAngles(az, el, in.hexpol, q.s_hp, q.c_hp), v ? *v : tmp);
 }
 
-void telescopeForward(const TelescopeParams& p, const Switches& sw, const Inputs& in, double az, double el,
-                      double& az_act, double& el_act, Values& v) {
-    const TelescopeSample s = evaluate(p, prepare(p, sw, in), in, az, el, v);
+void telescopeForward(const TelescopeParams& p, const TelescopeSlow& slow, const Switches& sw, const Inputs& in,
+                      double az, double el, double& az_act, double& el_act, Values& v) {
+    const Prepared q = prepare(p, slow, sw, in);
+    const TelescopeSample s = evaluate(p, q, makeAngles(az, el, in.hexpol, q.s_hp, q.c_hp), v);
     az_act = wrapTurn(az + s.daz);
     el_act = el + s.del;
 }
 
-Status telescopeInverse(const TelescopeParams& p, const Switches& sw, const Inputs& in, double az_act,
-                        double el_act, double& az, double& el, Values& v) {
+Status telescopeInverse(const TelescopeParams& p, const TelescopeSlow& slow, const Switches& sw, const Inputs& in,
+                        double az_act, double el_act, double& az, double& el, Values& v, double daz0, double del0) {
     if (!std::isfinite(az_act) || !std::isfinite(el_act) || !std::isfinite(in.hexpol)) return Status::BadInput;
-    const Prepared q = prepare(p, sw, in);
-    double x = az_act, y = el_act;
+    if (!std::isfinite(daz0) || !std::isfinite(del0)) daz0 = del0 = 0.0;
+    const Prepared q = prepare(p, slow, sw, in);
+    double x = az_act - daz0, y = el_act - del0;
+    Angles a = makeAngles(x, y, in.hexpol, q.s_hp, q.c_hp);
     Status st = Status::NoConvergence;
     int steps = 0;
     for (int it = 0; it <= kTelescopeMaxIterations; ++it) {
-        const TelescopeSample s = evaluate(p, q, in, x, y, v);
+        const TelescopeSample s = evaluate(p, q, a, v);
         const double fx = wrapHalf(x + s.daz - az_act);
         const double fy = y + s.del - el_act;
         if (!std::isfinite(fx) || !std::isfinite(fy)) break;
@@ -237,15 +251,16 @@ Status telescopeInverse(const TelescopeParams& p, const Switches& sw, const Inpu
         }
         if (it == kTelescopeMaxIterations) break;
         // Newton step with J = I + d(corrections)/d(az, el); fixed-point step if J is near singular.
-        const double a = 1 + s.j[0][0], b = s.j[0][1], c = s.j[1][0], d = 1 + s.j[1][1];
-        const double det = a * d - b * c;
+        const double ja = 1 + s.j[0][0], jb = s.j[0][1], jc = s.j[1][0], jd = 1 + s.j[1][1];
+        const double det = ja * jd - jb * jc;
         double dx = -fx, dy = -fy;
         if (std::fabs(det) > 1e-3) {
-            dx = -(d * fx - b * fy) / det;
-            dy = -(-c * fx + a * fy) / det;
+            dx = -(jd * fx - jb * fy) / det;
+            dy = -(-jc * fx + ja * fy) / det;
         }
         x += dx;
         y += dy;
+        advanceAngles(a, dx, dy, q.s_hp, q.c_hp);
         ++steps;
     }
     v.telescope_iterations = steps;

@@ -37,15 +37,19 @@ struct OtTilt {
 
 // Interpolation table on a grid in (Az, El, hexpol), each axis strictly increasing with its own
 // spacing. Az wraps at 360 deg (between the last node and the first + 360 deg); El and hexpol are
-// clamped at the edges. Values: dAz (coordinate correction) and dEl, rad.
+// clamped at the edges. Values: dAz (coordinate correction) and dEl, rad, stored as float: a node
+// within the file's range (+-3600") is rounded by at most 2^-24 of 3600" = 2.1e-4" (1.0e-9 rad),
+// and trilinear weights are convex, so an interpolated value is within 2.1e-4" of the double
+// table's (test CorrIt.FloatNodesWithinAMilliArcsec). Halves a set: 235 kB instead of 471 kB.
 constexpr int kItMaxAz = 73, kItMaxEl = 31, kItMaxPol = 13;
 constexpr int kItMaxNodes = kItMaxAz * kItMaxEl * kItMaxPol;
+using ItValue = float;
 struct InterpolationTable {
     int n_az = 1, n_el = 1, n_pol = 1;
     std::array<double, kItMaxAz> az{};   // rad, in [0, 2 pi), span < 2 pi
     std::array<double, kItMaxEl> el{};   // rad
     std::array<double, kItMaxPol> pol{}; // rad
-    std::array<double, kItMaxNodes> daz{}, del{};
+    std::array<ItValue, kItMaxNodes> daz{}, del{};
     static int index(int ia, int ie, int ip) { return (ip * kItMaxEl + ie) * kItMaxAz + ia; }
 };
 struct ItSample {
@@ -65,19 +69,42 @@ struct TelescopeParams {
 // this elevation (the coordinate form itself breaks down there; it keeps the inverse regular).
 constexpr double kSecLimitEl = 89.5 * kin::kDeg;
 
+// What the telescope corrections need from the slow inputs (weather, wind) and the set: computed at
+// 1 Hz and whenever the set changes (Servo::slowUpdate, a set swap), not every tick: B6 alone is a
+// pow() and a dozen divisions. The overloads below without it compute it on each call (tests, tools).
+struct TelescopeSlow {
+    double radio_ref0 = 0.0;     // radioRef0 at in.weather
+    double optical_scale = 0.0;  // opticalScale at in.weather
+    ModelPrepared model;         // wind terms; the windup rates are taken per call
+};
+TelescopeSlow telescopeSlow(const TelescopeParams& p, const Inputs& in);
+
 // Feedback path (B11, B12, B14, B15): corrections at the mount position (az, el) from the kinematics;
 // fills the telescope part of v and returns the actual position.
-void telescopeForward(const TelescopeParams& p, const Switches& sw, const Inputs& in, double az, double el,
-                      double& az_act, double& el_act, Values& v);
+void telescopeForward(const TelescopeParams& p, const TelescopeSlow& slow, const Switches& sw, const Inputs& in,
+                      double az, double el, double& az_act, double& el_act, Values& v);
+inline void telescopeForward(const TelescopeParams& p, const Switches& sw, const Inputs& in, double az, double el,
+                             double& az_act, double& el_act, Values& v) {
+    telescopeForward(p, telescopeSlow(p, in), sw, in, az, el, az_act, el_act, v);
+}
 
 // Command path: the mount position whose actual position is (az_act, el_act). Newton iteration on
 // Az~ + dAz(Az~, El~) = Az_act, El~ + dEl = El_act with the analytic 2x2 Jacobian of the corrections
 // (a plain fixed-point step where it is singular), at most kTelescopeMaxIterations steps, to
 // kTelescopeTolerance. v gets the terms at the solution; on failure az/el hold the last iterate.
+// The iteration starts at (az_act - daz0, el_act - del0): 0, 0 (cold), or the correction of the
+// previous tick's solution, which saves one evaluation when tracking (the result moves by less
+// than the tolerance). Between iterations sin and cos of Az and El are advanced by the angle-sum
+// formulas (steps below 2e-3 rad; a fresh sincos otherwise), to within 1e-15 of sin and cos.
 constexpr int kTelescopeMaxIterations = 5;
 constexpr double kTelescopeTolerance = 1e-5 * kin::kArcsec;  // rad
-Status telescopeInverse(const TelescopeParams& p, const Switches& sw, const Inputs& in, double az_act,
-                        double el_act, double& az, double& el, Values& v);
+Status telescopeInverse(const TelescopeParams& p, const TelescopeSlow& slow, const Switches& sw, const Inputs& in,
+                        double az_act, double el_act, double& az, double& el, Values& v, double daz0 = 0.0,
+                        double del0 = 0.0);
+inline Status telescopeInverse(const TelescopeParams& p, const Switches& sw, const Inputs& in, double az_act,
+                               double el_act, double& az, double& el, Values& v) {
+    return telescopeInverse(p, telescopeSlow(p, in), sw, in, az_act, el_act, az, el, v);
+}
 
 // The corrections (dAz_tot, dEl_tot) and their Jacobian at one point, for tests and tools.
 struct TelescopeSample {

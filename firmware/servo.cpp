@@ -19,6 +19,16 @@ void Servo::setCorrections(corr::CorrectionBuffer* buffer) {
     } else {
         m_state.switches.enabled = 0;
     }
+    prepareCorrections();
+}
+
+void Servo::prepareCorrections() {
+    m_cmd_daz = m_cmd_del = 0.0;
+    const corr::CorrectionSet* cs = set();
+    m_prepared_generation = m_corr ? m_corr->generation() : 0;
+    if (!cs) return;
+    m_jack_slow = corr::jackSlow(cs->jack, m_in);
+    m_tel_slow = corr::telescopeSlow(cs->telescope, m_in);
 }
 
 void Servo::attachSensors(hal::TemperatureSensors* temps, hal::WeatherStation* weather) {
@@ -43,14 +53,19 @@ bool Servo::targetLengths(const Setpoint& sp, kin::Lengths& L) {
     corr::Values v;
     if (cs && sp.lift_m == 0.0) {
         m_in.hexpol = sp.angles.hexpol;
-        if (corr::telescopeInverse(cs->telescope, m_state.switches, m_in, sp.angles.az, sp.angles.el, m.angles.az,
-                                   m.angles.el, v) != corr::Status::Ok)
+        if (corr::telescopeInverse(cs->telescope, m_tel_slow, m_state.switches, m_in, sp.angles.az, sp.angles.el,
+                                   m.angles.az, m.angles.el, v, m_cmd_daz, m_cmd_del) != corr::Status::Ok) {
+            m_cmd_daz = m_cmd_del = 0.0;
             return false;
+        }
+        m_cmd_daz = kin::wrapPi(sp.angles.az - m.angles.az);
+        m_cmd_del = sp.angles.el - m.angles.el;
     }
     kin::LegSet legs;
     kin::inverseKinematics(m_geo, setpointPose(m_geo, m), legs);
     if (cs) {
-        if (corr::jackInverse(cs->jack, m_state.switches, m_in, legs.length, L, v) != corr::Status::Ok) return false;
+        if (corr::jackInverse(cs->jack, m_jack_slow, m_state.switches, m_in, legs.length, L, v) != corr::Status::Ok)
+            return false;
     } else {
         L = legs.length;
     }
@@ -90,6 +105,7 @@ void Servo::slowUpdate() {
             m_in.wind_from = w.wind_direction;
         }
     }
+    prepareCorrections();
 }
 
 bool Servo::init() {
@@ -100,7 +116,8 @@ bool Servo::init() {
     }
     kin::Pose pose;
     kin::Lengths Lact = L;
-    if (const corr::CorrectionSet* cs = set()) corr::jackForward(cs->jack, m_state.switches, m_in, L, Lact, m_state.corrections);
+    if (const corr::CorrectionSet* cs = preparedSet())
+        corr::jackForward(cs->jack, m_jack_slow, m_state.switches, m_in, L, Lact, m_state.corrections);
     if (m_fk.solveCold(Lact, pose).status != kin::FkStatus::Ok) {
         m_state.faults |= kFaultFk;
         return false;
@@ -157,9 +174,9 @@ void Servo::tick() {
         return;
     }
     s.measured = L;
-    const corr::CorrectionSet* cs = set();
+    const corr::CorrectionSet* cs = preparedSet();
     kin::Lengths Lact = L;
-    if (cs) corr::jackForward(cs->jack, s.switches, m_in, L, Lact, s.corrections);  // B13
+    if (cs) corr::jackForward(cs->jack, m_jack_slow, s.switches, m_in, L, Lact, s.corrections);  // B13
     kin::Pose pose;
     kin::FkResult fr = m_fk.solve(Lact, s.actual_pose, pose);
     if (fr.status != kin::FkStatus::Ok) fr = m_fk.solveCold(Lact, pose);
@@ -177,14 +194,12 @@ void Servo::tick() {
         if (s.switches.on(corr::kRotation)) {  // the twist feeds only B3
             kin::LegSet legs;
             kin::inverseKinematics(m_geo, pose, legs);
-            kin::UJointSet uj;
-            kin::ujointAngles(m_geo, pose, legs, uj);
-            kin::legTwist(m_geo, pose, legs, uj, m_in.beta);
+            corr::spindleTwist(m_geo, pose, legs, m_in.beta);
         }
         m_in.hexpol = s.mount.hexpol;
         if (s.mount.el < kin::kPi / 2 - 1e-9 || s.commanded_lift_m == 0.0)
-            corr::telescopeForward(cs->telescope, s.switches, m_in, s.mount.az, s.mount.el, s.actual.az, s.actual.el,
-                                   s.corrections);
+            corr::telescopeForward(cs->telescope, m_tel_slow, s.switches, m_in, s.mount.az, s.mount.el, s.actual.az,
+                                   s.actual.el, s.corrections);
     }
 
     bool enabled = true;

@@ -76,7 +76,10 @@ public:
     // default geometry's unless a loaded geometry is used.
     void setNominalParams(const kin::GeometryParams& p) { m_nominal_params = p; }
     // Switch corrections on and off and choose radio/optical mode at run time.
-    void setSwitches(const corr::Switches& sw) { m_state.switches = sw; }
+    void setSwitches(const corr::Switches& sw) {
+        m_state.switches = sw;
+        m_cmd_daz = m_cmd_del = 0.0;  // the command path's warm start is for the old switches
+    }
     // Sensors for the thermal corrections and refraction (optional; without them reference values).
     void attachSensors(hal::TemperatureSensors* temps, hal::WeatherStation* weather);
     const kin::Geometry& geometry() const { return m_geo; }
@@ -89,6 +92,13 @@ private:
     bool targetLengths(const Setpoint& sp, kin::Lengths& L);
     // The set in force; nullptr before one has been loaded (generation 0): pass-through.
     const corr::CorrectionSet* set() const { return m_corr && m_corr->generation() > 0 ? &m_corr->active() : nullptr; }
+    // Recomputes what the corrections take from the slow inputs and the set (m_jack_slow,
+    // m_tel_slow): at each slowUpdate() and when a new set is in force (its generation changed).
+    void prepareCorrections();
+    const corr::CorrectionSet* preparedSet() {
+        if (m_corr && m_corr->generation() != m_prepared_generation) prepareCorrections();
+        return set();
+    }
 
     const kin::Geometry& m_nominal;  // as loaded; m_geo is it with the cone's thermal shift (B4/B5)
     kin::Geometry m_geo;
@@ -103,6 +113,10 @@ private:
     bool m_have_target = false;
     corr::CorrectionBuffer* m_corr = nullptr;
     corr::Inputs m_in;
+    corr::JackSlow m_jack_slow;      // from m_in's temperatures and the set in force
+    corr::TelescopeSlow m_tel_slow;  // from m_in's weather and the set in force
+    unsigned m_prepared_generation = 0;  // the set generation m_jack_slow, m_tel_slow were made for
+    double m_cmd_daz = 0.0, m_cmd_del = 0.0;  // last command-path correction: the next inverse starts there
     hal::TemperatureSensors* m_temps = nullptr;
     hal::WeatherStation* m_weather = nullptr;
     kin::GeometryParams m_nominal_params = kin::kDefaultGeometry;

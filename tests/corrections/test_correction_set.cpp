@@ -119,8 +119,8 @@ TEST(CorrParse, HandWrittenMinimalFile) {
     DOUBLES_EQUAL(300 * kin::kArcsec, out.telescope.ot.hx, 1e-18);
     DOUBLES_EQUAL(0.0, out.telescope.ot.hy, 0.0);
     DOUBLES_EQUAL(680.0, out.telescope.refraction.weather.pressure_hpa, 0.0);  // default
-    // IT at El 45: halfway between 10" and 20".
-    DOUBLES_EQUAL(15.0, interpolate(out.telescope.it, 1.0, 45 * kin::kDeg, 0).daz / kin::kArcsec, 1e-9);
+    // IT at El 45: halfway between 10" and 20" (float nodes: within 2^-24 x 20" = 1.2e-6").
+    DOUBLES_EQUAL(15.0, interpolate(out.telescope.it, 1.0, 45 * kin::kDeg, 0).daz / kin::kArcsec, 2e-6);
 }
 
 TEST(CorrParse, RejectsBadVersionAndHeader) {

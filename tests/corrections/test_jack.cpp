@@ -251,3 +251,77 @@ TEST(CorrJackPath, NoAllocation) {
     }
     LONGS_EQUAL(0, static_cast<long>(scope.count()));
 }
+
+// spindleTwist (no u-joint angles) gives kin::legTwist's beta over the workspace: Az 0-345 (15 deg),
+// El 30-90 (5 deg), hexpol -30..30 (15 deg), all six jacks, to 1e-12 rad (dL_r to 3e-15 m).
+TEST(CorrRotation, TwistMatchesKinematics) {
+    kin::Geometry g;
+    kin::buildGeometry(kin::kDefaultGeometry, g);
+    double worst = 0, largest = 0;
+    for (double az = 0; az < 360; az += 15)
+        for (double el = 30; el <= 90; el += 5)
+            for (double hp = -30; hp <= 30; hp += 15) {
+                const kin::Pose pose = kin::poseFromMount(g, kin::MountAngles{az * kin::kDeg, el * kin::kDeg, hp * kin::kDeg});
+                kin::LegSet legs;
+                kin::inverseKinematics(g, pose, legs);
+                kin::UJointSet uj;
+                kin::ujointAngles(g, pose, legs, uj);
+                Lengths ref, fast;
+                kin::legTwist(g, pose, legs, uj, ref);
+                spindleTwist(g, pose, legs, fast);
+                for (int i = 0; i < 6; ++i) {
+                    worst = std::fmax(worst, std::fabs(kin::wrapPi(fast[i] - ref[i])));
+                    largest = std::fmax(largest, std::fabs(ref[i]));
+                }
+            }
+    std::printf("\n  spindle twist: largest %.3g rad, worst difference to kin::legTwist %.3g rad\n", largest, worst);
+    CHECK(largest > 0.01);  // the comparison is not between zeros
+    CHECK(worst < 1e-12);
+}
+
+// The slow terms prepared once (JackSlow, as the servo does at 1 Hz) give bit for bit what the
+// per-call overloads give, on both paths; the prepared profile follows the temperatures it was made
+// from, not later ones (the servo refreshes it each second).
+TEST(CorrJackPath, PreparedSlowTermsGiveTheSameResult) {
+    const JackSlow slow = jackSlow(set.jack, in);
+    Lengths act, enc1, enc2, back1, back2;
+    for (int i = 0; i < 6; ++i) act[i] = 3.1 + 0.45 * i;
+    Values v1, v2;
+    LONGS_EQUAL(static_cast<int>(Status::Ok), static_cast<int>(jackInverse(set.jack, sw, in, act, enc1, v1)));
+    LONGS_EQUAL(static_cast<int>(Status::Ok), static_cast<int>(jackInverse(set.jack, slow, sw, in, act, enc2, v2)));
+    jackForward(set.jack, sw, in, enc1, back1, v1);
+    jackForward(set.jack, slow, sw, in, enc2, back2, v2);
+    for (int i = 0; i < 6; ++i) {
+        DOUBLES_EQUAL(enc1[i], enc2[i], 0.0);
+        DOUBLES_EQUAL(back1[i], back2[i], 0.0);
+        DOUBLES_EQUAL(v1.dl_thermal[i], v2.dl_thermal[i], 0.0);
+    }
+    Inputs warmer = in;
+    for (auto& j : warmer.jack_temp_c) j.fill(30.0);
+    jackForward(set.jack, slow, sw, warmer, enc2, back2, v2);  // still the old temperatures
+    for (int i = 0; i < 6; ++i) DOUBLES_EQUAL(v1.dl_thermal[i], v2.dl_thermal[i], 0.0);
+    jackForward(set.jack, jackSlow(set.jack, warmer), sw, warmer, enc2, back2, v2);
+    for (int i = 0; i < 6; ++i) CHECK(v2.dl_thermal[i] > v1.dl_thermal[i] + 1e-5);  // warmer: longer
+}
+
+// The slope is evaluated only where a step follows: the same iterate and values as with it always
+// (checked against a plain Newton iteration written out here), and one step for the rich set.
+TEST(CorrJackPath, InverseMatchesPlainNewton) {
+    Lengths act, enc;
+    for (int i = 0; i < 6; ++i) act[i] = 2.9 + 0.6 * i;
+    Values v;
+    LONGS_EQUAL(static_cast<int>(Status::Ok), static_cast<int>(jackInverse(set.jack, sw, in, act, enc, v)));
+    for (int i = 0; i < 6; ++i) {
+        double L = act[i];
+        for (int k = 0; k < kJackMaxIterations; ++k) {
+            double sp, st;
+            const double d = pitchCorrection(set.jack.pitch[i], L, &sp) +
+                             thermalCorrection(set.jack.sensor_pos_m[i], in.jack_temp_c[i], kSteelAlpha, 17.0, L, &st) +
+                             rotationCorrection(set.jack.beta_ref[i], in.beta[i], 0.020);
+            const double f = L + d - act[i];
+            if (std::fabs(f) <= kJackTolerance) break;
+            L -= f / (1 + sp + st);
+        }
+        DOUBLES_EQUAL(L, enc[i], 1e-15);
+    }
+}

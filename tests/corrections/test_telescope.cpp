@@ -157,7 +157,8 @@ TEST(CorrOt, RigidPlatformTilt) {
 TEST_GROUP(CorrIt) {
     InterpolationTable t;
     // g = 1 + 0.1 az + 0.2 el - 0.05 pol (arcsec, angles in deg): multilinear, so trilinear
-    // interpolation inside a cell reproduces it exactly.
+    // interpolation inside a cell reproduces it exactly, up to the float nodes' rounding (2^-24 of
+    // the value: 2e-6" for 33", hence the 1e-5" tolerances).
     static double g(double az, double el, double pol) { return 1 + 0.1 * az + 0.2 * el - 0.05 * pol; }
     void setup() override {
         const double az[] = {10, 100, 250}, el[] = {30, 60, 80}, pol[] = {-20, 20};
@@ -179,35 +180,72 @@ TEST_GROUP(CorrIt) {
 // Inside a cell: (55, 45, 0) -> 1 + 5.5 + 9 - 0 = 15.5"; (175, 70, 10) -> 1 + 17.5 + 14 - 0.5 = 32".
 TEST(CorrIt, InsideCells) {
     ItSample s = interpolate(t, 55 * kDeg, 45 * kDeg, 0);
-    DOUBLES_EQUAL(15.5, s.daz / kAs, 1e-9);
-    DOUBLES_EQUAL(-31.0, s.del / kAs, 1e-9);
+    DOUBLES_EQUAL(15.5, s.daz / kAs, 1e-5);
+    DOUBLES_EQUAL(-31.0, s.del / kAs, 1e-5);
     s = interpolate(t, 175 * kDeg, 70 * kDeg, 10 * kDeg);
-    DOUBLES_EQUAL(32.0, s.daz / kAs, 1e-9);
+    DOUBLES_EQUAL(32.0, s.daz / kAs, 1e-5);
     // Partials: 0.1"/deg in Az and 0.2"/deg in El, as rad/rad.
-    DOUBLES_EQUAL(0.1 / kDeg * kAs, s.daz_az, 1e-12);
-    DOUBLES_EQUAL(0.2 / kDeg * kAs, s.daz_el, 1e-12);
+    DOUBLES_EQUAL(0.1 / kDeg * kAs, s.daz_az, 1e-10);
+    DOUBLES_EQUAL(0.2 / kDeg * kAs, s.daz_el, 1e-10);
 }
 
 // Az wraps from the last node (250) to the first + 360 (370), a 120 deg segment:
 // at 310, t = 0.5: (g(250) + g(10))/2 with el 30, pol -20: g(250) = 1 + 25 + 6 + 1 = 33, g(10) = 9
 // -> 21"; at 0 (= 360): t = 110/120, 33/12 + 9 * 11/12 = 11". Continuous at the first node.
 TEST(CorrIt, AzimuthWraps) {
-    DOUBLES_EQUAL(21.0, interpolate(t, 310 * kDeg, 30 * kDeg, -20 * kDeg).daz / kAs, 1e-9);
-    DOUBLES_EQUAL(11.0, interpolate(t, 0.0, 30 * kDeg, -20 * kDeg).daz / kAs, 1e-9);
-    DOUBLES_EQUAL(11.0, interpolate(t, 2 * kin::kPi, 30 * kDeg, -20 * kDeg).daz / kAs, 1e-9);
-    DOUBLES_EQUAL(11.0, interpolate(t, -2 * kin::kPi, 30 * kDeg, -20 * kDeg).daz / kAs, 1e-9);
+    DOUBLES_EQUAL(21.0, interpolate(t, 310 * kDeg, 30 * kDeg, -20 * kDeg).daz / kAs, 1e-5);
+    DOUBLES_EQUAL(11.0, interpolate(t, 0.0, 30 * kDeg, -20 * kDeg).daz / kAs, 1e-5);
+    DOUBLES_EQUAL(11.0, interpolate(t, 2 * kin::kPi, 30 * kDeg, -20 * kDeg).daz / kAs, 1e-5);
+    DOUBLES_EQUAL(11.0, interpolate(t, -2 * kin::kPi, 30 * kDeg, -20 * kDeg).daz / kAs, 1e-5);
     const double below = interpolate(t, 10 * kDeg - 1e-9, 30 * kDeg, -20 * kDeg).daz;
     const double above = interpolate(t, 10 * kDeg + 1e-9, 30 * kDeg, -20 * kDeg).daz;
     DOUBLES_EQUAL(below, above, 1e-12);  // slope * 2e-9 rad ~ 6e-14
 }
 
 // El and hexpol are clamped at the edges (value held, partial zero).
+// The nodes are floats (InterpolationTable::daz, del). A full-size 73 x 31 x 13 table (irregular El)
+// holding a multilinear function spanning the file's whole +-3600" range, which trilinear
+// interpolation reproduces exactly in double arithmetic, is interpolated within 0.001" of it at
+// 20000 points: the bound is half a float ulp of 3600", 2^-24 x 3600" = 2.1e-4".
+TEST(CorrIt, FloatNodesWithinAMilliArcsec) {
+    static InterpolationTable big;  // 236 kB: static, not on the stack
+    big.n_az = kItMaxAz;
+    big.n_el = kItMaxEl;
+    big.n_pol = kItMaxPol;
+    for (int k = 0; k < big.n_az; ++k) big.az[k] = k * 360.0 / big.n_az * kDeg;
+    for (int k = 0; k < big.n_el; ++k) big.el[k] = (30 + 60 * std::sqrt(k / 30.0)) * kDeg;
+    for (int k = 0; k < big.n_pol; ++k) big.pol[k] = (-30 + 5 * k) * kDeg;
+    // In [-3600", 3600"]: a, e, p in [0, 1] along each axis.
+    auto f = [](double az, double el, double pol, double sign) {
+        const double a = az / (2 * kin::kPi), e = (el - 30 * kDeg) / (60 * kDeg), p = (pol + 30 * kDeg) / (60 * kDeg);
+        return sign * (-3600 + 7200 * (0.3 * a + 0.35 * e + 0.2 * p + 0.15 * a * e * p)) * kAs;
+    };
+    for (int ip = 0; ip < big.n_pol; ++ip)
+        for (int ie = 0; ie < big.n_el; ++ie)
+            for (int ia = 0; ia < big.n_az; ++ia) {
+                const int idx = InterpolationTable::index(ia, ie, ip);
+                big.daz[idx] = static_cast<ItValue>(f(big.az[ia], big.el[ie], big.pol[ip], 1));
+                big.del[idx] = static_cast<ItValue>(f(big.az[ia], big.el[ie], big.pol[ip], -1));
+            }
+    double worst = 0;
+    for (int k = 0; k < 20000; ++k) {  // inside the table (no Az wrap segment), not on the nodes
+        const double az = big.az[0] + (big.az[big.n_az - 1] - big.az[0]) * std::fmod(0.6180339887 * k, 1.0);
+        const double el = (30 + 60 * std::fmod(0.7548776662 * k + 0.1, 1.0)) * kDeg;
+        const double pol = (-30 + 60 * std::fmod(0.5698402910 * k + 0.2, 1.0)) * kDeg;
+        const ItSample s = interpolate(big, az, el, pol);
+        worst = std::fmax(worst, std::fmax(std::fabs(s.daz - f(az, el, pol, 1)), std::fabs(s.del - f(az, el, pol, -1))));
+    }
+    std::printf("\n  float IT nodes: worst interpolation error %.3g arcsec (bound 2.1e-4)\n", worst / kAs);
+    CHECK(worst < 2.2e-4 * kAs);
+    CHECK(worst < 0.001 * kAs);
+}
+
 TEST(CorrIt, ClampedEdges) {
     ItSample lo = interpolate(t, 55 * kDeg, 20 * kDeg, -40 * kDeg);
-    DOUBLES_EQUAL(g(55, 30, -20), lo.daz / kAs, 1e-9);
+    DOUBLES_EQUAL(g(55, 30, -20), lo.daz / kAs, 1e-5);
     DOUBLES_EQUAL(0.0, lo.daz_el, 0.0);
     ItSample hi = interpolate(t, 55 * kDeg, 89 * kDeg, 40 * kDeg);
-    DOUBLES_EQUAL(g(55, 80, 20), hi.daz / kAs, 1e-9);
+    DOUBLES_EQUAL(g(55, 80, 20), hi.daz / kAs, 1e-5);
 }
 
 TEST_GROUP(CorrModel) {
@@ -478,4 +516,64 @@ TEST(CorrTelescope, NoAllocation) {
         telescopeForward(set.telescope, sw, in, maz, mel, aaz, ael, v);
     }
     LONGS_EQUAL(0, static_cast<long>(scope.count()));
+}
+
+// The slow terms prepared once (TelescopeSlow, as the servo does at 1 Hz and on a set swap) give bit
+// for bit the per-call overloads' results. A warm start from the previous point's correction (the
+// servo's: a track moving 0.01 deg in Az per 5 ms tick) reaches the cold start's solution within the
+// tolerance and saves evaluations; a poor start (1 deg off) still converges.
+TEST(CorrTelescope, PreparedSlowTermsAndWarmStart) {
+    int cold_steps = 0, warm_steps = 0;
+    double worst = 0;
+    for (int mode = 0; mode < 2; ++mode) {
+        Switches sw;
+        sw.mode = mode ? Mode::Optical : Mode::Radio;
+        const TelescopeSlow slow = telescopeSlow(set.telescope, in);
+        for (double az = 0; az < 360; az += 10)
+            for (double el = 30; el <= 88; el += 4) {
+                double x1, y1, x2, y2, xp, yp, x3, y3;
+                Values v1, v2, vp, v3;
+                CHECK(telescopeInverse(set.telescope, sw, in, az * kDeg, el * kDeg, x1, y1, v1) == Status::Ok);
+                CHECK(telescopeInverse(set.telescope, slow, sw, in, az * kDeg, el * kDeg, x2, y2, v2) == Status::Ok);
+                DOUBLES_EQUAL(x1, x2, 0.0);
+                DOUBLES_EQUAL(y1, y2, 0.0);
+                double a1, e1, a2, e2;
+                telescopeForward(set.telescope, sw, in, x1, y1, a1, e1, v1);
+                telescopeForward(set.telescope, slow, sw, in, x1, y1, a2, e2, v2);
+                DOUBLES_EQUAL(a1, a2, 0.0);
+                DOUBLES_EQUAL(e1, e2, 0.0);
+                // Warm: the previous tick's solution 0.01 deg back in Az gives the start.
+                const double az_prev = (az - 0.01) * kDeg, el_prev = (el - 0.002) * kDeg;
+                CHECK(telescopeInverse(set.telescope, slow, sw, in, az_prev, el_prev, xp, yp, vp) == Status::Ok);
+                CHECK(telescopeInverse(set.telescope, slow, sw, in, az * kDeg, el * kDeg, x3, y3, v3,
+                                       kin::wrapPi(az_prev - xp), el_prev - yp) == Status::Ok);
+                worst = std::fmax(worst, std::fmax(std::fabs(kin::wrapPi(x3 - x1)) * std::cos(y1), std::fabs(y3 - y1)));
+                cold_steps += v2.telescope_iterations;
+                warm_steps += v3.telescope_iterations;
+                CHECK(v3.telescope_iterations <= v2.telescope_iterations);
+                // A poor start converges all the same.
+                CHECK(telescopeInverse(set.telescope, slow, sw, in, az * kDeg, el * kDeg, x3, y3, v3, 1 * kDeg,
+                                       -1 * kDeg) == Status::Ok);
+            }
+    }
+    std::printf("\n  telescope inverse: %d Newton steps cold, %d warm; warm against cold within %.2g arcsec\n",
+                cold_steps, warm_steps, worst / kAs);
+    CHECK(worst < 3e-5 * kAs);
+    CHECK(warm_steps < cold_steps);
+}
+
+// The servo's cache follows the weather: a prepared TelescopeSlow holds the weather it was made
+// from (refraction unchanged by later inputs), a new one the new weather.
+TEST(CorrTelescope, PreparedSlowTermsFollowTheirWeather) {
+    const Switches sw = only(kRefraction);
+    const TelescopeSlow slow = telescopeSlow(set.telescope, in);
+    Inputs dense = in;
+    dense.weather.pressure_hpa = 1000.0;
+    double az, el;
+    Values v0, v1, v2;
+    telescopeForward(set.telescope, slow, sw, in, 1.0, 0.7, az, el, v0);
+    telescopeForward(set.telescope, slow, sw, dense, 1.0, 0.7, az, el, v1);
+    DOUBLES_EQUAL(v0.del_refraction, v1.del_refraction, 0.0);
+    telescopeForward(set.telescope, telescopeSlow(set.telescope, dense), sw, dense, 1.0, 0.7, az, el, v2);
+    CHECK(v2.del_refraction < 1.3 * v0.del_refraction);  // denser air: more refraction (negative dEl)
 }

@@ -1,0 +1,46 @@
+// The servo's corrections cache (Servo::prepareCorrections: thermal profiles, refraction constant,
+// wind terms computed at 1 Hz and on a set swap instead of every tick) follows a new set on the tick
+// it is swapped in (the weather is taken at every slow update, Servo::slowUpdate).
+#include "CppUTest/TestHarness.h"
+#include "host-sim/sim_board.hpp"
+
+TEST_GROUP(CorrServoCache) {};
+
+TEST(CorrServoCache, SwappedSetTakesEffectOnTheNextTick) {
+    sim::SimConfig cfg;
+    cfg.start_stowed = false;
+    cfg.real_cpu_timer = false;
+    cfg.plant_temperature_k = 273.15 + 27.0;  // 10 K above the reference: a thermal term to see
+    sim::SimBoard b(cfg);
+    corr::CorrectionSet* s = b.corrections().beginLoad();
+    CHECK(s != nullptr);
+    *s = corr::CorrectionSet();
+    s->defaults.enabled = corr::kThermal | corr::kRefraction;
+    b.corrections().publish();
+    CHECK(b.init());
+    fw::Command c;  // to El 60 deg, where refraction is about 40"
+    c.kind = fw::Command::Kind::Preset;
+    c.az = 30 * kin::kDeg;
+    c.el = 60 * kin::kDeg;
+    b.controller().submit(c);
+    b.step();
+    for (int n = 0; b.controller().modes().moving() && n < 200 * 200; ++n) b.step();
+    for (int k = 0; k < 400; ++k) b.step();  // 2 s more: settled, the slow task has read the sensors
+    const fw::Servo& servo = b.controller().servo();
+    const corr::Values v0 = servo.state().corrections;
+    CHECK(v0.dl_thermal[0] > 4e-4);  // +10 K on a 4-5 m jack
+    CHECK(v0.del_refraction < -10 * kin::kArcsec);
+    // A set with twice the steel expansion and a 10 % larger dry refraction constant.
+    s = b.corrections().beginLoad();
+    CHECK(s != nullptr);
+    *s = b.corrections().active();
+    s->jack.alpha_per_k *= 2;
+    s->telescope.refraction.k_dry *= 1.1;
+    b.corrections().publish();
+    b.step();
+    const corr::Values v1 = servo.state().corrections;
+    for (int i = 0; i < 6; ++i) DOUBLES_EQUAL(2 * v0.dl_thermal[i], v1.dl_thermal[i], 1e-6 * v0.dl_thermal[i]);
+    // ref0 ~ (N - 1) is dominated by the dry term: about 10 % more refraction.
+    DOUBLES_EQUAL(1.1, v1.del_refraction / v0.del_refraction, 0.02);
+    CHECK(v1.del_refraction < 1.05 * v0.del_refraction);
+}
