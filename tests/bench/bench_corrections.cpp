@@ -193,11 +193,12 @@ void BM_CorrTelescopeInverse(benchmark::State& state) {
     corr::Switches sw;
     corr::Inputs in;
     in.hexpol = 0.1;
+    const corr::TelescopeSlow slow = corr::telescopeSlow(set.telescope, in);  // the servo's 1 Hz cache
     corr::Values v;
     double az = 0.1, maz, mel;
-    for (auto _ : state) {
+    for (auto _ : state) {  // cold start: inputs 0.06 deg apart
         az = kin::wrap2pi(az + 1e-3);
-        corr::telescopeInverse(set.telescope, sw, in, az, 0.9, maz, mel, v);
+        corr::telescopeInverse(set.telescope, slow, sw, in, az, 0.9, maz, mel, v);
         benchmark::DoNotOptimize(maz);
     }
 }
@@ -208,13 +209,14 @@ void BM_CorrJackInverse(benchmark::State& state) {
     corr::Switches sw;
     corr::Inputs in;
     for (int i = 0; i < 6; ++i) in.jack_temp_c[i] = {8.0 + i, 5.5, 3.0};
+    const corr::JackSlow slow = corr::jackSlow(set.jack, in);  // the servo's 1 Hz cache
     corr::Values v;
     corr::Lengths lact, lenc;
     double x = 0;
     for (auto _ : state) {
         x += 1e-6;
         for (int i = 0; i < 6; ++i) lact[i] = 4.0 + 0.1 * i + x;
-        corr::jackInverse(set.jack, sw, in, lact, lenc, v);
+        corr::jackInverse(set.jack, slow, sw, in, lact, lenc, v);
         benchmark::DoNotOptimize(lenc);
     }
 }
