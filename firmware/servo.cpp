@@ -212,6 +212,8 @@ void Servo::tick() {
 
     // Command path: the target for now is last tick's target for this instant; the next one is
     // the setpoint one tick ahead, time-scaled down when a jack would exceed its speed.
+    const bool had_target = m_have_target;
+    const kin::MountAngles prev_commanded = s.commanded;
     if (!m_have_target) {
         if (!targetLengths(m_modes.current(), m_prev_target)) {
             s.faults |= kFaultTarget;
@@ -244,6 +246,9 @@ void Servo::tick() {
     m_modes.advance(k * dt);
     s.time_scale = k;
     s.commanded = sp.angles;
+    // Commanded mount rates for the windup model term (the next tick's corrections, both directions).
+    m_in.az_rate = had_target ? kin::wrapPi(sp.angles.az - prev_commanded.az) / dt : 0.0;
+    m_in.el_rate = had_target ? (sp.angles.el - prev_commanded.el) / dt : 0.0;
     s.commanded_lift_m = sp.lift_m;
 
     // Per-jack loop: feed-forward of the leg rate over this tick (plus the drive lag's share of

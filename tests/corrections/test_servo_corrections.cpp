@@ -44,3 +44,39 @@ TEST(CorrServoCache, SwappedSetTakesEffectOnTheNextTick) {
     DOUBLES_EQUAL(1.1, v1.del_refraction / v0.del_refraction, 0.02);
     CHECK(v1.del_refraction < 1.05 * v0.del_refraction);
 }
+
+// The windup model term (docs/pointing-model.md: xi = WA cos El tanh(dAz/dt / w0)) needs the mount
+// rates: the servo gives it the commanded ones. During an Az slew the term is WA cos El (tanh
+// saturated); at rest it is zero.
+TEST(CorrServoCache, WindupTermFollowsTheCommandedRates) {
+    sim::SimConfig cfg;
+    cfg.start_stowed = false;
+    cfg.real_cpu_timer = false;
+    sim::SimBoard b(cfg);
+    corr::CorrectionSet* s = b.corrections().beginLoad();
+    CHECK(s != nullptr);
+    *s = corr::CorrectionSet();
+    s->defaults.enabled = corr::kModel;
+    s->telescope.model.wa = 20 * kin::kArcsec;
+    b.corrections().publish();
+    CHECK(b.init());
+    fw::Command c;
+    c.kind = fw::Command::Kind::Preset;
+    c.az = 0;
+    c.el = 60 * kin::kDeg;
+    b.controller().submit(c);
+    b.step();
+    for (int n = 0; b.controller().modes().moving() && n < 200 * 200; ++n) b.step();
+    for (int k = 0; k < 100; ++k) b.step();
+    const fw::Servo& servo = b.controller().servo();
+    DOUBLES_EQUAL(0.0, servo.state().corrections.daz_model, 1e-6 * kin::kArcsec);
+    c.az = 40 * kin::kDeg;  // an Az slew at El 60 deg
+    b.controller().submit(c);
+    for (int k = 0; k < 6 * 200; ++k) b.step();  // 6 s: well into the cruise
+    CHECK(b.controller().modes().moving());
+    // daz_model = xi sec El with xi = WA cos El: WA on the sky's Az axis.
+    DOUBLES_EQUAL(20.0, servo.state().corrections.daz_model / kin::kArcsec, 0.1);
+    for (int n = 0; b.controller().modes().moving() && n < 200 * 200; ++n) b.step();
+    for (int k = 0; k < 100; ++k) b.step();
+    DOUBLES_EQUAL(0.0, servo.state().corrections.daz_model / kin::kArcsec, 1e-6);
+}
