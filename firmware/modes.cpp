@@ -473,12 +473,28 @@ void ModeManager::updateAstrometry() {
     if (m_have_utc) m_tracker.update(m_utc);
 }
 
+void ModeManager::advanceAstrometry() {
+    if (m_have_utc) m_tracker.advance();
+}
+
 void ModeManager::updateTimeToLimit() {
     if (m_mode != Mode::Track || !m_tracker.ready()) return;
     double o[3];
     offsetAt(m_off_t, o);
-    m_ttl = m_tracker.timeToLimit(m_target, m_utc, m_lim.el_min - o[1], m_lim.hexpol_max, o[2], m_lim.limit_horizon_s);
-    m_ttl_utc = m_utc;
+    m_ttl_search.start(m_target, m_utc, m_lim.el_min - o[1], m_lim.hexpol_max, o[2], m_lim.limit_horizon_s);
+    stepTimeToLimit();
+}
+
+void ModeManager::stepTimeToLimit() {
+    if (!m_ttl_search.busy()) return;
+    if (m_mode != Mode::Track) {  // the track ended meanwhile: drop the search
+        m_ttl_search = LimitSearch();
+        return;
+    }
+    if (m_ttl_search.run(m_tracker, kLimitStepsPerTick)) {
+        m_ttl = m_ttl_search.result();
+        m_ttl_utc = m_ttl_search.utc();
+    }
 }
 
 double ModeManager::timeToLimit() const {
@@ -539,6 +555,7 @@ CommandResult ModeManager::track(const TrackTarget& t) {
     beginFromMotion();
     install(Mode::Track, seg, n);
     m_target = t;
+    m_ttl_search = LimitSearch();  // a search for the previous target is void
     m_path_utc0 = m_utc;
     m_arrive_utc = m_utc + ns(T);
     m_arrive_place = arrive;

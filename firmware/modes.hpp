@@ -81,9 +81,16 @@ public:
     void setUtc(std::int64_t utc_ns) { m_utc = utc_ns; m_have_utc = true; }
     bool haveUtc() const { return m_have_utc; }
     std::int64_t utc() const { return m_utc; }
-    // 1 Hz steps (kept apart, each well under 100 us): the apparent place, then the time to limit.
+    // 1 Hz steps, in ticks of their own: the apparent place (about 2 us), then the time to limit.
     void updateAstrometry();
+    // The slow part of the apparent place for the next epoch, one ERFA part (about 35 us) per call when
+    // one is due (two calls a minute do work: Tracker::advance()).
+    void advanceAstrometry();
+    // The time to limit: updateTimeToLimit() (1 Hz) starts a search, stepTimeToLimit() (every tick)
+    // continues it, kLimitStepsPerTick steps at a time (a few us), and takes its result when done.
     void updateTimeToLimit();
+    void stepTimeToLimit();
+    static constexpr int kLimitStepsPerTick = 4;
     Tracker& tracker() { return m_tracker; }
 
     CommandResult preset(const kin::MountAngles& target);
@@ -174,6 +181,7 @@ private:
     std::int64_t m_arrive_utc = 0;   // UTC at which the join reaches the target
     double m_slew_start = 0;         // path time at which the join's slew segment starts (s)
     TargetPlace m_arrive_place;
+    LimitSearch m_ttl_search;        // the 1 Hz time-to-limit search in progress
     double m_ttl = -1;               // time to limit at m_ttl_utc (s)
     std::int64_t m_ttl_utc = 0;
     double m_ttl_at_start = -1;

@@ -10,6 +10,56 @@ double parallacticAngleAzEl(double az, double el, double lat) {
     return kin::parallacticAngle(ha, dec, lat);
 }
 
+kin::TimeStatus Tracker::update(std::int64_t utc_ns) {
+    // Past the later epoch with the next one complete: move the window on.
+    if (m_epochs == 2 && m_next_parts == 2 && utc_ns >= m_epoch_utc[1]) {
+        m_epoch[0] = m_epoch[1];
+        m_epoch_utc[0] = m_epoch_utc[1];
+        m_epoch[1] = m_next;
+        m_epoch_utc[1] = m_next_utc;
+        m_next_utc += kSlowPeriodNs;
+        m_next_parts = 0;
+    }
+    kin::TwoPartJd ut1{}, tt{};
+    if (kin::ut1AndTt(utc_ns, m_dut1, &ut1, &tt) == kin::TimeStatus::BadDate) return kin::TimeStatus::BadDate;
+    // Interpolate within [epoch 0, epoch 1] and extrapolate at most one period beyond; one epoch alone
+    // is held for at most one period (advance() normally completes the second within a second or two);
+    // outside, start afresh.
+    const std::int64_t reach = m_epochs == 2 ? 2 * kSlowPeriodNs : kSlowPeriodNs;
+    if (m_epochs == 0 || utc_ns < m_epoch_utc[0] || utc_ns > m_epoch_utc[0] + reach) {
+        kin::earthMotion(tt, &m_epoch[0]);
+        kin::cipAndCio(tt, &m_epoch[0]);
+        m_epoch_utc[0] = utc_ns;
+        m_epochs = 1;
+        m_next_utc = utc_ns + kSlowPeriodNs;
+        m_next_parts = 0;
+    }
+    // With one epoch (the first second or two after a start) it is used as it is.
+    const kin::EarthOrientation slow = m_epochs == 2 ? kin::interpolate(m_epoch[0], m_epoch[1], tt) : m_epoch[0];
+    return m_ap.assemble(utc_ns, m_dut1, m_site, slow);
+}
+
+bool Tracker::advance() {
+    if (m_epochs == 0 || m_next_parts == 2) return false;
+    kin::TwoPartJd ut1{}, tt{};
+    if (kin::ut1AndTt(m_next_utc, m_dut1, &ut1, &tt) == kin::TimeStatus::BadDate) return false;
+    if (m_next_parts == 0) {
+        kin::earthMotion(tt, &m_next);
+        m_next_parts = 1;
+        return true;
+    }
+    kin::cipAndCio(tt, &m_next);
+    m_next_parts = 2;
+    if (m_epochs == 1) {  // the second epoch of a fresh start: the window is complete
+        m_epoch[1] = m_next;
+        m_epoch_utc[1] = m_next_utc;
+        m_epochs = 2;
+        m_next_utc += kSlowPeriodNs;
+        m_next_parts = 0;
+    }
+    return true;
+}
+
 bool Tracker::place(const TrackTarget& t, std::int64_t utc_ns, TargetPlace& out) const {
     double az = 0, el = 0, pa = 0;
     switch (t.kind) {
@@ -50,54 +100,104 @@ constexpr double kEarthRate = 7.2921150e-5;  // rad/s: no sidereal motion on the
 
 double Tracker::timeToLimit(const TrackTarget& t, std::int64_t utc_ns, double el_min, double hexpol_max,
                             double dhexpol, double horizon_s) const {
-    if (t.kind != TargetKind::RaDec && t.pol == PolMode::HexpolConst) return -1;  // fixed: never changes
-    const bool hp = t.pol == PolMode::SkypolConst;
-    // Margin to the nearest limit (rad, negative beyond) and its rate bound.
-    auto margin = [&](double ts, double& m, double& rate) -> bool {
-        TargetPlace p;
-        if (!place(t, utc_ns + static_cast<std::int64_t>(ts * 1e9), p)) return false;
-        m = p.angles.el - el_min;
-        rate = kEarthRate;
-        if (hp) {
-            TargetPlace q;
-            if (!place(t, utc_ns + static_cast<std::int64_t>((ts + 1.0) * 1e9), q)) return false;
-            const double mh = hexpol_max - std::fabs(p.angles.hexpol + dhexpol);
-            const double rh = 2 * std::fabs(kin::wrapPi(q.angles.hexpol - p.angles.hexpol)) + kEarthRate;
-            if (mh / rh < m / rate) {
-                m = mh;
-                rate = rh;
-            }
-        }
-        return true;
-    };
-    double m = 0, rate = 1;
-    if (!margin(0, m, rate)) return -1;
-    if (m < 0) return 0;
-    double ts = 0;
-    for (int k = 0; k < 2000 && ts < horizon_s; ++k) {  // bounded: steps >= 1 s within the horizon
-        double step = m / rate;
-        if (step < 1) step = 1;
-        if (step > 600) step = 600;
-        double t1 = ts + step;
-        if (t1 > horizon_s) t1 = horizon_s;
-        double m1 = 0, r1 = 1;
-        if (!margin(t1, m1, r1)) return -1;
-        if (m1 < 0) {
-            double lo = ts, hi = t1;  // margin(lo) >= 0 > margin(hi)
-            for (int b = 0; b < 40 && hi - lo > 0.01; ++b) {
-                const double mid = 0.5 * (lo + hi);
-                double mm = 0, rr = 1;
-                if (!margin(mid, mm, rr)) return -1;
-                if (mm < 0) hi = mid;
-                else lo = mid;
-            }
-            return hi;
-        }
-        ts = t1;
-        m = m1;
-        rate = r1;
+    LimitSearch s;
+    s.start(t, utc_ns, el_min, hexpol_max, dhexpol, horizon_s);
+    while (!s.run(*this, 1 << 30)) {
     }
-    return -1;
+    return s.result();
+}
+
+void LimitSearch::start(const TrackTarget& t, std::int64_t utc_ns, double el_min, double hexpol_max,
+                        double dhexpol, double horizon_s) {
+    m_t = t;
+    m_utc = utc_ns;
+    m_el_min = el_min;
+    m_hexpol_max = hexpol_max;
+    m_dhexpol = dhexpol;
+    m_horizon = horizon_s;
+    m_evals = 0;
+    m_result = -1;
+    m_stage = Stage::First;
+    if (t.kind != TargetKind::RaDec && t.pol == PolMode::HexpolConst) finish(-1);  // fixed: never changes
+}
+
+// Margin to the nearest limit (rad, negative beyond) at ts seconds after the start, and its rate bound.
+bool LimitSearch::margin(const Tracker& tr, double ts, double& m, double& rate) const {
+    TargetPlace p;
+    if (!tr.place(m_t, m_utc + static_cast<std::int64_t>(ts * 1e9), p)) return false;
+    m = p.angles.el - m_el_min;
+    rate = kEarthRate;
+    if (m_t.pol == PolMode::SkypolConst) {
+        TargetPlace q;
+        if (!tr.place(m_t, m_utc + static_cast<std::int64_t>((ts + 1.0) * 1e9), q)) return false;
+        const double mh = m_hexpol_max - std::fabs(p.angles.hexpol + m_dhexpol);
+        const double rh = 2 * std::fabs(kin::wrapPi(q.angles.hexpol - p.angles.hexpol)) + kEarthRate;
+        if (mh / rh < m / rate) {
+            m = mh;
+            rate = rh;
+        }
+    }
+    return true;
+}
+
+bool LimitSearch::run(const Tracker& tr, int max_evals) {
+    for (int n = 0; n < max_evals && busy(); ++n) {
+        ++m_evals;
+        switch (m_stage) {
+            case Stage::First:
+                if (!margin(tr, 0, m_m, m_rate)) finish(-1);
+                else if (m_m < 0) finish(0);
+                else {
+                    m_ts = 0;
+                    m_k = 0;
+                    m_stage = Stage::Step;
+                }
+                break;
+            case Stage::Step: {  // bounded: steps >= 1 s within the horizon
+                if (!(m_k < 2000 && m_ts < m_horizon)) {
+                    finish(-1);
+                    break;
+                }
+                double step = m_m / m_rate;
+                if (step < 1) step = 1;
+                if (step > 600) step = 600;
+                double t1 = m_ts + step;
+                if (t1 > m_horizon) t1 = m_horizon;
+                double m1 = 0, r1 = 1;
+                if (!margin(tr, t1, m1, r1)) finish(-1);
+                else if (m1 < 0) {
+                    m_lo = m_ts;
+                    m_hi = t1;
+                    m_b = 0;
+                    m_stage = Stage::Bisect;
+                } else {
+                    m_ts = t1;
+                    m_m = m1;
+                    m_rate = r1;
+                    ++m_k;
+                }
+                break;
+            }
+            case Stage::Bisect: {
+                if (!(m_b < 40 && m_hi - m_lo > 0.01)) {
+                    finish(m_hi);
+                    break;
+                }
+                const double mid = 0.5 * (m_lo + m_hi);
+                double mm = 0, rr = 1;
+                if (!margin(tr, mid, mm, rr)) finish(-1);
+                else {
+                    if (mm < 0) m_hi = mid;
+                    else m_lo = mid;
+                    ++m_b;
+                }
+                break;
+            }
+            case Stage::Idle:
+            case Stage::Done: break;
+        }
+    }
+    return m_stage == Stage::Done;
 }
 
 }  // namespace fw

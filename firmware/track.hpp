@@ -31,16 +31,26 @@ struct TargetPlace {
 // Parallactic angle of a direction (Az, El) at latitude lat (rad).
 double parallacticAngleAzEl(double az, double el, double lat);
 
-// The astrometry of tracking: the apparent place (update() at 1 Hz, eraApco13) and the per-tick
-// evaluation of a target (observe(): eraAper13 + eraAtciq + eraAtioq, under a microsecond).
+// The astrometry of tracking: the apparent place (update() at 1 Hz) and the per-tick evaluation of a
+// target (observe(): eraAper13 + eraAtciq + eraAtioq, under a microsecond). The 1 Hz update is split
+// so that no tick runs more than one slow ERFA part (docs/sky.md, "The pipelined update"): the slow,
+// site-independent part (kin::EarthOrientation: eraEpv00, then eraPnm06a + eraS06, about 35 us each)
+// is computed ahead of time for epochs kSlowPeriodNs apart, one part per advance(); update() assembles
+// the apparent place for now from the slow parts interpolated between the two epochs around it (about
+// 2 us). The first update(), or one after the UTC left the epochs' window (a clock jump, advance() not
+// called), computes the slow part at that instant at once (about 70 us, as one eraApco13).
 class Tracker {
 public:
+    static constexpr std::int64_t kSlowPeriodNs = 60 * kin::kNsPerSecond;
+
     explicit Tracker(const kin::Site& site = kin::kMaunaLoa, double dut1_s = 0.0) : m_site(site), m_dut1(dut1_s) {}
-    void setSite(const kin::Site& site, double dut1_s) { m_site = site; m_dut1 = dut1_s; m_ap = kin::ApparentPlace(); }
+    void setSite(const kin::Site& site, double dut1_s) { *this = Tracker(site, dut1_s); }
     const kin::Site& site() const { return m_site; }
 
-    // 1 Hz: refresh the apparent place (about 75 us).
-    kin::TimeStatus update(std::int64_t utc_ns) { return m_ap.update(utc_ns, m_dut1, m_site); }
+    // 1 Hz: refresh the apparent place for utc_ns (about 2 us; 70 us when it must start afresh).
+    kin::TimeStatus update(std::int64_t utc_ns);
+    // One slow part for the next epoch, when one is due (about 35 us); false when nothing was due.
+    bool advance();
     bool ready() const { return m_ap.valid(); }
     std::int64_t updateUtcNs() const { return m_ap.updateUtcNs(); }
 
@@ -49,7 +59,8 @@ public:
 
     // Seconds from utc_ns until the target (with hexpol offset dhexpol) reaches El < el_min or, in
     // skypol mode, |hexpol| > hexpol_max, searched up to horizon_s; -1 when none within it, 0 when
-    // already there. Adaptive steps bounded by the Earth's rotation rate, then bisection to 10 ms.
+    // already there. Adaptive steps bounded by the Earth's rotation rate, then bisection to 10 ms
+    // (LimitSearch, run to the end at once).
     double timeToLimit(const TrackTarget& t, std::int64_t utc_ns, double el_min, double hexpol_max,
                        double dhexpol, double horizon_s) const;
 
@@ -57,6 +68,45 @@ private:
     kin::Site m_site;
     double m_dut1;
     kin::ApparentPlace m_ap;
+    // Slow parts at epochs m_epoch_utc[0] and [1] (= [0] + kSlowPeriodNs; m_epochs of them valid) and
+    // the one being built for m_next_utc (m_next_parts of 2 done). A slot is read only when complete.
+    kin::EarthOrientation m_epoch[2];
+    std::int64_t m_epoch_utc[2] = {0, 0};
+    int m_epochs = 0;
+    kin::EarthOrientation m_next;
+    std::int64_t m_next_utc = 0;
+    int m_next_parts = 0;
+};
+
+// Tracker::timeToLimit as a search that can be spread over ticks: start(), then run() with at most
+// max_evals margin evaluations per call (one or two Tracker::place each, about 0.6 us per place) until
+// it returns true; result() is then the time to limit as of utc() (s; -1 none, 0 already there).
+// A search of the 12 h horizon takes about 40 to 60 evaluations.
+class LimitSearch {
+public:
+    void start(const TrackTarget& t, std::int64_t utc_ns, double el_min, double hexpol_max, double dhexpol,
+               double horizon_s);
+    bool run(const Tracker& tr, int max_evals);
+    bool busy() const { return m_stage != Stage::Idle && m_stage != Stage::Done; }
+    double result() const { return m_result; }
+    std::int64_t utc() const { return m_utc; }
+    int evaluations() const { return m_evals; }  // of the last search, so far
+
+private:
+    enum class Stage : std::uint8_t { Idle, First, Step, Bisect, Done };
+    bool margin(const Tracker& tr, double ts, double& m, double& rate) const;
+    void finish(double r) {
+        m_result = r;
+        m_stage = Stage::Done;
+    }
+    TrackTarget m_t;
+    std::int64_t m_utc = 0;
+    double m_el_min = 0, m_hexpol_max = 0, m_dhexpol = 0, m_horizon = 0;
+    Stage m_stage = Stage::Idle;
+    double m_ts = 0, m_m = 0, m_rate = 1;  // stepping: time reached, its margin and rate bound
+    double m_lo = 0, m_hi = 0;             // bisection: margin(lo) >= 0 > margin(hi)
+    int m_k = 0, m_b = 0, m_evals = 0;
+    double m_result = -1;
 };
 
 }  // namespace fw

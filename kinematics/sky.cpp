@@ -91,30 +91,85 @@ double raRateFromPmra(double pmra_masyr, double dec_rad) {
     return pmra_masyr * kMasToRad / c;
 }
 
+void earthMotion(TwoPartJd tt, EarthOrientation* out) {
+    double pvh[2][3], pvb[2][3];
+    (void)eraEpv00(tt.jd1, tt.jd2, pvh, pvb);  // status 1: outside 1900-2100, results still computed
+    out->tt = tt;
+    for (int i = 0; i < 3; ++i) {
+        out->pb[i] = pvb[0][i];
+        out->vb[i] = pvb[1][i];
+        out->ph[i] = pvh[0][i];
+    }
+}
+
+void cipAndCio(TwoPartJd tt, EarthOrientation* out) {
+    double r[3][3];
+    eraPnm06a(tt.jd1, tt.jd2, r);
+    double x = 0.0, y = 0.0;
+    eraBpn2xy(r, &x, &y);
+    out->tt = tt;
+    out->x = x;
+    out->y = y;
+    out->s = eraS06(tt.jd1, tt.jd2, x, y);
+}
+
+EarthOrientation interpolate(const EarthOrientation& a, const EarthOrientation& b, TwoPartJd tt) {
+    const double span = (b.tt.jd1 - a.tt.jd1) + (b.tt.jd2 - a.tt.jd2);
+    const double f = span != 0.0 ? ((tt.jd1 - a.tt.jd1) + (tt.jd2 - a.tt.jd2)) / span : 0.0;
+    auto lin = [f](double p, double q) { return p + f * (q - p); };
+    EarthOrientation e;
+    e.tt = tt;
+    for (int i = 0; i < 3; ++i) {
+        e.pb[i] = lin(a.pb[i], b.pb[i]);
+        e.vb[i] = lin(a.vb[i], b.vb[i]);
+        e.ph[i] = lin(a.ph[i], b.ph[i]);
+    }
+    e.x = lin(a.x, b.x);
+    e.y = lin(a.y, b.y);
+    e.s = lin(a.s, b.s);
+    return e;
+}
+
 TimeStatus ApparentPlace::update(std::int64_t utc_ns, double dut1_s, const Site& site, double xp_rad,
                                  double yp_rad) {
-    TwoPartJd ut1{};
-    const TwoPartJd utc = utcNsToJd(utc_ns);
-    const int ju = eraUtcut1(utc.jd1, utc.jd2, dut1_s, &ut1.jd1, &ut1.jd2);
-    if (ju < 0) return TimeStatus::BadDate;
+    TwoPartJd ut1{}, tt{};
+    if (ut1AndTt(utc_ns, dut1_s, &ut1, &tt) == TimeStatus::BadDate) return TimeStatus::BadDate;
+    EarthOrientation slow;
+    earthMotion(tt, &slow);
+    cipAndCio(tt, &slow);
+    return assemble(utc_ns, dut1_s, site, slow, xp_rad, yp_rad);
+}
+
+TimeStatus ApparentPlace::assemble(std::int64_t utc_ns, double dut1_s, const Site& site,
+                                   const EarthOrientation& slow, double xp_rad, double yp_rad) {
+    // eraApco13 after its slow part: the same calls with the same arguments.
+    TwoPartJd ut1{}, tt{};
+    const TimeStatus st = ut1AndTt(utc_ns, dut1_s, &ut1, &tt);
+    if (st == TimeStatus::BadDate) return st;  // the previous astrom stays in use
+    const double theta = eraEra00(ut1.jd1, ut1.jd2);
+    const double sp = eraSp00(tt.jd1, tt.jd2);
+    double refa = 0.0, refb = 0.0;
+    eraRefco(kPressureHpa, kTempC, kRelHumidity, kWavelengthUm, &refa, &refb);
+    double pvb[2][3], ph[3];
+    for (int i = 0; i < 3; ++i) {
+        pvb[0][i] = slow.pb[i];
+        pvb[1][i] = slow.vb[i];
+        ph[i] = slow.ph[i];
+    }
     eraASTROM astrom{};
-    double eo = 0.0;
-    const int j = eraApco13(utc.jd1, utc.jd2, dut1_s, site.lon_rad, site.lat_rad, site.height_m, xp_rad,
-                            yp_rad, kPressureHpa, kTempC, kRelHumidity, kWavelengthUm, &astrom, &eo);
-    if (j < 0) return TimeStatus::BadDate;  // the previous astrom stays in use
-    // eraApco13 folds diurnal aberration into the observer velocity (diurab = 0); a CIRS target needs
-    // it in eraAtioq, so take ERFA's value from eraApio13.
+    eraApco(tt.jd1, tt.jd2, pvb, ph, slow.x, slow.y, slow.s, theta, site.lon_rad, site.lat_rad, site.height_m,
+            xp_rad, yp_rad, sp, refa, refb, &astrom);
+    // eraApco folds diurnal aberration into the observer velocity (diurab = 0); a CIRS target needs
+    // it in eraAtioq, so take ERFA's value from eraApio (what eraApio13 computes).
     eraASTROM cirs{};
-    if (eraApio13(utc.jd1, utc.jd2, dut1_s, site.lon_rad, site.lat_rad, site.height_m, xp_rad, yp_rad,
-                  kPressureHpa, kTempC, kRelHumidity, kWavelengthUm, &cirs) < 0)
-        return TimeStatus::BadDate;
+    eraApio(sp, theta, site.lon_rad, site.lat_rad, site.height_m, xp_rad, yp_rad, refa, refb, &cirs);
     m_diurab = cirs.diurab;
     m_astrom = astrom;
     m_ut1 = ut1;
     m_utc_ns = utc_ns;
     m_lat_rad = site.lat_rad;
     m_valid = true;
-    return worse(fromErfa(j), fromErfa(ju));
+    return st;
 }
 
 TwoPartJd ApparentPlace::ut1At(std::int64_t utc_ns) const {

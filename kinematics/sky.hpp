@@ -94,15 +94,38 @@ struct Observed {
     double eral_rad;  // local Earth rotation angle used for this tick (ERFA's astrom.eral)
 };
 
+// The slowly varying, site-independent inputs of eraApco13 at one TT instant, in two pieces of about
+// 35 us each (so that a 5 ms tick need never run both): earthMotion() = eraEpv00 (the Earth's
+// barycentric position and velocity, heliocentric position) and cipAndCio() = eraPnm06a (IAU 2006
+// precession, IAU 2000A nutation) + eraBpn2xy + eraS06 (CIP X, Y and the CIO locator s).
+struct EarthOrientation {
+    TwoPartJd tt{0.0, 0.0};
+    double pb[3] = {0, 0, 0};  // barycentric position, au (BCRS)
+    double vb[3] = {0, 0, 0};  // barycentric velocity, au/day
+    double ph[3] = {0, 0, 0};  // heliocentric position, au
+    double x = 0, y = 0, s = 0;  // CIP X, Y and CIO locator s, rad
+};
+void earthMotion(TwoPartJd tt, EarthOrientation* out);  // sets tt, pb, vb, ph
+void cipAndCio(TwoPartJd tt, EarthOrientation* out);    // sets tt, x, y, s
+// Linear in TT between a and b (b.tt after a.tt): a fraction outside [0, 1] extrapolates. Over a
+// 60 s interval the error is below 1e-8 arcsec in X, Y, s and 1e-12 of the aberration (docs/sky.md).
+EarthOrientation interpolate(const EarthOrientation& a, const EarthOrientation& b, TwoPartJd tt);
+
 // The apparent place split ERFA's way. update() (1 Hz, about 80 us) runs eraApco13 (polar motion 0
 // unless given, phpa = 0: no refraction) and keeps the eraASTROM; observe() (every tick, about 0.6 us)
 // advances the Earth rotation angle to the tick's UT1 with eraAper13 on a copy, then eraAtciq +
 // eraAtioq. Better than 1 mas within a few seconds of the last update(); observe() before any
 // successful update() returns false. No heap, no I/O.
+// assemble() is update() with the slow part given (about 2 us): the same ERFA calls as eraApco13
+// after its eraEpv00 / eraPnm06a / eraS06 (eraEra00, eraSp00, eraRefco, eraApco), so update() ==
+// assemble(earthMotion + cipAndCio at the same TT) bit for bit. The new state replaces the old one
+// only when complete: an error leaves the previous one in use.
 class ApparentPlace {
 public:
     TimeStatus update(std::int64_t utc_ns, double dut1_s, const Site& site, double xp_rad = 0.0,
                       double yp_rad = 0.0);
+    TimeStatus assemble(std::int64_t utc_ns, double dut1_s, const Site& site, const EarthOrientation& slow,
+                        double xp_rad = 0.0, double yp_rad = 0.0);
     // ICRS catalogue star -> observed (Az, El, HA, Dec, RA, PA) at utc_ns.
     bool observe(const Star& star, std::int64_t utc_ns, Observed* out) const;
     // Apparent (CIRS, i.e. geocentric apparent in the CIO system) RA/Dec -> observed: skips eraAtciq.

@@ -160,7 +160,10 @@ int cmdTicks(int argc, char** argv) {
         return 1;
     }
     fw::Controller& ctrl = board.controller();
-    Histogram hist, rest;  // all ticks; the ticks without the 1 Hz astrometry work of the comms task
+    // All ticks; the ticks without the 1 Hz astrometry work of the comms task; each of those phases.
+    Histogram hist, rest;
+    constexpr std::uint32_t kAstroPhases[] = {7, 57, 107, 157};
+    Histogram at_phase[4];
     const std::uint64_t total_ticks = static_cast<std::uint64_t>(std::llround(hours * 3600.0 * fw::kTicksPerSecond));
     const std::uint64_t calls0 = sim::alloc_trap::calls();
 
@@ -207,8 +210,15 @@ int cmdTicks(int argc, char** argv) {
         board.step();
         const std::int64_t exec_ns = ctrl.scheduler().stats().last_tick_exec_ns;
         hist.add(exec_ns);
-        // fw::Controller's comms task updates the astrometry at phase 7 and the time to limit at 107.
-        if (phase != 7 && phase != 107) rest.add(exec_ns);
+        // fw::Controller's comms task: the apparent place at phase 7, its slow parts at 57 and 157, the
+        // time to limit's search starts at 107.
+        bool astro = false;
+        for (int i = 0; i < 4; ++i)
+            if (phase == kAstroPhases[i]) {
+                at_phase[i].add(exec_ns);
+                astro = true;
+            }
+        if (!astro) rest.add(exec_ns);
         if (was_moving && !ctrl.modes().moving()) {
             motion_end_s = board.timeS();
             was_moving = false;
@@ -228,9 +238,13 @@ int cmdTicks(int argc, char** argv) {
     std::printf("full tick execution time (us): p50 %.2f p99 %.2f p99.9 %.2f max %.2f mean %.2f (bins %lld ns)\n",
                 hist.quantileUs(0.5), hist.quantileUs(0.99), hist.quantileUs(0.999), hist.max_ns / 1e3,
                 hist.n ? hist.sum_ns / static_cast<double>(hist.n) / 1e3 : 0.0, static_cast<long long>(kBinNs));
-    std::printf("  without the 1 Hz astrometry ticks (tick %% 200 == 7, 107): p50 %.2f p99 %.2f p99.9 %.2f max %.2f (%llu ticks)\n",
+    std::printf("  without the 1 Hz astrometry ticks (tick %% 200 == 7, 57, 107, 157): p50 %.2f p99 %.2f p99.9 %.2f max %.2f (%llu ticks)\n",
                 rest.quantileUs(0.5), rest.quantileUs(0.99), rest.quantileUs(0.999), rest.max_ns / 1e3,
                 static_cast<unsigned long long>(rest.n));
+    for (int i = 0; i < 4; ++i)
+        std::printf("  at tick %% 200 == %u: p50 %.2f p99 %.2f max %.2f (%llu ticks)\n", kAstroPhases[i],
+                    at_phase[i].quantileUs(0.5), at_phase[i].quantileUs(0.99), at_phase[i].max_ns / 1e3,
+                    static_cast<unsigned long long>(at_phase[i].n));
     std::uint64_t over20 = hist.over;
     for (std::size_t b = 20'000 / kBinNs; b < kBins; ++b) over20 += hist.bins[b];
     std::printf("ticks over 20 us: %llu of %llu (%.4f %%)\n", static_cast<unsigned long long>(over20),

@@ -150,6 +150,7 @@ TEST(FwModes, SkypolConstantTrackHoldsSkypol) {
     for (int k = 0; k < 200 * 60; ++k) {
         step();
         if (k % 200 == 0) mm->updateAstrometry();
+        if (k % 100 == 50) mm->advanceAstrometry();
     }
     TargetPlace p;
     CHECK(mm->targetNow(p));

@@ -455,3 +455,83 @@ TEST(SkyApparentPlace, UpdateAndObserveDoNotAllocate) {
     kin::observeStar(s, t0, 0.1, kin::kMaunaLoa, &o);
     CHECK_EQUAL(static_cast<std::uint64_t>(0), scope.count());
 }
+
+// ---------------------------------------------------------------------------------------------------
+// The slow part of the apparent place (EarthOrientation) and assemble(): update() is eraApco13 in two
+// pieces, bit for bit; linear interpolation of the slow part over 60 s stays far below 1 uas.
+TEST_GROUP(SkySlowPart){};
+
+namespace {
+void checkAstromEqual(const eraASTROM& a, const eraASTROM& b) {
+    const double* pa[] = {&a.pmt, a.eb, a.eh, &a.em, a.v, &a.bm1, &a.along, &a.phi, &a.xpl, &a.ypl, &a.sphi,
+                          &a.cphi, &a.diurab, &a.eral, &a.refa, &a.refb};
+    const double* pb[] = {&b.pmt, b.eb, b.eh, &b.em, b.v, &b.bm1, &b.along, &b.phi, &b.xpl, &b.ypl, &b.sphi,
+                          &b.cphi, &b.diurab, &b.eral, &b.refa, &b.refb};
+    const int n[] = {1, 3, 3, 1, 3, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1};
+    for (std::size_t f = 0; f < sizeof(n) / sizeof(n[0]); ++f)
+        for (int i = 0; i < n[f]; ++i) DOUBLES_EQUAL(pa[f][i], pb[f][i], 0.0);
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) DOUBLES_EQUAL(a.bpn[i][j], b.bpn[i][j], 0.0);
+}
+}  // namespace
+
+TEST(SkySlowPart, UpdateIsApco13BitForBit) {
+    const kin::Site site = kin::kMaunaLoa;
+    for (const CalDate& c : yearOfDates()) {
+        const std::int64_t t = calNs(c.y, c.mo, c.d, c.h, c.mi, c.s, c.ns);
+        kin::ApparentPlace ap;
+        CHECK(kin::TimeStatus::BadDate != ap.update(t, 0.1, site));
+        const kin::TwoPartJd jd = kin::utcNsToJd(t);
+        eraASTROM ref{};
+        double eo = 0;
+        CHECK(eraApco13(jd.jd1, jd.jd2, 0.1, site.lon_rad, site.lat_rad, site.height_m, 0, 0, 0, 0, 0, 1e6, &ref,
+                        &eo) >= 0);
+        checkAstromEqual(ap.astrom(), ref);
+        // assemble() with the slow part computed apart at the same TT: the same bits again.
+        kin::TwoPartJd ut1{}, tt{};
+        kin::ut1AndTt(t, 0.1, &ut1, &tt);
+        kin::EarthOrientation e;
+        kin::earthMotion(tt, &e);
+        kin::cipAndCio(tt, &e);
+        kin::ApparentPlace ap2;
+        CHECK(kin::TimeStatus::BadDate != ap2.assemble(t, 0.1, site, e));
+        checkAstromEqual(ap2.astrom(), ref);
+    }
+}
+
+TEST(SkySlowPart, InterpolationOverSixtySecondsIsBelowAHundredthOfAMicroarcsecond) {
+    constexpr double kUas = kMas / 1000.0;
+    constexpr double kCAuPerDay = 173.1446326846693;  // speed of light, au/day (ERFA's ERFA_CMPS * DAYSEC / ERFA_DAU)
+    double worst_xys = 0, worst_v = 0, worst_p = 0, held_xys = 0, held_v = 0;
+    for (const CalDate& c : yearOfDates()) {
+        const std::int64_t t0 = calNs(c.y, c.mo, c.d, c.h, c.mi, c.s, c.ns);
+        kin::EarthOrientation a, b, mid;
+        kin::TwoPartJd ut1{}, tt0{}, tt1{}, ttm{};
+        kin::ut1AndTt(t0, 0.0, &ut1, &tt0);
+        kin::ut1AndTt(t0 + 60 * kin::kNsPerSecond, 0.0, &ut1, &tt1);
+        kin::earthMotion(tt0, &a);
+        kin::cipAndCio(tt0, &a);
+        kin::earthMotion(tt1, &b);
+        kin::cipAndCio(tt1, &b);
+        for (int k = 1; k < 12; ++k) {  // every 5 s between the epochs
+            kin::ut1AndTt(t0 + k * 5 * kin::kNsPerSecond, 0.0, &ut1, &ttm);
+            kin::earthMotion(ttm, &mid);
+            kin::cipAndCio(ttm, &mid);
+            const kin::EarthOrientation i = kin::interpolate(a, b, ttm);
+            worst_xys = std::max({worst_xys, std::fabs(i.x - mid.x), std::fabs(i.y - mid.y), std::fabs(i.s - mid.s)});
+            held_xys = std::max({held_xys, std::fabs(a.x - mid.x), std::fabs(a.y - mid.y)});
+            for (int j = 0; j < 3; ++j) {
+                worst_v = std::max(worst_v, std::fabs(i.vb[j] - mid.vb[j]) / kCAuPerDay);  // rad of aberration
+                held_v = std::max(held_v, std::fabs(a.vb[j] - mid.vb[j]) / kCAuPerDay);
+                worst_p = std::max({worst_p, std::fabs(i.pb[j] - mid.pb[j]), std::fabs(i.ph[j] - mid.ph[j])});
+            }
+        }
+    }
+    // Measured: 0.0018 uas (X, Y, s), 0.0004 uas (v / c), 1.8e-11 au (docs/sky.md).
+    CHECK(worst_xys < 0.01 * kUas);  // X, Y, s: rad
+    CHECK(worst_v < 0.01 * kUas);    // aberration (v / c): rad
+    CHECK(worst_p < 1e-9);           // au: 150 m, 1e-9 arcsec of parallax for a star at 1 pc
+    // Holding the slow part instead would be 100 times worse within the minute (81 and 225 uas).
+    CHECK(held_xys > 100 * worst_xys);
+    CHECK(held_v > 100 * worst_v);
+}

@@ -1,0 +1,167 @@
+// fw::Tracker's pipelined 1 Hz apparent place: the slow part (eraEpv00, eraPnm06a + eraS06) computed
+// ahead for epochs 60 s apart, one part per advance(), assembled each second: against the full 1 Hz
+// eraApco13 update, the switch between epochs, a clock jump, and a half-built epoch never used.
+#include "CppUTest/TestHarness.h"
+#include "firmware/track.hpp"
+#include "tests/support/alloc_counter.hpp"
+
+using namespace fw;
+
+namespace {
+constexpr double kUas = kin::kArcsec * 1e-6;
+constexpr std::int64_t kTick = 5000000;  // ns
+std::int64_t calNs(int y, int mo, int d, int h, int mi, int s) {
+    std::int64_t t = 0;
+    CHECK(kin::utcNsFromCalendar(y, mo, d, h, mi, s, 0, &t) != kin::TimeStatus::BadDate);
+    return t;
+}
+TrackTarget crab() {
+    TrackTarget t;
+    t.kind = TargetKind::RaDec;
+    t.star = kin::Star{83.633 * kin::kDeg, 22.0145 * kin::kDeg, -11.5, 2.0, 0.5, 0.0};
+    return t;
+}
+}  // namespace
+
+TEST_GROUP(FwTrackerPipeline){};
+
+// As the controller runs it: update at phase 7, advance at 57 and 157 of each second, over an hour
+// (60 epoch switches); every tick's place against the full eraApco13 update at the same phase.
+TEST(FwTrackerPipeline, PipelinedUpdateMatchesTheFullUpdateForAnHour) {
+    const kin::Site site = kin::kMaunaLoa;
+    const double dut1 = 0.0871;
+    Tracker tr(site, dut1);
+    kin::ApparentPlace full;
+    const kin::Star star = crab().star;
+    const std::int64_t t0 = calNs(2026, 12, 14, 8, 0, 0);
+    double worst_start = 0, worst = 0;
+    int advances = 0;
+    for (int k = 0; k < 3600 * 200; ++k) {
+        const std::int64_t t = t0 + k * kTick;
+        const int phase = k % 200;
+        if (phase == 7) {
+            CHECK(tr.update(t) != kin::TimeStatus::BadDate);
+            CHECK(full.update(t, dut1, site) != kin::TimeStatus::BadDate);
+        }
+        if (phase == 57 || phase == 157) advances += tr.advance() ? 1 : 0;
+        if (k < 7 || k % 7) continue;
+        TargetPlace p;
+        CHECK(tr.place(crab(), t, p));
+        kin::Observed r{};
+        CHECK(full.observe(star, t, &r));
+        double& w = k < 2 * 200 ? worst_start : worst;
+        w = std::max(w, eraSeps(p.angles.az, p.angles.el, r.az_rad, r.el_rad));
+    }
+    // Two slow parts per epoch: the fresh start's second epoch, then one epoch a minute.
+    CHECK_EQUAL(2 + 2 * 60, advances);
+    CHECK(worst < 0.01 * kUas);        // interpolated: 1e-8 arcsec
+    CHECK(worst_start < 10 * kUas);    // the first second, one epoch held: 1e-5 arcsec
+}
+
+TEST(FwTrackerPipeline, AdvanceBeforeAnyUpdateDoesNothing) {
+    Tracker tr;
+    CHECK_FALSE(tr.advance());
+    CHECK_FALSE(tr.ready());
+    CHECK(tr.update(calNs(2026, 6, 1, 0, 0, 0)) != kin::TimeStatus::BadDate);
+    CHECK(tr.ready());
+    CHECK(tr.advance());  // part 1 of the second epoch
+    CHECK(tr.advance());  // part 2
+    CHECK_FALSE(tr.advance() && tr.advance() && tr.advance());  // the third epoch's two parts, then nothing
+}
+
+// A jump of the UTC out of the epochs' window starts afresh at the new instant: the same bits as a
+// full update there.
+TEST(FwTrackerPipeline, ClockJumpStartsAfreshAtTheNewInstant) {
+    const kin::Site site = kin::kMaunaLoa;
+    Tracker tr(site, 0.1);
+    const std::int64_t t0 = calNs(2026, 6, 1, 0, 0, 0);
+    CHECK(tr.update(t0) != kin::TimeStatus::BadDate);
+    tr.advance();
+    tr.advance();
+    for (std::int64_t jump : {std::int64_t{86400} * kin::kNsPerSecond, -kin::kNsPerSecond, 121 * kin::kNsPerSecond}) {
+        const std::int64_t t = t0 + jump;
+        CHECK(tr.update(t) != kin::TimeStatus::BadDate);
+        kin::ApparentPlace full;
+        CHECK(full.update(t, 0.1, site) != kin::TimeStatus::BadDate);
+        kin::Observed b{};
+        TargetPlace p;
+        CHECK(tr.place(crab(), t + 3 * kTick, p));
+        CHECK(full.observe(crab().star, t + 3 * kTick, &b));
+        DOUBLES_EQUAL(b.az_rad, p.angles.az, 0.0);
+        DOUBLES_EQUAL(b.el_rad, p.angles.el, 0.0);
+    }
+}
+
+// The next epoch is used only once both of its parts are done: with one part done, an update past
+// the later epoch extrapolates from the complete pair, exactly as if the next epoch were not begun.
+TEST(FwTrackerPipeline, AHalfBuiltEpochIsNeverUsed) {
+    const std::int64_t t0 = calNs(2026, 3, 20, 12, 0, 0);
+    Tracker half, none;
+    for (Tracker* tr : {&half, &none}) {
+        CHECK(tr->update(t0) != kin::TimeStatus::BadDate);
+        CHECK(tr->advance());
+        CHECK(tr->advance());  // window [t0, t0 + 60 s] complete
+    }
+    CHECK(half.advance());  // the next epoch's first part only
+    const std::int64_t t = t0 + Tracker::kSlowPeriodNs + 30 * kin::kNsPerSecond;
+    CHECK(half.update(t) != kin::TimeStatus::BadDate);
+    CHECK(none.update(t) != kin::TimeStatus::BadDate);
+    TargetPlace a, b;
+    CHECK(half.place(crab(), t, a));
+    CHECK(none.place(crab(), t, b));
+    DOUBLES_EQUAL(b.angles.az, a.angles.az, 0.0);
+    DOUBLES_EQUAL(b.angles.el, a.angles.el, 0.0);
+    // Once complete it is switched in: the result moves (slightly: interpolation instead of extrapolation).
+    CHECK(half.advance());
+    CHECK(half.update(t + kTick) != kin::TimeStatus::BadDate);
+    CHECK(none.update(t + kTick) != kin::TimeStatus::BadDate);
+    CHECK(half.place(crab(), t + kTick, a));
+    CHECK(none.place(crab(), t + kTick, b));
+    CHECK(a.angles.az != b.angles.az || a.angles.el != b.angles.el);
+}
+
+TEST(FwTrackerPipeline, UpdateAndAdvanceDoNotAllocate) {
+    Tracker tr;
+    const std::int64_t t0 = calNs(2026, 7, 1, 0, 0, 0);
+    testsupport::AllocationScope scope;
+    for (int s = 0; s < 300; ++s) {
+        tr.update(t0 + s * kin::kNsPerSecond);
+        tr.advance();
+        tr.advance();
+    }
+    CHECK_EQUAL(static_cast<std::uint64_t>(0), scope.count());
+}
+
+TEST_GROUP(FwLimitSearch){};
+
+// The search spread over calls of a few steps gives the same answer as at once, bit for bit.
+TEST(FwLimitSearch, SpreadOverCallsGivesTheSameResultAsAtOnce) {
+    Tracker tr;
+    const std::int64_t t0 = 946728000000000000;  // 2000-01-01T12:00:00 UTC (track30's start)
+    CHECK(tr.update(t0) != kin::TimeStatus::BadDate);
+    for (PolMode pol : {PolMode::HexpolConst, PolMode::SkypolConst}) {
+        TrackTarget t;
+        t.kind = TargetKind::RaDec;
+        t.star = kin::Star{165 * kin::kDeg, 0};
+        t.pol = pol;
+        t.pol_value = 173.3 * kin::kDeg;
+        const double once = tr.timeToLimit(t, t0, 30 * kin::kDeg, 30 * kin::kDeg, 0.0, 12 * 3600.0);
+        CHECK(once > 600);
+        LimitSearch s;
+        s.start(t, t0, 30 * kin::kDeg, 30 * kin::kDeg, 0.0, 12 * 3600.0);
+        int calls = 0;
+        while (!s.run(tr, 4)) ++calls;
+        DOUBLES_EQUAL(once, s.result(), 0.0);
+        CHECK(calls >= 5);
+        CHECK(s.evaluations() <= 4 * (calls + 1));
+        CHECK_FALSE(s.busy());
+    }
+    // A fixed target never reaches a limit: done at start, no evaluation.
+    LimitSearch f;
+    TrackTarget azel;
+    azel.kind = TargetKind::AzEl;
+    f.start(azel, t0, 0.5, 0.5, 0.0, 100.0);
+    CHECK(f.run(tr, 1));
+    DOUBLES_EQUAL(-1.0, f.result(), 0.0);
+    CHECK_EQUAL(0, f.evaluations());
+}
