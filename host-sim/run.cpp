@@ -1,6 +1,7 @@
 #include "host-sim/run.hpp"
 
 #include <algorithm>
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <thread>
@@ -15,28 +16,76 @@ std::chrono::steady_clock::time_point wall0Clock() {
 double skyError(const kin::MountAngles& a, const kin::MountAngles& b) {
     return kin::directionFromAzEl(a.az, a.el).cross(kin::directionFromAzEl(b.az, b.el)).norm();
 }
+// One CSV line built in a buffer and written with one fwrite. std::to_chars with a precision gives
+// the same characters as printf's %.Nf (C++17: "as if by printf in the C locale"), several times
+// faster than a fprintf per field; the default scenario's CSV is byte-identical to the fprintf one.
+class CsvLine {
+public:
+    explicit CsvLine(std::FILE* f) : m_f(f) {}
+    ~CsvLine() { flush(); }
+    void num(double v, int precision, bool comma = true) {
+        room();
+        if (comma) *m_p++ = ',';
+        m_p = std::to_chars(m_p, m_end, v, std::chars_format::fixed, precision).ptr;
+    }
+    void text(const char* s) {
+        while (*s) {
+            room();
+            *m_p++ = *s++;
+        }
+    }
+    void flush() {
+        std::fwrite(m_buf, 1, static_cast<std::size_t>(m_p - m_buf), m_f);
+        m_p = m_buf;
+    }
+
+private:
+    // A fixed-format double is at most 309 digits + sign, point and precision: keep 400 bytes free.
+    void room() {
+        if (m_end - m_p < 400) flush();
+    }
+    std::FILE* m_f;
+    char m_buf[4096];
+    char* m_p = m_buf;
+    char* const m_end = m_buf + sizeof m_buf;
+};
+
 void writeRecord(std::FILE* f, const fw::TelemetryRecord& r, bool timings) {
     const double d = 1.0 / kin::kDeg;
-    std::fprintf(f, "%.3f,%s,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f", r.time_ns * 1e-9, fw::modeName(r.mode), r.cmd_az * d,
-                 r.cmd_el * d, r.cmd_hexpol * d, r.act_az * d, r.act_el * d, r.act_hexpol * d);
-    for (double v : r.len_target) std::fprintf(f, ",%.9f", v);
-    for (double v : r.len_main) std::fprintf(f, ",%.9f", v);
-    for (double v : r.len_aux) std::fprintf(f, ",%.9f", v);
-    for (double v : r.speed_cmd) std::fprintf(f, ",%.6f", v * 1e3);
-    for (double v : r.following) std::fprintf(f, ",%.3f", v * 1e6);
-    std::fprintf(f, ",%u,%.6f,%.6f", r.faults, r.time_scale, r.saturation);
-    std::fprintf(f, ",%.9f,%.9f,%.4f,%.2f", r.cmd_skypol * d, r.act_skypol * d, r.tracking_error / kin::kArcsec,
-                 r.time_to_limit_s);
-    // Corrections in force (arcsec, um), as the seed's pointing computer shows them.
+    CsvLine l(f);
+    char small[64];
+    l.num(r.time_ns * 1e-9, 3, false);
+    l.text(",");
+    l.text(fw::modeName(r.mode));
+    for (double v : {r.cmd_az, r.cmd_el, r.cmd_hexpol, r.act_az, r.act_el, r.act_hexpol}) l.num(v * d, 9);
+    for (double v : r.len_target) l.num(v, 9);
+    for (double v : r.len_main) l.num(v, 9);
+    for (double v : r.len_aux) l.num(v, 9);
+    for (double v : r.speed_cmd) l.num(v * 1e3, 6);
+    for (double v : r.following) l.num(v * 1e6, 3);
+    std::snprintf(small, sizeof small, ",%u", r.faults);
+    l.text(small);
+    l.num(r.time_scale, 6);
+    l.num(r.saturation, 6);
+    l.num(r.cmd_skypol * d, 9);
+    l.num(r.act_skypol * d, 9);
+    l.num(r.tracking_error / kin::kArcsec, 4);
+    l.num(r.time_to_limit_s, 2);
     const corr::Values& c = r.corrections;
     const double as = 1.0 / kin::kArcsec;
-    std::fprintf(f, ",0x%02x,%s,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f", r.corrections_enabled,
-                 r.optical ? "optical" : "radio", c.del_refraction * as, c.daz_ot * as, c.del_ot * as, c.daz_it * as,
-                 c.del_it * as, c.daz_model * as, c.del_model * as, c.daz_tot * as, c.del_tot * as);
+    std::snprintf(small, sizeof small, ",0x%02x,%s", r.corrections_enabled, r.optical ? "optical" : "radio");
+    l.text(small);
+    for (double v : {c.del_refraction, c.daz_ot, c.del_ot, c.daz_it, c.del_it, c.daz_model, c.del_model, c.daz_tot,
+                     c.del_tot})
+        l.num(v * as, 4);
     for (const auto* v : {&c.dl_pitch, &c.dl_thermal, &c.dl_rotation, &c.dl_tot})
-        for (double x : *v) std::fprintf(f, ",%.4f", x * 1e6);
-    if (timings) std::fprintf(f, ",%lld,%lld", static_cast<long long>(r.servo_last_ns), static_cast<long long>(r.servo_max_ns));
-    std::fprintf(f, "\n");
+        for (double x : *v) l.num(x * 1e6, 4);
+    if (timings) {
+        std::snprintf(small, sizeof small, ",%lld,%lld", static_cast<long long>(r.servo_last_ns),
+                      static_cast<long long>(r.servo_max_ns));
+        l.text(small);
+    }
+    l.text("\n");
 }
 }  // namespace
 

@@ -245,17 +245,44 @@ bool Supervisor::auxPose(const Input& in) {
     return true;
 }
 
-// Stopping point of each jack from `v` (reaction, then constant deceleration) and its pose.
+kin::Pose stopPoseFirstOrder(const kin::Pose& pose, const kin::LegSet& legs, const Eigen::PartialPivLU<kin::Mat6>& lu,
+                             const kin::Lengths& Ls) {
+    kin::Vec6 dL;
+    for (int i = 0; i < 6; ++i) dL(i) = Ls[static_cast<std::size_t>(i)] - legs.length[i];
+    const kin::Vec6 tw = lu.solve(dL);  // (v, w): dL_i = u_i . (v + w x arm_i), as kin::ForwardKinematics
+    kin::Pose p = pose;
+    p.t += tw.head<3>();
+    const kin::Vec3 w = tw.tail<3>();
+    const double th = w.norm();
+    if (th > 0) p.R = Eigen::AngleAxisd(th, w / th).toRotationMatrix() * pose.R;
+    return p;
+}
+
+// Stopping point of each jack from `v` (reaction, then constant deceleration) and its pose. First
+// order from the aux pose when that lands inside every soft limit by kStopApproxMargin_rad (then the
+// full FK's pose is inside them too and every excess the callers compare is the same: zero for the
+// angles, the exact Ls for the legs); otherwise, or without this tick's Jacobian, the full FK.
 bool Supervisor::predictStop(const kin::Lengths& v, kin::Lengths& Ls, kin::MountAngles& m, double& uj) const {
     for (int i = 0; i < 6; ++i) {
         const double s = std::fabs(v[static_cast<std::size_t>(i)]);
         const double d = s * m_lim.reaction_s + s * s / (2.0 * m_lim.stop_decel_mps2);
         Ls[static_cast<std::size_t>(i)] = m_L[static_cast<std::size_t>(i)] + (v[static_cast<std::size_t>(i)] < 0 ? -d : d);
     }
-    kin::Pose p;
-    if (m_fk.solve(Ls, m_pose, p).status != kin::FkStatus::Ok) return false;
     kin::LegSet legs;
     kin::UJointSet u;
+    if (m_lu_ok) {
+        const kin::Pose a = stopPoseFirstOrder(m_pose, m_legs, m_lu, Ls);
+        kin::inverseKinematics(m_g, a, legs);
+        kin::ujointAngles(m_g, a, legs, u);
+        kin::mountFromPose(m_g, a, m_angles.az, m);
+        uj = u.max_abs;
+        const double k = kStopApproxMargin_rad;
+        if (m.el > m_lim.el_soft_rad + k && m.el < kStopApproxMaxEl_rad &&
+            std::fabs(m.hexpol) < m_lim.hexpol_soft_rad - k && uj < m_lim.ujoint_soft_rad - k)
+            return true;
+    }
+    kin::Pose p;
+    if (m_fk.solve(Ls, m_pose, p).status != kin::FkStatus::Ok) return false;
     kin::inverseKinematics(m_g, p, legs);
     kin::ujointAngles(m_g, p, legs, u);
     kin::mountFromPose(m_g, p, m_angles.az, m);
@@ -370,6 +397,7 @@ void Supervisor::environment(const Input& in) {
 const Output& Supervisor::tick(const Input& in) {
     m_now = in.now_ns;
     m_active = 0;
+    m_lu_ok = false;
     m_last_limits = in.limits;
     Output& o = m_out;
 
@@ -438,8 +466,9 @@ const Output& Supervisor::tick(const Input& in) {
         // the pointing axis is the pointing disagreement.
         kin::Mat6 J;
         kin::jacobian(m_legs, J);
-        const Eigen::PartialPivLU<kin::Mat6> lu(J);
-        const kin::Vec6 tw = lu.solve(dL);
+        m_lu.compute(J);
+        m_lu_ok = true;
+        const kin::Vec6 tw = m_lu.solve(dL);
         const kin::Vec3 w = tw.tail<3>();
         const kin::Vec3 p = kin::pointingVector(m_g, m_pose);
         const double perp = (w - w.dot(p) * p).norm();

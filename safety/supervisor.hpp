@@ -4,6 +4,7 @@
 #pragma once
 #include <array>
 #include <cstdint>
+#include <Eigen/LU>
 #include "hal/encoder.hpp"
 #include "hal/jack_drive.hpp"
 #include "hal/limit_switches.hpp"
@@ -82,6 +83,16 @@ enum class CommandCheck : std::uint8_t {
 };
 const char* commandCheckName(CommandCheck c);
 
+// The stopping pose to first order: one Newton step from `pose` (its legs `legs`, the Jacobian
+// kin::jacobian(legs) factored in `lu`) to the lengths Ls. At the largest stopping distance (4.5 mm of
+// leg from 20 mm/s) its mount and u-joint angles are within 5e-5 rad of the full FK's (measured
+// 4.2e-5, second order in the distance: test SafetyStopPose.FirstOrderStopPoseIsWithinItsBound); the
+// supervisor uses it only inside every soft limit by kStopApproxMargin_rad (docs/safety.md).
+kin::Pose stopPoseFirstOrder(const kin::Pose& pose, const kin::LegSet& legs, const Eigen::PartialPivLU<kin::Mat6>& lu,
+                             const kin::Lengths& Ls);
+constexpr double kStopApproxMargin_rad = 1e-3;    // 0.057 deg: 20 times the error bound
+constexpr double kStopApproxMaxEl_rad = 89.0 * kin::kDeg;  // Az (and hexpol) ill-conditioned near the zenith
+
 class Supervisor {
 public:
     // The geometry is copied: the supervisor owns its geometry, its FK and its state.
@@ -138,6 +149,8 @@ private:
     kin::UJointSet m_uj;
     kin::MountAngles m_angles;
     kin::Lengths m_L{};
+    Eigen::PartialPivLU<kin::Mat6> m_lu;  // J(m_legs), this tick (m_lu_ok)
+    bool m_lu_ok = false;
     // Times of the last ticks (ring): a reading is stale when older than max-age ticks, so a late
     // tick (the loop's own delay, the watchdog's business) does not age the data it could not ask for.
     std::array<std::int64_t, 16> m_tick_ns{};

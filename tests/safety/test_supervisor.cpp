@@ -833,3 +833,53 @@ TEST(SafetyAlloc, NoAllocationPerTick) {
     }
     CHECK_EQUAL(0u, scope.count());
 }
+
+// The supervisor's first-order stopping pose (one Newton step reusing the tick's Jacobian) against
+// the full FK, over the workspace, at the largest stopping distance (20 mm/s on every jack, all sign
+// patterns, El 31 to 89 deg): mount and u-joint angles within 5e-5 rad, 20 times inside the 1e-3 rad
+// margin the supervisor keeps to every soft limit before it trusts it.
+TEST_GROUP(SafetyStopPose) {};
+
+TEST(SafetyStopPose, FirstOrderStopPoseIsWithinItsBound) {
+    const kin::Geometry& g = geom();
+    const safety::Limits lim;
+    const kin::ForwardKinematics fk(g);
+    const double s = 0.020;
+    const double d = s * lim.reaction_s + s * s / (2.0 * lim.stop_decel_mps2);
+    double worst = 0;
+    int n = 0;
+    for (double az = 0; az < 360; az += 45)
+        for (double el = 31; el <= 89; el += 2)
+            for (double hp = -28; hp <= 28; hp += 14) {
+                const kin::Pose pose = kin::poseFromMount(g, kin::MountAngles{az * kin::kDeg, el * kin::kDeg, hp * kin::kDeg});
+                kin::LegSet legs;
+                kin::inverseKinematics(g, pose, legs);
+                kin::Mat6 J;
+                kin::jacobian(legs, J);
+                const Eigen::PartialPivLU<kin::Mat6> lu(J);
+                for (int signs = 0; signs < 64; signs += 7) {
+                    kin::Lengths Ls;
+                    for (int i = 0; i < 6; ++i) Ls[i] = legs.length[i] + ((signs >> i) & 1 ? d : -d);
+                    kin::Pose exact;
+                    if (fk.solve(Ls, pose, exact).status != kin::FkStatus::Ok) continue;
+                    const kin::Pose approx = safety::stopPoseFirstOrder(pose, legs, lu, Ls);
+                    kin::MountAngles me, ma;
+                    kin::mountFromPose(g, exact, az * kin::kDeg, me);
+                    kin::mountFromPose(g, approx, az * kin::kDeg, ma);
+                    kin::LegSet le, la;
+                    kin::inverseKinematics(g, exact, le);
+                    kin::inverseKinematics(g, approx, la);
+                    kin::UJointSet ue, ua;
+                    kin::ujointAngles(g, exact, le, ue);
+                    kin::ujointAngles(g, approx, la, ua);
+                    worst = std::max({worst, std::fabs(me.el - ma.el), std::fabs(kin::wrapPi(me.hexpol - ma.hexpol)),
+                                      std::fabs(ue.max_abs - ua.max_abs)});
+                    ++n;
+                }
+            }
+    CHECK(n > 1500);
+    CHECK(d > 0.004);
+    // Measured 4.2e-5 rad (hexpol near El 89; El 9.1e-6, u-joints 3.7e-5): second order in d.
+    CHECK(worst < 5e-5);
+    CHECK(worst * 20 < safety::kStopApproxMargin_rad);
+}
