@@ -270,7 +270,11 @@ bool Supervisor::predictStop(const kin::Lengths& v, kin::Lengths& Ls, kin::Mount
     }
     kin::LegSet legs;
     kin::UJointSet u;
-    if (m_lu_ok) {
+    // Only where it will be trusted: the pose now inside the soft limits and below the zenith band by
+    // a degree (the stop moves the angles by at most about 0.3 deg), else straight to the full FK.
+    const double pre = 1.0 * kin::kDeg;
+    if (m_lu_ok && m_angles.el > m_lim.el_soft_rad + pre && m_angles.el < kStopApproxMaxEl_rad - pre &&
+        std::fabs(m_angles.hexpol) < m_lim.hexpol_soft_rad - pre && m_uj.max_abs < m_lim.ujoint_soft_rad - pre) {
         const kin::Pose a = stopPoseFirstOrder(m_pose, m_legs, m_lu, Ls);
         kin::inverseKinematics(m_g, a, legs);
         kin::ujointAngles(m_g, a, legs, u);

@@ -87,7 +87,7 @@ const char* commandCheckName(CommandCheck c);
 // kin::jacobian(legs) factored in `lu`) to the lengths Ls. At the largest stopping distance (4.5 mm of
 // leg from 20 mm/s) its mount and u-joint angles are within 5e-5 rad of the full FK's (measured
 // 4.2e-5, second order in the distance: test SafetyStopPose.FirstOrderStopPoseIsWithinItsBound); the
-// supervisor uses it only inside every soft limit by kStopApproxMargin_rad (docs/safety.md).
+// supervisor uses it only inside every soft limit by kStopApproxMargin_rad (docs/performance.md).
 kin::Pose stopPoseFirstOrder(const kin::Pose& pose, const kin::LegSet& legs, const Eigen::PartialPivLU<kin::Mat6>& lu,
                              const kin::Lengths& Ls);
 constexpr double kStopApproxMargin_rad = 1e-3;    // 0.057 deg: 20 times the error bound
