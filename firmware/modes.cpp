@@ -268,9 +268,7 @@ CommandResult ModeManager::checkTarget(const Setpoint& sp) const {
     for (double L : legs.length)
         if (!(L >= m_g.leg_min + m_lim.leg_margin_m && L <= m_g.leg_max - m_lim.leg_margin_m))
             return CommandResult::LegOutOfRange;
-    kin::UJointSet uj;
-    kin::ujointAngles(m_g, p, legs, uj);
-    if (uj.max_abs > m_g.ujoint_max) return CommandResult::UJointOutOfRange;
+    if (kin::ujointMaxAngle(m_g, p, legs) > m_g.ujoint_max) return CommandResult::UJointOutOfRange;
     return CommandResult::Ok;
 }
 

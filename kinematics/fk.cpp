@@ -236,9 +236,7 @@ bool ForwardKinematics::isPhysical(const Pose& pose) const {
     MountAngles m;
     mountFromPose(m_g, pose, 0.0, m);
     if (std::fabs(m.hexpol) > m_opt.physical_hexpol_rad) return false;
-    UJointSet uj;
-    ujointAngles(m_g, pose, legs, uj);
-    return uj.max_abs <= m_opt.physical_ujoint_rad;
+    return ujointMaxAngle(m_g, pose, legs) <= m_opt.physical_ujoint_rad;
 }
 
 FkResult ForwardKinematics::solve(const Lengths& L, const Pose& start, Pose& out) const {

@@ -36,6 +36,20 @@ void ujointAngles(const Geometry& g, const Pose& pose, const LegSet& legs, UJoin
     out.max_abs = m;
 }
 
+double ujointMaxAngle(const Geometry& g, const Pose& pose, const LegSet& legs) {
+    double mx = 0.0, mr = 0.0, beyond = 0.0;  // max |l_x|, max |l_y| / l_z (l_z > 0), |a1| where l_z <= 0
+    auto visit = [&](const Vec3& l) {
+        mx = std::fmax(mx, std::fabs(l.x()));
+        if (l.z() > 0.0) mr = std::fmax(mr, std::fabs(l.y()) / l.z());
+        else beyond = std::fmax(beyond, std::fabs(std::atan2(-l.y(), l.z())));
+    };
+    for (int i = 0; i < kJacks; ++i) {
+        visit(g.lower_frame[i].transpose() * legs.unit[i]);
+        visit((pose.R * g.upper_frame[i]).transpose() * legs.unit[i]);
+    }
+    return std::fmax(std::fmax(std::asin(std::fmin(1.0, mx)), std::atan(mr)), beyond);
+}
+
 void jacobian(const LegSet& legs, Mat6& J) {
     for (int i = 0; i < kJacks; ++i) {
         J.block<1, 3>(i, 0) = legs.unit[i].transpose();

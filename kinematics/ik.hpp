@@ -30,6 +30,9 @@ void inverseKinematics(const Geometry& g, const Pose& pose, LegSet& out);
 // u-joint angles for a pose whose legs are in `legs` (the leg direction in each joint's frame,
 // decomposed as u = Rx(a1) Ry(a2) e_z).
 void ujointAngles(const Geometry& g, const Pose& pose, const LegSet& legs, UJointSet& out);
+// Only the largest |angle| of the twelve (UJointSet::max_abs), for the limit checks run every tick:
+// a1 and a2 are monotonic in |l_y| / l_z and |l_x|, so two inverse trig calls instead of 24.
+double ujointMaxAngle(const Geometry& g, const Pose& pose, const LegSet& legs);
 
 // Row i: d L_i / d(twist) = [u_i^T, (arm_i x u_i)^T]; twist = (v of the rotation point, w).
 void jacobian(const LegSet& legs, Mat6& J);

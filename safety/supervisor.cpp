@@ -209,7 +209,7 @@ bool Supervisor::auxPose(const Input& in) {
     }
     m_pose = pose;
     kin::inverseKinematics(m_g, m_pose, m_legs);
-    kin::ujointAngles(m_g, m_pose, m_legs, m_uj);
+    m_uj_max = kin::ujointMaxAngle(m_g, m_pose, m_legs);
     kin::mountFromPose(m_g, m_pose, m_have_pose ? m_angles.az : 0.0, m_angles);
     m_have_pose = true;
 
@@ -217,9 +217,9 @@ bool Supervisor::auxPose(const Input& in) {
     if (m_angles.el < m_lim.el_min_rad - ta) raise(Cause::Elevation, -1, m_angles.el, m_lim.el_min_rad);
     if (std::fabs(m_angles.hexpol) > m_lim.hexpol_max_rad + ta)
         raise(Cause::Hexpol, -1, m_angles.hexpol, m_lim.hexpol_max_rad);
-    if (m_uj.max_abs > m_lim.ujoint_max_rad + ta) raise(Cause::UJoint, -1, m_uj.max_abs, m_lim.ujoint_max_rad);
+    if (m_uj_max > m_lim.ujoint_max_rad + ta) raise(Cause::UJoint, -1, m_uj_max, m_lim.ujoint_max_rad);
     if (m_angles.el < m_lim.el_soft_rad || std::fabs(m_angles.hexpol) > m_lim.hexpol_soft_rad ||
-        m_uj.max_abs > m_lim.ujoint_soft_rad)
+        m_uj_max > m_lim.ujoint_soft_rad)
         raise(Cause::SoftLimit, -1, m_angles.el, m_lim.el_soft_rad);
 
     // Aux speed over a window of ticks (quantisation 0.46 um / 20 ms = 0.02 mm/s).
@@ -269,17 +269,15 @@ bool Supervisor::predictStop(const kin::Lengths& v, kin::Lengths& Ls, kin::Mount
         Ls[static_cast<std::size_t>(i)] = m_L[static_cast<std::size_t>(i)] + (v[static_cast<std::size_t>(i)] < 0 ? -d : d);
     }
     kin::LegSet legs;
-    kin::UJointSet u;
     // Only where it will be trusted: the pose now inside the soft limits and below the zenith band by
     // a degree (the stop moves the angles by at most about 0.3 deg), else straight to the full FK.
     const double pre = 1.0 * kin::kDeg;
     if (m_lu_ok && m_angles.el > m_lim.el_soft_rad + pre && m_angles.el < kStopApproxMaxEl_rad - pre &&
-        std::fabs(m_angles.hexpol) < m_lim.hexpol_soft_rad - pre && m_uj.max_abs < m_lim.ujoint_soft_rad - pre) {
+        std::fabs(m_angles.hexpol) < m_lim.hexpol_soft_rad - pre && m_uj_max < m_lim.ujoint_soft_rad - pre) {
         const kin::Pose a = stopPoseFirstOrder(m_pose, m_legs, m_lu, Ls);
         kin::inverseKinematics(m_g, a, legs);
-        kin::ujointAngles(m_g, a, legs, u);
+        uj = kin::ujointMaxAngle(m_g, a, legs);
         kin::mountFromPose(m_g, a, m_angles.az, m);
-        uj = u.max_abs;
         const double k = kStopApproxMargin_rad;
         if (m.el > m_lim.el_soft_rad + k && m.el < kStopApproxMaxEl_rad &&
             std::fabs(m.hexpol) < m_lim.hexpol_soft_rad - k && uj < m_lim.ujoint_soft_rad - k)
@@ -288,9 +286,8 @@ bool Supervisor::predictStop(const kin::Lengths& v, kin::Lengths& Ls, kin::Mount
     kin::Pose p;
     if (m_fk.solve(Ls, m_pose, p).status != kin::FkStatus::Ok) return false;
     kin::inverseKinematics(m_g, p, legs);
-    kin::ujointAngles(m_g, p, legs, u);
+    uj = kin::ujointMaxAngle(m_g, p, legs);
     kin::mountFromPose(m_g, p, m_angles.az, m);
-    uj = u.max_abs;
     return true;
 }
 
@@ -317,7 +314,7 @@ void Supervisor::envelope(const Input& in, kin::Lengths& allowed) {
     kin::Lengths Ls;
     kin::MountAngles m;
     double uj = 0;
-    const Excess now = hardExcess(m_L, m_angles, m_uj.max_abs);
+    const Excess now = hardExcess(m_L, m_angles, m_uj_max);
     bool ok = predictStop(allowed, Ls, m, uj);
     if (ok) {
         const Excess pred = hardExcess(Ls, m, uj);
@@ -339,7 +336,7 @@ void Supervisor::recoveryMove(const Input& in, kin::Lengths& allowed) {
     kin::Lengths Ls;
     kin::MountAngles m;
     double uj = 0;
-    const Excess now = softExcess(m_L, m_angles, m_uj.max_abs);
+    const Excess now = softExcess(m_L, m_angles, m_uj_max);
     bool ok = predictStop(allowed, Ls, m, uj);
     if (ok) {
         const Excess pred = softExcess(Ls, m, uj);
@@ -524,7 +521,7 @@ const Output& Supervisor::tick(const Input& in) {
     o.aux_pose_valid = pose_ok;
     o.aux_angles = m_angles;
     o.aux_m = m_L;
-    o.ujoint_max_rad = m_uj.max_abs;
+    o.ujoint_max_rad = m_uj_max;
     o.stow_request = m_wind_hold || m_ambient_hold;
     o.unstow_inhibit = o.stow_request || m_wind_sensor_bad;
     o.quick_stop = false;
@@ -555,7 +552,7 @@ void Supervisor::updateState() {
         m_state = State::Fault;
     } else if (m_state == State::Recovery) {
         // Done when every recovered violation has cleared and the pose is inside the soft limits.
-        const bool inside = m_have_pose && !softExcess(m_L, m_angles, m_uj.max_abs).any() &&
+        const bool inside = m_have_pose && !softExcess(m_L, m_angles, m_uj_max).any() &&
                             (m_active & m_exempt) == 0;
         if (inside) {
             m_exempt = 0;
@@ -595,7 +592,7 @@ ResetResult Supervisor::reset(std::int64_t now_ns, bool limit_override) {
     m_exempt_ujoint = ls.ujoint_mask;
     m_exempt_low = ls.jack_low_mask;
     m_exempt_high = ls.jack_high_mask;
-    const bool outside = !m_have_pose || softExcess(m_L, m_angles, m_uj.max_abs).any();
+    const bool outside = !m_have_pose || softExcess(m_L, m_angles, m_uj_max).any();
     m_state = (persist != 0 || outside) ? State::Recovery : State::Normal;
     m_out.state = m_state;
     m_out.latched = 0;

@@ -146,7 +146,7 @@ private:
     bool m_have_pose = false;
     kin::Pose m_pose;
     kin::LegSet m_legs;
-    kin::UJointSet m_uj;
+    double m_uj_max = 0.0;  // rad, largest u-joint angle of the aux pose
     kin::MountAngles m_angles;
     kin::Lengths m_L{};
     Eigen::PartialPivLU<kin::Mat6> m_lu;  // J(m_legs), this tick (m_lu_ok)

@@ -102,6 +102,35 @@ TEST(KinIk, UJointAnglesReconstructLegDirection) {
     });
 }
 
+// The max-only form agrees with the largest of the twelve decomposed angles, over the workspace and
+// beyond it (poses rotated 70 deg off the pointing, where some joints pass 52 deg), and for a leg
+// direction behind a joint's frame (l_z <= 0: |a1| above 90 deg).
+TEST(KinIk, UJointMaxAngleIsTheLargestOfTheTwelve) {
+    double worst = 0, largest = 0;
+    kintest::forWorkspace(10, 5, 10, [&](double az, double el, double hp) {
+        for (double tilt : {0.0, 0.6, 1.2}) {
+            Pose p = poseFromMount(g, MountAngles{az, el, hp});
+            p.R = Mat3(Eigen::AngleAxisd(tilt, Vec3::UnitX())) * p.R;
+            LegSet legs;
+            inverseKinematics(g, p, legs);
+            UJointSet uj;
+            ujointAngles(g, p, legs, uj);
+            worst = std::fmax(worst, std::fabs(ujointMaxAngle(g, p, legs) - uj.max_abs));
+            largest = std::fmax(largest, uj.max_abs);
+        }
+    });
+    CHECK(worst < 1e-14);
+    CHECK(largest > 60 * kDeg);  // the scan did reach beyond the joints' range
+    Pose p = poseFromMount(g, MountAngles{0, 60 * kDeg, 0});
+    LegSet legs;
+    inverseKinematics(g, p, legs);
+    legs.unit[2] = -legs.unit[2];  // a leg pointing back through its lower joint
+    UJointSet uj;
+    ujointAngles(g, p, legs, uj);
+    CHECK(uj.max_abs > 90 * kDeg);
+    DOUBLES_EQUAL(uj.max_abs, ujointMaxAngle(g, p, legs), 1e-14);
+}
+
 // Twist about the leg: F_l^T F_u is a rotation about z by beta (independent computation).
 TEST(KinIk, LegTwistIsTheRelativeRotationAboutTheLeg) {
     Pose p = poseFromMount(g, MountAngles{75 * kDeg, 35 * kDeg, 25 * kDeg});
