@@ -1,5 +1,8 @@
 #include "host-sim/can_nodes.hpp"
 
+#include <cstdio>
+#include <cstdlib>
+
 #include "firmware/canopen/cia402_drive.hpp"
 #include "firmware/canopen/node_config.hpp"
 #include "firmware/canopen/pdo.hpp"
@@ -44,20 +47,30 @@ SimCanopenNode::SimCanopenNode(std::uint8_t id, std::uint32_t device_type, std::
 }
 
 void SimCanopenNode::add(std::uint16_t index, std::uint8_t sub, std::uint8_t size, bool writable, std::uint32_t value) {
+    if (m_od.size() >= m_od_slot.size() / 2) {  // a programming error in a node's construction
+        std::fprintf(stderr, "SimCanopenNode %u: object dictionary over %zu entries\n", m_id, m_od_slot.size() / 2);
+        std::abort();
+    }
     m_od.push_back(OdEntry{index, sub, size, writable, value});
-    m_find_cache.fill(nullptr);  // the vector may have moved
     m_defaults = m_od;  // construction only
+    ++m_comm_gen;
+    // Index of the new entry in the open-addressing table (positions in m_od stay valid when it moves).
+    std::size_t h = odSlot(index, sub);
+    while (m_od_slot[h] >= 0) h = (h + 1) & (m_od_slot.size() - 1);
+    m_od_slot[h] = static_cast<std::int16_t>(m_od.size() - 1);
 }
 
+std::size_t SimCanopenNode::odSlot(std::uint16_t index, std::uint8_t sub) {
+    const std::uint32_t key = (static_cast<std::uint32_t>(index) << 8) | sub;
+    return (key * 2654435761u) >> (32 - kOdSlotBits);
+}
+
+// Every PDO and SDO access looks an entry up: a hash of (index, sub) with linear probing, not a scan.
 OdEntry* SimCanopenNode::find(std::uint16_t index, std::uint8_t sub) {
-    const std::size_t key = (index * 31u + sub) & 63u;
-    OdEntry* c = m_find_cache[key];
-    if (c && c->index == index && c->sub == sub) return c;
-    for (auto& e : m_od)
-        if (e.index == index && e.sub == sub) {
-            m_find_cache[key] = &e;
-            return &e;
-        }
+    for (std::size_t h = odSlot(index, sub); m_od_slot[h] >= 0; h = (h + 1) & (m_od_slot.size() - 1)) {
+        OdEntry& e = m_od[static_cast<std::size_t>(m_od_slot[h])];
+        if (e.index == index && e.sub == sub) return &e;
+    }
     return nullptr;
 }
 
@@ -68,6 +81,7 @@ std::uint32_t SimCanopenNode::get(std::uint16_t index, std::uint8_t sub) {
 
 void SimCanopenNode::set(std::uint16_t index, std::uint8_t sub, std::uint32_t v) {
     if (OdEntry* e = find(index, sub)) e->value = v & sizeMask(e->size);
+    if (index < 0x2000) ++m_comm_gen;
 }
 
 void SimCanopenNode::setIdentityProduct(std::uint32_t p) {
@@ -93,6 +107,7 @@ void SimCanopenNode::resetCommunication(hal::CanBus& bus, std::int64_t now_ns) {
     // Communication objects (0x1000-0x1FFF) back to their defaults.
     for (std::size_t i = 0; i < m_od.size() && i < m_defaults.size(); ++i)
         if (m_od[i].index < 0x2000) m_od[i].value = m_defaults[i].value;
+    ++m_comm_gen;
     m_rpdo_pending.fill(false);
     m_master_seen = false;
     m_master_lost = false;
@@ -102,8 +117,8 @@ void SimCanopenNode::resetCommunication(hal::CanBus& bus, std::int64_t now_ns) {
 }
 
 void SimCanopenNode::powerOn(hal::CanBus& bus, std::int64_t now_ns) {
-    m_od = m_defaults;
-    m_find_cache.fill(nullptr);
+    m_od = m_defaults;  // same entries in the same order: the slot table stays valid
+    ++m_comm_gen;
     onResetApplication();
     resetCommunication(bus, now_ns);
 }
@@ -166,9 +181,9 @@ void SimCanopenNode::handle(hal::CanBus& bus, const hal::CanFrame& f, std::int64
         return;
     }
     if (m_nmt != NmtState::Operational) return;
+    const PdoCache& pc = pdoCache();
     for (int p = 0; p < 4; ++p) {
-        const std::uint32_t c = get(static_cast<std::uint16_t>(0x1400 + p), 1);
-        if (!(c & kInvalid) && (c & 0x7FF) == cob) {
+        if (pc.rpdo_cob[static_cast<std::size_t>(p)] == cob) {
             m_rpdo_latch[static_cast<std::size_t>(p)] = f;  // synchronous: applied at the next SYNC
             m_rpdo_pending[static_cast<std::size_t>(p)] = true;
             return;
@@ -244,6 +259,7 @@ void SimCanopenNode::sdo(hal::CanBus& bus, const SdoMessage& m) {
     }
     if (const std::uint32_t code = checkWrite(m.index, m.sub, m.value)) return abort(code);
     e->value = m.value & sizeMask(e->size);
+    if (m.index < 0x2000) ++m_comm_gen;
     r.kind = SdoKind::DownloadResponse;
     send(bus, sdoReplyFrame(m_id, r));
 }
@@ -263,22 +279,45 @@ void SimCanopenNode::applyRpdo(const hal::CanFrame& f, int p) {
     }
 }
 
-void SimCanopenNode::sendTpdos(hal::CanBus& bus) {
+// The PDO configuration as the communication objects say, resolved once per change of them (SDO
+// downloads and set() of 0x1000-0x1FFF, resets) instead of looked up for every frame and SYNC.
+const SimCanopenNode::PdoCache& SimCanopenNode::pdoCache() {
+    if (m_pdo.gen == m_comm_gen) return m_pdo;
+    for (int p = 0; p < 4; ++p) {
+        const std::uint32_t c = get(static_cast<std::uint16_t>(0x1400 + p), 1);
+        m_pdo.rpdo_cob[static_cast<std::size_t>(p)] = (c & kInvalid) ? 0xFFFFFFFFu : (c & 0x7FF);
+    }
     for (int p = 0; p < m_tpdo_count; ++p) {
         const std::uint16_t comm = static_cast<std::uint16_t>(0x1800 + p), map = static_cast<std::uint16_t>(0x1A00 + p);
+        Tpdo& t = m_pdo.tpdo[static_cast<std::size_t>(p)];
         const std::uint32_t c = get(comm, 1);
-        if (c & kInvalid) continue;
-        const std::uint32_t type = get(comm, 2);
-        if (type < 1 || type > 240 || m_op_syncs % type != 0) continue;  // synchronous types only: every type-th SYNC
-        hal::CanFrame f;
-        f.id = c & 0x7FF;
-        std::uint32_t byte = 0;
+        t.type = get(comm, 2);
+        t.on = !(c & kInvalid) && t.type >= 1 && t.type <= 240;  // synchronous types only
+        t.cob = c & 0x7FF;
+        t.n = 0;
         const std::uint32_t n = get(map, 0);
         for (std::uint8_t s = 1; s <= n && s <= 8; ++s) {
             const std::uint32_t me = get(map, s);
-            const std::uint32_t len = (me & 0xFF) / 8;
-            const std::uint32_t v = get(static_cast<std::uint16_t>(me >> 16), static_cast<std::uint8_t>(me >> 8));
-            for (std::uint32_t k = 0; k < len && byte < 8; ++k) f.data[byte++] = static_cast<std::uint8_t>(v >> (8 * k));
+            t.len[t.n] = static_cast<std::uint8_t>((me & 0xFF) / 8);
+            t.entry[t.n] = find(static_cast<std::uint16_t>(me >> 16), static_cast<std::uint8_t>(me >> 8));
+            ++t.n;
+        }
+    }
+    m_pdo.gen = m_comm_gen;
+    return m_pdo;
+}
+
+void SimCanopenNode::sendTpdos(hal::CanBus& bus) {
+    const PdoCache& pc = pdoCache();
+    for (int p = 0; p < m_tpdo_count; ++p) {
+        const Tpdo& t = pc.tpdo[static_cast<std::size_t>(p)];
+        if (!t.on || m_op_syncs % t.type != 0) continue;  // every type-th SYNC
+        hal::CanFrame f;
+        f.id = t.cob;
+        std::uint32_t byte = 0;
+        for (int s = 0; s < t.n; ++s) {
+            const std::uint32_t v = t.entry[s] ? t.entry[s]->value : 0;
+            for (std::uint32_t k = 0; k < t.len[s] && byte < 8; ++k) f.data[byte++] = static_cast<std::uint8_t>(v >> (8 * k));
         }
         f.dlc = static_cast<std::uint8_t>(byte);
         if (m_bad_dlc && f.dlc > 0) --f.dlc;

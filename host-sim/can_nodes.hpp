@@ -80,8 +80,32 @@ private:
     std::uint8_t m_id;
     std::uint32_t m_device_type, m_product;
     std::vector<OdEntry> m_od;       // built at construction, never resized after
-    // Direct-mapped cache of find(): the PDO path looks up the same few entries every SYNC.
-    std::array<OdEntry*, 64> m_find_cache{};
+    // PDO configuration resolved from the communication objects (pdoCache()); m_comm_gen counts
+    // their changes.
+    struct Tpdo {
+        bool on = false;
+        std::uint32_t cob = 0, type = 0;
+        int n = 0;
+        std::array<const OdEntry*, 8> entry{};
+        std::array<std::uint8_t, 8> len{};
+    };
+    struct PdoCache {
+        std::uint32_t gen = ~0u;
+        std::array<std::uint32_t, 4> rpdo_cob{};
+        std::array<Tpdo, 8> tpdo{};
+    };
+    const PdoCache& pdoCache();
+    PdoCache m_pdo;
+    std::uint32_t m_comm_gen = 0;
+    // find()'s hash table: positions in m_od, -1 empty; at most half full (add() checks).
+    static constexpr int kOdSlotBits = 10;
+    static std::size_t odSlot(std::uint16_t index, std::uint8_t sub);
+    std::array<std::int16_t, 1u << kOdSlotBits> m_od_slot = filledSlots();
+    static constexpr std::array<std::int16_t, 1u << kOdSlotBits> filledSlots() {
+        std::array<std::int16_t, 1u << kOdSlotBits> a{};
+        for (auto& x : a) x = -1;
+        return a;
+    }
     std::vector<OdEntry> m_defaults;
     fw::canopen::NmtState m_nmt = fw::canopen::NmtState::Unknown;
     std::int64_t m_next_hb_ns = 0;
