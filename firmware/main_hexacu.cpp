@@ -1,9 +1,9 @@
 // The target binary: `hexacu --bus CAN0,CAN1 [--config FILE] [--sequence preset:AZ:EL:HP,stow] [--duration S]
-// [--listen ADDR:PORT [--allow CIDR,...]]`, or `hexacu --rt-check SECONDS [--start stow|neutral] [--sequence ...]
+// [--listen ADDR:PORT|off] [--allow CIDR,...]` (the TCS on 127.0.0.1:7700 unless told), or `hexacu --rt-check SECONDS [--start stow|neutral] [--sequence ...]
 // [--listen ...]`: the same loop against the simulated nodes on the in-process bus (hal::SimCanNetwork,
 // sim::SimMountNodes, plants stepped at each SYNC, starting stowed or at neutral), printing the wake-up
 // latency distribution and the missed deadlines (docs/performance.md). Board file of the target: SocketCAN buses, the CANopen MountNetwork, the
-// fw::Controller on its devices, with --listen the TCS interface (docs/icd.md: fw::tcs::TcsServer on
+// fw::Controller on its devices, the TCS interface (docs/icd.md: fw::tcs::TcsServer on
 // hal::TcpServer, polled each running cycle before the controller's tick; control goes to the TCS once the
 // sequence, if any, is done), mlockall + SCHED_FIFO when permitted, the 5 ms loop on PosixClock
 // (clock_nanosleep TIMER_ABSTIME) via fw::TickLoop; aborts on any heap call after initialisation.
@@ -112,7 +112,7 @@ namespace {
 int usage(const char* why) {
     std::fprintf(stderr,
                  "hexacu: %s\nusage: hexacu --bus CAN0,CAN1 [--config FILE] [--sequence preset:AZ:EL:HP,stow] [--duration S]\n"
-                 "              [--listen ADDR:PORT [--allow CIDR,...]]\n"
+                 "              [--listen ADDR:PORT|off (default 127.0.0.1:7700)] [--allow CIDR,...]\n"
                  "       hexacu --rt-check SECONDS [--start stow|neutral] [--sequence ...] [--listen ADDR:PORT [--allow CIDR,...]]\n",
                  why);
     return 2;
@@ -398,6 +398,9 @@ int main(int argc, char** argv) {
     // is opened; clients wait in the listen backlog until the controller runs.
     static hal::TcpServer io;
     fw::tcs::Allowlist allowlist;
+    // On a bus the ACU serves its TCS by default (docs/icd.md); --rt-check only with --listen.
+    if (listen && !std::strcmp(listen, "off")) listen = nullptr;
+    else if (!listen && !rt) listen = "127.0.0.1:7700";
     if (allow && !listen) return usage("--allow is for the TCS interface: give --listen ADDR:PORT too");
     if (listen) {
         std::uint32_t addr = 0;

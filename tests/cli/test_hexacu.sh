@@ -46,6 +46,7 @@ bad_opt "--listen host name"           "localhost:7700"   --rt-check 1 --listen 
 bad_opt "--allow prefix over 32"       "10.0.0.0/33"      --rt-check 1 --listen 127.0.0.1:0 --allow 10.0.0.0/33
 bad_opt "--allow second item bad"      "'x'"              --rt-check 1 --listen 127.0.0.1:0 --allow 127.0.0.0/8,x
 bad_opt "--allow without --listen"     "--listen"         --rt-check 1 --allow 127.0.0.0/8
+bad_opt "--allow with --listen off"     "--listen"         --rt-check 1 --listen off --allow 127.0.0.0/8
 bad_opt "--listen repeated"            "repeated option '--listen'" --rt-check 1 --listen 127.0.0.1:0 --listen 127.0.0.1:0
 bad_opt "--listen without a value"     "--listen"         --rt-check 1 --listen
 bad_opt "--start not stow or neutral"  "'zenith'"         --rt-check 1 --start zenith

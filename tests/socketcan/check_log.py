@@ -66,6 +66,7 @@ last_node = max(f[0] for f in frames if 0x181 <= f[2] <= 0x1A0 or 0x701 <= f[2] 
 stop = [f[0] for f in can0 if f[2] == 0 and f[3] == b"\x02\x00" and f[0] > last_node]
 qs = [f[0] for f in can0 if f[2] == 0x201 and f[0] > last_node and int.from_bytes(f[3][0:2], "little") == 0x0002]
 check("heartbeat lost" in con and "hexacu exit 3" in con, "hexacu reported the heartbeat loss and exited 3")
+check("hexacu: TCS interface on 127.0.0.1:7700" in con, "hexacu served its TCS on 127.0.0.1:7700 by default")
 if stop:
     lat = (stop[0] - last_node) * 1e3
     print("socketcan: last node frame -> NMT stop all: %.1f ms (quick stop RPDO at %.1f ms)" % (lat, ((qs[0] - last_node) * 1e3) if qs else -1))

@@ -4,6 +4,7 @@ export PATH=/bin
 mount -t proc proc /proc; mount -t sysfs sys /sys; mount -t devtmpfs dev /dev
 t0=$(cat /proc/uptime | cut -d' ' -f1 2>/dev/null || cat /proc/uptime)
 for m in can can-raw can-dev vcan; do insmod /mod/$m.ko || echo "insmod $m failed"; done
+ip link set lo up  # hexacu serves its TCS on 127.0.0.1:7700
 for i in 0 1; do ip link add dev vcan$i type vcan; ip link set vcan$i up; done
 candump -L vcan0 vcan1 > /tmp/log &
 dump=$!
