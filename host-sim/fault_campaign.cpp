@@ -324,7 +324,7 @@ std::vector<FaultSpec> specs() {
     for (int which = 0; which < 3; ++which) {
         FaultSpec f;
         f.canopen = true;
-        f.limit_ms = 305;  // three heartbeat periods + one tick
+        f.limit_ms = 155;  // three heartbeat periods of 50 ms + one tick
         if (which == 0) {
             f.name = "heartbeat stop: aux encoder node 0";
             f.causes = causeBit(Cause::Heartbeat) | causeBit(Cause::PdoTimeout) | causeBit(Cause::AuxInvalid);

@@ -95,7 +95,7 @@ struct Limits {
     double main_aux_pointing_max_rad = 60.0 * kin::kArcsec;
     // Freshness and timeouts.
     double aux_max_age_s = 0.020;             // 4 ticks
-    std::int32_t heartbeat_timeout_ms = 300;  // 3 heartbeat periods of 100 ms
+    std::int32_t heartbeat_timeout_ms = 300;  // backstop: 6 periods of 50 ms (the master's consumer declares at 125 ms)
     std::int32_t pdo_timeout_ms = 20;         // 4 SYNC periods of 5 ms
     std::uint32_t overrun_max = 3;            // consecutive servo overruns -> watchdog trip
     // Wind: stow above stow threshold; no unstow until below the lower one for calm_s.
