@@ -174,7 +174,7 @@ public:
                 std::string r;
                 const bool ok = command(c, r);
                 m_horNP.s = ok ? IPS_BUSY : IPS_ALERT;
-                if (ok) { TrackState = SCOPE_SLEWING; m_target = Target::Horizontal; }
+                if (ok) { TrackState = SCOPE_SLEWING; m_target = Target::Horizontal; m_lines_since_cmd = 0; m_taken = false; }
                 IDSetNumber(&m_horNP, ok ? nullptr : "%s", r.c_str());
                 return true;
             }
@@ -243,11 +243,15 @@ public:
             m_fault_seen = true;
         }
         if (!fault) m_fault_seen = false;
+        // A status line can predate the ACU's taking of the last command (records come at 10 Hz): "not
+        // moving" counts only once a line has shown the command taken, or after a second of lines.
+        if (moving || s.track == "controller") m_taken = true;
+        const bool settled = m_taken || ++m_lines_since_cmd > 10;
         switch (TrackState) {
             case SCOPE_SLEWING:
                 if (m_target == Target::Sky && s.on_source) { TrackState = SCOPE_TRACKING; LOG_INFO("On source, tracking."); }
-                else if (m_target == Target::Horizontal && s.mode == "hold") { TrackState = SCOPE_IDLE; m_horNP.s = IPS_OK; }
-                else if (m_target != Target::Horizontal && !moving && s.track == "none") TrackState = SCOPE_IDLE;
+                else if (m_target == Target::Horizontal && s.mode == "hold" && settled) { TrackState = SCOPE_IDLE; m_horNP.s = IPS_OK; }
+                else if (m_target != Target::Horizontal && !moving && s.track == "none" && settled) TrackState = SCOPE_IDLE;
                 break;
             case SCOPE_PARKING:
                 if (s.mode == "hold" && s.act[1] > 89.999) { SetParked(true); LOG_INFO("Parked (stowed)."); }
@@ -292,6 +296,8 @@ public:
             return false;
         }
         m_target = Target::Sky;
+        m_lines_since_cmd = 0;
+        m_taken = false;
         m_goto_ra = ra_h;
         m_goto_dec = dec_deg;
         TrackState = SCOPE_SLEWING;
@@ -383,6 +389,8 @@ private:
     std::vector<std::string> m_replies;
     Status m_status;
     Target m_target = Target::None;
+    bool m_taken = false;          // a status line since the last slew command showed it taken
+    int m_lines_since_cmd = 0;
     double m_goto_ra = 0, m_goto_dec = 0;
     bool m_fault_seen = false;
     double m_lat = 19.536 * kDeg, m_lon = -155.576 * kDeg, m_height = 3396.0, m_dut1 = 0.0;
