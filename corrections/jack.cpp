@@ -172,25 +172,6 @@ Status jackInverse(const JackParams& p, const JackSlow& slow, const Switches& sw
     return ok ? Status::Ok : Status::NoConvergence;
 }
 
-void spindleTwist(const kin::Geometry& g, const kin::Pose& pose, const kin::LegSet& legs, Lengths& beta) {
-    // x axis of the frame a u-joint carries along the leg (kin::ujointAngles, kin::legTwist: frame
-    // Rx(a1) Ry(a2) e_x with a2 = asin(dx), a1 = atan2(-dy, dz)), in closed form, in the joint's frame.
-    auto carriedX = [](const kin::Vec3& d) {
-        const double dx = d.x() > 1.0 ? 1.0 : d.x() < -1.0 ? -1.0 : d.x();
-        const double r = std::sqrt(d.y() * d.y() + d.z() * d.z());
-        const double c2 = std::sqrt(1.0 - dx * dx);  // cos a2
-        return r > 0 ? kin::Vec3(c2, -d.y() * dx / r, -d.z() * dx / r) : kin::Vec3(c2, 0.0, -dx);
-    };
-    for (int i = 0; i < kJacks; ++i) {
-        const kin::Vec3& u = legs.unit[i];
-        const kin::Mat3& fl = g.lower_frame[i];
-        const kin::Mat3& fu = g.upper_frame[i];  // moves with the platform: R fu
-        const kin::Vec3 xl = fl * carriedX(fl.transpose() * u);
-        const kin::Vec3 xu = pose.R * (fu * carriedX(fu.transpose() * (pose.R.transpose() * u)));
-        beta[i] = std::atan2(xl.cross(xu).dot(u), xl.dot(xu));
-    }
-}
-
 void coneParams(const kin::GeometryParams& reference, const JackParams& p, double cone_temp_c,
                 kin::GeometryParams& out) {
     out = reference;

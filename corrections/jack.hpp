@@ -92,12 +92,6 @@ inline Status jackInverse(const JackParams& p, const Switches& sw, const Inputs&
     return jackInverse(p, jackSlow(p, in), sw, in, l_act, l_enc, v);
 }
 
-// B3's input: the spindle twist beta_i at `pose` (the value of kin::legTwist, to 1e-12 rad), from
-// the leg directions `legs` of the same pose without the u-joint angles: the frame a u-joint carries
-// along the leg follows from the leg direction d = (dx, dy, dz) in the joint's frame as
-// (r, -dx dy / r, -dx dz / r), r = sqrt(dy^2 + dz^2), so no asin, atan2, sin or cos but the final
-// atan2 per jack (test CorrRotation.TwistMatchesKinematics).
-void spindleTwist(const kin::Geometry& g, const kin::Pose& pose, const kin::LegSet& legs, Lengths& beta);
 
 // B4/B5: the lower u-joints' x, y scaled by 1 + alpha (T - T0) with the cone's mean temperature.
 // Off the loop (1 Hz), when kCone is on: the kinematics then uses the returned geometry.

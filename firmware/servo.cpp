@@ -194,7 +194,7 @@ void Servo::tick() {
         if (s.switches.on(corr::kRotation)) {  // the twist feeds only B3
             kin::LegSet legs;
             kin::inverseKinematics(m_geo, pose, legs);
-            corr::spindleTwist(m_geo, pose, legs, m_in.beta);
+            kin::legTwist(m_geo, pose, legs, m_in.beta);
         }
         m_in.hexpol = s.mount.hexpol;
         if (s.mount.el < kin::kPi / 2 - 1e-9 || s.commanded_lift_m == 0.0)

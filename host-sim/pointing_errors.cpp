@@ -124,10 +124,8 @@ std::unique_ptr<corr::CorrectionSet> pointingBaseSet() {
     const kin::Pose p0 = kin::poseFromMount(g, kin::MountAngles());
     kin::LegSet l0;
     kin::inverseKinematics(g, p0, l0);
-    kin::UJointSet u0;
-    kin::ujointAngles(g, p0, l0, u0);
     kin::Lengths b0;
-    kin::legTwist(g, p0, l0, u0, b0);
+    kin::legTwist(g, p0, l0, b0);
     for (int i = 0; i < 6; ++i) s->jack.beta_ref[i] = b0[i];
     return s;
 }

@@ -9,9 +9,7 @@ corr::Inputs plantInputs(const SimConfig& cfg, const kin::Geometry& g, const kin
     for (auto& j : in.jack_temp_c) j.fill(cfg.plant_temperature_k - 273.15);
     kin::LegSet legs;
     kin::inverseKinematics(g, pose, legs);
-    kin::UJointSet uj;
-    kin::ujointAngles(g, pose, legs, uj);
-    kin::legTwist(g, pose, legs, uj, in.beta);
+    kin::legTwist(g, pose, legs, in.beta);
     return in;
 }
 }  // namespace

@@ -74,20 +74,22 @@ void legAccelerations(const LegSet& legs, const Twist& tw, const Twist& dtw, Len
 }  // namespace kin
 
 namespace kin {
-namespace {
-// Frame carried along the leg by a u-joint: joint frame * Rx(a1) * Ry(a2); its z is the leg direction.
-Vec3 carriedX(const Mat3& frame, const UJointAngles& a) {
-    // Rx(a1) Ry(a2) e_x = (cos a2, sin a1 sin a2, -cos a1 sin a2)
-    const Vec3 xl(std::cos(a.a2), std::sin(a.a1) * std::sin(a.a2), -std::cos(a.a1) * std::sin(a.a2));
-    return frame * xl;
-}
-}  // namespace
-
-void legTwist(const Geometry& g, const Pose& pose, const LegSet& legs, const UJointSet& uj, Lengths& beta) {
+void legTwist(const Geometry& g, const Pose& pose, const LegSet& legs, Lengths& beta) {
+    // x axis of the frame a u-joint carries along the leg (ujointAngles: frame Rx(a1) Ry(a2) e_x with
+    // a2 = asin(dx), a1 = atan2(-dy, dz)), in closed form from the leg direction d in the joint's frame.
+    auto carriedX = [](const Vec3& d) {
+        const double dx = d.x() > 1.0 ? 1.0 : d.x() < -1.0 ? -1.0 : d.x();
+        const double r = std::sqrt(d.y() * d.y() + d.z() * d.z());
+        const double c2 = std::sqrt(1.0 - dx * dx);  // cos a2
+        return r > 0 ? Vec3(c2, -d.y() * dx / r, -d.z() * dx / r) : Vec3(c2, 0.0, -dx);
+    };
     for (int i = 0; i < kJacks; ++i) {
-        const Vec3 xl = carriedX(g.lower_frame[i], uj.lower[i]);
-        const Vec3 xu = carriedX(pose.R * g.upper_frame[i], uj.upper[i]);
-        beta[i] = std::atan2(xl.cross(xu).dot(legs.unit[i]), xl.dot(xu));
+        const Vec3& u = legs.unit[i];
+        const Mat3& fl = g.lower_frame[i];
+        const Mat3& fu = g.upper_frame[i];  // moves with the platform: R fu
+        const Vec3 xl = fl * carriedX(fl.transpose() * u);
+        const Vec3 xu = pose.R * (fu * carriedX(fu.transpose() * (pose.R.transpose() * u)));
+        beta[i] = std::atan2(xl.cross(xu).dot(u), xl.dot(xu));
     }
 }
 }  // namespace kin

@@ -49,6 +49,8 @@ void legAccelerations(const LegSet& legs, const Twist& twist, const Twist& twist
 namespace kin {
 // Relative twist (rad) about each leg axis between the frame the lower u-joint gives the jack housing
 // and the frame the upper u-joint gives the spindle: the spindle rotation the worm-shaft encoder does
-// not see (seed B3: beta_i). Needs the u-joint angles of the same pose.
-void legTwist(const Geometry& g, const Pose& pose, const LegSet& legs, const UJointSet& uj, Lengths& beta);
+// not see (seed B3: beta_i). From the leg directions alone: the frame a u-joint carries along the leg
+// follows from the leg direction d = (dx, dy, dz) in the joint's frame as (r, -dx dy / r, -dx dz / r),
+// r = sqrt(dy^2 + dz^2), so one atan2 per jack and no u-joint angles.
+void legTwist(const Geometry& g, const Pose& pose, const LegSet& legs, Lengths& beta);
 }  // namespace kin

@@ -231,10 +231,8 @@ int apply(int argc, char** argv) {
         const kin::Pose p0 = kin::poseFromMount(g0, kin::MountAngles{0, kin::kPi / 2, 0});
         kin::LegSet l0;
         kin::inverseKinematics(g0, p0, l0);
-        kin::UJointSet u0;
-        kin::ujointAngles(g0, p0, l0, u0);
         corr::Lengths b0;
-        kin::legTwist(g0, p0, l0, u0, b0);
+        kin::legTwist(g0, p0, l0, b0);
         for (int i = 0; i < 6; ++i) set.jack.beta_ref[i] = b0[i];
     }
 
@@ -251,9 +249,7 @@ int apply(int argc, char** argv) {
     const kin::Pose pose = kin::poseFromMount(g, kin::MountAngles{maz, mel, in.hexpol});
     kin::LegSet legs;
     kin::inverseKinematics(g, pose, legs);
-    kin::UJointSet uj;
-    kin::ujointAngles(g, pose, legs, uj);
-    kin::legTwist(g, pose, legs, uj, in.beta);
+    kin::legTwist(g, pose, legs, in.beta);
     corr::Lengths enc;
     const int tel_iter = v.telescope_iterations;
     const corr::Status js = corr::jackInverse(set.jack, sw, in, legs.length, enc, v);

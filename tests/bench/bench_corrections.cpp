@@ -86,7 +86,7 @@ __attribute__((noinline)) int servoCorrections(const corr::CorrectionSet& set, c
     if (sw.on(corr::kRotation)) {
         kin::LegSet legs;
         kin::inverseKinematics(g, p.pose, legs);
-        corr::spindleTwist(g, p.pose, legs, in.beta);
+        kin::legTwist(g, p.pose, legs, in.beta);
     }
     in.hexpol = p.hexpol;
     corr::telescopeForward(set.telescope, tslow, sw, in, p.mount_az, p.mount_el, o.az, o.el, o.v);
@@ -129,9 +129,7 @@ const std::vector<TickPoint>& benchTrack(corr::Mode mode) {
         p.pose = kin::poseFromMount(g, kin::MountAngles{p.mount_az, p.mount_el, p.hexpol});
         kin::LegSet legs;
         kin::inverseKinematics(g, p.pose, legs);
-        kin::UJointSet uj;
-        kin::ujointAngles(g, p.pose, legs, uj);
-        kin::legTwist(g, p.pose, legs, uj, in.beta);
+        kin::legTwist(g, p.pose, legs, in.beta);
         p.l_act = legs.length;
         corr::jackInverse(set.jack, sw, in, p.l_act, p.l_enc, v);
     }
@@ -158,7 +156,7 @@ void BM_CorrectionsTick(benchmark::State& state) {
 }
 BENCHMARK(BM_CorrectionsTick)->Arg(0)->Arg(1)->ArgNames({"optical"});
 
-// B3's input alone: the spindle twist of the measured pose (IK, then corr::spindleTwist).
+// B3's input alone: the spindle twist of the measured pose (IK, then kin::legTwist).
 void BM_CorrTwist(benchmark::State& state) {
     const std::vector<TickPoint>& track = benchTrack(corr::Mode::Radio);
     const kin::Geometry& g = benchGeometry();
@@ -168,7 +166,7 @@ void BM_CorrTwist(benchmark::State& state) {
         const kin::Pose& pose = track[k].pose;
         kin::LegSet legs;
         kin::inverseKinematics(g, pose, legs);
-        corr::spindleTwist(g, pose, legs, beta);
+        kin::legTwist(g, pose, legs, beta);
         k = k + 1 == track.size() ? 0 : k + 1;
         benchmark::DoNotOptimize(beta);
     }

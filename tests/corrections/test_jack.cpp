@@ -116,9 +116,7 @@ TEST(CorrRotation, FromLegTwist) {
         kin::Pose pose = kin::poseFromMount(g, m);
         kin::LegSet legs;
         kin::inverseKinematics(g, pose, legs);
-        kin::UJointSet uj;
-        kin::ujointAngles(g, pose, legs, uj);
-        kin::legTwist(g, pose, legs, uj, beta);
+        kin::legTwist(g, pose, legs, beta);
     };
     Lengths b0, b1;
     twist(kin::MountAngles{0, kin::kPi / 2, 0}, b0);
@@ -252,8 +250,10 @@ TEST(CorrJackPath, NoAllocation) {
     LONGS_EQUAL(0, static_cast<long>(scope.count()));
 }
 
-// spindleTwist (no u-joint angles) gives kin::legTwist's beta over the workspace: Az 0-345 (15 deg),
-// El 30-90 (5 deg), hexpol -30..30 (15 deg), all six jacks, to 1e-12 rad (dL_r to 3e-15 m).
+// kin::legTwist (closed form, no u-joint angles) gives the relative twist of the frames the u-joints
+// carry along the leg as the decomposed angles build them (joint frame Rx(a1) Ry(a2)) over the
+// workspace: Az 0-345 (15 deg), El 30-90 (5 deg), hexpol -30..30 (15 deg), all six jacks, to 1e-12 rad
+// (dL_r to 3e-15 m).
 TEST(CorrRotation, TwistMatchesKinematics) {
     kin::Geometry g;
     kin::buildGeometry(kin::kDefaultGeometry, g);
@@ -267,14 +267,21 @@ TEST(CorrRotation, TwistMatchesKinematics) {
                 kin::UJointSet uj;
                 kin::ujointAngles(g, pose, legs, uj);
                 Lengths ref, fast;
-                kin::legTwist(g, pose, legs, uj, ref);
-                spindleTwist(g, pose, legs, fast);
+                auto carriedX = [](const kin::Mat3& f, const kin::UJointAngles& a) {
+                    return kin::Vec3(f * kin::Vec3(std::cos(a.a2), std::sin(a.a1) * std::sin(a.a2), -std::cos(a.a1) * std::sin(a.a2)));
+                };
+                for (int i = 0; i < 6; ++i) {
+                    const kin::Vec3 xl = carriedX(g.lower_frame[i], uj.lower[i]);
+                    const kin::Vec3 xu = carriedX(pose.R * g.upper_frame[i], uj.upper[i]);
+                    ref[i] = std::atan2(xl.cross(xu).dot(legs.unit[i]), xl.dot(xu));
+                }
+                kin::legTwist(g, pose, legs, fast);
                 for (int i = 0; i < 6; ++i) {
                     worst = std::fmax(worst, std::fabs(kin::wrapPi(fast[i] - ref[i])));
                     largest = std::fmax(largest, std::fabs(ref[i]));
                 }
             }
-    std::printf("\n  spindle twist: largest %.3g rad, worst difference to kin::legTwist %.3g rad\n", largest, worst);
+    std::printf("\n  spindle twist: largest %.3g rad, worst difference to the u-joint angles %.3g rad\n", largest, worst);
     CHECK(largest > 0.01);  // the comparison is not between zeros
     CHECK(worst < 1e-12);
 }

@@ -480,9 +480,7 @@ TEST(CorrTelescope, FullChainRoundTrip) {
                 const kin::Pose pose = kin::poseFromMount(g, m);
                 kin::LegSet legs;
                 kin::inverseKinematics(g, pose, legs);
-                kin::UJointSet uj;
-                kin::ujointAngles(g, pose, legs, uj);
-                kin::legTwist(g, pose, legs, uj, x.beta);
+                kin::legTwist(g, pose, legs, x.beta);
                 Lengths enc, act;
                 CHECK(jackInverse(set.jack, sw, x, legs.length, enc, v) == Status::Ok);
                 jackForward(set.jack, sw, x, enc, act, v);

@@ -95,9 +95,7 @@ TEST(SimCorrectionsClosedLoop, WithCorrectionsOffTheErrorIsWhatTheInjectedErrors
     for (int k = 0; k < 4; ++k) {
         kin::LegSet tl;
         kin::inverseKinematics(truth, predicted, tl);
-        kin::UJointSet uj;
-        kin::ujointAngles(truth, predicted, tl, uj);
-        kin::legTwist(truth, predicted, tl, uj, in.beta);
+        kin::legTwist(truth, predicted, tl, in.beta);
         corr::Values v;
         kin::Lengths Ltrue;
         corr::jackForward(errors(), corr::Switches{}, in, legs.length, Ltrue, v);

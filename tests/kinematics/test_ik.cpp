@@ -139,7 +139,7 @@ TEST(KinIk, LegTwistIsTheRelativeRotationAboutTheLeg) {
     UJointSet uj;
     ujointAngles(g, p, legs, uj);
     Lengths beta;
-    legTwist(g, p, legs, uj, beta);
+    legTwist(g, p, legs, beta);
     double spread = 0;
     for (int i = 0; i < 6; ++i) {
         auto carried = [](const Mat3& f, const UJointAngles& a) {
