@@ -46,8 +46,9 @@ bool Controller::submit(const Command& c) {
 
 void Controller::taskServo(void* p) {
     auto* c = static_cast<Controller*>(p);
-    if (c->m_dev.clock) c->m_modes.setUtc(c->m_dev.clock->utcNs());
-    c->m_cmd_now = c->m_servo.state().commanded;  // what this tick's measurement should show
+    // The path's time leads the clock by the drives' actuation delay (ServoConfig).
+    if (c->m_dev.clock)
+        c->m_modes.setUtc(c->m_dev.clock->utcNs() + c->m_servo.config().actuate_delay_ticks * kTickNs);
     c->m_servo.tick();
 }
 
@@ -224,14 +225,14 @@ void Controller::taskTelemetry(void* p) {
     r.servo_max_ns = ts.max_ns;
     // Tracking figures: the error on the sky of this tick's measurement against its setpoint, and
     // skypol = ObsPol - PA of the commanded and the actual position.
-    r.tracking_error = kin::directionFromAzEl(c->m_cmd_now.az, c->m_cmd_now.el)
+    r.tracking_error = kin::directionFromAzEl(s.measured_setpoint.az, s.measured_setpoint.el)
                            .cross(kin::directionFromAzEl(s.actual.az, s.actual.el))
                            .norm();
     const Mode m = c->m_modes.mode();
     if (m == Mode::Track || m == Mode::Protrack) {
         const double lat = c->m_modes.tracker().site().lat_rad;
-        r.cmd_skypol = kin::skypol(kin::obsPol(c->m_cmd_now.az, c->m_cmd_now.hexpol),
-                                   parallacticAngleAzEl(c->m_cmd_now.az, c->m_cmd_now.el, lat));
+        r.cmd_skypol = kin::skypol(kin::obsPol(s.measured_setpoint.az, s.measured_setpoint.hexpol),
+                                   parallacticAngleAzEl(s.measured_setpoint.az, s.measured_setpoint.el, lat));
         r.act_skypol = kin::skypol(kin::obsPol(s.actual.az, s.actual.hexpol),
                                    parallacticAngleAzEl(s.actual.az, s.actual.el, lat));
     }

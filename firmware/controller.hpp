@@ -110,7 +110,6 @@ private:
     std::uint32_t m_rejected = 0;
     std::uint32_t m_taken = 0;
     std::uint32_t m_last_id = 0;
-    kin::MountAngles m_cmd_now;  // the setpoint for this tick's measurement (last tick's "next")
     std::uint32_t m_safety_faults = 0;
     std::uint32_t m_tick = 0;
     int m_servo_task = 0;

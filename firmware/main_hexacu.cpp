@@ -476,7 +476,7 @@ int main(int argc, char** argv) {
     net.fillDevices(dev);
     dev.clock = &a.clock;
     dev.cpu = &a.cpu;
-    static fw::Controller ctrl(a.geom, dev);
+    static fw::Controller ctrl(a.geom, dev, fw::canopen::servoConfig());
     ctrl.servo().attachSensors(dev.temperatures, dev.weather);  // thermal and refraction from the sensor node
     static fw::tcs::ControllerBackend backend(ctrl);
     a.net = &net;

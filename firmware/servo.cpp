@@ -9,6 +9,14 @@ Servo::Servo(const kin::Geometry& g, ModeManager& modes, const std::array<hal::J
              const std::array<hal::AbsoluteEncoder*, 6>& main, const ServoConfig& cfg)
     : m_nominal(g), m_geo(g), m_modes(modes), m_drives(drives), m_main(main), m_cfg(cfg), m_fk(m_geo) {
     m_state.switches.enabled = 0;  // no set: pass-through
+    m_cfg.measure_delay_ticks = std::clamp(m_cfg.measure_delay_ticks, 0, kMaxDelayTicks);
+    m_cfg.actuate_delay_ticks = std::clamp(m_cfg.actuate_delay_ticks, 0, kMaxDelayTicks);
+}
+
+void Servo::pushHistory(const kin::Lengths& L, const kin::MountAngles& a) {
+    m_hist_head = (m_hist_head + 1) % kHistory;
+    m_target_hist[static_cast<std::size_t>(m_hist_head)] = L;
+    m_angles_hist[static_cast<std::size_t>(m_hist_head)] = a;
 }
 
 void Servo::setCorrections(corr::CorrectionBuffer* buffer) {
@@ -214,15 +222,22 @@ void Servo::tick() {
     // the setpoint one tick ahead, time-scaled down when a jack would exceed its speed.
     const bool had_target = m_have_target;
     const kin::MountAngles prev_commanded = s.commanded;
+    const int da = m_cfg.actuate_delay_ticks, dm = m_cfg.measure_delay_ticks;
     if (!m_have_target) {
-        if (!targetLengths(m_modes.current(), m_prev_target)) {
+        const Setpoint cur = m_modes.current();
+        if (!targetLengths(cur, m_prev_target)) {
             s.faults |= kFaultTarget;
             hold();
             return;
         }
+        for (int j = 0; j < kHistory; ++j) pushHistory(m_prev_target, cur.angles);
         m_have_target = true;
     }
+    // The path runs da ticks ahead: now is the target for the start of the interval this tick's
+    // setpoint will act in; the measurement is compared with the target of dm ticks ago.
     const kin::Lengths& now = m_prev_target;
+    const kin::Lengths& at_measurement = m_target_hist[static_cast<std::size_t>(histIndex(da + dm))];
+    s.measured_setpoint = m_angles_hist[static_cast<std::size_t>(histIndex(da + dm))];
     double k = enabled ? 1.0 : 0.0;  // the path waits until the drives are enabled
     kin::Lengths next;
     Setpoint sp = m_modes.peek(k * dt);
@@ -256,8 +271,12 @@ void Servo::tick() {
     kin::Lengths v;
     double vabs = 0;
     for (int i = 0; i < 6; ++i) {
-        const double ff = (next[i] - now[i]) / dt;
-        s.following[i] = now[i] - L[i];
+        // The drive's first-order lag (lag_s) delays the rate it reaches: lead it by lag_s times the
+        // rate's change (backward difference over the last tick).
+        const double rate = (next[i] - now[i]) / dt;
+        const double ff = rate + (had_target ? m_cfg.lag_s * (rate - m_prev_rate[i]) / dt : 0.0);
+        m_prev_rate[i] = rate;
+        s.following[i] = at_measurement[i] - L[i];
         v[i] = ff + m_cfg.kp_per_s * s.following[i];
         vabs = std::max(vabs, std::fabs(v[i]));
     }
@@ -278,6 +297,8 @@ void Servo::tick() {
     s.saturation = scale * ascale;
     s.target = next;
     m_prev_target = next;
+    pushHistory(next, sp.angles);
+    s.due = m_angles_hist[static_cast<std::size_t>(histIndex(da))];
 }
 
 }  // namespace fw

@@ -13,12 +13,20 @@
 
 namespace fw {
 
+constexpr int kMaxDelayTicks = 3;
+
 struct ServoConfig {
     double dt_s = 0.005;
     double kp_per_s = 8.0;          // position loop gain (1/s), well inside the 20 ms drive lag
-    double lag_s = 0.020;           // drive velocity-loop lag, compensated in the feed-forward
+    double lag_s = 0.020;           // drive velocity-loop lag (s), led by the feed-forward
     double vmax_mps = 0.020;        // jack stroke rate limit
     double amax_mps2 = 0.050;       // jack acceleration limit
+    // Transport delays of the devices, in ticks (0..kMaxDelayTicks; 0 for the simulated HAL; over
+    // CANopen measure 1, actuate 0: fw::canopen::servoConfig). The following error compares each
+    // measurement with the setpoint of the instant it was taken; the path runs actuate_delay_ticks
+    // ahead, so that a setpoint acting that much later is the rate for the interval it acts in.
+    int measure_delay_ticks = 0;
+    int actuate_delay_ticks = 0;
     hal::EncoderScale main_scale = hal::mainEncoderScale();
 };
 
@@ -36,7 +44,9 @@ struct ServoState {
     kin::Lengths measured{};     // main encoders (m)
     kin::Lengths command{};      // velocity setpoints sent (m/s)
     kin::Lengths following{};    // target - measured (m)
-    kin::MountAngles commanded;  // the setpoint's mount angles
+    kin::MountAngles commanded;  // the setpoint's mount angles (actuate_delay_ticks + 1 ahead of now)
+    kin::MountAngles due;        // the setpoint for the end of this tick: where the mount should be then
+    kin::MountAngles measured_setpoint;  // the setpoint for the instant this tick's measurement was taken
     double commanded_lift_m = 0;
     kin::MountAngles actual;     // actual position: FK of the corrected lengths + telescope corrections
     kin::MountAngles mount;      // mount position (before telescope corrections, B14/B15)
@@ -85,6 +95,7 @@ public:
     const kin::Geometry& geometry() const { return m_geo; }
 
     const ServoState& state() const { return m_state; }
+    const ServoConfig& config() const { return m_cfg; }
     const ModeManager& modes() const { return m_modes; }
 
 private:
@@ -110,6 +121,14 @@ private:
     ServoState m_state;
     kin::Lengths m_prev_cmd{};
     kin::Lengths m_prev_target{};
+    kin::Lengths m_prev_rate{};  // last tick's leg rate of the path (m/s), for the lag compensation
+    // The last setpoints sent (lengths and angles), newest at m_hist_head: the delays look back in it.
+    static constexpr int kHistory = 2 * kMaxDelayTicks + 2;
+    std::array<kin::Lengths, kHistory> m_target_hist{};
+    std::array<kin::MountAngles, kHistory> m_angles_hist{};
+    int m_hist_head = 0;
+    int histIndex(int ago) const { return (m_hist_head - ago + kHistory) % kHistory; }
+    void pushHistory(const kin::Lengths& L, const kin::MountAngles& a);
     bool m_have_target = false;
     corr::CorrectionBuffer* m_corr = nullptr;
     corr::Inputs m_in;

@@ -55,7 +55,8 @@ SimBoard::SimBoard(const SimConfig& cfg) : m_cfg(cfg) {
         m_link->fillDevices(dev);  // drives, main and aux encoders, limit switches, sensors over CANopen
     }
     dev.cpu = cfg.real_cpu_timer ? static_cast<hal::CpuTimer*>(&m_real_cpu) : &m_sim_cpu;
-    m_ctrl = std::make_unique<fw::Controller>(m_nominal, dev, cfg.servo, cfg.limits);
+    m_ctrl = std::make_unique<fw::Controller>(m_nominal, dev, cfg.canopen ? fw::canopen::servoConfig(cfg.servo) : cfg.servo,
+                                              cfg.limits);
     m_corrections = std::make_unique<corr::CorrectionBuffer>();
     m_ctrl->servo().attachSensors(dev.temperatures, dev.weather);  // over CANopen when cfg.canopen
     m_ctrl->servo().setNominalParams(cfg.controller_geometry);

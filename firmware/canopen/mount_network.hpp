@@ -27,6 +27,15 @@ struct NetworkParams {
     }
 };
 
+// The servo's transport delays on this network (ServoConfig): the encoders' TPDOs answer the previous
+// tick's SYNC (one tick); the drives apply a synchronous RPDO at the SYNC that cycle() sends right
+// after it (none).
+inline ServoConfig servoConfig(ServoConfig c = ServoConfig()) {
+    c.measure_delay_ticks = 1;
+    c.actuate_delay_ticks = 0;
+    return c;
+}
+
 // Also the node-health source of the safety supervisor (hal::NodeHealth, slots of hal/node_health.hpp).
 class MountNetwork final : public hal::NodeHealth {
 public:

@@ -62,3 +62,44 @@ TEST(SimCanopenBoard, SensorsReachTheSupervisorOverTheSensorNode) {
     CHECK(b.canopen()->network().sensors().read(w) == hal::Status::Ok);
     DOUBLES_EQUAL(35.0, w.wind_speed_mps, 0.005 + 1e-9);
 }
+
+// Over the bus a measurement is one tick old (the encoders answer the previous SYNC; a setpoint acts
+// at once: its RPDO goes out just before this tick's SYNC). The servo compares each measurement with
+// the setpoint of its own instant (fw::canopen::servoConfig). A star at 15"/s moves 0.075" a tick:
+// compared with the newer setpoint, the loop drove the mount a tick ahead of the sky by that.
+TEST(SimCanopenBoard, TrackingOverTheBusIsCompensatedForItsDelays) {
+    SimConfig cfg;
+    cfg.real_cpu_timer = false;
+    cfg.canopen = true;
+    cfg.start_stowed = false;
+    SimBoard b(cfg);
+    CHECK(b.init());
+    CHECK_EQUAL(1, b.controller().servo().config().measure_delay_ticks);
+    CHECK_EQUAL(0, b.controller().servo().config().actuate_delay_ticks);
+    fw::Command c;
+    c.kind = fw::Command::Kind::TrackRaDec;  // at mid elevation at the board's start time (as track30)
+    c.ra = 165 * kin::kDeg;
+    c.dec = 10 * kin::kDeg;
+    CHECK(b.controller().submit(c));
+    int k = 0;
+    for (b.step(); b.controller().modes().joining() && k < 200 * 300; ++k) b.step();
+    for (k = 0; k < 200; ++k) b.step();  // 1 s after the join, as the scenario summaries score
+    CHECK(b.controller().modes().mode() == fw::Mode::Track);
+    CHECK_FALSE(b.controller().modes().joining());
+    double worst = 0, worst_follow = 0, sum2 = 0;
+    const int n = 200 * 20;
+    for (k = 0; k < n; ++k) {
+        b.step();
+        const fw::ServoState& s = b.controller().servo().state();
+        const double e = kin::directionFromAzEl(s.due.az, s.due.el)
+                             .cross(kin::directionFromAzEl(b.truth().angles.az, b.truth().angles.el))
+                             .norm();
+        worst = std::fmax(worst, e);
+        sum2 += e * e;
+        for (double f : s.following) worst_follow = std::fmax(worst_follow, std::fabs(f));
+    }
+    CHECK(worst < 0.02 * kin::kArcsec);
+    CHECK(std::sqrt(sum2 / n) < 0.01 * kin::kArcsec);
+    CHECK(worst_follow < 0.5e-6);  // m: the measurement meets the setpoint of its instant
+    CHECK_EQUAL(0u, b.controller().servo().state().faults | b.controller().safetyFaults());
+}

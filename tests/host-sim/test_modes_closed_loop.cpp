@@ -1,5 +1,6 @@
 // The operating modes in closed loop against the simulated mount: the scenarios track30, limits and
-// protrack (each run once), a 60 deg Preset, and Protrack refusals while a raster runs.
+// protrack (each run once, over the CANopen path: one tick of bus delay each way, as on the mount), a
+// 60 deg Preset, and Protrack refusals while a raster runs.
 #include <fstream>
 #include "CppUTest/TestHarness.h"
 #include "host-sim/run.hpp"
@@ -19,6 +20,7 @@ Scenario load(const char* path) {
 RunResult runFile(const char* path) {
     SimConfig cfg;
     cfg.real_cpu_timer = false;
+    cfg.canopen = true;
     SimBoard b(cfg);
     CHECK(b.init());
     return runScenario(b, load(path), RunOptions());
@@ -53,6 +55,7 @@ TEST(SimModesClosedLoop, Track30TracksToATenthOfAnArcsecond) {
 TEST(SimModesClosedLoop, LimitsStopsBeforeElevation30AsPredicted) {
     SimConfig cfg;
     cfg.real_cpu_timer = false;
+    cfg.canopen = true;
     SimBoard b(cfg);
     CHECK(b.init());
     Scenario sc = load("host-sim/scenarios/limits.scn");
@@ -81,6 +84,9 @@ TEST(SimModesClosedLoop, ProtrackRasterFollowsItsPoints) {
     CHECK_EQUAL(std::string("ok"), p->result);
     CHECK(p->trk_s > 900);
     CHECK(p->trk_rms_rad <= 0.5 * kin::kArcsec);
+    // Also at the row turn-arounds (the rate reverses in 0.5 s): the feed-forward leads the drives'
+    // 20 ms lag (without it the turn-arounds reached 3.8").
+    CHECK(p->trk_max_rad <= 0.5 * kin::kArcsec);
     bool ended = false;
     for (const auto& e : r.events) ended |= e.text.find("protrack ended") != std::string::npos;
     CHECK(ended);
@@ -171,7 +177,7 @@ TEST(SimModesClosedLoop, RejectedProtrackPointsLeaveTheMotionUnharmed) {
     for (int k = 0; k < 200 * 20; ++k) {
         b.step();
         const fw::ServoState& s = ctl.servo().state();
-        const kin::Vec3 a = kin::directionFromAzEl(s.commanded.az, s.commanded.el);
+        const kin::Vec3 a = kin::directionFromAzEl(s.due.az, s.due.el);
         const kin::Vec3 t = kin::directionFromAzEl(b.truth().angles.az, b.truth().angles.el);
         worst = std::fmax(worst, a.cross(t).norm());
     }
