@@ -75,6 +75,11 @@ public:
 
     // Holds at `actual` (the measured position at start-up); the mode is Idle until a command.
     void initFrom(const Setpoint& actual);
+    // While holding (not moving), hold at `actual` instead: the servo calls it when a new correction
+    // set or switch moves where the same encoder readings put the mount. The mode is kept.
+    void rehold(const Setpoint& actual) {
+        if (m_init && !moving()) m_hold = actual;
+    }
     bool initialised() const { return m_init; }
 
     // UTC of this tick (the controller sets it before the servo runs); without it no tracking.

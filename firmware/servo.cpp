@@ -44,6 +44,45 @@ void Servo::attachSensors(hal::TemperatureSensors* temps, hal::WeatherStation* w
     m_weather = weather;
 }
 
+Setpoint Servo::holdSetpoint(const kin::Pose& pose, const kin::MountAngles& mount, const kin::MountAngles& actual,
+                             double stow_dz) {
+    Setpoint sp;
+    sp.angles = actual;
+    // Lowered along z by more than 1 mm: on the stow path, which is at the zenith at hexpol 0 (ModeManager
+    // stow()), lowered, no lower than the stow. A stow read through a geometry or corrections off by
+    // tenths of a mm looks tilted and turned by minutes of arc and a little lower; held as the path's
+    // own pose it moves by as much, into the travel rather than out of it.
+    if (pose.t.z() < -1e-3) {
+        sp.angles = kin::MountAngles{mount.az, kin::kPi / 2, 0.0};
+        sp.lift_m = std::max(pose.t.z(), stow_dz);
+    }
+    return sp;
+}
+
+kin::FkResult Servo::locate(const kin::Lengths& L, const corr::CorrectionSet* cs, const kin::Pose* warm,
+                            bool twist_stale, kin::Pose& pose) {
+    // B3 takes the spindle twist of the last pose. A stale one (at init, after a set or switch
+    // change) is found again from each pass's pose; it changes slowly with the pose, so the third
+    // pass moves the pose by well under a nanometre.
+    const int passes = cs && twist_stale && m_state.switches.on(corr::kRotation) ? 3 : 1;
+    kin::FkResult fr;
+    for (int k = 0; k < passes; ++k) {
+        kin::Lengths Lact = L;
+        if (cs) corr::jackForward(cs->jack, m_jack_slow, m_state.switches, m_in, L, Lact, m_state.corrections);  // B13
+        fr = warm ? m_fk.solve(Lact, *warm, pose) : kin::FkResult{};
+        if (fr.status != kin::FkStatus::Ok) fr = m_fk.solveCold(Lact, pose);
+        if (fr.status != kin::FkStatus::Ok) return fr;
+        if (k + 1 < passes) updateTwist(pose);
+    }
+    return fr;
+}
+
+void Servo::updateTwist(const kin::Pose& pose) {
+    kin::LegSet legs;
+    kin::inverseKinematics(m_geo, pose, legs);
+    kin::legTwist(m_geo, pose, legs, m_in.beta);
+}
+
 bool Servo::readLengths(kin::Lengths& L) {
     for (int i = 0; i < 6; ++i) {
         hal::EncoderReading r = m_main[i]->read();
@@ -117,28 +156,28 @@ void Servo::slowUpdate() {
 }
 
 bool Servo::init() {
+    slowUpdate();  // the corrections' temperatures and weather as they are now
     kin::Lengths L;
     if (!readLengths(L)) {
         m_state.faults |= kFaultEncoderInvalid;
         return false;
     }
     kin::Pose pose;
-    kin::Lengths Lact = L;
-    if (const corr::CorrectionSet* cs = preparedSet())
-        corr::jackForward(cs->jack, m_jack_slow, m_state.switches, m_in, L, Lact, m_state.corrections);
-    if (m_fk.solveCold(Lact, pose).status != kin::FkStatus::Ok) {
+    const corr::CorrectionSet* cs = preparedSet();
+    if (locate(L, cs, nullptr, true, pose).status != kin::FkStatus::Ok) {
         m_state.faults |= kFaultFk;
         return false;
     }
     m_state.actual_pose = pose;
     m_state.measured = L;
-    Setpoint sp;
-    kin::mountFromPose(m_geo, pose, 0.0, sp.angles);
-    // A pose at the zenith lowered along z is on the stow path: hold it as a lift.
-    if (sp.angles.el > kin::kPi / 2 - 1e-6) {
-        sp.lift_m = pose.t.z();
-        sp.angles.el = kin::kPi / 2;
+    kin::mountFromPose(m_geo, pose, 0.0, m_state.mount);
+    m_state.actual = m_state.mount;
+    if (cs && m_state.mount.el < kin::kPi / 2 - 1e-6) {
+        m_in.hexpol = m_state.mount.hexpol;
+        corr::telescopeForward(cs->telescope, m_tel_slow, m_state.switches, m_in, m_state.mount.az, m_state.mount.el,
+                               m_state.actual.az, m_state.actual.el, m_state.corrections);
     }
+    const Setpoint sp = holdSetpoint(pose, m_state.mount, m_state.actual, m_geo.stow_dz);
     m_state.actual = sp.angles;
     m_modes.initFrom(sp);
     for (auto* d : m_drives) d->enable();
@@ -171,6 +210,7 @@ void Servo::tick() {
     if (m_corr && m_corr->swapIfPending()) {
         s.switches = m_corr->active().defaults;
         s.corrections_generation = m_corr->generation();
+        m_rehold = true;
     }
 
     // Feedback path: encoders -> lengths -> FK (warm) -> mount angles.
@@ -183,11 +223,8 @@ void Servo::tick() {
     }
     s.measured = L;
     const corr::CorrectionSet* cs = preparedSet();
-    kin::Lengths Lact = L;
-    if (cs) corr::jackForward(cs->jack, m_jack_slow, s.switches, m_in, L, Lact, s.corrections);  // B13
     kin::Pose pose;
-    kin::FkResult fr = m_fk.solve(Lact, s.actual_pose, pose);
-    if (fr.status != kin::FkStatus::Ok) fr = m_fk.solveCold(Lact, pose);
+    const kin::FkResult fr = locate(L, cs, &s.actual_pose, m_rehold, pose);
     if (fr.status != kin::FkStatus::Ok) {
         s.faults |= kFaultFk;
         hold();
@@ -199,11 +236,7 @@ void Servo::tick() {
     s.actual = s.mount;
     if (cs) {
         // B3 needs the spindle twist of the current pose; B14/B15 give the actual position.
-        if (s.switches.on(corr::kRotation)) {  // the twist feeds only B3
-            kin::LegSet legs;
-            kin::inverseKinematics(m_geo, pose, legs);
-            kin::legTwist(m_geo, pose, legs, m_in.beta);
-        }
+        if (s.switches.on(corr::kRotation)) updateTwist(pose);  // the twist feeds only B3
         m_in.hexpol = s.mount.hexpol;
         if (s.mount.el < kin::kPi / 2 - 1e-9 || s.commanded_lift_m == 0.0)
             corr::telescopeForward(cs->telescope, m_tel_slow, s.switches, m_in, s.mount.az, s.mount.el, s.actual.az,
@@ -222,6 +255,15 @@ void Servo::tick() {
     // the setpoint one tick ahead, time-scaled down when a jack would exceed its speed.
     const bool had_target = m_have_target;
     const kin::MountAngles prev_commanded = s.commanded;
+    // A new set or switch moves where these readings put the mount; holding, hold there (a hold
+    // computed without them may lie a fraction of a mm outside the travel at the stow).
+    if (m_rehold) {
+        m_rehold = false;
+        if (!m_modes.moving()) {
+            m_modes.rehold(holdSetpoint(pose, s.mount, s.actual, m_geo.stow_dz));
+            m_have_target = false;
+        }
+    }
     const int da = m_cfg.actuate_delay_ticks, dm = m_cfg.measure_delay_ticks;
     if (!m_have_target) {
         const Setpoint cur = m_modes.current();

@@ -89,6 +89,7 @@ public:
     void setSwitches(const corr::Switches& sw) {
         m_state.switches = sw;
         m_cmd_daz = m_cmd_del = 0.0;  // the command path's warm start is for the old switches
+        m_rehold = true;
     }
     // Sensors for the thermal corrections and refraction (optional; without them reference values).
     void attachSensors(hal::TemperatureSensors* temps, hal::WeatherStation* weather);
@@ -100,6 +101,15 @@ public:
 
 private:
     bool readLengths(kin::Lengths& L);
+    void updateTwist(const kin::Pose& pose);  // m_in.beta: the spindle twist of the pose (B3)
+    // Encoder lengths -> actual lengths (B13) -> pose by FK (warm from *warm, else or on failure
+    // cold); twist_stale: m_in.beta is not that of a nearby pose, refine it with the pose.
+    kin::FkResult locate(const kin::Lengths& L, const corr::CorrectionSet* cs, const kin::Pose* warm, bool twist_stale,
+                         kin::Pose& pose);
+    // The setpoint that holds the mount where it is: at its actual position, or, lowered along z (on
+    // the stow path), at the zenith, hexpol 0, with that lift (not below the stow, stow_dz m).
+    static Setpoint holdSetpoint(const kin::Pose& pose, const kin::MountAngles& mount, const kin::MountAngles& actual,
+                                 double stow_dz);
     bool targetLengths(const Setpoint& sp, kin::Lengths& L);
     // The set in force; nullptr before one has been loaded (generation 0): pass-through.
     const corr::CorrectionSet* set() const { return m_corr && m_corr->generation() > 0 ? &m_corr->active() : nullptr; }
@@ -130,6 +140,7 @@ private:
     int histIndex(int ago) const { return (m_hist_head - ago + kHistory) % kHistory; }
     void pushHistory(const kin::Lengths& L, const kin::MountAngles& a);
     bool m_have_target = false;
+    bool m_rehold = false;  // a set or switch changed: hold where the corrected readings say (if holding)
     corr::CorrectionBuffer* m_corr = nullptr;
     corr::Inputs m_in;
     corr::JackSlow m_jack_slow;      // from m_in's temperatures and the set in force

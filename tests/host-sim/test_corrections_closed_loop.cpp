@@ -2,6 +2,7 @@
 // u-joint offsets in its geometry: with the matching correction set and geometry the controller
 // points to better than 1 arcsec; with corrections off the error is what the injected errors predict.
 #include "CppUTest/TestHarness.h"
+#include "host-sim/pointing_errors.hpp"
 #include "host-sim/sim_board.hpp"
 
 using namespace sim;
@@ -37,7 +38,7 @@ SimConfig erroneousPlant() {
     return c;
 }
 // Presets to (200, 50, 10), settles 2 s, returns the true pointing direction.
-kin::Vec3 presetAndSettle(SimBoard& b) {
+kin::Vec3 presetAndSettle(SimBoard& b, int max_s = 200) {
     fw::Command c;
     c.kind = fw::Command::Kind::Preset;
     c.az = 200 * kin::kDeg;
@@ -45,7 +46,7 @@ kin::Vec3 presetAndSettle(SimBoard& b) {
     c.hexpol = 10 * kin::kDeg;
     b.controller().submit(c);
     b.step();
-    for (int n = 0; b.controller().modes().moving() && n < 200 * 200; ++n) b.step();
+    for (int n = 0; b.controller().modes().moving() && n < 200 * max_s; ++n) b.step();
     for (int n = 0; n < 400; ++n) b.step();
     return kin::directionFromAzEl(b.truth().angles.az, b.truth().angles.el);
 }
@@ -110,4 +111,58 @@ TEST(SimCorrectionsClosedLoop, WithCorrectionsOffTheErrorIsWhatTheInjectedErrors
                 pred / kin::kArcsec);
     CHECK(err > 20 * kin::kArcsec);                     // the errors matter
     CHECK(angle(p, pp) < 0.5 * kin::kArcsec);           // and are what they predict
+}
+
+// A mount with no errors, only the spindle twist (B3) every jack has, stowed at the end of the travel;
+// the set with B3 arrives after the start. Before the set the controller took the encoder lengths for
+// the physical ones: its hold lay up to 0.3 mm below the travel, and with the set the first Preset
+// latched kFaultTarget and the mount never moved. Now the hold follows the set (or switch) while
+// holding, with the twist refined from the corrected pose.
+TEST(SimCorrectionsClosedLoop, ASetArrivingAtTheStowMovesTheHoldNotTheMount) {
+    static const corr::JackParams twist_only = pointingBaseSet()->jack;  // beta_ref: the twist at neutral
+    SimConfig cfg;
+    cfg.real_cpu_timer = false;
+    cfg.plant_jack_errors = &twist_only;
+    cfg.plant_temperature_k = 273.15 + 17.0;
+    SimBoard b(cfg);
+    CHECK(b.init());
+    CHECK(b.controller().modes().current().lift_m < 0);  // holding on the stow path
+    b.step();
+    corr::CorrectionSet* set = b.corrections().beginLoad();
+    CHECK(set != nullptr);
+    *set = corr::CorrectionSet();
+    set->jack = twist_only;
+    set->defaults.enabled = corr::kRotation;
+    b.corrections().publish();
+    b.step();
+    b.step();
+    // The corrected pose is the true one, and the hold with it.
+    const kin::Pose& seen = b.controller().servo().state().actual_pose;
+    CHECK((seen.t - b.truth().pose.t).norm() < 1e-6);  // m: the main encoders' quantisation
+    DOUBLES_EQUAL(b.truth().pose.t.z(), b.controller().modes().current().lift_m, 1e-6);
+    CHECK_EQUAL(0u, b.controller().servo().state().faults);
+    for (int k = 0; k < 200; ++k) b.step();
+    for (int i = 0; i < 6; ++i) CHECK(std::fabs(b.truth().speed[i]) < 1e-6);  // the mount stayed put
+    kin::Vec3 p = presetAndSettle(b, 600);  // from the stow: lift and slew
+    CHECK_FALSE(b.controller().modes().moving());
+    CHECK_EQUAL(0u, b.controller().servo().state().faults | b.controller().safetyFaults());
+    CHECK(angle(p, kin::directionFromAzEl(200 * kin::kDeg, 50 * kin::kDeg)) < 1.0 * kin::kArcsec);
+}
+
+// At init with a set in force the corrections take the sensors' temperatures (not the 17 C reference)
+// and the twist refined from the pose: the first position is the true one (it was 0.65 mm off).
+TEST(SimCorrectionsClosedLoop, InitWithTheTwistCorrectionFindsTheTruePose) {
+    SimConfig cfg = erroneousPlant();
+    cfg.controller_geometry = offsetGeometry();
+    SimBoard b(cfg);
+    corr::CorrectionSet* set = b.corrections().beginLoad();
+    *set = corr::CorrectionSet();
+    set->jack = errors();
+    set->defaults.enabled = corr::kPitch | corr::kThermal | corr::kRotation;
+    b.corrections().publish();
+    b.corrections().swapIfPending();  // in force before the first tick
+    b.controller().servo().setCorrections(&b.corrections());
+    CHECK(b.init());
+    const kin::Pose& seen = b.controller().servo().state().actual_pose;
+    CHECK((seen.t - b.truth().pose.t).norm() < 1e-6);  // m: the main encoders' quantisation
 }
