@@ -166,3 +166,22 @@ TEST(SimCorrectionsClosedLoop, InitWithTheTwistCorrectionFindsTheTruePose) {
     const kin::Pose& seen = b.controller().servo().state().actual_pose;
     CHECK((seen.t - b.truth().pose.t).norm() < 1e-6);  // m: the main encoders' quantisation
 }
+
+// A stowed mount whose true joints are off by mm reads, in the nominal geometry, as tilted by minutes of
+// arc and lowered: it is held on the stow path where it is. (It was held at its FK angles at neutral
+// height, 2.6 m above the stow, and rose there at 20 mm/s without a command.)
+TEST(SimCorrectionsClosedLoop, AStowReadAsTiltedIsHeldOnTheStowPath) {
+    SimConfig cfg;
+    cfg.real_cpu_timer = false;
+    cfg.true_geometry = offsetGeometry();
+    SimBoard b(cfg);
+    CHECK(b.init());
+    const fw::Setpoint hold = b.controller().modes().current();
+    CHECK(hold.angles.el < kin::kPi / 2 + 1e-12 && hold.angles.el > kin::kPi / 2 - 1e-12);
+    DOUBLES_EQUAL(0.0, hold.angles.hexpol, 1e-12);
+    DOUBLES_EQUAL(b.truth().pose.t.z(), hold.lift_m, 1e-3);  // m
+    const kin::Lengths start = b.truth().length;
+    for (int k = 0; k < 400; ++k) b.step();
+    for (int i = 0; i < 6; ++i) DOUBLES_EQUAL(start[i], b.truth().length[i], 1e-3);  // m: it stays stowed
+    CHECK_EQUAL(0u, b.controller().servo().state().faults | b.controller().safetyFaults());
+}
