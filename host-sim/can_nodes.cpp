@@ -191,6 +191,18 @@ void SimCanopenNode::handle(hal::CanBus& bus, const hal::CanFrame& f, std::int64
     }
 }
 
+std::size_t SimCanopenNode::consumedCobs(std::array<std::uint16_t, 8>& out) {
+    std::size_t n = 0;
+    out[n++] = kCobNmt;
+    out[n++] = kCobSync;
+    out[n++] = static_cast<std::uint16_t>(kCobSdoRx + m_id);
+    const std::uint32_t c = get(0x1016, 1);
+    if (c != 0) out[n++] = static_cast<std::uint16_t>(kCobHeartbeat + ((c >> 16) & 0x7F));
+    for (const std::uint32_t cob : pdoCache().rpdo_cob)
+        if (cob != 0xFFFFFFFFu) out[n++] = static_cast<std::uint16_t>(cob);
+    return n;
+}
+
 void SimCanopenNode::timers(hal::CanBus& bus, std::int64_t now_ns) {
     // A silent node (its CAN link dead) hears nothing: its heartbeat consumer still runs, so the
     // master's heartbeat times out and the node takes its communication-loss reaction (0x6007).
@@ -265,17 +277,29 @@ void SimCanopenNode::sdo(hal::CanBus& bus, const SdoMessage& m) {
 }
 
 void SimCanopenNode::applyRpdo(const hal::CanFrame& f, int p) {
-    const std::uint16_t map = static_cast<std::uint16_t>(0x1600 + p);
-    const std::uint32_t n = get(map, 0);
+    const Mapping& m = pdoCache().rpdo[static_cast<std::size_t>(p)];
     std::uint32_t byte = 0;
-    for (std::uint8_t s = 1; s <= n && s <= 8; ++s) {
-        const std::uint32_t me = get(map, s);
-        const std::uint32_t len = (me & 0xFF) / 8;
+    for (int s = 0; s < m.n; ++s) {
+        const std::uint32_t len = m.len[s];
         if (byte + len > f.dlc) return;  // short RPDO: ignored (CiA 301 would send EMCY 0x8210)
         std::uint32_t v = 0;
         for (std::uint32_t k = 0; k < len; ++k) v |= static_cast<std::uint32_t>(f.data[byte + k]) << (8 * k);
-        set(static_cast<std::uint16_t>(me >> 16), static_cast<std::uint8_t>(me >> 8), v);
+        if (OdEntry* e = m.entry[s]) e->value = v & sizeMask(e->size);  // as set()
+        if (m.index[s] < 0x2000) ++m_comm_gen;
         byte += len;
+    }
+}
+
+// A PDO's mapping objects (sub 0: count, subs 1..8: index << 16 | sub << 8 | bits) resolved to entries.
+void SimCanopenNode::resolveMapping(std::uint16_t map_index, Mapping& m) {
+    m.n = 0;
+    const std::uint32_t n = get(map_index, 0);
+    for (std::uint8_t s = 1; s <= n && s <= 8; ++s) {
+        const std::uint32_t me = get(map_index, s);
+        m.index[m.n] = static_cast<std::uint16_t>(me >> 16);
+        m.len[m.n] = static_cast<std::uint8_t>((me & 0xFF) / 8);
+        m.entry[m.n] = find(m.index[m.n], static_cast<std::uint8_t>(me >> 8));
+        ++m.n;
     }
 }
 
@@ -286,25 +310,28 @@ const SimCanopenNode::PdoCache& SimCanopenNode::pdoCache() {
     for (int p = 0; p < 4; ++p) {
         const std::uint32_t c = get(static_cast<std::uint16_t>(0x1400 + p), 1);
         m_pdo.rpdo_cob[static_cast<std::size_t>(p)] = (c & kInvalid) ? 0xFFFFFFFFu : (c & 0x7FF);
+        resolveMapping(static_cast<std::uint16_t>(0x1600 + p), m_pdo.rpdo[static_cast<std::size_t>(p)]);
     }
     for (int p = 0; p < m_tpdo_count; ++p) {
-        const std::uint16_t comm = static_cast<std::uint16_t>(0x1800 + p), map = static_cast<std::uint16_t>(0x1A00 + p);
+        const std::uint16_t comm = static_cast<std::uint16_t>(0x1800 + p);
         Tpdo& t = m_pdo.tpdo[static_cast<std::size_t>(p)];
         const std::uint32_t c = get(comm, 1);
         t.type = get(comm, 2);
         t.on = !(c & kInvalid) && t.type >= 1 && t.type <= 240;  // synchronous types only
         t.cob = c & 0x7FF;
-        t.n = 0;
-        const std::uint32_t n = get(map, 0);
-        for (std::uint8_t s = 1; s <= n && s <= 8; ++s) {
-            const std::uint32_t me = get(map, s);
-            t.len[t.n] = static_cast<std::uint8_t>((me & 0xFF) / 8);
-            t.entry[t.n] = find(static_cast<std::uint16_t>(me >> 16), static_cast<std::uint8_t>(me >> 8));
-            ++t.n;
-        }
+        resolveMapping(static_cast<std::uint16_t>(0x1A00 + p), t.map);
     }
     m_pdo.gen = m_comm_gen;
     return m_pdo;
+}
+
+bool SimCanopenNode::tpdoDue() {
+    const PdoCache& pc = pdoCache();
+    for (int p = 0; p < m_tpdo_count; ++p) {
+        const Tpdo& t = pc.tpdo[static_cast<std::size_t>(p)];
+        if (t.on && m_op_syncs % t.type == 0) return true;
+    }
+    return false;
 }
 
 void SimCanopenNode::sendTpdos(hal::CanBus& bus) {
@@ -312,13 +339,18 @@ void SimCanopenNode::sendTpdos(hal::CanBus& bus) {
     for (int p = 0; p < m_tpdo_count; ++p) {
         const Tpdo& t = pc.tpdo[static_cast<std::size_t>(p)];
         if (!t.on || m_op_syncs % t.type != 0) continue;  // every type-th SYNC
+        // The mapped values little-endian one after the other, cut at 8 bytes.
+        std::uint64_t word = 0;
+        std::uint32_t byte = 0;
+        for (int s = 0; s < t.map.n && byte < 8; ++s) {
+            const std::uint32_t len = t.map.len[s] < 8 - byte ? t.map.len[s] : 8 - byte;
+            const std::uint64_t v = t.map.entry[s] ? t.map.entry[s]->value : 0;
+            word |= (len >= 8 ? v : v & ((std::uint64_t{1} << (8 * len)) - 1)) << (8 * byte);
+            byte += len;
+        }
         hal::CanFrame f;
         f.id = t.cob;
-        std::uint32_t byte = 0;
-        for (int s = 0; s < t.n; ++s) {
-            const std::uint32_t v = t.entry[s] ? t.entry[s]->value : 0;
-            for (std::uint32_t k = 0; k < t.len[s] && byte < 8; ++k) f.data[byte++] = static_cast<std::uint8_t>(v >> (8 * k));
-        }
+        for (std::size_t k = 0; k < 8; ++k) f.data[k] = static_cast<std::uint8_t>(word >> (8 * k));
         f.dlc = static_cast<std::uint8_t>(byte);
         if (m_bad_dlc && f.dlc > 0) --f.dlc;
         send(bus, f);
@@ -490,6 +522,7 @@ SimSensorNode::SimSensorNode(std::uint8_t id) : SimCanopenNode(id, 0x00080191, k
 }
 
 void SimSensorNode::onSync(hal::CanBus&, std::int64_t) {
+    if (!tpdoDue()) return;  // 28 conversions for TPDOs that go out at every 20th SYNC only
     hal::TemperatureSnapshot t{};
     hal::WeatherReading w{};
     if (m_temps) {
@@ -522,6 +555,42 @@ void SimSensorNode::onSync(hal::CanBus&, std::int64_t) {
     put(kSensorChWindDir, w.valid ? w.wind_direction : nan);
 }
 
+// --- routing frames to the nodes that consume them ---
+
+void CobRouter::add(SimCanopenNode& n) {
+    if (m_count == m_nodes.size()) {  // a programming error in a bus's construction
+        std::fprintf(stderr, "CobRouter: more than %zu nodes on one endpoint\n", m_nodes.size());
+        std::abort();
+    }
+    m_nodes[m_count++] = &n;
+    m_built = false;
+}
+
+// Generations only grow: their sum changes whenever one of them does.
+std::uint32_t CobRouter::generation() const {
+    std::uint32_t g = 0;
+    for (std::size_t k = 0; k < m_count; ++k) g += m_nodes[k]->commGeneration();
+    return g;
+}
+
+void CobRouter::rebuild() {
+    m_mask.fill(0);
+    for (std::size_t k = 0; k < m_count; ++k) {
+        std::array<std::uint16_t, 8> cobs{};
+        const std::size_t n = m_nodes[k]->consumedCobs(cobs);
+        for (std::size_t i = 0; i < n; ++i) m_mask[cobs[i] & 0x7FF] |= static_cast<std::uint8_t>(1u << k);
+    }
+    m_gen = generation();
+    m_built = true;
+}
+
+void CobRouter::deliver(hal::CanBus& bus, const hal::CanFrame& f, std::int64_t now_ns) {
+    if (f.isError() || f.isExt() || f.isRtr()) return;  // no node acts on these
+    if (!m_built || m_gen != generation()) rebuild();
+    for (unsigned m = m_mask[f.cobId()], k = 0; m != 0; m >>= 1, ++k)
+        if (m & 1u) m_nodes[k]->handle(bus, f, now_ns);
+}
+
 // --- the mount ---
 
 namespace {
@@ -541,7 +610,12 @@ SimMountNodes::SimMountNodes(std::array<JackPlant*, 6> plants, hal::CanBus& can0
                   SimEncoderNode(kEncoderNodeBase + 2, *plants[2]), SimEncoderNode(kEncoderNodeBase + 3, *plants[3]),
                   SimEncoderNode(kEncoderNodeBase + 4, *plants[4]), SimEncoderNode(kEncoderNodeBase + 5, *plants[5])}},
       m_io(kIoNode, constPlants(plants)),
-      m_sensors(kSensorNode) {}
+      m_sensors(kSensorNode) {
+    for (auto& d : m_drives) m_route0.add(d);
+    for (auto& e : m_encoders) m_route1.add(e);
+    m_route1.add(m_io);
+    m_route1.add(m_sensors);
+}
 
 void SimMountNodes::powerOn(std::int64_t now_ns) {
     for (auto& d : m_drives) d.powerOn(m_can0, now_ns);
@@ -560,18 +634,14 @@ void SimMountNodes::setAllSilent(bool s) {
 void SimMountNodes::process(std::int64_t now_ns, bool step_plants) {
     hal::CanRxFrame rx;
     for (int k = 0; k < 1024 && m_can0.receive(rx); ++k) {
-        for (auto& d : m_drives) d.handle(m_can0, rx.frame, now_ns);
+        m_route0.deliver(m_can0, rx.frame, now_ns);
         if (isSync(rx.frame)) {
             ++m_syncs;
             if (step_plants)
                 for (auto* p : m_plants) p->step();
         }
     }
-    for (int k = 0; k < 1024 && m_can1.receive(rx); ++k) {
-        for (auto& e : m_encoders) e.handle(m_can1, rx.frame, now_ns);
-        m_io.handle(m_can1, rx.frame, now_ns);
-        m_sensors.handle(m_can1, rx.frame, now_ns);
-    }
+    for (int k = 0; k < 1024 && m_can1.receive(rx); ++k) m_route1.deliver(m_can1, rx.frame, now_ns);
     for (auto& d : m_drives) d.timers(m_can0, now_ns);
     for (auto& e : m_encoders) e.timers(m_can1, now_ns);
     m_io.timers(m_can1, now_ns);

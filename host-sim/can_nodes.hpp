@@ -37,8 +37,13 @@ public:
     fw::canopen::NmtState nmtState() const { return m_nmt; }
     // Power-on: object dictionary to defaults, boot-up message.
     void powerOn(hal::CanBus& bus, std::int64_t now_ns);
-    // One received frame (every node of a bus sees every frame).
+    // One received frame. It acts only on the COB-IDs consumedCobs() lists and ignores the others.
     void handle(hal::CanBus& bus, const hal::CanFrame& f, std::int64_t now_ns);
+    // The 11-bit COB-IDs handle() acts on: NMT, SYNC, its SDO requests, the heartbeat it consumes
+    // (0x1016:01) and its valid RPDOs; returns how many (at most 8). The list stays valid while
+    // commGeneration() is unchanged.
+    std::size_t consumedCobs(std::array<std::uint16_t, 8>& out);
+    std::uint32_t commGeneration() const { return m_comm_gen; }
     // Timers: heartbeat producer, heartbeat consumer.
     void timers(hal::CanBus& bus, std::int64_t now_ns);
 
@@ -68,6 +73,8 @@ protected:
     }
     virtual void onMasterLost(hal::CanBus& bus, std::int64_t now_ns) { (void)bus; (void)now_ns; }
     virtual void onResetApplication() {}
+    // In onSync: a TPDO goes out at this SYNC (its transmission type says so), so the values are sampled.
+    bool tpdoDue();
     void sendEmcy(hal::CanBus& bus, std::uint16_t code, std::uint8_t reg);
     void send(hal::CanBus& bus, const hal::CanFrame& f);
 
@@ -82,18 +89,24 @@ private:
     std::vector<OdEntry> m_od;       // built at construction, never resized after
     // PDO configuration resolved from the communication objects (pdoCache()); m_comm_gen counts
     // their changes.
+    struct Mapping {  // a PDO's mapped objects (0x1600.. / 0x1A00..): entry (nullptr: none), bytes
+        int n = 0;
+        std::array<OdEntry*, 8> entry{};
+        std::array<std::uint16_t, 8> index{};
+        std::array<std::uint8_t, 8> len{};
+    };
     struct Tpdo {
         bool on = false;
         std::uint32_t cob = 0, type = 0;
-        int n = 0;
-        std::array<const OdEntry*, 8> entry{};
-        std::array<std::uint8_t, 8> len{};
+        Mapping map;
     };
     struct PdoCache {
         std::uint32_t gen = ~0u;
         std::array<std::uint32_t, 4> rpdo_cob{};
+        std::array<Mapping, 4> rpdo{};
         std::array<Tpdo, 8> tpdo{};
     };
+    void resolveMapping(std::uint16_t map_index, Mapping& m);
     const PdoCache& pdoCache();
     PdoCache m_pdo;
     std::uint32_t m_comm_gen = 0;
@@ -165,7 +178,8 @@ private:
 };
 
 // The sensor node (CiA 401 analogue inputs 0x6401:01-1C, channel plan in firmware/canopen/pdo.hpp): the
-// values of the temperature sensors and the weather station it is given, sampled at each SYNC; a NaN or
+// values of the temperature sensors and the weather station it is given, sampled at each SYNC that sends
+// them (every 20th, kSensorTransmissionType); a NaN or
 // invalid reading goes on the wire as 0x8000. Without sources: 15 C everywhere, 1013.25 hPa, 50 %,
 // calm (so that a separate-process `hexsim nodes` has a plausible station).
 class SimSensorNode final : public SimCanopenNode {
@@ -177,6 +191,27 @@ protected:
 private:
     hal::TemperatureSensors* m_temps = nullptr;
     hal::WeatherStation* m_weather = nullptr;
+};
+
+// The nodes sharing one endpoint of a bus and, per 11-bit COB-ID, which of them consume it
+// (SimCanopenNode::consumedCobs()): a frame goes only to those, in the order they were added, so each
+// node sees the frames it acts on in the same order as if every node were shown every frame. The table
+// is rebuilt when a node's communication objects change (their generation: SDO writes, resets).
+class CobRouter {
+public:
+    static constexpr std::size_t kMaxNodes = 8;
+    void add(SimCanopenNode& n);
+    void deliver(hal::CanBus& bus, const hal::CanFrame& f, std::int64_t now_ns);
+
+private:
+    std::uint32_t generation() const;
+    void rebuild();
+
+    std::array<SimCanopenNode*, kMaxNodes> m_nodes{};
+    std::size_t m_count = 0;
+    std::uint32_t m_gen = 0;
+    bool m_built = false;
+    std::array<std::uint8_t, 0x800> m_mask{};  // bit k: node k consumes this COB-ID
 };
 
 // All the mount's nodes on their two buses: six drives on can0; six aux encoders, the I/O node and the
@@ -204,6 +239,7 @@ private:
     std::array<SimEncoderNode, 6> m_encoders;
     SimIoNode m_io;
     SimSensorNode m_sensors;
+    CobRouter m_route0, m_route1;  // can0's and can1's nodes
     std::uint64_t m_syncs = 0;
 };
 

@@ -84,11 +84,7 @@ std::size_t formatEvent(const Event& e, const char* bus, char* buf, std::size_t 
 
 Master::Master(hal::CanBus& bus, const MasterConfig& cfg) : m_bus(bus), m_cfg(cfg) {}
 
-int Master::indexOf(std::uint8_t id) const {
-    for (std::size_t i = 0; i < m_count; ++i)
-        if (m_nodes[i].cfg.id == id) return static_cast<int>(i);
-    return -1;
-}
+int Master::indexOf(std::uint8_t id) const { return id < m_index_of.size() ? m_index_of[id] : -1; }
 
 Master::Node* Master::find(std::uint8_t id) {
     const int i = indexOf(id);
@@ -101,6 +97,7 @@ int Master::addNode(const NodeConfig& cfg, NodeListener* listener) {
     n = Node{};
     n.cfg = cfg;
     n.listener = listener;
+    m_index_of[cfg.id] = static_cast<std::int8_t>(m_count);
     return static_cast<int>(m_count++);
 }
 
@@ -266,7 +263,7 @@ void Master::dispatch(const hal::CanRxFrame& rx, std::int64_t now_ns) {
         ++m_stats.unexpected;  // another master on the bus
         return;
     }
-    Node* n = validNodeId(id) ? find(id) : nullptr;
+    Node* n = find(id);  // nullptr for id 0 (no node has it)
     switch (fn) {
         case kCobEmcy: {
             if (!n) { ++m_stats.unknown_cob; return; }

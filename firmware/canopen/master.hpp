@@ -211,6 +211,13 @@ private:
     MasterConfig m_cfg;
     std::array<Node, kMaxNodes> m_nodes{};
     std::size_t m_count = 0;
+    // Node id -> position in m_nodes (-1: none): the per-frame dispatch's lookup, not a scan.
+    std::array<std::int8_t, 128> m_index_of = noNodes();
+    static constexpr std::array<std::int8_t, 128> noNodes() {
+        std::array<std::int8_t, 128> a{};
+        for (auto& x : a) x = -1;
+        return a;
+    }
     MasterStats m_stats{};
     std::array<Event, 64> m_events{};
     std::size_t m_ev_head = 0, m_ev_count = 0;
