@@ -166,7 +166,7 @@ void SimCanopenNode::handle(hal::CanBus& bus, const hal::CanFrame& f, std::int64
     std::uint8_t hb_node = 0;
     NmtState hb_state;
     if (decodeHeartbeat(f, hb_node, hb_state)) {
-        const std::uint32_t c = get(0x1016, 1);
+        const std::uint32_t c = commCache().consumer;
         if (c != 0 && ((c >> 16) & 0x7F) == hb_node) {
             if (m_master_lost) sendEmcy(bus, 0x0000, 0x00);  // the heartbeat error has cleared: error reset
             m_master_seen = true;
@@ -181,7 +181,7 @@ void SimCanopenNode::handle(hal::CanBus& bus, const hal::CanFrame& f, std::int64
         return;
     }
     if (m_nmt != NmtState::Operational) return;
-    const PdoCache& pc = pdoCache();
+    const CommCache& pc = commCache();
     for (int p = 0; p < 4; ++p) {
         if (pc.rpdo_cob[static_cast<std::size_t>(p)] == cob) {
             m_rpdo_latch[static_cast<std::size_t>(p)] = f;  // synchronous: applied at the next SYNC
@@ -196,9 +196,9 @@ std::size_t SimCanopenNode::consumedCobs(std::array<std::uint16_t, 8>& out) {
     out[n++] = kCobNmt;
     out[n++] = kCobSync;
     out[n++] = static_cast<std::uint16_t>(kCobSdoRx + m_id);
-    const std::uint32_t c = get(0x1016, 1);
+    const std::uint32_t c = commCache().consumer;
     if (c != 0) out[n++] = static_cast<std::uint16_t>(kCobHeartbeat + ((c >> 16) & 0x7F));
-    for (const std::uint32_t cob : pdoCache().rpdo_cob)
+    for (const std::uint32_t cob : commCache().rpdo_cob)
         if (cob != 0xFFFFFFFFu) out[n++] = static_cast<std::uint16_t>(cob);
     return n;
 }
@@ -207,12 +207,13 @@ void SimCanopenNode::timers(hal::CanBus& bus, std::int64_t now_ns) {
     // A silent node (its CAN link dead) hears nothing: its heartbeat consumer still runs, so the
     // master's heartbeat times out and the node takes its communication-loss reaction (0x6007).
     if (m_nmt == NmtState::Unknown) return;
-    const std::uint32_t hb = get(0x1017, 0);
+    const CommCache& cc = commCache();
+    const std::uint32_t hb = cc.heartbeat_ms;
     if (hb > 0 && now_ns >= m_next_hb_ns) {
         send(bus, heartbeatFrame(m_id, m_nmt));
         m_next_hb_ns = now_ns + static_cast<std::int64_t>(hb) * 1'000'000;
     }
-    const std::uint32_t c = get(0x1016, 1);
+    const std::uint32_t c = cc.consumer;
     const std::int64_t timeout = static_cast<std::int64_t>(c & 0xFFFF) * 1'000'000;
     if (c != 0 && timeout > 0 && m_master_seen && !m_master_lost && now_ns - m_master_hb_ns > timeout) {
         m_master_lost = true;
@@ -277,81 +278,80 @@ void SimCanopenNode::sdo(hal::CanBus& bus, const SdoMessage& m) {
 }
 
 void SimCanopenNode::applyRpdo(const hal::CanFrame& f, int p) {
-    const Mapping& m = pdoCache().rpdo[static_cast<std::size_t>(p)];
-    std::uint32_t byte = 0;
+    const Mapping& m = commCache().rpdo[static_cast<std::size_t>(p)];
+    const std::uint64_t payload = getU32(&f.data[0]) | static_cast<std::uint64_t>(getU32(&f.data[4])) << 32;
     for (int s = 0; s < m.n; ++s) {
-        const std::uint32_t len = m.len[s];
-        if (byte + len > f.dlc) return;  // short RPDO: ignored (CiA 301 would send EMCY 0x8210)
-        std::uint32_t v = 0;
-        for (std::uint32_t k = 0; k < len; ++k) v |= static_cast<std::uint32_t>(f.data[byte + k]) << (8 * k);
+        if (m.end[s] > f.dlc) return;  // short RPDO: ignored (CiA 301 would send EMCY 0x8210)
+        const auto v = static_cast<std::uint32_t>((payload >> m.shift[s]) & m.mask[s]);
         if (OdEntry* e = m.entry[s]) e->value = v & sizeMask(e->size);  // as set()
         if (m.index[s] < 0x2000) ++m_comm_gen;
-        byte += len;
     }
 }
 
 // A PDO's mapping objects (sub 0: count, subs 1..8: index << 16 | sub << 8 | bits) resolved to entries.
 void SimCanopenNode::resolveMapping(std::uint16_t map_index, Mapping& m) {
     m.n = 0;
+    std::uint32_t byte = 0;
     const std::uint32_t n = get(map_index, 0);
     for (std::uint8_t s = 1; s <= n && s <= 8; ++s) {
         const std::uint32_t me = get(map_index, s);
+        const std::uint32_t len = (me & 0xFF) / 8;
+        const std::uint32_t in_frame = byte >= 8 ? 0 : (len < 8 - byte ? len : 8 - byte);  // bytes within 8
         m.index[m.n] = static_cast<std::uint16_t>(me >> 16);
-        m.len[m.n] = static_cast<std::uint8_t>((me & 0xFF) / 8);
         m.entry[m.n] = find(m.index[m.n], static_cast<std::uint8_t>(me >> 8));
+        m.end[m.n] = static_cast<std::uint8_t>(byte + len > 255 ? 255 : byte + len);
+        m.shift[m.n] = static_cast<std::uint8_t>(in_frame ? 8 * byte : 0);
+        m.mask[m.n] = in_frame >= 8 ? ~0ull : (std::uint64_t{1} << (8 * in_frame)) - 1;
+        byte += len;
         ++m.n;
     }
+    m.bytes = static_cast<std::uint8_t>(byte < 8 ? byte : 8);
 }
 
-// The PDO configuration as the communication objects say, resolved once per change of them (SDO
+// The PDO and heartbeat configuration as the communication objects say, resolved once per change of them (SDO
 // downloads and set() of 0x1000-0x1FFF, resets) instead of looked up for every frame and SYNC.
-const SimCanopenNode::PdoCache& SimCanopenNode::pdoCache() {
-    if (m_pdo.gen == m_comm_gen) return m_pdo;
+const SimCanopenNode::CommCache& SimCanopenNode::resolveComm() {
+    m_comm.heartbeat_ms = get(0x1017, 0);
+    m_comm.consumer = get(0x1016, 1);
     for (int p = 0; p < 4; ++p) {
         const std::uint32_t c = get(static_cast<std::uint16_t>(0x1400 + p), 1);
-        m_pdo.rpdo_cob[static_cast<std::size_t>(p)] = (c & kInvalid) ? 0xFFFFFFFFu : (c & 0x7FF);
-        resolveMapping(static_cast<std::uint16_t>(0x1600 + p), m_pdo.rpdo[static_cast<std::size_t>(p)]);
+        m_comm.rpdo_cob[static_cast<std::size_t>(p)] = (c & kInvalid) ? 0xFFFFFFFFu : (c & 0x7FF);
+        resolveMapping(static_cast<std::uint16_t>(0x1600 + p), m_comm.rpdo[static_cast<std::size_t>(p)]);
     }
+    m_comm.tpdo_count = 0;
     for (int p = 0; p < m_tpdo_count; ++p) {
         const std::uint16_t comm = static_cast<std::uint16_t>(0x1800 + p);
-        Tpdo& t = m_pdo.tpdo[static_cast<std::size_t>(p)];
-        const std::uint32_t c = get(comm, 1);
-        t.type = get(comm, 2);
-        t.on = !(c & kInvalid) && t.type >= 1 && t.type <= 240;  // synchronous types only
+        const std::uint32_t c = get(comm, 1), type = get(comm, 2);
+        if ((c & kInvalid) || type < 1 || type > 240) continue;  // synchronous types only
+        Tpdo& t = m_comm.tpdo[static_cast<std::size_t>(m_comm.tpdo_count++)];
+        t.type = type;
         t.cob = c & 0x7FF;
         resolveMapping(static_cast<std::uint16_t>(0x1A00 + p), t.map);
     }
-    m_pdo.gen = m_comm_gen;
-    return m_pdo;
+    m_comm.gen = m_comm_gen;
+    return m_comm;
 }
 
 bool SimCanopenNode::tpdoDue() {
-    const PdoCache& pc = pdoCache();
-    for (int p = 0; p < m_tpdo_count; ++p) {
-        const Tpdo& t = pc.tpdo[static_cast<std::size_t>(p)];
-        if (t.on && m_op_syncs % t.type == 0) return true;
-    }
+    const CommCache& cc = commCache();
+    for (int p = 0; p < cc.tpdo_count; ++p)
+        if (m_op_syncs % cc.tpdo[static_cast<std::size_t>(p)].type == 0) return true;
     return false;
 }
 
 void SimCanopenNode::sendTpdos(hal::CanBus& bus) {
-    const PdoCache& pc = pdoCache();
-    for (int p = 0; p < m_tpdo_count; ++p) {
-        const Tpdo& t = pc.tpdo[static_cast<std::size_t>(p)];
-        if (!t.on || m_op_syncs % t.type != 0) continue;  // every type-th SYNC
-        // The mapped values little-endian one after the other, cut at 8 bytes.
-        std::uint64_t word = 0;
-        std::uint32_t byte = 0;
-        for (int s = 0; s < t.map.n && byte < 8; ++s) {
-            const std::uint32_t len = t.map.len[s] < 8 - byte ? t.map.len[s] : 8 - byte;
-            const std::uint64_t v = t.map.entry[s] ? t.map.entry[s]->value : 0;
-            word |= (len >= 8 ? v : v & ((std::uint64_t{1} << (8 * len)) - 1)) << (8 * byte);
-            byte += len;
-        }
+    const CommCache& cc = commCache();
+    for (int p = 0; p < cc.tpdo_count; ++p) {
+        const Tpdo& t = cc.tpdo[static_cast<std::size_t>(p)];
+        if (m_op_syncs % t.type != 0) continue;  // every type-th SYNC
+        std::uint64_t payload = 0;  // the mapped values little-endian one after the other
+        for (int s = 0; s < t.map.n; ++s)
+            if (const OdEntry* e = t.map.entry[s]) payload |= (e->value & t.map.mask[s]) << t.map.shift[s];
         hal::CanFrame f;
         f.id = t.cob;
-        for (std::size_t k = 0; k < 8; ++k) f.data[k] = static_cast<std::uint8_t>(word >> (8 * k));
-        f.dlc = static_cast<std::uint8_t>(byte);
+        putU32(&f.data[0], static_cast<std::uint32_t>(payload));
+        putU32(&f.data[4], static_cast<std::uint32_t>(payload >> 32));
+        f.dlc = t.map.bytes;
         if (m_bad_dlc && f.dlc > 0) --f.dlc;
         send(bus, f);
         if (m_dup_tpdo) send(bus, f);

@@ -87,28 +87,35 @@ private:
     std::uint8_t m_id;
     std::uint32_t m_device_type, m_product;
     std::vector<OdEntry> m_od;       // built at construction, never resized after
-    // PDO configuration resolved from the communication objects (pdoCache()); m_comm_gen counts
-    // their changes.
-    struct Mapping {  // a PDO's mapped objects (0x1600.. / 0x1A00..): entry (nullptr: none), bytes
+    // PDO and heartbeat configuration resolved from the communication objects (commCache());
+    // m_comm_gen counts their changes.
+    // A PDO's mapped objects (0x1600.. / 0x1A00..) in frame order: object k is bytes [end - len, end)
+    // of the frame, i.e. (payload >> shift) & mask with the payload cut at 8 bytes (bytes of them).
+    struct Mapping {
         int n = 0;
-        std::array<OdEntry*, 8> entry{};
+        std::uint8_t bytes = 0;
+        std::array<OdEntry*, 8> entry{};  // nullptr: no such object
         std::array<std::uint16_t, 8> index{};
-        std::array<std::uint8_t, 8> len{};
+        std::array<std::uint8_t, 8> end{}, shift{};
+        std::array<std::uint64_t, 8> mask{};
     };
     struct Tpdo {
-        bool on = false;
         std::uint32_t cob = 0, type = 0;
         Mapping map;
     };
-    struct PdoCache {
+    struct CommCache {
         std::uint32_t gen = ~0u;
+        std::uint32_t heartbeat_ms = 0;  // 0x1017: producer time
+        std::uint32_t consumer = 0;      // 0x1016:01: master node << 16 | timeout ms (0: none)
         std::array<std::uint32_t, 4> rpdo_cob{};
         std::array<Mapping, 4> rpdo{};
-        std::array<Tpdo, 8> tpdo{};
+        std::array<Tpdo, 8> tpdo{};  // the valid synchronous ones, in PDO order
+        int tpdo_count = 0;
     };
     void resolveMapping(std::uint16_t map_index, Mapping& m);
-    const PdoCache& pdoCache();
-    PdoCache m_pdo;
+    const CommCache& commCache() { return m_comm.gen == m_comm_gen ? m_comm : resolveComm(); }
+    const CommCache& resolveComm();
+    CommCache m_comm;
     std::uint32_t m_comm_gen = 0;
     // find()'s hash table: positions in m_od, -1 empty; at most half full (add() checks).
     static constexpr int kOdSlotBits = 10;
