@@ -101,17 +101,22 @@ void SimBoard::updateTruth() {
     kin::mountFromPose(m_true, m_truth.pose, m_truth.angles.az, m_truth.angles);
     kin::LegSet legs;
     kin::inverseKinematics(m_true, m_truth.pose, legs);
-    kin::UJointSet uj;
-    kin::ujointAngles(m_true, m_truth.pose, legs, uj);
-    m_truth.ujoint_max = uj.max_abs;
-    // u-joint end switches: a joint beyond its limit opens its switch.
+    // u-joint end switches: a joint beyond its limit opens its switch. The largest angle by
+    // kin::ujointMaxAngle (2 inverse trig calls); the 24 angles, which say which switch, only within
+    // 1 urad of the limit (the two agree to a few ulps).
+    m_truth.ujoint_max = kin::ujointMaxAngle(m_true, m_truth.pose, legs);
     std::uint16_t mask = 0;
-    for (int i = 0; i < 6; ++i) {
-        auto over = [&](const kin::UJointAngles& a) {
-            return std::fabs(a.a1) > m_true.ujoint_max || std::fabs(a.a2) > m_true.ujoint_max;
-        };
-        if (over(uj.lower[i])) mask |= static_cast<std::uint16_t>(1u << i);
-        if (over(uj.upper[i])) mask |= static_cast<std::uint16_t>(1u << (6 + i));
+    if (m_truth.ujoint_max > m_true.ujoint_max - 1e-6) {
+        kin::UJointSet uj;
+        kin::ujointAngles(m_true, m_truth.pose, legs, uj);
+        m_truth.ujoint_max = uj.max_abs;
+        for (int i = 0; i < 6; ++i) {
+            auto over = [&](const kin::UJointAngles& a) {
+                return std::fabs(a.a1) > m_true.ujoint_max || std::fabs(a.a2) > m_true.ujoint_max;
+            };
+            if (over(uj.lower[i])) mask |= static_cast<std::uint16_t>(1u << i);
+            if (over(uj.upper[i])) mask |= static_cast<std::uint16_t>(1u << (6 + i));
+        }
     }
     m_limits->setUJointMask(mask);
     if (m_link) m_link->nodes().io().setUJointMask(mask);

@@ -40,7 +40,7 @@ struct Truth {
     kin::MountAngles angles;
     kin::Lengths length{};
     kin::Lengths speed{};  // m/s
-    double ujoint_max = 0; // rad
+    double ujoint_max = 0; // rad, the largest u-joint angle (exact as kin::ujointAngles near the limit)
     bool limit_tripped = false;
 };
 

@@ -10,7 +10,9 @@ bool Cia401Sensors::channel(int ch, double& si) const {
     if (m_lost || k < 0 || k >= kSensorTpdos || !m_have[static_cast<std::size_t>(k)] ||
         m_missed[static_cast<std::size_t>(k)] >= m_stale_limit)
         return false;
-    return sensorFromWire(ch, m_raw[static_cast<std::size_t>(ch - 1)], si);
+    if (!m_reading[static_cast<std::size_t>(ch - 1)]) return false;
+    si = m_si[static_cast<std::size_t>(ch - 1)];
+    return true;
 }
 
 hal::Status Cia401Sensors::read(hal::TemperatureSnapshot& out) {
@@ -44,9 +46,11 @@ bool Cia401Sensors::onPdo(const hal::CanRxFrame& f, std::int64_t now_ns) {
         ++m_bad;
         return false;
     }
-    for (int c = 0; c < kSensorChannelsPerTpdo; ++c)
-        m_raw[static_cast<std::size_t>(k * kSensorChannelsPerTpdo + c)] =
-            static_cast<std::int16_t>(getU16(&f.frame.data[static_cast<std::size_t>(2 * c)]));
+    for (int c = 0; c < kSensorChannelsPerTpdo; ++c) {
+        const int ch = k * kSensorChannelsPerTpdo + c + 1;
+        const auto raw = static_cast<std::int16_t>(getU16(&f.frame.data[static_cast<std::size_t>(2 * c)]));
+        m_reading[static_cast<std::size_t>(ch - 1)] = sensorFromWire(ch, raw, m_si[static_cast<std::size_t>(ch - 1)]);
+    }
     m_have[static_cast<std::size_t>(k)] = true;
     m_missed[static_cast<std::size_t>(k)] = 0;
     m_any = true;

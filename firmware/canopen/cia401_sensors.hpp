@@ -37,7 +37,10 @@ private:
 
     std::uint8_t m_node;
     std::uint32_t m_stale_limit;
-    std::array<std::int16_t, kSensorChannels> m_raw{};
+    // Per channel, converted when its TPDO arrives (read() runs every tick, the TPDOs every 20th):
+    // the value in SI units and whether the wire held a reading.
+    std::array<double, kSensorChannels> m_si{};
+    std::array<bool, kSensorChannels> m_reading{};
     std::array<std::uint32_t, kSensorTpdos> m_missed{};
     std::array<bool, kSensorTpdos> m_have{};
     std::int64_t m_last_ns = 0;
