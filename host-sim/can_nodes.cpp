@@ -84,6 +84,21 @@ void SimCanopenNode::set(std::uint16_t index, std::uint8_t sub, std::uint32_t v)
     if (index < 0x2000) ++m_comm_gen;
 }
 
+std::size_t SimCanopenNode::position(std::uint16_t index, std::uint8_t sub) {
+    const OdEntry* e = find(index, sub);
+    if (!e) {  // a programming error in a node's construction
+        std::fprintf(stderr, "SimCanopenNode %u: no object 0x%04X:%02X\n", m_id, index, sub);
+        std::abort();
+    }
+    return static_cast<std::size_t>(e - m_od.data());
+}
+
+void SimCanopenNode::setValue(std::size_t pos, std::uint32_t v) {
+    OdEntry& e = m_od[pos];
+    e.value = v & sizeMask(e.size);
+    if (e.index < 0x2000) ++m_comm_gen;
+}
+
 void SimCanopenNode::setIdentityProduct(std::uint32_t p) {
     m_product = p;
     set(0x1018, 2, p);
@@ -370,6 +385,12 @@ SimDriveNode::SimDriveNode(std::uint8_t id, JackPlant& plant)
     add(kObjTargetVelocity, 0, 4, true, 0);
     add(kObjAbortConnection, 0, 2, true, 1);
     add(kObjQuickStopOption, 0, 2, true, 2);
+    m_cw = position(kObjControlword, 0);
+    m_sw = position(kObjStatusword, 0);
+    m_modes = position(kObjModes, 0);
+    m_modes_display = position(kObjModesDisplay, 0);
+    m_position = position(kObjPositionActual, 0);
+    m_target_velocity = position(kObjTargetVelocity, 0);
 }
 
 void SimDriveNode::onResetApplication() {
@@ -462,21 +483,21 @@ void SimDriveNode::onSync(hal::CanBus& bus, std::int64_t) {
         ++m_emcy_sent;
         sendEmcy(bus, m_plant.faultCode(), 0x01);
     }
-    const auto c = static_cast<std::uint16_t>(get(kObjControlword, 0));
+    const auto c = static_cast<std::uint16_t>(value(m_cw));
     controlword(bus, c);
     if (m_state == S::QuickStopActive && m_plant.driveState() == S::SwitchOnDisabled) m_state = S::SwitchOnDisabled;
     // Mode: follows 0x6060 except in Operation enabled.
-    if (m_state != S::OperationEnabled) set(kObjModesDisplay, 0, get(kObjModes, 0));
+    if (m_state != S::OperationEnabled) setValue(m_modes_display, value(m_modes));
     if (m_state == S::OperationEnabled) {
         const bool halt = (c & 0x0100) != 0;
-        const auto target = static_cast<std::int32_t>(get(kObjTargetVelocity, 0));
-        const double v = halt || static_cast<std::int8_t>(get(kObjModesDisplay, 0)) != kModeCsv
+        const auto target = static_cast<std::int32_t>(value(m_target_velocity));
+        const double v = halt || static_cast<std::int8_t>(value(m_modes_display)) != kModeCsv
                              ? 0.0
                              : VelocityScale{m_plant.params().main_scale.metres_per_count}.toMps(target);
         m_plant.commandVelocity(v);
     }
-    set(kObjStatusword, 0, statuswordFor(m_state) | sw::kVoltageEnabled | sw::kRemote);
-    set(kObjPositionActual, 0, static_cast<std::uint32_t>(static_cast<std::int32_t>(m_plant.mainCounts())));
+    setValue(m_sw, statuswordFor(m_state) | sw::kVoltageEnabled | sw::kRemote);
+    setValue(m_position, static_cast<std::uint32_t>(static_cast<std::int32_t>(m_plant.mainCounts())));
 }
 
 // --- CiA 406 encoder ---
@@ -484,10 +505,11 @@ void SimDriveNode::onSync(hal::CanBus& bus, std::int64_t) {
 SimEncoderNode::SimEncoderNode(std::uint8_t id, const JackPlant& plant)
     : SimCanopenNode(id, 0x00010196, kProductEncoder), m_plant(plant) {
     add(kObjEncoderPosition, 0, 4, false, 0);
+    m_position = position(kObjEncoderPosition, 0);
 }
 
 void SimEncoderNode::onSync(hal::CanBus&, std::int64_t) {
-    set(kObjEncoderPosition, 0, static_cast<std::uint32_t>(m_plant.auxCounts()));
+    setValue(m_position, static_cast<std::uint32_t>(m_plant.auxCounts()));
 }
 
 // --- CiA 401 I/O ---

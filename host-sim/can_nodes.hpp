@@ -64,6 +64,11 @@ public:
 
 protected:
     void add(std::uint16_t index, std::uint8_t sub, std::uint8_t size, bool writable, std::uint32_t value);
+    // An object's position in the dictionary (it must exist), for the devices' per-SYNC accesses
+    // without the hash lookup: positions stay valid, the dictionary is never resized after construction.
+    std::size_t position(std::uint16_t index, std::uint8_t sub);
+    std::uint32_t value(std::size_t pos) const { return m_od[pos].value; }
+    void setValue(std::size_t pos, std::uint32_t v);  // as set()
     // Device hooks. onSync runs in Operational, after the RPDOs received since the last SYNC are applied
     // to the dictionary and before the TPDOs are sampled.
     virtual void onSync(hal::CanBus& bus, std::int64_t now_ns) { (void)bus; (void)now_ns; }
@@ -157,6 +162,7 @@ protected:
 private:
     void controlword(hal::CanBus& bus, std::uint16_t cw);
     JackPlant& m_plant;
+    std::size_t m_cw, m_sw, m_modes, m_modes_display, m_position, m_target_velocity;  // position()
     hal::DriveState m_state = hal::DriveState::SwitchOnDisabled;
     std::uint16_t m_prev_cw = 0;
     std::uint32_t m_emcy_sent = 0;
@@ -169,6 +175,7 @@ protected:
     void onSync(hal::CanBus& bus, std::int64_t now_ns) override;
 private:
     const JackPlant& m_plant;
+    std::size_t m_position;  // position() of the encoder value
 };
 
 class SimIoNode final : public SimCanopenNode {

@@ -337,8 +337,14 @@ void Master::poll(std::int64_t now_ns) {
     } else if (bs == hal::CanBusState::ErrorActive) {
         m_passive_reported = false;
     }
-    if (m_booting)
-        for (std::size_t i = 0; i < m_count; ++i) bootStep(m_nodes[i], now_ns);
+    if (m_booting) {
+        bool stepping = false;
+        for (std::size_t i = 0; i < m_count; ++i) {
+            bootStep(m_nodes[i], now_ns);
+            stepping = stepping || (m_nodes[i].status.phase != BootPhase::Done && m_nodes[i].status.phase != BootPhase::Failed);
+        }
+        m_booting = stepping;  // every node Done or Failed: bootStep() has nothing to do until startBoot()
+    }
 }
 
 void Master::startBoot(std::int64_t now_ns) {
