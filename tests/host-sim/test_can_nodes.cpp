@@ -1,0 +1,92 @@
+// The simulated CANopen nodes' frame routing (sim::CobRouter): a node gets the frames of the COB-IDs it
+// consumes, and the table follows a configuration change made over SDO.
+#include "CppUTest/TestHarness.h"
+#include "firmware/canopen/cia402_drive.hpp"
+#include "firmware/canopen/frames.hpp"
+#include "host-sim/can_nodes.hpp"
+
+using namespace fw::canopen;
+
+namespace {
+struct Bench {
+    sim::SimClock clock;
+    std::array<sim::JackPlant, 6> plants;
+    hal::SimCanNetwork net0{"can0", clock}, net1{"can1", clock};
+    hal::SimCanBus* tester0 = net0.attach();  // plays the master on can0
+    hal::SimCanBus* nodes0 = net0.attach();
+    hal::SimCanBus* tester1 = net1.attach();
+    hal::SimCanBus* nodes1 = net1.attach();
+    sim::SimMountNodes nodes{{{&plants[0], &plants[1], &plants[2], &plants[3], &plants[4], &plants[5]}}, *nodes0, *nodes1};
+
+    void send(const hal::CanFrame& f) {
+        CHECK(tester0->send(f) == hal::CanTx::Sent);
+        nodes.process(clock.monotonicNs());
+    }
+    // An expedited SDO download to a drive; true when the drive confirmed it.
+    bool write(std::uint8_t node, std::uint16_t index, std::uint8_t sub, std::uint8_t size, std::uint32_t value) {
+        SdoMessage m;
+        m.kind = SdoKind::DownloadRequest;
+        m.index = index;
+        m.sub = sub;
+        m.size = size;
+        m.value = value;
+        send(sdoRequestFrame(node, m));
+        hal::CanRxFrame rx;
+        bool confirmed = false;
+        while (tester0->receive(rx)) {
+            std::uint8_t from = 0;
+            SdoMessage r;
+            if (decodeSdo(rx.frame, true, from, r) && from == node) confirmed = r.kind == SdoKind::DownloadResponse;
+        }
+        return confirmed;
+    }
+    void rpdo(std::uint32_t cob, std::uint16_t controlword) {
+        hal::CanFrame f;
+        f.id = cob;
+        f.dlc = 2;
+        putU16(&f.data[0], controlword);
+        send(f);
+        send(syncFrame());  // synchronous RPDO: applied at the SYNC
+    }
+};
+}  // namespace
+
+TEST_GROUP(SimCanNodes) {};
+
+TEST(SimCanNodes, RpdoFollowsACobIdChangeMadeOverSdo) {
+    Bench b;
+    b.nodes.powerOn(0);
+    b.send(nmtFrame(NmtCommand::Start, 0));
+    const std::uint8_t id = kDriveNodeBase + 2;
+    sim::SimDriveNode& d = b.nodes.drive(2);
+    CHECK(d.nmtState() == NmtState::Operational);
+    // RPDO1 moved to COB-ID 0x250, mapping the controlword (disable, map, enable: the CiA 301 order).
+    CHECK(b.write(id, 0x1400, 1, 4, 0x80000000u | (kCobRpdo1 + id)));
+    CHECK(b.write(id, 0x1600, 0, 1, 0));
+    CHECK(b.write(id, 0x1600, 1, 4, 0x60400010u));
+    CHECK(b.write(id, 0x1600, 0, 1, 1));
+    CHECK(b.write(id, 0x1400, 1, 4, 0x250));
+    b.rpdo(0x250, 0x0006);
+    UNSIGNED_LONGS_EQUAL(0x0006, d.get(kObjControlword, 0));
+    // The pre-defined COB-ID no longer reaches it; the other drives never took either frame.
+    b.rpdo(kCobRpdo1 + id, 0x000F);
+    UNSIGNED_LONGS_EQUAL(0x0006, d.get(kObjControlword, 0));
+    UNSIGNED_LONGS_EQUAL(0, b.nodes.drive(1).get(kObjControlword, 0));
+    UNSIGNED_LONGS_EQUAL(0, b.nodes.drive(3).get(kObjControlword, 0));
+    // Disabled again: nothing on 0x250 is applied.
+    CHECK(b.write(id, 0x1400, 1, 4, 0x80000250u));
+    b.rpdo(0x250, 0x0007);
+    UNSIGNED_LONGS_EQUAL(0x0006, d.get(kObjControlword, 0));
+}
+
+TEST(SimCanNodes, EveryDriveTakesTheBroadcastsAndOnlyTheAddressedOneItsSdo) {
+    Bench b;
+    b.nodes.powerOn(0);
+    b.send(nmtFrame(NmtCommand::Start, 0));
+    b.send(syncFrame());
+    for (int i = 0; i < 6; ++i) UNSIGNED_LONGS_EQUAL(1, b.nodes.drive(i).syncs());
+    const std::uint32_t before = b.nodes.drive(4).sdoRequests();
+    CHECK(b.write(kDriveNodeBase + 1, 0x6060, 0, 1, 9));
+    UNSIGNED_LONGS_EQUAL(1, b.nodes.drive(1).sdoRequests());
+    UNSIGNED_LONGS_EQUAL(before, b.nodes.drive(4).sdoRequests());
+}
