@@ -54,7 +54,7 @@ bool SimCanBus::passes(const CanFrame& f) const {
 }
 
 bool SimCanBus::deliver(const CanFrame& f, std::int64_t ts) {
-    if (m_detached || !passes(f)) return false;
+    if (m_detached || (m_filter_count != 0 && !passes(f))) return false;
     if (!f.isError() && (m_bus_off_pending || m_state == CanBusState::BusOff)) return false;  // off the bus
     if (m_count == kRxCapacity) {
         ++m_stats.rx_overruns;

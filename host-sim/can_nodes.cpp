@@ -123,7 +123,7 @@ void SimCanopenNode::resetCommunication(hal::CanBus& bus, std::int64_t now_ns) {
     for (std::size_t i = 0; i < m_od.size() && i < m_defaults.size(); ++i)
         if (m_od[i].index < 0x2000) m_od[i].value = m_defaults[i].value;
     ++m_comm_gen;
-    m_rpdo_pending.fill(false);
+    m_rpdo_pending = 0;
     m_master_seen = false;
     m_master_lost = false;
     m_nmt = NmtState::PreOperational;
@@ -140,6 +140,17 @@ void SimCanopenNode::powerOn(hal::CanBus& bus, std::int64_t now_ns) {
 
 void SimCanopenNode::handle(hal::CanBus& bus, const hal::CanFrame& f, std::int64_t now_ns) {
     if (m_silent || f.isError() || f.isExt() || f.isRtr()) return;
+    if (isSync(f)) {  // the most frequent frame first (never an NMT command: COB-ID 0x080, not 0x000)
+        if (m_nmt != NmtState::Operational) return;
+        ++m_syncs;
+        for (int p = 0; p < 4; ++p)
+            if (m_rpdo_pending & (1u << p)) applyRpdo(m_rpdo_latch[static_cast<std::size_t>(p)], p);
+        m_rpdo_pending = 0;
+        onSync(bus, now_ns);
+        sendTpdos(bus);
+        ++m_op_syncs;
+        return;
+    }
     NmtCommand cmd;
     std::uint8_t node = 0;
     if (decodeNmt(f, cmd, node)) {
@@ -165,19 +176,6 @@ void SimCanopenNode::handle(hal::CanBus& bus, const hal::CanFrame& f, std::int64
     }
     const std::uint32_t cob = f.cobId();
     if (m_nmt == NmtState::Stopped) return;
-    if (isSync(f)) {
-        if (m_nmt != NmtState::Operational) return;
-        ++m_syncs;
-        for (int p = 0; p < 4; ++p)
-            if (m_rpdo_pending[static_cast<std::size_t>(p)]) {
-                applyRpdo(m_rpdo_latch[static_cast<std::size_t>(p)], p);
-                m_rpdo_pending[static_cast<std::size_t>(p)] = false;
-            }
-        onSync(bus, now_ns);
-        sendTpdos(bus);
-        ++m_op_syncs;
-        return;
-    }
     std::uint8_t hb_node = 0;
     NmtState hb_state;
     if (decodeHeartbeat(f, hb_node, hb_state)) {
@@ -200,7 +198,7 @@ void SimCanopenNode::handle(hal::CanBus& bus, const hal::CanFrame& f, std::int64
     for (int p = 0; p < 4; ++p) {
         if (pc.rpdo_cob[static_cast<std::size_t>(p)] == cob) {
             m_rpdo_latch[static_cast<std::size_t>(p)] = f;  // synchronous: applied at the next SYNC
-            m_rpdo_pending[static_cast<std::size_t>(p)] = true;
+            m_rpdo_pending = static_cast<std::uint8_t>(m_rpdo_pending | (1u << p));
             return;
         }
     }

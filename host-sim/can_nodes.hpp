@@ -137,7 +137,7 @@ private:
     std::int64_t m_master_hb_ns = 0;
     bool m_master_seen = false, m_master_lost = false;
     std::array<hal::CanFrame, 4> m_rpdo_latch{};
-    std::array<bool, 4> m_rpdo_pending{};
+    std::uint8_t m_rpdo_pending = 0;  // bit p: RPDO p latched since the last SYNC
     bool m_silent = false, m_bad_dlc = false, m_dup_tpdo = false;
     std::uint16_t m_abort_index = 0;
     std::uint8_t m_abort_sub = 0;

@@ -16,17 +16,22 @@ bool Cia401Sensors::channel(int ch, double& si) const {
 }
 
 hal::Status Cia401Sensors::read(hal::TemperatureSnapshot& out) {
-    out = hal::TemperatureSnapshot{};
-    out.timestamp_ns = m_last_ns;
-    auto get = [this](int ch) {
-        double k = 0.0;
-        return channel(ch, k) ? hal::TemperatureReading::fromKelvin(k) : hal::TemperatureReading{};
-    };
-    for (int i = 0; i < hal::kJackCount; ++i)
-        for (int s = 0; s < hal::kSensorsPerJack; ++s)
-            out.jack[static_cast<std::size_t>(i)][static_cast<std::size_t>(s)] = get(sensorJackChannel(i, s));
-    for (int c = 0; c < hal::kConeSensorCount; ++c) out.cone[static_cast<std::size_t>(c)] = get(kSensorChCone0 + c);
-    out.ambient = get(kSensorChAmbient);
+    if (m_temps_dirty) {
+        hal::TemperatureSnapshot& t = m_temps;
+        t = hal::TemperatureSnapshot{};
+        t.timestamp_ns = m_last_ns;
+        auto get = [this](int ch) {
+            double k = 0.0;
+            return channel(ch, k) ? hal::TemperatureReading::fromKelvin(k) : hal::TemperatureReading{};
+        };
+        for (int i = 0; i < hal::kJackCount; ++i)
+            for (int s = 0; s < hal::kSensorsPerJack; ++s)
+                t.jack[static_cast<std::size_t>(i)][static_cast<std::size_t>(s)] = get(sensorJackChannel(i, s));
+        for (int c = 0; c < hal::kConeSensorCount; ++c) t.cone[static_cast<std::size_t>(c)] = get(kSensorChCone0 + c);
+        t.ambient = get(kSensorChAmbient);
+        m_temps_dirty = false;
+    }
+    out = m_temps;
     return m_any && !m_lost ? hal::Status::Ok : hal::Status::Timeout;
 }
 
@@ -55,15 +60,19 @@ bool Cia401Sensors::onPdo(const hal::CanRxFrame& f, std::int64_t now_ns) {
     m_missed[static_cast<std::size_t>(k)] = 0;
     m_any = true;
     m_last_ns = now_ns;
+    m_temps_dirty = true;
     return true;
 }
 
 void Cia401Sensors::onCycle(std::int64_t) {
     for (std::size_t k = 0; k < m_missed.size(); ++k)
-        if (m_have[k] && m_missed[k] < m_stale_limit) ++m_missed[k];
+        if (m_have[k] && m_missed[k] < m_stale_limit && ++m_missed[k] == m_stale_limit) m_temps_dirty = true;
 }
 
-void Cia401Sensors::onNodeLost(NodeLoss) { m_lost = true; }
+void Cia401Sensors::onNodeLost(NodeLoss) {
+    m_lost = true;
+    m_temps_dirty = true;
+}
 
 }  // namespace canopen
 }  // namespace fw

@@ -45,6 +45,9 @@ private:
     std::array<bool, kSensorTpdos> m_have{};
     std::int64_t m_last_ns = 0;
     bool m_any = false, m_lost = false;
+    // The temperatures as read() gives them, rebuilt after a change (a TPDO, one going stale, loss).
+    hal::TemperatureSnapshot m_temps{};
+    bool m_temps_dirty = true;
     std::uint32_t m_bad = 0;
 };
 
