@@ -516,6 +516,7 @@ SimIoNode::SimIoNode(std::uint8_t id, const std::array<const JackPlant*, hal::kJ
     : SimCanopenNode(id, 0x000F0191, kProductIo), m_plants(plants) {
     add(kObjDigitalInputs, 0, 1, false, 4);
     for (std::uint8_t s = 1; s <= 4; ++s) add(kObjDigitalInputs, s, 1, false, 0);
+    for (std::uint8_t s = 1; s <= 4; ++s) m_inputs[s - 1u] = position(kObjDigitalInputs, s);
 }
 
 void SimIoNode::onSync(hal::CanBus&, std::int64_t) {
@@ -530,7 +531,7 @@ void SimIoNode::onSync(hal::CanBus&, std::int64_t) {
     }
     std::uint8_t w[4];
     limitsToWire(s, w);
-    for (std::uint8_t k = 0; k < 4; ++k) set(kObjDigitalInputs, static_cast<std::uint8_t>(k + 1), w[k]);
+    for (std::size_t k = 0; k < 4; ++k) setValue(m_inputs[k], w[k]);
 }
 
 // --- sensor node (CiA 401 analogue inputs) ---

@@ -187,6 +187,7 @@ protected:
     void onSync(hal::CanBus& bus, std::int64_t now_ns) override;
 private:
     std::array<const JackPlant*, hal::kJackCount> m_plants;
+    std::array<std::size_t, 4> m_inputs{};  // position() of the digital inputs 0x6000:01-04
     std::uint16_t m_ujoint = 0;
     bool m_estop = false;
 };
