@@ -143,8 +143,8 @@ void SimCanopenNode::handle(hal::CanBus& bus, const hal::CanFrame& f, std::int64
     if (isSync(f)) {  // the most frequent frame first (never an NMT command: COB-ID 0x080, not 0x000)
         if (m_nmt != NmtState::Operational) return;
         ++m_syncs;
-        for (int p = 0; p < 4; ++p)
-            if (m_rpdo_pending & (1u << p)) applyRpdo(m_rpdo_latch[static_cast<std::size_t>(p)], p);
+        for (unsigned m = m_rpdo_pending, p = 0; m != 0; m >>= 1, ++p)
+            if (m & 1u) applyRpdo(m_rpdo_latch[p], static_cast<int>(p));
         m_rpdo_pending = 0;
         onSync(bus, now_ns);
         sendTpdos(bus);
