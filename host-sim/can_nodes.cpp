@@ -321,8 +321,8 @@ void SimCanopenNode::resolveMapping(std::uint16_t map_index, Mapping& m) {
     m.bytes = static_cast<std::uint8_t>(byte < 8 ? byte : 8);
 }
 
-// The PDO and heartbeat configuration as the communication objects say, resolved once per change of them (SDO
-// downloads and set() of 0x1000-0x1FFF, resets) instead of looked up for every frame and SYNC.
+// The PDO and heartbeat configuration as the communication objects say, resolved once per change of
+// them (SDO downloads and set() of 0x1000-0x1FFF, resets) instead of looked up for every frame and SYNC.
 const SimCanopenNode::CommCache& SimCanopenNode::resolveComm() {
     m_comm.heartbeat_ms = get(0x1017, 0);
     m_comm.consumer = get(0x1016, 1);

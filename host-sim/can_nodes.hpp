@@ -92,10 +92,9 @@ private:
     std::uint8_t m_id;
     std::uint32_t m_device_type, m_product;
     std::vector<OdEntry> m_od;       // built at construction, never resized after
-    // PDO and heartbeat configuration resolved from the communication objects (commCache());
-    // m_comm_gen counts their changes.
-    // A PDO's mapped objects (0x1600.. / 0x1A00..) in frame order: object k is bytes [end - len, end)
-    // of the frame, i.e. (payload >> shift) & mask with the payload cut at 8 bytes (bytes of them).
+    // A PDO's mapped objects (0x1600.. / 0x1A00..) in frame order: object s is
+    // (payload >> shift[s]) & mask[s] of the frame's 8 bytes as one little-endian word and ends at byte
+    // end[s] (a shorter RPDO is ignored from it on); a TPDO is `bytes` long (the mapping cut at 8).
     struct Mapping {
         int n = 0;
         std::uint8_t bytes = 0;
@@ -108,6 +107,8 @@ private:
         std::uint32_t cob = 0, type = 0;
         Mapping map;
     };
+    // PDO and heartbeat configuration resolved from the communication objects (commCache());
+    // m_comm_gen counts their changes.
     struct CommCache {
         std::uint32_t gen = ~0u;
         std::uint32_t heartbeat_ms = 0;  // 0x1017: producer time
