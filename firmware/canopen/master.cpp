@@ -341,7 +341,8 @@ void Master::poll(std::int64_t now_ns) {
         bool stepping = false;
         for (std::size_t i = 0; i < m_count; ++i) {
             bootStep(m_nodes[i], now_ns);
-            stepping = stepping || (m_nodes[i].status.phase != BootPhase::Done && m_nodes[i].status.phase != BootPhase::Failed);
+            const BootPhase ph = m_nodes[i].status.phase;
+            stepping = stepping || (ph != BootPhase::Done && ph != BootPhase::Failed);
         }
         m_booting = stepping;  // every node Done or Failed: bootStep() has nothing to do until startBoot()
     }
