@@ -84,6 +84,21 @@ void SimCanopenNode::set(std::uint16_t index, std::uint8_t sub, std::uint32_t v)
     if (index < 0x2000) ++m_comm_gen;
 }
 
+std::size_t SimCanopenNode::position(std::uint16_t index, std::uint8_t sub) {
+    const OdEntry* e = find(index, sub);
+    if (!e) {  // a programming error in a node's construction
+        std::fprintf(stderr, "SimCanopenNode %u: no object 0x%04X:%02X\n", m_id, index, sub);
+        std::abort();
+    }
+    return static_cast<std::size_t>(e - m_od.data());
+}
+
+void SimCanopenNode::setValue(std::size_t pos, std::uint32_t v) {
+    OdEntry& e = m_od[pos];
+    e.value = v & sizeMask(e.size);
+    if (e.index < 0x2000) ++m_comm_gen;
+}
+
 void SimCanopenNode::setIdentityProduct(std::uint32_t p) {
     m_product = p;
     set(0x1018, 2, p);
@@ -108,7 +123,7 @@ void SimCanopenNode::resetCommunication(hal::CanBus& bus, std::int64_t now_ns) {
     for (std::size_t i = 0; i < m_od.size() && i < m_defaults.size(); ++i)
         if (m_od[i].index < 0x2000) m_od[i].value = m_defaults[i].value;
     ++m_comm_gen;
-    m_rpdo_pending.fill(false);
+    m_rpdo_pending = 0;
     m_master_seen = false;
     m_master_lost = false;
     m_nmt = NmtState::PreOperational;
@@ -125,6 +140,17 @@ void SimCanopenNode::powerOn(hal::CanBus& bus, std::int64_t now_ns) {
 
 void SimCanopenNode::handle(hal::CanBus& bus, const hal::CanFrame& f, std::int64_t now_ns) {
     if (m_silent || f.isError() || f.isExt() || f.isRtr()) return;
+    if (isSync(f)) {  // the most frequent frame first (never an NMT command: COB-ID 0x080, not 0x000)
+        if (m_nmt != NmtState::Operational) return;
+        ++m_syncs;
+        for (unsigned m = m_rpdo_pending, p = 0; m != 0; m >>= 1, ++p)
+            if (m & 1u) applyRpdo(m_rpdo_latch[p], static_cast<int>(p));
+        m_rpdo_pending = 0;
+        onSync(bus, now_ns);
+        sendTpdos(bus);
+        ++m_op_syncs;
+        return;
+    }
     NmtCommand cmd;
     std::uint8_t node = 0;
     if (decodeNmt(f, cmd, node)) {
@@ -150,23 +176,10 @@ void SimCanopenNode::handle(hal::CanBus& bus, const hal::CanFrame& f, std::int64
     }
     const std::uint32_t cob = f.cobId();
     if (m_nmt == NmtState::Stopped) return;
-    if (isSync(f)) {
-        if (m_nmt != NmtState::Operational) return;
-        ++m_syncs;
-        for (int p = 0; p < 4; ++p)
-            if (m_rpdo_pending[static_cast<std::size_t>(p)]) {
-                applyRpdo(m_rpdo_latch[static_cast<std::size_t>(p)], p);
-                m_rpdo_pending[static_cast<std::size_t>(p)] = false;
-            }
-        onSync(bus, now_ns);
-        sendTpdos(bus);
-        ++m_op_syncs;
-        return;
-    }
     std::uint8_t hb_node = 0;
     NmtState hb_state;
     if (decodeHeartbeat(f, hb_node, hb_state)) {
-        const std::uint32_t c = get(0x1016, 1);
+        const std::uint32_t c = commCache().consumer;
         if (c != 0 && ((c >> 16) & 0x7F) == hb_node) {
             if (m_master_lost) sendEmcy(bus, 0x0000, 0x00);  // the heartbeat error has cleared: error reset
             m_master_seen = true;
@@ -181,26 +194,39 @@ void SimCanopenNode::handle(hal::CanBus& bus, const hal::CanFrame& f, std::int64
         return;
     }
     if (m_nmt != NmtState::Operational) return;
-    const PdoCache& pc = pdoCache();
+    const CommCache& pc = commCache();
     for (int p = 0; p < 4; ++p) {
         if (pc.rpdo_cob[static_cast<std::size_t>(p)] == cob) {
             m_rpdo_latch[static_cast<std::size_t>(p)] = f;  // synchronous: applied at the next SYNC
-            m_rpdo_pending[static_cast<std::size_t>(p)] = true;
+            m_rpdo_pending = static_cast<std::uint8_t>(m_rpdo_pending | (1u << p));
             return;
         }
     }
+}
+
+std::size_t SimCanopenNode::consumedCobs(std::array<std::uint16_t, 8>& out) {
+    std::size_t n = 0;
+    out[n++] = kCobNmt;
+    out[n++] = kCobSync;
+    out[n++] = static_cast<std::uint16_t>(kCobSdoRx + m_id);
+    const std::uint32_t c = commCache().consumer;
+    if (c != 0) out[n++] = static_cast<std::uint16_t>(kCobHeartbeat + ((c >> 16) & 0x7F));
+    for (const std::uint32_t cob : commCache().rpdo_cob)
+        if (cob != 0xFFFFFFFFu) out[n++] = static_cast<std::uint16_t>(cob);
+    return n;
 }
 
 void SimCanopenNode::timers(hal::CanBus& bus, std::int64_t now_ns) {
     // A silent node (its CAN link dead) hears nothing: its heartbeat consumer still runs, so the
     // master's heartbeat times out and the node takes its communication-loss reaction (0x6007).
     if (m_nmt == NmtState::Unknown) return;
-    const std::uint32_t hb = get(0x1017, 0);
+    const CommCache& cc = commCache();
+    const std::uint32_t hb = cc.heartbeat_ms;
     if (hb > 0 && now_ns >= m_next_hb_ns) {
         send(bus, heartbeatFrame(m_id, m_nmt));
         m_next_hb_ns = now_ns + static_cast<std::int64_t>(hb) * 1'000'000;
     }
-    const std::uint32_t c = get(0x1016, 1);
+    const std::uint32_t c = cc.consumer;
     const std::int64_t timeout = static_cast<std::int64_t>(c & 0xFFFF) * 1'000'000;
     if (c != 0 && timeout > 0 && m_master_seen && !m_master_lost && now_ns - m_master_hb_ns > timeout) {
         m_master_lost = true;
@@ -265,61 +291,80 @@ void SimCanopenNode::sdo(hal::CanBus& bus, const SdoMessage& m) {
 }
 
 void SimCanopenNode::applyRpdo(const hal::CanFrame& f, int p) {
-    const std::uint16_t map = static_cast<std::uint16_t>(0x1600 + p);
-    const std::uint32_t n = get(map, 0);
-    std::uint32_t byte = 0;
-    for (std::uint8_t s = 1; s <= n && s <= 8; ++s) {
-        const std::uint32_t me = get(map, s);
-        const std::uint32_t len = (me & 0xFF) / 8;
-        if (byte + len > f.dlc) return;  // short RPDO: ignored (CiA 301 would send EMCY 0x8210)
-        std::uint32_t v = 0;
-        for (std::uint32_t k = 0; k < len; ++k) v |= static_cast<std::uint32_t>(f.data[byte + k]) << (8 * k);
-        set(static_cast<std::uint16_t>(me >> 16), static_cast<std::uint8_t>(me >> 8), v);
-        byte += len;
+    const Mapping& m = commCache().rpdo[static_cast<std::size_t>(p)];
+    const std::uint64_t payload = getU32(&f.data[0]) | static_cast<std::uint64_t>(getU32(&f.data[4])) << 32;
+    for (int s = 0; s < m.n; ++s) {
+        if (m.end[s] > f.dlc) return;  // short RPDO: ignored (CiA 301 would send EMCY 0x8210)
+        const auto v = static_cast<std::uint32_t>((payload >> m.shift[s]) & m.mask[s]);
+        if (OdEntry* e = m.entry[s]) e->value = v & sizeMask(e->size);  // as set()
+        if (m.index[s] < 0x2000) ++m_comm_gen;
     }
 }
 
-// The PDO configuration as the communication objects say, resolved once per change of them (SDO
-// downloads and set() of 0x1000-0x1FFF, resets) instead of looked up for every frame and SYNC.
-const SimCanopenNode::PdoCache& SimCanopenNode::pdoCache() {
-    if (m_pdo.gen == m_comm_gen) return m_pdo;
+// A PDO's mapping objects (sub 0: count, subs 1..8: index << 16 | sub << 8 | bits) resolved to entries.
+void SimCanopenNode::resolveMapping(std::uint16_t map_index, Mapping& m) {
+    m.n = 0;
+    std::uint32_t byte = 0;
+    const std::uint32_t n = get(map_index, 0);
+    for (std::uint8_t s = 1; s <= n && s <= 8; ++s) {
+        const std::uint32_t me = get(map_index, s);
+        const std::uint32_t len = (me & 0xFF) / 8;
+        const std::uint32_t in_frame = byte >= 8 ? 0 : (len < 8 - byte ? len : 8 - byte);  // bytes within 8
+        m.index[m.n] = static_cast<std::uint16_t>(me >> 16);
+        m.entry[m.n] = find(m.index[m.n], static_cast<std::uint8_t>(me >> 8));
+        m.end[m.n] = static_cast<std::uint8_t>(byte + len > 255 ? 255 : byte + len);
+        m.shift[m.n] = static_cast<std::uint8_t>(in_frame ? 8 * byte : 0);
+        m.mask[m.n] = in_frame >= 8 ? ~0ull : (std::uint64_t{1} << (8 * in_frame)) - 1;
+        byte += len;
+        ++m.n;
+    }
+    m.bytes = static_cast<std::uint8_t>(byte < 8 ? byte : 8);
+}
+
+// The PDO and heartbeat configuration as the communication objects say, resolved once per change of
+// them (SDO downloads and set() of 0x1000-0x1FFF, resets) instead of looked up for every frame and SYNC.
+const SimCanopenNode::CommCache& SimCanopenNode::resolveComm() {
+    m_comm.heartbeat_ms = get(0x1017, 0);
+    m_comm.consumer = get(0x1016, 1);
     for (int p = 0; p < 4; ++p) {
         const std::uint32_t c = get(static_cast<std::uint16_t>(0x1400 + p), 1);
-        m_pdo.rpdo_cob[static_cast<std::size_t>(p)] = (c & kInvalid) ? 0xFFFFFFFFu : (c & 0x7FF);
+        m_comm.rpdo_cob[static_cast<std::size_t>(p)] = (c & kInvalid) ? 0xFFFFFFFFu : (c & 0x7FF);
+        resolveMapping(static_cast<std::uint16_t>(0x1600 + p), m_comm.rpdo[static_cast<std::size_t>(p)]);
     }
+    m_comm.tpdo_count = 0;
     for (int p = 0; p < m_tpdo_count; ++p) {
-        const std::uint16_t comm = static_cast<std::uint16_t>(0x1800 + p), map = static_cast<std::uint16_t>(0x1A00 + p);
-        Tpdo& t = m_pdo.tpdo[static_cast<std::size_t>(p)];
-        const std::uint32_t c = get(comm, 1);
-        t.type = get(comm, 2);
-        t.on = !(c & kInvalid) && t.type >= 1 && t.type <= 240;  // synchronous types only
+        const std::uint16_t comm = static_cast<std::uint16_t>(0x1800 + p);
+        const std::uint32_t c = get(comm, 1), type = get(comm, 2);
+        if ((c & kInvalid) || type < 1 || type > 240) continue;  // synchronous types only
+        Tpdo& t = m_comm.tpdo[static_cast<std::size_t>(m_comm.tpdo_count++)];
+        t.type = type;
         t.cob = c & 0x7FF;
-        t.n = 0;
-        const std::uint32_t n = get(map, 0);
-        for (std::uint8_t s = 1; s <= n && s <= 8; ++s) {
-            const std::uint32_t me = get(map, s);
-            t.len[t.n] = static_cast<std::uint8_t>((me & 0xFF) / 8);
-            t.entry[t.n] = find(static_cast<std::uint16_t>(me >> 16), static_cast<std::uint8_t>(me >> 8));
-            ++t.n;
-        }
+        resolveMapping(static_cast<std::uint16_t>(0x1A00 + p), t.map);
     }
-    m_pdo.gen = m_comm_gen;
-    return m_pdo;
+    m_comm.gen = m_comm_gen;
+    return m_comm;
+}
+
+bool SimCanopenNode::tpdoDue() {
+    const CommCache& cc = commCache();
+    for (int p = 0; p < cc.tpdo_count; ++p)
+        if (m_op_syncs % cc.tpdo[static_cast<std::size_t>(p)].type == 0) return true;
+    return false;
 }
 
 void SimCanopenNode::sendTpdos(hal::CanBus& bus) {
-    const PdoCache& pc = pdoCache();
-    for (int p = 0; p < m_tpdo_count; ++p) {
-        const Tpdo& t = pc.tpdo[static_cast<std::size_t>(p)];
-        if (!t.on || m_op_syncs % t.type != 0) continue;  // every type-th SYNC
+    const CommCache& cc = commCache();
+    for (int p = 0; p < cc.tpdo_count; ++p) {
+        const Tpdo& t = cc.tpdo[static_cast<std::size_t>(p)];
+        if (m_op_syncs % t.type != 0) continue;  // every type-th SYNC
+        std::uint64_t payload = 0;  // the mapped values little-endian one after the other
+        for (int s = 0; s < t.map.n; ++s)
+            if (const OdEntry* e = t.map.entry[s]) payload |= (e->value & t.map.mask[s]) << t.map.shift[s];
         hal::CanFrame f;
         f.id = t.cob;
-        std::uint32_t byte = 0;
-        for (int s = 0; s < t.n; ++s) {
-            const std::uint32_t v = t.entry[s] ? t.entry[s]->value : 0;
-            for (std::uint32_t k = 0; k < t.len[s] && byte < 8; ++k) f.data[byte++] = static_cast<std::uint8_t>(v >> (8 * k));
-        }
-        f.dlc = static_cast<std::uint8_t>(byte);
+        putU32(&f.data[0], static_cast<std::uint32_t>(payload));
+        putU32(&f.data[4], static_cast<std::uint32_t>(payload >> 32));
+        f.dlc = t.map.bytes;
         if (m_bad_dlc && f.dlc > 0) --f.dlc;
         send(bus, f);
         if (m_dup_tpdo) send(bus, f);
@@ -338,6 +383,12 @@ SimDriveNode::SimDriveNode(std::uint8_t id, JackPlant& plant)
     add(kObjTargetVelocity, 0, 4, true, 0);
     add(kObjAbortConnection, 0, 2, true, 1);
     add(kObjQuickStopOption, 0, 2, true, 2);
+    m_cw = position(kObjControlword, 0);
+    m_sw = position(kObjStatusword, 0);
+    m_modes = position(kObjModes, 0);
+    m_modes_display = position(kObjModesDisplay, 0);
+    m_position = position(kObjPositionActual, 0);
+    m_target_velocity = position(kObjTargetVelocity, 0);
 }
 
 void SimDriveNode::onResetApplication() {
@@ -430,21 +481,21 @@ void SimDriveNode::onSync(hal::CanBus& bus, std::int64_t) {
         ++m_emcy_sent;
         sendEmcy(bus, m_plant.faultCode(), 0x01);
     }
-    const auto c = static_cast<std::uint16_t>(get(kObjControlword, 0));
+    const auto c = static_cast<std::uint16_t>(value(m_cw));
     controlword(bus, c);
     if (m_state == S::QuickStopActive && m_plant.driveState() == S::SwitchOnDisabled) m_state = S::SwitchOnDisabled;
     // Mode: follows 0x6060 except in Operation enabled.
-    if (m_state != S::OperationEnabled) set(kObjModesDisplay, 0, get(kObjModes, 0));
+    if (m_state != S::OperationEnabled) setValue(m_modes_display, value(m_modes));
     if (m_state == S::OperationEnabled) {
         const bool halt = (c & 0x0100) != 0;
-        const auto target = static_cast<std::int32_t>(get(kObjTargetVelocity, 0));
-        const double v = halt || static_cast<std::int8_t>(get(kObjModesDisplay, 0)) != kModeCsv
+        const auto target = static_cast<std::int32_t>(value(m_target_velocity));
+        const double v = halt || static_cast<std::int8_t>(value(m_modes_display)) != kModeCsv
                              ? 0.0
                              : VelocityScale{m_plant.params().main_scale.metres_per_count}.toMps(target);
         m_plant.commandVelocity(v);
     }
-    set(kObjStatusword, 0, statuswordFor(m_state) | sw::kVoltageEnabled | sw::kRemote);
-    set(kObjPositionActual, 0, static_cast<std::uint32_t>(static_cast<std::int32_t>(m_plant.mainCounts())));
+    setValue(m_sw, statuswordFor(m_state) | sw::kVoltageEnabled | sw::kRemote);
+    setValue(m_position, static_cast<std::uint32_t>(static_cast<std::int32_t>(m_plant.mainCounts())));
 }
 
 // --- CiA 406 encoder ---
@@ -452,10 +503,11 @@ void SimDriveNode::onSync(hal::CanBus& bus, std::int64_t) {
 SimEncoderNode::SimEncoderNode(std::uint8_t id, const JackPlant& plant)
     : SimCanopenNode(id, 0x00010196, kProductEncoder), m_plant(plant) {
     add(kObjEncoderPosition, 0, 4, false, 0);
+    m_position = position(kObjEncoderPosition, 0);
 }
 
 void SimEncoderNode::onSync(hal::CanBus&, std::int64_t) {
-    set(kObjEncoderPosition, 0, static_cast<std::uint32_t>(m_plant.auxCounts()));
+    setValue(m_position, static_cast<std::uint32_t>(m_plant.auxCounts()));
 }
 
 // --- CiA 401 I/O ---
@@ -464,6 +516,7 @@ SimIoNode::SimIoNode(std::uint8_t id, const std::array<const JackPlant*, hal::kJ
     : SimCanopenNode(id, 0x000F0191, kProductIo), m_plants(plants) {
     add(kObjDigitalInputs, 0, 1, false, 4);
     for (std::uint8_t s = 1; s <= 4; ++s) add(kObjDigitalInputs, s, 1, false, 0);
+    for (std::uint8_t s = 1; s <= 4; ++s) m_inputs[s - 1u] = position(kObjDigitalInputs, s);
 }
 
 void SimIoNode::onSync(hal::CanBus&, std::int64_t) {
@@ -478,7 +531,7 @@ void SimIoNode::onSync(hal::CanBus&, std::int64_t) {
     }
     std::uint8_t w[4];
     limitsToWire(s, w);
-    for (std::uint8_t k = 0; k < 4; ++k) set(kObjDigitalInputs, static_cast<std::uint8_t>(k + 1), w[k]);
+    for (std::size_t k = 0; k < 4; ++k) setValue(m_inputs[k], w[k]);
 }
 
 // --- sensor node (CiA 401 analogue inputs) ---
@@ -490,6 +543,7 @@ SimSensorNode::SimSensorNode(std::uint8_t id) : SimCanopenNode(id, 0x00080191, k
 }
 
 void SimSensorNode::onSync(hal::CanBus&, std::int64_t) {
+    if (!tpdoDue()) return;  // 28 conversions for TPDOs that go out at every 20th SYNC only
     hal::TemperatureSnapshot t{};
     hal::WeatherReading w{};
     if (m_temps) {
@@ -522,6 +576,42 @@ void SimSensorNode::onSync(hal::CanBus&, std::int64_t) {
     put(kSensorChWindDir, w.valid ? w.wind_direction : nan);
 }
 
+// --- routing frames to the nodes that consume them ---
+
+void CobRouter::add(SimCanopenNode& n) {
+    if (m_count == m_nodes.size()) {  // a programming error in a bus's construction
+        std::fprintf(stderr, "CobRouter: more than %zu nodes on one endpoint\n", m_nodes.size());
+        std::abort();
+    }
+    m_nodes[m_count++] = &n;
+    m_built = false;
+}
+
+// Generations only grow: their sum changes whenever one of them does.
+std::uint32_t CobRouter::generation() const {
+    std::uint32_t g = 0;
+    for (std::size_t k = 0; k < m_count; ++k) g += m_nodes[k]->commGeneration();
+    return g;
+}
+
+void CobRouter::rebuild() {
+    m_mask.fill(0);
+    for (std::size_t k = 0; k < m_count; ++k) {
+        std::array<std::uint16_t, 8> cobs{};
+        const std::size_t n = m_nodes[k]->consumedCobs(cobs);
+        for (std::size_t i = 0; i < n; ++i) m_mask[cobs[i] & 0x7FF] |= static_cast<std::uint8_t>(1u << k);
+    }
+    m_gen = generation();
+    m_built = true;
+}
+
+void CobRouter::deliver(hal::CanBus& bus, const hal::CanFrame& f, std::int64_t now_ns) {
+    if (f.isError() || f.isExt() || f.isRtr()) return;  // no node acts on these
+    if (!m_built || m_gen != generation()) rebuild();
+    for (unsigned m = m_mask[f.cobId()], k = 0; m != 0; m >>= 1, ++k)
+        if (m & 1u) m_nodes[k]->handle(bus, f, now_ns);
+}
+
 // --- the mount ---
 
 namespace {
@@ -541,7 +631,12 @@ SimMountNodes::SimMountNodes(std::array<JackPlant*, 6> plants, hal::CanBus& can0
                   SimEncoderNode(kEncoderNodeBase + 2, *plants[2]), SimEncoderNode(kEncoderNodeBase + 3, *plants[3]),
                   SimEncoderNode(kEncoderNodeBase + 4, *plants[4]), SimEncoderNode(kEncoderNodeBase + 5, *plants[5])}},
       m_io(kIoNode, constPlants(plants)),
-      m_sensors(kSensorNode) {}
+      m_sensors(kSensorNode) {
+    for (auto& d : m_drives) m_route0.add(d);
+    for (auto& e : m_encoders) m_route1.add(e);
+    m_route1.add(m_io);
+    m_route1.add(m_sensors);
+}
 
 void SimMountNodes::powerOn(std::int64_t now_ns) {
     for (auto& d : m_drives) d.powerOn(m_can0, now_ns);
@@ -560,18 +655,14 @@ void SimMountNodes::setAllSilent(bool s) {
 void SimMountNodes::process(std::int64_t now_ns, bool step_plants) {
     hal::CanRxFrame rx;
     for (int k = 0; k < 1024 && m_can0.receive(rx); ++k) {
-        for (auto& d : m_drives) d.handle(m_can0, rx.frame, now_ns);
+        m_route0.deliver(m_can0, rx.frame, now_ns);
         if (isSync(rx.frame)) {
             ++m_syncs;
             if (step_plants)
                 for (auto* p : m_plants) p->step();
         }
     }
-    for (int k = 0; k < 1024 && m_can1.receive(rx); ++k) {
-        for (auto& e : m_encoders) e.handle(m_can1, rx.frame, now_ns);
-        m_io.handle(m_can1, rx.frame, now_ns);
-        m_sensors.handle(m_can1, rx.frame, now_ns);
-    }
+    for (int k = 0; k < 1024 && m_can1.receive(rx); ++k) m_route1.deliver(m_can1, rx.frame, now_ns);
     for (auto& d : m_drives) d.timers(m_can0, now_ns);
     for (auto& e : m_encoders) e.timers(m_can1, now_ns);
     m_io.timers(m_can1, now_ns);

@@ -37,8 +37,13 @@ public:
     fw::canopen::NmtState nmtState() const { return m_nmt; }
     // Power-on: object dictionary to defaults, boot-up message.
     void powerOn(hal::CanBus& bus, std::int64_t now_ns);
-    // One received frame (every node of a bus sees every frame).
+    // One received frame. It acts only on the COB-IDs consumedCobs() lists and ignores the others.
     void handle(hal::CanBus& bus, const hal::CanFrame& f, std::int64_t now_ns);
+    // The 11-bit COB-IDs handle() acts on: NMT, SYNC, its SDO requests, the heartbeat it consumes
+    // (0x1016:01) and its valid RPDOs; returns how many (at most 8). The list stays valid while
+    // commGeneration() is unchanged.
+    std::size_t consumedCobs(std::array<std::uint16_t, 8>& out);
+    std::uint32_t commGeneration() const { return m_comm_gen; }
     // Timers: heartbeat producer, heartbeat consumer.
     void timers(hal::CanBus& bus, std::int64_t now_ns);
 
@@ -59,6 +64,11 @@ public:
 
 protected:
     void add(std::uint16_t index, std::uint8_t sub, std::uint8_t size, bool writable, std::uint32_t value);
+    // An object's position in the dictionary (it must exist), for the devices' per-SYNC accesses
+    // without the hash lookup: positions stay valid, the dictionary is never resized after construction.
+    std::size_t position(std::uint16_t index, std::uint8_t sub);
+    std::uint32_t value(std::size_t pos) const { return m_od[pos].value; }
+    void setValue(std::size_t pos, std::uint32_t v);  // as set()
     // Device hooks. onSync runs in Operational, after the RPDOs received since the last SYNC are applied
     // to the dictionary and before the TPDOs are sampled.
     virtual void onSync(hal::CanBus& bus, std::int64_t now_ns) { (void)bus; (void)now_ns; }
@@ -68,6 +78,8 @@ protected:
     }
     virtual void onMasterLost(hal::CanBus& bus, std::int64_t now_ns) { (void)bus; (void)now_ns; }
     virtual void onResetApplication() {}
+    // In onSync: a TPDO goes out at this SYNC (its transmission type says so), so the values are sampled.
+    bool tpdoDue();
     void sendEmcy(hal::CanBus& bus, std::uint16_t code, std::uint8_t reg);
     void send(hal::CanBus& bus, const hal::CanFrame& f);
 
@@ -80,22 +92,36 @@ private:
     std::uint8_t m_id;
     std::uint32_t m_device_type, m_product;
     std::vector<OdEntry> m_od;       // built at construction, never resized after
-    // PDO configuration resolved from the communication objects (pdoCache()); m_comm_gen counts
-    // their changes.
-    struct Tpdo {
-        bool on = false;
-        std::uint32_t cob = 0, type = 0;
+    // A PDO's mapped objects (0x1600.. / 0x1A00..) in frame order: object s is
+    // (payload >> shift[s]) & mask[s] of the frame's 8 bytes as one little-endian word and ends at byte
+    // end[s] (a shorter RPDO is ignored from it on); a TPDO is `bytes` long (the mapping cut at 8).
+    struct Mapping {
         int n = 0;
-        std::array<const OdEntry*, 8> entry{};
-        std::array<std::uint8_t, 8> len{};
+        std::uint8_t bytes = 0;
+        std::array<OdEntry*, 8> entry{};  // nullptr: no such object
+        std::array<std::uint16_t, 8> index{};
+        std::array<std::uint8_t, 8> end{}, shift{};
+        std::array<std::uint64_t, 8> mask{};
     };
-    struct PdoCache {
+    struct Tpdo {
+        std::uint32_t cob = 0, type = 0;
+        Mapping map;
+    };
+    // PDO and heartbeat configuration resolved from the communication objects (commCache());
+    // m_comm_gen counts their changes.
+    struct CommCache {
         std::uint32_t gen = ~0u;
+        std::uint32_t heartbeat_ms = 0;  // 0x1017: producer time
+        std::uint32_t consumer = 0;      // 0x1016:01: master node << 16 | timeout ms (0: none)
         std::array<std::uint32_t, 4> rpdo_cob{};
-        std::array<Tpdo, 8> tpdo{};
+        std::array<Mapping, 4> rpdo{};
+        std::array<Tpdo, 8> tpdo{};  // the valid synchronous ones, in PDO order
+        int tpdo_count = 0;
     };
-    const PdoCache& pdoCache();
-    PdoCache m_pdo;
+    void resolveMapping(std::uint16_t map_index, Mapping& m);
+    const CommCache& commCache() { return m_comm.gen == m_comm_gen ? m_comm : resolveComm(); }
+    const CommCache& resolveComm();
+    CommCache m_comm;
     std::uint32_t m_comm_gen = 0;
     // find()'s hash table: positions in m_od, -1 empty; at most half full (add() checks).
     static constexpr int kOdSlotBits = 10;
@@ -112,7 +138,7 @@ private:
     std::int64_t m_master_hb_ns = 0;
     bool m_master_seen = false, m_master_lost = false;
     std::array<hal::CanFrame, 4> m_rpdo_latch{};
-    std::array<bool, 4> m_rpdo_pending{};
+    std::uint8_t m_rpdo_pending = 0;  // bit p: RPDO p latched since the last SYNC
     bool m_silent = false, m_bad_dlc = false, m_dup_tpdo = false;
     std::uint16_t m_abort_index = 0;
     std::uint8_t m_abort_sub = 0;
@@ -137,6 +163,7 @@ protected:
 private:
     void controlword(hal::CanBus& bus, std::uint16_t cw);
     JackPlant& m_plant;
+    std::size_t m_cw, m_sw, m_modes, m_modes_display, m_position, m_target_velocity;  // position()
     hal::DriveState m_state = hal::DriveState::SwitchOnDisabled;
     std::uint16_t m_prev_cw = 0;
     std::uint32_t m_emcy_sent = 0;
@@ -149,6 +176,7 @@ protected:
     void onSync(hal::CanBus& bus, std::int64_t now_ns) override;
 private:
     const JackPlant& m_plant;
+    std::size_t m_position;  // position() of the encoder value
 };
 
 class SimIoNode final : public SimCanopenNode {
@@ -160,12 +188,14 @@ protected:
     void onSync(hal::CanBus& bus, std::int64_t now_ns) override;
 private:
     std::array<const JackPlant*, hal::kJackCount> m_plants;
+    std::array<std::size_t, 4> m_inputs{};  // position() of the digital inputs 0x6000:01-04
     std::uint16_t m_ujoint = 0;
     bool m_estop = false;
 };
 
 // The sensor node (CiA 401 analogue inputs 0x6401:01-1C, channel plan in firmware/canopen/pdo.hpp): the
-// values of the temperature sensors and the weather station it is given, sampled at each SYNC; a NaN or
+// values of the temperature sensors and the weather station it is given, sampled at each SYNC that sends
+// them (every 20th, kSensorTransmissionType); a NaN or
 // invalid reading goes on the wire as 0x8000. Without sources: 15 C everywhere, 1013.25 hPa, 50 %,
 // calm (so that a separate-process `hexsim nodes` has a plausible station).
 class SimSensorNode final : public SimCanopenNode {
@@ -177,6 +207,27 @@ protected:
 private:
     hal::TemperatureSensors* m_temps = nullptr;
     hal::WeatherStation* m_weather = nullptr;
+};
+
+// The nodes sharing one endpoint of a bus and, per 11-bit COB-ID, which of them consume it
+// (SimCanopenNode::consumedCobs()): a frame goes only to those, in the order they were added, so each
+// node sees the frames it acts on in the same order as if every node were shown every frame. The table
+// is rebuilt when a node's communication objects change (their generation: SDO writes, resets).
+class CobRouter {
+public:
+    static constexpr std::size_t kMaxNodes = 8;
+    void add(SimCanopenNode& n);
+    void deliver(hal::CanBus& bus, const hal::CanFrame& f, std::int64_t now_ns);
+
+private:
+    std::uint32_t generation() const;
+    void rebuild();
+
+    std::array<SimCanopenNode*, kMaxNodes> m_nodes{};
+    std::size_t m_count = 0;
+    std::uint32_t m_gen = 0;
+    bool m_built = false;
+    std::array<std::uint8_t, 0x800> m_mask{};  // bit k: node k consumes this COB-ID
 };
 
 // All the mount's nodes on their two buses: six drives on can0; six aux encoders, the I/O node and the
@@ -204,6 +255,7 @@ private:
     std::array<SimEncoderNode, 6> m_encoders;
     SimIoNode m_io;
     SimSensorNode m_sensors;
+    CobRouter m_route0, m_route1;  // can0's and can1's nodes
     std::uint64_t m_syncs = 0;
 };
 
