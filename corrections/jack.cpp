@@ -13,31 +13,54 @@ const char* statusText(Status s) {
     return "unknown";
 }
 
-double pitchCorrection(const PitchPolynomial& p, double length, double* slope) {
-    double u = (length - p.centre_m) / p.half_range_m;
+PitchPrepared pitchPrepared(const PitchPolynomial& p) {
+    PitchPrepared q;
+    q.centre = p.centre_m;
+    q.inv_half = 1.0 / p.half_range_m;
+    q.a = p.a;
+    for (int k = 0; k < kPitchOrder; ++k) q.da[k] = (k + 1) * p.a[k] * q.inv_half;
+    return q;
+}
+
+namespace {
+// dL = u Q(u), Q(u) = a_1 + a_2 u + ... + a_10 u^9, by Horner in w = u^2 on the even and odd halves,
+// Q = E(w) + u O(w) (two independent chains of five: half the latency of plain Horner, same accuracy
+// for |u| <= 1). The slope d(uQ)/dL = sum k a_k u^(k-1) / h the same way from the prepared da, in
+// the same pass (four independent chains).
+template <bool kSlope>
+inline double pitchAt(const PitchPrepared& p, double length, double& slope) {
+    double u = (length - p.centre) * p.inv_half;
     bool clamped = false;
     if (u > 1.0) { u = 1.0; clamped = true; }
     if (u < -1.0) { u = -1.0; clamped = true; }
-    // dL = u Q(u), Q(u) = a_1 + a_2 u + ... + a_10 u^9, by Horner in w = u^2 on the even and odd
-    // halves, Q = E(w) + u O(w) (two independent chains of five: half the latency of plain Horner,
-    // same accuracy for |u| <= 1).
     const double w = u * u;
     const auto& a = p.a;
     const double e = (((a[8] * w + a[6]) * w + a[4]) * w + a[2]) * w + a[0];
     const double o = (((a[9] * w + a[7]) * w + a[5]) * w + a[3]) * w + a[1];
-    const double q = e + u * o;
-    if (slope) {
-        // d(uQ)/du = sum k a_k u^(k-1) = E'(w) + u O'(w) with the k-weighted coefficients.
-        const double de = ((((9 * a[8]) * w + 7 * a[6]) * w + 5 * a[4]) * w + 3 * a[2]) * w + a[0];
-        const double dO = ((((10 * a[9]) * w + 8 * a[7]) * w + 6 * a[5]) * w + 4 * a[3]) * w + 2 * a[1];
-        *slope = clamped ? 0.0 : (de + u * dO) / p.half_range_m;
+    if (kSlope) {
+        const auto& d = p.da;
+        const double de = (((d[8] * w + d[6]) * w + d[4]) * w + d[2]) * w + d[0];
+        const double dO = (((d[9] * w + d[7]) * w + d[5]) * w + d[3]) * w + d[1];
+        slope = clamped ? 0.0 : de + u * dO;
     }
-    return u * q;
+    return u * (e + u * o);
+}
+}  // namespace
+
+double pitchCorrection(const PitchPrepared& p, double length, double* slope) {
+    double s = 0.0;
+    const double d = slope ? pitchAt<true>(p, length, s) : pitchAt<false>(p, length, s);
+    if (slope) *slope = s;
+    return d;
+}
+
+double pitchCorrection(const PitchPolynomial& p, double length, double* slope) {
+    return pitchCorrection(pitchPrepared(p), length, slope);
 }
 
 namespace {
 // dT(x) and its antiderivative G(x) (G(P1) = 0).
-void profileAt(const ThermalProfile& t, double x, double& dT, double& G) {
+inline void profileAt(const ThermalProfile& t, double x, double& dT, double& G) {
     const auto& P = t.pos;
     if (x <= P[0]) {
         dT = t.dt[0];
@@ -90,19 +113,23 @@ double rotationCorrection(double beta_ref, double beta, double screw_pitch_m) {
 
 JackSlow jackSlow(const JackParams& p, const Inputs& in) {
     JackSlow s;
-    for (int i = 0; i < kJacks; ++i)
+    for (int i = 0; i < kJacks; ++i) {
         s.thermal[i] = thermalProfile(p.sensor_pos_m[i], in.jack_temp_c[i], p.alpha_per_k, p.reference_c);
+        s.pitch[i] = pitchPrepared(p.pitch[i]);
+    }
     return s;
 }
 
 namespace {
-// dL_tot of jack i at encoder length L (rotation passed in: it does not depend on L), and its slope.
-double jackTotal(const JackParams& p, const JackSlow& s, const Switches& sw, int i, double L, double rot,
-                 double& pitch, double& thermal, double* slope = nullptr) {
+// dL_tot of jack i at encoder length L (rotation passed in: it does not depend on L), its B1 and B2
+// parts, and (kSlope) its slope d(dL_tot)/dL.
+template <bool kSlope>
+inline double jackTotal(const JackSlow& s, bool pitch_on, bool thermal_on, int i, double L, double rot,
+                        double& pitch, double& thermal, double& slope) {
     double sp = 0.0, st = 0.0;
-    pitch = sw.on(kPitch) ? pitchCorrection(p.pitch[i], L, slope ? &sp : nullptr) : 0.0;
-    thermal = sw.on(kThermal) ? thermalCorrection(s.thermal[i], L, slope ? &st : nullptr) : 0.0;
-    if (slope) *slope = sp + st;
+    pitch = pitch_on ? pitchAt<kSlope>(s.pitch[i], L, sp) : 0.0;
+    thermal = thermal_on ? thermalCorrection(s.thermal[i], L, kSlope ? &st : nullptr) : 0.0;
+    if (kSlope) slope = sp + st;
     return pitch + thermal + rot;
 }
 double rotationOf(const JackParams& p, const Switches& sw, const Inputs& in, int i) {
@@ -112,10 +139,13 @@ double rotationOf(const JackParams& p, const Switches& sw, const Inputs& in, int
 
 void jackTerms(const JackParams& p, const JackSlow& slow, const Switches& sw, const Inputs& in, const Lengths& l_enc,
                Values& v) {
+    const bool pitch_on = sw.on(kPitch), thermal_on = sw.on(kThermal);
+    double unused;
     for (int i = 0; i < kJacks; ++i) {
-        double rot = rotationOf(p, sw, in, i);
+        const double rot = rotationOf(p, sw, in, i);
         v.dl_rotation[i] = rot;
-        v.dl_tot[i] = jackTotal(p, slow, sw, i, l_enc[i], rot, v.dl_pitch[i], v.dl_thermal[i]);
+        v.dl_tot[i] = jackTotal<false>(slow, pitch_on, thermal_on, i, l_enc[i], rot, v.dl_pitch[i], v.dl_thermal[i],
+                                       unused);
     }
 }
 
@@ -129,46 +159,46 @@ Status jackInverse(const JackParams& p, const JackSlow& slow, const Switches& sw
                    const Lengths& l_act, Lengths& l_enc, Values& v) {
     // The fixed point L = L_act - dL(L) contracts (|d dL/dL| <= ~0.01: the parser bounds the pitch
     // slope, alpha dT ~ 1e-4); each step is taken in Newton form, L -= F / (1 + dL'), which needs one
-    // evaluation less than the plain step for the same 1e-10 m. The six jacks advance in lockstep so
-    // that their (latency-bound) polynomial evaluations overlap. The slope is computed only where a
-    // step follows (the value is the same with or without it): the check after the last step needs
-    // none.
+    // evaluation less than the plain step for the same 1e-10 m. Value and slope come from one pass
+    // (pitchAt), the slope only where a step follows (the value is the same with or without it): the
+    // check after the last step needs none. Jack by jack: the six are independent, so their
+    // (latency-bound) evaluations overlap in the processor all the same.
     for (int i = 0; i < kJacks; ++i)
         if (!std::isfinite(l_act[i]) || !std::isfinite(in.beta[i])) {
             l_enc = l_act;
             return Status::BadInput;
         }
-    Lengths slope{};
-    bool pending[kJacks], have_slope[kJacks];
+    const bool pitch_on = sw.on(kPitch), thermal_on = sw.on(kThermal);
+    bool ok = true;
+    int worst = 0;
     for (int i = 0; i < kJacks; ++i) {
-        v.dl_rotation[i] = rotationOf(p, sw, in, i);
-        l_enc[i] = l_act[i];
-        v.dl_tot[i] = jackTotal(p, slow, sw, i, l_enc[i], v.dl_rotation[i], v.dl_pitch[i], v.dl_thermal[i], &slope[i]);
-        have_slope[i] = true;
-    }
-    int it = 0;
-    bool ok = false;
-    double f[kJacks];
-    for (;; ++it) {
-        bool all = true;
-        for (int i = 0; i < kJacks; ++i) {
-            f[i] = l_enc[i] + v.dl_tot[i] - l_act[i];
-            pending[i] = !(std::fabs(f[i]) <= kJackTolerance);
-            all = all && !pending[i];
+        const double rot = rotationOf(p, sw, in, i);
+        const double target = l_act[i];
+        double& pitch = v.dl_pitch[i];
+        double& thermal = v.dl_thermal[i];
+        double L = target, slope = 0.0;
+        double d = jackTotal<true>(slow, pitch_on, thermal_on, i, L, rot, pitch, thermal, slope);
+        bool have_slope = true;
+        int it = 0;
+        for (;; ++it) {
+            const double f = L + d - target;
+            if (std::fabs(f) <= kJackTolerance) break;
+            if (it == kJackMaxIterations) {  // the last iterate stays consistent with v.dl_*
+                ok = false;
+                break;
+            }
+            if (!have_slope) jackTotal<true>(slow, pitch_on, thermal_on, i, L, rot, pitch, thermal, slope);
+            const double den = 1.0 + slope;
+            L -= (den > 0.5 && den < 1.5) ? f / den : f;  // plain fixed-point step if the slope is odd
+            d = jackTotal<false>(slow, pitch_on, thermal_on, i, L, rot, pitch, thermal, slope);
+            have_slope = false;
         }
-        if (all) { ok = true; break; }
-        if (it == kJackMaxIterations) break;  // the last iterate stays consistent with v.dl_*
-        for (int i = 0; i < kJacks; ++i) {
-            if (!pending[i]) continue;
-            if (!have_slope[i])
-                jackTotal(p, slow, sw, i, l_enc[i], v.dl_rotation[i], v.dl_pitch[i], v.dl_thermal[i], &slope[i]);
-            const double d = 1.0 + slope[i];
-            l_enc[i] -= (d > 0.5 && d < 1.5) ? f[i] / d : f[i];  // plain fixed-point step if the slope is odd
-            v.dl_tot[i] = jackTotal(p, slow, sw, i, l_enc[i], v.dl_rotation[i], v.dl_pitch[i], v.dl_thermal[i]);
-            have_slope[i] = false;
-        }
+        l_enc[i] = L;
+        v.dl_rotation[i] = rot;
+        v.dl_tot[i] = d;
+        if (it > worst) worst = it;
     }
-    v.jack_iterations = it;
+    v.jack_iterations = worst;
     return ok ? Status::Ok : Status::NoConvergence;
 }
 

@@ -33,7 +33,16 @@ struct JackParams {
     }
 };
 
-// B1 at encoder length L (m); `slope` (optional) gets d(dL)/dL.
+// B1 prepared once per set (JackSlow): 1/half_range and the derivative's coefficients
+// k a_k / half_range, so that an evaluation has no division and value and slope come from one pass.
+struct PitchPrepared {
+    double centre = 0.0, inv_half = 0.0;  // m, 1/m
+    std::array<double, kPitchOrder> a{};  // m
+    std::array<double, kPitchOrder> da{}; // k a_k / half_range (dimensionless)
+};
+PitchPrepared pitchPrepared(const PitchPolynomial& p);
+// B1 at encoder length L (m); `slope` (optional) gets d(dL)/dL. Both forms give the same bits.
+double pitchCorrection(const PitchPrepared& p, double length, double* slope = nullptr);
 double pitchCorrection(const PitchPolynomial& p, double length, double* slope = nullptr);
 
 // B2: alpha * integral_0^L dT(x) dx with dT piecewise linear through (P_k, T_k - reference),
@@ -62,6 +71,7 @@ double rotationCorrection(double beta_ref, double beta, double screw_pitch_m);
 // overloads below without it compute it on each call (tests, tools).
 struct JackSlow {
     std::array<ThermalProfile, 6> thermal;
+    std::array<PitchPrepared, 6> pitch;
 };
 JackSlow jackSlow(const JackParams& p, const Inputs& in);
 

@@ -52,58 +52,56 @@ ModelPrepared prepareModel(const ModelCoefficients& m, const Inputs& in) {
     return w;
 }
 
-SkyOffset modelOffset(const ModelCoefficients& m, const Angles& a, const ModelPrepared& w) {
+SkyOffset modelOffset(const ModelCoefficients& m, const Angles& a, const ModelPrepared& w, bool partials) {
+    // sin, cos of 2 El and 2 Az by the double-angle formulas from the shared ones.
     const double sA = a.s_az, cA = a.c_az, sE = a.s_el, cE = a.c_el;
     const double s2E = 2 * sE * cE, c2E = cE * cE - sE * sE;
     const double s2A = 2 * sA * cA, c2A = cA * cA - sA * sA;
-    SkyOffset o;
-    // Cone azimuth misorientation.
-    o.xi += m.ia * cE;
-    o.xi_el += -m.ia * sE;
     // Cone tilt (North, East): the small rotation w = (-AN, AW, 0) of the mount frame.
     const double tx = m.aw * cA - m.an * sA;
-    o.xi += sE * tx;
-    o.xi_az += sE * (-m.aw * sA - m.an * cA);
-    o.xi_el += cE * tx;
-    o.eta += -(m.an * cA + m.aw * sA);
-    o.eta_az += m.an * sA - m.aw * cA;
     // Collimation in the platform frame (rotates with ObsPol = Az + hexpol).
     const double cxi = m.ca_x * a.c_ap + m.ca_y * a.s_ap;
     const double ceta = m.ca_y * a.c_ap - m.ca_x * a.s_ap;
-    o.xi += cxi;
+    const bool wind = m.kx != 0.0 || m.ke != 0.0;
+    const double v2 = w.wind_v2;
+    const double sd = sA * w.c_wind - cA * w.s_wind, cd = cA * w.c_wind + sA * w.s_wind;  // sin, cos (Az - Az_w)
+    SkyOffset o;
+    o.xi += m.ia * cE;                                     // cone azimuth misorientation
+    o.xi += sE * tx;                                       // cone tilt
+    o.eta += -(m.an * cA + m.aw * sA);
+    o.xi += cxi;                                           // collimation
     o.eta += ceta;
+    o.xi += m.npae * sE;                                   // tilt-axis skew
+    o.eta += m.gc * cE + m.gs * sE;                        // gravity
+    o.xi += m.tc * c2E + m.ts * s2E;                       // 2-phi twist
+    o.xi += m.hp_xi * a.hexpol;                            // linear in hexpol
+    o.eta += m.hp_eta * a.hexpol;
+    o.xi += m.wa * cE * w.windup_az;                       // jack-encoder windup
+    o.eta += m.we * w.windup_el;
+    o.xi += m.ea * cE * c2A;                               // encoder alignment
+    o.eta += m.ee * c2E;
+    if (wind) {                                            // wind
+        o.xi += m.kx * v2 * sd * sd;
+        o.eta += m.ke * v2 * cd * cd;
+    }
+    if (!partials) return o;
+    // The same terms' partials, in the same order (rates are inputs: the windup terms have no Az/El
+    // derivative besides cos El).
+    o.xi_el += -m.ia * sE;
+    o.xi_az += sE * (-m.aw * sA - m.an * cA);
+    o.xi_el += cE * tx;
+    o.eta_az += m.an * sA - m.aw * cA;
     o.xi_az += ceta;
     o.eta_az += -cxi;
-    // Tilt-axis skew.
-    o.xi += m.npae * sE;
     o.xi_el += m.npae * cE;
-    // Gravity.
-    o.eta += m.gc * cE + m.gs * sE;
     o.eta_el += -m.gc * sE + m.gs * cE;
-    // 2-phi twist.
-    o.xi += m.tc * c2E + m.ts * s2E;
     o.xi_el += -2 * m.tc * s2E + 2 * m.ts * c2E;
-    // Linear in hexpol.
-    o.xi += m.hp_xi * a.hexpol;
-    o.eta += m.hp_eta * a.hexpol;
-    // Jack-encoder windup (rates are inputs: no Az/El derivative besides cos El).
-    o.xi += m.wa * cE * w.windup_az;
     o.xi_el += -m.wa * sE * w.windup_az;
-    o.eta += m.we * w.windup_el;
-    // Encoder alignment.
-    o.xi += m.ea * cE * c2A;
     o.xi_az += -2 * m.ea * cE * s2A;
     o.xi_el += -m.ea * sE * c2A;
-    o.eta += m.ee * c2E;
     o.eta_el += -2 * m.ee * s2E;
-    // Wind.
-    if (m.kx != 0.0 || m.ke != 0.0) {
-        const double v2 = w.wind_v2;
-        const double sw = w.s_wind, cw = w.c_wind;
-        const double sd = sA * cw - cA * sw, cd = cA * cw + sA * sw;  // sin, cos (Az - Az_w)
-        o.xi += m.kx * v2 * sd * sd;
+    if (wind) {
         o.xi_az += 2 * m.kx * v2 * sd * cd;
-        o.eta += m.ke * v2 * cd * cd;
         o.eta_az += -2 * m.ke * v2 * sd * cd;
     }
     return o;

@@ -56,7 +56,7 @@ struct ModelPrepared {
     double s_wind = 0.0, c_wind = 1.0;        // sin, cos of the wind direction
 };
 ModelPrepared prepareModel(const ModelCoefficients& m, const Inputs& in);
-// Sum of all model terms at `a`.
-SkyOffset modelOffset(const ModelCoefficients& m, const Angles& a, const ModelPrepared& w);
+// Sum of all model terms at `a`; the partials only with `partials` (0 otherwise).
+SkyOffset modelOffset(const ModelCoefficients& m, const Angles& a, const ModelPrepared& w, bool partials = true);
 
 }  // namespace corr

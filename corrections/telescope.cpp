@@ -50,50 +50,76 @@ struct AxisPos {
     double t = 0.0, dt = 0.0;
 };
 
-AxisPos clampedAxis(const double* x, int n, double v) {
+// Bins over [x0, x[n-1]] and the cell each bin starts in; the widths' reciprocals; for Az also the
+// wrap cell n-1 from the last node to the first + 2 pi.
+ItAxis prepareAxis(const double* x, int n, bool wraps) {
+    ItAxis q;
+    q.x0 = x[0];
+    if (n <= 1) return q;
+    for (int k = 0; k + 1 < n; ++k) q.inv_w[k] = 1.0 / (x[k + 1] - x[k]);
+    if (wraps) q.inv_w[n - 1] = 1.0 / (x[0] + 2 * kPi - x[n - 1]);
+    q.bins_per_rad = kItBins / (x[n - 1] - x[0]);
+    int k = 0;
+    for (int b = 0; b < kItBins; ++b) {
+        const double start = x[0] + b / q.bins_per_rad;
+        while (k + 2 < n && x[k + 1] <= start) ++k;
+        q.cell[b] = static_cast<unsigned char>(k);
+    }
+    return q;
+}
+
+AxisPos clampedAxis(const double* x, int n, const ItAxis& q, double v) {
     AxisPos p;
     if (n <= 1 || !(v > x[0])) return p;  // also catches NaN
     if (v >= x[n - 1]) {
         p.i = p.i1 = n - 1;
         return p;
     }
-    // Guess from a uniform spacing, then walk: 0-1 steps on near-uniform axes, bounded by n.
-    int lo = static_cast<int>((v - x[0]) / (x[n - 1] - x[0]) * (n - 1));
+    // The bin's cell, then walk: 0-1 steps unless a cell is narrower than a bin; bounded by n.
+    const double fb = (v - q.x0) * q.bins_per_rad;  // clamped before the conversion
+    int lo = q.cell[fb > 0 ? (fb < kItBins ? static_cast<int>(fb) : kItBins - 1) : 0];
     if (lo > n - 2) lo = n - 2;
-    if (lo < 0) lo = 0;
-    for (int k = 0; k < n && v < x[lo]; ++k) --lo;
-    for (int k = 0; k < n && v >= x[lo + 1]; ++k) ++lo;
-    const int hi = lo + 1;  // x[lo] <= v < x[hi]
-    p.i = lo;
+    while (lo > 0 && v < x[lo]) --lo;
+    while (lo < n - 2 && v >= x[lo + 1]) ++lo;
+    p.i = lo;  // x[lo] <= v < x[lo + 1]
     p.i1 = lo + 1;
-    const double w = x[hi] - x[lo];
-    p.t = (v - x[lo]) / w;
-    p.dt = 1.0 / w;
+    p.dt = q.inv_w[lo];
+    p.t = (v - x[lo]) * p.dt;
     return p;
 }
 
-AxisPos azimuthAxis(const double* x, int n, double az) {
+AxisPos azimuthAxis(const double* x, int n, const ItAxis& q, double az) {
     AxisPos p;
     if (n <= 1 || !std::isfinite(az)) return p;
     const double a = wrapTurn(az - x[0]) + x[0];  // in [x0, x0 + 2 pi)
     if (a >= x[n - 1]) {  // the wrap segment from the last node to the first + 2 pi
-        const double w = x[0] + 2 * kPi - x[n - 1];
         p.i = n - 1;
         p.i1 = 0;
-        p.t = (a - x[n - 1]) / w;
-        p.dt = 1.0 / w;
+        p.dt = q.inv_w[n - 1];
+        p.t = (a - x[n - 1]) * p.dt;
         return p;
     }
-    p = clampedAxis(x, n, a);
-    return p;
+    return clampedAxis(x, n, q, a);
 }
 
 }  // namespace
 
+ItPrepared itPrepared(const InterpolationTable& t) {
+    ItPrepared q;
+    q.az = prepareAxis(t.az.data(), t.n_az, true);
+    q.el = prepareAxis(t.el.data(), t.n_el, false);
+    q.pol = prepareAxis(t.pol.data(), t.n_pol, false);
+    return q;
+}
+
 ItSample interpolate(const InterpolationTable& t, double az, double el, double hexpol) {
-    const AxisPos pa = azimuthAxis(t.az.data(), t.n_az, az);
-    const AxisPos pe = clampedAxis(t.el.data(), t.n_el, el);
-    const AxisPos pp = clampedAxis(t.pol.data(), t.n_pol, hexpol);
+    return interpolate(t, itPrepared(t), az, el, hexpol);
+}
+
+ItSample interpolate(const InterpolationTable& t, const ItPrepared& q, double az, double el, double hexpol) {
+    const AxisPos pa = azimuthAxis(t.az.data(), t.n_az, q.az, az);
+    const AxisPos pe = clampedAxis(t.el.data(), t.n_el, q.el, el);
+    const AxisPos pp = clampedAxis(t.pol.data(), t.n_pol, q.pol, hexpol);
     // Reduce along hexpol (4 corner pairs), then El (2), then Az (1); partials from the differences.
     double z[2][2], e[2][2];  // [az corner][el corner] after the hexpol step
     const int ia[2] = {pa.i, pa.i1}, ie[2] = {pe.i, pe.i1};
@@ -129,6 +155,7 @@ struct Prepared {
     double ref_coeff = 0.0;
     double s_hp = 0.0, c_hp = 1.0;
     ModelPrepared model_in;
+    const ItPrepared* it_axes = nullptr;
 };
 
 Prepared prepare(const TelescopeParams& p, const TelescopeSlow& slow, const Switches& sw, const Inputs& in) {
@@ -146,10 +173,13 @@ Prepared prepare(const TelescopeParams& p, const TelescopeSlow& slow, const Swit
         q.model_in.windup_az = std::tanh(in.az_rate / p.model.windup_rate);
         q.model_in.windup_el = std::tanh(in.el_rate / p.model.windup_rate);
     }
+    q.it_axes = &slow.it;
     return q;
 }
 
-TelescopeSample evaluate(const TelescopeParams& p, const Prepared& q, const Angles& a, Values& v) {
+// The corrections at `a` into v; with `jacobian` also their partials in s.j (the feedback path and
+// the inverse's final check need none).
+TelescopeSample evaluate(const TelescopeParams& p, const Prepared& q, const Angles& a, Values& v, bool jacobian) {
     const double cmin = std::cos(kSecLimitEl);
     const bool open = a.c_el > cmin;
     const double sec = 1.0 / (open ? a.c_el : cmin);
@@ -158,14 +188,14 @@ TelescopeSample evaluate(const TelescopeParams& p, const Prepared& q, const Angl
     v.del_refraction = 0.0;
     if (q.refraction) {
         // True minus mount = -R: the mount sees the apparent (raised) direction.
-        const double inv_s2 = 1.0 / (a.s_el * a.s_el);
+        const double inv_s = 1.0 / a.s_el;
+        const double t = a.c_el * inv_s;  // cot El = tan z
         if (q.optical) {
-            const double t = a.c_el / a.s_el;
             v.del_refraction = -q.ref_coeff * (60.101 * t - 0.0668 * t * t * t) * kArcsec;
-            s.j[1][1] += q.ref_coeff * (60.101 - 3 * 0.0668 * t * t) * kArcsec * inv_s2;
+            if (jacobian) s.j[1][1] += q.ref_coeff * (60.101 - 3 * 0.0668 * t * t) * kArcsec * (inv_s * inv_s);
         } else {
-            v.del_refraction = -q.ref_coeff * a.c_el / a.s_el;
-            s.j[1][1] += q.ref_coeff * inv_s2;
+            v.del_refraction = -q.ref_coeff * t;
+            if (jacobian) s.j[1][1] += q.ref_coeff * (inv_s * inv_s);
         }
     }
     v.daz_ot = v.del_ot = 0.0;
@@ -174,29 +204,35 @@ TelescopeSample evaluate(const TelescopeParams& p, const Prepared& q, const Angl
         const double eta = p.ot.hy * a.c_ap - p.ot.hx * a.s_ap;
         v.daz_ot = xi * sec;
         v.del_ot = eta;
-        s.j[0][0] += eta * sec;
-        s.j[0][1] += xi * dsec;
-        s.j[1][0] += -xi;
+        if (jacobian) {
+            s.j[0][0] += eta * sec;
+            s.j[0][1] += xi * dsec;
+            s.j[1][0] += -xi;
+        }
     }
     v.daz_it = v.del_it = 0.0;
     if (q.it) {
-        const ItSample t = interpolate(p.it, a.az, a.el, a.hexpol);
+        const ItSample t = interpolate(p.it, *q.it_axes, a.az, a.el, a.hexpol);
         v.daz_it = t.daz;
         v.del_it = t.del;
-        s.j[0][0] += t.daz_az;
-        s.j[0][1] += t.daz_el;
-        s.j[1][0] += t.del_az;
-        s.j[1][1] += t.del_el;
+        if (jacobian) {
+            s.j[0][0] += t.daz_az;
+            s.j[0][1] += t.daz_el;
+            s.j[1][0] += t.del_az;
+            s.j[1][1] += t.del_el;
+        }
     }
     v.daz_model = v.del_model = 0.0;
     if (q.model) {
-        const SkyOffset o = modelOffset(p.model, a, q.model_in);
+        const SkyOffset o = modelOffset(p.model, a, q.model_in, jacobian);
         v.daz_model = o.xi * sec;
         v.del_model = o.eta;
-        s.j[0][0] += o.xi_az * sec;
-        s.j[0][1] += o.xi_el * sec + o.xi * dsec;
-        s.j[1][0] += o.eta_az;
-        s.j[1][1] += o.eta_el;
+        if (jacobian) {
+            s.j[0][0] += o.xi_az * sec;
+            s.j[0][1] += o.xi_el * sec + o.xi * dsec;
+            s.j[1][0] += o.eta_az;
+            s.j[1][1] += o.eta_el;
+        }
     }
     // B11, B12 (with the model terms added to both sums).
     v.daz_tot = v.daz_ot + v.daz_it + v.daz_model;
@@ -213,20 +249,22 @@ TelescopeSlow telescopeSlow(const TelescopeParams& p, const Inputs& in) {
     s.radio_ref0 = radioRef0(p.refraction, in.weather);
     s.optical_scale = opticalScale(p.refraction, in.weather);
     s.model = prepareModel(p.model, in);
+    s.it = itPrepared(p.it);
     return s;
 }
 
 TelescopeSample telescopeSample(const TelescopeParams& p, const Switches& sw, const Inputs& in, double az, double el,
                                 Values* v) {
     Values tmp;
-    const Prepared q = prepare(p, telescopeSlow(p, in), sw, in);
-    return evaluate(p, q, makeAngles(az, el, in.hexpol, q.s_hp, q.c_hp), v ? *v : tmp);
+    const TelescopeSlow slow = telescopeSlow(p, in);
+    const Prepared q = prepare(p, slow, sw, in);
+    return evaluate(p, q, makeAngles(az, el, in.hexpol, q.s_hp, q.c_hp), v ? *v : tmp, true);
 }
 
 void telescopeForward(const TelescopeParams& p, const TelescopeSlow& slow, const Switches& sw, const Inputs& in,
                       double az, double el, double& az_act, double& el_act, Values& v) {
     const Prepared q = prepare(p, slow, sw, in);
-    const TelescopeSample s = evaluate(p, q, makeAngles(az, el, in.hexpol, q.s_hp, q.c_hp), v);
+    const TelescopeSample s = evaluate(p, q, makeAngles(az, el, in.hexpol, q.s_hp, q.c_hp), v, false);
     az_act = wrapTurn(az + s.daz);
     el_act = el + s.del;
 }
@@ -241,7 +279,9 @@ Status telescopeInverse(const TelescopeParams& p, const TelescopeSlow& slow, con
     Status st = Status::NoConvergence;
     int steps = 0;
     for (int it = 0; it <= kTelescopeMaxIterations; ++it) {
-        const TelescopeSample s = evaluate(p, q, a, v);
+        // The Jacobian only where a step is expected: at the start (a warm start too is a step
+        // away when tracking), and after a check that failed (then the point is evaluated again).
+        TelescopeSample s = evaluate(p, q, a, v, it == 0);
         const double fx = wrapHalf(x + s.daz - az_act);
         const double fy = y + s.del - el_act;
         if (!std::isfinite(fx) || !std::isfinite(fy)) break;
@@ -250,6 +290,7 @@ Status telescopeInverse(const TelescopeParams& p, const TelescopeSlow& slow, con
             break;
         }
         if (it == kTelescopeMaxIterations) break;
+        if (it > 0) s = evaluate(p, q, a, v, true);  // the same values, with the Jacobian
         // Newton step with J = I + d(corrections)/d(az, el); fixed-point step if J is near singular.
         const double ja = 1 + s.j[0][0], jb = s.j[0][1], jc = s.j[1][0], jd = 1 + s.j[1][1];
         const double det = ja * jd - jb * jc;

@@ -56,6 +56,23 @@ struct ItSample {
     double daz = 0.0, del = 0.0;
     double daz_az = 0.0, daz_el = 0.0, del_az = 0.0, del_el = 0.0;  // partials (rad/rad)
 };
+// An IT axis prepared once per set (TelescopeSlow): the reciprocal cell widths and, over kItBins
+// equal bins of the axis' span, the cell where each bin starts, so that a lookup lands on or one
+// cell before its cell (then walks) and has no division. Only indices below the table's own n are
+// ever used: a stale preparation gives wrong weights, never an access outside the table.
+constexpr int kItBins = 128;
+static_assert(kItMaxAz >= kItMaxEl && kItMaxAz >= kItMaxPol && kItMaxAz <= 255, "ItAxis sizes");
+struct ItAxis {
+    double x0 = 0.0, bins_per_rad = 0.0;
+    std::array<double, kItMaxAz> inv_w{};  // 1/rad, cell k = [x_k, x_k+1]; Az: cell n-1 is the wrap cell
+    std::array<unsigned char, kItBins> cell{};
+};
+struct ItPrepared {
+    ItAxis az, el, pol;
+};
+ItPrepared itPrepared(const InterpolationTable& t);
+ItSample interpolate(const InterpolationTable& t, const ItPrepared& q, double az, double el, double hexpol);
+// The same, preparing the axes on each call (tests, tools).
 ItSample interpolate(const InterpolationTable& t, double az, double el, double hexpol);
 
 struct TelescopeParams {
@@ -76,6 +93,7 @@ struct TelescopeSlow {
     double radio_ref0 = 0.0;     // radioRef0 at in.weather
     double optical_scale = 0.0;  // opticalScale at in.weather
     ModelPrepared model;         // wind terms; the windup rates are taken per call
+    ItPrepared it;               // the IT's axes (depend on the set only)
 };
 TelescopeSlow telescopeSlow(const TelescopeParams& p, const Inputs& in);
 

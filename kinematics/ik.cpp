@@ -74,22 +74,50 @@ void legAccelerations(const LegSet& legs, const Twist& tw, const Twist& dtw, Len
 }  // namespace kin
 
 namespace kin {
+namespace {
+// M^T v and M v for a 3x3 frame, written out (the Eigen expressions cost twice the instructions here).
+inline void mulT(const Mat3& M, const double* v, double* o) {
+    for (int c = 0; c < 3; ++c) o[c] = M(0, c) * v[0] + M(1, c) * v[1] + M(2, c) * v[2];
+}
+inline void mul(const Mat3& M, const double* v, double* o) {
+    for (int r = 0; r < 3; ++r) o[r] = M(r, 0) * v[0] + M(r, 1) * v[1] + M(r, 2) * v[2];
+}
+// The x axis of the frame a u-joint carries along the leg (ujointAngles: frame Rx(a1) Ry(a2) e_x
+// with a2 = asin(dx), a1 = atan2(-dy, dz)) from the leg direction d in the joint's frame is
+// (r, -dx dy / r, -dx dz / r), r = sqrt(dy^2 + dz^2) = cos a2. Only its direction matters (beta is
+// the atan2 of two products, each linear in both axes), so it is taken times r: (r^2, -dx dy, -dx dz),
+// no root and no division; (0, 0, -dx) where r = 0.
+inline void carriedX(const double* d, double* x) {
+    const double r2 = d[1] * d[1] + d[2] * d[2];
+    if (r2 > 0) {
+        x[0] = r2;
+        x[1] = -d[0] * d[1];
+        x[2] = -d[0] * d[2];
+    } else {
+        x[0] = 0.0;
+        x[1] = 0.0;
+        x[2] = -d[0];
+    }
+}
+}  // namespace
+
 void legTwist(const Geometry& g, const Pose& pose, const LegSet& legs, Lengths& beta) {
-    // x axis of the frame a u-joint carries along the leg (ujointAngles: frame Rx(a1) Ry(a2) e_x with
-    // a2 = asin(dx), a1 = atan2(-dy, dz)), in closed form from the leg direction d in the joint's frame.
-    auto carriedX = [](const Vec3& d) {
-        const double dx = d.x() > 1.0 ? 1.0 : d.x() < -1.0 ? -1.0 : d.x();
-        const double r = std::sqrt(d.y() * d.y() + d.z() * d.z());
-        const double c2 = std::sqrt(1.0 - dx * dx);  // cos a2
-        return r > 0 ? Vec3(c2, -d.y() * dx / r, -d.z() * dx / r) : Vec3(c2, 0.0, -dx);
-    };
+    const Mat3& R = pose.R;
     for (int i = 0; i < kJacks; ++i) {
-        const Vec3& u = legs.unit[i];
-        const Mat3& fl = g.lower_frame[i];
-        const Mat3& fu = g.upper_frame[i];  // moves with the platform: R fu
-        const Vec3 xl = fl * carriedX(fl.transpose() * u);
-        const Vec3 xu = pose.R * (fu * carriedX(fu.transpose() * (pose.R.transpose() * u)));
-        beta[i] = std::atan2(xl.cross(xu).dot(u), xl.dot(xu));
+        const double u[3] = {legs.unit[i].x(), legs.unit[i].y(), legs.unit[i].z()};
+        double d[3], c[3], xl[3], up[3], xp[3], xu[3];
+        mulT(g.lower_frame[i], u, d);  // leg in the lower joint's frame
+        carriedX(d, c);
+        mul(g.lower_frame[i], c, xl);
+        mulT(R, u, up);                // leg in the platform frame; the upper joint's frame is R fu
+        mulT(g.upper_frame[i], up, d);
+        carriedX(d, c);
+        mul(g.upper_frame[i], c, xp);
+        mul(R, xp, xu);
+        const double sn = (xl[1] * xu[2] - xl[2] * xu[1]) * u[0] + (xl[2] * xu[0] - xl[0] * xu[2]) * u[1] +
+                          (xl[0] * xu[1] - xl[1] * xu[0]) * u[2];  // (xl x xu) . u
+        const double cs = xl[0] * xu[0] + xl[1] * xu[1] + xl[2] * xu[2];
+        beta[i] = std::atan2(sn, cs);
     }
 }
 }  // namespace kin
