@@ -46,6 +46,27 @@ TEST(CorrPitch, HornerMatchesPowerSumAndSlope) {
     }
 }
 
+// The prepared form (JackSlow: 1/h and the derivative's coefficients k a_k / h, value and slope in
+// one pass) gives the same bits as the polynomial form, and its slope is the analytic derivative of
+// the power sum (not only a finite difference) over the travel and beyond the calibrated range.
+TEST(CorrPitch, PreparedFormMatchesPowerSumDerivative) {
+    for (int i = 0; i < 6; ++i) {
+        const PitchPolynomial& p = corrtest::richSet().jack.pitch[i];
+        const PitchPrepared q = pitchPrepared(p);
+        for (double L = 2.5; L <= 6.5; L += 0.0731) {
+            double s1, s2;
+            const double d1 = pitchCorrection(p, L, &s1), d2 = pitchCorrection(q, L, &s2);
+            DOUBLES_EQUAL(d1, d2, 0.0);
+            DOUBLES_EQUAL(s1, s2, 0.0);
+            DOUBLES_EQUAL(d1, pitchCorrection(q, L), 0.0);  // the value does not depend on the slope
+            const double u = (L - p.centre_m) / p.half_range_m;
+            double ds = 0, uk = 1;  // sum k a_k u^(k-1) / h
+            for (int k = 0; k < kPitchOrder; ++k) { ds += (k + 1) * p.a[k] * uk; uk *= u; }
+            DOUBLES_EQUAL(std::fabs(u) <= 1 ? ds / p.half_range_m : 0.0, s2, 1e-15);
+        }
+    }
+}
+
 TEST_GROUP(CorrThermal) {
     std::array<double, 3> P{{0.5, 2.5, 4.5}};
     std::array<double, 3> T{{19.0, 21.0, 18.0}};  // dT = 2, 4, 1 K against 17 C

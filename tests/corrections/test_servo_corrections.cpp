@@ -1,7 +1,9 @@
-// The servo's corrections cache (Servo::prepareCorrections: thermal profiles, refraction constant,
-// wind terms computed at 1 Hz and on a set swap instead of every tick) follows a new set on the tick
-// it is swapped in (the weather is taken at every slow update, Servo::slowUpdate).
+// The servo's corrections cache (Servo::prepareCorrections: thermal profiles, prepared pitch
+// polynomials, refraction constant, wind terms and IT axes computed at 1 Hz and on a set swap
+// instead of every tick) follows a new set on the tick it is swapped in (the weather is taken at
+// every slow update, Servo::slowUpdate).
 #include "CppUTest/TestHarness.h"
+#include <cmath>
 #include "host-sim/sim_board.hpp"
 
 TEST_GROUP(CorrServoCache) {};
@@ -43,6 +45,72 @@ TEST(CorrServoCache, SwappedSetTakesEffectOnTheNextTick) {
     // ref0 ~ (N - 1) is dominated by the dry term: about 10 % more refraction.
     DOUBLES_EQUAL(1.1, v1.del_refraction / v0.del_refraction, 0.02);
     CHECK(v1.del_refraction < 1.05 * v0.del_refraction);
+}
+
+// The prepared B1 coefficients (JackSlow) and IT axes (TelescopeSlow) belong to the set: a swap to
+// a set with other pitch polynomials and an IT on other (irregular) axes is in force, prepared, on
+// the very next tick: its values are those of the new set at that tick's encoders and mount angles.
+TEST(CorrServoCache, SwappedPitchAndItAxesTakeEffectOnTheNextTick) {
+    sim::SimConfig cfg;
+    cfg.start_stowed = false;
+    cfg.real_cpu_timer = false;
+    sim::SimBoard b(cfg);
+    auto fillIt = [](corr::InterpolationTable& it, const double* az, int naz, const double* el, int nel, double scale) {
+        it.n_az = naz;
+        it.n_el = nel;
+        it.n_pol = 1;
+        for (int k = 0; k < naz; ++k) it.az[k] = az[k] * kin::kDeg;
+        for (int k = 0; k < nel; ++k) it.el[k] = el[k] * kin::kDeg;
+        for (int ie = 0; ie < nel; ++ie)
+            for (int ia = 0; ia < naz; ++ia) {
+                const int idx = corr::InterpolationTable::index(ia, ie, 0);
+                it.daz[idx] = static_cast<corr::ItValue>(scale * std::sin(1.0 + ia + 2.0 * ie) * kin::kArcsec);
+                it.del[idx] = static_cast<corr::ItValue>(scale * std::cos(2.0 + ia + ie) * kin::kArcsec);
+            }
+    };
+    corr::CorrectionSet* s = b.corrections().beginLoad();
+    CHECK(s != nullptr);
+    *s = corr::CorrectionSet();
+    s->defaults.enabled = corr::kPitch | corr::kIt;
+    for (int i = 0; i < 6; ++i) s->jack.pitch[i].a[0] = 20e-6;
+    const double az1[] = {0, 120, 240}, el1[] = {0, 90};
+    fillIt(s->telescope.it, az1, 3, el1, 2, 10);
+    b.corrections().publish();
+    CHECK(b.init());
+    fw::Command c;
+    c.kind = fw::Command::Kind::Preset;
+    c.az = 30 * kin::kDeg;
+    c.el = 60 * kin::kDeg;
+    b.controller().submit(c);
+    b.step();
+    for (int n = 0; b.controller().modes().moving() && n < 200 * 200; ++n) b.step();
+    for (int k = 0; k < 400; ++k) b.step();
+    const fw::Servo& servo = b.controller().servo();
+    auto check = [&](const corr::CorrectionSet& set) {
+        const fw::ServoState& st = servo.state();
+        for (int i = 0; i < 6; ++i)
+            DOUBLES_EQUAL(corr::pitchCorrection(set.jack.pitch[i], st.measured[i]), st.corrections.dl_pitch[i], 1e-18);
+        const corr::ItSample e = corr::interpolate(set.telescope.it, st.mount.az, st.mount.el, st.mount.hexpol);
+        DOUBLES_EQUAL(e.daz, st.corrections.daz_it, 1e-15);
+        DOUBLES_EQUAL(e.del, st.corrections.del_it, 1e-15);
+    };
+    check(b.corrections().active());
+    const double daz0 = servo.state().corrections.daz_it;
+    // Other pitch polynomials; an IT on 7 x 4 irregular nodes (narrow cells around the position).
+    s = b.corrections().beginLoad();
+    CHECK(s != nullptr);
+    *s = b.corrections().active();
+    for (int i = 0; i < 6; ++i) {
+        s->jack.pitch[i].a[0] = -15e-6;
+        s->jack.pitch[i].a[3] = 4e-6 * (i + 1);
+        s->jack.pitch[i].half_range_m = 1.3;
+    }
+    const double az2[] = {10, 25, 29, 33, 40, 180, 300}, el2[] = {20, 55, 62, 80};
+    fillIt(s->telescope.it, az2, 7, el2, 4, 25);
+    b.corrections().publish();
+    b.step();
+    check(b.corrections().active());
+    CHECK(std::fabs(servo.state().corrections.daz_it - daz0) > 1 * kin::kArcsec);  // a different table
 }
 
 // The windup model term (docs/pointing-model.md: xi = WA cos El tanh(dAz/dt / w0)) needs the mount

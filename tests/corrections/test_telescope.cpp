@@ -240,6 +240,87 @@ TEST(CorrIt, FloatNodesWithinAMilliArcsec) {
     CHECK(worst < 0.001 * kAs);
 }
 
+// The prepared axes (TelescopeSlow: reciprocal widths and a bin -> cell map) against a plain
+// linear search and divisions written out here, on axes with cells much narrower than a bin (the
+// map's start is then several cells off and the walk finds the cell), over the Az wrap segment and
+// beyond the clamped edges: the same values and partials to 1e-12 of their size.
+TEST(CorrIt, PreparedAxesMatchSearchAndDivision) {
+    InterpolationTable u;
+    const double az[] = {5, 5.01, 5.02, 5.5, 90, 91, 200, 350};
+    const double el[] = {20, 20.001, 20.3, 21, 60, 89};
+    const double pol[] = {-40, -39.99, 0, 40};
+    u.n_az = 8;
+    u.n_el = 6;
+    u.n_pol = 4;
+    for (int k = 0; k < u.n_az; ++k) u.az[k] = az[k] * kDeg;
+    for (int k = 0; k < u.n_el; ++k) u.el[k] = el[k] * kDeg;
+    for (int k = 0; k < u.n_pol; ++k) u.pol[k] = pol[k] * kDeg;
+    for (int ip = 0; ip < u.n_pol; ++ip)
+        for (int ie = 0; ie < u.n_el; ++ie)
+            for (int ia = 0; ia < u.n_az; ++ia) {
+                const int idx = InterpolationTable::index(ia, ie, ip);
+                u.daz[idx] = static_cast<ItValue>(std::sin(1.3 * ia + 0.7 * ie * ie + 2.1 * ip) * 30 * kAs);
+                u.del[idx] = static_cast<ItValue>(std::cos(0.9 * ia * ia + 1.1 * ie + 0.4 * ip) * 20 * kAs);
+            }
+    // Cell and fraction by search: lower node, upper node, t, dt/dx (clamped: t = 0, dt = 0).
+    struct Pos { int i, i1; double t, dt; };
+    auto clamped = [](const double* x, int n, double v) -> Pos {
+        if (v <= x[0]) return {0, 0, 0, 0};
+        if (v >= x[n - 1]) return {n - 1, n - 1, 0, 0};
+        int k = 0;
+        while (!(v < x[k + 1])) ++k;
+        return {k, k + 1, (v - x[k]) / (x[k + 1] - x[k]), 1 / (x[k + 1] - x[k])};
+    };
+    const ItPrepared q = itPrepared(u);
+    double worst = 0;
+    int samples = 0;
+    for (double a = -10; a < 370; a += 0.731)
+        for (double e = 15; e < 92; e += 0.1237)
+            for (double h = -45; h < 46; h += 17.3) {
+                // Into [x0, x0 + 2 pi) by the code's own reduction (a different one moves the point by
+                // an ulp of 2 pi, 1e-11 of the narrowest cell).
+                double d = a * kDeg - u.az[0];
+                if (d < 0) d += 2 * kin::kPi;
+                if (d >= 2 * kin::kPi) d -= 2 * kin::kPi;
+                const double aw = d + u.az[0];
+                Pos pa;
+                if (aw >= u.az[u.n_az - 1]) {
+                    const double w = u.az[0] + 2 * kin::kPi - u.az[u.n_az - 1];
+                    pa = {u.n_az - 1, 0, (aw - u.az[u.n_az - 1]) / w, 1 / w};
+                } else {
+                    pa = clamped(u.az.data(), u.n_az, aw);
+                }
+                const Pos pe = clamped(u.el.data(), u.n_el, e * kDeg), pp = clamped(u.pol.data(), u.n_pol, h * kDeg);
+                auto node = [&](const std::array<ItValue, kItMaxNodes>& f, int ia, int ie, int ip) {
+                    return static_cast<double>(f[InterpolationTable::index(ia, ie, ip)]);
+                };
+                auto tri = [&](const std::array<ItValue, kItMaxNodes>& f, double ta, double te) {
+                    double sum = 0;
+                    for (int i = 0; i < 2; ++i)
+                        for (int j = 0; j < 2; ++j)
+                            for (int k = 0; k < 2; ++k)
+                                sum += (i ? ta : 1 - ta) * (j ? te : 1 - te) * (k ? pp.t : 1 - pp.t) *
+                                       node(f, i ? pa.i1 : pa.i, j ? pe.i1 : pe.i, k ? pp.i1 : pp.i);
+                    return sum;
+                };
+                // Partials by the multilinear form's exact differences: f(t=1) - f(t=0) along the axis.
+                const ItSample s = interpolate(u, q, a * kDeg, e * kDeg, h * kDeg);
+                const double ref[6] = {tri(u.daz, pa.t, pe.t), tri(u.del, pa.t, pe.t),
+                                       (tri(u.daz, 1, pe.t) - tri(u.daz, 0, pe.t)) * pa.dt,
+                                       (tri(u.daz, pa.t, 1) - tri(u.daz, pa.t, 0)) * pe.dt,
+                                       (tri(u.del, 1, pe.t) - tri(u.del, 0, pe.t)) * pa.dt,
+                                       (tri(u.del, pa.t, 1) - tri(u.del, pa.t, 0)) * pe.dt};
+                const double got[6] = {s.daz, s.del, s.daz_az, s.daz_el, s.del_az, s.del_el};
+                for (int k = 0; k < 6; ++k)
+                    worst = std::fmax(worst, std::fabs(got[k] - ref[k]) / (std::fabs(ref[k]) + (k < 2 ? kAs : 1e-3)));
+                ++samples;
+            }
+    std::printf("\n  IT prepared axes: %d samples, worst relative difference to search + division %.2g\n", samples,
+                worst);
+    CHECK(samples > 10000);
+    CHECK(worst < 1e-12);
+}
+
 TEST(CorrIt, ClampedEdges) {
     ItSample lo = interpolate(t, 55 * kDeg, 20 * kDeg, -40 * kDeg);
     DOUBLES_EQUAL(g(55, 30, -20), lo.daz / kAs, 1e-5);
@@ -351,6 +432,37 @@ TEST(CorrModel, WindupSignAndSmoothness) {
 }
 
 // Every term's partials against central differences (they drive the Newton inverse).
+// Without partials (the feedback path, the inverse's final check) the values are the same bits and
+// the partials are not computed (zero); the forward path gives what the sample with Jacobian gives.
+TEST(CorrModel, ValuesWithoutPartialsAreTheSame) {
+    ModelCoefficients m = corrtest::richSet().telescope.model;
+    for (double az = 0; az < 360; az += 23)
+        for (double el = 5; el < 90; el += 7) {
+            const Angles a = makeAngles(az * kDeg, el * kDeg, 0.2, std::sin(0.2), std::cos(0.2));
+            const ModelPrepared w = prepareModel(m, in);
+            const SkyOffset full = modelOffset(m, a, w), values = modelOffset(m, a, w, false);
+            DOUBLES_EQUAL(full.xi, values.xi, 0.0);
+            DOUBLES_EQUAL(full.eta, values.eta, 0.0);
+            CHECK(full.xi_az != 0 && full.xi_el != 0 && full.eta_az != 0 && full.eta_el != 0);
+            DOUBLES_EQUAL(0.0, std::fabs(values.xi_az) + std::fabs(values.xi_el) + std::fabs(values.eta_az) +
+                                   std::fabs(values.eta_el), 0.0);
+        }
+    for (int mode = 0; mode < 2; ++mode) {
+        Switches sw;
+        sw.mode = mode ? Mode::Optical : Mode::Radio;
+        Inputs x = in;
+        for (double az = 0; az < 360; az += 37)
+            for (double el = 20; el < 90; el += 9) {
+                double a1, e1;
+                Values v;
+                telescopeForward(corrtest::richSet().telescope, sw, x, az * kDeg, el * kDeg, a1, e1, v);
+                const TelescopeSample s = telescopeSample(corrtest::richSet().telescope, sw, x, az * kDeg, el * kDeg);
+                DOUBLES_EQUAL(s.daz, v.daz_tot, 0.0);
+                DOUBLES_EQUAL(s.del, v.del_tot, 0.0);
+            }
+    }
+}
+
 TEST(CorrModel, PartialsMatchDifferences) {
     const ModelCoefficients& m = corrtest::richSet().telescope.model;
     const double h = 1e-6;
@@ -558,6 +670,45 @@ TEST(CorrTelescope, PreparedSlowTermsAndWarmStart) {
                 cold_steps, warm_steps, worst / kAs);
     CHECK(worst < 3e-5 * kAs);
     CHECK(warm_steps < cold_steps);
+}
+
+// The inverse computes the Jacobian only where a step follows (evaluating a failed check's point
+// again with it): the same iterates as a Newton iteration with the Jacobian at every point, written
+// out here with telescopeSample, from cold starts (2-3 steps) over the sky in both modes.
+TEST(CorrTelescope, InverseMatchesNewtonWithJacobianEverywhere) {
+    int multi = 0, points = 0;
+    for (int mode = 0; mode < 2; ++mode) {
+        Switches sw;
+        sw.mode = mode ? Mode::Optical : Mode::Radio;
+        const TelescopeSlow slow = telescopeSlow(set.telescope, in);
+        for (double az = 5; az < 360; az += 25)
+            for (double el = 25; el <= 89; el += 8) {
+                const double ta = az * kDeg, te = el * kDeg;
+                double x, y;
+                Values v;
+                CHECK(telescopeInverse(set.telescope, slow, sw, in, ta, te, x, y, v) == Status::Ok);
+                double px = ta, py = te;
+                int k = 0;
+                for (;; ++k) {
+                    const TelescopeSample s = telescopeSample(set.telescope, sw, in, px, py);
+                    const double fx = kin::wrapPi(px + s.daz - ta), fy = py + s.del - te;
+                    if ((std::fabs(fx) <= kTelescopeTolerance && std::fabs(fy) <= kTelescopeTolerance) ||
+                        k == kTelescopeMaxIterations)
+                        break;
+                    const double ja = 1 + s.j[0][0], jb = s.j[0][1], jc = s.j[1][0], jd = 1 + s.j[1][1];
+                    const double det = ja * jd - jb * jc;
+                    px += -(jd * fx - jb * fy) / det;
+                    py += -(-jc * fx + ja * fy) / det;
+                }
+                LONGS_EQUAL(k, v.telescope_iterations);
+                DOUBLES_EQUAL(0.0, kin::wrapPi(x - px), 1e-14);
+                DOUBLES_EQUAL(py, y, 1e-14);
+                multi += k >= 2;
+                ++points;
+            }
+    }
+    std::printf("\n  telescope inverse, cold: %d of %d points took 2 or more steps\n", multi, points);
+    CHECK(multi > points / 4);  // the re-evaluation with the Jacobian after a failed check is exercised
 }
 
 // The servo's cache follows the weather: a prepared TelescopeSlow holds the weather it was made
