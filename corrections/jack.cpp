@@ -19,6 +19,8 @@ PitchPrepared pitchPrepared(const PitchPolynomial& p) {
     q.inv_half = 1.0 / p.half_range_m;
     q.a = p.a;
     for (int k = 0; k < kPitchOrder; ++k) q.da[k] = (k + 1) * p.a[k] * q.inv_half;
+    for (int k = 1; k < kPitchOrder; ++k) q.curvature += (k + 1) * k * std::fabs(p.a[k]);
+    q.curvature *= q.inv_half * q.inv_half;
     return q;
 }
 
@@ -93,11 +95,20 @@ ThermalProfile thermalProfile(const std::array<double, 3>& P, const std::array<d
     return t;
 }
 
-double thermalCorrection(const ThermalProfile& t, double length, double* slope) {
+namespace {
+inline double thermalAt(const ThermalProfile& t, double length, double& slope) {
     double dT, G;
     profileAt(t, length, dT, G);
-    if (slope) *slope = t.alpha * dT;
+    slope = t.alpha * dT;
     return t.alpha * (G - t.g0);
+}
+}  // namespace
+
+double thermalCorrection(const ThermalProfile& t, double length, double* slope) {
+    double s;
+    const double d = thermalAt(t, length, s);
+    if (slope) *slope = s;
+    return d;
 }
 
 double thermalCorrection(const std::array<double, 3>& P, const std::array<double, 3>& temp_c, double alpha,
@@ -116,6 +127,7 @@ JackSlow jackSlow(const JackParams& p, const Inputs& in) {
     for (int i = 0; i < kJacks; ++i) {
         s.thermal[i] = thermalProfile(p.sensor_pos_m[i], in.jack_temp_c[i], p.alpha_per_k, p.reference_c);
         s.pitch[i] = pitchPrepared(p.pitch[i]);
+        s.thermal_curvature[i] = std::fabs(p.alpha_per_k) * std::fmax(std::fabs(s.thermal[i].k12), std::fabs(s.thermal[i].k23));
     }
     return s;
 }
@@ -125,11 +137,12 @@ namespace {
 // parts, and (kSlope) its slope d(dL_tot)/dL.
 template <bool kSlope>
 inline double jackTotal(const JackSlow& s, bool pitch_on, bool thermal_on, int i, double L, double rot,
-                        double& pitch, double& thermal, double& slope) {
+                        double& pitch, double& thermal, double& slope, double* pitch_slope = nullptr) {
     double sp = 0.0, st = 0.0;
     pitch = pitch_on ? pitchAt<kSlope>(s.pitch[i], L, sp) : 0.0;
-    thermal = thermal_on ? thermalCorrection(s.thermal[i], L, kSlope ? &st : nullptr) : 0.0;
+    thermal = thermal_on ? thermalAt(s.thermal[i], L, st) : 0.0;
     if (kSlope) slope = sp + st;
+    if (pitch_slope) *pitch_slope = sp;
     return pitch + thermal + rot;
 }
 double rotationOf(const JackParams& p, const Switches& sw, const Inputs& in, int i) {
@@ -156,13 +169,14 @@ void jackForward(const JackParams& p, const JackSlow& slow, const Switches& sw, 
 }
 
 Status jackInverse(const JackParams& p, const JackSlow& slow, const Switches& sw, const Inputs& in,
-                   const Lengths& l_act, Lengths& l_enc, Values& v) {
+                   const Lengths& l_act, Lengths& l_enc, Values& v, const Lengths* dl0) {
     // The fixed point L = L_act - dL(L) contracts (|d dL/dL| <= ~0.01: the parser bounds the pitch
     // slope, alpha dT ~ 1e-4); each step is taken in Newton form, L -= F / (1 + dL'), which needs one
     // evaluation less than the plain step for the same 1e-10 m. Value and slope come from one pass
     // (pitchAt), the slope only where a step follows (the value is the same with or without it): the
-    // check after the last step needs none. Jack by jack: the six are independent, so their
-    // (latency-bound) evaluations overlap in the processor all the same.
+    // check after the last step needs none, and none at all where the remainder bound certifies the
+    // step (jack.hpp): from a warm start, one evaluation per jack. Jack by jack: the six are
+    // independent, so their (latency-bound) evaluations overlap in the processor all the same.
     for (int i = 0; i < kJacks; ++i)
         if (!std::isfinite(l_act[i]) || !std::isfinite(in.beta[i])) {
             l_enc = l_act;
@@ -174,10 +188,18 @@ Status jackInverse(const JackParams& p, const JackSlow& slow, const Switches& sw
     for (int i = 0; i < kJacks; ++i) {
         const double rot = rotationOf(p, sw, in, i);
         const double target = l_act[i];
+        const PitchPrepared& pp = slow.pitch[i];
+        // Half the curvature bound of dL_tot where B1 is not clamped (B2's slope is continuous).
+        const double half_m = 0.5 * ((pitch_on ? pp.curvature : 0.0) + (thermal_on ? slow.thermal_curvature[i] : 0.0));
+        auto side = [&pp](double L) {  // B1's regime: clamped below, inside, clamped above
+            const double u = (L - pp.centre) * pp.inv_half;
+            return u > 1.0 ? 1 : u < -1.0 ? -1 : 0;
+        };
         double& pitch = v.dl_pitch[i];
         double& thermal = v.dl_thermal[i];
-        double L = target, slope = 0.0;
-        double d = jackTotal<true>(slow, pitch_on, thermal_on, i, L, rot, pitch, thermal, slope);
+        double L = target, slope = 0.0, sp = 0.0;
+        if (dl0 && std::fabs((*dl0)[i]) < 0.01) L -= (*dl0)[i];  // warm start (one beyond 1 cm is ignored)
+        double d = jackTotal<true>(slow, pitch_on, thermal_on, i, L, rot, pitch, thermal, slope, &sp);
         bool have_slope = true;
         int it = 0;
         for (;; ++it) {
@@ -187,9 +209,21 @@ Status jackInverse(const JackParams& p, const JackSlow& slow, const Switches& sw
                 ok = false;
                 break;
             }
-            if (!have_slope) jackTotal<true>(slow, pitch_on, thermal_on, i, L, rot, pitch, thermal, slope);
+            if (!have_slope) jackTotal<true>(slow, pitch_on, thermal_on, i, L, rot, pitch, thermal, slope, &sp);
             const double den = 1.0 + slope;
-            L -= (den > 0.5 && den < 1.5) ? f / den : f;  // plain fixed-point step if the slope is odd
+            const bool newton = den > 0.5 && den < 1.5;
+            const double step = newton ? -f / den : -f;  // plain fixed-point step if the slope is odd
+            // Newton's remainder: |F(L + step)| <= curvature/2 step^2 when dL's slope is Lipschitz
+            // between the ends (one side of B1's clamp): then the end needs no evaluation.
+            if (newton && half_m * step * step <= 0.1 * kJackTolerance && (!pitch_on || side(L) == side(L + step))) {
+                pitch += sp * step;
+                thermal += (slope - sp) * step;
+                L += step;
+                d = pitch + thermal + rot;
+                ++it;
+                break;
+            }
+            L += step;
             d = jackTotal<false>(slow, pitch_on, thermal_on, i, L, rot, pitch, thermal, slope);
             have_slope = false;
         }

@@ -39,6 +39,7 @@ struct PitchPrepared {
     double centre = 0.0, inv_half = 0.0;  // m, 1/m
     std::array<double, kPitchOrder> a{};  // m
     std::array<double, kPitchOrder> da{}; // k a_k / half_range (dimensionless)
+    double curvature = 0.0;               // 1/m, bound on |d2(dL)/dL2| where |u| <= 1: sum k (k-1) |a_k| / h^2
 };
 PitchPrepared pitchPrepared(const PitchPolynomial& p);
 // B1 at encoder length L (m); `slope` (optional) gets d(dL)/dL. Both forms give the same bits.
@@ -72,6 +73,7 @@ double rotationCorrection(double beta_ref, double beta, double screw_pitch_m);
 struct JackSlow {
     std::array<ThermalProfile, 6> thermal;
     std::array<PitchPrepared, 6> pitch;
+    std::array<double, 6> thermal_curvature{};  // 1/m, alpha max |dT'|: the bound on |d2(dL_thermal)/dL2|
 };
 JackSlow jackSlow(const JackParams& p, const Inputs& in);
 
@@ -92,11 +94,16 @@ inline void jackForward(const JackParams& p, const Switches& sw, const Inputs& i
 
 // Command path: solves L_enc + dL_tot(L_enc) = L_act per jack by fixed-point iteration, each step in
 // Newton form with the analytic slope (at most kJackMaxIterations, to kJackTolerance). On failure
-// l_enc holds the last iterate.
+// l_enc holds the last iterate. The iteration starts at L_act - dl0 (dl0: the previous tick's
+// dl_tot when tracking, which puts the start within a step of 1e-9 m of the solution; null: at
+// L_act). A step whose remainder bound (curvature/2 step^2, the B1 and B2
+// curvature bounds, both ends on the same side of B1's clamp) is below kJackTolerance / 10 is taken
+// as converged without evaluating its end: the residual there is within that bound, and v.dl_* are
+// the terms carried along their slopes, within the same bound of their values there.
 constexpr int kJackMaxIterations = 10;
 constexpr double kJackTolerance = 1e-10;  // m
 Status jackInverse(const JackParams& p, const JackSlow& slow, const Switches& sw, const Inputs& in,
-                   const Lengths& l_act, Lengths& l_enc, Values& v);
+                   const Lengths& l_act, Lengths& l_enc, Values& v, const Lengths* dl0 = nullptr);
 inline Status jackInverse(const JackParams& p, const Switches& sw, const Inputs& in, const Lengths& l_act,
                           Lengths& l_enc, Values& v) {
     return jackInverse(p, jackSlow(p, in), sw, in, l_act, l_enc, v);

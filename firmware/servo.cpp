@@ -31,7 +31,7 @@ void Servo::setCorrections(corr::CorrectionBuffer* buffer) {
 }
 
 void Servo::prepareCorrections() {
-    m_cmd_daz = m_cmd_del = 0.0;
+    resetWarmStart();
     const corr::CorrectionSet* cs = set();
     m_prepared_generation = m_corr ? m_corr->generation() : 0;
     if (!cs) return;
@@ -102,7 +102,7 @@ bool Servo::targetLengths(const Setpoint& sp, kin::Lengths& L) {
         m_in.hexpol = sp.angles.hexpol;
         if (corr::telescopeInverse(cs->telescope, m_tel_slow, m_state.switches, m_in, sp.angles.az, sp.angles.el,
                                    m.angles.az, m.angles.el, v, m_cmd_daz, m_cmd_del) != corr::Status::Ok) {
-            m_cmd_daz = m_cmd_del = 0.0;
+            resetWarmStart();
             return false;
         }
         m_cmd_daz = kin::wrapPi(sp.angles.az - m.angles.az);
@@ -111,8 +111,12 @@ bool Servo::targetLengths(const Setpoint& sp, kin::Lengths& L) {
     kin::LegSet legs;
     kin::inverseKinematics(m_geo, setpointPose(m_geo, m), legs);
     if (cs) {
-        if (corr::jackInverse(cs->jack, m_jack_slow, m_state.switches, m_in, legs.length, L, v) != corr::Status::Ok)
+        if (corr::jackInverse(cs->jack, m_jack_slow, m_state.switches, m_in, legs.length, L, v, &m_cmd_dl) !=
+            corr::Status::Ok) {
+            resetWarmStart();
             return false;
+        }
+        m_cmd_dl = v.dl_tot;
     } else {
         L = legs.length;
     }

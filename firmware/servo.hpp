@@ -88,7 +88,7 @@ public:
     // Switch corrections on and off and choose radio/optical mode at run time.
     void setSwitches(const corr::Switches& sw) {
         m_state.switches = sw;
-        m_cmd_daz = m_cmd_del = 0.0;  // the command path's warm start is for the old switches
+        resetWarmStart();  // the command path's warm start is for the old switches
         m_rehold = true;
     }
     // Sensors for the thermal corrections and refraction (optional; without them reference values).
@@ -147,6 +147,11 @@ private:
     corr::TelescopeSlow m_tel_slow;  // from m_in's weather and the set in force
     unsigned m_prepared_generation = 0;  // the set generation m_jack_slow, m_tel_slow were made for
     double m_cmd_daz = 0.0, m_cmd_del = 0.0;  // last command-path correction: the next inverse starts there
+    kin::Lengths m_cmd_dl{};                  // the same for the jack inverse (dl_tot)
+    void resetWarmStart() {
+        m_cmd_daz = m_cmd_del = 0.0;
+        m_cmd_dl.fill(0.0);
+    }
     hal::TemperatureSensors* m_temps = nullptr;
     hal::WeatherStation* m_weather = nullptr;
     kin::GeometryParams m_nominal_params = kin::kDefaultGeometry;

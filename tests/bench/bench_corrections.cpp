@@ -59,6 +59,7 @@ struct TickOut {
     corr::Lengths l_act{}, l_enc{};
     double az = 0, el = 0, maz = 0, mel = 0;
     double cmd_daz = 0, cmd_del = 0;    // the servo's warm start: last command-path correction
+    corr::Lengths cmd_dl{};             // the same for the jack inverse
 };
 const kin::Geometry& benchGeometry() {
     static kin::Geometry g = [] { kin::Geometry x; kin::buildGeometry(kin::kDefaultGeometry, x); return x; }();
@@ -76,7 +77,8 @@ corr::Inputs benchInputs() {
 // The corrections' share of one servo tick, in the servo's order: feedback path (B13 at the
 // encoders, B3's twist of the measured pose, B14/B15 at its mount angles), then the command path
 // for the next setpoint (B14/B15 inverted from the previous tick's correction, the IK in between is
-// the servo's, B13 inverted). The slow terms are the servo's 1 Hz cache.
+// the servo's, B13 inverted, also from the previous tick's correction). The slow terms are the
+// servo's 1 Hz cache.
 __attribute__((noinline)) int servoCorrections(const corr::CorrectionSet& set, const corr::JackSlow& jslow,
                                                const corr::TelescopeSlow& tslow, const corr::Switches& sw,
                                                corr::Inputs& in, const TickPoint& p, TickOut& o) {
@@ -99,7 +101,12 @@ __attribute__((noinline)) int servoCorrections(const corr::CorrectionSet& set, c
         ++failures;
         o.cmd_daz = o.cmd_del = 0;
     }
-    if (corr::jackInverse(set.jack, jslow, sw, in, p.l_act, o.l_enc, vc) != corr::Status::Ok) ++failures;
+    if (corr::jackInverse(set.jack, jslow, sw, in, p.l_act, o.l_enc, vc, &o.cmd_dl) == corr::Status::Ok) {
+        o.cmd_dl = vc.dl_tot;
+    } else {
+        ++failures;
+        o.cmd_dl.fill(0.0);
+    }
     return failures;
 }
 
@@ -175,10 +182,11 @@ BENCHMARK(BM_CorrTwist);
 
 void BM_CorrItLookup(benchmark::State& state) {
     const corr::CorrectionSet& set = benchSet();
+    const corr::ItPrepared axes = corr::itPrepared(set.telescope.it);  // as in TelescopeSlow
     double az = 0.1;
     for (auto _ : state) {
         az = kin::wrap2pi(az + 1e-3);
-        benchmark::DoNotOptimize(corr::interpolate(set.telescope.it, az, 1.0, 0.1));
+        benchmark::DoNotOptimize(corr::interpolate(set.telescope.it, axes, az, 1.0, 0.1));
     }
 }
 BENCHMARK(BM_CorrItLookup);

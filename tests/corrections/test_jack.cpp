@@ -353,3 +353,59 @@ TEST(CorrJackPath, InverseMatchesPlainNewton) {
         DOUBLES_EQUAL(L, enc[i], 1e-15);
     }
 }
+
+// Warm start (the servo passes the previous tick's dl_tot) and the certified step (jack.hpp: a
+// Newton step whose remainder bound is below tolerance / 10 needs no evaluation at its end). Over
+// the travel, with the previous solution 5 um away: one step; the residual within the tolerance
+// (1e-10 m), so warm and cold results within twice that; the values it reports (carried along their
+// slopes) agree with a forward evaluation at the result to 1e-12 m. A set 40 times steeper, where
+// the bound fails from a cold start, the same; a nonsense warm start is ignored.
+TEST(CorrJackPath, WarmStartAndCertifiedStep) {
+    CorrectionSet steep = set;
+    for (auto& p : steep.jack.pitch)
+        for (double& a : p.a) a *= 40;
+    const CorrectionSet* sets[2] = {&set, &steep};
+    for (const CorrectionSet* cs : sets) {
+        const JackSlow slow = jackSlow(cs->jack, in);
+        double worst_cold = 0, worst_values = 0, worst_residual = 0;
+        int warm_iterations = 0, n = 0;
+        for (double L = 2.85; L <= 6.15; L += 0.0137) {
+            Lengths prev, act, e_prev, e_cold, e_warm, back;
+            for (int i = 0; i < 6; ++i) {
+                act[i] = std::fmin(6.2, L + 0.004 * i);
+                prev[i] = act[i] - 5e-6;
+            }
+            Values vp, vc, vw, vf;
+            CHECK(jackInverse(cs->jack, slow, sw, in, prev, e_prev, vp) == Status::Ok);
+            CHECK(jackInverse(cs->jack, slow, sw, in, act, e_cold, vc) == Status::Ok);
+            CHECK(jackInverse(cs->jack, slow, sw, in, act, e_warm, vw, &vp.dl_tot) == Status::Ok);
+            warm_iterations = std::max(warm_iterations, vw.jack_iterations);
+            jackForward(cs->jack, slow, sw, in, e_warm, back, vf);
+            for (int i = 0; i < 6; ++i) {
+                worst_cold = std::fmax(worst_cold, std::fabs(e_warm[i] - e_cold[i]));
+                worst_values = std::fmax(worst_values, std::fmax(std::fabs(vw.dl_pitch[i] - vf.dl_pitch[i]),
+                                                                 std::fabs(vw.dl_thermal[i] - vf.dl_thermal[i])));
+                worst_values = std::fmax(worst_values, std::fabs(vw.dl_tot[i] - vf.dl_tot[i]));
+                worst_residual = std::fmax(worst_residual, std::fabs(back[i] - act[i]));
+            }
+            ++n;
+        }
+        std::printf("\n  jack inverse (%s): warm - cold %.2g m, reported - evaluated %.2g m, residual %.2g m, "
+                    "warm steps <= %d\n", cs == &set ? "rich set" : "40x steeper", worst_cold, worst_values,
+                    worst_residual, warm_iterations);
+        CHECK(n > 200);
+        CHECK(worst_residual <= kJackTolerance);
+        CHECK(worst_cold <= 2 * kJackTolerance);
+        CHECK(worst_values < 1e-12);
+        LONGS_EQUAL(1, warm_iterations);
+    }
+    // Nonsense warm starts (not finite, beyond 1 cm) are ignored: the cold result, bit for bit.
+    Lengths act, e_cold, e_bad, bad;
+    for (int i = 0; i < 6; ++i) act[i] = 3.3 + 0.4 * i;
+    bad.fill(std::nan(""));
+    bad[2] = 0.5;
+    Values v;
+    CHECK(jackInverse(set.jack, sw, in, act, e_cold, v) == Status::Ok);
+    CHECK(jackInverse(set.jack, jackSlow(set.jack, in), sw, in, act, e_bad, v, &bad) == Status::Ok);
+    for (int i = 0; i < 6; ++i) DOUBLES_EQUAL(e_cold[i], e_bad[i], 0.0);
+}
