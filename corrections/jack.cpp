@@ -204,8 +204,9 @@ Status jackInverse(const JackParams& p, const JackSlow& slow, const Switches& sw
         int it = 0;
         for (;; ++it) {
             const double f = L + d - target;
-            if (std::fabs(f) <= kJackTolerance) break;
-            if (it == kJackMaxIterations) {  // the last iterate stays consistent with v.dl_*
+            const bool converged = std::fabs(f) <= kJackTolerance;
+            if (converged && !have_slope) break;
+            if (!converged && it == kJackMaxIterations) {  // the last iterate stays consistent with v.dl_*
                 ok = false;
                 break;
             }
@@ -214,7 +215,8 @@ Status jackInverse(const JackParams& p, const JackSlow& slow, const Switches& sw
             const bool newton = den > 0.5 && den < 1.5;
             const double step = newton ? -f / den : -f;  // plain fixed-point step if the slope is odd
             // Newton's remainder: |F(L + step)| <= curvature/2 step^2 when dL's slope is Lipschitz
-            // between the ends (one side of B1's clamp): then the end needs no evaluation.
+            // between the ends (one side of B1's clamp): then the end needs no evaluation. Taken also
+            // from a start already within the tolerance (a warm start), as it costs no evaluation.
             if (newton && half_m * step * step <= 0.1 * kJackTolerance && (!pitch_on || side(L) == side(L + step))) {
                 pitch += sp * step;
                 thermal += (slope - sp) * step;
@@ -223,6 +225,7 @@ Status jackInverse(const JackParams& p, const JackSlow& slow, const Switches& sw
                 ++it;
                 break;
             }
+            if (converged) break;
             L += step;
             d = jackTotal<false>(slow, pitch_on, thermal_on, i, L, rot, pitch, thermal, slope);
             have_slope = false;

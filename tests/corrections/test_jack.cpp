@@ -356,10 +356,11 @@ TEST(CorrJackPath, InverseMatchesPlainNewton) {
 
 // Warm start (the servo passes the previous tick's dl_tot) and the certified step (jack.hpp: a
 // Newton step whose remainder bound is below tolerance / 10 needs no evaluation at its end). Over
-// the travel, with the previous solution 5 um away: one step; the residual within the tolerance
-// (1e-10 m), so warm and cold results within twice that; the values it reports (carried along their
-// slopes) agree with a forward evaluation at the result to 1e-12 m. A set 40 times steeper, where
-// the bound fails from a cold start, the same; a nonsense warm start is ignored.
+// the travel, with the previous solution 5 um away: one certified step (taken even where the start
+// is already within the tolerance: it costs no evaluation), so the residual is rounding (below
+// 1e-12 m) and warm and cold results agree within the tolerance (1e-10 m); the values it reports
+// (carried along their slopes) agree with a forward evaluation at the result to 1e-12 m. A set 40
+// times steeper, where the bound fails from a cold start, the same; a nonsense warm start is ignored.
 TEST(CorrJackPath, WarmStartAndCertifiedStep) {
     CorrectionSet steep = set;
     for (auto& p : steep.jack.pitch)
@@ -394,8 +395,8 @@ TEST(CorrJackPath, WarmStartAndCertifiedStep) {
                     "warm steps <= %d\n", cs == &set ? "rich set" : "40x steeper", worst_cold, worst_values,
                     worst_residual, warm_iterations);
         CHECK(n > 200);
-        CHECK(worst_residual <= kJackTolerance);
-        CHECK(worst_cold <= 2 * kJackTolerance);
+        CHECK(worst_residual < 1e-12);
+        CHECK(worst_cold <= kJackTolerance);
         CHECK(worst_values < 1e-12);
         LONGS_EQUAL(1, warm_iterations);
     }
