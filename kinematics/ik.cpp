@@ -1,6 +1,15 @@
 #include "kinematics/ik.hpp"
 
 namespace kin {
+namespace {
+// M^T v and M v for a 3x3 frame, written out (the Eigen expressions cost twice the instructions here).
+inline void mulT(const Mat3& M, const double* v, double* o) {
+    for (int c = 0; c < 3; ++c) o[c] = M(0, c) * v[0] + M(1, c) * v[1] + M(2, c) * v[2];
+}
+inline void mul(const Mat3& M, const double* v, double* o) {
+    for (int r = 0; r < 3; ++r) o[r] = M(r, 0) * v[0] + M(r, 1) * v[1] + M(r, 2) * v[2];
+}
+}  // namespace
 
 void inverseKinematics(const Geometry& g, const Pose& pose, LegSet& out) {
     const Vec3 centre = g.c + pose.t;
@@ -38,14 +47,18 @@ void ujointAngles(const Geometry& g, const Pose& pose, const LegSet& legs, UJoin
 
 double ujointMaxAngle(const Geometry& g, const Pose& pose, const LegSet& legs) {
     double mx = 0.0, mr = 0.0, beyond = 0.0;  // max |l_x|, max |l_y| / l_z (l_z > 0), |a1| where l_z <= 0
-    auto visit = [&](const Vec3& l) {
-        mx = std::fmax(mx, std::fabs(l.x()));
-        if (l.z() > 0.0) mr = std::fmax(mr, std::fabs(l.y()) / l.z());
-        else beyond = std::fmax(beyond, std::fabs(std::atan2(-l.y(), l.z())));
+    auto visit = [&](const double* l) {
+        mx = std::fmax(mx, std::fabs(l[0]));
+        if (l[2] > 0.0) mr = std::fmax(mr, std::fabs(l[1]) / l[2]);
+        else beyond = std::fmax(beyond, std::fabs(std::atan2(-l[1], l[2])));
     };
     for (int i = 0; i < kJacks; ++i) {
-        visit(g.lower_frame[i].transpose() * legs.unit[i]);
-        visit((pose.R * g.upper_frame[i]).transpose() * legs.unit[i]);
+        double l[3], up[3];
+        mulT(g.lower_frame[i], legs.unit[i].data(), l);
+        visit(l);
+        mulT(pose.R, legs.unit[i].data(), up);  // (R U)^T u = U^T (R^T u)
+        mulT(g.upper_frame[i], up, l);
+        visit(l);
     }
     return std::fmax(std::fmax(std::asin(std::fmin(1.0, mx)), std::atan(mr)), beyond);
 }
@@ -75,13 +88,6 @@ void legAccelerations(const LegSet& legs, const Twist& tw, const Twist& dtw, Len
 
 namespace kin {
 namespace {
-// M^T v and M v for a 3x3 frame, written out (the Eigen expressions cost twice the instructions here).
-inline void mulT(const Mat3& M, const double* v, double* o) {
-    for (int c = 0; c < 3; ++c) o[c] = M(0, c) * v[0] + M(1, c) * v[1] + M(2, c) * v[2];
-}
-inline void mul(const Mat3& M, const double* v, double* o) {
-    for (int r = 0; r < 3; ++r) o[r] = M(r, 0) * v[0] + M(r, 1) * v[1] + M(r, 2) * v[2];
-}
 // The x axis of the frame a u-joint carries along the leg (ujointAngles: frame Rx(a1) Ry(a2) e_x
 // with a2 = asin(dx), a1 = atan2(-dy, dz)) from the leg direction d in the joint's frame is
 // (r, -dx dy / r, -dx dz / r), r = sqrt(dy^2 + dz^2) = cos a2. Only its direction matters (beta is

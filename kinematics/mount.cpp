@@ -38,21 +38,29 @@ Pose poseFromMount(const Geometry& g, const MountAngles& m, double axial_m) {
 Vec3 pointingVector(const Geometry& g, const Pose& pose) { return pose.R * g.normal0; }
 
 AzimuthStatus mountFromPose(const Geometry& g, const Pose& pose, double previous_az, MountAngles& out) {
-    const Mat3 Rm = pose.R * g.align;  // rotation in the mount convention (platform z = normal)
-    const Vec3 p = Rm.col(2);
+    // Columns 0 and 2 of the rotation in the mount convention (platform z = normal), Rm = R align.
+    const Vec3 c = pose.R * g.align.col(0);
+    const Vec3 p = pose.R * g.align.col(2);
     double horiz = std::hypot(p.x(), p.y());
     AzimuthStatus st = AzimuthStatus::Defined;
-    double az;
+    double az, sa, ca;
     if (horiz < 1e-12) {
         az = previous_az;
         st = AzimuthStatus::Zenith;
+        sa = std::sin(az);
+        ca = std::cos(az);
     } else {
         az = wrap2pi(std::atan2(p.x(), p.y()));
+        sa = p.x() / horiz;
+        ca = p.y() / horiz;
     }
     double el = std::atan2(p.z(), horiz);
-    // Rz(Az + hexpol) = Rx(-zeta)^T Rz(-Az)^T Rm
-    Mat3 M = rx(-(kPi / 2 - el)).transpose() * rz(-az).transpose() * Rm;
-    double obspol = std::atan2(M(1, 0), M(0, 0));
+    // Rz(Az + hexpol) = Rx(-zeta)^T Rz(-Az)^T Rm = Rx(zeta) Rz(Az) Rm, zeta = 90 deg - El: its first
+    // column from Rm's, with cos zeta = sin El and sin zeta = cos El taken from p (no trig).
+    const double n = std::hypot(horiz, p.z());
+    const double cz = p.z() / n, sz = horiz / n;
+    const double vx = ca * c.x() - sa * c.y(), vy = sa * c.x() + ca * c.y();
+    double obspol = std::atan2(cz * vy - sz * c.z(), vx);
     out.az = az;
     out.el = el;
     out.hexpol = wrapPi(obspol - az);
