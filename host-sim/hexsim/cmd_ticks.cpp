@@ -3,6 +3,7 @@
 // hours of a scenario repeated back to back, with the allocation trap armed over the whole tick loop.
 // The scenario is driven here tick by tick (sim::runScenario has no per-tick hook and allocates in its
 // phase bookkeeping); `protrack raster` is not supported here (use hexsim run).
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -59,6 +60,30 @@ struct Histogram {
         return static_cast<double>(max_ns) / 1e3;
     }
 };
+
+// The machine's own tail: a fixed arithmetic workload calibrated to `median_us`, timed `n` times back to
+// back with the same clock, in the same histogram. What it shows above its median is the machine
+// (timer interrupts, the hypervisor, other guests), not the code measured.
+volatile double g_work = 1.0;
+std::int64_t fixedWork(int iterations) {
+    const auto t0 = std::chrono::steady_clock::now();
+    double x = g_work;
+    for (int k = 0; k < iterations; ++k) x = std::sqrt(x + k);
+    g_work = x;
+    return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0).count();
+}
+void baseline(double median_us, std::uint64_t n, Histogram& h) {
+    int it = 64;
+    for (int k = 0; k < 30; ++k) {  // calibrate: the median of 201 timings against the target
+        std::int64_t t[201];
+        for (auto& x : t) x = fixedWork(it);
+        std::nth_element(t, t + 100, t + 201);
+        const double r = median_us * 1e3 / static_cast<double>(t[100] > 0 ? t[100] : 1);
+        if (std::fabs(r - 1.0) < 0.02) break;
+        it = std::max(1, static_cast<int>(it * r));
+    }
+    for (std::uint64_t k = 0; k < n; ++k) h.add(fixedWork(it));
+}
 
 // The scenario's command for a step (the subset of host-sim/run.cpp's commandOf that needs no heap).
 bool commandOf(const sim::ScenarioStep& st, fw::Source src, std::int64_t utc_now, fw::Command& c) {
@@ -250,6 +275,16 @@ int cmdTicks(int argc, char** argv) {
     std::printf("ticks over 20 us: %llu of %llu (%.4f %%)\n", static_cast<unsigned long long>(over20),
                 static_cast<unsigned long long>(hist.n),
                 100.0 * static_cast<double>(over20) / static_cast<double>(hist.n ? hist.n : 1));
+    {
+        Histogram base;
+        baseline(hist.quantileUs(0.5), hist.n, base);
+        std::uint64_t b20 = base.over;
+        for (std::size_t b = 20'000 / kBinNs; b < kBins; ++b) b20 += base.bins[b];
+        std::printf("machine baseline, a fixed workload of the same median, %llu times: p50 %.2f p99 %.2f p99.9 %.2f max %.2f; over 20 us %.4f %%\n",
+                    static_cast<unsigned long long>(base.n), base.quantileUs(0.5), base.quantileUs(0.99),
+                    base.quantileUs(0.999), base.max_ns / 1e3,
+                    100.0 * static_cast<double>(b20) / static_cast<double>(base.n ? base.n : 1));
+    }
     fw::Scheduler& s = ctrl.scheduler();
     std::printf("task max / mean execution time (us):");
     for (std::size_t i = 0; i < s.taskCount(); ++i) {
