@@ -35,6 +35,7 @@ void Servo::prepareCorrections() {
     const corr::CorrectionSet* cs = set();
     m_prepared_generation = m_corr ? m_corr->generation() : 0;
     if (!cs) return;
+    if (!m_weather_live) m_in.weather = cs->telescope.refraction.weather;  // the set's annual means
     m_jack_slow = corr::jackSlow(cs->jack, m_in);
     m_tel_slow = corr::telescopeSlow(cs->telescope, m_in);
 }
@@ -149,6 +150,7 @@ void Servo::slowUpdate() {
     if (m_weather) {
         hal::WeatherReading w{};
         if (m_weather->read(w) == hal::Status::Ok && w.valid) {
+            m_weather_live = true;
             m_in.weather.pressure_hpa = w.pressure_pa / 100.0;
             m_in.weather.temp_c = w.temperature_k - 273.15;
             m_in.weather.humidity_pct = w.relative_humidity * 100.0;

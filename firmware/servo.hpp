@@ -91,7 +91,8 @@ public:
         resetWarmStart();  // the command path's warm start is for the old switches
         m_rehold = true;
     }
-    // Sensors for the thermal corrections and refraction (optional; without them reference values).
+    // Sensors for the thermal corrections and refraction (optional; without them the reference
+    // temperature and the set's annual-mean weather).
     void attachSensors(hal::TemperatureSensors* temps, hal::WeatherStation* weather);
     const kin::Geometry& geometry() const { return m_geo; }
 
@@ -154,6 +155,7 @@ private:
     }
     hal::TemperatureSensors* m_temps = nullptr;
     hal::WeatherStation* m_weather = nullptr;
+    bool m_weather_live = false;  // m_in.weather read from the station; until then the set's annual means
     kin::GeometryParams m_nominal_params = kin::kDefaultGeometry;
 };
 

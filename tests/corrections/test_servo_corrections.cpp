@@ -148,3 +148,36 @@ TEST(CorrServoCache, WindupTermFollowsTheCommandedRates) {
     for (int k = 0; k < 100; ++k) b.step();
     DOUBLES_EQUAL(0.0, servo.state().corrections.daz_model / kin::kArcsec, 1e-6);
 }
+
+// Without a weather reading (no station, or none yet) refraction uses the set's annual means, not
+// built-in values: a set with 20 % less pressure refracts about 20 % less.
+TEST(CorrServoCache, WithoutAStationRefractionUsesTheSetsAnnualMeans) {
+    sim::SimConfig cfg;
+    cfg.start_stowed = false;
+    cfg.real_cpu_timer = false;
+    sim::SimBoard b(cfg);
+    b.controller().servo().attachSensors(&b.temperatures(), nullptr);  // no weather station
+    corr::CorrectionSet* s = b.corrections().beginLoad();
+    CHECK(s != nullptr);
+    *s = corr::CorrectionSet();
+    s->defaults.enabled = corr::kRefraction;
+    b.corrections().publish();
+    CHECK(b.init());
+    fw::Command c;
+    c.kind = fw::Command::Kind::Preset;
+    c.az = 30 * kin::kDeg;
+    c.el = 60 * kin::kDeg;
+    b.controller().submit(c);
+    b.step();
+    for (int n = 0; b.controller().modes().moving() && n < 200 * 200; ++n) b.step();
+    for (int k = 0; k < 400; ++k) b.step();
+    const double r0 = b.controller().servo().state().corrections.del_refraction;
+    CHECK(r0 < -10 * kin::kArcsec);
+    s = b.corrections().beginLoad();
+    CHECK(s != nullptr);
+    *s = b.corrections().active();
+    s->telescope.refraction.weather.pressure_hpa *= 0.8;
+    b.corrections().publish();
+    for (int k = 0; k < 400; ++k) b.step();  // the swap and two slow updates
+    DOUBLES_EQUAL(0.8, b.controller().servo().state().corrections.del_refraction / r0, 0.03);
+}
