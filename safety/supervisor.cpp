@@ -115,8 +115,18 @@ const char* commandCheckName(CommandCheck c) {
     return "?";
 }
 
+// The aux encoders resolve 0.46 um: legs fitted to 10 nm (a pose to about 0.002") are exact for every
+// check here, and a warm solve from the last tick then takes one Newton step instead of two.
+namespace {
+kin::FkOptions supervisorFkOptions() {
+    kin::FkOptions o;
+    o.tolerance_m = 1e-8;
+    return o;
+}
+}  // namespace
+
 Supervisor::Supervisor(const kin::Geometry& g, const Limits& lim, const hal::EncoderScale& aux_scale)
-    : m_g(g), m_lim(lim), m_scale(aux_scale), m_fk(m_g) {}
+    : m_g(g), m_lim(lim), m_scale(aux_scale), m_fk(m_g, supervisorFkOptions()) {}
 
 void Supervisor::raise(Cause c, int index, double value, double limit) {
     const std::uint32_t bit = causeBit(c);
