@@ -47,10 +47,12 @@ void ujointAngles(const Geometry& g, const Pose& pose, const LegSet& legs, UJoin
 
 double ujointMaxAngle(const Geometry& g, const Pose& pose, const LegSet& legs) {
     double mx = 0.0, mr = 0.0, beyond = 0.0;  // max |l_x|, max |l_y| / l_z (l_z > 0), |a1| where l_z <= 0
+    // b > a ? b : a is std::fmax for the never-NaN a here (a NaN b is passed over), without its libm call.
+    auto up = [](double& a, double b) { a = b > a ? b : a; };
     auto visit = [&](const double* l) {
-        mx = std::fmax(mx, std::fabs(l[0]));
-        if (l[2] > 0.0) mr = std::fmax(mr, std::fabs(l[1]) / l[2]);
-        else beyond = std::fmax(beyond, std::fabs(std::atan2(-l[1], l[2])));
+        up(mx, std::fabs(l[0]));
+        if (l[2] > 0.0) up(mr, std::fabs(l[1]) / l[2]);
+        else up(beyond, std::fabs(std::atan2(-l[1], l[2])));
     };
     for (int i = 0; i < kJacks; ++i) {
         double l[3], up[3];

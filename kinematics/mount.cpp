@@ -41,7 +41,7 @@ AzimuthStatus mountFromPose(const Geometry& g, const Pose& pose, double previous
     // Columns 0 and 2 of the rotation in the mount convention (platform z = normal), Rm = R align.
     const Vec3 c = pose.R * g.align.col(0);
     const Vec3 p = pose.R * g.align.col(2);
-    double horiz = std::hypot(p.x(), p.y());
+    double horiz = std::sqrt(p.x() * p.x() + p.y() * p.y());  // a unit vector's: no overflow to guard
     AzimuthStatus st = AzimuthStatus::Defined;
     double az, sa, ca;
     if (horiz < 1e-12) {
@@ -57,7 +57,7 @@ AzimuthStatus mountFromPose(const Geometry& g, const Pose& pose, double previous
     double el = std::atan2(p.z(), horiz);
     // Rz(Az + hexpol) = Rx(-zeta)^T Rz(-Az)^T Rm = Rx(zeta) Rz(Az) Rm, zeta = 90 deg - El: its first
     // column from Rm's, with cos zeta = sin El and sin zeta = cos El taken from p (no trig).
-    const double n = std::hypot(horiz, p.z());
+    const double n = std::sqrt(horiz * horiz + p.z() * p.z());
     const double cz = p.z() / n, sz = horiz / n;
     const double vx = ca * c.x() - sa * c.y(), vy = sa * c.x() + ca * c.y();
     double obspol = std::atan2(cz * vy - sz * c.z(), vx);
