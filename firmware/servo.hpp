@@ -43,7 +43,7 @@ struct ServoState {
     kin::Lengths target{};       // encoder-length targets for this tick (m)
     kin::Lengths measured{};     // main encoders (m)
     kin::Lengths command{};      // velocity setpoints sent (m/s)
-    kin::Lengths following{};    // target - measured (m)
+    kin::Lengths following{};    // target at the measurement's instant - measured (m)
     kin::MountAngles commanded;  // the setpoint's mount angles (actuate_delay_ticks + 1 ahead of now)
     kin::MountAngles due;        // the setpoint for the end of this tick: where the mount should be then
     kin::MountAngles measured_setpoint;  // the setpoint for the instant this tick's measurement was taken
