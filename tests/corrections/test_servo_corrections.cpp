@@ -6,6 +6,20 @@
 #include <cmath>
 #include "host-sim/sim_board.hpp"
 
+namespace {
+// A Preset to (az, 60 deg), then `settle_ticks` more ticks (by then the slow task has read the sensors).
+void presetToEl60(sim::SimBoard& b, double az_deg, int settle_ticks) {
+    fw::Command c;
+    c.kind = fw::Command::Kind::Preset;
+    c.az = az_deg * kin::kDeg;
+    c.el = 60 * kin::kDeg;
+    b.controller().submit(c);
+    b.step();
+    for (int n = 0; b.controller().modes().moving() && n < 200 * 200; ++n) b.step();
+    for (int k = 0; k < settle_ticks; ++k) b.step();
+}
+}  // namespace
+
 TEST_GROUP(CorrServoCache) {};
 
 TEST(CorrServoCache, SwappedSetTakesEffectOnTheNextTick) {
@@ -20,14 +34,7 @@ TEST(CorrServoCache, SwappedSetTakesEffectOnTheNextTick) {
     s->defaults.enabled = corr::kThermal | corr::kRefraction;
     b.corrections().publish();
     CHECK(b.init());
-    fw::Command c;  // to El 60 deg, where refraction is about 40"
-    c.kind = fw::Command::Kind::Preset;
-    c.az = 30 * kin::kDeg;
-    c.el = 60 * kin::kDeg;
-    b.controller().submit(c);
-    b.step();
-    for (int n = 0; b.controller().modes().moving() && n < 200 * 200; ++n) b.step();
-    for (int k = 0; k < 400; ++k) b.step();  // 2 s more: settled, the slow task has read the sensors
+    presetToEl60(b, 30, 400);  // El 60 deg, where refraction is about 40"; 2 s to settle
     const fw::Servo& servo = b.controller().servo();
     const corr::Values v0 = servo.state().corrections;
     CHECK(v0.dl_thermal[0] > 4e-4);  // +10 K on a 4-5 m jack
@@ -77,14 +84,7 @@ TEST(CorrServoCache, SwappedPitchAndItAxesTakeEffectOnTheNextTick) {
     fillIt(s->telescope.it, az1, 3, el1, 2, 10);
     b.corrections().publish();
     CHECK(b.init());
-    fw::Command c;
-    c.kind = fw::Command::Kind::Preset;
-    c.az = 30 * kin::kDeg;
-    c.el = 60 * kin::kDeg;
-    b.controller().submit(c);
-    b.step();
-    for (int n = 0; b.controller().modes().moving() && n < 200 * 200; ++n) b.step();
-    for (int k = 0; k < 400; ++k) b.step();
+    presetToEl60(b, 30, 400);
     const fw::Servo& servo = b.controller().servo();
     auto check = [&](const corr::CorrectionSet& set) {
         const fw::ServoState& st = servo.state();
@@ -128,14 +128,7 @@ TEST(CorrServoCache, WindupTermFollowsTheCommandedRates) {
     s->telescope.model.wa = 20 * kin::kArcsec;
     b.corrections().publish();
     CHECK(b.init());
-    fw::Command c;
-    c.kind = fw::Command::Kind::Preset;
-    c.az = 0;
-    c.el = 60 * kin::kDeg;
-    b.controller().submit(c);
-    b.step();
-    for (int n = 0; b.controller().modes().moving() && n < 200 * 200; ++n) b.step();
-    for (int k = 0; k < 100; ++k) b.step();
+    presetToEl60(b, 0, 100);
     const fw::Servo& servo = b.controller().servo();
     DOUBLES_EQUAL(0.0, servo.state().corrections.daz_model, 1e-6 * kin::kArcsec);
     c.az = 40 * kin::kDeg;  // an Az slew at El 60 deg
@@ -163,14 +156,7 @@ TEST(CorrServoCache, WithoutAStationRefractionUsesTheSetsAnnualMeans) {
     s->defaults.enabled = corr::kRefraction;
     b.corrections().publish();
     CHECK(b.init());
-    fw::Command c;
-    c.kind = fw::Command::Kind::Preset;
-    c.az = 30 * kin::kDeg;
-    c.el = 60 * kin::kDeg;
-    b.controller().submit(c);
-    b.step();
-    for (int n = 0; b.controller().modes().moving() && n < 200 * 200; ++n) b.step();
-    for (int k = 0; k < 400; ++k) b.step();
+    presetToEl60(b, 30, 400);
     const double r0 = b.controller().servo().state().corrections.del_refraction;
     CHECK(r0 < -10 * kin::kArcsec);
     s = b.corrections().beginLoad();
