@@ -131,7 +131,10 @@ TEST(CorrServoCache, WindupTermFollowsTheCommandedRates) {
     presetToEl60(b, 0, 100);
     const fw::Servo& servo = b.controller().servo();
     DOUBLES_EQUAL(0.0, servo.state().corrections.daz_model, 1e-6 * kin::kArcsec);
-    c.az = 40 * kin::kDeg;  // an Az slew at El 60 deg
+    fw::Command c;  // an Az slew at El 60 deg
+    c.kind = fw::Command::Kind::Preset;
+    c.az = 40 * kin::kDeg;
+    c.el = 60 * kin::kDeg;
     b.controller().submit(c);
     for (int k = 0; k < 6 * 200; ++k) b.step();  // 6 s: well into the cruise
     CHECK(b.controller().modes().moving());
