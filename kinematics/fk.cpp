@@ -1,6 +1,7 @@
 #include "kinematics/fk.hpp"
 
 #include <algorithm>
+#include "kinematics/lu6.hpp"
 #include "kinematics/mount.hpp"
 
 namespace kin {
@@ -92,75 +93,6 @@ double residual(const Geometry& g, const Pose& p, const Lengths& L, LegVectors& 
     return worst;
 }
 
-// LU with partial pivoting of the 6x6 Jacobian (rows [u_i^T, (arm_i x u_i)^T], the rows of
-// kin::jacobian), written straight into the factor (no Mat6 and no copy). Fixed bounds, loops
-// unrolled: at this size loop control and copies cost as much as the arithmetic. Rows are never
-// moved: perm[k] names the row holding the k-th pivot, so a row exchange swaps two ints instead of
-// 2 x 6 doubles. The reciprocal pivots are kept so that the substitutions multiply instead of
-// dividing (the divisions would sit on the critical path of the back substitution).
-struct Lu6 {
-    double a[kJacks][kJacks];  // row perm[k]: U_k (columns >= k) and the multipliers L_k (columns < k)
-    double inv_pivot[kJacks] = {};  // 1 / U_kk (initialised: GCC cannot see that factor() runs first)
-    int perm[kJacks];
-
-    // Returns the pivot ratio min|U_kk| / max|U_kk| (0 for an exactly singular matrix).
-    double factor(const LegVectors& lv) {
-        for (int r = 0; r < kJacks; ++r) {
-            const Vec3 m = lv.arm[r].cross(lv.unit[r]);
-            for (int c = 0; c < 3; ++c) {
-                a[r][c] = lv.unit[r](c);
-                a[r][c + 3] = m(c);
-            }
-            perm[r] = r;
-        }
-        double umin = 1e300, umax = 0.0;
-#pragma GCC unroll 6
-        for (int k = 0; k < kJacks; ++k) {
-            int p = k;
-            double best = std::fabs(a[perm[k]][k]);
-#pragma GCC unroll 6
-            for (int r = k + 1; r < kJacks; ++r)
-                if (std::fabs(a[perm[r]][k]) > best) { best = std::fabs(a[perm[r]][k]); p = r; }
-            std::swap(perm[k], perm[p]);
-            umin = best < umin ? best : umin;
-            umax = best > umax ? best : umax;
-            if (!(best > 0.0)) return 0.0;  // exactly singular (or NaN): reported as NearSingular
-            const double* pivot_row = a[perm[k]];
-            const double inv = 1.0 / pivot_row[k];
-            inv_pivot[k] = inv;
-#pragma GCC unroll 6
-            for (int r = k + 1; r < kJacks; ++r) {
-                double* row = a[perm[r]];
-                const double l = row[k] * inv;
-                row[k] = l;
-#pragma GCC unroll 6
-                for (int c = k + 1; c < kJacks; ++c) row[c] -= l * pivot_row[c];
-            }
-        }
-        return umin / umax;
-    }
-    // x = -J^-1 f: the Newton step for the residual f.
-    void solveNegated(const double f[kJacks], double x[kJacks]) const {
-        double y[kJacks];
-#pragma GCC unroll 6
-        for (int r = 0; r < kJacks; ++r) {
-            const double* row = a[perm[r]];
-            double s = -f[perm[r]];
-#pragma GCC unroll 6
-            for (int c = 0; c < r; ++c) s -= row[c] * y[c];
-            y[r] = s;
-        }
-#pragma GCC unroll 6
-        for (int r = kJacks - 1; r >= 0; --r) {
-            const double* row = a[perm[r]];
-            double s = y[r];
-#pragma GCC unroll 6
-            for (int c = r + 1; c < kJacks; ++c) s -= row[c] * x[c];
-            x[r] = s * inv_pivot[r];
-        }
-    }
-};
-
 // Gram-Schmidt on the columns: keeps R a rotation over millions of warm starts.
 void orthonormalize(Mat3& R) {
     Vec3 x = R.col(0).normalized();
@@ -200,7 +132,7 @@ FkResult ForwardKinematics::iterate(const Lengths& L, const Pose& start, Pose& o
         // Refactor unless the last step shrank the residual 1000-fold: near the solution the
         // Jacobian barely changes, and the old factors (a chord step) converge as fast.
         if (!factored || worst > 1e-3 * previous) {
-            if (!(lu.factor(lv) > m_opt.min_pivot_ratio)) {
+            if (!(lu.factor(lv.unit, lv.arm) > m_opt.min_pivot_ratio)) {
                 res.status = FkStatus::NearSingular;
                 return res;
             }

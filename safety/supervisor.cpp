@@ -255,14 +255,14 @@ bool Supervisor::auxPose(const Input& in) {
     return true;
 }
 
-kin::Pose stopPoseFirstOrder(const kin::Pose& pose, const kin::LegSet& legs, const Eigen::PartialPivLU<kin::Mat6>& lu,
+kin::Pose stopPoseFirstOrder(const kin::Pose& pose, const kin::LegSet& legs, const kin::Lu6& lu,
                              const kin::Lengths& Ls) {
-    kin::Vec6 dL;
-    for (int i = 0; i < 6; ++i) dL(i) = Ls[static_cast<std::size_t>(i)] - legs.length[i];
-    const kin::Vec6 tw = lu.solve(dL);  // (v, w): dL_i = u_i . (v + w x arm_i), as kin::ForwardKinematics
+    double dL[6], tw[6];
+    for (int i = 0; i < 6; ++i) dL[i] = Ls[static_cast<std::size_t>(i)] - legs.length[i];
+    lu.solve(dL, tw);  // (v, w): dL_i = u_i . (v + w x arm_i), as kin::ForwardKinematics
     kin::Pose p = pose;
-    p.t += tw.head<3>();
-    const kin::Vec3 w = tw.tail<3>();
+    p.t += kin::Vec3(tw[0], tw[1], tw[2]);
+    const kin::Vec3 w(tw[3], tw[4], tw[5]);
     const double th = w.norm();
     if (th > 0) p.R = Eigen::AngleAxisd(th, w / th).toRotationMatrix() * pose.R;
     return p;
@@ -466,24 +466,22 @@ const Output& Supervisor::tick(const Input& in) {
     if (!main_ok) {
         raise(Cause::MainInvalid, -1, 0.0, 0.0);
     } else if (pose_ok) {
-        kin::Vec6 dL;
+        double dL[6];
         for (int i = 0; i < 6; ++i) {
             const double d = in.main_m[static_cast<std::size_t>(i)] - m_L[static_cast<std::size_t>(i)];
-            dL(i) = d;
+            dL[i] = d;
             o.main_aux_max_m = dmax(o.main_aux_max_m, std::fabs(d));
             if (std::fabs(d) > m_lim.main_aux_jack_max_m) raise(Cause::MainAuxJack, i, d, m_lim.main_aux_jack_max_m);
         }
         // Pointing: the small twist that maps aux lengths to main lengths; its rotation across
         // the pointing axis is the pointing disagreement.
-        kin::Mat6 J;
-        kin::jacobian(m_legs, J);
-        m_lu.compute(J);
-        m_lu_ok = true;
-        const kin::Vec6 tw = m_lu.solve(dL);
-        const kin::Vec3 w = tw.tail<3>();
+        m_lu_ok = m_lu.factor(m_legs.unit.data(), m_legs.arm.data()) > 0.0;  // 0: exactly singular
+        double tw[6];
+        m_lu.solve(dL, tw);
+        const kin::Vec3 w(tw[3], tw[4], tw[5]);
         const kin::Vec3 p = kin::pointingVector(m_g, m_pose);
         const double perp = (w - w.dot(p) * p).norm();
-        o.main_aux_pointing_rad = finite(perp) ? perp : 1.0;
+        o.main_aux_pointing_rad = m_lu_ok && finite(perp) ? perp : 1.0;
         if (!(o.main_aux_pointing_rad <= m_lim.main_aux_pointing_max_rad))
             raise(Cause::MainAuxPointing, -1, o.main_aux_pointing_rad, m_lim.main_aux_pointing_max_rad);
     }

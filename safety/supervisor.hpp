@@ -4,11 +4,11 @@
 #pragma once
 #include <array>
 #include <cstdint>
-#include <Eigen/LU>
 #include "hal/encoder.hpp"
 #include "hal/jack_drive.hpp"
 #include "hal/limit_switches.hpp"
 #include "kinematics/fk.hpp"
+#include "kinematics/lu6.hpp"
 #include "safety/types.hpp"
 
 namespace safety {
@@ -88,7 +88,7 @@ const char* commandCheckName(CommandCheck c);
 // leg from 20 mm/s) its mount and u-joint angles are within 5e-5 rad of the full FK's (measured
 // 4.2e-5, second order in the distance: test SafetyStopPose.FirstOrderStopPoseIsWithinItsBound); the
 // supervisor uses it only inside every soft limit by kStopApproxMargin_rad (docs/performance.md).
-kin::Pose stopPoseFirstOrder(const kin::Pose& pose, const kin::LegSet& legs, const Eigen::PartialPivLU<kin::Mat6>& lu,
+kin::Pose stopPoseFirstOrder(const kin::Pose& pose, const kin::LegSet& legs, const kin::Lu6& lu,
                              const kin::Lengths& Ls);
 constexpr double kStopApproxMargin_rad = 1e-3;    // 0.057 deg: 20 times the error bound
 constexpr double kStopApproxMaxEl_rad = 89.0 * kin::kDeg;  // Az (and hexpol) ill-conditioned near the zenith
@@ -149,7 +149,7 @@ private:
     double m_uj_max = 0.0;  // rad, largest u-joint angle of the aux pose
     kin::MountAngles m_angles;
     kin::Lengths m_L{};
-    Eigen::PartialPivLU<kin::Mat6> m_lu;  // J(m_legs), this tick (m_lu_ok)
+    kin::Lu6 m_lu;  // J(m_legs), this tick (m_lu_ok)
     bool m_lu_ok = false;
     // Times of the last ticks (ring): a reading is stale when older than max-age ticks, so a late
     // tick (the loop's own delay, the watchdog's business) does not age the data it could not ask for.

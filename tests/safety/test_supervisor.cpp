@@ -854,9 +854,8 @@ TEST(SafetyStopPose, FirstOrderStopPoseIsWithinItsBound) {
                 const kin::Pose pose = kin::poseFromMount(g, kin::MountAngles{az * kin::kDeg, el * kin::kDeg, hp * kin::kDeg});
                 kin::LegSet legs;
                 kin::inverseKinematics(g, pose, legs);
-                kin::Mat6 J;
-                kin::jacobian(legs, J);
-                const Eigen::PartialPivLU<kin::Mat6> lu(J);
+                kin::Lu6 lu;
+                lu.factor(legs.unit.data(), legs.arm.data());
                 for (int signs = 0; signs < 64; signs += 7) {
                     kin::Lengths Ls;
                     for (int i = 0; i < 6; ++i) Ls[i] = legs.length[i] + ((signs >> i) & 1 ? d : -d);
