@@ -46,9 +46,7 @@ bool Controller::submit(const Command& c) {
 
 void Controller::taskServo(void* p) {
     auto* c = static_cast<Controller*>(p);
-    // The path's time leads the clock by the drives' actuation delay (ServoConfig).
-    if (c->m_dev.clock)
-        c->m_modes.setUtc(c->m_dev.clock->utcNs() + c->m_servo.config().actuate_delay_ticks * kTickNs);
+    if (c->m_dev.clock) c->m_modes.setUtc(c->m_dev.clock->utcNs());
     c->m_servo.tick();
 }
 

@@ -10,7 +10,6 @@ Servo::Servo(const kin::Geometry& g, ModeManager& modes, const std::array<hal::J
     : m_nominal(g), m_geo(g), m_modes(modes), m_drives(drives), m_main(main), m_cfg(cfg), m_fk(m_geo) {
     m_state.switches.enabled = 0;  // no set: pass-through
     m_cfg.measure_delay_ticks = std::clamp(m_cfg.measure_delay_ticks, 0, kMaxDelayTicks);
-    m_cfg.actuate_delay_ticks = std::clamp(m_cfg.actuate_delay_ticks, 0, kMaxDelayTicks);
 }
 
 void Servo::pushHistory(const kin::Lengths& L, const kin::MountAngles& a) {
@@ -270,22 +269,23 @@ void Servo::tick() {
             m_have_target = false;
         }
     }
-    const int da = m_cfg.actuate_delay_ticks, dm = m_cfg.measure_delay_ticks;
     if (!m_have_target) {
         const Setpoint cur = m_modes.current();
-        if (!targetLengths(cur, m_prev_target)) {
+        kin::Lengths first;
+        if (!targetLengths(cur, first)) {
             s.faults |= kFaultTarget;
             hold();
             return;
         }
-        for (int j = 0; j < kHistory; ++j) pushHistory(m_prev_target, cur.angles);
+        for (int j = 0; j < kHistory; ++j) pushHistory(first, cur.angles);
         m_have_target = true;
     }
-    // The path runs da ticks ahead: now is the target for the start of the interval this tick's
-    // setpoint will act in; the measurement is compared with the target of dm ticks ago.
-    const kin::Lengths& now = m_prev_target;
-    const kin::Lengths& at_measurement = m_target_hist[static_cast<std::size_t>(histIndex(da + dm))];
-    s.measured_setpoint = m_angles_hist[static_cast<std::size_t>(histIndex(da + dm))];
+    // Now is last tick's target for this instant; the measurement is compared with the target of
+    // the instant it was taken, measure_delay_ticks ago.
+    const int dm = m_cfg.measure_delay_ticks;
+    const kin::Lengths& now = m_target_hist[static_cast<std::size_t>(histIndex(0))];
+    const kin::Lengths& at_measurement = m_target_hist[static_cast<std::size_t>(histIndex(dm))];
+    s.measured_setpoint = m_angles_hist[static_cast<std::size_t>(histIndex(dm))];
     double k = enabled ? 1.0 : 0.0;  // the path waits until the drives are enabled
     kin::Lengths next;
     Setpoint sp = m_modes.peek(k * dt);
@@ -344,9 +344,7 @@ void Servo::tick() {
     }
     s.saturation = scale * ascale;
     s.target = next;
-    m_prev_target = next;
     pushHistory(next, sp.angles);
-    s.due = m_angles_hist[static_cast<std::size_t>(histIndex(da))];
 }
 
 }  // namespace fw

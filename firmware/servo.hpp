@@ -21,12 +21,11 @@ struct ServoConfig {
     double lag_s = 0.020;           // drive velocity-loop lag (s), led by the feed-forward
     double vmax_mps = 0.020;        // jack stroke rate limit
     double amax_mps2 = 0.050;       // jack acceleration limit
-    // Transport delays of the devices, in ticks (0..kMaxDelayTicks; 0 for the simulated HAL; over
-    // CANopen measure 1, actuate 0: fw::canopen::servoConfig). The following error compares each
-    // measurement with the setpoint of the instant it was taken; the path runs actuate_delay_ticks
-    // ahead, so that a setpoint acting that much later is the rate for the interval it acts in.
+    // Age of the encoder readings, in ticks (0..kMaxDelayTicks; 0 for the simulated HAL, 1 over
+    // CANopen: fw::canopen::servoConfig). The following error compares each measurement with the
+    // setpoint of the instant it was taken. (A setpoint acts at once on both: its RPDO goes out just
+    // before the SYNC at which the drive applies it.)
     int measure_delay_ticks = 0;
-    int actuate_delay_ticks = 0;
     hal::EncoderScale main_scale = hal::mainEncoderScale();
 };
 
@@ -44,8 +43,7 @@ struct ServoState {
     kin::Lengths measured{};     // main encoders (m)
     kin::Lengths command{};      // velocity setpoints sent (m/s)
     kin::Lengths following{};    // target at the measurement's instant - measured (m)
-    kin::MountAngles commanded;  // the setpoint's mount angles (actuate_delay_ticks + 1 ahead of now)
-    kin::MountAngles due;        // the setpoint for the end of this tick: where the mount should be then
+    kin::MountAngles commanded;  // the setpoint's mount angles: where the mount should be at the tick's end
     kin::MountAngles measured_setpoint;  // the setpoint for the instant this tick's measurement was taken
     double commanded_lift_m = 0;
     kin::MountAngles actual;     // actual position: FK of the corrected lengths + telescope corrections
@@ -131,10 +129,10 @@ private:
     kin::ForwardKinematics m_fk;
     ServoState m_state;
     kin::Lengths m_prev_cmd{};
-    kin::Lengths m_prev_target{};
     kin::Lengths m_prev_rate{};  // last tick's leg rate of the path (m/s), for the lag compensation
-    // The last setpoints sent (lengths and angles), newest at m_hist_head: the delays look back in it.
-    static constexpr int kHistory = 2 * kMaxDelayTicks + 2;
+    // The last targets sent (lengths and angles), newest at m_hist_head (this tick's "now"): the
+    // measurement delay looks back in it.
+    static constexpr int kHistory = kMaxDelayTicks + 1;
     std::array<kin::Lengths, kHistory> m_target_hist{};
     std::array<kin::MountAngles, kHistory> m_angles_hist{};
     int m_hist_head = 0;

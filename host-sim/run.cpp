@@ -278,7 +278,7 @@ RunResult runScenario(SimBoard& board, const Scenario& sc, const RunOptions& opt
             cur.sum_f2 += f * f;
             ++cur.n_f;
         }
-        const double e = skyError(s.due, t.angles);
+        const double e = skyError(s.commanded, t.angles);
         cur.max_sky_rad = std::fmax(cur.max_sky_rad, e);
         cur.sum_s2 += e * e;
         ++cur.n_s;
@@ -289,7 +289,7 @@ RunResult runScenario(SimBoard& board, const Scenario& sc, const RunOptions& opt
         if (tracking && board.timeS() - tracking_since >= 1.0) {
             cur.trk_max_rad = std::fmax(cur.trk_max_rad, e);
             cur.sum_t2 += e * e;
-            const double p = std::fabs(kin::wrapPi(skypolOf(s.due) - skypolOf(t.angles)));
+            const double p = std::fabs(kin::wrapPi(skypolOf(s.commanded) - skypolOf(t.angles)));
             cur.skypol_max_rad = std::fmax(cur.skypol_max_rad, p);
             cur.sum_p2 += p * p;
             ++cur.n_t;

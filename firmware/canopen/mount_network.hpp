@@ -27,12 +27,11 @@ struct NetworkParams {
     }
 };
 
-// The servo's transport delays on this network (ServoConfig): the encoders' TPDOs answer the previous
-// tick's SYNC (one tick); the drives apply a synchronous RPDO at the SYNC that cycle() sends right
-// after it (none).
+// The servo on this network (ServoConfig): the encoders' TPDOs answer the previous tick's SYNC, so
+// a reading is one tick old; the drives apply a synchronous RPDO at the SYNC cycle() sends right
+// after it, at once.
 inline ServoConfig servoConfig(ServoConfig c = ServoConfig()) {
     c.measure_delay_ticks = 1;
-    c.actuate_delay_ticks = 0;
     return c;
 }
 

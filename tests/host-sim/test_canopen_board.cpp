@@ -75,7 +75,6 @@ TEST(SimCanopenBoard, TrackingOverTheBusIsCompensatedForItsDelays) {
     SimBoard b(cfg);
     CHECK(b.init());
     CHECK_EQUAL(1, b.controller().servo().config().measure_delay_ticks);
-    CHECK_EQUAL(0, b.controller().servo().config().actuate_delay_ticks);
     fw::Command c;
     c.kind = fw::Command::Kind::TrackRaDec;  // at mid elevation at the board's start time (as track30)
     c.ra = 165 * kin::kDeg;
@@ -91,7 +90,7 @@ TEST(SimCanopenBoard, TrackingOverTheBusIsCompensatedForItsDelays) {
     for (k = 0; k < n; ++k) {
         b.step();
         const fw::ServoState& s = b.controller().servo().state();
-        const double e = kin::directionFromAzEl(s.due.az, s.due.el)
+        const double e = kin::directionFromAzEl(s.commanded.az, s.commanded.el)
                              .cross(kin::directionFromAzEl(b.truth().angles.az, b.truth().angles.el))
                              .norm();
         worst = std::fmax(worst, e);

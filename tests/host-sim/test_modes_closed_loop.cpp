@@ -177,7 +177,7 @@ TEST(SimModesClosedLoop, RejectedProtrackPointsLeaveTheMotionUnharmed) {
     for (int k = 0; k < 200 * 20; ++k) {
         b.step();
         const fw::ServoState& s = ctl.servo().state();
-        const kin::Vec3 a = kin::directionFromAzEl(s.due.az, s.due.el);
+        const kin::Vec3 a = kin::directionFromAzEl(s.commanded.az, s.commanded.el);
         const kin::Vec3 t = kin::directionFromAzEl(b.truth().angles.az, b.truth().angles.el);
         worst = std::fmax(worst, a.cross(t).norm());
     }
