@@ -20,6 +20,14 @@ RunResult runDefault(bool canopen, kin::Lengths& final_len) {
     final_len = b.truth().length;
     return r;
 }
+// At neutral (not stowed), over the CANopen path, deterministic task timings.
+SimConfig neutralOverCanopen() {
+    SimConfig cfg;
+    cfg.real_cpu_timer = false;
+    cfg.canopen = true;
+    cfg.start_stowed = false;
+    return cfg;
+}
 }  // namespace
 
 TEST_GROUP(SimCanopenBoard) {};
@@ -41,11 +49,7 @@ TEST(SimCanopenBoard, DefaultScenarioOverCanopenMatchesTheDirectPath) {
 // On the CANopen path the supervisor and the servo read temperatures and weather from the sensor node:
 // a change of the board's sensors reaches them within one transmission period (20 SYNCs, 100 ms).
 TEST(SimCanopenBoard, SensorsReachTheSupervisorOverTheSensorNode) {
-    SimConfig cfg;
-    cfg.real_cpu_timer = false;
-    cfg.canopen = true;
-    cfg.start_stowed = false;
-    SimBoard b(cfg);
+    SimBoard b(neutralOverCanopen());
     CHECK(b.init());
     for (int k = 0; k < 30; ++k) b.step();
     const safety::Output& o = b.controller().safetyOutput();
@@ -68,11 +72,7 @@ TEST(SimCanopenBoard, SensorsReachTheSupervisorOverTheSensorNode) {
 // the setpoint of its own instant (fw::canopen::servoConfig). A star at 15"/s moves 0.075" a tick:
 // compared with the newer setpoint, the loop drove the mount a tick ahead of the sky by that.
 TEST(SimCanopenBoard, TrackingOverTheBusIsCompensatedForItsDelays) {
-    SimConfig cfg;
-    cfg.real_cpu_timer = false;
-    cfg.canopen = true;
-    cfg.start_stowed = false;
-    SimBoard b(cfg);
+    SimBoard b(neutralOverCanopen());
     CHECK(b.init());
     CHECK_EQUAL(1, b.controller().servo().config().measure_delay_ticks);
     fw::Command c;
