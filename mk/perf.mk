@@ -22,7 +22,8 @@ size-report:
 stack-report:
 	@bash scripts/perf_stack.sh
 
-# Full-tick distribution over TICKS_HOURS simulated hours of the default scenario and track30.
+# Full-tick distribution over TICKS_HOURS simulated hours of the default scenario and track30, each
+# replayed TICKS_REPEAT times (default 3) for every tick's minimum.
 TICKS_HOURS ?= 1
 ticks-report: $(BUILD)/hexsim
 	@bash scripts/perf_ticks.sh $(BUILD) $(TICKS_HOURS)

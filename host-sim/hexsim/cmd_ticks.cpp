@@ -24,7 +24,7 @@ namespace {
 void* volatile g_sink = nullptr;
 
 constexpr const char* kUsage =
-    "usage: hexsim ticks [--scenario FILE] [--hours H] [--alloc-after-init new|malloc]";
+    "usage: hexsim ticks [--scenario FILE] [--hours H] [--repeat N] [--alloc-after-init new|malloc]";
 
 int usage(const std::string& why) {
     std::fprintf(stderr, "hexsim: ticks: %s\n%s\n", why.c_str(), kUsage);
@@ -72,9 +72,10 @@ std::int64_t fixedWork(int iterations) {
     g_work = x;
     return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0).count();
 }
-void baseline(double median_us, std::uint64_t n, Histogram& h) {
+// Iterations of fixedWork whose median time is `median_us` (the median of 201 timings against it).
+int calibrate(double median_us) {
     int it = 64;
-    for (int k = 0; k < 30; ++k) {  // calibrate: the median of 201 timings against the target
+    for (int k = 0; k < 30; ++k) {
         std::int64_t t[201];
         for (auto& x : t) x = fixedWork(it);
         std::nth_element(t, t + 100, t + 201);
@@ -82,7 +83,15 @@ void baseline(double median_us, std::uint64_t n, Histogram& h) {
         if (std::fabs(r - 1.0) < 0.02) break;
         it = std::max(1, static_cast<int>(it * r));
     }
-    for (std::uint64_t k = 0; k < n; ++k) h.add(fixedWork(it));
+    return it;
+}
+// fixedWork(it) timed n times into h and, when given, each timing's minimum into (*min_ns)[k].
+void baseline(int it, std::uint64_t n, Histogram& h, std::vector<std::uint32_t>* min_ns = nullptr) {
+    for (std::uint64_t k = 0; k < n; ++k) {
+        const std::int64_t ns = fixedWork(it);
+        h.add(ns);
+        if (min_ns) (*min_ns)[k] = std::min((*min_ns)[k], static_cast<std::uint32_t>(std::clamp<std::int64_t>(ns, 0, 0xFFFFFFFF)));
+    }
 }
 
 // The scenario's command for a step (the subset of host-sim/run.cpp's commandOf that needs no heap).
@@ -143,13 +152,128 @@ bool commandOf(const sim::ScenarioStep& st, fw::Source src, std::int64_t utc_now
     return false;
 }
 
+// Over 20 us in a histogram (percent of its samples).
+double over20Percent(const Histogram& h) {
+    std::uint64_t over = h.over;
+    for (std::size_t b = 20'000 / kBinNs; b < kBins; ++b) over += h.bins[b];
+    return 100.0 * static_cast<double>(over) / static_cast<double>(h.n ? h.n : 1);
+}
+
+// One run of `total_ticks` ticks of the scenario on a fresh board: every tick's execution time into
+// `tick_ns` (its minimum over the runs so far: the runs are the same ticks, see cmdTicks), the first
+// run's histograms into `r`.
+struct TickRun {
+    Histogram hist, rest, at_phase[4];
+    std::uint32_t repetitions = 1;
+    double wall_s = 0;
+    std::uint64_t heap_calls = 0;
+    kin::Pose final_pose;
+    std::string tasks;  // "name max/mean ..." (us)
+};
+// fw::Controller's comms task: the apparent place at phase 7, its slow parts at 57 and 157, the time to
+// limit's search starts at 107.
+constexpr std::uint32_t kAstroPhases[] = {7, 57, 107, 157};
+
+bool runTicks(const sim::Scenario& sc, std::uint64_t total_ticks, const std::string& alloc_kind,
+              std::vector<std::uint32_t>& tick_ns, TickRun& r) {
+    sim::SimConfig cfg;
+    cfg.real_cpu_timer = true;
+    sim::SimBoard board(cfg);
+    if (!board.init()) {
+        std::fprintf(stderr, "hexsim: ticks: the controller could not establish its position\n");
+        return false;
+    }
+    fw::Controller& ctrl = board.controller();
+    const std::uint64_t calls0 = sim::alloc_trap::calls();
+
+    // The tick loop: no heap from here on (the trap aborts on any heap call).
+    auto w0 = std::chrono::steady_clock::now();
+    sim::alloc_trap::arm("hexsim ticks: tick loop");
+    std::size_t next = 0;
+    double rep_start_s = board.timeS(), motion_end_s = rep_start_s;
+    bool was_moving = false;
+    std::uint32_t id = 0;
+    fw::Source source = fw::Source::Local;
+    fw::TelemetryRecord rec;
+    for (std::uint64_t k = 0; k < total_ticks; ++k) {
+        const double now = board.timeS();
+        while (next < sc.steps.size()) {
+            const sim::ScenarioStep& st = sc.steps[next];
+            const bool due = st.timing == sim::ScenarioStep::Timing::At
+                                 ? now + 1e-9 >= rep_start_s + st.time_s
+                                 : (!ctrl.modes().moving() && now + 1e-9 >= motion_end_s + st.time_s);
+            if (!due) break;
+            ++next;
+            fw::Command c;
+            if (!commandOf(st, source, board.clock().utcNs(), c)) {
+                // End: the scenario starts over from here.
+                next = 0;
+                rep_start_s = motion_end_s = now;
+                ++r.repetitions;
+                break;
+            }
+            if (st.kind == sim::ScenarioStep::Kind::Local) source = fw::Source::Local;
+            if (st.kind == sim::ScenarioStep::Kind::Remote) source = fw::Source::Remote;
+            c.id = ++id;
+            ctrl.submit(c);
+            was_moving = true;
+            motion_end_s = 1e300;
+        }
+        if (!alloc_kind.empty() && k == 10) {
+            // Debug option for the trap's test: one deliberate allocation after init.
+            // Kept in a volatile global so that the compiler cannot elide the pair.
+            if (alloc_kind == "new") g_sink = ::operator new(16);
+            else g_sink = std::malloc(16);
+        }
+        const std::uint32_t phase = board.tick() % fw::kTicksPerSecond;  // the tick about to run
+        board.step();
+        const std::int64_t exec_ns = ctrl.scheduler().stats().last_tick_exec_ns;
+        const auto ns32 = static_cast<std::uint32_t>(std::clamp<std::int64_t>(exec_ns, 0, 0xFFFFFFFF));
+        if (ns32 < tick_ns[k]) tick_ns[k] = ns32;
+        r.hist.add(exec_ns);
+        bool astro = false;
+        for (int i = 0; i < 4; ++i)
+            if (phase == kAstroPhases[i]) {
+                r.at_phase[i].add(exec_ns);
+                astro = true;
+            }
+        if (!astro) r.rest.add(exec_ns);
+        if (was_moving && !ctrl.modes().moving()) {
+            motion_end_s = board.timeS();
+            was_moving = false;
+        }
+        while (ctrl.telemetry().pop(rec)) {
+        }
+    }
+    sim::alloc_trap::disarm();
+    r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+    r.heap_calls = sim::alloc_trap::calls() - calls0;
+    r.final_pose = board.truth().pose;
+    fw::Scheduler& s = ctrl.scheduler();
+    char buf[96];
+    for (std::size_t i = 0; i < s.taskCount(); ++i) {
+        const fw::TaskStats& t = s.taskStats(i);
+        std::snprintf(buf, sizeof buf, " %s %.1f/%.2f", s.task(i).name, t.max_ns / 1e3,
+                      t.runs ? static_cast<double>(t.total_ns) / static_cast<double>(t.runs) / 1e3 : 0.0);
+        r.tasks += buf;
+    }
+    return true;
+}
+
+void printHistogram(const char* what, const Histogram& h) {
+    std::printf("%s (us): p50 %.2f p99 %.2f p99.9 %.2f max %.2f mean %.2f; over 20 us %.4f %%\n", what,
+                h.quantileUs(0.5), h.quantileUs(0.99), h.quantileUs(0.999), h.max_ns / 1e3,
+                h.n ? h.sum_ns / static_cast<double>(h.n) / 1e3 : 0.0, over20Percent(h));
+}
+
 int cmdTicks(int argc, char** argv) {
     std::string scenario_file;
     double hours = 1.0;
+    int repeat = 1;
     std::string alloc_kind;
     for (int a = 0; a < argc; ++a) {
         const std::string o = argv[a];
-        if (a + 1 >= argc && (o == "--scenario" || o == "--hours" || o == "--alloc-after-init"))
+        if (a + 1 >= argc && (o == "--scenario" || o == "--hours" || o == "--alloc-after-init" || o == "--repeat"))
             return usage("option needs a value: " + o);
         if (o == "--scenario") scenario_file = argv[++a];
         else if (o == "--hours") {
@@ -158,6 +282,12 @@ int cmdTicks(int argc, char** argv) {
             hours = std::strtod(v, &end);
             if (!*v || *end || !(hours > 0) || hours > 1000)
                 return usage(std::string("--hours is not a number in (0, 1000]: '") + v + "'");
+        } else if (o == "--repeat") {
+            const char* v = argv[++a];
+            char* end = nullptr;
+            const long n = std::strtol(v, &end, 10);
+            if (!*v || *end || n < 1 || n > 10) return usage(std::string("--repeat is not an integer in [1, 10]: '") + v + "'");
+            repeat = static_cast<int>(n);
         } else if (o == "--alloc-after-init") {
             alloc_kind = argv[++a];
             if (alloc_kind != "new" && alloc_kind != "malloc")
@@ -177,131 +307,76 @@ int cmdTicks(int argc, char** argv) {
         if (st.kind == sim::ScenarioStep::Kind::ProtrackRaster)
             return usage(name + ":" + std::to_string(st.line) + ": protrack raster is not supported by ticks (use hexsim run)");
 
-    sim::SimConfig cfg;
-    cfg.real_cpu_timer = true;
-    sim::SimBoard board(cfg);
-    if (!board.init()) {
-        std::fprintf(stderr, "hexsim: ticks: the controller could not establish its position\n");
-        return 1;
-    }
-    fw::Controller& ctrl = board.controller();
-    // All ticks; the ticks without the 1 Hz astrometry work of the comms task; each of those phases.
-    Histogram hist, rest;
-    constexpr std::uint32_t kAstroPhases[] = {7, 57, 107, 157};
-    Histogram at_phase[4];
     const std::uint64_t total_ticks = static_cast<std::uint64_t>(std::llround(hours * 3600.0 * fw::kTicksPerSecond));
-    const std::uint64_t calls0 = sim::alloc_trap::calls();
-
-    // The tick loop: no heap from here on (the trap aborts on any heap call).
-    auto w0 = std::chrono::steady_clock::now();
-    sim::alloc_trap::arm("hexsim ticks: tick loop");
-    std::size_t next = 0;
-    double rep_start_s = board.timeS(), motion_end_s = rep_start_s;
-    bool was_moving = false;
-    std::uint32_t repetitions = 1, id = 0;
-    fw::Source source = fw::Source::Local;
-    fw::TelemetryRecord rec;
-    for (std::uint64_t k = 0; k < total_ticks; ++k) {
-        const double now = board.timeS();
-        while (next < sc.steps.size()) {
-            const sim::ScenarioStep& st = sc.steps[next];
-            const bool due = st.timing == sim::ScenarioStep::Timing::At
-                                 ? now + 1e-9 >= rep_start_s + st.time_s
-                                 : (!ctrl.modes().moving() && now + 1e-9 >= motion_end_s + st.time_s);
-            if (!due) break;
-            ++next;
-            fw::Command c;
-            if (!commandOf(st, source, board.clock().utcNs(), c)) {
-                // End: the scenario starts over from here.
-                next = 0;
-                rep_start_s = motion_end_s = now;
-                ++repetitions;
-                break;
-            }
-            if (st.kind == sim::ScenarioStep::Kind::Local) source = fw::Source::Local;
-            if (st.kind == sim::ScenarioStep::Kind::Remote) source = fw::Source::Remote;
-            c.id = ++id;
-            ctrl.submit(c);
-            was_moving = true;
-            motion_end_s = 1e300;
-        }
-        if (!alloc_kind.empty() && k == 10) {
-            // Debug option for the trap's test: one deliberate allocation after init.
-            // Kept in a volatile global so that the compiler cannot elide the pair.
-            if (alloc_kind == "new") g_sink = ::operator new(16);
-            else g_sink = std::malloc(16);
-        }
-        const std::uint32_t phase = board.tick() % fw::kTicksPerSecond;  // the tick about to run
-        board.step();
-        const std::int64_t exec_ns = ctrl.scheduler().stats().last_tick_exec_ns;
-        hist.add(exec_ns);
-        // fw::Controller's comms task: the apparent place at phase 7, its slow parts at 57 and 157, the
-        // time to limit's search starts at 107.
-        bool astro = false;
-        for (int i = 0; i < 4; ++i)
-            if (phase == kAstroPhases[i]) {
-                at_phase[i].add(exec_ns);
-                astro = true;
-            }
-        if (!astro) rest.add(exec_ns);
-        if (was_moving && !ctrl.modes().moving()) {
-            motion_end_s = board.timeS();
-            was_moving = false;
-        }
-        while (ctrl.telemetry().pop(rec)) {
-        }
-    }
-    sim::alloc_trap::disarm();
-    auto w1 = std::chrono::steady_clock::now();
-    const std::uint64_t heap_calls = sim::alloc_trap::calls() - calls0;
-
-    const double wall = std::chrono::duration<double>(w1 - w0).count();
+    std::vector<std::uint32_t> tick_ns(total_ticks, 0xFFFFFFFFu);  // per tick, the minimum over the runs
+    TickRun first;
+    if (!runTicks(sc, total_ticks, alloc_kind, tick_ns, first)) return 1;
+    const TickRun& r = first;
     const double sim_s = static_cast<double>(total_ticks) / fw::kTicksPerSecond;
     std::printf("ticks: scenario %s, %.3f h simulated (%llu ticks, %u repetitions) in %.3f s wall: %.0fx real time\n",
-                name.c_str(), sim_s / 3600.0, static_cast<unsigned long long>(total_ticks), repetitions, wall,
-                sim_s / wall);
+                name.c_str(), sim_s / 3600.0, static_cast<unsigned long long>(total_ticks), r.repetitions, r.wall_s,
+                sim_s / r.wall_s);
     std::printf("full tick execution time (us): p50 %.2f p99 %.2f p99.9 %.2f max %.2f mean %.2f (bins %lld ns)\n",
-                hist.quantileUs(0.5), hist.quantileUs(0.99), hist.quantileUs(0.999), hist.max_ns / 1e3,
-                hist.n ? hist.sum_ns / static_cast<double>(hist.n) / 1e3 : 0.0, static_cast<long long>(kBinNs));
+                r.hist.quantileUs(0.5), r.hist.quantileUs(0.99), r.hist.quantileUs(0.999), r.hist.max_ns / 1e3,
+                r.hist.n ? r.hist.sum_ns / static_cast<double>(r.hist.n) / 1e3 : 0.0, static_cast<long long>(kBinNs));
     std::printf("  without the 1 Hz astrometry ticks (tick %% 200 == 7, 57, 107, 157): p50 %.2f p99 %.2f p99.9 %.2f max %.2f (%llu ticks)\n",
-                rest.quantileUs(0.5), rest.quantileUs(0.99), rest.quantileUs(0.999), rest.max_ns / 1e3,
-                static_cast<unsigned long long>(rest.n));
+                r.rest.quantileUs(0.5), r.rest.quantileUs(0.99), r.rest.quantileUs(0.999), r.rest.max_ns / 1e3,
+                static_cast<unsigned long long>(r.rest.n));
     for (int i = 0; i < 4; ++i)
         std::printf("  at tick %% 200 == %u: p50 %.2f p99 %.2f max %.2f (%llu ticks)\n", kAstroPhases[i],
-                    at_phase[i].quantileUs(0.5), at_phase[i].quantileUs(0.99), at_phase[i].max_ns / 1e3,
-                    static_cast<unsigned long long>(at_phase[i].n));
-    std::uint64_t over20 = hist.over;
-    for (std::size_t b = 20'000 / kBinNs; b < kBins; ++b) over20 += hist.bins[b];
-    std::printf("ticks over 20 us: %llu of %llu (%.4f %%)\n", static_cast<unsigned long long>(over20),
-                static_cast<unsigned long long>(hist.n),
-                100.0 * static_cast<double>(over20) / static_cast<double>(hist.n ? hist.n : 1));
-    {
-        Histogram base;
-        baseline(hist.quantileUs(0.5), hist.n, base);
-        std::uint64_t b20 = base.over;
-        for (std::size_t b = 20'000 / kBinNs; b < kBins; ++b) b20 += base.bins[b];
-        std::printf("machine baseline, a fixed workload of the same median, %llu times: p50 %.2f p99 %.2f p99.9 %.2f max %.2f; over 20 us %.4f %%\n",
-                    static_cast<unsigned long long>(base.n), base.quantileUs(0.5), base.quantileUs(0.99),
-                    base.quantileUs(0.999), base.max_ns / 1e3,
-                    100.0 * static_cast<double>(b20) / static_cast<double>(base.n ? base.n : 1));
-    }
-    fw::Scheduler& s = ctrl.scheduler();
-    std::printf("task max / mean execution time (us):");
-    for (std::size_t i = 0; i < s.taskCount(); ++i) {
-        const fw::TaskStats& t = s.taskStats(i);
-        std::printf(" %s %.1f/%.2f", s.task(i).name, t.max_ns / 1e3,
-                    t.runs ? static_cast<double>(t.total_ns) / static_cast<double>(t.runs) / 1e3 : 0.0);
-    }
-    std::printf("\n");
+                    r.at_phase[i].quantileUs(0.5), r.at_phase[i].quantileUs(0.99), r.at_phase[i].max_ns / 1e3,
+                    static_cast<unsigned long long>(r.at_phase[i].n));
+    std::printf("ticks over 20 us: %llu of %llu (%.4f %%)\n",
+                static_cast<unsigned long long>(std::llround(over20Percent(r.hist) * static_cast<double>(r.hist.n) / 100.0)),
+                static_cast<unsigned long long>(r.hist.n), over20Percent(r.hist));
+    Histogram base;
+    const int work = calibrate(r.hist.quantileUs(0.5));
+    baseline(work, r.hist.n, base);
+    std::printf("machine baseline, a fixed workload of the same median, %llu times: p50 %.2f p99 %.2f p99.9 %.2f max %.2f; over 20 us %.4f %%\n",
+                static_cast<unsigned long long>(base.n), base.quantileUs(0.5), base.quantileUs(0.99),
+                base.quantileUs(0.999), base.max_ns / 1e3, over20Percent(base));
+    std::printf("task max / mean execution time (us):%s\n", r.tasks.c_str());
     std::printf("alloc trap: armed over %llu ticks, %llu heap calls, C calls %s\n",
-                static_cast<unsigned long long>(total_ticks), static_cast<unsigned long long>(heap_calls),
+                static_cast<unsigned long long>(total_ticks), static_cast<unsigned long long>(r.heap_calls),
                 sim::alloc_trap::cWrapped() ? "wrapped (--wrap=malloc,calloc,realloc,free)" : "not wrapped (operator new/delete only)");
+    if (repeat > 1) {
+        // The same ticks again: a run is deterministic (same commands at the same ticks, same plant), so tick
+        // k does the same work in every run, and its minimum over the runs is its execution time without
+        // what the machine added in some of them (this guest loses about 20 us about 1.4 times per ms to
+        // its host: a 2-3 us tick is hit with a probability of about 0.3 %, in all of 3 runs about 3e-8).
+        bool same = true;
+        for (int n = 1; n < repeat; ++n) {
+            TickRun again;
+            if (!runTicks(sc, total_ticks, alloc_kind, tick_ns, again)) return 1;
+            same = same && again.final_pose.t == r.final_pose.t && again.final_pose.R == r.final_pose.R &&
+                   again.repetitions == r.repetitions;
+        }
+        Histogram replay;
+        for (std::uint32_t ns : tick_ns) replay.add(ns);
+        // The baseline treated the same way: the minimum over `repeat` passes of each of its timings.
+        Histogram base_min;
+        {
+            std::vector<std::uint32_t> b(base.n, 0xFFFFFFFFu);
+            Histogram pass;
+            for (int n = 0; n < repeat; ++n) {
+                pass = Histogram();
+                baseline(work, base.n, pass, &b);
+            }
+            for (std::uint32_t ns : b) base_min.add(ns);
+        }
+        std::printf("replayed %d times, %s\n", repeat,
+                    same ? "every run the same ticks (final true pose bit for bit equal)"
+                         : "RUNS DIVERGED (final true pose differs): the per-tick minimum below is not meaningful");
+        printHistogram("  per-tick minimum over the runs", replay);
+        printHistogram("  machine baseline, per-timing minimum over as many passes", base_min);
+        if (!same) return 1;
+    }
     return 0;
 }
 
 const sim::CliRegistrar kRegTicks(
     sim::hexsimCommands(),
     {"ticks", cmdTicks,
-     "ticks [--scenario FILE] [--hours H] [--alloc-after-init new|malloc]: full-tick execution time p50/p99/p99.9/max over H simulated hours, allocation trap armed"});
+     "ticks [--scenario FILE] [--hours H] [--repeat N] [--alloc-after-init new|malloc]: full-tick execution time p50/p99/p99.9/max over H simulated hours, allocation trap armed; with N > 1 the same ticks N times and each tick's minimum"});
 
 }  // namespace

@@ -1,6 +1,6 @@
 // The allocation trap (host-sim/alloc_trap.hpp) in the real program: build/hexsim (next to this runner's
 // folder) is run as a child with a debug option that allocates after init, and for a long run that must
-// not allocate at all.
+// not allocate at all; and `hexsim ticks --repeat`, the replay that takes each tick's minimum.
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -109,6 +109,35 @@ TEST(AllocTrap, BadOptionIsRefusedWithOneLineNamingIt) {
     Child c = runHexsim({"ticks", "--alloc-after-init", "calloc"});
     CHECK(c.exited(2));
     CHECK_TEXT(c.err.find("--alloc-after-init takes new or malloc: 'calloc'") != std::string::npos, c.err.c_str());
+}
+
+TEST_GROUP(HexsimTicks) {};
+
+double quantileAfter(const std::string& out, const std::string& line_start, const std::string& key) {
+    const std::size_t l = out.find(line_start);
+    if (l == std::string::npos) return -1;
+    const std::size_t k = out.find(key, l);
+    if (k == std::string::npos || k > out.find('\n', l)) return -1;
+    return std::stod(out.substr(k + key.size()));
+}
+
+// The same ticks twice: the runs agree bit for bit, and each tick's minimum over them is no slower than the
+// first run at any quantile (every value is at most that tick's first-run value).
+TEST(HexsimTicks, RepeatReplaysTheSameTicksAndTakesEachTicksMinimum) {
+    Child c = runHexsim({"ticks", "--hours", "0.01", "--repeat", "2"});
+    CHECK_TEXT(c.exited(0), ("status " + std::to_string(c.status) + " stderr: " + c.err).c_str());
+    CHECK_TEXT(c.out.find("replayed 2 times, every run the same ticks") != std::string::npos, c.out.c_str());
+    for (const char* q : {" p50 ", " p99 ", " p99.9 ", " max "}) {
+        const double first = quantileAfter(c.out, "full tick execution time", q);
+        const double replay = quantileAfter(c.out, "  per-tick minimum over the runs", q);
+        CHECK_TEXT(first > 0 && replay > 0 && replay <= first, (std::string(q) + "\n" + c.out).c_str());
+    }
+}
+
+TEST(HexsimTicks, BadRepeatIsRefusedWithOneLineNamingIt) {
+    Child c = runHexsim({"ticks", "--repeat", "0"});
+    CHECK(c.exited(2));
+    CHECK_TEXT(c.err.find("--repeat is not an integer in [1, 10]: '0'") != std::string::npos, c.err.c_str());
 }
 
 TEST(AllocTrap, PauseDisarmsAndRearms) {
