@@ -168,6 +168,7 @@ struct TickRun {
     double wall_s = 0;
     std::uint64_t heap_calls = 0;
     kin::Pose final_pose;
+    std::uint64_t first_tick = 0;  // the board's tick counter when the loop started
     std::string tasks;  // "name max/mean ..." (us)
 };
 // fw::Controller's comms task: the apparent place at phase 7, its slow parts at 57 and 157, the time to
@@ -184,6 +185,7 @@ bool runTicks(const sim::Scenario& sc, std::uint64_t total_ticks, const std::str
         return false;
     }
     fw::Controller& ctrl = board.controller();
+    r.first_tick = board.tick();
     const std::uint64_t calls0 = sim::alloc_trap::calls();
 
     // The tick loop: no heap from here on (the trap aborts on any heap call).
@@ -353,6 +355,7 @@ int cmdTicks(int argc, char** argv) {
         }
         Histogram replay;
         for (std::uint32_t ns : tick_ns) replay.add(ns);
+        const std::uint64_t first_tick = r.first_tick;
         // The baseline treated the same way: the minimum over `repeat` passes of each of its timings.
         Histogram base_min;
         {
@@ -368,6 +371,10 @@ int cmdTicks(int argc, char** argv) {
                     same ? "every run the same ticks (final true pose bit for bit equal)"
                          : "RUNS DIVERGED (final true pose differs): the per-tick minimum below is not meaningful");
         printHistogram("  per-tick minimum over the runs", replay);
+        const std::size_t worst = static_cast<std::size_t>(std::max_element(tick_ns.begin(), tick_ns.end()) - tick_ns.begin());
+        std::printf("  slowest: tick %zu of the loop (%.3f s after init, tick %% 200 == %zu): %.2f us in every run\n", worst,
+                    static_cast<double>(worst) / fw::kTicksPerSecond, (worst + first_tick) % fw::kTicksPerSecond,
+                    tick_ns[worst] / 1e3);
         printHistogram("  machine baseline, per-timing minimum over as many passes", base_min);
         if (!same) return 1;
     }
