@@ -97,6 +97,8 @@ int Master::addNode(const NodeConfig& cfg, NodeListener* listener) {
     n = Node{};
     n.cfg = cfg;
     n.listener = listener;
+    n.heartbeat_timeout_ns = static_cast<std::int64_t>(cfg.heartbeat_ms) * 1'000'000 * m_cfg.heartbeat_timeout_num /
+                             m_cfg.heartbeat_timeout_den;  // once here, not a division per node per cycle
     m_index_of[cfg.id] = static_cast<std::int8_t>(m_count);
     return static_cast<int>(m_count++);
 }
@@ -125,30 +127,6 @@ bool Master::popEvent(Event& out) {
     m_ev_head = (m_ev_head + 1) % m_events.size();
     --m_ev_count;
     return true;
-}
-
-NodeHealthEntry Master::health(std::size_t i) const {
-    NodeHealthEntry h;
-    if (i >= m_count) return h;
-    const NodeStatus& st = m_nodes[i].status;
-    h.emcy_code = st.last_emcy.code;
-    if (st.lost || st.phase == BootPhase::Failed) {
-        h.heartbeat_age_ms = hal::kNodeLostAgeMs;
-        h.pdo_age_ms = hal::kNodeLostAgeMs;
-        return h;
-    }
-    if (st.phase != BootPhase::Done) {
-        h.heartbeat_age_ms = 0;
-        h.pdo_age_ms = 0;
-        return h;
-    }
-    auto ageMs = [this](std::int64_t t) -> std::int32_t {
-        const std::int64_t ms = (m_last_poll_ns - t) / 1'000'000;
-        return ms < 0 ? 0 : (ms > hal::kNodeLostAgeMs - 1 ? hal::kNodeLostAgeMs - 1 : static_cast<std::int32_t>(ms));
-    };
-    h.heartbeat_age_ms = ageMs(st.last_heartbeat_ns);
-    h.pdo_age_ms = ageMs(st.last_pdo_ns);
-    return h;
 }
 
 bool Master::sendNmt(NmtCommand cmd, std::uint8_t node) { return sendFrame(nmtFrame(cmd, node)); }
@@ -499,11 +477,9 @@ void Master::cycle(std::int64_t now_ns) {
             sendNmt(NmtCommand::Stop, n.cfg.id);
             n.status.stop_sent_ns = now_ns;
         }
-        if (n.status.phase == BootPhase::Done && !n.status.lost && n.cfg.heartbeat_ms > 0) {
-            const std::int64_t timeout = static_cast<std::int64_t>(n.cfg.heartbeat_ms) * 1'000'000 *
-                                         m_cfg.heartbeat_timeout_num / m_cfg.heartbeat_timeout_den;
-            if (now_ns - n.status.last_heartbeat_ns > timeout) markLost(n, NodeLoss::HeartbeatTimeout, now_ns);
-        }
+        if (n.status.phase == BootPhase::Done && !n.status.lost && n.cfg.heartbeat_ms > 0 &&
+            now_ns - n.status.last_heartbeat_ns > n.heartbeat_timeout_ns)
+            markLost(n, NodeLoss::HeartbeatTimeout, now_ns);
     }
 }
 

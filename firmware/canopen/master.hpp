@@ -174,7 +174,24 @@ public:
     int indexOf(std::uint8_t id) const;
     // Node i's heartbeat and PDO age at the last poll(), and its current EMCY code. A node still booting
     // reads ages 0 (not yet monitored by its own consumer either), a lost or failed node kNodeLostAgeMs.
-    NodeHealthEntry health(std::size_t i) const;
+    // Inline: the safety supervisor reads it for every node at every tick (MountNetwork::readHealth).
+    NodeHealthEntry health(std::size_t i) const {
+        NodeHealthEntry h;
+        if (i >= m_count) return h;
+        const NodeStatus& st = m_nodes[i].status;
+        h.emcy_code = st.last_emcy.code;
+        if (st.lost || st.phase == BootPhase::Failed) {
+            h.heartbeat_age_ms = hal::kNodeLostAgeMs;
+            h.pdo_age_ms = hal::kNodeLostAgeMs;
+        } else if (st.phase != BootPhase::Done) {
+            h.heartbeat_age_ms = 0;
+            h.pdo_age_ms = 0;
+        } else {
+            h.heartbeat_age_ms = ageMs(st.last_heartbeat_ns);
+            h.pdo_age_ms = ageMs(st.last_pdo_ns);
+        }
+        return h;
+    }
     hal::CanBus& bus() { return m_bus; }
     const MasterConfig& config() const { return m_cfg; }
 
@@ -195,7 +212,13 @@ private:
         std::size_t write_pos = 0;
         std::int64_t phase_deadline_ns = 0;
         bool sdo_issued = false;
+        std::int64_t heartbeat_timeout_ns = 0;  // consumer timeout: MasterConfig's factor x cfg.heartbeat_ms
     };
+    // ms from t to the last poll, clamped to 0 .. kNodeLostAgeMs - 1.
+    std::int32_t ageMs(std::int64_t t) const {
+        const std::int64_t ms = (m_last_poll_ns - t) / 1'000'000;
+        return ms < 0 ? 0 : (ms > hal::kNodeLostAgeMs - 1 ? hal::kNodeLostAgeMs - 1 : static_cast<std::int32_t>(ms));
+    }
 
     void dispatch(const hal::CanRxFrame& rx, std::int64_t now_ns);
     void onHeartbeat(Node& n, NmtState s, std::int64_t now_ns);

@@ -28,16 +28,19 @@ MountNetwork::MountNetwork(hal::CanBus& can0, hal::CanBus& can1, const NetworkPa
       m_io(kIoNode),
       m_sensors(kSensorNode) {
     NodeConfig c;
+    auto slot = [this](std::size_t s, const Master& m, int node) {
+        if (node >= 0) m_slots[s] = Slot{&m, static_cast<std::size_t>(node)};
+    };
     for (int i = 0; i < 6; ++i) {
         driveNodeConfig(static_cast<std::uint8_t>(kDriveNodeBase + i), p.timing, c);
-        m_m0.addNode(c, &m_drive[static_cast<std::size_t>(i)]);
+        slot(hal::kSlotDrive0 + static_cast<std::size_t>(i), m_m0, m_m0.addNode(c, &m_drive[static_cast<std::size_t>(i)]));
     }
     for (int i = 0; i < 6; ++i) {
         encoderNodeConfig(static_cast<std::uint8_t>(kEncoderNodeBase + i), p.timing, c);
-        m_m1.addNode(c, &m_aux[static_cast<std::size_t>(i)]);
+        slot(hal::kSlotAux0 + static_cast<std::size_t>(i), m_m1, m_m1.addNode(c, &m_aux[static_cast<std::size_t>(i)]));
     }
     ioNodeConfig(kIoNode, p.timing, c);
-    m_m1.addNode(c, &m_io);
+    slot(hal::kSlotIo, m_m1, m_m1.addNode(c, &m_io));
     sensorNodeConfig(kSensorNode, p.timing, c);
     m_m1.addNode(c, &m_sensors);
 }
@@ -81,21 +84,21 @@ void MountNetwork::fillDevices(Devices& dev) {
     dev.nodes = this;
 }
 
+// Every slot written (no temporary snapshot): 13 Master::health() reads per tick through the slot table.
 void MountNetwork::readHealth(hal::NodeHealthSnapshot& out) const {
-    out = hal::NodeHealthSnapshot();
-    auto put = [&out](std::size_t slot, const Master& m, int id) {
-        const int i = m.indexOf(static_cast<std::uint8_t>(id));
-        if (i < 0) return;
-        const NodeHealthEntry h = m.health(static_cast<std::size_t>(i));
-        out.heartbeat_age_ms[slot] = h.heartbeat_age_ms;
-        out.pdo_age_ms[slot] = h.pdo_age_ms;
-        out.emcy_code[slot] = h.emcy_code;
-    };
-    for (std::size_t i = 0; i < 6; ++i) {
-        put(hal::kSlotDrive0 + i, m_m0, kDriveNodeBase + static_cast<int>(i));
-        put(hal::kSlotAux0 + i, m_m1, kEncoderNodeBase + static_cast<int>(i));
+    for (std::size_t s = 0; s < hal::kNodeSlots; ++s) {
+        const Slot& sl = m_slots[s];
+        if (!sl.master) {
+            out.heartbeat_age_ms[s] = hal::kNodeAbsent;
+            out.pdo_age_ms[s] = hal::kNodeAbsent;
+            out.emcy_code[s] = 0;
+            continue;
+        }
+        const NodeHealthEntry h = sl.master->health(sl.node);
+        out.heartbeat_age_ms[s] = h.heartbeat_age_ms;
+        out.pdo_age_ms[s] = h.pdo_age_ms;
+        out.emcy_code[s] = h.emcy_code;
     }
-    put(hal::kSlotIo, m_m1, kIoNode);
 }
 
 }  // namespace canopen

@@ -75,6 +75,12 @@ private:
     std::array<Cia406Encoder, 6> m_aux;
     Cia401Io m_io;
     Cia401Sensors m_sensors;
+    // Health slot -> (master, node position in it), filled by the constructor from addNode().
+    struct Slot {
+        const Master* master = nullptr;  // nullptr: absent
+        std::size_t node = 0;
+    };
+    std::array<Slot, hal::kNodeSlots> m_slots{};
 };
 
 }  // namespace canopen

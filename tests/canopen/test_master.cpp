@@ -261,6 +261,42 @@ TEST(CanopenMaster, NodeHealthGivesHeartbeatAndPdoAgesEmcyAndLossPerSlot) {
     UNSIGNED_LONGS_EQUAL(0, h.emcy_code[4]);
 }
 
+// readHealth() writes every slot of the snapshot it is given (no temporary): a reused snapshot holding
+// other values reads the same as a fresh one, booting nodes read 0, absent slots kNodeAbsent.
+TEST(CanopenMaster, NodeHealthOverwritesEverySlotOfAReusedSnapshot) {
+    Net n;
+    auto dirty = [] {
+        hal::NodeHealthSnapshot d;
+        d.heartbeat_age_ms.fill(12345);
+        d.pdo_age_ms.fill(-7);
+        d.emcy_code.fill(0xABCD);
+        return d;
+    };
+    hal::NodeHealthSnapshot h = dirty(), fresh;
+    n.link.network().readHealth(h);  // before the boot: every node "booting"
+    n.link.network().readHealth(fresh);
+    for (std::size_t s = 0; s < hal::kNodeSlots; ++s) {
+        const bool used = s <= hal::kSlotIo;
+        LONGS_EQUAL(used ? 0 : hal::kNodeAbsent, h.heartbeat_age_ms[s]);
+        LONGS_EQUAL(used ? 0 : hal::kNodeAbsent, h.pdo_age_ms[s]);
+        UNSIGNED_LONGS_EQUAL(0, h.emcy_code[s]);
+    }
+    CHECK(n.link.boot(n.clock));
+    n.link.nodes().drive(2).setSilent(true);
+    for (int k = 0; k < 40; ++k) n.tick();
+    h = dirty();
+    fresh = hal::NodeHealthSnapshot();
+    n.link.network().readHealth(h);
+    n.link.network().readHealth(fresh);
+    LONGS_EQUAL(hal::kNodeLostAgeMs, h.heartbeat_age_ms[2]);  // drive 2 lost
+    for (std::size_t s = 0; s < hal::kNodeSlots; ++s) {
+        LONGS_EQUAL(fresh.heartbeat_age_ms[s], h.heartbeat_age_ms[s]);
+        LONGS_EQUAL(fresh.pdo_age_ms[s], h.pdo_age_ms[s]);
+        UNSIGNED_LONGS_EQUAL(fresh.emcy_code[s], h.emcy_code[s]);
+    }
+    LONGS_EQUAL(hal::kNodeAbsent, h.heartbeat_age_ms[hal::kSlotSensors]);
+}
+
 TEST(CanopenMaster, AliveNodeDeclaredLostIsStoppedByNmtAndQuickStops) {
     Net n;
     CHECK(n.link.boot(n.clock));
