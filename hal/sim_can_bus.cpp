@@ -6,6 +6,21 @@ namespace hal {
 
 const char* SimCanBus::name() const { return m_net ? m_net->name() : "sim"; }
 
+// Inline: broadcast() calls it for every frame and endpoint.
+inline bool SimCanBus::deliver(const CanFrame& f, std::int64_t ts) {
+    if (m_detached || (m_filter_count != 0 && !passes(f))) return false;
+    if (!f.isError() && (m_bus_off_pending || m_state == CanBusState::BusOff)) return false;  // off the bus
+    if (m_count == kRxCapacity) {
+        ++m_stats.rx_overruns;
+        return false;
+    }
+    CanRxFrame& slot = m_rx[(m_head + m_count) % kRxCapacity];
+    slot.frame = f;
+    slot.timestamp_ns = ts;
+    ++m_count;
+    return true;
+}
+
 CanTx SimCanBus::send(const CanFrame& f) {
     if (m_detached || !m_net || m_state == CanBusState::BusOff || m_bus_off_pending || f.dlc > 8 || f.isError()) {
         ++m_stats.tx_errors;
@@ -53,18 +68,6 @@ bool SimCanBus::passes(const CanFrame& f) const {
     return false;
 }
 
-bool SimCanBus::deliver(const CanFrame& f, std::int64_t ts) {
-    if (m_detached || (m_filter_count != 0 && !passes(f))) return false;
-    if (!f.isError() && (m_bus_off_pending || m_state == CanBusState::BusOff)) return false;  // off the bus
-    if (m_count == kRxCapacity) {
-        ++m_stats.rx_overruns;
-        return false;
-    }
-    m_rx[(m_head + m_count) % kRxCapacity] = CanRxFrame{f, ts};
-    ++m_count;
-    return true;
-}
-
 SimCanBus* SimCanNetwork::attach() {
     if (m_used == kMaxEndpoints) return nullptr;
     SimCanBus* b = &m_ep[m_used++];
@@ -82,7 +85,7 @@ void SimCanNetwork::setLossRate(double rate, std::uint64_t seed) {
     m_rng = SplitMix64(seed);
 }
 
-void SimCanNetwork::broadcast(const SimCanBus* from, const CanFrame& f) {
+inline void SimCanNetwork::broadcast(const SimCanBus* from, const CanFrame& f) {
     const std::int64_t ts = m_clock.utcNs();
     ++m_frames;
     m_bits += canFrameBitsWorstCase(f.dlc, f.isExt());

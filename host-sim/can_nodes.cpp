@@ -53,7 +53,7 @@ void SimCanopenNode::add(std::uint16_t index, std::uint8_t sub, std::uint8_t siz
     }
     m_od.push_back(OdEntry{index, sub, size, writable, value});
     m_defaults = m_od;  // construction only
-    ++m_comm_gen;
+    commChanged();
     // Index of the new entry in the open-addressing table (positions in m_od stay valid when it moves).
     std::size_t h = odSlot(index, sub);
     while (m_od_slot[h] >= 0) h = (h + 1) & (m_od_slot.size() - 1);
@@ -81,7 +81,7 @@ std::uint32_t SimCanopenNode::get(std::uint16_t index, std::uint8_t sub) {
 
 void SimCanopenNode::set(std::uint16_t index, std::uint8_t sub, std::uint32_t v) {
     if (OdEntry* e = find(index, sub)) e->value = v & sizeMask(e->size);
-    if (index < 0x2000) ++m_comm_gen;
+    if (index < 0x2000) commChanged();
 }
 
 std::size_t SimCanopenNode::position(std::uint16_t index, std::uint8_t sub) {
@@ -96,7 +96,7 @@ std::size_t SimCanopenNode::position(std::uint16_t index, std::uint8_t sub) {
 void SimCanopenNode::setValue(std::size_t pos, std::uint32_t v) {
     OdEntry& e = m_od[pos];
     e.value = v & sizeMask(e.size);
-    if (e.index < 0x2000) ++m_comm_gen;
+    if (e.index < 0x2000) commChanged();
 }
 
 void SimCanopenNode::setIdentityProduct(std::uint32_t p) {
@@ -122,7 +122,7 @@ void SimCanopenNode::resetCommunication(hal::CanBus& bus, std::int64_t now_ns) {
     // Communication objects (0x1000-0x1FFF) back to their defaults.
     for (std::size_t i = 0; i < m_od.size() && i < m_defaults.size(); ++i)
         if (m_od[i].index < 0x2000) m_od[i].value = m_defaults[i].value;
-    ++m_comm_gen;
+    commChanged();
     m_rpdo_pending = 0;
     m_master_seen = false;
     m_master_lost = false;
@@ -133,31 +133,33 @@ void SimCanopenNode::resetCommunication(hal::CanBus& bus, std::int64_t now_ns) {
 
 void SimCanopenNode::powerOn(hal::CanBus& bus, std::int64_t now_ns) {
     m_od = m_defaults;  // same entries in the same order: the slot table stays valid
-    ++m_comm_gen;
+    commChanged();
     onResetApplication();
     resetCommunication(bus, now_ns);
 }
 
-void SimCanopenNode::handle(hal::CanBus& bus, const hal::CanFrame& f, std::int64_t now_ns) {
-    if (m_silent || f.isError() || f.isExt() || f.isRtr()) return;
-    if (isSync(f)) {  // the most frequent frame first (never an NMT command: COB-ID 0x080, not 0x000)
-        if (m_nmt != NmtState::Operational) return;
-        ++m_syncs;
-        for (unsigned m = m_rpdo_pending, p = 0; m != 0; m >>= 1, ++p)
-            if (m & 1u) applyRpdo(m_rpdo_latch[p], static_cast<int>(p));
-        m_rpdo_pending = 0;
-        onSync(bus, now_ns);
-        sendTpdos(bus);
-        ++m_op_syncs;
-        return;
-    }
+void SimCanopenNode::onSyncFrame(hal::CanBus& bus, std::int64_t now_ns) {
+    ++m_syncs;
+    for (unsigned m = m_rpdo_pending, p = 0; m != 0; m >>= 1, ++p)
+        if (m & 1u) applyRpdo(m_rpdo_latch[p], static_cast<int>(p));
+    m_rpdo_pending = 0;
+    onSync(bus, now_ns);
+    sendTpdos(bus);
+    if (++m_op_syncs == 0) restartTpdoCycle();
+}
+
+void SimCanopenNode::handleService(hal::CanBus& bus, const hal::CanFrame& f, std::int64_t now_ns) {
+    if (f.isError() || f.isExt() || f.isRtr()) return;
     NmtCommand cmd;
     std::uint8_t node = 0;
     if (decodeNmt(f, cmd, node)) {
         if (node != 0 && node != m_id) return;
         switch (cmd) {
             case NmtCommand::Start:
-                if (m_nmt != NmtState::Operational) m_op_syncs = 0;
+                if (m_nmt != NmtState::Operational) {
+                    m_op_syncs = 0;
+                    restartTpdoCycle();
+                }
                 m_nmt = NmtState::Operational;
                 break;
             // CiA 402: leaving Operational is a connection abort (the 0x6007 reaction), as a master loss.
@@ -285,7 +287,7 @@ void SimCanopenNode::sdo(hal::CanBus& bus, const SdoMessage& m) {
     }
     if (const std::uint32_t code = checkWrite(m.index, m.sub, m.value)) return abort(code);
     e->value = m.value & sizeMask(e->size);
-    if (m.index < 0x2000) ++m_comm_gen;
+    if (m.index < 0x2000) commChanged();
     r.kind = SdoKind::DownloadResponse;
     send(bus, sdoReplyFrame(m_id, r));
 }
@@ -297,7 +299,7 @@ void SimCanopenNode::applyRpdo(const hal::CanFrame& f, int p) {
         if (m.end[s] > f.dlc) return;  // short RPDO: ignored (CiA 301 would send EMCY 0x8210)
         const auto v = static_cast<std::uint32_t>((payload >> m.shift[s]) & m.mask[s]);
         if (OdEntry* e = m.entry[s]) e->value = v & sizeMask(e->size);  // as set()
-        if (m.index[s] < 0x2000) ++m_comm_gen;
+        if (m.index[s] < 0x2000) commChanged();
     }
 }
 
@@ -323,7 +325,7 @@ void SimCanopenNode::resolveMapping(std::uint16_t map_index, Mapping& m) {
 
 // The PDO and heartbeat configuration as the communication objects say, resolved once per change of
 // them (SDO downloads and set() of 0x1000-0x1FFF, resets) instead of looked up for every frame and SYNC.
-const SimCanopenNode::CommCache& SimCanopenNode::resolveComm() {
+SimCanopenNode::CommCache& SimCanopenNode::resolveComm() {
     m_comm.heartbeat_ms = get(0x1017, 0);
     m_comm.consumer = get(0x1016, 1);
     for (int p = 0; p < 4; ++p) {
@@ -338,6 +340,7 @@ const SimCanopenNode::CommCache& SimCanopenNode::resolveComm() {
         if ((c & kInvalid) || type < 1 || type > 240) continue;  // synchronous types only
         Tpdo& t = m_comm.tpdo[static_cast<std::size_t>(m_comm.tpdo_count++)];
         t.type = type;
+        t.wait = (type - m_op_syncs % type) % type;
         t.cob = c & 0x7FF;
         resolveMapping(static_cast<std::uint16_t>(0x1A00 + p), t.map);
     }
@@ -348,15 +351,19 @@ const SimCanopenNode::CommCache& SimCanopenNode::resolveComm() {
 bool SimCanopenNode::tpdoDue() {
     const CommCache& cc = commCache();
     for (int p = 0; p < cc.tpdo_count; ++p)
-        if (m_op_syncs % cc.tpdo[static_cast<std::size_t>(p)].type == 0) return true;
+        if (cc.tpdo[static_cast<std::size_t>(p)].wait == 0) return true;
     return false;
 }
 
 void SimCanopenNode::sendTpdos(hal::CanBus& bus) {
-    const CommCache& cc = commCache();
+    CommCache& cc = commCache();
     for (int p = 0; p < cc.tpdo_count; ++p) {
-        const Tpdo& t = cc.tpdo[static_cast<std::size_t>(p)];
-        if (m_op_syncs % t.type != 0) continue;  // every type-th SYNC
+        Tpdo& t = cc.tpdo[static_cast<std::size_t>(p)];
+        if (t.wait != 0) {  // every type-th SYNC
+            --t.wait;
+            continue;
+        }
+        t.wait = t.type - 1;
         std::uint64_t payload = 0;  // the mapped values little-endian one after the other
         for (int s = 0; s < t.map.n; ++s)
             if (const OdEntry* e = t.map.entry[s]) payload |= (e->value & t.map.mask[s]) << t.map.shift[s];
@@ -584,14 +591,8 @@ void CobRouter::add(SimCanopenNode& n) {
         std::abort();
     }
     m_nodes[m_count++] = &n;
+    n.m_comm_sink = &m_changes;
     m_built = false;
-}
-
-// Generations only grow: their sum changes whenever one of them does.
-std::uint32_t CobRouter::generation() const {
-    std::uint32_t g = 0;
-    for (std::size_t k = 0; k < m_count; ++k) g += m_nodes[k]->commGeneration();
-    return g;
 }
 
 void CobRouter::rebuild() {
@@ -601,13 +602,13 @@ void CobRouter::rebuild() {
         const std::size_t n = m_nodes[k]->consumedCobs(cobs);
         for (std::size_t i = 0; i < n; ++i) m_mask[cobs[i] & 0x7FF] |= static_cast<std::uint8_t>(1u << k);
     }
-    m_gen = generation();
+    m_built_changes = m_changes;
     m_built = true;
 }
 
 void CobRouter::deliver(hal::CanBus& bus, const hal::CanFrame& f, std::int64_t now_ns) {
     if (f.isError() || f.isExt() || f.isRtr()) return;  // no node acts on these
-    if (!m_built || m_gen != generation()) rebuild();
+    if (!m_built || m_built_changes != m_changes) rebuild();
     for (unsigned m = m_mask[f.cobId()], k = 0; m != 0; m >>= 1, ++k)
         if (m & 1u) m_nodes[k]->handle(bus, f, now_ns);
 }

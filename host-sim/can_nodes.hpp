@@ -38,7 +38,16 @@ public:
     // Power-on: object dictionary to defaults, boot-up message.
     void powerOn(hal::CanBus& bus, std::int64_t now_ns);
     // One received frame. It acts only on the COB-IDs consumedCobs() lists and ignores the others.
-    void handle(hal::CanBus& bus, const hal::CanFrame& f, std::int64_t now_ns);
+    // SYNC, the most frequent frame (~20 per tick over the nodes), is tested first, inline; the rest is
+    // handleService() (never an NMT command: COB-ID 0x080, not 0x000).
+    void handle(hal::CanBus& bus, const hal::CanFrame& f, std::int64_t now_ns) {
+        if (m_silent) return;
+        if (fw::canopen::isSync(f)) {
+            if (m_nmt == fw::canopen::NmtState::Operational) onSyncFrame(bus, now_ns);
+            return;
+        }
+        handleService(bus, f, now_ns);
+    }
     // The 11-bit COB-IDs handle() acts on: NMT, SYNC, its SDO requests, the heartbeat it consumes
     // (0x1016:01) and its valid RPDOs; returns how many (at most 8). The list stays valid while
     // commGeneration() is unchanged.
@@ -84,6 +93,18 @@ protected:
     void send(hal::CanBus& bus, const hal::CanFrame& f);
 
 private:
+    friend class CobRouter;  // sets m_comm_sink
+    void handleService(hal::CanBus& bus, const hal::CanFrame& f, std::int64_t now_ns);
+    void onSyncFrame(hal::CanBus& bus, std::int64_t now_ns);
+    // A communication object (0x1000-0x1FFF) changed: the cache below and the router's table are stale.
+    void commChanged() {
+        ++m_comm_gen;
+        if (m_comm_sink) ++*m_comm_sink;
+    }
+    // m_op_syncs restarted (NMT Start, or its 2^32 wrap): every TPDO is due at the next SYNC (0 % type).
+    void restartTpdoCycle() {
+        for (Tpdo& t : m_comm.tpdo) t.wait = 0;
+    }
     void resetCommunication(hal::CanBus& bus, std::int64_t now_ns);
     void sdo(hal::CanBus& bus, const fw::canopen::SdoMessage& m);
     void applyRpdo(const hal::CanFrame& f, int pdo);
@@ -103,8 +124,10 @@ private:
         std::array<std::uint8_t, 8> end{}, shift{};
         std::array<std::uint64_t, 8> mask{};
     };
+    // wait: SYNCs until it is due again, 0 = at this one (m_op_syncs % type == 0 without a division per
+    // TPDO per SYNC): set from m_op_syncs when resolved, counted down by sendTpdos().
     struct Tpdo {
-        std::uint32_t cob = 0, type = 0;
+        std::uint32_t cob = 0, type = 0, wait = 0;
         Mapping map;
     };
     // PDO and heartbeat configuration resolved from the communication objects (commCache());
@@ -119,10 +142,11 @@ private:
         int tpdo_count = 0;
     };
     void resolveMapping(std::uint16_t map_index, Mapping& m);
-    const CommCache& commCache() { return m_comm.gen == m_comm_gen ? m_comm : resolveComm(); }
-    const CommCache& resolveComm();
+    CommCache& commCache() { return m_comm.gen == m_comm_gen ? m_comm : resolveComm(); }
+    CommCache& resolveComm();
     CommCache m_comm;
     std::uint32_t m_comm_gen = 0;
+    std::uint32_t* m_comm_sink = nullptr;  // the CobRouter's change counter, bumped with m_comm_gen
     // find()'s hash table: positions in m_od, -1 empty; at most half full (add() checks).
     static constexpr int kOdSlotBits = 10;
     static std::size_t odSlot(std::uint16_t index, std::uint8_t sub);
@@ -212,20 +236,25 @@ private:
 // The nodes sharing one endpoint of a bus and, per 11-bit COB-ID, which of them consume it
 // (SimCanopenNode::consumedCobs()): a frame goes only to those, in the order they were added, so each
 // node sees the frames it acts on in the same order as if every node were shown every frame. The table
-// is rebuilt when a node's communication objects change (their generation: SDO writes, resets).
+// is rebuilt when a node's communication objects change (SDO writes, set(), resets): each node of the
+// router bumps the router's change counter with its own generation, one compare per frame. A node
+// belongs to one router.
 class CobRouter {
 public:
     static constexpr std::size_t kMaxNodes = 8;
+    CobRouter() = default;
+    CobRouter(const CobRouter&) = delete;  // the nodes point at m_changes
+    CobRouter& operator=(const CobRouter&) = delete;
     void add(SimCanopenNode& n);
     void deliver(hal::CanBus& bus, const hal::CanFrame& f, std::int64_t now_ns);
 
 private:
-    std::uint32_t generation() const;
     void rebuild();
 
     std::array<SimCanopenNode*, kMaxNodes> m_nodes{};
     std::size_t m_count = 0;
-    std::uint32_t m_gen = 0;
+    std::uint32_t m_changes = 0;        // bumped by the nodes (SimCanopenNode::commChanged())
+    std::uint32_t m_built_changes = 0;  // m_changes when the table was built
     bool m_built = false;
     std::array<std::uint8_t, 0x800> m_mask{};  // bit k: node k consumes this COB-ID
 };

@@ -52,10 +52,6 @@ hal::CanFrame syncFrame() {
     return f;
 }
 
-bool isSync(const hal::CanFrame& f) {
-    return !f.isExt() && !f.isRtr() && !f.isError() && f.cobId() == kCobSync && f.dlc == 0;
-}
-
 hal::CanFrame heartbeatFrame(std::uint8_t node, NmtState s) {
     hal::CanFrame f;
     f.id = kCobHeartbeat + (node & 0x7F);

@@ -57,7 +57,11 @@ bool decodeNmt(const hal::CanFrame& f, NmtCommand& cmd, std::uint8_t& node);
 
 // COB-ID 0x080, DLC 0 (no counter).
 hal::CanFrame syncFrame();
-bool isSync(const hal::CanFrame& f);
+// Inline (every node tests every frame): 11-bit 0x080, no RTR/error flag, DLC 0.
+constexpr bool isSync(const hal::CanFrame& f) {
+    return (f.id & (hal::CanFrame::kExtFlag | hal::CanFrame::kRtrFlag | hal::CanFrame::kErrFlag | hal::CanFrame::kStdMask)) ==
+               kCobSync && f.dlc == 0;
+}
 
 // COB-ID 0x700 + node, DLC 1: [state] (bit 7 is the toggle bit of node guarding: must be 0 here).
 hal::CanFrame heartbeatFrame(std::uint8_t node, NmtState s);
