@@ -90,3 +90,57 @@ TEST(SimCanNodes, EveryDriveTakesTheBroadcastsAndOnlyTheAddressedOneItsSdo) {
     UNSIGNED_LONGS_EQUAL(1, b.nodes.drive(1).sdoRequests());
     UNSIGNED_LONGS_EQUAL(before, b.nodes.drive(4).sdoRequests());
 }
+
+// The router's table also follows a communication object changed with set() (fault injection, tests),
+// not only over SDO: the node bumps the router's change counter.
+TEST(SimCanNodes, RpdoFollowsACobIdChangeMadeWithSet) {
+    Bench b;
+    b.nodes.powerOn(0);
+    b.send(nmtFrame(NmtCommand::Start, 0));
+    b.send(syncFrame());  // the routing table is built
+    sim::SimDriveNode& d = b.nodes.drive(5);
+    d.set(0x1600, 0, 0);
+    d.set(0x1600, 1, 0x60400010u);
+    d.set(0x1600, 0, 1);
+    d.set(0x1400, 1, 0x260);
+    b.rpdo(0x260, 0x0006);
+    UNSIGNED_LONGS_EQUAL(0x0006, d.get(kObjControlword, 0));
+    UNSIGNED_LONGS_EQUAL(0, b.nodes.drive(4).get(kObjControlword, 0));
+    d.set(0x1400, 1, 0x80000260u);  // invalid again: no longer routed
+    b.rpdo(0x260, 0x0007);
+    UNSIGNED_LONGS_EQUAL(0x0006, d.get(kObjControlword, 0));
+}
+
+// A TPDO of transmission type N goes out at every N-th SYNC since the node entered Operational, the first
+// one included (SYNC count % N == 0), also when N changes while operational and after a new NMT Start.
+TEST(SimCanNodes, TpdoTransmissionTypeCountsSyncsSinceOperational) {
+    Bench b;
+    b.nodes.powerOn(0);
+    const std::uint8_t id = kDriveNodeBase + 1;
+    sim::SimDriveNode& d = b.nodes.drive(1);
+    d.set(0x1A00, 0, 0);
+    d.set(0x1A00, 1, 0x60410010u);  // statusword
+    d.set(0x1A00, 0, 1);
+    d.set(0x1800, 2, 3);
+    d.set(0x1800, 1, kCobTpdo1 + id);
+    auto syncSent = [&b, id]() {  // one SYNC: did the TPDO come?
+        b.send(syncFrame());
+        int n = 0;
+        hal::CanRxFrame rx;
+        while (b.tester0->receive(rx)) n += rx.frame.cobId() == kCobTpdo1 + id ? 1 : 0;
+        return n;
+    };
+    b.send(nmtFrame(NmtCommand::Start, 0));
+    std::uint32_t since_start = 0, type = 3;
+    for (int k = 0; k < 10; ++k, ++since_start) LONGS_EQUAL(since_start % type == 0 ? 1 : 0, syncSent());
+    CHECK(b.write(id, 0x1800, 2, 1, 4));  // type 4 from now on, counted from the same Start
+    type = 4;
+    for (int k = 0; k < 9; ++k, ++since_start) LONGS_EQUAL(since_start % type == 0 ? 1 : 0, syncSent());
+    b.send(nmtFrame(NmtCommand::PreOperational, 0));
+    LONGS_EQUAL(0, syncSent());  // not operational: no TPDO
+    b.send(nmtFrame(NmtCommand::Start, 0));  // the count restarts
+    since_start = 0;
+    for (int k = 0; k < 9; ++k, ++since_start) LONGS_EQUAL(since_start % type == 0 ? 1 : 0, syncSent());
+    b.send(nmtFrame(NmtCommand::Start, 0));  // already operational: no restart
+    for (int k = 0; k < 5; ++k, ++since_start) LONGS_EQUAL(since_start % type == 0 ? 1 : 0, syncSent());
+}
