@@ -294,7 +294,7 @@ void SimCanopenNode::sdo(hal::CanBus& bus, const SdoMessage& m) {
 
 void SimCanopenNode::applyRpdo(const hal::CanFrame& f, int p) {
     const Mapping& m = commCache().rpdo[static_cast<std::size_t>(p)];
-    const std::uint64_t payload = getU32(&f.data[0]) | static_cast<std::uint64_t>(getU32(&f.data[4])) << 32;
+    const std::uint64_t payload = getU64(f.data.data());
     for (int s = 0; s < m.n; ++s) {
         if (m.end[s] > f.dlc) return;  // short RPDO: ignored (CiA 301 would send EMCY 0x8210)
         const auto v = static_cast<std::uint32_t>((payload >> m.shift[s]) & m.mask[s]);
@@ -369,8 +369,7 @@ void SimCanopenNode::sendTpdos(hal::CanBus& bus) {
             if (const OdEntry* e = t.map.entry[s]) payload |= (e->value & t.map.mask[s]) << t.map.shift[s];
         hal::CanFrame f;
         f.id = t.cob;
-        putU32(&f.data[0], static_cast<std::uint32_t>(payload));
-        putU32(&f.data[4], static_cast<std::uint32_t>(payload >> 32));
+        putU64(f.data.data(), payload);
         f.dlc = t.map.bytes;
         if (m_bad_dlc && f.dlc > 0) --f.dlc;
         send(bus, f);

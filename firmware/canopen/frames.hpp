@@ -2,6 +2,7 @@
 // SDO abort codes and their texts. Pure functions on hal::CanFrame; every decoder checks DLC and ranges.
 #pragma once
 #include <cstdint>
+#include <cstring>
 #include "hal/can.hpp"
 
 namespace fw {
@@ -25,6 +26,25 @@ constexpr std::uint32_t functionOf(std::uint32_t cob) { return cob & 0x780; }
 inline void putU16(std::uint8_t* p, std::uint16_t v) { p[0] = static_cast<std::uint8_t>(v); p[1] = static_cast<std::uint8_t>(v >> 8); }
 inline void putU32(std::uint8_t* p, std::uint32_t v) {
     for (int i = 0; i < 4; ++i) p[i] = static_cast<std::uint8_t>(v >> (8 * i));
+}
+// 8 bytes as one little-endian word (a PDO's payload): one load / store on a little-endian host.
+inline void putU64(std::uint8_t* p, std::uint64_t v) {
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+    std::memcpy(p, &v, sizeof v);
+#else
+    for (int i = 0; i < 8; ++i) p[i] = static_cast<std::uint8_t>(v >> (8 * i));
+#endif
+}
+inline std::uint64_t getU64(const std::uint8_t* p) {
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+    std::uint64_t v;
+    std::memcpy(&v, p, sizeof v);
+    return v;
+#else
+    std::uint64_t v = 0;
+    for (int i = 0; i < 8; ++i) v |= static_cast<std::uint64_t>(p[i]) << (8 * i);
+    return v;
+#endif
 }
 inline std::uint16_t getU16(const std::uint8_t* p) { return static_cast<std::uint16_t>(p[0] | (p[1] << 8)); }
 inline std::uint32_t getU32(const std::uint8_t* p) {

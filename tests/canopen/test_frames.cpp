@@ -334,3 +334,12 @@ TEST(SimCanBus, BusOffEndpointNeitherSendsNorReceivesUntilRestarted) {
     CHECK_FALSE(rx.frame.isError());
     CHECK(a->send(syncFrame()) == hal::CanTx::Sent);
 }
+
+TEST(CanFrames, U64IsLittleEndianBothWays) {
+    std::uint8_t b[8];
+    putU64(b, 0x0807060504030201ull);
+    for (int i = 0; i < 8; ++i) UNSIGNED_LONGS_EQUAL(i + 1, b[i]);
+    const std::uint8_t c[8] = {0xEF, 0xCD, 0xAB, 0x89, 0x67, 0x45, 0x23, 0x01};
+    CHECK(getU64(c) == 0x0123456789ABCDEFull);
+    CHECK(getU64(c) == (getU32(c) | static_cast<std::uint64_t>(getU32(c + 4)) << 32));
+}
