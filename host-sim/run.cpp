@@ -1,8 +1,7 @@
 #include "host-sim/run.hpp"
 
-#include "host-sim/fixed_format.hpp"
-
 #include <algorithm>
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <thread>
@@ -17,9 +16,9 @@ std::chrono::steady_clock::time_point wall0Clock() {
 double skyError(const kin::MountAngles& a, const kin::MountAngles& b) {
     return kin::directionFromAzEl(a.az, a.el).cross(kin::directionFromAzEl(b.az, b.el)).norm();
 }
-// One CSV line built in a buffer and written with one fwrite. formatFixed gives the same characters as
-// printf's %.Nf and std::to_chars (exact, ties to even) in integer arithmetic, several times faster than
-// a fprintf per field; the default scenario's CSV is byte-identical to the fprintf one.
+// One CSV line built in a buffer and written with one fwrite. std::to_chars with a precision gives
+// the same characters as printf's %.Nf (C++17: "as if by printf in the C locale"), several times
+// faster than a fprintf per field; the default scenario's CSV is byte-identical to the fprintf one.
 class CsvLine {
 public:
     explicit CsvLine(std::FILE* f) : m_f(f) {}
@@ -27,7 +26,7 @@ public:
     void num(double v, int precision, bool comma = true) {
         room();
         if (comma) *m_p++ = ',';
-        m_p = formatFixed(m_p, m_end, v, precision);
+        m_p = std::to_chars(m_p, m_end, v, std::chars_format::fixed, precision).ptr;
     }
     void text(const char* s) {
         while (*s) {
