@@ -69,7 +69,7 @@ kin::FkResult Servo::locate(const kin::Lengths& L, const corr::CorrectionSet* cs
     for (int k = 0; k < passes; ++k) {
         kin::Lengths Lact = L;
         if (cs) corr::jackForward(cs->jack, m_jack_slow, m_state.switches, m_in, L, Lact, m_state.corrections);  // B13
-        fr = warm ? m_fk.solve(Lact, *warm, pose) : kin::FkResult{};
+        fr = warm ? m_fk.solve(Lact, *warm, pose, m_fk_warm) : kin::FkResult{};
         if (fr.status != kin::FkStatus::Ok) fr = m_fk.solveCold(Lact, pose);
         if (fr.status != kin::FkStatus::Ok) return fr;
         if (k + 1 < passes) updateTwist(pose);

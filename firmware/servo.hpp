@@ -127,6 +127,7 @@ private:
     std::array<hal::AbsoluteEncoder*, 6> m_main;
     ServoConfig m_cfg;
     kin::ForwardKinematics m_fk;
+    kin::FkWarm m_fk_warm;  // the feedback FK's state (locate): s.actual_pose followed tick by tick
     ServoState m_state;
     kin::Lengths m_prev_cmd{};
     kin::Lengths m_prev_rate{};  // last tick's leg rate of the path (m/s), for the lag compensation

@@ -96,7 +96,7 @@ void SimBoard::updateTruth() {
     for (int i = 0; i < 6; ++i) m_truth.speed[i] = m_plants[i].velocityMps();
     m_truth.length = L;
     kin::Pose p;
-    if (m_true_fk->solve(L, m_truth.pose, p).status == kin::FkStatus::Ok ||
+    if (m_true_fk->solve(L, m_truth.pose, p, m_true_warm).status == kin::FkStatus::Ok ||
         m_true_fk->solveCold(L, p).status == kin::FkStatus::Ok)
         m_truth.pose = p;
     kin::mountFromPose(m_true, m_truth.pose, m_truth.angles.az, m_truth.angles);

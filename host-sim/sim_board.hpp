@@ -92,6 +92,7 @@ private:
     std::unique_ptr<corr::CorrectionBuffer> m_corrections;
     std::unique_ptr<fw::Controller> m_ctrl;
     std::unique_ptr<kin::ForwardKinematics> m_true_fk;
+    kin::FkWarm m_true_warm;  // updateTruth's FK: the true pose followed tick by tick
     Truth m_truth;
     std::uint32_t m_tick = 0;
 };

@@ -104,17 +104,29 @@ void orthonormalize(Mat3& R) {
 }  // namespace
 
 FkResult ForwardKinematics::iterate(const Lengths& L, const Pose& start, Pose& out) const {
+    return iterateFrom(L, start, out, nullptr);
+}
+
+FkResult ForwardKinematics::iterateFrom(const Lengths& L, const Pose& start, Pose& out, FkWarm* warm) const {
     FkResult res;
     if (!lengthsValid(L)) {
         res.status = FkStatus::BadInput;
         return res;
     }
     Pose p = start;
+    if (warm && warm->have_step && start.t == warm->solution.t && start.R == warm->solution.R) {
+        // Extrapolated start: the previous pose plus the last tick's change, linear in the elements
+        // (its error, second order in the 1e-5 rad of a tick, orthonormalize removes from R).
+        p.t += warm->dt;
+        p.R += warm->dR;
+    }
     orthonormalize(p.R);
     LegVectors lv;
     double f[kJacks], step[kJacks];
-    Lu6 lu;
-    bool factored = false;
+    Lu6 own;
+    Lu6& lu = warm ? warm->lu : own;
+    // The caller's factors (above the NearSingular bound) stand in for the first factorisation.
+    bool factored = warm && warm->pivot_ratio > m_opt.min_pivot_ratio;
     double previous = 1e300;
     for (int it = 0; it <= m_opt.max_iterations; ++it) {
         const double worst = residual(m_g, p, L, lv, f);
@@ -123,16 +135,18 @@ FkResult ForwardKinematics::iterate(const Lengths& L, const Pose& start, Pose& o
             res.status = it == 0 ? FkStatus::BadInput : FkStatus::NoConvergence;
             return res;
         }
-        if (worst <= m_opt.tolerance_m) {
-            res.status = FkStatus::Ok;
-            out = p;
+        if (worst <= m_opt.tolerance_m) break;
+        if (it == m_opt.max_iterations) {
+            res.status = FkStatus::NoConvergence;
             return res;
         }
-        if (it == m_opt.max_iterations) break;
         // Refactor unless the last step shrank the residual 1000-fold: near the solution the
         // Jacobian barely changes, and the old factors (a chord step) converge as fast.
         if (!factored || worst > 1e-3 * previous) {
-            if (!(lu.factor(lv.unit, lv.arm) > m_opt.min_pivot_ratio)) {
+            const double ratio = lu.factor(lv.unit, lv.arm);
+            ++res.factorizations;
+            if (warm) warm->pivot_ratio = ratio > m_opt.min_pivot_ratio ? ratio : 0.0;
+            if (!(ratio > m_opt.min_pivot_ratio)) {
                 res.status = FkStatus::NearSingular;
                 return res;
             }
@@ -149,12 +163,17 @@ FkResult ForwardKinematics::iterate(const Lengths& L, const Pose& start, Pose& o
         // 100 times below the tolerance the check costs more than it can find.
         if (it > 0 && ratio < 1e-3 && ratio * worst < 1e-2 * m_opt.tolerance_m) {
             res.residual_m = ratio * worst;
-            res.status = FkStatus::Ok;
-            out = p;
-            return res;
+            break;
         }
     }
-    res.status = FkStatus::NoConvergence;
+    res.status = FkStatus::Ok;
+    out = p;
+    if (warm) {
+        warm->solution = p;
+        warm->dR = p.R - start.R;
+        warm->dt = p.t - start.t;
+        warm->have_step = true;
+    }
     return res;
 }
 
@@ -171,9 +190,9 @@ bool ForwardKinematics::isPhysical(const Pose& pose) const {
     return ujointMaxAngle(m_g, pose, legs) <= m_opt.physical_ujoint_rad;
 }
 
-FkResult ForwardKinematics::solve(const Lengths& L, const Pose& start, Pose& out) const {
+FkResult ForwardKinematics::solveFrom(const Lengths& L, const Pose& start, Pose& out, FkWarm* warm) const {
     Pose p;
-    FkResult res = iterate(L, start, p);
+    FkResult res = iterateFrom(L, start, p, warm);
     if (res.status != FkStatus::Ok) return res;
     // Jump: rotation angle between the poses and the translation difference.
     // trace(R Rs^T) = sum of the elementwise product = 1 + 2 cos(angle): compare cosines.
@@ -182,6 +201,26 @@ FkResult ForwardKinematics::solve(const Lengths& L, const Pose& start, Pose& out
         return res;
     }
     out = p;
+    return res;
+}
+
+FkResult ForwardKinematics::solve(const Lengths& L, const Pose& start, Pose& out) const {
+    return solveFrom(L, start, out, nullptr);
+}
+
+FkResult ForwardKinematics::solve(const Lengths& L, const Pose& start, Pose& out, FkWarm& warm) const {
+    const bool had_state = warm.pivot_ratio > 0.0 || warm.have_step;
+    const FkResult first = solveFrom(L, start, out, &warm);
+    if (first.status == FkStatus::Ok || first.status == FkStatus::BadInput || !had_state) {
+        if (first.status != FkStatus::Ok) warm.reset();
+        return first;
+    }
+    // The warm attempt failed: from `start` with fresh factors, as solve() (the status is its status).
+    warm.reset();
+    FkResult res = solveFrom(L, start, out, &warm);
+    res.iterations += first.iterations;
+    res.factorizations += first.factorizations;
+    if (res.status != FkStatus::Ok) warm.reset();
     return res;
 }
 

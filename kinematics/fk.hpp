@@ -3,6 +3,7 @@
 // table, and explicit failure results (no convergence, near-singular, non-physical, jump).
 #pragma once
 #include "kinematics/ik.hpp"
+#include "kinematics/lu6.hpp"
 
 namespace kin {
 
@@ -33,6 +34,24 @@ struct FkResult {
     int iterations = 0;       // Newton steps (LU solves) taken
     double residual_m = 0.0;  // max |L_i(pose) - L_i| at the end
     int seed = -1;            // cold start: index of the seed pose used
+    int factorizations = 0;   // LU factorizations of the Jacobian (0: every step a chord step)
+};
+
+// Caller-held state of a pose being followed tick by tick (kinematics keeps none: the caller owns
+// one per path it follows and resets it when the path breaks). Poses 5 ms apart: the Jacobian
+// moves by ~1e-5 relative per tick, so the factors of a recent tick serve for chord steps, and the
+// last tick's displacement, added to the previous pose, starts the next solve closer to its solution.
+struct FkWarm {
+    Lu6 lu;                    // factors of the Jacobian at a recent pose (pivot_ratio > 0)
+    double pivot_ratio = 0.0;  // of lu, as Lu6::factor returned it; 0: no factors
+    Pose solution;             // the last pose this state solved for (have_step)
+    Mat3 dR;                   // its change from that solve's start, element by element (R, t in m):
+    Vec3 dt;                   // start + (dR, dt), orthonormalised, extrapolates one more tick
+    bool have_step = false;
+    void reset() {
+        pivot_ratio = 0.0;
+        have_step = false;
+    }
 };
 
 class ForwardKinematics {
@@ -42,6 +61,13 @@ public:
     // Newton from `start` (the previous solution). On Ok, `out` holds the pose; otherwise `out` is
     // left as it was.
     FkResult solve(const Lengths& lengths, const Pose& start, Pose& out) const;
+
+    // The same with the caller's warm state: when `start` is warm.solution the iteration starts at
+    // start + (warm.dR, warm.dt) (the jump check stays against `start`); the first steps are chord steps
+    // with warm.lu, refactored (into warm.lu) when a step shrinks the residual less than 1000-fold.
+    // The result is certified to the tolerance as by solve(); should the warm attempt fail, the
+    // state is reset and solve()'s cold-factor iteration from `start` gives the result. Updates warm.
+    FkResult solve(const Lengths& lengths, const Pose& start, Pose& out, FkWarm& warm) const;
 
     // Cold start: Newton from the stored seed poses nearest in leg-length space; the first
     // solution that passes the physical checks is returned. Other assembly branches are rejected.
@@ -58,6 +84,8 @@ public:
 
 private:
     bool lengthsValid(const Lengths& L) const;
+    FkResult iterateFrom(const Lengths& L, const Pose& start, Pose& out, FkWarm* warm) const;
+    FkResult solveFrom(const Lengths& L, const Pose& start, Pose& out, FkWarm* warm) const;
 
     const Geometry& m_g;
     FkOptions m_opt;

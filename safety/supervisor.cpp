@@ -209,7 +209,7 @@ bool Supervisor::auxPose(const Input& in) {
     kin::Pose pose;
     kin::FkResult fr;
     fr.status = kin::FkStatus::NoConvergence;
-    if (m_have_pose) fr = m_fk.solve(m_L, m_pose, pose);
+    if (m_have_pose) fr = m_fk.solve(m_L, m_pose, pose, m_aux_warm);
     if (fr.status != kin::FkStatus::Ok) fr = m_fk.solveCold(m_L, pose);
     if (fr.status != kin::FkStatus::Ok) {
         raise(Cause::AuxFk, -1, static_cast<double>(fr.status), 0.0);
@@ -284,7 +284,7 @@ bool Supervisor::predictStop(const kin::Lengths& v, kin::Lengths& Ls, kin::Mount
     const double pre = 1.0 * kin::kDeg;
     if (m_lu_ok && m_angles.el > m_lim.el_soft_rad + pre && m_angles.el < kStopApproxMaxEl_rad - pre &&
         std::fabs(m_angles.hexpol) < m_lim.hexpol_soft_rad - pre && m_uj_max < m_lim.ujoint_soft_rad - pre) {
-        const kin::Pose a = stopPoseFirstOrder(m_pose, m_legs, m_lu, Ls);
+        const kin::Pose a = stopPoseFirstOrder(m_pose, m_legs, m_aux_warm.lu, Ls);
         kin::inverseKinematics(m_g, a, legs);
         uj = kin::ujointMaxAngle(m_g, a, legs);
         kin::mountFromPose(m_g, a, m_angles.az, m);
@@ -293,8 +293,15 @@ bool Supervisor::predictStop(const kin::Lengths& v, kin::Lengths& Ls, kin::Mount
             std::fabs(m.hexpol) < m_lim.hexpol_soft_rad - k && uj < m_lim.ujoint_soft_rad - k)
             return true;
     }
+    // The full FK from the aux pose: its first Newton step would factor J(m_pose), which m_aux_warm
+    // holds this tick (m_lu_ok); a copy, so that a refactor does not replace the supervisor's own.
     kin::Pose p;
-    if (m_fk.solve(Ls, m_pose, p).status != kin::FkStatus::Ok) return false;
+    kin::FkWarm w;
+    if (m_lu_ok) {
+        w.lu = m_aux_warm.lu;
+        w.pivot_ratio = m_aux_warm.pivot_ratio;
+    }
+    if (m_fk.solve(Ls, m_pose, p, w).status != kin::FkStatus::Ok) return false;
     kin::inverseKinematics(m_g, p, legs);
     uj = kin::ujointMaxAngle(m_g, p, legs);
     kin::mountFromPose(m_g, p, m_angles.az, m);
@@ -475,9 +482,11 @@ const Output& Supervisor::tick(const Input& in) {
         }
         // Pointing: the small twist that maps aux lengths to main lengths; its rotation across
         // the pointing axis is the pointing disagreement.
-        m_lu_ok = m_lu.factor(m_legs.unit.data(), m_legs.arm.data()) > 0.0;  // 0: exactly singular
+        kin::FkWarm& aw = m_aux_warm;
+        aw.pivot_ratio = aw.lu.factor(m_legs.unit.data(), m_legs.arm.data());
+        m_lu_ok = aw.pivot_ratio > 0.0;  // 0: exactly singular
         double tw[6];
-        m_lu.solve(dL, tw);
+        aw.lu.solve(dL, tw);
         const kin::Vec3 w(tw[3], tw[4], tw[5]);
         const kin::Vec3 p = kin::pointingVector(m_g, m_pose);
         const double perp = (w - w.dot(p) * p).norm();

@@ -149,7 +149,10 @@ private:
     double m_uj_max = 0.0;  // rad, largest u-joint angle of the aux pose
     kin::MountAngles m_angles;
     kin::Lengths m_L{};
-    kin::Lu6 m_lu;  // J(m_legs), this tick (m_lu_ok)
+    // The aux FK's warm state. Its factors are the supervisor's J(m_legs): refactored at the aux pose
+    // every tick that pose and the main lengths are good (m_lu_ok), so the next tick's FK, which
+    // starts at that pose, takes its first Newton step with them instead of factoring the same J.
+    kin::FkWarm m_aux_warm;
     bool m_lu_ok = false;
     // Times of the last ticks (ring): a reading is stale when older than max-age ticks, so a late
     // tick (the loop's own delay, the watchdog's business) does not age the data it could not ask for.

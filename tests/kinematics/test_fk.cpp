@@ -204,3 +204,122 @@ TEST(KinFk, NonFiniteStartPoseIsBadInput) {
     CHECK(fk.iterate(L, start, out).status == FkStatus::BadInput);
     DOUBLES_EQUAL(9.0, out.t.x(), 0);
 }
+
+// A caller-held FkWarm over a path of 5 ms ticks (a slew accelerating at 0.5 deg/s^2 to 0.5 deg/s in
+// Az, El and hexpol together, cruising, then stopping at 2 deg/s^2): every pose is the stateless solve's to the tolerance, after the
+// first tick nearly every step is a chord step with the state's factors, and the extrapolated
+// start saves iterations.
+TEST(KinFk, WarmStateFollowsAPathAsTheStatelessSolve) {
+    ForwardKinematics fk(g);
+    FkWarm warm;
+    const double dt = 0.005;
+    MountAngles m{0.3, 40 * kDeg, -10 * kDeg};
+    Pose with = poseFromMount(g, m), without = with;
+    int ticks = 0, factors = 0, iters_with = 0, iters_without = 0, worst_it = 0;
+    double worst_t = 0, worst_r = 0, rate = 0;
+    for (int k = 0; k < 3000; ++k, ++ticks) {
+        rate = k < 2500 ? std::fmin(0.5 * kDeg, rate + 0.5 * kDeg * dt) : std::fmax(0.0, rate - 2.0 * kDeg * dt);
+        m.az += rate * dt;
+        m.el += 0.7 * rate * dt;
+        m.hexpol += 0.2 * rate * dt;
+        const Lengths L = lengthsOf(poseFromMount(g, m));
+        Pose a, b;
+        const FkResult rw = fk.solve(L, with, a, warm);
+        const FkResult rc = fk.solve(L, without, b);
+        CHECK(rw.status == FkStatus::Ok);
+        CHECK(rc.status == FkStatus::Ok);
+        CHECK(rw.residual_m <= FkOptions().tolerance_m);
+        factors += rw.factorizations;
+        iters_with += rw.iterations;
+        iters_without += rc.iterations;
+        worst_it = std::max(worst_it, rw.iterations);
+        worst_t = std::fmax(worst_t, (a.t - b.t).norm());
+        worst_r = std::fmax(worst_r, kintest::rotationError(a.R, b.R));
+        with = a;
+        without = b;
+    }
+    CHECK(worst_t <= 1e-10);
+    CHECK(worst_r <= 1e-5 * kArcsec);
+    CHECK(worst_it <= 3);
+    std::printf("\n  warm state: %d ticks, %d factorizations, %.2f iterations (stateless %.2f)\n", ticks, factors,
+                double(iters_with) / ticks, double(iters_without) / ticks);
+    CHECK(factors <= ticks / 20);             // the Jacobian moves slowly: refactored now and then
+    CHECK(iters_with * 3 < iters_without * 2);  // the extrapolated start: a third fewer steps at least
+}
+
+// A state from far away (factors of a pose 15 deg off, an extrapolation step of 10 cm) still gives
+// the stateless solve's pose: the chord contracts poorly, the Jacobian is refactored.
+TEST(KinFk, WarmStateFromAFarPoseRefactorsAndConverges) {
+    ForwardKinematics fk(g);
+    const Pose far = poseFromMount(g, MountAngles{2.0, 75 * kDeg, 20 * kDeg});
+    const Pose prev = poseFromMount(g, MountAngles{1.0, 60 * kDeg, 5 * kDeg});
+    const Lengths L = lengthsOf(poseFromMount(g, MountAngles{1.0001, 60.0001 * kDeg, 5 * kDeg}));
+    Pose ref;
+    CHECK(fk.solve(L, prev, ref).status == FkStatus::Ok);
+    FkWarm warm;
+    Pose tmp;
+    CHECK(fk.solve(lengthsOf(far), far, tmp, warm).status == FkStatus::Ok);  // factors near `far`
+    Pose out;
+    FkResult r = fk.solve(L, prev, out, warm);
+    CHECK(r.status == FkStatus::Ok);
+    CHECK(r.factorizations >= 1);
+    CHECK((out.t - ref.t).norm() <= 1e-10);
+    CHECK(kintest::rotationError(out.R, ref.R) <= 1e-5 * kArcsec);
+    // A wild extrapolation (the state says the last solve moved 10 cm): Ok all the same.
+    warm.solution = prev;
+    warm.dt = Vec3(0.1, 0, 0);
+    warm.dR.setZero();
+    warm.have_step = true;
+    r = fk.solve(L, prev, out, warm);
+    CHECK(r.status == FkStatus::Ok);
+    CHECK((out.t - ref.t).norm() <= 1e-10);
+}
+
+// The statuses keep their meaning with a state: a jump is a jump, a singular configuration is
+// reported (the warm attempt falls back to the stateless solve), and the state is reset after.
+TEST(KinFk, WarmStateKeepsTheFailureStatuses) {
+    ForwardKinematics fk(g);
+    FkWarm warm;
+    const Pose prev = poseFromMount(g, MountAngles{0, 60 * kDeg, 0});
+    Pose out;
+    CHECK(fk.solve(lengthsOf(poseFromMount(g, MountAngles{0, 60.01 * kDeg, 0})), prev, out, warm).status ==
+          FkStatus::Ok);
+    CHECK(warm.have_step);
+    CHECK(warm.pivot_ratio > 0.0);
+    const Lengths five = lengthsOf(poseFromMount(g, MountAngles{0, 55 * kDeg, 0}));
+    CHECK(fk.solve(five, prev, out, warm).status == FkStatus::Jump);
+    CHECK_FALSE(warm.have_step);
+    CHECK_EQUAL(0.0, warm.pivot_ratio);
+    Lengths nan = lengthsOf(prev);
+    nan[2] = std::nan("");
+    CHECK(fk.solve(nan, prev, out, warm).status == FkStatus::BadInput);
+
+    GeometryParams p = kDefaultGeometry;  // legs vertical: singular (as SingularConfigurationIsReported)
+    for (int i = 0; i < 6; ++i) {
+        p.platform[i][0] = p.base[i][0];
+        p.platform[i][1] = p.base[i][1];
+        for (int k = 0; k < 3; ++k) p.base_axis[i][k] = p.platform_axis[i][k] = (k == 2);
+    }
+    Geometry vertical;
+    CHECK(buildGeometry(p, vertical) == GeometryError::Ok);
+    ForwardKinematics fkv(vertical);
+    Lengths L;
+    L.fill(4.4);
+    FkWarm stale;  // the default geometry's factors: well conditioned, wrong for this mechanism
+    CHECK(fk.solve(lengthsOf(prev), prev, out, stale).status == FkStatus::Ok);
+    CHECK(fkv.solve(L, Pose(), out, stale).status == FkStatus::NearSingular);
+    CHECK_EQUAL(0.0, stale.pivot_ratio);
+}
+
+TEST(KinFk, WarmStateSolveAllocatesNothing) {
+    ForwardKinematics fk(g);
+    FkWarm warm;
+    Pose prev = poseFromMount(g, MountAngles{1, 0.9, 0.1}), out;
+    testsupport::AllocationScope scope;
+    for (int k = 1; k <= 10; ++k) {
+        CHECK(fk.solve(lengthsOf(poseFromMount(g, MountAngles{1 + 5e-5 * k, 0.9, 0.1})), prev, out, warm).status ==
+              FkStatus::Ok);
+        prev = out;
+    }
+    CHECK_EQUAL(0u, scope.count());
+}
