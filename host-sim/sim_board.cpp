@@ -96,12 +96,12 @@ void SimBoard::updateTruth() {
     for (int i = 0; i < 6; ++i) m_truth.speed[i] = m_plants[i].velocityMps();
     m_truth.length = L;
     kin::Pose p;
-    if (m_true_fk->solve(L, m_truth.pose, p, m_true_warm).status == kin::FkStatus::Ok ||
-        m_true_fk->solveCold(L, p).status == kin::FkStatus::Ok)
-        m_truth.pose = p;
+    const bool warm = m_true_fk->solve(L, m_truth.pose, p, m_true_warm).status == kin::FkStatus::Ok;
+    if (warm || m_true_fk->solveCold(L, p).status == kin::FkStatus::Ok) m_truth.pose = p;
     kin::mountFromPose(m_true, m_truth.pose, m_truth.angles.az, m_truth.angles);
-    kin::LegSet legs;
-    kin::inverseKinematics(m_true, m_truth.pose, legs);
+    kin::LegSet ik;
+    if (!warm) kin::inverseKinematics(m_true, m_truth.pose, ik);
+    const kin::LegSet& legs = warm ? m_true_fk->solutionLegs(m_true_warm) : ik;
     // u-joint end switches: a joint beyond its limit opens its switch. The largest angle by
     // kin::ujointMaxAngle (2 inverse trig calls); the 24 angles, which say which switch, only within
     // 1 urad of the limit (the two agree to a few ulps).

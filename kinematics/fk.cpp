@@ -70,22 +70,19 @@ void rotateLeft(const Vec3& w, Mat3& R) {
     }
 }
 
-// Leg vectors of one residual evaluation: just what the Jacobian needs. The same arithmetic as
-// inverseKinematics without storing a full LegSet (upper joints, lengths) every iteration.
-struct LegVectors {
-    Vec3 unit[kJacks];  // lower -> upper joint, unit
-    Vec3 arm[kJacks];   // R (p_i0 - C)
-};
-
-// f_i = L_i(pose) - L_i (m) and the leg vectors of the pose; returns max |f_i|.
-double residual(const Geometry& g, const Pose& p, const Lengths& L, LegVectors& lv, double f[kJacks]) {
+// f_i = L_i(pose) - L_i (m) and the legs of the pose, by inverseKinematics' arithmetic (the same
+// operations in the same order: the same bits); returns max |f_i|. `legs` is the caller's warm
+// state's (no alias of the geometry or the lengths: __restrict lets them stay in registers).
+double residual(const Geometry& g, const Pose& p, const Lengths& L, LegSet& __restrict legs, double f[kJacks]) {
     const Vec3 centre = g.c + p.t;
     double worst = 0.0;
     for (int i = 0; i < kJacks; ++i) {
-        lv.arm[i] = p.R * g.arm0[i];
-        const Vec3 d = centre + lv.arm[i] - g.base[i];
+        legs.arm[i] = p.R * g.arm0[i];
+        legs.upper[i] = centre + legs.arm[i];
+        const Vec3 d = legs.upper[i] - g.base[i];
         const double len = d.norm();
-        lv.unit[i] = d * (1.0 / len);
+        legs.length[i] = len;
+        legs.unit[i] = d * (1.0 / len);
         f[i] = len - L[i];
         const double e = std::fabs(f[i]);
         if (!(e <= worst)) worst = e;  // NaN propagates (std::max would drop it)
@@ -121,15 +118,17 @@ FkResult ForwardKinematics::iterateFrom(const Lengths& L, const Pose& start, Pos
         p.R += warm->dR;
     }
     orthonormalize(p.R);
-    LegVectors lv;
+    LegSet own_legs;
+    LegSet& legs = warm ? warm->legs : own_legs;  // of the last residual evaluation
     double f[kJacks], step[kJacks];
     Lu6 own;
     Lu6& lu = warm ? warm->lu : own;
     // The caller's factors (above the NearSingular bound) stand in for the first factorisation.
     bool factored = warm && warm->pivot_ratio > m_opt.min_pivot_ratio;
     double previous = 1e300;
+    bool stepped_past_legs = false;
     for (int it = 0; it <= m_opt.max_iterations; ++it) {
-        const double worst = residual(m_g, p, L, lv, f);
+        const double worst = residual(m_g, p, L, legs, f);
         res.residual_m = worst;
         if (!std::isfinite(worst)) {  // the lengths are finite: a non-finite start, or a diverged step
             res.status = it == 0 ? FkStatus::BadInput : FkStatus::NoConvergence;
@@ -143,7 +142,7 @@ FkResult ForwardKinematics::iterateFrom(const Lengths& L, const Pose& start, Pos
         // Refactor unless the last step shrank the residual 1000-fold: near the solution the
         // Jacobian barely changes, and the old factors (a chord step) converge as fast.
         if (!factored || worst > 1e-3 * previous) {
-            const double ratio = lu.factor(lv.unit, lv.arm);
+            const double ratio = lu.factor(legs.unit.data(), legs.arm.data());
             ++res.factorizations;
             if (warm) warm->pivot_ratio = ratio > m_opt.min_pivot_ratio ? ratio : 0.0;
             if (!(ratio > m_opt.min_pivot_ratio)) {
@@ -163,6 +162,7 @@ FkResult ForwardKinematics::iterateFrom(const Lengths& L, const Pose& start, Pos
         // 100 times below the tolerance the check costs more than it can find.
         if (it > 0 && ratio < 1e-3 && ratio * worst < 1e-2 * m_opt.tolerance_m) {
             res.residual_m = ratio * worst;
+            stepped_past_legs = true;  // the last residual's legs are of the pose before the step
             break;
         }
     }
@@ -173,8 +173,17 @@ FkResult ForwardKinematics::iterateFrom(const Lengths& L, const Pose& start, Pos
         warm->dR = p.R - start.R;
         warm->dt = p.t - start.t;
         warm->have_step = true;
+        warm->legs_current = !stepped_past_legs;
     }
     return res;
+}
+
+const LegSet& ForwardKinematics::solutionLegs(FkWarm& warm) const {
+    if (!warm.legs_current) {
+        inverseKinematics(m_g, warm.solution, warm.legs);
+        warm.legs_current = true;
+    }
+    return warm.legs;
 }
 
 bool ForwardKinematics::isPhysical(const Pose& pose) const {

@@ -48,6 +48,8 @@ struct FkWarm {
     Mat3 dR;                   // its change from that solve's start, element by element (R, t in m):
     Vec3 dt;                   // start + (dR, dt), orthonormalised, extrapolates one more tick
     bool have_step = false;
+    LegSet legs;               // the last residual evaluation's (ForwardKinematics::solutionLegs)
+    bool legs_current = false; // legs are of solution
     void reset() {
         pivot_ratio = 0.0;
         have_step = false;
@@ -68,6 +70,11 @@ public:
     // The result is certified to the tolerance as by solve(); should the warm attempt fail, the
     // state is reset and solve()'s cold-factor iteration from `start` gives the result. Updates warm.
     FkResult solve(const Lengths& lengths, const Pose& start, Pose& out, FkWarm& warm) const;
+
+    // The legs of warm.solution after an Ok solve with `warm`: inverseKinematics' of that pose, bit
+    // for bit, taken from the solve's last residual evaluation when that was at the solution (a
+    // converged solve's usual end), else computed now.
+    const LegSet& solutionLegs(FkWarm& warm) const;
 
     // Cold start: Newton from the stored seed poses nearest in leg-length space; the first
     // solution that passes the physical checks is returned. Other assembly branches are rejected.

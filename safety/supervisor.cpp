@@ -210,7 +210,8 @@ bool Supervisor::auxPose(const Input& in) {
     kin::FkResult fr;
     fr.status = kin::FkStatus::NoConvergence;
     if (m_have_pose) fr = m_fk.solve(m_L, m_pose, pose, m_aux_warm);
-    if (fr.status != kin::FkStatus::Ok) fr = m_fk.solveCold(m_L, pose);
+    const bool warm = fr.status == kin::FkStatus::Ok;
+    if (!warm) fr = m_fk.solveCold(m_L, pose);
     if (fr.status != kin::FkStatus::Ok) {
         raise(Cause::AuxFk, -1, static_cast<double>(fr.status), 0.0);
         m_have_pose = false;
@@ -218,7 +219,8 @@ bool Supervisor::auxPose(const Input& in) {
         return false;
     }
     m_pose = pose;
-    kin::inverseKinematics(m_g, m_pose, m_legs);
+    if (warm) m_legs = m_fk.solutionLegs(m_aux_warm);  // inverseKinematics(m_pose), bit for bit
+    else kin::inverseKinematics(m_g, m_pose, m_legs);
     m_uj_max = kin::ujointMaxAngle(m_g, m_pose, m_legs);
     kin::mountFromPose(m_g, m_pose, m_have_pose ? m_angles.az : 0.0, m_angles);
     m_have_pose = true;
@@ -278,13 +280,13 @@ bool Supervisor::predictStop(const kin::Lengths& v, kin::Lengths& Ls, kin::Mount
         const double d = s * m_lim.reaction_s + s * s / (2.0 * m_lim.stop_decel_mps2);
         Ls[static_cast<std::size_t>(i)] = m_L[static_cast<std::size_t>(i)] + (v[static_cast<std::size_t>(i)] < 0 ? -d : d);
     }
-    kin::LegSet legs;
     // Only where it will be trusted: the pose now inside the soft limits and below the zenith band by
     // a degree (the stop moves the angles by at most about 0.3 deg), else straight to the full FK.
     const double pre = 1.0 * kin::kDeg;
     if (m_lu_ok && m_angles.el > m_lim.el_soft_rad + pre && m_angles.el < kStopApproxMaxEl_rad - pre &&
         std::fabs(m_angles.hexpol) < m_lim.hexpol_soft_rad - pre && m_uj_max < m_lim.ujoint_soft_rad - pre) {
         const kin::Pose a = stopPoseFirstOrder(m_pose, m_legs, m_aux_warm.lu, Ls);
+        kin::LegSet legs;
         kin::inverseKinematics(m_g, a, legs);
         uj = kin::ujointMaxAngle(m_g, a, legs);
         kin::mountFromPose(m_g, a, m_angles.az, m);
@@ -302,8 +304,7 @@ bool Supervisor::predictStop(const kin::Lengths& v, kin::Lengths& Ls, kin::Mount
         w.pivot_ratio = m_aux_warm.pivot_ratio;
     }
     if (m_fk.solve(Ls, m_pose, p, w).status != kin::FkStatus::Ok) return false;
-    kin::inverseKinematics(m_g, p, legs);
-    uj = kin::ujointMaxAngle(m_g, p, legs);
+    uj = kin::ujointMaxAngle(m_g, p, m_fk.solutionLegs(w));
     kin::mountFromPose(m_g, p, m_angles.az, m);
     return true;
 }

@@ -207,15 +207,15 @@ TEST(KinFk, NonFiniteStartPoseIsBadInput) {
 
 // A caller-held FkWarm over a path of 5 ms ticks (a slew accelerating at 0.5 deg/s^2 to 0.5 deg/s in
 // Az, El and hexpol together, cruising, then stopping at 2 deg/s^2): every pose is the stateless solve's to the tolerance, after the
-// first tick nearly every step is a chord step with the state's factors, and the extrapolated
-// start saves iterations.
+// first tick nearly every step is a chord step with the state's factors, the extrapolated start
+// saves iterations, and the state's legs are those of the solution.
 TEST(KinFk, WarmStateFollowsAPathAsTheStatelessSolve) {
     ForwardKinematics fk(g);
     FkWarm warm;
     const double dt = 0.005;
     MountAngles m{0.3, 40 * kDeg, -10 * kDeg};
     Pose with = poseFromMount(g, m), without = with;
-    int ticks = 0, factors = 0, iters_with = 0, iters_without = 0, worst_it = 0;
+    int ticks = 0, reused = 0, factors = 0, iters_with = 0, iters_without = 0, worst_it = 0;
     double worst_t = 0, worst_r = 0, rate = 0;
     for (int k = 0; k < 3000; ++k, ++ticks) {
         rate = k < 2500 ? std::fmin(0.5 * kDeg, rate + 0.5 * kDeg * dt) : std::fmax(0.0, rate - 2.0 * kDeg * dt);
@@ -229,6 +229,14 @@ TEST(KinFk, WarmStateFollowsAPathAsTheStatelessSolve) {
         CHECK(rw.status == FkStatus::Ok);
         CHECK(rc.status == FkStatus::Ok);
         CHECK(rw.residual_m <= FkOptions().tolerance_m);
+        LegSet ik;  // the state's legs are inverseKinematics' of the solution, bit for bit
+        inverseKinematics(g, a, ik);
+        reused += warm.legs_current;
+        const LegSet& legs = fk.solutionLegs(warm);
+        for (int i = 0; i < 6; ++i) {
+            CHECK(ik.length[i] == legs.length[i]);
+            CHECK(ik.unit[i] == legs.unit[i] && ik.arm[i] == legs.arm[i] && ik.upper[i] == legs.upper[i]);
+        }
         factors += rw.factorizations;
         iters_with += rw.iterations;
         iters_without += rc.iterations;
@@ -243,6 +251,7 @@ TEST(KinFk, WarmStateFollowsAPathAsTheStatelessSolve) {
     CHECK(worst_it <= 3);
     std::printf("\n  warm state: %d ticks, %d factorizations, %.2f iterations (stateless %.2f)\n", ticks, factors,
                 double(iters_with) / ticks, double(iters_without) / ticks);
+    CHECK(reused * 10 > ticks * 9);           // the legs nearly always from the last residual
     CHECK(factors <= ticks / 20);             // the Jacobian moves slowly: refactored now and then
     CHECK(iters_with * 3 < iters_without * 2);  // the extrapolated start: a third fewer steps at least
 }
