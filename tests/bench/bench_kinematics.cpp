@@ -82,6 +82,49 @@ static void BM_FKWarm(benchmark::State& st) {
 }
 BENCHMARK(BM_FKWarm);
 
+// FK with a caller-held kin::FkWarm along a path of 5 ms ticks (a 0.5 deg/s slew in Az, El and
+// hexpol): chord steps with the state's factors from an extrapolated start, as the sim's truth,
+// the servo and the supervisor run it. The lengths are precomputed; each benchmark iteration is one tick.
+static void BM_FKWarmState(benchmark::State& st) {
+    const Geometry& g = geometry();
+    ForwardKinematics fk(g);
+    static const std::vector<Lengths> path = [&] {
+        std::vector<Lengths> v;
+        MountAngles m{0.3, 40 * kDeg, -10 * kDeg};
+        const double step = 0.5 * kDeg * 0.005;
+        LegSet legs;
+        for (int k = 0; k < 4000; ++k) {
+            m.az += step;
+            m.el += 0.7 * step;
+            m.hexpol += 0.2 * step;
+            inverseKinematics(g, poseFromMount(g, m), legs);
+            v.push_back(legs.length);
+        }
+        return v;
+    }();
+    const Pose first = poseFromMount(g, MountAngles{0.3, 40 * kDeg, -10 * kDeg});
+    FkWarm warm;
+    Pose pose = first, out;
+    size_t k = 0;
+    long n = 0, iters = 0, factors = 0;
+    for (auto _ : st) {
+        FkResult r = fk.solve(path[k], pose, out, warm);
+        benchmark::DoNotOptimize(out);
+        pose = out;
+        iters += r.iterations;
+        factors += r.factorizations;
+        ++n;
+        if (++k == path.size()) {  // back to the start: a new path
+            k = 0;
+            pose = first;
+            warm.reset();
+        }
+    }
+    st.counters["iterations_mean"] = double(iters) / double(n);
+    st.counters["factorizations_mean"] = double(factors) / double(n);
+}
+BENCHMARK(BM_FKWarmState);
+
 static void BM_FKCold(benchmark::State& st) {
     const Geometry& g = geometry();
     ForwardKinematics fk(g);
