@@ -71,17 +71,19 @@ void rotateLeft(const Vec3& w, Mat3& R) {
 }
 
 // f_i = L_i(pose) - L_i (m) and the legs of the pose, by inverseKinematics' arithmetic (the same
-// operations in the same order: the same bits); returns max |f_i|. `legs` is the caller's warm
-// state's (no alias of the geometry or the lengths: __restrict lets them stay in registers).
-double residual(const Geometry& g, const Pose& p, const Lengths& L, LegSet& __restrict legs, double f[kJacks]) {
+// operations in the same order: the same bits); returns max |f_i|. kAll: the whole LegSet (a warm
+// state keeps it), else only what the step needs (arms and unit vectors).
+template <bool kAll>
+double residual(const Geometry& g, const Pose& p, const Lengths& L, LegSet& legs, double f[kJacks]) {
     const Vec3 centre = g.c + p.t;
     double worst = 0.0;
     for (int i = 0; i < kJacks; ++i) {
         legs.arm[i] = p.R * g.arm0[i];
-        legs.upper[i] = centre + legs.arm[i];
-        const Vec3 d = legs.upper[i] - g.base[i];
+        const Vec3 upper = centre + legs.arm[i];
+        if (kAll) legs.upper[i] = upper;
+        const Vec3 d = upper - g.base[i];
         const double len = d.norm();
-        legs.length[i] = len;
+        if (kAll) legs.length[i] = len;
         legs.unit[i] = d * (1.0 / len);
         f[i] = len - L[i];
         const double e = std::fabs(f[i]);
@@ -128,7 +130,7 @@ FkResult ForwardKinematics::iterateFrom(const Lengths& L, const Pose& start, Pos
     double previous = 1e300;
     bool stepped_past_legs = false;
     for (int it = 0; it <= m_opt.max_iterations; ++it) {
-        const double worst = residual(m_g, p, L, legs, f);
+        const double worst = warm ? residual<true>(m_g, p, L, legs, f) : residual<false>(m_g, p, L, legs, f);
         res.residual_m = worst;
         if (!std::isfinite(worst)) {  // the lengths are finite: a non-finite start, or a diverged step
             res.status = it == 0 ? FkStatus::BadInput : FkStatus::NoConvergence;
