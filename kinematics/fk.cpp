@@ -114,6 +114,16 @@ FkResult ForwardKinematics::iterateFrom(const Lengths& L, const Pose& start, Pos
     }
     Pose p = start;
     if (warm && warm->have_step && start.t == warm->solution.t && start.R == warm->solution.R) {
+        if (L == warm->lengths) {
+            // The same lengths from the same pose (a mount at rest, quantised encoders): the last
+            // solve's answer, certified by its residual; it did not move this time.
+            res.status = FkStatus::Ok;
+            res.residual_m = warm->residual_m;
+            out = start;
+            warm->dR.setZero();
+            warm->dt.setZero();
+            return res;
+        }
         // Extrapolated start: the previous pose plus the last tick's change, linear in the elements
         // (its error, second order in the 1e-5 rad of a tick, orthonormalize removes from R).
         p.t += warm->dt;
@@ -172,6 +182,8 @@ FkResult ForwardKinematics::iterateFrom(const Lengths& L, const Pose& start, Pos
     out = p;
     if (warm) {
         warm->solution = p;
+        warm->lengths = L;
+        warm->residual_m = res.residual_m;
         warm->dR = p.R - start.R;
         warm->dt = p.t - start.t;
         warm->have_step = true;

@@ -45,6 +45,8 @@ struct FkWarm {
     Lu6 lu;                    // factors of the Jacobian at a recent pose (pivot_ratio > 0)
     double pivot_ratio = 0.0;  // of lu, as Lu6::factor returned it; 0: no factors
     Pose solution;             // the last pose this state solved for (have_step)
+    Lengths lengths{};         // its lengths (m) and residual (m): the same lengths again from
+    double residual_m = 0.0;   //   `solution` return it at once
     Mat3 dR;                   // its change from that solve's start, element by element (R, t in m):
     Vec3 dt;                   // start + (dR, dt), orthonormalised, extrapolates one more tick
     bool have_step = false;
@@ -64,11 +66,12 @@ public:
     // left as it was.
     FkResult solve(const Lengths& lengths, const Pose& start, Pose& out) const;
 
-    // The same with the caller's warm state: when `start` is warm.solution the iteration starts at
-    // start + (warm.dR, warm.dt) (the jump check stays against `start`); the first steps are chord steps
-    // with warm.lu, refactored (into warm.lu) when a step shrinks the residual less than 1000-fold.
-    // The result is certified to the tolerance as by solve(); should the warm attempt fail, the
-    // state is reset and solve()'s cold-factor iteration from `start` gives the result. Updates warm.
+    // The same with the caller's warm state. When `start` is warm.solution: the same lengths as that
+    // solve's return `start` at once (0 iterations, its residual), other lengths start the iteration
+    // at start + (warm.dR, warm.dt) (the jump check stays against `start`). The first steps are chord
+    // steps with warm.lu, refactored (into warm.lu) when a step shrinks the residual less than
+    // 1000-fold. The result is certified to the tolerance as by solve(); should the warm attempt
+    // fail, the state is reset and solve()'s cold-factor iteration from `start` gives the result.
     FkResult solve(const Lengths& lengths, const Pose& start, Pose& out, FkWarm& warm) const;
 
     // The legs of warm.solution after an Ok solve with `warm`: inverseKinematics' of that pose, bit

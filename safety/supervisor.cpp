@@ -218,11 +218,16 @@ bool Supervisor::auxPose(const Input& in) {
         m_hist_n = 0;
         return false;
     }
-    m_pose = pose;
-    if (warm) m_legs = m_fk.solutionLegs(m_aux_warm);  // inverseKinematics(m_pose), bit for bit
-    else kin::inverseKinematics(m_g, m_pose, m_legs);
-    m_uj_max = kin::ujointMaxAngle(m_g, m_pose, m_legs);
-    kin::mountFromPose(m_g, m_pose, m_have_pose ? m_angles.az : 0.0, m_angles);
+    // At rest the warm solve returns last tick's pose itself: its legs, u-joint angle and mount
+    // angles are last tick's (mountFromPose of the same pose from the Az it gave is that Az again).
+    const bool at_rest = warm && pose.t == m_pose.t && pose.R == m_pose.R;
+    if (!at_rest) {
+        m_pose = pose;
+        if (warm) m_legs = m_fk.solutionLegs(m_aux_warm);  // inverseKinematics(m_pose), bit for bit
+        else kin::inverseKinematics(m_g, m_pose, m_legs);
+        m_uj_max = kin::ujointMaxAngle(m_g, m_pose, m_legs);
+        kin::mountFromPose(m_g, m_pose, m_have_pose ? m_angles.az : 0.0, m_angles);
+    }
     m_have_pose = true;
 
     const double ta = m_lim.angle_tolerance_rad;

@@ -320,6 +320,30 @@ TEST(KinFk, WarmStateKeepsTheFailureStatuses) {
     CHECK_EQUAL(0.0, stale.pivot_ratio);
 }
 
+// At rest (the same lengths again from the last solution) the state answers at once with that
+// solution, certified by its residual; new lengths are solved again.
+TEST(KinFk, WarmStateAtRestReturnsTheLastSolution) {
+    ForwardKinematics fk(g);
+    FkWarm warm;
+    const Pose prev = poseFromMount(g, MountAngles{1, 0.9, 0.1});
+    const Lengths L = lengthsOf(poseFromMount(g, MountAngles{1.0001, 0.9, 0.1}));
+    Pose a, b;
+    const FkResult first = fk.solve(L, prev, a, warm);
+    CHECK(first.status == FkStatus::Ok);
+    CHECK(first.iterations >= 1);
+    const FkResult again = fk.solve(L, a, b, warm);
+    CHECK(again.status == FkStatus::Ok);
+    CHECK_EQUAL(0, again.iterations);
+    CHECK(b.R == a.R && b.t == a.t);
+    DOUBLES_EQUAL(first.residual_m, again.residual_m, 0);
+    CHECK(again.residual_m <= FkOptions().tolerance_m);
+    Lengths moved = L;
+    moved[3] += 1e-6;
+    Pose c;
+    CHECK(fk.solve(moved, b, c, warm).iterations >= 1);
+    CHECK(fk.solve(L, prev, c, warm).iterations >= 1);  // from another start: solved, not recalled
+}
+
 TEST(KinFk, WarmStateSolveAllocatesNothing) {
     ForwardKinematics fk(g);
     FkWarm warm;
