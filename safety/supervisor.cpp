@@ -222,6 +222,7 @@ bool Supervisor::auxPose(const Input& in) {
     // angles are last tick's (mountFromPose of the same pose from the Az it gave is that Az again).
     const bool at_rest = warm && pose.t == m_pose.t && pose.R == m_pose.R;
     if (!at_rest) {
+        m_lu_at_legs = false;  // the legs change (and the solve may have refactored m_aux_warm.lu)
         m_pose = pose;
         if (warm) m_legs = m_fk.solutionLegs(m_aux_warm);  // inverseKinematics(m_pose), bit for bit
         else kin::inverseKinematics(m_g, m_pose, m_legs);
@@ -489,7 +490,9 @@ const Output& Supervisor::tick(const Input& in) {
         // Pointing: the small twist that maps aux lengths to main lengths; its rotation across
         // the pointing axis is the pointing disagreement.
         kin::FkWarm& aw = m_aux_warm;
-        aw.pivot_ratio = aw.lu.factor(m_legs.unit.data(), m_legs.arm.data());
+        // At rest m_legs are last tick's bits, and so would be their factors: kept (m_lu_at_legs).
+        if (!m_lu_at_legs) aw.pivot_ratio = aw.lu.factor(m_legs.unit.data(), m_legs.arm.data());
+        m_lu_at_legs = true;
         m_lu_ok = aw.pivot_ratio > 0.0;  // 0: exactly singular
         double tw[6];
         aw.lu.solve(dL, tw);

@@ -153,6 +153,7 @@ private:
     // every tick that pose and the main lengths are good (m_lu_ok), so the next tick's FK, which
     // starts at that pose, takes its first Newton step with them instead of factoring the same J.
     kin::FkWarm m_aux_warm;
+    bool m_lu_at_legs = false;  // m_aux_warm.lu = the factors of J(m_legs), this m_legs (kept at rest)
     bool m_lu_ok = false;
     // Times of the last ticks (ring): a reading is stale when older than max-age ticks, so a late
     // tick (the loop's own delay, the watchdog's business) does not age the data it could not ask for.
