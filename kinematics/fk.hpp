@@ -38,9 +38,10 @@ struct FkResult {
 };
 
 // Caller-held state of a pose being followed tick by tick (kinematics keeps none: the caller owns
-// one per path it follows and resets it when the path breaks). Poses 5 ms apart: the Jacobian
-// moves by ~1e-5 relative per tick, so the factors of a recent tick serve for chord steps, and the
-// last tick's displacement, added to the previous pose, starts the next solve closer to its solution.
+// one per path it follows and resets it when the path breaks or the geometry changes). Poses 5 ms
+// apart: the Jacobian moves by ~1e-5 relative per tick, so the factors of a recent tick serve for
+// chord steps, and the last tick's displacement, added to the previous pose, starts the next solve
+// closer to its solution. 1112 bytes.
 struct FkWarm {
     Lu6 lu;                    // factors of the Jacobian at a recent pose (pivot_ratio > 0)
     double pivot_ratio = 0.0;  // of lu, as Lu6::factor returned it; 0: no factors
