@@ -69,7 +69,7 @@ kin::FkResult Servo::locate(const kin::Lengths& L, const corr::CorrectionSet* cs
     for (int k = 0; k < passes; ++k) {
         kin::Lengths Lact = L;
         if (cs) corr::jackForward(cs->jack, m_jack_slow, m_state.switches, m_in, L, Lact, m_state.corrections);  // B13
-        fr = warm ? m_fk.solve(Lact, *warm, pose) : kin::FkResult{};
+        fr = warm ? m_fk.solve(Lact, *warm, pose, m_fk_warm) : kin::FkResult{};
         if (fr.status != kin::FkStatus::Ok) fr = m_fk.solveCold(Lact, pose);
         if (fr.status != kin::FkStatus::Ok) return fr;
         if (k + 1 < passes) updateTwist(pose);
@@ -140,10 +140,13 @@ void Servo::slowUpdate() {
             double mean_c;
             kin::Geometry g;
             if (cs && m_state.switches.on(corr::kCone) && corr::coneTemperature(cone, hal::kConeSensorCount, mean_c) &&
-                corr::coneGeometry(m_nominal_params, cs->jack, mean_c, g) == kin::GeometryError::Ok)
+                corr::coneGeometry(m_nominal_params, cs->jack, mean_c, g) == kin::GeometryError::Ok) {
                 m_geo = g;
-            else if (!(cs && m_state.switches.on(corr::kCone)))
+                m_fk_warm.reset();  // its last solution (at rest: returned as is) is the old geometry's
+            } else if (!(cs && m_state.switches.on(corr::kCone))) {
                 m_geo = m_nominal;
+                m_fk_warm.reset();
+            }
         }
     }
     if (m_weather) {

@@ -70,22 +70,21 @@ void rotateLeft(const Vec3& w, Mat3& R) {
     }
 }
 
-// Leg vectors of one residual evaluation: just what the Jacobian needs. The same arithmetic as
-// inverseKinematics without storing a full LegSet (upper joints, lengths) every iteration.
-struct LegVectors {
-    Vec3 unit[kJacks];  // lower -> upper joint, unit
-    Vec3 arm[kJacks];   // R (p_i0 - C)
-};
-
-// f_i = L_i(pose) - L_i (m) and the leg vectors of the pose; returns max |f_i|.
-double residual(const Geometry& g, const Pose& p, const Lengths& L, LegVectors& lv, double f[kJacks]) {
+// f_i = L_i(pose) - L_i (m) and the legs of the pose, by inverseKinematics' arithmetic (the same
+// operations in the same order: the same bits); returns max |f_i|. kAll: the whole LegSet (a warm
+// state keeps it), else only what the step needs (arms and unit vectors).
+template <bool kAll>
+double residual(const Geometry& g, const Pose& p, const Lengths& L, LegSet& legs, double f[kJacks]) {
     const Vec3 centre = g.c + p.t;
     double worst = 0.0;
     for (int i = 0; i < kJacks; ++i) {
-        lv.arm[i] = p.R * g.arm0[i];
-        const Vec3 d = centre + lv.arm[i] - g.base[i];
+        legs.arm[i] = p.R * g.arm0[i];
+        const Vec3 upper = centre + legs.arm[i];
+        if (kAll) legs.upper[i] = upper;
+        const Vec3 d = upper - g.base[i];
         const double len = d.norm();
-        lv.unit[i] = d * (1.0 / len);
+        if (kAll) legs.length[i] = len;
+        legs.unit[i] = d * (1.0 / len);
         f[i] = len - L[i];
         const double e = std::fabs(f[i]);
         if (!(e <= worst)) worst = e;  // NaN propagates (std::max would drop it)
@@ -104,35 +103,61 @@ void orthonormalize(Mat3& R) {
 }  // namespace
 
 FkResult ForwardKinematics::iterate(const Lengths& L, const Pose& start, Pose& out) const {
+    return iterateFrom(L, start, out, nullptr);
+}
+
+FkResult ForwardKinematics::iterateFrom(const Lengths& L, const Pose& start, Pose& out, FkWarm* warm) const {
     FkResult res;
     if (!lengthsValid(L)) {
         res.status = FkStatus::BadInput;
         return res;
     }
     Pose p = start;
+    if (warm && warm->have_step && start.t == warm->solution.t && start.R == warm->solution.R) {
+        if (L == warm->lengths) {
+            // The same lengths from the same pose (a mount at rest, quantised encoders): the last
+            // solve's answer, certified by its residual; it did not move this time.
+            res.status = FkStatus::Ok;
+            res.residual_m = warm->residual_m;
+            out = start;
+            warm->dR.setZero();
+            warm->dt.setZero();
+            return res;
+        }
+        // Extrapolated start: the previous pose plus the last tick's change, linear in the elements
+        // (its error, second order in the 1e-5 rad of a tick, orthonormalize removes from R).
+        p.t += warm->dt;
+        p.R += warm->dR;
+    }
     orthonormalize(p.R);
-    LegVectors lv;
+    LegSet own_legs;
+    LegSet& legs = warm ? warm->legs : own_legs;  // of the last residual evaluation
     double f[kJacks], step[kJacks];
-    Lu6 lu;
-    bool factored = false;
+    Lu6 own;
+    Lu6& lu = warm ? warm->lu : own;
+    // The caller's factors (above the NearSingular bound) stand in for the first factorisation.
+    bool factored = warm && warm->pivot_ratio > m_opt.min_pivot_ratio;
     double previous = 1e300;
+    bool stepped_past_legs = false;
     for (int it = 0; it <= m_opt.max_iterations; ++it) {
-        const double worst = residual(m_g, p, L, lv, f);
+        const double worst = warm ? residual<true>(m_g, p, L, legs, f) : residual<false>(m_g, p, L, legs, f);
         res.residual_m = worst;
         if (!std::isfinite(worst)) {  // the lengths are finite: a non-finite start, or a diverged step
             res.status = it == 0 ? FkStatus::BadInput : FkStatus::NoConvergence;
             return res;
         }
-        if (worst <= m_opt.tolerance_m) {
-            res.status = FkStatus::Ok;
-            out = p;
+        if (worst <= m_opt.tolerance_m) break;
+        if (it == m_opt.max_iterations) {
+            res.status = FkStatus::NoConvergence;
             return res;
         }
-        if (it == m_opt.max_iterations) break;
         // Refactor unless the last step shrank the residual 1000-fold: near the solution the
         // Jacobian barely changes, and the old factors (a chord step) converge as fast.
         if (!factored || worst > 1e-3 * previous) {
-            if (!(lu.factor(lv.unit, lv.arm) > m_opt.min_pivot_ratio)) {
+            const double ratio = lu.factor(legs.unit.data(), legs.arm.data());
+            ++res.factorizations;
+            if (warm) warm->pivot_ratio = ratio > m_opt.min_pivot_ratio ? ratio : 0.0;
+            if (!(ratio > m_opt.min_pivot_ratio)) {
                 res.status = FkStatus::NearSingular;
                 return res;
             }
@@ -149,13 +174,30 @@ FkResult ForwardKinematics::iterate(const Lengths& L, const Pose& start, Pose& o
         // 100 times below the tolerance the check costs more than it can find.
         if (it > 0 && ratio < 1e-3 && ratio * worst < 1e-2 * m_opt.tolerance_m) {
             res.residual_m = ratio * worst;
-            res.status = FkStatus::Ok;
-            out = p;
-            return res;
+            stepped_past_legs = true;  // the last residual's legs are of the pose before the step
+            break;
         }
     }
-    res.status = FkStatus::NoConvergence;
+    res.status = FkStatus::Ok;
+    out = p;
+    if (warm) {
+        warm->solution = p;
+        warm->lengths = L;
+        warm->residual_m = res.residual_m;
+        warm->dR = p.R - start.R;
+        warm->dt = p.t - start.t;
+        warm->have_step = true;
+        warm->legs_current = !stepped_past_legs;
+    }
     return res;
+}
+
+const LegSet& ForwardKinematics::solutionLegs(FkWarm& warm) const {
+    if (!warm.legs_current) {
+        inverseKinematics(m_g, warm.solution, warm.legs);
+        warm.legs_current = true;
+    }
+    return warm.legs;
 }
 
 bool ForwardKinematics::isPhysical(const Pose& pose) const {
@@ -171,9 +213,9 @@ bool ForwardKinematics::isPhysical(const Pose& pose) const {
     return ujointMaxAngle(m_g, pose, legs) <= m_opt.physical_ujoint_rad;
 }
 
-FkResult ForwardKinematics::solve(const Lengths& L, const Pose& start, Pose& out) const {
+FkResult ForwardKinematics::solveFrom(const Lengths& L, const Pose& start, Pose& out, FkWarm* warm) const {
     Pose p;
-    FkResult res = iterate(L, start, p);
+    FkResult res = iterateFrom(L, start, p, warm);
     if (res.status != FkStatus::Ok) return res;
     // Jump: rotation angle between the poses and the translation difference.
     // trace(R Rs^T) = sum of the elementwise product = 1 + 2 cos(angle): compare cosines.
@@ -182,6 +224,26 @@ FkResult ForwardKinematics::solve(const Lengths& L, const Pose& start, Pose& out
         return res;
     }
     out = p;
+    return res;
+}
+
+FkResult ForwardKinematics::solve(const Lengths& L, const Pose& start, Pose& out) const {
+    return solveFrom(L, start, out, nullptr);
+}
+
+FkResult ForwardKinematics::solve(const Lengths& L, const Pose& start, Pose& out, FkWarm& warm) const {
+    const bool had_state = warm.pivot_ratio > 0.0 || warm.have_step;
+    const FkResult first = solveFrom(L, start, out, &warm);
+    if (first.status == FkStatus::Ok || first.status == FkStatus::BadInput || !had_state) {
+        if (first.status != FkStatus::Ok) warm.reset();
+        return first;
+    }
+    // The warm attempt failed: from `start` with fresh factors, as solve() (the status is its status).
+    warm.reset();
+    FkResult res = solveFrom(L, start, out, &warm);
+    res.iterations += first.iterations;
+    res.factorizations += first.factorizations;
+    if (res.status != FkStatus::Ok) warm.reset();
     return res;
 }
 

@@ -209,18 +209,26 @@ bool Supervisor::auxPose(const Input& in) {
     kin::Pose pose;
     kin::FkResult fr;
     fr.status = kin::FkStatus::NoConvergence;
-    if (m_have_pose) fr = m_fk.solve(m_L, m_pose, pose);
-    if (fr.status != kin::FkStatus::Ok) fr = m_fk.solveCold(m_L, pose);
+    if (m_have_pose) fr = m_fk.solve(m_L, m_pose, pose, m_aux_warm);
+    const bool warm = fr.status == kin::FkStatus::Ok;
+    if (!warm) fr = m_fk.solveCold(m_L, pose);
     if (fr.status != kin::FkStatus::Ok) {
         raise(Cause::AuxFk, -1, static_cast<double>(fr.status), 0.0);
         m_have_pose = false;
         m_hist_n = 0;
         return false;
     }
-    m_pose = pose;
-    kin::inverseKinematics(m_g, m_pose, m_legs);
-    m_uj_max = kin::ujointMaxAngle(m_g, m_pose, m_legs);
-    kin::mountFromPose(m_g, m_pose, m_have_pose ? m_angles.az : 0.0, m_angles);
+    // At rest the warm solve returns last tick's pose itself: its legs, u-joint angle and mount
+    // angles are last tick's (mountFromPose of the same pose from the Az it gave is that Az again).
+    const bool at_rest = warm && pose.t == m_pose.t && pose.R == m_pose.R;
+    if (!at_rest) {
+        m_lu_at_legs = false;  // the legs change (and the solve may have refactored m_aux_warm.lu)
+        m_pose = pose;
+        if (warm) m_legs = m_fk.solutionLegs(m_aux_warm);  // inverseKinematics(m_pose), bit for bit
+        else kin::inverseKinematics(m_g, m_pose, m_legs);
+        m_uj_max = kin::ujointMaxAngle(m_g, m_pose, m_legs);
+        kin::mountFromPose(m_g, m_pose, m_have_pose ? m_angles.az : 0.0, m_angles);
+    }
     m_have_pose = true;
 
     const double ta = m_lim.angle_tolerance_rad;
@@ -278,13 +286,13 @@ bool Supervisor::predictStop(const kin::Lengths& v, kin::Lengths& Ls, kin::Mount
         const double d = s * m_lim.reaction_s + s * s / (2.0 * m_lim.stop_decel_mps2);
         Ls[static_cast<std::size_t>(i)] = m_L[static_cast<std::size_t>(i)] + (v[static_cast<std::size_t>(i)] < 0 ? -d : d);
     }
-    kin::LegSet legs;
     // Only where it will be trusted: the pose now inside the soft limits and below the zenith band by
     // a degree (the stop moves the angles by at most about 0.3 deg), else straight to the full FK.
     const double pre = 1.0 * kin::kDeg;
     if (m_lu_ok && m_angles.el > m_lim.el_soft_rad + pre && m_angles.el < kStopApproxMaxEl_rad - pre &&
         std::fabs(m_angles.hexpol) < m_lim.hexpol_soft_rad - pre && m_uj_max < m_lim.ujoint_soft_rad - pre) {
-        const kin::Pose a = stopPoseFirstOrder(m_pose, m_legs, m_lu, Ls);
+        const kin::Pose a = stopPoseFirstOrder(m_pose, m_legs, m_aux_warm.lu, Ls);
+        kin::LegSet legs;
         kin::inverseKinematics(m_g, a, legs);
         uj = kin::ujointMaxAngle(m_g, a, legs);
         kin::mountFromPose(m_g, a, m_angles.az, m);
@@ -293,10 +301,16 @@ bool Supervisor::predictStop(const kin::Lengths& v, kin::Lengths& Ls, kin::Mount
             std::fabs(m.hexpol) < m_lim.hexpol_soft_rad - k && uj < m_lim.ujoint_soft_rad - k)
             return true;
     }
+    // The full FK from the aux pose: its first Newton step would factor J(m_pose), which m_aux_warm
+    // holds this tick (m_lu_ok); a copy, so that a refactor does not replace the supervisor's own.
     kin::Pose p;
-    if (m_fk.solve(Ls, m_pose, p).status != kin::FkStatus::Ok) return false;
-    kin::inverseKinematics(m_g, p, legs);
-    uj = kin::ujointMaxAngle(m_g, p, legs);
+    kin::FkWarm w;
+    if (m_lu_ok) {
+        w.lu = m_aux_warm.lu;
+        w.pivot_ratio = m_aux_warm.pivot_ratio;
+    }
+    if (m_fk.solve(Ls, m_pose, p, w).status != kin::FkStatus::Ok) return false;
+    uj = kin::ujointMaxAngle(m_g, p, m_fk.solutionLegs(w));
     kin::mountFromPose(m_g, p, m_angles.az, m);
     return true;
 }
@@ -475,9 +489,13 @@ const Output& Supervisor::tick(const Input& in) {
         }
         // Pointing: the small twist that maps aux lengths to main lengths; its rotation across
         // the pointing axis is the pointing disagreement.
-        m_lu_ok = m_lu.factor(m_legs.unit.data(), m_legs.arm.data()) > 0.0;  // 0: exactly singular
+        kin::FkWarm& aw = m_aux_warm;
+        // At rest m_legs are last tick's bits, and so would be their factors: kept (m_lu_at_legs).
+        if (!m_lu_at_legs) aw.pivot_ratio = aw.lu.factor(m_legs.unit.data(), m_legs.arm.data());
+        m_lu_at_legs = true;
+        m_lu_ok = aw.pivot_ratio > 0.0;  // 0: exactly singular
         double tw[6];
-        m_lu.solve(dL, tw);
+        aw.lu.solve(dL, tw);
         const kin::Vec3 w(tw[3], tw[4], tw[5]);
         const kin::Vec3 p = kin::pointingVector(m_g, m_pose);
         const double perp = (w - w.dot(p) * p).norm();
