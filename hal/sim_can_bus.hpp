@@ -26,24 +26,31 @@ public:
     const char* name() const override;
 
     // Fault injection. The next n sends return QueueFull (nothing is sent).
-    void failNextSends(std::uint32_t n) { m_fail_sends = n; }
+    void failNextSends(std::uint32_t n) { m_fail_sends = n; updateGates(); }
     // Queue an error frame for this endpoint (as the kernel reports a controller event).
     void injectErrorFrame(std::uint32_t err_class, std::uint8_t ctrl_byte = 0);
     // Bus-off of this endpoint's controller: an error frame with can_err::kBusOff is queued (what SocketCAN
     // reports); from then on the endpoint neither sends (Error) nor receives, until restartBus().
-    void injectBusOff() { injectErrorFrame(can_err::kBusOff); m_bus_off_pending = true; }
+    void injectBusOff() { injectErrorFrame(can_err::kBusOff); m_bus_off_pending = true; updateGates(); }
     // Controller restarted after bus-off (error frame can_err::kRestarted): error active again.
-    void restartBus() { m_bus_off_pending = false; injectErrorFrame(can_err::kRestarted); }
+    void restartBus() { m_bus_off_pending = false; updateGates(); injectErrorFrame(can_err::kRestarted); }
     // Detached from the medium: sends return Error and nothing arrives (a node that died or a cut cable).
-    void setDetached(bool d) { m_detached = d; }
+    void setDetached(bool d) { m_detached = d; updateGates(); }
     // Receive filters (up to 8, none = everything passes). Returns false when too many.
     bool setFilters(const CanFilter* filters, std::size_t n);
     std::size_t pending() const { return m_count; }
+    // The gates below (tests): a send goes straight to the medium / a frame straight into the queue.
+    bool sendOpen() const { return m_tx_open; }
+    bool receiveOpen() const { return m_rx_open; }
 
 private:
     friend class SimCanNetwork;
     bool deliver(const CanFrame& f, std::int64_t ts);
+    bool accepts(const CanFrame& f) const;
     bool passes(const CanFrame& f) const;
+    CanTx sendRefused(const CanFrame& f);
+    // Recomputes m_tx_open and m_rx_open; called by everything that changes what they depend on.
+    void updateGates();
 
     SimCanNetwork* m_net = nullptr;
     std::array<CanRxFrame, kRxCapacity> m_rx{};
@@ -55,6 +62,11 @@ private:
     std::uint32_t m_fail_sends = 0;
     bool m_detached = false;
     bool m_bus_off_pending = false;  // injectBusOff(): off the medium even before the error frame is read
+    // One flag per direction for the per-frame paths instead of the five-way state check (updateGates()):
+    // send: on a network, not detached, not bus-off (read or pending), no failNextSends() left;
+    // receive: not detached, not bus-off, no filters (then every frame is queued while there is room).
+    bool m_tx_open = false;
+    bool m_rx_open = true;
 };
 
 class SimCanNetwork {
@@ -82,6 +94,7 @@ public:
 private:
     friend class SimCanBus;
     void broadcast(const SimCanBus* from, const CanFrame& f);
+    bool loseDelivery();
 
     const char* m_name;
     const Clock& m_clock;

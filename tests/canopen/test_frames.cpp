@@ -335,6 +335,68 @@ TEST(SimCanBus, BusOffEndpointNeitherSendsNorReceivesUntilRestarted) {
     CHECK(a->send(syncFrame()) == hal::CanTx::Sent);
 }
 
+// The one-flag send and receive gates follow every state they stand for: bus-off read from an error
+// frame or still pending, error passive (still sending), recovery, detaching, filters, failNextSends.
+TEST(SimCanBus, GatesFollowBusOffErrorPassiveRecoveryDetachFiltersAndFailedSends) {
+    sim::SimClock clock;
+    hal::SimCanNetwork net("can0", clock);
+    hal::SimCanBus lone;  // on no network: nothing to send on
+    CHECK_FALSE(lone.sendOpen());
+    CHECK(lone.send(syncFrame()) == hal::CanTx::Error);
+    hal::SimCanBus* a = net.attach();
+    hal::SimCanBus* b = net.attach();
+    hal::CanRxFrame rx;
+    CHECK(a->sendOpen() && a->receiveOpen());
+    a->injectErrorFrame(hal::can_err::kCtrl, hal::can_err::kCtrlTxPassive);
+    CHECK(a->receive(rx));
+    CHECK(a->state() == hal::CanBusState::ErrorPassive);
+    CHECK(a->sendOpen() && a->receiveOpen());  // error passive still sends and receives
+    CHECK(a->send(syncFrame()) == hal::CanTx::Sent);
+    CHECK(b->receive(rx));
+    a->injectErrorFrame(hal::can_err::kBusOff);  // the kernel's report, read by receive()
+    CHECK(a->sendOpen());                        // not yet read
+    CHECK(a->receive(rx));
+    CHECK_FALSE(a->sendOpen() || a->receiveOpen());
+    CHECK(a->send(syncFrame()) == hal::CanTx::Error);
+    CHECK(b->send(syncFrame()) == hal::CanTx::Sent);
+    CHECK_FALSE(a->receive(rx));                 // a bus-off controller hears no data frame
+    a->injectErrorFrame(hal::can_err::kRestarted);
+    CHECK(a->receive(rx));
+    CHECK(a->state() == hal::CanBusState::ErrorActive);
+    CHECK(a->sendOpen() && a->receiveOpen());
+    a->injectBusOff();                           // pending: closed at once
+    CHECK_FALSE(a->sendOpen() || a->receiveOpen());
+    a->restartBus();
+    CHECK(a->receive(rx) && a->receive(rx));     // the bus-off and restart error frames
+    CHECK(a->sendOpen() && a->receiveOpen());
+    a->setDetached(true);
+    CHECK_FALSE(a->sendOpen() || a->receiveOpen());
+    CHECK(a->send(syncFrame()) == hal::CanTx::Error);
+    a->setDetached(false);
+    CHECK(a->sendOpen() && a->receiveOpen());
+    a->failNextSends(2);
+    CHECK_FALSE(a->sendOpen());
+    CHECK(a->send(syncFrame()) == hal::CanTx::QueueFull);
+    CHECK_FALSE(a->sendOpen());
+    CHECK(a->send(syncFrame()) == hal::CanTx::QueueFull);
+    CHECK(a->sendOpen());                        // the last refused send reopens it
+    CHECK(a->send(syncFrame()) == hal::CanTx::Sent);
+    UNSIGNED_LONGS_EQUAL(2u, a->stats().tx_queue_full);
+    hal::CanFrame bad = syncFrame();
+    bad.dlc = 9;
+    CHECK(a->send(bad) == hal::CanTx::Error);    // an open gate still refuses a bad frame
+    while (b->receive(rx)) {}
+    const hal::CanFilter flt{0x180, 0x780};
+    CHECK(b->setFilters(&flt, 1));
+    CHECK_FALSE(b->receiveOpen());
+    a->send(syncFrame());
+    CHECK_FALSE(b->receive(rx));                 // filtered out
+    CHECK(b->setFilters(nullptr, 0));
+    CHECK(b->receiveOpen());
+    a->send(syncFrame());
+    CHECK(b->receive(rx));
+}
+
 TEST(CanFrames, U64IsLittleEndianBothWays) {
     std::uint8_t b[8];
     putU64(b, 0x0807060504030201ull);
