@@ -129,6 +129,7 @@ void SimCanopenNode::resetCommunication(hal::CanBus& bus, std::int64_t now_ns) {
     m_nmt = NmtState::PreOperational;
     send(bus, heartbeatFrame(m_id, NmtState::BootUp));
     m_next_hb_ns = now_ns;
+    timersChanged();
 }
 
 void SimCanopenNode::powerOn(hal::CanBus& bus, std::int64_t now_ns) {
@@ -187,6 +188,7 @@ void SimCanopenNode::handleService(hal::CanBus& bus, const hal::CanFrame& f, std
             m_master_seen = true;
             m_master_lost = false;
             m_master_hb_ns = now_ns;
+            timersChanged();
         }
         return;
     }
@@ -218,7 +220,7 @@ std::size_t SimCanopenNode::consumedCobs(std::array<std::uint16_t, 8>& out) {
     return n;
 }
 
-void SimCanopenNode::timers(hal::CanBus& bus, std::int64_t now_ns) {
+void SimCanopenNode::runTimers(hal::CanBus& bus, std::int64_t now_ns) {
     // A silent node (its CAN link dead) hears nothing: its heartbeat consumer still runs, so the
     // master's heartbeat times out and the node takes its communication-loss reaction (0x6007).
     if (m_nmt == NmtState::Unknown) return;
@@ -230,11 +232,19 @@ void SimCanopenNode::timers(hal::CanBus& bus, std::int64_t now_ns) {
     }
     const std::uint32_t c = cc.consumer;
     const std::int64_t timeout = static_cast<std::int64_t>(c & 0xFFFF) * 1'000'000;
-    if (c != 0 && timeout > 0 && m_master_seen && !m_master_lost && now_ns - m_master_hb_ns > timeout) {
+    const bool consuming = c != 0 && timeout > 0 && m_master_seen && !m_master_lost;
+    if (consuming && now_ns - m_master_hb_ns > timeout) {
         m_master_lost = true;
         sendEmcy(bus, 0x8130, 0x11);  // heartbeat error; error register: generic + communication
         onMasterLost(bus, now_ns);
+        timersChanged();
+        return;
     }
+    // Nothing to do before the next heartbeat is due or the master's times out (now - last > timeout).
+    std::int64_t due = hb > 0 ? m_next_hb_ns : std::numeric_limits<std::int64_t>::max();
+    if (consuming && m_master_hb_ns + timeout + 1 < due) due = m_master_hb_ns + timeout + 1;
+    m_timer_due_ns = due;
+    m_timer_gen = m_comm_gen;
 }
 
 void SimCanopenNode::sdo(hal::CanBus& bus, const SdoMessage& m) {

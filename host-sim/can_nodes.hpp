@@ -5,6 +5,7 @@
 #pragma once
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <vector>
 #include "firmware/canopen/frames.hpp"
 #include "firmware/canopen/mount_network.hpp"
@@ -53,8 +54,12 @@ public:
     // commGeneration() is unchanged.
     std::size_t consumedCobs(std::array<std::uint16_t, 8>& out);
     std::uint32_t commGeneration() const { return m_comm_gen; }
-    // Timers: heartbeat producer, heartbeat consumer.
-    void timers(hal::CanBus& bus, std::int64_t now_ns);
+    // Timers: heartbeat producer, heartbeat consumer. Called for every node at every tick: inline, one
+    // compare until the next of them is due (m_timer_due_ns, valid while the configuration is unchanged).
+    void timers(hal::CanBus& bus, std::int64_t now_ns) {
+        if (m_timer_gen == m_comm_gen && now_ns < m_timer_due_ns) return;
+        runTimers(bus, now_ns);
+    }
 
     // Fault injection.
     void setSilent(bool s) { m_silent = s; }                   // dead: hears and says nothing
@@ -105,6 +110,9 @@ private:
     void restartTpdoCycle() {
         for (Tpdo& t : m_comm.tpdo) t.wait = 0;
     }
+    void runTimers(hal::CanBus& bus, std::int64_t now_ns);
+    // What the timers depend on changed (heartbeat times, master seen / lost, NMT reset): run them next call.
+    void timersChanged() { m_timer_due_ns = std::numeric_limits<std::int64_t>::min(); }
     void resetCommunication(hal::CanBus& bus, std::int64_t now_ns);
     void sdo(hal::CanBus& bus, const fw::canopen::SdoMessage& m);
     void applyRpdo(const hal::CanFrame& f, int pdo);
@@ -161,6 +169,11 @@ private:
     std::int64_t m_next_hb_ns = 0;
     std::int64_t m_master_hb_ns = 0;
     bool m_master_seen = false, m_master_lost = false;
+    // The earliest time runTimers() acts (a heartbeat to send, the master's heartbeat timing out), as
+    // runTimers() left it, for the configuration m_timer_gen (a m_comm_gen); timersChanged() when an
+    // input changes elsewhere.
+    std::int64_t m_timer_due_ns = std::numeric_limits<std::int64_t>::min();
+    std::uint32_t m_timer_gen = ~0u;
     std::array<hal::CanFrame, 4> m_rpdo_latch{};
     std::uint8_t m_rpdo_pending = 0;  // bit p: RPDO p latched since the last SYNC
     bool m_silent = false, m_bad_dlc = false, m_dup_tpdo = false;

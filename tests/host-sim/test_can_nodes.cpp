@@ -144,3 +144,66 @@ TEST(SimCanNodes, TpdoTransmissionTypeCountsSyncsSinceOperational) {
     b.send(nmtFrame(NmtCommand::Start, 0));  // already operational: no restart
     for (int k = 0; k < 5; ++k, ++since_start) LONGS_EQUAL(since_start % type == 0 ? 1 : 0, syncSent());
 }
+
+// The heartbeat timers run only when due (SimCanopenNode::timers): a producer time set while running takes
+// effect even when a SYNC handled first already resolved the new configuration; the consumer reports the
+// master lost 1 ns after the timeout, not at it; a master heartbeat clears it and restarts the timeout.
+TEST(SimCanNodes, HeartbeatTimersFollowConfigurationAndMasterHeartbeats) {
+    Bench b;
+    const std::uint8_t id = kDriveNodeBase + 0;
+    sim::SimDriveNode& d = b.nodes.drive(0);
+    const std::int64_t ms = 1'000'000;
+    std::int64_t t = 0;
+    auto step = [&b](std::int64_t now, std::uint32_t& heartbeats, std::uint32_t& emcy_codes_8130,
+                     std::uint32_t& emcy_resets) {
+        b.nodes.process(now);
+        hal::CanRxFrame rx;
+        while (b.tester0->receive(rx)) {
+            if (rx.frame.cobId() == kCobHeartbeat + id) ++heartbeats;
+            if (rx.frame.cobId() == kCobEmcy + id) {
+                const std::uint16_t code = getU16(&rx.frame.data[0]);
+                if (code == 0x8130) ++emcy_codes_8130;
+                if (code == 0x0000) ++emcy_resets;
+            }
+        }
+    };
+    std::uint32_t hb = 0, lost = 0, resets = 0;
+    b.nodes.powerOn(t);
+    b.send(nmtFrame(NmtCommand::Start, 0));
+    step(t, hb, lost, resets);
+    hb = 0;  // the boot-up message
+    for (; t < 50 * ms; t += 5 * ms) step(t, hb, lost, resets);
+    LONGS_EQUAL(0, hb);  // producer time 0: none
+    d.set(0x1017, 0, 20);
+    CHECK(b.tester0->send(syncFrame()) == hal::CanTx::Sent);  // handled (cache resolved) before the timers
+    const std::int64_t start = t;
+    for (; t < start + 100 * ms; t += 5 * ms) step(t, hb, lost, resets);
+    LONGS_EQUAL(5, hb);  // at start + 0, 20, 40, 60, 80 ms
+    d.set(0x1017, 0, 0);
+    hb = 0;
+    // Consumer: the master (0x7F) with 25 ms; nothing until its first heartbeat is seen.
+    d.set(0x1016, 1, (0x7Fu << 16) | 25u);
+    step(t + 1000 * ms, hb, lost, resets);
+    LONGS_EQUAL(0, lost);
+    t += 1000 * ms;
+    CHECK(b.tester0->send(heartbeatFrame(0x7F, NmtState::Operational)) == hal::CanTx::Sent);
+    step(t, hb, lost, resets);
+    step(t + 25 * ms, hb, lost, resets);
+    LONGS_EQUAL(0, lost);  // at the timeout: not yet
+    step(t + 25 * ms + 1, hb, lost, resets);
+    LONGS_EQUAL(1, lost);  // 1 ns beyond it
+    step(t + 60 * ms, hb, lost, resets);
+    LONGS_EQUAL(1, lost);  // once
+    t += 60 * ms;
+    CHECK(b.tester0->send(heartbeatFrame(0x7F, NmtState::Operational)) == hal::CanTx::Sent);
+    step(t, hb, lost, resets);
+    LONGS_EQUAL(1, resets);  // the error reset EMCY
+    step(t + 20 * ms, hb, lost, resets);
+    CHECK(b.tester0->send(heartbeatFrame(0x7F, NmtState::Operational)) == hal::CanTx::Sent);
+    step(t + 20 * ms, hb, lost, resets);  // refreshed at t + 20 ms: the timeout moves with it
+    step(t + 45 * ms, hb, lost, resets);
+    LONGS_EQUAL(1, lost);
+    step(t + 45 * ms + 1, hb, lost, resets);
+    LONGS_EQUAL(2, lost);
+    LONGS_EQUAL(0, hb);
+}
