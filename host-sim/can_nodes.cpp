@@ -15,7 +15,6 @@ using namespace fw::canopen;
 
 namespace {
 constexpr std::uint32_t kInvalid = 0x80000000u;
-std::uint32_t sizeMask(std::uint8_t size) { return size >= 4 ? 0xFFFFFFFFu : ((1u << (8 * size)) - 1u); }
 }  // namespace
 
 SimCanopenNode::SimCanopenNode(std::uint8_t id, std::uint32_t device_type, std::uint32_t product, int tpdos)
@@ -93,12 +92,6 @@ std::size_t SimCanopenNode::position(std::uint16_t index, std::uint8_t sub) {
     return static_cast<std::size_t>(e - m_od.data());
 }
 
-void SimCanopenNode::setValue(std::size_t pos, std::uint32_t v) {
-    OdEntry& e = m_od[pos];
-    e.value = v & sizeMask(e.size);
-    if (e.index < 0x2000) commChanged();
-}
-
 void SimCanopenNode::setIdentityProduct(std::uint32_t p) {
     m_product = p;
     set(0x1018, 2, p);
@@ -151,6 +144,13 @@ void SimCanopenNode::onSyncFrame(hal::CanBus& bus, std::int64_t now_ns) {
 
 void SimCanopenNode::handleService(hal::CanBus& bus, const hal::CanFrame& f, std::int64_t now_ns) {
     if (f.isError() || f.isExt() || f.isRtr()) return;
+    const std::uint32_t cob = f.cobId();
+    // A COB-ID of the PDO range (0x180-0x57F, the frequent case: an RPDO) is no NMT command, heartbeat or
+    // SDO request: straight to the RPDOs, as the decoders below would find.
+    if (cob >= kCobTpdo1 && cob < kCobSdoTx) {
+        if (m_nmt == NmtState::Operational) latchRpdo(f, cob);
+        return;
+    }
     NmtCommand cmd;
     std::uint8_t node = 0;
     if (decodeNmt(f, cmd, node)) {
@@ -177,7 +177,6 @@ void SimCanopenNode::handleService(hal::CanBus& bus, const hal::CanFrame& f, std
         }
         return;
     }
-    const std::uint32_t cob = f.cobId();
     if (m_nmt == NmtState::Stopped) return;
     std::uint8_t hb_node = 0;
     NmtState hb_state;
@@ -197,7 +196,10 @@ void SimCanopenNode::handleService(hal::CanBus& bus, const hal::CanFrame& f, std
         if (node == m_id) sdo(bus, m);
         return;
     }
-    if (m_nmt != NmtState::Operational) return;
+    if (m_nmt == NmtState::Operational) latchRpdo(f, cob);
+}
+
+void SimCanopenNode::latchRpdo(const hal::CanFrame& f, std::uint32_t cob) {
     const CommCache& pc = commCache();
     for (int p = 0; p < 4; ++p) {
         if (pc.rpdo_cob[static_cast<std::size_t>(p)] == cob) {
@@ -307,8 +309,7 @@ void SimCanopenNode::applyRpdo(const hal::CanFrame& f, int p) {
     const std::uint64_t payload = getU64(f.data.data());
     for (int s = 0; s < m.n; ++s) {
         if (m.end[s] > f.dlc) return;  // short RPDO: ignored (CiA 301 would send EMCY 0x8210)
-        const auto v = static_cast<std::uint32_t>((payload >> m.shift[s]) & m.mask[s]);
-        if (OdEntry* e = m.entry[s]) e->value = v & sizeMask(e->size);  // as set()
+        if (OdEntry* e = m.entry[s]) e->value = static_cast<std::uint32_t>((payload >> m.shift[s]) & m.store_mask[s]);
         if (m.index[s] < 0x2000) commChanged();
     }
 }
@@ -327,6 +328,7 @@ void SimCanopenNode::resolveMapping(std::uint16_t map_index, Mapping& m) {
         m.end[m.n] = static_cast<std::uint8_t>(byte + len > 255 ? 255 : byte + len);
         m.shift[m.n] = static_cast<std::uint8_t>(in_frame ? 8 * byte : 0);
         m.mask[m.n] = in_frame >= 8 ? ~0ull : (std::uint64_t{1} << (8 * in_frame)) - 1;
+        m.store_mask[m.n] = m.entry[m.n] ? m.mask[m.n] & sizeMask(m.entry[m.n]->size) : 0;
         byte += len;
         ++m.n;
     }

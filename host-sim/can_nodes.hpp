@@ -82,7 +82,12 @@ protected:
     // without the hash lookup: positions stay valid, the dictionary is never resized after construction.
     std::size_t position(std::uint16_t index, std::uint8_t sub);
     std::uint32_t value(std::size_t pos) const { return m_od[pos].value; }
-    void setValue(std::size_t pos, std::uint32_t v);  // as set()
+    void setValue(std::size_t pos, std::uint32_t v) {  // as set(); inline: the devices' per-SYNC stores
+        OdEntry& e = m_od[pos];
+        e.value = v & sizeMask(e.size);
+        if (e.index < 0x2000) commChanged();
+    }
+    static std::uint32_t sizeMask(std::uint8_t size) { return size >= 4 ? 0xFFFFFFFFu : ((1u << (8 * size)) - 1u); }
     // Device hooks. onSync runs in Operational, after the RPDOs received since the last SYNC are applied
     // to the dictionary and before the TPDOs are sampled.
     virtual void onSync(hal::CanBus& bus, std::int64_t now_ns) { (void)bus; (void)now_ns; }
@@ -115,6 +120,7 @@ private:
     void timersChanged() { m_timer_due_ns = std::numeric_limits<std::int64_t>::min(); }
     void resetCommunication(hal::CanBus& bus, std::int64_t now_ns);
     void sdo(hal::CanBus& bus, const fw::canopen::SdoMessage& m);
+    void latchRpdo(const hal::CanFrame& f, std::uint32_t cob);  // an RPDO's frame kept for the next SYNC
     void applyRpdo(const hal::CanFrame& f, int pdo);
     void sendTpdos(hal::CanBus& bus);
 
@@ -124,13 +130,14 @@ private:
     // A PDO's mapped objects (0x1600.. / 0x1A00..) in frame order: object s is
     // (payload >> shift[s]) & mask[s] of the frame's 8 bytes as one little-endian word and ends at byte
     // end[s] (a shorter RPDO is ignored from it on); a TPDO is `bytes` long (the mapping cut at 8).
+    // store_mask[s]: mask[s] and the entry's size together (what an RPDO stores, as set() would).
     struct Mapping {
         int n = 0;
         std::uint8_t bytes = 0;
         std::array<OdEntry*, 8> entry{};  // nullptr: no such object
         std::array<std::uint16_t, 8> index{};
         std::array<std::uint8_t, 8> end{}, shift{};
-        std::array<std::uint64_t, 8> mask{};
+        std::array<std::uint64_t, 8> mask{}, store_mask{};
     };
     // wait: SYNCs until it is due again, 0 = at this one (m_op_syncs % type == 0 without a division per
     // TPDO per SYNC): set from m_op_syncs when resolved, counted down by sendTpdos().

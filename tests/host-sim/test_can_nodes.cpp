@@ -207,3 +207,36 @@ TEST(SimCanNodes, HeartbeatTimersFollowConfigurationAndMasterHeartbeats) {
     LONGS_EQUAL(2, lost);
     LONGS_EQUAL(0, hb);
 }
+
+// RPDOs (the PDO-range COB-IDs, taken without the NMT / heartbeat / SDO decoders) are latched only in
+// Operational, applied at the SYNC, and store no more than the entry's size even when the mapping (set()
+// bypasses the SDO length check) is longer.
+TEST(SimCanNodes, RpdoOnlyInOperationalAndStoredAtTheEntrysSize) {
+    Bench b;
+    b.nodes.powerOn(0);
+    const std::uint8_t id = kDriveNodeBase + 3;
+    sim::SimDriveNode& d = b.nodes.drive(3);
+    d.set(0x1600, 0, 0);
+    d.set(0x1600, 1, 0x60400020u);  // the 16-bit controlword mapped as 32 bits
+    d.set(0x1600, 0, 1);
+    d.set(0x1400, 1, kCobRpdo1 + id);
+    auto rpdo32 = [&b, id](std::uint32_t v) {
+        hal::CanFrame f;
+        f.id = kCobRpdo1 + id;
+        f.dlc = 4;
+        putU32(&f.data[0], v);
+        b.send(f);
+        b.send(syncFrame());
+    };
+    rpdo32(0x00010006u);  // pre-operational: ignored
+    UNSIGNED_LONGS_EQUAL(0, d.get(kObjControlword, 0));
+    b.send(nmtFrame(NmtCommand::Start, 0));
+    rpdo32(0xABCD0006u);
+    UNSIGNED_LONGS_EQUAL(0x0006, d.get(kObjControlword, 0));  // the low 16 bits
+    b.send(nmtFrame(NmtCommand::Stop, 0));
+    rpdo32(0x0000000Fu);  // stopped: ignored
+    UNSIGNED_LONGS_EQUAL(0x0006, d.get(kObjControlword, 0));
+    b.send(nmtFrame(NmtCommand::Start, 0));
+    rpdo32(0x0000000Fu);
+    UNSIGNED_LONGS_EQUAL(0x000F, d.get(kObjControlword, 0));
+}
