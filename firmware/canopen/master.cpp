@@ -224,6 +224,17 @@ void Master::onHeartbeat(Node& n, NmtState s, std::int64_t now_ns) {
     }
 }
 
+// A TPDO of node n (nullptr: no such node) to its driver.
+void Master::onPdoFrame(Node* n, const hal::CanRxFrame& rx, std::int64_t now_ns) {
+    if (!n || !n->listener) { ++m_stats.unknown_cob; return; }
+    if (rx.frame.isRtr() || !n->listener->onPdo(rx, now_ns)) {
+        ++m_stats.bad_frames;
+    } else {
+        n->status.last_pdo_ns = now_ns;
+        ++n->status.pdos;
+    }
+}
+
 void Master::dispatch(const hal::CanRxFrame& rx, std::int64_t now_ns) {
     const hal::CanFrame& f = rx.frame;
     if (f.isError()) {
@@ -261,17 +272,9 @@ void Master::dispatch(const hal::CanRxFrame& rx, std::int64_t now_ns) {
                 else ++m_stats.unknown_cob;
                 return;
             }
-            [[fallthrough]];  // this node's TPDO5..8
-        case kCobTpdo1: case kCobTpdo2: case kCobTpdo3: case kCobTpdo4: {
-            if (!n || !n->listener) { ++m_stats.unknown_cob; return; }
-            if (f.isRtr() || !n->listener->onPdo(rx, now_ns)) {
-                ++m_stats.bad_frames;
-            } else {
-                n->status.last_pdo_ns = now_ns;
-                ++n->status.pdos;
-            }
+            onPdoFrame(n, rx, now_ns);  // this node's TPDO5..8
             return;
-        }
+        case kCobTpdo1: case kCobTpdo2: case kCobTpdo3: case kCobTpdo4: onPdoFrame(n, rx, now_ns); return;
         case kCobSdoTx: {
             if (!n) { ++m_stats.unknown_cob; return; }
             std::uint8_t node = 0;
@@ -301,7 +304,13 @@ void Master::poll(std::int64_t now_ns) {
     hal::CanRxFrame rx;
     for (std::size_t k = 0; k < kMaxRxPerPoll && m_bus.receive(rx); ++k) {
         ++m_stats.rx_frames;
-        dispatch(rx, now_ns);
+        // The frequent frame, a TPDO1-4 (standard id, function 0x180/0x280/0x380/0x480), straight to its
+        // node; everything else through dispatch(), which would route it the same way.
+        const std::uint32_t fn = rx.frame.id & (hal::CanFrame::kErrFlag | hal::CanFrame::kExtFlag | 0x780u);
+        if (fn == kCobTpdo1 || fn == kCobTpdo2 || fn == kCobTpdo3 || fn == kCobTpdo4)
+            onPdoFrame(find(nodeOf(rx.frame.id)), rx, now_ns);
+        else
+            dispatch(rx, now_ns);
     }
     // Bus state from error frames (the bus applied them).
     const hal::CanBusState bs = m_bus.state();

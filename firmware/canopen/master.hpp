@@ -221,6 +221,7 @@ private:
     }
 
     void dispatch(const hal::CanRxFrame& rx, std::int64_t now_ns);
+    void onPdoFrame(Node* n, const hal::CanRxFrame& rx, std::int64_t now_ns);
     void onHeartbeat(Node& n, NmtState s, std::int64_t now_ns);
     void onSdoReply(Node& n, const SdoMessage& m);
     void bootStep(Node& n, std::int64_t now_ns);

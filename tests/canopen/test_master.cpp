@@ -320,6 +320,36 @@ TEST(CanopenMaster, AliveNodeDeclaredLostIsStoppedByNmtAndQuickStops) {
     DOUBLES_EQUAL(0.0, n.plants.p[0].velocityMps(), 1e-9);
 }
 
+// poll() takes TPDO1-4 frames to their node without dispatch(): the counts must be dispatch()'s. An RTR
+// or another TPDO than its driver's is a bad frame; a TPDO of no node, of node 0 or with a 29-bit id an
+// unknown COB-ID; an error frame is counted as one; the good TPDO next to them still reaches its driver.
+TEST(CanopenMaster, TpdoShortcutCountsAsTheFullDispatch) {
+    Net n;
+    CHECK(n.link.boot(n.clock));
+    n.tick();
+    Master& m = n.link.network().master1();
+    const MasterStats before = m.stats();
+    const std::uint32_t pdos_before = m.node(0).pdos;
+    hal::SimCanBus* junk = n.link.bus1().attach();
+    const std::uint32_t enc0 = kEncoderNodeBase + 0;
+    hal::CanFrame f = encodeEncoderTpdo(static_cast<std::uint8_t>(enc0), 1000);
+    hal::CanFrame rtr = f, tpdo2 = f, nobody = f, node0 = f, ext = f;
+    rtr.id |= hal::CanFrame::kRtrFlag;
+    tpdo2.id = kCobTpdo2 + enc0;
+    nobody.id = kCobTpdo1 + 0x55;
+    node0.id = kCobTpdo1;
+    ext.id |= hal::CanFrame::kExtFlag;
+    for (const hal::CanFrame& x : {rtr, tpdo2, nobody, node0, ext}) CHECK(junk->send(x) == hal::CanTx::Sent);
+    n.link.masterEndpoint(1).injectErrorFrame(hal::can_err::kCtrl, 0);
+    n.tick();
+    const MasterStats& s = m.stats();
+    UNSIGNED_LONGS_EQUAL(before.bad_frames + 2, s.bad_frames);
+    UNSIGNED_LONGS_EQUAL(before.unknown_cob + 3, s.unknown_cob);
+    UNSIGNED_LONGS_EQUAL(before.error_frames + 1, s.error_frames);
+    UNSIGNED_LONGS_EQUAL(before.unexpected, s.unexpected);
+    UNSIGNED_LONGS_EQUAL(pdos_before + 1, m.node(0).pdos);  // its own TPDO of this tick
+}
+
 TEST(CanopenMaster, BadFramesAreCountedAndNeverCrash) {
     Net n;
     CHECK(n.link.boot(n.clock));
