@@ -15,7 +15,6 @@ using namespace fw::canopen;
 
 namespace {
 constexpr std::uint32_t kInvalid = 0x80000000u;
-std::uint32_t sizeMask(std::uint8_t size) { return size >= 4 ? 0xFFFFFFFFu : ((1u << (8 * size)) - 1u); }
 }  // namespace
 
 SimCanopenNode::SimCanopenNode(std::uint8_t id, std::uint32_t device_type, std::uint32_t product, int tpdos)
@@ -93,12 +92,6 @@ std::size_t SimCanopenNode::position(std::uint16_t index, std::uint8_t sub) {
     return static_cast<std::size_t>(e - m_od.data());
 }
 
-void SimCanopenNode::setValue(std::size_t pos, std::uint32_t v) {
-    OdEntry& e = m_od[pos];
-    e.value = v & sizeMask(e.size);
-    if (e.index < 0x2000) commChanged();
-}
-
 void SimCanopenNode::setIdentityProduct(std::uint32_t p) {
     m_product = p;
     set(0x1018, 2, p);
@@ -129,6 +122,7 @@ void SimCanopenNode::resetCommunication(hal::CanBus& bus, std::int64_t now_ns) {
     m_nmt = NmtState::PreOperational;
     send(bus, heartbeatFrame(m_id, NmtState::BootUp));
     m_next_hb_ns = now_ns;
+    timersChanged();
 }
 
 void SimCanopenNode::powerOn(hal::CanBus& bus, std::int64_t now_ns) {
@@ -150,6 +144,13 @@ void SimCanopenNode::onSyncFrame(hal::CanBus& bus, std::int64_t now_ns) {
 
 void SimCanopenNode::handleService(hal::CanBus& bus, const hal::CanFrame& f, std::int64_t now_ns) {
     if (f.isError() || f.isExt() || f.isRtr()) return;
+    const std::uint32_t cob = f.cobId();
+    // A COB-ID of the PDO range (0x180-0x57F, the frequent case: an RPDO) is no NMT command, heartbeat or
+    // SDO request: straight to the RPDOs, as the decoders below would find.
+    if (cob >= kCobTpdo1 && cob < kCobSdoTx) {
+        if (m_nmt == NmtState::Operational) latchRpdo(f, cob);
+        return;
+    }
     NmtCommand cmd;
     std::uint8_t node = 0;
     if (decodeNmt(f, cmd, node)) {
@@ -176,7 +177,6 @@ void SimCanopenNode::handleService(hal::CanBus& bus, const hal::CanFrame& f, std
         }
         return;
     }
-    const std::uint32_t cob = f.cobId();
     if (m_nmt == NmtState::Stopped) return;
     std::uint8_t hb_node = 0;
     NmtState hb_state;
@@ -187,6 +187,7 @@ void SimCanopenNode::handleService(hal::CanBus& bus, const hal::CanFrame& f, std
             m_master_seen = true;
             m_master_lost = false;
             m_master_hb_ns = now_ns;
+            timersChanged();
         }
         return;
     }
@@ -195,7 +196,10 @@ void SimCanopenNode::handleService(hal::CanBus& bus, const hal::CanFrame& f, std
         if (node == m_id) sdo(bus, m);
         return;
     }
-    if (m_nmt != NmtState::Operational) return;
+    if (m_nmt == NmtState::Operational) latchRpdo(f, cob);
+}
+
+void SimCanopenNode::latchRpdo(const hal::CanFrame& f, std::uint32_t cob) {
     const CommCache& pc = commCache();
     for (int p = 0; p < 4; ++p) {
         if (pc.rpdo_cob[static_cast<std::size_t>(p)] == cob) {
@@ -218,7 +222,7 @@ std::size_t SimCanopenNode::consumedCobs(std::array<std::uint16_t, 8>& out) {
     return n;
 }
 
-void SimCanopenNode::timers(hal::CanBus& bus, std::int64_t now_ns) {
+void SimCanopenNode::runTimers(hal::CanBus& bus, std::int64_t now_ns) {
     // A silent node (its CAN link dead) hears nothing: its heartbeat consumer still runs, so the
     // master's heartbeat times out and the node takes its communication-loss reaction (0x6007).
     if (m_nmt == NmtState::Unknown) return;
@@ -230,11 +234,19 @@ void SimCanopenNode::timers(hal::CanBus& bus, std::int64_t now_ns) {
     }
     const std::uint32_t c = cc.consumer;
     const std::int64_t timeout = static_cast<std::int64_t>(c & 0xFFFF) * 1'000'000;
-    if (c != 0 && timeout > 0 && m_master_seen && !m_master_lost && now_ns - m_master_hb_ns > timeout) {
+    const bool consuming = c != 0 && timeout > 0 && m_master_seen && !m_master_lost;
+    if (consuming && now_ns - m_master_hb_ns > timeout) {
         m_master_lost = true;
         sendEmcy(bus, 0x8130, 0x11);  // heartbeat error; error register: generic + communication
         onMasterLost(bus, now_ns);
+        timersChanged();
+        return;
     }
+    // Nothing to do before the next heartbeat is due or the master's times out (now - last > timeout).
+    std::int64_t due = hb > 0 ? m_next_hb_ns : std::numeric_limits<std::int64_t>::max();
+    if (consuming && m_master_hb_ns + timeout + 1 < due) due = m_master_hb_ns + timeout + 1;
+    m_timer_due_ns = due;
+    m_timer_gen = m_comm_gen;
 }
 
 void SimCanopenNode::sdo(hal::CanBus& bus, const SdoMessage& m) {
@@ -297,8 +309,7 @@ void SimCanopenNode::applyRpdo(const hal::CanFrame& f, int p) {
     const std::uint64_t payload = getU64(f.data.data());
     for (int s = 0; s < m.n; ++s) {
         if (m.end[s] > f.dlc) return;  // short RPDO: ignored (CiA 301 would send EMCY 0x8210)
-        const auto v = static_cast<std::uint32_t>((payload >> m.shift[s]) & m.mask[s]);
-        if (OdEntry* e = m.entry[s]) e->value = v & sizeMask(e->size);  // as set()
+        if (OdEntry* e = m.entry[s]) e->value = static_cast<std::uint32_t>((payload >> m.shift[s]) & m.store_mask[s]);
         if (m.index[s] < 0x2000) commChanged();
     }
 }
@@ -317,6 +328,7 @@ void SimCanopenNode::resolveMapping(std::uint16_t map_index, Mapping& m) {
         m.end[m.n] = static_cast<std::uint8_t>(byte + len > 255 ? 255 : byte + len);
         m.shift[m.n] = static_cast<std::uint8_t>(in_frame ? 8 * byte : 0);
         m.mask[m.n] = in_frame >= 8 ? ~0ull : (std::uint64_t{1} << (8 * in_frame)) - 1;
+        m.store_mask[m.n] = m.entry[m.n] ? m.mask[m.n] & sizeMask(m.entry[m.n]->size) : 0;
         byte += len;
         ++m.n;
     }

@@ -5,6 +5,7 @@
 #pragma once
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <vector>
 #include "firmware/canopen/frames.hpp"
 #include "firmware/canopen/mount_network.hpp"
@@ -53,8 +54,12 @@ public:
     // commGeneration() is unchanged.
     std::size_t consumedCobs(std::array<std::uint16_t, 8>& out);
     std::uint32_t commGeneration() const { return m_comm_gen; }
-    // Timers: heartbeat producer, heartbeat consumer.
-    void timers(hal::CanBus& bus, std::int64_t now_ns);
+    // Timers: heartbeat producer, heartbeat consumer. Called for every node at every tick: inline, one
+    // compare until the next of them is due (m_timer_due_ns, valid while the configuration is unchanged).
+    void timers(hal::CanBus& bus, std::int64_t now_ns) {
+        if (m_timer_gen == m_comm_gen && now_ns < m_timer_due_ns) return;
+        runTimers(bus, now_ns);
+    }
 
     // Fault injection.
     void setSilent(bool s) { m_silent = s; }                   // dead: hears and says nothing
@@ -77,7 +82,12 @@ protected:
     // without the hash lookup: positions stay valid, the dictionary is never resized after construction.
     std::size_t position(std::uint16_t index, std::uint8_t sub);
     std::uint32_t value(std::size_t pos) const { return m_od[pos].value; }
-    void setValue(std::size_t pos, std::uint32_t v);  // as set()
+    void setValue(std::size_t pos, std::uint32_t v) {  // as set(); inline: the devices' per-SYNC stores
+        OdEntry& e = m_od[pos];
+        e.value = v & sizeMask(e.size);
+        if (e.index < 0x2000) commChanged();
+    }
+    static std::uint32_t sizeMask(std::uint8_t size) { return size >= 4 ? 0xFFFFFFFFu : ((1u << (8 * size)) - 1u); }
     // Device hooks. onSync runs in Operational, after the RPDOs received since the last SYNC are applied
     // to the dictionary and before the TPDOs are sampled.
     virtual void onSync(hal::CanBus& bus, std::int64_t now_ns) { (void)bus; (void)now_ns; }
@@ -105,8 +115,12 @@ private:
     void restartTpdoCycle() {
         for (Tpdo& t : m_comm.tpdo) t.wait = 0;
     }
+    void runTimers(hal::CanBus& bus, std::int64_t now_ns);
+    // What the timers depend on changed (heartbeat times, master seen / lost, NMT reset): run them next call.
+    void timersChanged() { m_timer_due_ns = std::numeric_limits<std::int64_t>::min(); }
     void resetCommunication(hal::CanBus& bus, std::int64_t now_ns);
     void sdo(hal::CanBus& bus, const fw::canopen::SdoMessage& m);
+    void latchRpdo(const hal::CanFrame& f, std::uint32_t cob);  // an RPDO's frame kept for the next SYNC
     void applyRpdo(const hal::CanFrame& f, int pdo);
     void sendTpdos(hal::CanBus& bus);
 
@@ -116,13 +130,14 @@ private:
     // A PDO's mapped objects (0x1600.. / 0x1A00..) in frame order: object s is
     // (payload >> shift[s]) & mask[s] of the frame's 8 bytes as one little-endian word and ends at byte
     // end[s] (a shorter RPDO is ignored from it on); a TPDO is `bytes` long (the mapping cut at 8).
+    // store_mask[s]: mask[s] and the entry's size together (what an RPDO stores, as set() would).
     struct Mapping {
         int n = 0;
         std::uint8_t bytes = 0;
         std::array<OdEntry*, 8> entry{};  // nullptr: no such object
         std::array<std::uint16_t, 8> index{};
         std::array<std::uint8_t, 8> end{}, shift{};
-        std::array<std::uint64_t, 8> mask{};
+        std::array<std::uint64_t, 8> mask{}, store_mask{};
     };
     // wait: SYNCs until it is due again, 0 = at this one (m_op_syncs % type == 0 without a division per
     // TPDO per SYNC): set from m_op_syncs when resolved, counted down by sendTpdos().
@@ -161,6 +176,11 @@ private:
     std::int64_t m_next_hb_ns = 0;
     std::int64_t m_master_hb_ns = 0;
     bool m_master_seen = false, m_master_lost = false;
+    // The earliest time runTimers() acts (a heartbeat to send, the master's heartbeat timing out), as
+    // runTimers() left it, for the configuration m_timer_gen (a m_comm_gen); timersChanged() when an
+    // input changes elsewhere.
+    std::int64_t m_timer_due_ns = std::numeric_limits<std::int64_t>::min();
+    std::uint32_t m_timer_gen = ~0u;
     std::array<hal::CanFrame, 4> m_rpdo_latch{};
     std::uint8_t m_rpdo_pending = 0;  // bit p: RPDO p latched since the last SYNC
     bool m_silent = false, m_bad_dlc = false, m_dup_tpdo = false;
