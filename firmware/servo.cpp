@@ -140,13 +140,10 @@ void Servo::slowUpdate() {
             double mean_c;
             kin::Geometry g;
             if (cs && m_state.switches.on(corr::kCone) && corr::coneTemperature(cone, hal::kConeSensorCount, mean_c) &&
-                corr::coneGeometry(m_nominal_params, cs->jack, mean_c, g) == kin::GeometryError::Ok) {
+                corr::coneGeometry(m_nominal_params, cs->jack, mean_c, g) == kin::GeometryError::Ok)
                 m_geo = g;
-                m_fk_warm.reset();  // its last solution (at rest: returned as is) is the old geometry's
-            } else if (!(cs && m_state.switches.on(corr::kCone))) {
+            else if (!(cs && m_state.switches.on(corr::kCone)))
                 m_geo = m_nominal;
-                m_fk_warm.reset();
-            }
         }
     }
     if (m_weather) {

@@ -116,18 +116,26 @@ FkResult ForwardKinematics::iterateFrom(const Lengths& L, const Pose& start, Pos
     if (warm && warm->have_step && start.t == warm->solution.t && start.R == warm->solution.R) {
         if (L == warm->lengths) {
             // The same lengths from the same pose (a mount at rest, quantised encoders): the last
-            // solve's answer, certified by its residual; it did not move this time.
-            res.status = FkStatus::Ok;
-            res.residual_m = warm->residual_m;
-            out = start;
-            warm->dR.setZero();
-            warm->dt.setZero();
-            return res;
+            // solve's answer if its residual, evaluated again (the caller's geometry may have
+            // changed since), still passes; it did not move this time.
+            double f[kJacks];
+            const double worst = residual<true>(m_g, start, L, warm->legs, f);
+            if (worst <= m_opt.tolerance_m) {
+                res.status = FkStatus::Ok;
+                res.residual_m = worst;
+                out = start;
+                warm->residual_m = worst;
+                warm->dR.setZero();
+                warm->dt.setZero();
+                warm->legs_current = true;
+                return res;
+            }
+        } else {
+            // Extrapolated start: the previous pose plus the last tick's change, linear in the
+            // elements (its error, second order in the 1e-5 rad of a tick, orthonormalize removes from R).
+            p.t += warm->dt;
+            p.R += warm->dR;
         }
-        // Extrapolated start: the previous pose plus the last tick's change, linear in the elements
-        // (its error, second order in the 1e-5 rad of a tick, orthonormalize removes from R).
-        p.t += warm->dt;
-        p.R += warm->dR;
     }
     orthonormalize(p.R);
     LegSet own_legs;

@@ -335,13 +335,34 @@ TEST(KinFk, WarmStateAtRestReturnsTheLastSolution) {
     CHECK(again.status == FkStatus::Ok);
     CHECK_EQUAL(0, again.iterations);
     CHECK(b.R == a.R && b.t == a.t);
-    DOUBLES_EQUAL(first.residual_m, again.residual_m, 0);
     CHECK(again.residual_m <= FkOptions().tolerance_m);
     Lengths moved = L;
     moved[3] += 1e-6;
     Pose c;
     CHECK(fk.solve(moved, b, c, warm).iterations >= 1);
     CHECK(fk.solve(L, prev, c, warm).iterations >= 1);  // from another start: solved, not recalled
+}
+
+// The servo's geometry changes in place with the cone temperature (its ForwardKinematics holds a
+// reference): at rest the last solution is not returned unless it still fits the geometry now.
+TEST(KinFk, WarmStateAtRestFollowsAGeometryChangedInPlace) {
+    Geometry geo = g;
+    ForwardKinematics fk(geo);
+    FkWarm warm;
+    const Lengths L = lengthsOf(poseFromMount(g, MountAngles{1.0001, 0.9, 0.1}));
+    Pose a, b;
+    CHECK(fk.solve(L, poseFromMount(g, MountAngles{1, 0.9, 0.1}), a, warm).status == FkStatus::Ok);
+    GeometryParams p = kDefaultGeometry;
+    for (auto& b_i : p.base) b_i[2] += 50e-6;  // the support cone 50 um higher
+    CHECK(buildGeometry(p, geo) == GeometryError::Ok);
+    const FkResult r = fk.solve(L, a, b, warm);
+    CHECK(r.status == FkStatus::Ok);
+    CHECK(r.iterations >= 1);
+    LegSet legs;
+    inverseKinematics(geo, b, legs);
+    for (int i = 0; i < kJacks; ++i) DOUBLES_EQUAL(L[i], legs.length[i], FkOptions().tolerance_m);
+    DOUBLES_EQUAL(a.t.z() + 50e-6, b.t.z(), 1e-6);  // the platform rides up with the cone
+    for (int i = 0; i < kJacks; ++i) CHECK(fk.solutionLegs(warm).length[i] == legs.length[i]);
 }
 
 TEST(KinFk, WarmStateSolveAllocatesNothing) {
