@@ -12,6 +12,16 @@ TEST_GROUP(KinFk) {
         inverseKinematics(g, p, l);
         return l.length;
     }
+    // Legs all vertical: rotation about z changes no length, the Jacobian is singular.
+    void verticalLegs(Geometry& vertical) {
+        GeometryParams p = kDefaultGeometry;
+        for (int i = 0; i < 6; ++i) {
+            p.platform[i][0] = p.base[i][0];
+            p.platform[i][1] = p.base[i][1];
+            for (int k = 0; k < 3; ++k) p.base_axis[i][k] = p.platform_axis[i][k] = (k == 2);
+        }
+        CHECK(buildGeometry(p, vertical) == GeometryError::Ok);
+    }
 };
 
 // IK -> FK over the workspace scan from a cold start: 1e-10 m and 1e-5 arcsec.
@@ -111,14 +121,8 @@ TEST(KinFk, JumpFromPreviousPoseIsRejected) {
 
 // Legs all vertical: rotation about z changes no length, the Jacobian is singular.
 TEST(KinFk, SingularConfigurationIsReported) {
-    GeometryParams p = kDefaultGeometry;
-    for (int i = 0; i < 6; ++i) {
-        p.platform[i][0] = p.base[i][0];
-        p.platform[i][1] = p.base[i][1];
-        for (int k = 0; k < 3; ++k) p.base_axis[i][k] = p.platform_axis[i][k] = (k == 2);
-    }
     Geometry vertical;
-    CHECK(buildGeometry(p, vertical) == GeometryError::Ok);
+    verticalLegs(vertical);
     ForwardKinematics fk(vertical);
     Lengths L;
     L.fill(4.4);
@@ -303,14 +307,8 @@ TEST(KinFk, WarmStateKeepsTheFailureStatuses) {
     nan[2] = std::nan("");
     CHECK(fk.solve(nan, prev, out, warm).status == FkStatus::BadInput);
 
-    GeometryParams p = kDefaultGeometry;  // legs vertical: singular (as SingularConfigurationIsReported)
-    for (int i = 0; i < 6; ++i) {
-        p.platform[i][0] = p.base[i][0];
-        p.platform[i][1] = p.base[i][1];
-        for (int k = 0; k < 3; ++k) p.base_axis[i][k] = p.platform_axis[i][k] = (k == 2);
-    }
     Geometry vertical;
-    CHECK(buildGeometry(p, vertical) == GeometryError::Ok);
+    verticalLegs(vertical);  // singular, as in SingularConfigurationIsReported
     ForwardKinematics fkv(vertical);
     Lengths L;
     L.fill(4.4);
