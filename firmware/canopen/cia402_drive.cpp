@@ -5,34 +5,6 @@
 namespace fw {
 namespace canopen {
 
-DecodedStatus decodeStatusword(std::uint16_t s) {
-    DecodedStatus d;
-    d.valid = true;
-    if ((s & 0x4F) == 0x00) d.state = hal::DriveState::NotReady;
-    else if ((s & 0x4F) == 0x40) d.state = hal::DriveState::SwitchOnDisabled;
-    else if ((s & 0x6F) == 0x21) d.state = hal::DriveState::ReadyToSwitchOn;
-    else if ((s & 0x6F) == 0x23) d.state = hal::DriveState::SwitchedOn;
-    else if ((s & 0x6F) == 0x27) d.state = hal::DriveState::OperationEnabled;
-    else if ((s & 0x6F) == 0x07) d.state = hal::DriveState::QuickStopActive;
-    else if ((s & 0x4F) == 0x0F) { d.state = hal::DriveState::Fault; d.fault_reaction = true; }
-    else if ((s & 0x4F) == 0x08) d.state = hal::DriveState::Fault;
-    else { d.valid = false; d.state = hal::DriveState::NotReady; }
-    return d;
-}
-
-std::uint16_t statuswordFor(hal::DriveState s) {
-    switch (s) {
-        case hal::DriveState::NotReady: return 0x0000;
-        case hal::DriveState::SwitchOnDisabled: return 0x0040;
-        case hal::DriveState::ReadyToSwitchOn: return 0x0021;
-        case hal::DriveState::SwitchedOn: return 0x0023;
-        case hal::DriveState::OperationEnabled: return 0x0027;
-        case hal::DriveState::QuickStopActive: return 0x0007;
-        case hal::DriveState::Fault: return 0x0008;
-    }
-    return 0x0000;
-}
-
 std::int32_t VelocityScale::toWire(double v) const {
     const double x = v / metres_per_count;
     if (!(x == x)) return 0;  // NaN
