@@ -68,7 +68,8 @@ public:
     FkResult solve(const Lengths& lengths, const Pose& start, Pose& out) const;
 
     // The same with the caller's warm state. When `start` is warm.solution: the same lengths as that
-    // solve's return `start` at once (0 iterations, its residual), other lengths start the iteration
+    // solve's return `start` after one residual evaluation (0 iterations; should it no longer pass, the
+    // caller's geometry changed and the iteration runs from `start`), other lengths start the iteration
     // at start + (warm.dR, warm.dt) (the jump check stays against `start`). The first steps are chord
     // steps with warm.lu, refactored (into warm.lu) when a step shrinks the residual less than
     // 1000-fold. The result is certified to the tolerance as by solve(); should the warm attempt
