@@ -110,9 +110,15 @@ test-asan: deps
 	  LIBS=build/asan/lib/libkinematics.a build/asan/tests/unit_tests
 	ASAN_OPTIONS=detect_leaks=0 build/asan/tests/unit_tests -g Kin -g Sky
 
+# Every benchmark once, then the one table of the whole system (scripts/perf_report.sh: the benchmark
+# medians, the full tick over BENCH_HOURS simulated hours (default 1), instructions per tick, hexsim's
+# speed-up).
+BENCH_HOURS ?= 1
 bench: deps
-	@$(MAKE) --no-print-directory $(BUILD)/bench/benchmarks
-	$(BUILD)/bench/benchmarks --benchmark_min_time=0.2
+	@$(MAKE) --no-print-directory $(BUILD)/bench/benchmarks $(BUILD)/hexsim
+	@mkdir -p build/perf
+	$(BUILD)/bench/benchmarks --benchmark_min_time=0.2 --benchmark_out=build/perf/bench.json --benchmark_out_format=json
+	@bash scripts/perf_report.sh $(BUILD) $(BENCH_HOURS) build/perf/bench.json
 
 # libFuzzer targets (tests/fuzz/*.cc) with clang: FUZZ_RUNS executions each (default 1e6).
 fuzz: deps

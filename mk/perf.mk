@@ -28,6 +28,10 @@ TICKS_HOURS ?= 1
 ticks-report: $(BUILD)/hexsim
 	@bash scripts/perf_ticks.sh $(BUILD) $(TICKS_HOURS)
 
+# The one table without re-running the benchmarks (the last `make bench`'s build/perf/bench.json).
+perf-report: $(BUILD)/hexsim
+	@bash scripts/perf_report.sh $(BUILD) $(TICKS_HOURS) build/perf/bench.json
+
 # Default-scenario telemetry of x86-64 against aarch64 (qemu), within 1e-9 relative.
 determinism-aarch64:
 	@bash scripts/aarch64.sh determinism
