@@ -237,6 +237,13 @@ void Master::onPdoFrame(Node* n, const hal::CanRxFrame& rx, std::int64_t now_ns)
 
 void Master::dispatch(const hal::CanRxFrame& rx, std::int64_t now_ns) {
     const hal::CanFrame& f = rx.frame;
+    // The frequent frame first: a TPDO1-4 (standard id, no error flag, function 0x180/0x280/0x380/0x480)
+    // straight to its node's driver.
+    const std::uint32_t pdo_fn = f.id & (hal::CanFrame::kErrFlag | hal::CanFrame::kExtFlag | 0x780u);
+    if (pdo_fn == kCobTpdo1 || pdo_fn == kCobTpdo2 || pdo_fn == kCobTpdo3 || pdo_fn == kCobTpdo4) {
+        onPdoFrame(find(nodeOf(f.id)), rx, now_ns);
+        return;
+    }
     if (f.isError()) {
         ++m_stats.error_frames;
         return;
@@ -274,7 +281,6 @@ void Master::dispatch(const hal::CanRxFrame& rx, std::int64_t now_ns) {
             }
             onPdoFrame(n, rx, now_ns);  // this node's TPDO5..8
             return;
-        case kCobTpdo1: case kCobTpdo2: case kCobTpdo3: case kCobTpdo4: onPdoFrame(n, rx, now_ns); return;
         case kCobSdoTx: {
             if (!n) { ++m_stats.unknown_cob; return; }
             std::uint8_t node = 0;
@@ -304,13 +310,7 @@ void Master::poll(std::int64_t now_ns) {
     hal::CanRxFrame rx;
     for (std::size_t k = 0; k < kMaxRxPerPoll && m_bus.receive(rx); ++k) {
         ++m_stats.rx_frames;
-        // The frequent frame, a TPDO1-4 (standard id, function 0x180/0x280/0x380/0x480), straight to its
-        // node; everything else through dispatch(), which would route it the same way.
-        const std::uint32_t fn = rx.frame.id & (hal::CanFrame::kErrFlag | hal::CanFrame::kExtFlag | 0x780u);
-        if (fn == kCobTpdo1 || fn == kCobTpdo2 || fn == kCobTpdo3 || fn == kCobTpdo4)
-            onPdoFrame(find(nodeOf(rx.frame.id)), rx, now_ns);
-        else
-            dispatch(rx, now_ns);
+        dispatch(rx, now_ns);
     }
     // Bus state from error frames (the bus applied them).
     const hal::CanBusState bs = m_bus.state();

@@ -320,9 +320,10 @@ TEST(CanopenMaster, AliveNodeDeclaredLostIsStoppedByNmtAndQuickStops) {
     DOUBLES_EQUAL(0.0, n.plants.p[0].velocityMps(), 1e-9);
 }
 
-// poll() takes TPDO1-4 frames to their node without dispatch(): the counts must be dispatch()'s. An RTR
-// or another TPDO than its driver's is a bad frame; a TPDO of no node, of node 0 or with a 29-bit id an
-// unknown COB-ID; an error frame is counted as one; the good TPDO next to them still reaches its driver.
+// dispatch() takes TPDO1-4 frames to their node before its other checks, and counts them as the full
+// routing would: an RTR or another TPDO than its driver's is a bad frame; a TPDO of no node, of node 0
+// or with a 29-bit id an unknown COB-ID; an error frame is counted as one; the good TPDO next to them
+// still reaches its driver.
 TEST(CanopenMaster, TpdoShortcutCountsAsTheFullDispatch) {
     Net n;
     CHECK(n.link.boot(n.clock));
