@@ -85,11 +85,11 @@ int calibrate(double median_us) {
     }
     return it;
 }
-// fixedWork(it) timed n times into h and, when given, each timing's minimum into (*min_ns)[k].
-void baseline(int it, std::uint64_t n, Histogram& h, std::vector<std::uint32_t>* min_ns = nullptr) {
+// fixedWork(it) timed n times into *h and each timing's minimum into (*min_ns)[k] (either may be null).
+void baseline(int it, std::uint64_t n, Histogram* h, std::vector<std::uint32_t>* min_ns) {
     for (std::uint64_t k = 0; k < n; ++k) {
         const std::int64_t ns = fixedWork(it);
-        h.add(ns);
+        if (h) h->add(ns);
         if (min_ns) (*min_ns)[k] = std::min((*min_ns)[k], static_cast<std::uint32_t>(std::clamp<std::int64_t>(ns, 0, 0xFFFFFFFF)));
     }
 }
@@ -152,11 +152,14 @@ bool commandOf(const sim::ScenarioStep& st, fw::Source src, std::int64_t utc_now
     return false;
 }
 
-// Over 20 us in a histogram (percent of its samples).
-double over20Percent(const Histogram& h) {
+// Samples over 20 us in a histogram, and as a percent of its samples.
+std::uint64_t over20(const Histogram& h) {
     std::uint64_t over = h.over;
     for (std::size_t b = 20'000 / kBinNs; b < kBins; ++b) over += h.bins[b];
-    return 100.0 * static_cast<double>(over) / static_cast<double>(h.n ? h.n : 1);
+    return over;
+}
+double over20Percent(const Histogram& h) {
+    return 100.0 * static_cast<double>(over20(h)) / static_cast<double>(h.n ? h.n : 1);
 }
 
 // One run of `total_ticks` ticks of the scenario on a fresh board: every tick's execution time into
@@ -311,9 +314,8 @@ int cmdTicks(int argc, char** argv) {
 
     const std::uint64_t total_ticks = static_cast<std::uint64_t>(std::llround(hours * 3600.0 * fw::kTicksPerSecond));
     std::vector<std::uint32_t> tick_ns(total_ticks, 0xFFFFFFFFu);  // per tick, the minimum over the runs
-    TickRun first;
-    if (!runTicks(sc, total_ticks, alloc_kind, tick_ns, first)) return 1;
-    const TickRun& r = first;
+    TickRun r;
+    if (!runTicks(sc, total_ticks, alloc_kind, tick_ns, r)) return 1;
     const double sim_s = static_cast<double>(total_ticks) / fw::kTicksPerSecond;
     std::printf("ticks: scenario %s, %.3f h simulated (%llu ticks, %u repetitions) in %.3f s wall: %.0fx real time\n",
                 name.c_str(), sim_s / 3600.0, static_cast<unsigned long long>(total_ticks), r.repetitions, r.wall_s,
@@ -329,11 +331,11 @@ int cmdTicks(int argc, char** argv) {
                     r.at_phase[i].quantileUs(0.5), r.at_phase[i].quantileUs(0.99), r.at_phase[i].max_ns / 1e3,
                     static_cast<unsigned long long>(r.at_phase[i].n));
     std::printf("ticks over 20 us: %llu of %llu (%.4f %%)\n",
-                static_cast<unsigned long long>(std::llround(over20Percent(r.hist) * static_cast<double>(r.hist.n) / 100.0)),
+                static_cast<unsigned long long>(over20(r.hist)),
                 static_cast<unsigned long long>(r.hist.n), over20Percent(r.hist));
     Histogram base;
     const int work = calibrate(r.hist.quantileUs(0.5));
-    baseline(work, r.hist.n, base);
+    baseline(work, r.hist.n, &base, nullptr);
     std::printf("machine baseline, a fixed workload of the same median, %llu times: p50 %.2f p99 %.2f p99.9 %.2f max %.2f; over 20 us %.4f %%\n",
                 static_cast<unsigned long long>(base.n), base.quantileUs(0.5), base.quantileUs(0.99),
                 base.quantileUs(0.999), base.max_ns / 1e3, over20Percent(base));
@@ -355,16 +357,11 @@ int cmdTicks(int argc, char** argv) {
         }
         Histogram replay;
         for (std::uint32_t ns : tick_ns) replay.add(ns);
-        const std::uint64_t first_tick = r.first_tick;
         // The baseline treated the same way: the minimum over `repeat` passes of each of its timings.
         Histogram base_min;
         {
             std::vector<std::uint32_t> b(base.n, 0xFFFFFFFFu);
-            Histogram pass;
-            for (int n = 0; n < repeat; ++n) {
-                pass = Histogram();
-                baseline(work, base.n, pass, &b);
-            }
+            for (int n = 0; n < repeat; ++n) baseline(work, base.n, nullptr, &b);
             for (std::uint32_t ns : b) base_min.add(ns);
         }
         std::printf("replayed %d times, %s\n", repeat,
@@ -373,7 +370,7 @@ int cmdTicks(int argc, char** argv) {
         printHistogram("  per-tick minimum over the runs", replay);
         const std::size_t worst = static_cast<std::size_t>(std::max_element(tick_ns.begin(), tick_ns.end()) - tick_ns.begin());
         std::printf("  slowest: tick %zu of the loop (%.3f s after init, tick %% 200 == %zu): %.2f us in every run\n", worst,
-                    static_cast<double>(worst) / fw::kTicksPerSecond, (worst + first_tick) % fw::kTicksPerSecond,
+                    static_cast<double>(worst) / fw::kTicksPerSecond, (worst + r.first_tick) % fw::kTicksPerSecond,
                     tick_ns[worst] / 1e3);
         printHistogram("  machine baseline, per-timing minimum over as many passes", base_min);
         if (!same) return 1;
