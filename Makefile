@@ -8,6 +8,7 @@ ifneq ($(shell uname -m),aarch64)
 # under qemu-aarch64-static (make deps ARCH=aarch64 installs all of it).
 CXX     := aarch64-linux-gnu-g++
 BUILD   ?= build/aarch64
+CROSS   := aarch64
 TEST_RUNNER := env QEMU_LD_PREFIX=/usr/aarch64-linux-gnu qemu-aarch64-static
 endif
 endif
@@ -21,6 +22,12 @@ OPT     ?= -O2
 CPPFLAGS := -I. -isystem /usr/include/eigen3 -MMD -MP
 WARN    := -Wall -Wextra -Werror
 CXXFLAGS := $(CXXSTD) $(OPT) -g $(WARN) -ffp-contract=off
+ifeq ($(ARCH),aarch64)
+# -ffp-contract=off keeps GCC from fusing a*b+c; Eigen's NEON pmadd fuses on its own (vfmaq_f64)
+# wherever __ARM_FEATURE_FMA is defined. Without it Eigen's products round as on x86-64 (SSE2), and
+# the closed loop computes the same bits on both architectures (make determinism-aarch64).
+CPPFLAGS += -U__ARM_FEATURE_FMA
+endif
 # The loop libraries: no exceptions, no RTTI (DESIGN.md section 5).
 FWFLAGS := -fno-exceptions -fno-rtti
 LDLIBS  := -lerfa -lpthread

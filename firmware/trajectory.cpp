@@ -151,7 +151,7 @@ double smoothstep(double u) {
 kin::Vec3 pointingOf(const kin::MountAngles& m) { return kin::directionFromAzEl(m.az, m.el); }
 
 void anglesFromPointing(const kin::Vec3& p, double az_hint, kin::MountAngles& out) {
-    const double horiz = std::hypot(p.x(), p.y());
+    const double horiz = kin::planarNorm(p.x(), p.y());
     out.az = horiz < 1e-12 ? az_hint : kin::wrap2pi(std::atan2(p.x(), p.y()));
     out.el = std::atan2(p.z(), horiz);
 }

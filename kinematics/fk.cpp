@@ -214,7 +214,7 @@ bool ForwardKinematics::isPhysical(const Pose& pose) const {
     for (int i = 0; i < kJacks; ++i)
         if (legs.upper[i].z() <= 0.0) return false;  // platform through the base plane: mirror branch
     if (pointingVector(m_g, pose).z() <= 0.0) return false;
-    if (std::hypot(pose.t.x(), pose.t.y()) > m_opt.physical_lateral_m) return false;
+    if (planarNorm(pose.t.x(), pose.t.y()) > m_opt.physical_lateral_m) return false;
     MountAngles m;
     mountFromPose(m_g, pose, 0.0, m);
     if (std::fabs(m.hexpol) > m_opt.physical_hexpol_rad) return false;

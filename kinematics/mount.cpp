@@ -110,7 +110,7 @@ MountAngles Geodesic::at(double s) const {
     const double th = s * m_angle;
     // Rodrigues rotation of the start direction about the arc axis (the axis is perpendicular to it).
     const Vec3 p = m_pa * std::cos(th) + m_axis.cross(m_pa) * std::sin(th);
-    double horiz = std::hypot(p.x(), p.y());
+    double horiz = planarNorm(p.x(), p.y());
     m.az = horiz < 1e-12 ? m_a.az : wrap2pi(std::atan2(p.x(), p.y()));
     m.el = std::atan2(p.z(), horiz);
     m.hexpol = m_a.hexpol + s * (m_b.hexpol - m_a.hexpol);

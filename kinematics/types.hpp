@@ -39,6 +39,11 @@ struct Twist {
     Vec3 w = Vec3::Zero();
 };
 
+// sqrt(x^2 + y^2) for the magnitudes of this project (metres, unit vectors; no overflow guard): a
+// correctly rounded sqrt of an unfused sum gives the same bits on every architecture, where glibc's
+// hypot differs in the last bit between x86-64 and aarch64 (it fuses where the target has FMA).
+inline double planarNorm(double x, double y) { return std::sqrt(x * x + y * y); }
+
 // Wraps an angle to [0, 2 pi).
 inline double wrap2pi(double a) {
     double r = std::fmod(a, 2 * kPi);

@@ -4,9 +4,10 @@
 #                                   qemu-user-static (make deps ARCH=aarch64 calls this); apt-get update
 #                                   runs only when something is missing
 #   scripts/aarch64.sh run PROG ARGS  one aarch64 program under qemu-aarch64-static
-#   scripts/aarch64.sh determinism  default-scenario telemetry of build/hexsim against build/aarch64/hexsim,
-#                                   both built from the same tree (-ffp-contract=off, the project's flags):
-#                                   byte comparison, then numbers within 1e-9 relative (Az as a sky angle)
+#   scripts/aarch64.sh determinism  telemetry of build/hexsim against build/aarch64/hexsim, both built
+#                                   from the same tree with the project's flags: the default scenario
+#                                   (the goal) and track30 (tracking, through Debian's ERFA); byte
+#                                   comparison, then numbers within 1e-9 relative (Az as a sky angle)
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 cross_pkgs=(g++-aarch64-linux-gnu libcpputest-dev:arm64 liberfa-dev:arm64 qemu-user-static)
@@ -42,19 +43,23 @@ snapshot() {  # SRC DST: copy a program, retrying while a concurrent link holds 
   echo "aarch64: cannot copy $1" >&2; exit 1
 }
 
-compare_one() {  # LABEL AARCH64_PROGRAM
-  qemu-aarch64-static "$2" run --telemetry "build/perf/telemetry_$1.csv" > "build/perf/summary_$1.txt"
-  echo "determinism: $1 ($2 under $(qemu-aarch64-static --version | head -1 | sed 's/ (.*//'))"
-  if cmp -s build/perf/telemetry_x86_64.csv "build/perf/telemetry_$1.csv"; then
-    echo "  byte-identical to x86-64 ($(wc -l < build/perf/telemetry_x86_64.csv) lines)"
+compare_one() {  # SCENARIO_NAME SCENARIO_ARGS...: x86-64 against aarch64 (qemu), telemetry in build/perf
+  local name=$1; shift
+  local x=build/perf/telemetry_${name}_x86_64.csv a=build/perf/telemetry_${name}_aarch64.csv
+  build/perf/hexsim.x86_64 run "$@" --telemetry "$x" > "build/perf/summary_${name}_x86_64.txt"
+  qemu-aarch64-static build/perf/hexsim.aarch64 run "$@" --telemetry "$a" > "build/perf/summary_${name}_aarch64.txt"
+  echo "determinism: $name scenario, $(($(wc -l < "$x") - 1)) telemetry rows, x86-64 against aarch64 ($(qemu-aarch64-static --version | head -1 | sed 's/ (.*//'))"
+  if cmp -s "$x" "$a"; then
+    echo "  byte-identical"
   else
-    echo "  differs from x86-64 in $(diff build/perf/telemetry_x86_64.csv "build/perf/telemetry_$1.csv" | grep -c '^<') of $(wc -l < build/perf/telemetry_x86_64.csv) lines as printed"
+    echo "  differs in $(diff "$x" "$a" | grep -c '^<') lines as printed"
   fi
-  /usr/bin/python3 "$here/scripts/perf_csv_compare.py" build/perf/telemetry_x86_64.csv "build/perf/telemetry_$1.csv" 1e-9 | sed 's/^/  /' || true
+  /usr/bin/python3 "$here/scripts/perf_csv_compare.py" "$x" "$a" 1e-9 | sed 's/^/  /' || true
 }
 
-# The aarch64 build is made from the same tree as the native one, just before the runs; the project's
-# -ffp-contract=off keeps GCC from fusing a*b+c into multiply-adds on aarch64.
+# The aarch64 build is made from the same tree as the native one, just before the runs: the project's
+# -ffp-contract=off keeps GCC from fusing a*b+c, and -U__ARM_FEATURE_FMA (aarch64 only) keeps Eigen's
+# NEON products from fusing; the default scenario is then the same bits on both (docs/performance.md).
 determinism() {
   cd "$here"
   make --no-print-directory -j2 build/hexsim >/dev/null
@@ -63,9 +68,8 @@ determinism() {
   # Private copies: other builds in the same tree may relink build/hexsim while this runs.
   snapshot build/hexsim build/perf/hexsim.x86_64
   snapshot build/aarch64/hexsim build/perf/hexsim.aarch64
-  build/perf/hexsim.x86_64 run --telemetry build/perf/telemetry_x86_64.csv > build/perf/summary_x86_64.txt
-  echo "determinism: default scenario, x86-64 build/hexsim: $(wc -l < build/perf/telemetry_x86_64.csv) lines of telemetry"
-  compare_one aarch64 build/perf/hexsim.aarch64
+  compare_one default
+  compare_one track30 --scenario host-sim/scenarios/track30.scn
 }
 
 case "${1:-}" in
