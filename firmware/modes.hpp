@@ -126,6 +126,7 @@ public:
     bool joining() const { return (m_mode == Mode::Track || m_mode == Mode::Protrack) && m_count > 0; }
     // Time left on the path (s), 0 when holding; in tracking modes the join's.
     double remaining() const;
+    const ModeLimits& limits() const { return m_lim; }
     // Checks a pose target against the workspace (the same checks a Preset makes).
     CommandResult checkTarget(const Setpoint& sp) const;
 

@@ -13,10 +13,9 @@ namespace sim {
 namespace {
 
 constexpr double kTick = 0.005;
-constexpr double kLegMin = 2.8, kLegMax = 6.2;
-constexpr double kElMin = 30.0 * kin::kDeg, kHexpolMax = 30.0 * kin::kDeg, kUjMax = 52.0 * kin::kDeg;
-// Legs: stow rests on 2.8 m and the plant's retracted stop is 10 mm beyond; the supervisor's documented
-// leg tolerance (safety::Limits::leg_tolerance_m, 0.5 mm) is the criterion. Angles: 0.01 arcsec (numerical zero).
+// Beyond the hard limits: legs (the stow rests on leg_min and the plant's retracted stop is 10 mm
+// beyond) by more than the supervisor's documented leg tolerance (safety::Limits::leg_tolerance_m,
+// 0.5 mm); angles by more than 0.01 arcsec (numerical zero).
 constexpr double kExcTolMm = 0.5;
 constexpr double kExcTolArcsec = 0.01;
 constexpr std::uint32_t kAll = 0xFFFFFFFFu;
@@ -24,16 +23,23 @@ constexpr std::uint32_t kAll = 0xFFFFFFFFu;
 using safety::Cause;
 using safety::causeBit;
 
+// How far the true mount went beyond its hard limits: the legs' travel and the u-joint limit of the
+// true geometry, the elevation and hexpol limits the mode manager enforces.
 struct Excursion {
+    double leg_min = 0, leg_max = 0, uj_max = 0, el_min = 0, hexpol_max = 0;  // m, rad
     double m = 0, rad = 0;
+    Excursion() = default;
+    explicit Excursion(const SimBoard& b)
+        : leg_min(b.trueGeometry().leg_min), leg_max(b.trueGeometry().leg_max), uj_max(b.trueGeometry().ujoint_max),
+          el_min(b.controller().modes().limits().el_min), hexpol_max(b.controller().modes().limits().hexpol_max) {}
     void add(const Truth& t) {
         for (double L : t.length) {
             if (!std::isfinite(L)) { m = 1e9; continue; }
-            m = std::max(m, std::max(kLegMin - L, L - kLegMax));
+            m = std::max(m, std::max(leg_min - L, L - leg_max));
         }
-        rad = std::max(rad, kElMin - t.angles.el);
-        rad = std::max(rad, std::fabs(t.angles.hexpol) - kHexpolMax);
-        rad = std::max(rad, t.ujoint_max - kUjMax);
+        rad = std::max(rad, el_min - t.angles.el);
+        rad = std::max(rad, std::fabs(t.angles.hexpol) - hexpol_max);
+        rad = std::max(rad, t.ujoint_max - uj_max);
     }
     double mm() const { return m > 0 ? m * 1e3 : 0.0; }
     double arcsec() const { return rad > 0 ? rad / kin::kArcsec : 0.0; }
@@ -65,7 +71,8 @@ struct Rig {
 // is not used: see docs/faults.md (the stow path never reports arrival while the leg margin holds it).
 bool atStow(Rig& r) {
     if (r.board->controller().modes().mode() != fw::Mode::Stow || !r.still()) return false;
-    for (double L : r.board->truth().length) if (std::fabs(L - kLegMin) > 0.001) return false;
+    const double stow = r.board->trueGeometry().stow_length;
+    for (double L : r.board->truth().length) if (std::fabs(L - stow) > 0.001) return false;
     return true;
 }
 
@@ -94,6 +101,7 @@ bool prepare(Rig& r, Moment m, bool canopen, std::string& note,
     cfg.canopen = canopen;
     cfg.start_stowed = (m == Moment::Slew);
     r.board = std::make_unique<SimBoard>(cfg);
+    r.exc = Excursion(*r.board);
     if (pre_init) pre_init(*r.board);
     if (!r.board->init()) { note = "init failed"; return false; }
     fw::Controller& c = r.board->controller();
@@ -120,7 +128,7 @@ bool prepare(Rig& r, Moment m, bool canopen, std::string& note,
     }
     if (c.safetyOutput().latched != 0) { note = std::string("fault before injection: ") + safety::causeName(c.safetyOutput().first_cause); return false; }
     r.dropped0 = c.telemetry().dropped();
-    r.exc = Excursion();
+    r.exc = Excursion(*r.board);
     return true;
 }
 
@@ -442,6 +450,7 @@ SoakResult runSoak(double hours, std::uint64_t seed, bool progress) {
     cfg.real_cpu_timer = false;
     cfg.start_stowed = true;
     r.board = std::make_unique<SimBoard>(cfg);
+    r.exc = Excursion(*r.board);
     auto violation = [&res](const std::string& s) {
         ++res.violations;
         if (res.violation_text.size() < 20) res.violation_text.push_back(s);

@@ -51,6 +51,7 @@ public:
     void step();  // controller tick, then the plant integrates over the tick
 
     fw::Controller& controller() { return *m_ctrl; }
+    const fw::Controller& controller() const { return *m_ctrl; }
     const Truth& truth() const { return m_truth; }
     std::uint32_t tick() const { return m_tick; }
     double timeS() const { return m_tick * 0.005; }
