@@ -9,7 +9,7 @@ ifneq ($(shell uname -m),aarch64)
 CXX     := aarch64-linux-gnu-g++
 BUILD   ?= build/aarch64
 CROSS   := aarch64
-TEST_RUNNER := env QEMU_LD_PREFIX=/usr/aarch64-linux-gnu qemu-aarch64-static
+TEST_RUNNER := bash scripts/aarch64.sh run
 endif
 endif
 BUILD   ?= build

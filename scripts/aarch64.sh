@@ -11,7 +11,13 @@
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 cross_pkgs=(g++-aarch64-linux-gnu libcpputest-dev:arm64 liberfa-dev:arm64 qemu-user-static)
+# The cross toolchain's sysroot (libc6-arm64-cross); its loader must find its own libc first. Without
+# LD_LIBRARY_PATH=/lib (the sysroot's lib, as the guest sees it) the loader searches
+# /lib/aarch64-linux-gnu first, which qemu takes from the host's arm64 multiarch libc6 when the sysroot
+# has no such folder; that libc is a different build (2.36-9+deb12u15 from bookworm-security against
+# the cross 2.36-8), and a loader and libc of two builds hang in the first pthread_create or fork.
 export QEMU_LD_PREFIX=/usr/aarch64-linux-gnu
+export QEMU_SET_ENV=LD_LIBRARY_PATH=/lib
 
 installed() { dpkg-query -W -f='${Status}' "$1" 2>/dev/null | grep -q "install ok installed"; }
 

@@ -39,10 +39,9 @@ std::string drain(int fd) {
     return s;
 }
 
-// Runs build/PROGRAM with args (posix_spawn: fork() hangs under qemu-aarch64-static 7.2 on this
-// kernel, posix_spawn works); stdout and stderr captured (stderr read after stdout closes: the outputs
-// are small). Under `make test ARCH=aarch64` (QEMU_LD_PREFIX set by the runner, no binfmt_misc) the
-// aarch64 program is started through qemu-aarch64-static.
+// Runs build/PROGRAM with args by posix_spawn; stdout and stderr captured (stderr read after stdout
+// closes: the outputs are small). Under `make test ARCH=aarch64` (QEMU_LD_PREFIX set by the runner,
+// scripts/aarch64.sh, no binfmt_misc) the aarch64 program is started through qemu-aarch64-static.
 Child runProgram(const char* program, const std::vector<std::string>& args) {
     Child c;
     const std::string prog = programPath(program);
