@@ -32,7 +32,7 @@ ticks-report: $(BUILD)/hexsim
 perf-report: $(BUILD)/hexsim
 	@bash scripts/perf_report.sh $(BUILD) $(TICKS_HOURS) build/perf/bench.json
 
-# Default-scenario telemetry of x86-64 against aarch64 (qemu), within 1e-9 relative.
+# Telemetry of x86-64 against aarch64 (qemu), the default scenario and track30: byte for byte and within 1e-9 relative.
 determinism-aarch64:
 	@bash scripts/aarch64.sh determinism
 

@@ -2,14 +2,15 @@
 # The one table of issue 10 (the end of `make bench`, or `make perf-report`): the Google Benchmark
 # medians of the pieces (from BENCH_JSON, written by the benchmark run before), the full tick over HOURS
 # simulated hours of the default scenario and track30 (scripts/perf_ticks.sh: one run's wall time,
-# each tick's minimum over 3 identical runs, instructions per tick under callgrind) and hexsim's
-# speed-up over real time (RUNS runs each of the CANopen and the direct path).
+# each tick's minimum over TICKS_REPEAT (default 3) identical runs, instructions per tick under
+# callgrind) and hexsim's speed-up over real time (RUNS runs each of the CANopen and the direct path).
 # Usage: scripts/perf_report.sh BUILD_DIR HOURS BENCH_JSON
 set -euo pipefail
 build=${1:-build}
 hours=${2:-1}
 json=${3:-build/perf/bench.json}
 runs=${RUNS:-3}
+repeat=${TICKS_REPEAT:-3}  # perf_ticks.sh replays each scenario as many times
 cd "$(dirname "$0")/.."
 mkdir -p build/perf
 ticks_out=build/perf/ticks-report.txt
@@ -49,9 +50,9 @@ while IFS= read -r line; do
         "$(echo "$line" | awk '{ printf "p50 %s p99 %s p99.9 %s max %s us", $7, $9, $11, $13 }')" \
         "hexsim ticks --hours $hours" ;;
     "  per-tick minimum over the runs"*)
-      row "full tick, $scenario, each tick's minimum over 3 identical runs" \
+      row "full tick, $scenario, each tick's minimum over $repeat identical runs" \
         "$(echo "$line" | awk '{ printf "p50 %s p99 %s p99.9 %s max %s us", $8, $10, $12, $14 }')" \
-        "hexsim ticks --hours $hours --repeat 3" ;;
+        "hexsim ticks --hours $hours --repeat $repeat" ;;
     "callgrind: "*)
       row "instructions per tick, $scenario" "$(echo "$line" | awk '{ print $(NF-2) }')" \
         "valgrind --tool=callgrind --toggle-collect='fw::Controller::runTick*' hexsim ticks" ;;

@@ -72,6 +72,9 @@ std::int64_t fixedWork(int iterations) {
     g_work = x;
     return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0).count();
 }
+// A timing (ns) as kept per tick: 32 bits, saturated.
+std::uint32_t ns32(std::int64_t ns) { return static_cast<std::uint32_t>(std::clamp<std::int64_t>(ns, 0, 0xFFFFFFFF)); }
+
 // Iterations of fixedWork whose median time is `median_us` (the median of 201 timings against it).
 int calibrate(double median_us) {
     int it = 64;
@@ -90,7 +93,7 @@ void baseline(int it, std::uint64_t n, Histogram* h, std::vector<std::uint32_t>*
     for (std::uint64_t k = 0; k < n; ++k) {
         const std::int64_t ns = fixedWork(it);
         if (h) h->add(ns);
-        if (min_ns) (*min_ns)[k] = std::min((*min_ns)[k], static_cast<std::uint32_t>(std::clamp<std::int64_t>(ns, 0, 0xFFFFFFFF)));
+        if (min_ns) (*min_ns)[k] = std::min((*min_ns)[k], ns32(ns));
     }
 }
 
@@ -233,8 +236,7 @@ bool runTicks(const sim::Scenario& sc, std::uint64_t total_ticks, const std::str
         const std::uint32_t phase = board.tick() % fw::kTicksPerSecond;  // the tick about to run
         board.step();
         const std::int64_t exec_ns = ctrl.scheduler().stats().last_tick_exec_ns;
-        const auto ns32 = static_cast<std::uint32_t>(std::clamp<std::int64_t>(exec_ns, 0, 0xFFFFFFFF));
-        if (ns32 < tick_ns[k]) tick_ns[k] = ns32;
+        tick_ns[k] = std::min(tick_ns[k], ns32(exec_ns));
         r.hist.add(exec_ns);
         bool astro = false;
         for (int i = 0; i < 4; ++i)
