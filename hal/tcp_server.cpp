@@ -69,7 +69,7 @@ Status TcpServer::listen(std::uint32_t addr, std::uint16_t port) {
     sa.sin_family = AF_INET;
     sa.sin_addr.s_addr = htonl(addr);
     sa.sin_port = htons(port);
-    if (::bind(fd, reinterpret_cast<sockaddr*>(&sa), sizeof sa) != 0 || ::listen(fd, 8) != 0) {
+    if (::bind(fd, reinterpret_cast<sockaddr*>(&sa), sizeof sa) != 0 || ::listen(fd, 16) != 0) {
         m_errno = errno;
         ::close(fd);
         return Status::Fault;

@@ -8,7 +8,9 @@
 
 namespace hal {
 
-constexpr int kMaxStreamSlots = 8;  // connections the server holds at once
+// Connections the server holds at once: the TCS server's 8 sessions, its reserved one, and one spare
+// to write a refusal on.
+constexpr int kMaxStreamSlots = 10;
 
 // Polled every tick; no call blocks. Slots are 0..kMaxStreamSlots-1.
 class StreamServer {
@@ -16,7 +18,8 @@ public:
     virtual ~StreamServer() = default;
     // A newly accepted connection: its slot, and the peer's IPv4 address (host byte order); -1 when none.
     virtual int accept(std::uint32_t& peer_ipv4) = 0;
-    // Up to n bytes into buf: > 0 bytes read, 0 nothing available now, -1 closed by the peer or failed.
+    // Up to n bytes into buf: > 0 bytes read, 0 nothing available now, -1 end of input (the peer shut
+    // down its sending side, or the connection failed).
     virtual long read(int slot, char* buf, std::size_t n) = 0;
     // Up to n bytes from buf: bytes taken (0: the socket buffer is full now), -1 failed.
     virtual long write(int slot, const char* buf, std::size_t n) = 0;

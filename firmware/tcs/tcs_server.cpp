@@ -89,8 +89,10 @@ std::size_t formatStatus(char* buf, std::size_t cap, const char* prefix, const S
 
 TcsServer::TcsServer(hal::StreamServer& io, Backend& backend, const TcsConfig& cfg)
     : m_io(io), m_backend(backend), m_cfg(cfg) {
-    if (m_cfg.max_clients > hal::kMaxStreamSlots) m_cfg.max_clients = hal::kMaxStreamSlots;
+    if (m_cfg.max_clients > kMaxClients) m_cfg.max_clients = kMaxClients;
     if (m_cfg.max_clients < 1) m_cfg.max_clients = 1;
+    if (m_cfg.max_status_clients > m_cfg.max_clients) m_cfg.max_status_clients = m_cfg.max_clients;
+    if (m_cfg.max_status_clients < 0) m_cfg.max_status_clients = 0;
     m_allow.add(0x7F000000u, 8);  // 127.0.0.0/8 until configured
 }
 
@@ -104,8 +106,10 @@ void TcsServer::drop(int slot) {
     m_io.close(slot);
     Session& s = m_s[slot];
     s.open = false;
+    s.eof = s.reserve = false;
     s.in_len = s.out_len = 0;  // a partial line dies with the connection: nothing is executed
     if (m_pending_slot == slot) m_pending_slot = -1;  // its reply has nowhere to go
+    if (m_bg_slot == slot) m_bg_slot = -1;
 }
 
 bool TcsServer::reply(int slot, const char* text, std::size_t len) {
@@ -127,43 +131,101 @@ bool TcsServer::replyError(int slot, ErrCode code, const char* reason) {
     return reply(slot, m_line, n);
 }
 
+void TcsServer::refuse(int slot, ErrCode code, const char* why) {
+    char msg[kMaxReply];
+    const std::size_t n = formatError(msg, sizeof msg, code, why);
+    m_io.write(slot, msg, n);  // best effort: the socket is new, its buffer empty
+    m_io.close(slot);
+    ++m_count.refused_clients;
+}
+
+// Who gets a session: allowlisted peers take one of max_clients ordinary sessions, or the reserved one
+// when those are full (its holder gives way to the next command client once silent for
+// kReserveYieldNs), so that a STOP can always get in; watch-list peers take at most
+// max_status_clients ordinary sessions and never the reserved one; anyone else is refused here,
+// before taking a session.
 void TcsServer::acceptNew(std::int64_t now_ns) {
     for (int k = 0; k < hal::kMaxStreamSlots; ++k) {
         std::uint32_t peer = 0;
         const int slot = m_io.accept(peer);
         if (slot < 0) return;
         if (slot >= hal::kMaxStreamSlots) { m_io.close(slot); continue; }
-        if (clients() >= m_cfg.max_clients) {
-            char msg[kMaxReply];
-            char why[64];
-            std::snprintf(why, sizeof why, "too many clients (at most %d)", m_cfg.max_clients);
-            const std::size_t n = formatError(msg, sizeof msg, ErrCode::Busy, why);
-            m_io.write(slot, msg, n);
-            m_io.close(slot);
-            ++m_count.refused_clients;
+        const bool allowed = m_allow.allows(peer);
+        char why[kMaxReason];
+        if (!allowed && !m_watch.allows(peer)) {
+            std::snprintf(why, sizeof why, "client %u.%u.%u.%u is outside the allowlist: connection refused",
+                          (peer >> 24) & 255u, (peer >> 16) & 255u, (peer >> 8) & 255u, peer & 255u);
+            refuse(slot, ErrCode::NotAllowed, why);
+            ++m_count.outside_refused;
             continue;
+        }
+        int ordinary = 0, watchers = 0, holder = -1;
+        for (int i = 0; i < hal::kMaxStreamSlots; ++i) {
+            const Session& o = m_s[i];
+            if (!o.open) continue;
+            if (o.reserve) holder = i;
+            else ++ordinary;
+            if (!o.allowed) ++watchers;
+        }
+        bool reserve = false;
+        if (!allowed && watchers >= m_cfg.max_status_clients) {
+            std::snprintf(why, sizeof why, "too many status-only clients (at most %d)", m_cfg.max_status_clients);
+            refuse(slot, ErrCode::Busy, why);
+            continue;
+        }
+        if (ordinary >= m_cfg.max_clients) {
+            const bool yields = holder >= 0 && now_ns - m_s[holder].last_input_ns >= kReserveYieldNs &&
+                                m_pending_slot != holder && m_bg_slot != holder && m_s[holder].in_len == 0;
+            if (!allowed || (holder >= 0 && !yields)) {
+                std::snprintf(why, sizeof why, "too many clients (at most %d, and the reserved slot is in use)", m_cfg.max_clients);
+                refuse(slot, ErrCode::Busy, why);
+                continue;
+            }
+            if (holder >= 0) {
+                ++m_count.reserve_replaced;
+                flush(holder);  // what it was owed, then closed
+                drop(holder);
+            }
+            reserve = true;
         }
         Session& s = m_s[slot];
         s.open = true;
-        s.allowed = m_allow.allows(peer);
-        s.discarding = s.quit = false;
+        s.allowed = allowed;
+        s.reserve = reserve;
+        s.discarding = s.quit = s.eof = false;
         s.peer = peer;
         s.in_len = s.out_len = 0;
         s.tokens = m_cfg.burst;
-        s.last_ns = now_ns;
+        s.last_ns = s.last_input_ns = now_ns;
         s.sub_period_ns = 0;
         s.next_status_ns = now_ns;
         ++m_count.accepted;
     }
 }
 
+// Closes sessions that sent nothing for idle_timeout_s and have no subscription, no command in the
+// controller and no file being read for them: an idle connection cannot hold a slot for ever.
+void TcsServer::closeIdle(std::int64_t now_ns) {
+    const std::int64_t limit = static_cast<std::int64_t>(m_cfg.idle_timeout_s * 1e9);
+    if (limit <= 0) return;
+    for (int i = 0; i < hal::kMaxStreamSlots; ++i) {
+        Session& s = m_s[i];
+        if (!s.open || s.sub_period_ns > 0 || m_pending_slot == i || m_bg_slot == i) continue;
+        if (now_ns - s.last_input_ns < limit) continue;
+        ++m_count.idle_closed;
+        flush(i);
+        drop(i);
+    }
+}
+
 void TcsServer::readInput(int slot) {
     Session& s = m_s[slot];
-    for (int k = 0; k < kReadsPerPoll && s.open && !s.quit; ++k) {
+    for (int k = 0; k < kReadsPerPoll && s.open && !s.quit && !s.eof; ++k) {
         if (s.in_len >= kInBuf) return;  // full: lines are waiting to be handled
         const long n = m_io.read(slot, s.in + s.in_len, kInBuf - s.in_len);
-        if (n < 0) { drop(slot); return; }
+        if (n < 0) { s.eof = true; return; }  // its complete lines are still answered (flush closes it)
         if (n == 0) return;
+        s.last_input_ns = m_now_ns;
         // A line over the limit is refused as soon as it is known to be too long, then skipped.
         std::size_t start = s.in_len;
         s.in_len += static_cast<std::size_t>(n);
@@ -184,6 +246,7 @@ void TcsServer::handleLines(int slot, std::int64_t now_ns) {
         std::size_t nl = 0;
         while (nl < s.in_len && s.in[nl] != '\n') ++nl;
         if (nl == s.in_len) {  // no complete line
+            if (s.eof) { s.in_len = 0; return; }  // a partial line at the end of input changes nothing
             if (s.in_len > kMaxLine + 1) {  // +1: a '\r' before the '\n'
                 ++m_count.lines;
                 replyError(slot, ErrCode::TooLong, "line is longer than 256 bytes");
@@ -290,6 +353,11 @@ TcsServer::LineResult TcsServer::handleLine(int slot, const char* line, std::siz
         m_pending_slot = slot;
         return LineResult::Handled;
     }
+    if (e == Exec::Background) {
+        m_bg = true;
+        m_bg_slot = slot;
+        return LineResult::Handled;
+    }
     reply(slot, text, std::strlen(text));
     return LineResult::Handled;
 }
@@ -327,6 +395,7 @@ void TcsServer::flush(int slot) {
         s.out_len -= w;
     }
     if (s.quit && s.out_len == 0) drop(slot);
+    else if (s.eof && s.in_len == 0 && s.out_len == 0 && m_pending_slot != slot && m_bg_slot != slot) drop(slot);
 }
 
 void TcsServer::poll(std::int64_t now_ns) {
@@ -339,6 +408,17 @@ void TcsServer::poll(std::int64_t now_ns) {
             m_pending_slot = -1;
         }
     }
+    if (m_bg) {
+        char text[kMaxReply];
+        text[0] = '\0';
+        if (m_backend.backgroundDone(text, sizeof text)) {
+            m_bg = false;
+            if (m_bg_slot >= 0) reply(m_bg_slot, text, std::strlen(text));
+            m_bg_slot = -1;
+        }
+    }
+    m_now_ns = now_ns;
+    closeIdle(now_ns);
     acceptNew(now_ns);
     for (int i = 0; i < hal::kMaxStreamSlots; ++i) {
         if (!m_s[i].open) continue;

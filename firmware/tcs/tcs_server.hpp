@@ -1,5 +1,6 @@
 // The TCS server (docs/icd.md): client sessions over a polled hal::StreamServer, line assembly into
-// fixed buffers, per-client rate limit, the allowlist (others read status only), local/remote, status
+// fixed buffers, per-client rate limit, the allowlist (others refused at connect, or status only from
+// the watch list), the idle timeout and the slot reserved for a command client, local/remote, status
 // subscriptions; commands go to a Backend (the controller side), one at a time. No heap.
 #pragma once
 #include <array>
@@ -12,7 +13,8 @@
 namespace fw {
 namespace tcs {
 
-// IPv4 networks allowed to command the mount (others may only PING, STATUS, SUBSCRIBE, QUIT).
+// IPv4 networks: the allowlist (may command the mount) or the watch list (status only: PING, STATUS,
+// SUBSCRIBE, QUIT).
 class Allowlist {
 public:
     static constexpr std::size_t kCapacity = 8;
@@ -45,6 +47,7 @@ std::size_t formatStatus(char* buf, std::size_t cap, const char* prefix, const S
 enum class Exec : std::uint8_t {
     Done,     // the reply (OK ... or ERR ...) is in the reply buffer
     Pending,  // handed to the controller's queue; the reply comes from completed()
+    Background,  // handed to a lower-priority worker (a file to read); the reply comes from backgroundDone()
     Busy,     // cannot take it now (queue full); the server keeps the line and retries next poll
 };
 
@@ -56,11 +59,16 @@ public:
     virtual Exec execute(const Request& r, char* reply, std::size_t cap) = 0;
     // After Pending: true once the controller has taken the command, with the reply filled.
     virtual bool completed(char* reply, std::size_t cap) = 0;
+    // After Background: true once the worker has finished, with the reply filled. One at a time: a
+    // backend with a job running answers the next one itself (Done, ERR 31).
+    virtual bool backgroundDone(char* /*reply*/, std::size_t /*cap*/) { return false; }
     virtual void status(StatusSnapshot& out) = 0;
 };
 
 struct TcsConfig {
-    int max_clients = 4;          // sessions at once (at most hal::kMaxStreamSlots)
+    int max_clients = 8;          // sessions at once besides the reserved one (at most kMaxClients)
+    int max_status_clients = 2;   // of them, at most this many from the watch list (status only)
+    double idle_timeout_s = 60.0; // a session with no input for this long and no subscription is closed
     double rate_per_s = 20.0;     // sustained command lines per second per client
     double burst = 20.0;          // lines a client may send at once before the rate applies
     int lines_per_poll = 8;       // lines handled per client per poll (bounds the work per tick)
@@ -69,12 +77,14 @@ struct TcsConfig {
 struct TcsCounters {
     std::uint32_t accepted = 0, refused_clients = 0, lines = 0, errors = 0, rate_limited = 0;
     std::uint32_t dropped_clients = 0, status_lines = 0, status_skipped = 0;
+    std::uint32_t idle_closed = 0, outside_refused = 0, reserve_replaced = 0;
 };
 
 class TcsServer {
 public:
     TcsServer(hal::StreamServer& io, Backend& backend, const TcsConfig& cfg = TcsConfig());
     Allowlist& allowlist() { return m_allow; }
+    Allowlist& watchlist() { return m_watch; }  // empty unless configured: outside the allowlist is refused
     // Accepts, reads, handles complete lines, streams status, writes. Non-blocking, bounded.
     void poll(std::int64_t now_ns);
     bool remote() const { return m_remote; }
@@ -83,6 +93,11 @@ public:
 
     static constexpr std::size_t kInBuf = 1024;  // bytes buffered per client (a few lines)
     static constexpr std::size_t kOutBuf = 4096; // reply backlog per client; a client beyond it is dropped
+    // Ordinary sessions at most; one more slot is reserved for a command client, one is the spare a
+    // refusal is written on.
+    static constexpr int kMaxClients = hal::kMaxStreamSlots - 2;
+    // The reserved slot's holder gives way to a new command client once silent this long (ns).
+    static constexpr std::int64_t kReserveYieldNs = 1000000000;
 
 private:
     struct Session {
@@ -90,10 +105,13 @@ private:
         bool allowed = false;
         bool discarding = false;   // inside a line over kMaxLine bytes: dropped up to its '\n'
         bool quit = false;         // close once the output is flushed
+        bool eof = false;          // the peer sent all it will: its complete lines are answered, then closed
+        bool reserve = false;      // holds the reserved slot
         std::uint32_t peer = 0;
         std::size_t in_len = 0, out_len = 0;
         double tokens = 0;
         std::int64_t last_ns = 0;
+        std::int64_t last_input_ns = 0;  // for the idle timeout
         std::int64_t sub_period_ns = 0, next_status_ns = 0;
         char in[kInBuf];
         char out[kOutBuf];
@@ -101,6 +119,8 @@ private:
     enum class LineResult : std::uint8_t { Handled, Retry };
 
     void acceptNew(std::int64_t now_ns);
+    void refuse(int slot, ErrCode code, const char* why);
+    void closeIdle(std::int64_t now_ns);
     void readInput(int slot);
     void handleLines(int slot, std::int64_t now_ns);
     LineResult handleLine(int slot, const char* line, std::size_t len, std::int64_t now_ns);
@@ -114,9 +134,13 @@ private:
     Backend& m_backend;
     TcsConfig m_cfg;
     Allowlist m_allow;
+    Allowlist m_watch;
     std::array<Session, hal::kMaxStreamSlots> m_s;
     int m_pending_slot = -1;  // the session whose command the controller holds (-1: none)
     bool m_pending = false;
+    int m_bg_slot = -1;       // the session whose file the backend's worker reads (-1: none)
+    bool m_bg = false;
+    std::int64_t m_now_ns = 0;  // of the current poll
     bool m_remote = true;
     TcsCounters m_count;
     Request m_req;

@@ -204,8 +204,29 @@ TEST(TcsServer, AllowlistParsesAndMatches) {
     CHECK(a.allows(0x0A010203u));  // unchanged after a bad list
 }
 
-TEST(TcsServer, OutsideTheAllowlistReadsStatusButCannotMove) {
+TEST(TcsServer, OutsideTheAllowlistIsRefusedBeforeTakingASlot) {
     TcsServer tcs(io, be);
+    int s = io.connect(kOutside);
+    io.c[s].in = "STOP\n";
+    tcs.poll(0);
+    auto l = io.lines(s);
+    LONGS_EQUAL(1, l.size());
+    STRCMP_EQUAL("ERR 20 client 10.0.0.5 is outside the allowlist: connection refused", l[0].c_str());
+    CHECK_FALSE(io.c[s].open);
+    LONGS_EQUAL(0, tcs.clients());
+    LONGS_EQUAL(0, be.ops.size());
+    // However many of them: every command client still gets in.
+    for (int k = 0; k < 20; ++k) { io.connect(kOutside); tcs.poll(1000000 + k); }
+    int c[8];
+    for (int& x : c) x = io.connect(kLocal);
+    tcs.poll(2000000);
+    LONGS_EQUAL(8, tcs.clients());
+    for (int x : c) CHECK(io.c[x].open);
+}
+
+TEST(TcsServer, WatchListReadsStatusButCannotMove) {
+    TcsServer tcs(io, be);
+    CHECK(tcs.watchlist().parse("10.0.0.0/8"));
     int s = io.connect(kOutside);
     io.c[s].in = "PRESET 10 40\nSTOW\nSTOP\nPING\nSTATUS\nSUBSCRIBE 0\n";
     tcs.poll(0);
@@ -284,10 +305,11 @@ TEST(TcsServer, ClientLimitAndLocalControl) {
     TcsConfig cfg;
     cfg.max_clients = 2;
     TcsServer tcs(io, be, cfg);
-    int a = io.connect(kLocal), b = io.connect(kLocal), c = io.connect(kLocal);
+    int a = io.connect(kLocal), b = io.connect(kLocal), r = io.connect(kLocal), c = io.connect(kLocal);
     tcs.poll(0);
-    LONGS_EQUAL(2, tcs.clients());
-    STRCMP_EQUAL("ERR 31 too many clients (at most 2)", io.lines(c)[0].c_str());
+    LONGS_EQUAL(3, tcs.clients());  // two, and the reserved slot
+    CHECK(io.c[r].open);
+    STRCMP_EQUAL("ERR 31 too many clients (at most 2, and the reserved slot is in use)", io.lines(c)[0].c_str());
     io.c[a].in = "CONTROL LOCAL\n";
     tcs.poll(1000000);
     io.c[b].in = "PRESET 10 40\nSTOP\n";
@@ -297,6 +319,120 @@ TEST(TcsServer, ClientLimitAndLocalControl) {
     STRNCMP_EQUAL("ERR 21 PRESET: the ACU is under local control", l[0].c_str(), 45);
     STRCMP_EQUAL("OK STOP", l[1].c_str());
     LONGS_EQUAL(1, be.ops.size());
+}
+
+// Every ordinary slot held by silent clients: a command client still gets in and is answered; once
+// the reserved slot's holder has been silent for a second, the next command client takes its place.
+TEST(TcsServer, ReservedSlotLetsAStopIn) {
+    TcsServer tcs(io, be);
+    int idle[8];
+    for (int& x : idle) x = io.connect(kLocal);
+    tcs.poll(0);
+    LONGS_EQUAL(8, tcs.clients());
+    int r = io.connect(kLocal);
+    io.c[r].in = "STOP\n";
+    tcs.poll(5000000);
+    STRCMP_EQUAL("OK STOP", io.lines(r).at(0).c_str());
+    int late = io.connect(kLocal);  // the holder spoke 0.5 s ago: it keeps the slot
+    tcs.poll(505000000);
+    STRNCMP_EQUAL("ERR 31 too many clients", io.lines(late).at(0).c_str(), 23);
+    CHECK(io.c[r].open);
+    int next = io.connect(kLocal);  // silent for 1 s: it gives way
+    io.c[next].in = "STOP\n";
+    tcs.poll(1005000000);
+    CHECK_FALSE(io.c[r].open);
+    STRCMP_EQUAL("OK STOP", io.lines(next).at(0).c_str());
+    LONGS_EQUAL(1, tcs.counters().reserve_replaced);
+    for (int x : idle) CHECK(io.c[x].open);  // the ordinary sessions are not touched
+}
+
+TEST(TcsServer, IdleSessionsCloseSubscribedOnesStay) {
+    TcsConfig cfg;
+    cfg.idle_timeout_s = 2.0;
+    TcsServer tcs(io, be, cfg);
+    int quiet = io.connect(kLocal), sub = io.connect(kLocal), talker = io.connect(kLocal);
+    io.c[sub].in = "SUBSCRIBE 1\n";
+    tcs.poll(0);
+    for (int k = 1; k <= 500; ++k) {  // 2.5 s of 5 ms polls; the talker sends a PING every 1 s
+        if (k % 200 == 0) io.c[talker].in = "PING\n";
+        tcs.poll(static_cast<std::int64_t>(k) * 5000000);
+        if (k == 399) CHECK(io.c[quiet].open);  // 1.995 s: not yet
+    }
+    CHECK_FALSE(io.c[quiet].open);
+    CHECK(io.c[sub].open);
+    CHECK(io.c[talker].open);
+    LONGS_EQUAL(1, tcs.counters().idle_closed);
+}
+
+// `echo STOP | nc -N`: the line and then the end of input in the same read; the command is executed
+// and answered, then the session closes. A partial line at the end of input is still dropped.
+TEST(TcsServer, LineThenEndOfInputIsAnswered) {
+    TcsServer tcs(io, be);
+    int s = io.connect(kLocal);
+    io.c[s].in = "PING\nSTOP\nPRESET 10 4";
+    io.c[s].closed_by_peer = true;
+    tcs.poll(0);
+    auto l = io.lines(s);
+    LONGS_EQUAL(2, l.size());
+    STRCMP_EQUAL("OK STOP", l[1].c_str());
+    LONGS_EQUAL(1, be.ops.size());
+    CHECK_FALSE(io.c[s].open);
+    LONGS_EQUAL(0, tcs.clients());
+}
+
+// A backend whose commands complete a poll later (as the controller's do).
+class LaterBackend final : public Backend {
+public:
+    int waiting = 0;
+    Exec execute(const Request& r, char*, std::size_t) override {
+        op = r.op;
+        waiting = 1;
+        return r.op == Op::CorrLoad ? Exec::Background : Exec::Pending;
+    }
+    bool completed(char* reply, std::size_t cap) override {
+        if (waiting == 0 || op == Op::CorrLoad) return false;
+        waiting = 0;
+        std::snprintf(reply, cap, "OK %s\r\n", opName(op));
+        return true;
+    }
+    bool backgroundDone(char* reply, std::size_t cap) override {
+        if (waiting == 0 || op != Op::CorrLoad || ++polls < 2) return false;
+        waiting = 0;
+        std::snprintf(reply, cap, "OK CORR LOAD\r\n");
+        return true;
+    }
+    void status(StatusSnapshot&) override {}
+    Op op = Op::Ping;
+    int polls = 0;
+};
+
+TEST(TcsServer, EndOfInputWaitsForTheControllersReply) {
+    LaterBackend later;
+    TcsServer tcs(io, later);
+    int s = io.connect(kLocal);
+    io.c[s].in = "STOW\n";
+    io.c[s].closed_by_peer = true;
+    tcs.poll(0);
+    CHECK(io.c[s].open);  // the reply is owed
+    tcs.poll(5000000);
+    STRCMP_EQUAL("OK STOW", io.lines(s).at(0).c_str());
+    CHECK_FALSE(io.c[s].open);
+}
+
+// A file read in the background: other clients' commands are served meanwhile; the reply comes
+// when the worker is done.
+TEST(TcsServer, BackgroundJobDoesNotHoldOthers) {
+    LaterBackend later;
+    TcsServer tcs(io, later);
+    int s = io.connect(kLocal), t = io.connect(kLocal);
+    io.c[s].in = "CORR LOAD x.corr\n";
+    tcs.poll(0);
+    io.c[t].in = "PING\n";
+    tcs.poll(5000000);
+    STRNCMP_EQUAL("OK PONG", io.lines(t).at(0).c_str(), 7);
+    CHECK(io.lines(s).empty());
+    tcs.poll(10000000);
+    STRCMP_EQUAL("OK CORR LOAD", io.lines(s).at(0).c_str());
 }
 
 TEST(TcsServer, SubscriptionStreamsAtItsRate) {
