@@ -7,6 +7,8 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "textio/text_check.hpp"
+
 namespace corr {
 
 namespace {
@@ -14,7 +16,7 @@ namespace {
 using kin::kArcsec;
 using kin::kDeg;
 
-constexpr int kMaxLine = 4096;
+constexpr int kMaxLine = static_cast<int>(kMaxLineBytes);
 constexpr int kMaxWords = 80;
 
 enum Section { kNone = -1, kOptions, kPitchS, kThermalS, kRotationS, kConeS, kRefractionS, kOtS, kModelS, kItS, kSections };
@@ -425,10 +427,10 @@ bool Parser::run() {
         if (m_nw == 0) continue;
         if (!line()) return false;
     }
-    m_line += 1;  // errors below point just past the last line
+    if (m_line == 0) m_line = 1;  // errors below name the last line (an empty file: line 1)
     if (!m_header) return fail("empty file: no 'begin corrections'");
-    if (m_section != kNone) return fail("truncated: section '%.20s' has no 'end'", kSectionNames[m_section]);
-    if (!m_footer) return fail("truncated: no 'end corrections'");
+    if (m_section != kNone) return fail("truncated at the end of the file: section '%.20s' has no 'end'", kSectionNames[m_section]);
+    if (!m_footer) return fail("truncated at the end of the file: no 'end corrections'");
     return true;
 }
 
@@ -436,6 +438,14 @@ bool Parser::run() {
 
 bool parseCorrectionSet(const char* text, std::size_t size, CorrectionSet& out, ParseError& err) {
     if (!text) size = 0;
+    {
+        textio::TextError te;
+        if (!textio::checkText(text, size, kMaxFileBytes, kMaxLineBytes, te)) {
+            err.line = te.line;
+            std::snprintf(err.reason, sizeof err.reason, "%s", te.reason);
+            return false;
+        }
+    }
     // Pass 1 checks everything without touching `out`; pass 2 (same text, cannot fail) writes the
     // IT values into it; then the small parts are copied.
     static_assert(sizeof(Draft) < 4096, "the draft lives on the stack");

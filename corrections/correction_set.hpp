@@ -10,6 +10,11 @@
 namespace corr {
 
 constexpr int kFormatVersion = 1;
+// The bounded reader's limits for a correction file (textio/text_check.hpp): the full-size IT at
+// %.17g is about 1.5 MB; the cap leaves room for comments and sparse layouts, and keeps a load
+// bounded in memory and time.
+constexpr std::size_t kMaxFileBytes = 96000000;
+constexpr std::size_t kMaxLineBytes = 4096;
 
 // Fixed size (sizeof 237 432 B, 236 304 B of it the IT): keep instances static, never on a small stack.
 struct CorrectionSet {
@@ -21,7 +26,7 @@ struct CorrectionSet {
 };
 
 struct ParseError {
-    int line = 0;  // 1-based; the line after the last one for a truncated file
+    int line = 0;  // 1-based; the last line for a truncated file
     char reason[160] = {};
 };
 

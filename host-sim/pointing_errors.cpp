@@ -1,6 +1,8 @@
 // Injected pointing errors: file format, plant setup, OT line of sight (docs/pointing.md).
 #include "host-sim/pointing_errors.hpp"
 
+#include "textio/text_check.hpp"
+
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -49,6 +51,13 @@ kin::Vec3 eAz(double az) { return kin::Vec3(std::cos(az), -std::sin(az), 0.0); }
 bool parsePointingErrors(const std::string& text, const std::string& name, PointingErrors& out, std::string& err) {
     PointingErrors e;
     std::set<std::string> seen;
+    {
+        textio::TextError te;
+        if (!textio::checkText(text.data(), text.size(), 1000000, 4096, te)) {
+            err = name + ":" + std::to_string(te.line) + ": " + te.reason;
+            return false;
+        }
+    }
     std::istringstream in(text);
     std::string line;
     int ln = 0;

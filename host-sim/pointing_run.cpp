@@ -1,6 +1,9 @@
 // Pointing-run CSV reader and writer (docs/pointing.md).
 #include "host-sim/pointing_run.hpp"
 
+#include "host-sim/text_file.hpp"
+#include "textio/text_check.hpp"
+
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -46,6 +49,14 @@ bool parsePointingRun(const std::string& text, const std::string& name, Pointing
         err = name + ":" + std::to_string(ln) + ": " + why;
         return false;
     };
+    {
+        textio::TextError te;
+        if (!textio::checkText(text.data(), text.size(), kMaxPointingRunBytes, kMaxPointingLineBytes, te)) {
+            ln = te.line;
+            return fail(te.reason);
+        }
+    }
+    const int last_line = textio::wholeFileLine(text.data(), text.size());
     while (std::getline(in, line)) {
         ++ln;
         std::string t = trim(line);
@@ -105,7 +116,7 @@ bool parsePointingRun(const std::string& text, const std::string& name, Pointing
         }
         run.rows.push_back(r);
     }
-    ++ln;
+    ln = last_line;  // whole-file errors name the last line
     if (!have_columns) return fail(have_gamma ? "no column row" : "the header has no '# gamma_deg=G' line");
     if (run.rows.empty()) return fail("no rows");
     out = std::move(run);
@@ -113,14 +124,9 @@ bool parsePointingRun(const std::string& text, const std::string& name, Pointing
 }
 
 bool readPointingRun(const std::string& path, PointingRun& out, std::string& err) {
-    std::ifstream f(path);
-    if (!f) {
-        err = path + ": cannot read";
-        return false;
-    }
-    std::stringstream ss;
-    ss << f.rdbuf();
-    return parsePointingRun(ss.str(), path, out, err);
+    std::string text;
+    if (!readTextFile(path, TextLimits{kMaxPointingRunBytes, kMaxPointingLineBytes}, text, err)) return false;
+    return parsePointingRun(text, path, out, err);
 }
 
 std::string formatPointingRun(const PointingRun& run) {

@@ -2,6 +2,7 @@
 // gamma_deg required) and one row per CCD image; the CSV reader (bad rows named by line and reason)
 // and writer.
 #pragma once
+#include <cstddef>
 #include <string>
 #include <utility>
 #include <vector>
@@ -25,6 +26,10 @@ struct PointingRun {
     std::vector<std::pair<std::string, std::string>> header;  // every `# key=value` line but gamma_deg
     std::vector<PointingRow> rows;
 };
+
+// The bounded reader's limits for a pointing-run file (host-sim/text_file.hpp).
+constexpr std::size_t kMaxPointingRunBytes = 64000000;
+constexpr std::size_t kMaxPointingLineBytes = 4096;
 
 constexpr const char* kPointingColumns = "utc,star,ra_h,dec_deg,az_deg,el_deg,hexpol_deg,dx_arcsec,dy_arcsec";
 

@@ -202,6 +202,7 @@ RunResult runScenario(SimBoard& board, const Scenario& sc, const RunOptions& opt
     int chunk = 0, chunk_left = 0;
     std::uint32_t id = 0, taken_before = 0, rejected_before = 0;
     std::uint32_t step_id = 0;      // id of the last scenario command (its result goes in the phase)
+    const ScenarioStep* step = nullptr;  // that command
     double tracking_since = -1;     // s: when the current tracking (after the join) began
     fw::ModeEvent last_event = fw::ModeEvent::None;
     std::int64_t last_event_utc = 0;
@@ -241,6 +242,7 @@ RunResult runScenario(SimBoard& board, const Scenario& sc, const RunOptions& opt
             if (st.kind == ScenarioStep::Kind::Local) source = fw::Source::Local;
             if (st.kind == ScenarioStep::Kind::Remote) source = fw::Source::Remote;
             c.id = step_id = ++id;
+            step = &st;
             ctrl.submit(c);
             was_moving = true;  // motion_end is re-armed once the command has been taken
             motion_end_s = 1e300;
@@ -264,7 +266,11 @@ RunResult runScenario(SimBoard& board, const Scenario& sc, const RunOptions& opt
         if (opt.realtime) std::this_thread::sleep_until(wall0Clock() + std::chrono::microseconds(5000ull * board.tick()));
         if (ctrl.commandsTaken() != taken_before) {
             const std::uint32_t rej = ctrl.commandsRejected() - rejected_before;
-            if (ctrl.lastResultId() == step_id && cur.result.empty()) cur.result = fw::commandResultText(ctrl.lastResult());
+            if (ctrl.lastResultId() == step_id && cur.result.empty()) {
+                cur.result = fw::commandResultText(ctrl.lastResult());
+                if (ctrl.lastResult() != fw::CommandResult::Ok && step)
+                    res.refusals.push_back(RunRefusal{step->line, step->text, cur.result});
+            }
             if (ctrl.lastResultId() != step_id) res.points_rejected += rej;
         }
         const fw::ServoState& s = ctrl.servo().state();

@@ -42,6 +42,13 @@ struct RunEvent {
     double actual_limit_s = -1;     // limit stops: UTC at which the track crossed the limit - run start (s)
 };
 
+// A scenario command the controller refused (its CommandResult).
+struct RunRefusal {
+    int line = 0;         // in the scenario file
+    std::string command;  // as written
+    std::string reason;
+};
+
 struct RunResult {
     std::vector<PhaseStats> phases;
     std::vector<RunEvent> events;
@@ -49,6 +56,7 @@ struct RunResult {
     double sim_time_s = 0;
     std::uint64_t telemetry_records = 0;
     bool timed_out = false;
+    std::vector<RunRefusal> refusals;
 };
 
 RunResult runScenario(SimBoard& board, const Scenario& sc, const RunOptions& opt);

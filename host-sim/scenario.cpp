@@ -1,10 +1,12 @@
 #include "host-sim/scenario.hpp"
 
-#include <cerrno>
 #include <cmath>
-#include <cstdlib>
-#include <fstream>
+#include <cstdio>
 #include <sstream>
+
+#include "firmware/tcs/icd.hpp"
+#include "host-sim/text_file.hpp"
+#include "textio/text_check.hpp"
 
 namespace sim {
 
@@ -16,11 +18,47 @@ const char* const kDefaultScenario =
     "after 5 end\n";
 
 namespace {
-bool number(const std::string& s, double& v) {
-    char* end = nullptr;
-    errno = 0;
-    v = std::strtod(s.c_str(), &end);
-    return !s.empty() && *end == '\0' && errno == 0 && std::isfinite(v);
+// The ICD's number grammar (docs/icd.md): ".5" and "120." are refused here as on the TCS link.
+bool number(const std::string& s, double& v) { return fw::tcs::parseDecimal(s.c_str(), v); }
+
+// The ICD checker on a command written as a TCS would send it: the same ranges and units as
+// `hexsim serve` and `hexacu` apply. Empty on success, else the ICD's reason.
+std::string icdCheck(const std::string& line) {
+    fw::tcs::Request r;
+    fw::tcs::ParseError e;
+    if (fw::tcs::parseLine(line.data(), line.size(), r, e)) return std::string();
+    return e.reason;
+}
+std::string joined(const std::string& verb, const std::vector<std::string>& w, size_t from) {
+    std::string t = verb;
+    for (size_t k = from; k < w.size(); ++k) t += " " + w[k];
+    return t;
+}
+std::string icdNumber(double v) {
+    char b[40];
+    std::snprintf(b, sizeof b, "%.9f", v);
+    return b;
+}
+
+// The ICD line for a scenario motion command (checked before the scenario's own rules), or none.
+std::vector<std::string> icdLinesOf(const std::vector<std::string>& w) {
+    const std::string& cmd = w[2];
+    if (cmd == "preset") return {joined("PRESET", w, 3)};
+    if (cmd == "track") return {joined("TRACK", w, 3)};
+    if (cmd == "offset") return {joined("OFFSET", w, 3)};
+    if (cmd == "protrack" && w.size() == 8 && w[3] == "point")
+        return {"PROTRACK APPEND 0 " + w[5] + " " + w[6] + " " + w[7]};
+    if (cmd == "protrack" && w.size() == 13 && w[3] == "raster") {
+        // The centre as written, then the raster's lowest and highest elevation.
+        double el = 0, h = 0;
+        std::vector<std::string> v = {"PROTRACK APPEND 0 " + w[4] + " " + w[5] + " 0"};
+        if (number(w[5], el) && number(w[7], h)) {
+            v.push_back("PROTRACK APPEND 0 " + w[4] + " " + icdNumber(el - h / 2) + " 0");
+            v.push_back("PROTRACK APPEND 0 " + w[4] + " " + icdNumber(el + h / 2) + " 0");
+        }
+        return v;
+    }
+    return {};
 }
 }  // namespace
 
@@ -35,6 +73,14 @@ bool parseScenario(const std::string& text, const std::string& filename, Scenari
         error = filename + ":" + std::to_string(lineno) + ": " + why;
         return false;
     };
+    {
+        textio::TextError te;
+        if (!textio::checkText(text.data(), text.size(), kMaxScenarioBytes, kMaxScenarioLineBytes, te)) {
+            lineno = te.line;
+            return fail(te.reason);
+        }
+    }
+    const int last_line = textio::wholeFileLine(text.data(), text.size());
     while (std::getline(in, raw)) {
         ++lineno;
         std::string line = raw.substr(0, raw.find('#'));
@@ -64,7 +110,6 @@ bool parseScenario(const std::string& text, const std::string& filename, Scenari
             const char* names[3] = {"AZ", "EL", "HEXPOL"};
             for (int k = 0; k < 3; ++k)
                 if (!number(w[3 + k], v[k])) return fail(std::string(names[k]) + " is not a finite number: '" + w[3 + k] + "'");
-            if (v[1] < -90 || v[1] > 90) return fail("EL must be within -90..90 deg");
             st.az_deg = v[0];
             st.el_deg = v[1];
             st.hexpol_deg = v[2];
@@ -87,8 +132,8 @@ bool parseScenario(const std::string& text, const std::string& filename, Scenari
             else if (tk == "azel") st.target = ScenarioStep::Target::AzEl;
             else return fail("track target must be radec, hadec or azel, got '" + tk + "'");
             if (!number(w[4], st.a_deg)) return fail("track: first coordinate is not a finite number: '" + w[4] + "'");
+            if (st.target != ScenarioStep::Target::AzEl) st.a_deg *= 15.0;  // RA, HA in hours (as the ICD)
             if (!number(w[5], st.b_deg)) return fail("track: second coordinate is not a finite number: '" + w[5] + "'");
-            if (st.b_deg < -90 || st.b_deg > 90) return fail("track: Dec/El must be within -90..90 deg");
             size_t k = 6;
             if (k < w.size() && w[k] == "pm") {
                 if (st.target != ScenarioStep::Target::RaDec) return fail("track: pm only with radec");
@@ -146,27 +191,31 @@ bool parseScenario(const std::string& text, const std::string& filename, Scenari
         } else {
             return fail("unknown command '" + cmd + "'");
         }
+        // The ICD's ranges and units, after the scenario's own syntax.
+        for (const std::string& l : icdLinesOf(w)) {
+            const std::string why = icdCheck(l);
+            if (!why.empty()) return fail(why + " (checked as the ICD's '" + l + "')");
+        }
         std::string t;
         for (size_t k = 2; k < w.size(); ++k) t += (k > 2 ? " " : "") + w[k];
         st.text = t;
         sc.steps.push_back(st);
     }
-    if (sc.steps.empty()) { lineno = 0; return fail("no commands"); }
-    if (!ended) { lineno = lineno ? lineno : 0; return fail("missing 'end' (the run needs a defined end)"); }
+    lineno = last_line;  // whole-file errors name the last line
+    if (sc.steps.empty()) return fail("no commands");
+    if (!ended) return fail("missing 'end' (the run needs a defined end)");
     out = sc;
     return true;
 }
 
 bool loadScenario(const std::string& file, Scenario& out, std::string& error) {
     if (file.empty()) return parseScenario(kDefaultScenario, "default", out, error);
-    std::ifstream in(file);
-    if (!in) {
-        error = "cannot read scenario '" + file + "'";
+    std::string text;
+    if (!readTextFile(file, TextLimits{kMaxScenarioBytes, kMaxScenarioLineBytes}, text, error)) {
+        error = "cannot read scenario: " + error;
         return false;
     }
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return parseScenario(ss.str(), file, out, error);
+    return parseScenario(text, file, out, error);
 }
 
 }  // namespace sim

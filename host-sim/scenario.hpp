@@ -1,6 +1,9 @@
 // Scenario files for hexsim: timed commands (`at T CMD`, `after D CMD`), parsed and checked before
-// the run starts; bad lines are rejected with file, line number and reason. Format: docs/scenario.md.
+// the run starts; bad lines are rejected with file, line number and reason. Motion commands are checked
+// by the ICD's own parser (firmware/tcs/icd.hpp: the same ranges, units and number grammar as the TCS
+// link; RA and HA in hours). Format: docs/sim.md.
 #pragma once
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -16,7 +19,7 @@ struct ScenarioStep {
     double az_deg = 0, el_deg = 0, hexpol_deg = 0;  // Preset, Track azel, ProtrackPoint
     // Track: the target and the polarisation rule.
     enum class Target { RaDec, HaDec, AzEl } target = Target::RaDec;
-    double a_deg = 0, b_deg = 0;            // RA or HA or Az, Dec or El (deg)
+    double a_deg = 0, b_deg = 0;            // RA or HA or Az, Dec or El (deg; RA and HA are written in hours)
     double pmra_masyr = 0, pmdec_masyr = 0; // proper motion (radec), mu_alpha* and mu_delta
     bool skypol = false;                    // false: hexpol const
     double pol_deg = 0;
@@ -34,11 +37,16 @@ struct Scenario {
     std::vector<ScenarioStep> steps;
 };
 
-// Parses `text`; on error returns false and sets `error` to "FILE:LINE: reason".
+// The bounded reader's limits for a scenario file (host-sim/text_file.hpp).
+constexpr std::size_t kMaxScenarioBytes = 16000000;
+constexpr std::size_t kMaxScenarioLineBytes = 4096;
+
+// Parses `text`; on error returns false and sets `error` to "FILE:LINE: reason" (a whole-file error
+// names the last line).
 bool parseScenario(const std::string& text, const std::string& filename, Scenario& out, std::string& error);
 
 // Reads and parses a scenario file (the built-in default when `file` is empty); on error false with
-// "cannot read scenario 'FILE'" or "FILE:LINE: reason" in `error`.
+// "cannot read scenario: FILE: reason" (not a regular file, too big) or "FILE:LINE: reason" in `error`.
 bool loadScenario(const std::string& file, Scenario& out, std::string& error);
 
 // The default scenario of `make sim`: stowed -> Preset (120, 45, 0) -> hold 60 s -> Preset (300, 75, 20)

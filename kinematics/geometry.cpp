@@ -6,6 +6,8 @@
 #include <cstring>
 #include <Eigen/Eigenvalues>
 
+#include "textio/text_check.hpp"
+
 namespace kin {
 
 const GeometryParams kDefaultGeometry = {
@@ -165,23 +167,35 @@ bool toNumber(const char* w, double& v) {
 }  // namespace
 
 bool parseGeometry(const char* text, GeometryParams& result, ParseError& err) {
+    return parseGeometry(text, text ? std::strlen(text) : 0, result, err);
+}
+
+bool parseGeometry(const char* text, std::size_t size, GeometryParams& result, ParseError& err) {
+    if (!text) size = 0;
+    {
+        textio::TextError te;
+        if (!textio::checkText(text, size, kMaxGeometryFileBytes, kMaxGeometryLineBytes, te)) {
+            setErr(err, te.line, te.reason);
+            return false;
+        }
+    }
+    const int last_line = textio::wholeFileLine(text, size);
     GeometryParams p = {};
     // Which records were seen: rotation point, 6 base, 6 platform, 6+6 axes, range, limit, stow.
     bool seen_c = false, seen_range = false, seen_limit = false, seen_stow = false;
     bool seen_b[6] = {}, seen_p[6] = {}, seen_ba[6] = {}, seen_pa[6] = {};
     double neutral = -1.0;
     int neutral_line = 0;
-    char line[256];
+    int range_line = 0, limit_line = 0, stow_line = 0;  // where each scalar key was given (0: not yet)
+    char line[kMaxGeometryLineBytes + 1];
+    textio::LineCursor cur(text, size);
+    const char* ltext = nullptr;
+    std::size_t n = 0;
     int lineno = 0;
-    const char* s = text;
-    while (*s) {
-        ++lineno;
-        const char* eol = std::strchr(s, '\n');
-        std::size_t n = eol ? static_cast<std::size_t>(eol - s) : std::strlen(s);
-        if (n >= sizeof line) { setErr(err, lineno, "line longer than 255 characters"); return false; }
-        std::memcpy(line, s, n);
+    while (cur.next(ltext, n)) {
+        lineno = cur.line();
+        std::memcpy(line, ltext, n);
         line[n] = '\0';
-        s = eol ? eol + 1 : s + n;
         if (char* hash = std::strchr(line, '#')) *hash = '\0';
         char* w[8];
         int nw = splitWords(line, w, 7);
@@ -210,6 +224,16 @@ bool parseGeometry(const char* text, GeometryParams& result, ParseError& err) {
             for (int k = 0; k < 3; ++k) dst[i][k] = v[1 + k];
             return true;
         };
+        auto once = [&](int& seen_line) {
+            if (seen_line) {
+                char msg[80];
+                std::snprintf(msg, sizeof msg, "duplicate key (first on line %d):", seen_line);
+                setErr(err, lineno, msg, key);
+                return false;
+            }
+            seen_line = lineno;
+            return true;
+        };
         if (!std::strcmp(key, "rotation_point")) {
             if (!want(3)) return false;
             if (seen_c) { setErr(err, lineno, "duplicate", key); return false; }
@@ -224,20 +248,20 @@ bool parseGeometry(const char* text, GeometryParams& result, ParseError& err) {
         } else if (!std::strcmp(key, "platform_axis")) {
             if (!indexed(p.platform_axis, seen_pa)) return false;
         } else if (!std::strcmp(key, "leg_range")) {
-            if (!want(2)) return false;
+            if (!want(2) || !once(range_line)) return false;
             p.leg_min_m = v[0];
             p.leg_max_m = v[1];
             seen_range = true;
         } else if (!std::strcmp(key, "ujoint_limit_deg")) {
-            if (!want(1)) return false;
+            if (!want(1) || !once(limit_line)) return false;
             p.ujoint_max_deg = v[0];
             seen_limit = true;
         } else if (!std::strcmp(key, "stow")) {
-            if (!want(1)) return false;
+            if (!want(1) || !once(stow_line)) return false;
             p.stow_length_m = v[0];
             seen_stow = true;
         } else if (!std::strcmp(key, "neutral")) {
-            if (!want(1)) return false;
+            if (!want(1) || !once(neutral_line)) return false;
             neutral = v[0];
             neutral_line = lineno;
         } else {
@@ -245,9 +269,9 @@ bool parseGeometry(const char* text, GeometryParams& result, ParseError& err) {
             return false;
         }
     }
-    if (!seen_c) { setErr(err, 0, "missing rotation_point"); return false; }
+    if (!seen_c) { setErr(err, last_line, "missing rotation_point"); return false; }
     for (int i = 0; i < 6; ++i) {
-        if (!seen_b[i] || !seen_p[i]) { setErr(err, 0, "missing a base or platform joint (need 1..6 each)"); return false; }
+        if (!seen_b[i] || !seen_p[i]) { setErr(err, last_line, "missing a base or platform joint (need 1..6 each)"); return false; }
         // Axes default to the neutral leg direction when not given.
         if (!seen_ba[i] || !seen_pa[i]) {
             for (int k = 0; k < 3; ++k) {
@@ -262,7 +286,7 @@ bool parseGeometry(const char* text, GeometryParams& result, ParseError& err) {
     if (!seen_stow) p.stow_length_m = p.leg_min_m;
     Geometry g;
     GeometryError ge = buildGeometry(p, g);
-    if (ge != GeometryError::Ok) { setErr(err, 0, geometryErrorText(ge)); return false; }
+    if (ge != GeometryError::Ok) { setErr(err, last_line, geometryErrorText(ge)); return false; }
     if (neutral >= 0) {
         for (double L : g.neutral_length)
             if (std::fabs(L - neutral) > 1e-3) { setErr(err, neutral_line, "neutral length does not match the joints (1 mm)"); return false; }

@@ -59,12 +59,18 @@ const char* geometryErrorText(GeometryError e);
 //   rotation_point X Y Z | base I X Y Z | platform I X Y Z | base_axis I X Y Z |
 //   platform_axis I X Y Z | leg_range MIN MAX | ujoint_limit_deg A | stow L | neutral L
 // `neutral` is derived; when present it is checked against the geometry (1 mm).
+// Each scalar key (rotation_point, leg_range, ujoint_limit_deg, stow, neutral) at most once.
 struct ParseError {
-    int line = 0;             // 1-based line number, 0 when the error is not tied to a line
+    int line = 0;             // 1-based; a whole-file error (a missing key, an unusable geometry) names the last line
     char reason[160] = {};
 };
-// Parses text (NUL-terminated) into params; returns false with the line and reason on error, and
-// leaves `out` untouched.
+// The bounded reader's limits for a geometry file (textio/text_check.hpp).
+constexpr std::size_t kMaxGeometryFileBytes = 1000000;
+constexpr std::size_t kMaxGeometryLineBytes = 255;
+// Parses `size` bytes of text into params; returns false with the line and reason on error (a NUL
+// byte or an overlong line too), and leaves `out` untouched.
+bool parseGeometry(const char* text, std::size_t size, GeometryParams& out, ParseError& err);
+// The same for NUL-terminated text.
 bool parseGeometry(const char* text, GeometryParams& out, ParseError& err);
 // Writes the text format into buf; returns the number of characters (excluding NUL) or 0 if too small.
 std::size_t formatGeometry(const GeometryParams& p, const Geometry& g, char* buf, std::size_t size);

@@ -39,7 +39,8 @@ bool fail(ParseError& err, ErrCode code, const char* fmt, const char* a = "", co
     return false;
 }
 
-// Strict decimal: [+-]digits[.digits][(e|E)[+-]digits]; no hex, inf, nan, no leading '.'-only.
+// Strict decimal: [+-]digits[.digits][(e|E)[+-]digits]; digits on both sides of a '.' (".5" and
+// "120." are refused), no hex, inf, nan.
 bool decimal(const char* s, double& v) {
     std::size_t len = std::strlen(s);
     if (len == 0 || len > kMaxNumberChars) return false;
@@ -47,11 +48,13 @@ bool decimal(const char* s, double& v) {
     if (s[i] == '+' || s[i] == '-') ++i;
     std::size_t digits = 0;
     while (s[i] >= '0' && s[i] <= '9') { ++i; ++digits; }
+    if (digits == 0) return false;
     if (s[i] == '.') {
         ++i;
-        while (s[i] >= '0' && s[i] <= '9') { ++i; ++digits; }
+        std::size_t frac = 0;
+        while (s[i] >= '0' && s[i] <= '9') { ++i; ++frac; }
+        if (frac == 0) return false;
     }
-    if (digits == 0) return false;
     if (s[i] == 'e' || s[i] == 'E') {
         ++i;
         if (s[i] == '+' || s[i] == '-') ++i;
@@ -357,6 +360,13 @@ bool opChangesState(Op op) {
         case Op::Quit: return false;
         default: return true;
     }
+}
+
+bool parseDecimal(const char* text, double& value) {
+    double v = 0;
+    if (!text || !decimal(text, v)) return false;
+    value = v;
+    return true;
 }
 
 bool parseLine(const char* line, std::size_t len, Request& out, ParseError& err) {

@@ -77,6 +77,10 @@ struct ParseError {
 // and keywords are case-insensitive.
 bool parseLine(const char* line, std::size_t len, Request& out, ParseError& err);
 
+// A number in the ICD's grammar (docs/icd.md, "Numbers"): [+-]digits[.digits][e[+-]digits], at most
+// 32 characters, finite. False (value unchanged) otherwise. Scenario files use the same grammar.
+bool parseDecimal(const char* text, double& value);
+
 // "ERR <code> <reason>\r\n" into buf (truncated to fit); returns the length written.
 std::size_t formatError(char* buf, std::size_t cap, ErrCode code, const char* reason);
 

@@ -18,7 +18,7 @@ volatile std::sig_atomic_t g_stop = 0;
 void onSignal(int) { g_stop = 1; }
 
 int usage(const std::string& why) {
-    std::fprintf(stderr, "hexsim: %s\nusage: hexsim nodes --bus socketcan:CAN0,CAN1 [--stowed] [--duration S]\n", why.c_str());
+    std::fprintf(stderr, "hexsim nodes: %s (usage: hexsim nodes --help)\n", why.c_str());
     return 2;
 }
 

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "host-sim/cli.hpp"
+#include "host-sim/text_file.hpp"
 #include "host-sim/pointing_sim.hpp"
 
 namespace {
@@ -17,13 +18,8 @@ int usage(const std::string& why) {
     std::fprintf(stderr, "hexsim pointing-run: %s (%s)\n", why.c_str(), kUsage);
     return 2;
 }
-bool readFile(const std::string& p, std::string& text) {
-    std::ifstream f(p);
-    if (!f) return false;
-    std::stringstream ss;
-    ss << f.rdbuf();
-    text = ss.str();
-    return true;
+bool readFile(const std::string& p, const sim::TextLimits& lim, std::string& text, std::string& err) {
+    return sim::readTextFile(p, lim, text, err);
 }
 
 int cmdPointingRun(int argc, char** argv) {
@@ -59,10 +55,12 @@ int cmdPointingRun(int argc, char** argv) {
             if (opt.hexpol_deg.empty()) return usage("--hexpol is empty");
         } else if (o == "--errors") {
             std::string text, err;
-            if (!readFile(v, text)) return usage("cannot read errors file '" + v + "'");
+            std::string rerr;
+            if (!readFile(v, sim::kSmallTextLimits, text, rerr)) return usage("errors file: " + rerr);
             if (!sim::parsePointingErrors(text, v, opt.errors, err)) return usage(err);
         } else if (o == "--set") {
-            if (!readFile(v, opt.set_text)) return usage("cannot read correction set '" + v + "'");
+            std::string rerr;
+            if (!readFile(v, sim::kCorrectionFileLimits, opt.set_text, rerr)) return usage("correction set: " + rerr);
         } else if (o == "--out") {
             out = v;
         } else {

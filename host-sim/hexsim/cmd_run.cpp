@@ -12,10 +12,11 @@
 
 #include "host-sim/cli.hpp"
 #include "host-sim/run.hpp"
+#include "host-sim/text_file.hpp"
 
 namespace {
 int usage(const char* why) {
-    std::fprintf(stderr, "hexsim: %s\nusage: hexsim run [--scenario FILE] [--seed N] [--telemetry FILE.csv] [--realtime] [--timings] [--direct] [--corrections FILE]\n", why);
+    std::fprintf(stderr, "hexsim run: %s (usage: hexsim run --help)\n", why);
     return 2;
 }
 
@@ -60,11 +61,11 @@ int cmdRun(int argc, char** argv) {
     cfg.canopen = !direct;  // the firmware's CANopen path unless --direct
     sim::SimBoard board(cfg);
     if (!corrections_file.empty()) {  // a correction set at start-up (docs/corrections.md)
-        std::ifstream cin(corrections_file);
-        if (!cin) return usage((std::string("cannot read corrections '") + corrections_file + "'").c_str());
-        std::stringstream cs;
-        cs << cin.rdbuf();
-        const std::string ctext = cs.str();
+        std::string ctext, rerr;
+        if (!sim::readTextFile(corrections_file, sim::kCorrectionFileLimits, ctext, rerr)) {
+            std::fprintf(stderr, "hexsim run: corrections: %s\n", rerr.c_str());
+            return 2;
+        }
         corr::ParseError cerr;
         if (!board.corrections().load(ctext.data(), ctext.size(), cerr)) {
             std::fprintf(stderr, "hexsim: %s:%d: %s\n", corrections_file.c_str(), cerr.line, cerr.reason);
@@ -96,6 +97,10 @@ int cmdRun(int argc, char** argv) {
         std::printf(" %s %.1f", s.task(i).name, s.taskStats(i).max_ns / 1e3);
     std::printf("\n");
     if (r.timed_out) { std::fprintf(stderr, "hexsim: scenario did not end within %.0f s\n", opt.max_time_s); return 1; }
+    for (const sim::RunRefusal& x : r.refusals)
+        std::fprintf(stderr, "hexsim: %s:%d: '%s' refused: %s\n", scenario_file.empty() ? "default" : scenario_file.c_str(), x.line,
+                     x.command.c_str(), x.reason.c_str());
+    if (!r.refusals.empty()) return 1;
     return 0;
 }
 

@@ -1,6 +1,7 @@
-// hexsim serve [--listen ADDR:PORT] [--allow CIDR,...] [--start stow|neutral] [--duration S]: the
-// controller with the simulated mount in real time (one 5 ms tick per 5 ms of wall time), serving the
-// TCS interface (docs/icd.md), with the simulator-only SIM FAULT and CORR LOAD commands.
+// hexsim serve [--listen ADDR:PORT] [--allow CIDR,...] [--watch CIDR,...] [--set-dir DIR] [--idle-timeout S]
+// [--start stow|neutral] [--duration S]: the controller with the simulated mount in real time (one 5 ms
+// tick per 5 ms of wall time), serving the TCS interface (docs/icd.md), with the simulator-only SIM FAULT
+// and CORR LOAD (files from --set-dir only, read by host-sim/corr_loader's worker) commands.
 #include <signal.h>
 #include <time.h>
 
@@ -12,6 +13,7 @@
 #include "firmware/tcs/controller_backend.hpp"
 #include "hal/tcp_server.hpp"
 #include "host-sim/cli.hpp"
+#include "host-sim/corr_loader.hpp"
 #include "host-sim/sim_board.hpp"
 #include "kinematics/sky.hpp"
 
@@ -35,44 +37,23 @@ public:
             std::snprintf(reply, cap, "OK SIM FAULT %d 0x%04x\r\n", r.jack, r.fault_code);
             return fw::tcs::Exec::Done;
         }
-        if (r.op == Op::CorrLoad) return loadCorrections(r.path, reply, cap);
+        if (r.op == Op::CorrLoad)  // read and parsed by the loader's worker thread, never here
+            return m_loader.start(r.path, reply, cap) ? fw::tcs::Exec::Background : fw::tcs::Exec::Done;
         return m_base.execute(r, reply, cap);
     }
+    bool backgroundDone(char* reply, std::size_t cap) override { return m_loader.done(reply, cap); }
 
     void status(fw::tcs::StatusSnapshot& out) override { m_base.status(out); }
+    sim::CorrLoader& loader() { return m_loader; }
 
 private:
-    // CORR LOAD: read and parse the file here, off the loop, into the inactive buffer; the servo swaps
-    // it in between two ticks. A bad file leaves the set in force untouched.
-    fw::tcs::Exec loadCorrections(const char* path, char* reply, std::size_t cap) {
-        std::FILE* f = std::fopen(path, "rb");
-        if (!f) {
-            char why[fw::tcs::kMaxReason];
-            std::snprintf(why, sizeof why, "CORR LOAD: cannot read '%.100s'", path);
-            fw::tcs::formatError(reply, cap, fw::tcs::ErrCode::Rejected, why);
-            return fw::tcs::Exec::Done;
-        }
-        std::string text;
-        char buf[65536];
-        for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, f)) > 0;) text.append(buf, n);
-        std::fclose(f);
-        corr::ParseError err;
-        if (!m_board.corrections().load(text.data(), text.size(), err)) {
-            char why[fw::tcs::kMaxReason];
-            std::snprintf(why, sizeof why, "CORR LOAD: line %d: %.100s", err.line, err.reason);
-            fw::tcs::formatError(reply, cap, fw::tcs::ErrCode::Rejected, why);
-            return fw::tcs::Exec::Done;
-        }
-        std::snprintf(reply, cap, "OK CORR LOAD %.150s\r\n", path);
-        return fw::tcs::Exec::Done;
-    }
-
     sim::SimBoard& m_board;
     fw::tcs::ControllerBackend m_base;
+    sim::CorrLoader m_loader{m_board.corrections()};
 };
 
 int usage(const char* why) {
-    std::fprintf(stderr, "hexsim: %s\nusage: hexsim serve [--listen ADDR:PORT] [--allow CIDR,...] [--start stow|neutral] [--duration S]\n", why);
+    std::fprintf(stderr, "hexsim serve: %s (usage: hexsim serve --help)\n", why);
     return 2;
 }
 
@@ -83,7 +64,8 @@ std::int64_t nowNs(clockid_t id) {
 }
 
 int cmdServe(int argc, char** argv) {
-    std::string listen = "127.0.0.1:7700", allow = "127.0.0.0/8";
+    std::string listen = "127.0.0.1:7700", allow = "127.0.0.0/8", watch, set_dir;
+    fw::tcs::TcsConfig tcfg;
     bool stowed = true;
     double duration = 0;
     bool seen_listen = false, seen_allow = false;
@@ -102,6 +84,11 @@ int cmdServe(int argc, char** argv) {
             duration = std::strtod(v.c_str(), &end);
             if (*end || v.empty() || !(duration >= 0) || !std::isfinite(duration))
                 return usage(("--duration is not a number of seconds >= 0: '" + v + "'").c_str());
+        } else if (o == "--set-dir") set_dir = v;
+        else if (o == "--watch") watch = v;
+        else if (o == "--idle-timeout") {
+            if (!sim::parseNumber(v.c_str(), tcfg.idle_timeout_s) || !(tcfg.idle_timeout_s >= 0))
+                return usage(("--idle-timeout is not a number of seconds >= 0: '" + v + "'").c_str());
         } else return usage(("unknown or repeated option '" + o + "'").c_str());
     }
     std::uint32_t addr = 0;
@@ -124,9 +111,12 @@ int cmdServe(int argc, char** argv) {
     }
     hal::TcpServer io;
     ServeBackend backend(board);
-    fw::tcs::TcsServer tcs(io, backend);
+    fw::tcs::TcsServer tcs(io, backend, tcfg);
     char why[fw::tcs::kMaxReason] = {};
     if (!tcs.allowlist().parse(allow.c_str(), why)) return usage(why);
+    if (!watch.empty() && !tcs.watchlist().parse(watch.c_str(), why)) return usage((std::string("--watch: ") + why).c_str());
+    std::string dir_why;
+    if (!backend.loader().setDirectory(set_dir, dir_why)) return usage(dir_why.c_str());
     if (io.listen(addr, port) != hal::Status::Ok) {
         std::fprintf(stderr, "hexsim: cannot listen on %s: %s\n", listen.c_str(), std::strerror(io.lastErrno()));
         return 1;
@@ -142,12 +132,17 @@ int cmdServe(int argc, char** argv) {
 
     const std::int64_t t0 = nowNs(CLOCK_MONOTONIC);
     std::int64_t next = t0;
-    std::uint64_t slips = 0;
+    std::uint64_t slips = 0, over_budget = 0;
+    std::int64_t worst_tick_ns = 0;  // the loop's own work per tick (poll, step, afterTick)
     while (!g_stop) {
+        const std::int64_t tick0 = nowNs(CLOCK_MONOTONIC);
         backend.base().setUtcNs(board.clock().utcNs());  // the controller's own UTC: replies and records agree with it
         tcs.poll(static_cast<std::int64_t>(board.tick()) * fw::kTickNs);
         board.step();
         backend.base().afterTick();
+        const std::int64_t tick_ns = nowNs(CLOCK_MONOTONIC) - tick0;
+        if (tick_ns > worst_tick_ns) worst_tick_ns = tick_ns;
+        if (tick_ns > fw::kTickNs) ++over_budget;
         next += fw::kTickNs;
         if (duration > 0 && (next - t0) * 1e-9 >= duration) break;
         const std::int64_t now = nowNs(CLOCK_MONOTONIC);
@@ -166,9 +161,12 @@ int cmdServe(int argc, char** argv) {
     std::printf("hexsim serve: %.1f s, %u ticks, %llu slips; clients %u (refused %u), lines %u, errors %u, rate-limited %u\n",
                 board.timeS(), board.tick(), static_cast<unsigned long long>(slips), c.accepted, c.refused_clients, c.lines,
                 c.errors, c.rate_limited);
+    std::printf("hexsim serve: worst tick %.3f ms (budget %.0f ms), %llu ticks over budget; idle closed %u, outside refused %u\n",
+                worst_tick_ns * 1e-6, fw::kTickNs * 1e-6, static_cast<unsigned long long>(over_budget), c.idle_closed,
+                c.outside_refused);
     return 0;
 }
 
 const sim::CliRegistrar kRegServe(sim::hexsimCommands(),
-                                  {"serve", cmdServe, "serve [--listen ADDR:PORT] [--allow CIDR,...] [--start stow|neutral] [--duration S]: the simulated mount in real time, serving the TCS interface (docs/icd.md)"});
+                                  {"serve", cmdServe, "serve [--listen ADDR:PORT] [--allow CIDR,...] [--watch CIDR,...] [--set-dir DIR] [--idle-timeout S] [--start stow|neutral] [--duration S]: the simulated mount in real time, serving the TCS interface (docs/icd.md)"});
 }  // namespace

@@ -27,7 +27,7 @@ constexpr const char* kUsage =
     "usage: hexsim ticks [--scenario FILE] [--hours H] [--repeat N] [--alloc-after-init new|malloc]";
 
 int usage(const std::string& why) {
-    std::fprintf(stderr, "hexsim: ticks: %s\n%s\n", why.c_str(), kUsage);
+    std::fprintf(stderr, "hexsim ticks: %s (%s)\n", why.c_str(), kUsage);
     return 2;
 }
 

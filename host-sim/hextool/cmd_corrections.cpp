@@ -1,6 +1,7 @@
 // hextool corrections: `check FILE` validates a correction set and prints each section's summary;
 // `apply` runs the command path for one position and prints every contribution (name value unit).
 #include "host-sim/cli.hpp"
+#include "host-sim/text_file.hpp"
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -32,13 +33,12 @@ int fail(const char* fmt, const char* a = "", const char* b = "") {
 
 bool number(const char* s, double& v) { return sim::parseNumber(s, v); }
 
+// The bounded reader (host-sim/text_file.hpp); prints the one-line error on failure.
 bool readFile(const char* path, std::string& text) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) return false;
-    std::stringstream ss;
-    ss << in.rdbuf();
-    text = ss.str();
-    return true;
+    std::string err;
+    if (sim::readTextFile(path, sim::kCorrectionFileLimits, text, err)) return true;
+    std::fprintf(stderr, "hextool: corrections: %s\n", err.c_str());
+    return false;
 }
 
 corr::CorrectionSet& theSet() {
@@ -49,7 +49,7 @@ corr::CorrectionSet& theSet() {
 // Loads and parses; prints the one-line error and returns 2 on failure.
 int loadSet(const char* path, corr::CorrectionSet& set) {
     std::string text;
-    if (!readFile(path, text)) return fail("cannot read '%s'", path);
+    if (!readFile(path, text)) return 2;
     corr::ParseError err;
     if (!corr::parseCorrectionSet(text.data(), text.size(), set, err)) {
         std::fprintf(stderr, "hextool: corrections: %s:%d: %s\n", path, err.line, err.reason);
@@ -124,7 +124,7 @@ void printSummary(const corr::CorrectionSet& s) {
 // Jack temperature file: lines `jack I T1 T2 T3` (C) and optionally `cone T` (C); '#' comments.
 int loadTemps(const char* path, corr::Inputs& in, double& cone_c) {
     std::string text;
-    if (!readFile(path, text)) return fail("cannot read '%s'", path);
+    if (!readFile(path, text)) return 2;
     std::istringstream ss(text);
     std::string line;
     int lineno = 0;

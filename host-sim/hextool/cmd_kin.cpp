@@ -9,6 +9,7 @@
 #include <string>
 
 #include "host-sim/cli.hpp"
+#include "host-sim/text_file.hpp"
 #include "kinematics/fk.hpp"
 #include "kinematics/mount.hpp"
 
@@ -28,13 +29,10 @@ bool number(const char* s, double& v) { return sim::parseNumber(s, v); }
 int loadGeometry(int& argc, char**& argv, kin::GeometryParams& params, kin::Geometry& g) {
     params = kin::kDefaultGeometry;
     if (argc >= 2 && (!std::strcmp(argv[0], "--geometry") || !std::strcmp(argv[0], "--file"))) {
-        std::ifstream in(argv[1]);
-        if (!in) return fail("cannot read geometry file '%s'", argv[1]);
-        std::stringstream ss;
-        ss << in.rdbuf();
-        std::string text = ss.str();
+        std::string text, rerr;
+        if (!sim::readTextFile(argv[1], sim::kGeometryFileLimits, text, rerr)) return fail("geometry file %s", rerr.c_str());
         kin::ParseError err;
-        if (!kin::parseGeometry(text.c_str(), params, err)) {
+        if (!kin::parseGeometry(text.data(), text.size(), params, err)) {
             std::fprintf(stderr, "hextool: %s:%d: %s\n", argv[1], err.line, err.reason);
             return 2;
         }

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "host-sim/cli.hpp"
+#include "host-sim/text_file.hpp"
 #include "host-sim/pointing_errors.hpp"
 #include "host-sim/pointing_fit.hpp"
 #include "kinematics/types.hpp"
@@ -86,11 +87,8 @@ int cmdFit(int argc, char** argv) {
     if (!sim::readPointingRun(run_path, run, err)) return usage(err);
     std::unique_ptr<corr::CorrectionSet> base = sim::pointingBaseSet();
     if (!base_set.empty()) {
-        std::ifstream f(base_set);
-        if (!f) return usage("cannot read base set '" + base_set + "'");
-        std::stringstream ss;
-        ss << f.rdbuf();
-        const std::string t = ss.str();
+        std::string t, rerr;
+        if (!sim::readTextFile(base_set, sim::kCorrectionFileLimits, t, rerr)) return usage("base set: " + rerr);
         corr::ParseError pe;
         if (!corr::parseCorrectionSet(t.data(), t.size(), *base, pe))
             return usage(base_set + ":" + std::to_string(pe.line) + ": " + pe.reason);

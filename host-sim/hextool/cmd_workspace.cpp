@@ -2,6 +2,7 @@
 // One line `AZ EL LMIN LMAX UJMAX` (deg, m, m, deg) per (Az, El), the extremes taken over hexpol
 // -30..30 deg, then `summary LMIN LMAX UJMAX` over the whole scan.
 #include "host-sim/cli.hpp"
+#include "host-sim/text_file.hpp"
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -54,13 +55,10 @@ int cmdWorkspace(int argc, char** argv) {
         }
     }
     if (file) {
-        std::ifstream in(file);
-        if (!in) return wsFail("cannot read geometry file", file);
-        std::stringstream ss;
-        ss << in.rdbuf();
-        const std::string text = ss.str();
+        std::string text, rerr;
+        if (!sim::readTextFile(file, sim::kGeometryFileLimits, text, rerr)) return wsFail("geometry file", rerr.c_str());
         kin::ParseError err;
-        if (!kin::parseGeometry(text.c_str(), params, err)) {
+        if (!kin::parseGeometry(text.data(), text.size(), params, err)) {
             std::fprintf(stderr, "hextool workspace: %s:%d: %s\n", file, err.line, err.reason);
             return 2;
         }

@@ -4,8 +4,8 @@
 # (at neutral: a Preset from stow rises at 12.5 mm/s and would take minutes), driven
 # by a small socket client (/usr/bin/python3): PING and STATUS replies, a bad command refused with
 # ERR <code> <reason> and nothing changed, a Preset accepted and the reported position converging to it,
-# a status subscription at 10 Hz, STOP, QUIT; a second hexacu whose allowlist excludes loopback may only
-# read status; bad options exit 2 naming what was wrong; hexacu exits 0 at the end of --rt-check with the
+# a status subscription at 10 Hz, STOP, QUIT; a second hexacu whose allowlist excludes loopback refuses
+# the client at connect; bad options exit 2 naming what was wrong; hexacu exits 0 at the end of --rt-check with the
 # allocation trap armed throughout (it aborts on any heap call in the loop). About 35 s wall; every wait
 # is bounded on the wall clock and generous (a loaded 2-core machine), no timing is asserted tightly.
 # Arg: build dir. HEXACU=path tests another binary (e.g. build/static/hexacu, whose trap also sees libc).
@@ -124,20 +124,17 @@ def first_record(c):
         time.sleep(0.2)
     return st
 
-if mode == "status-only":  # a client outside the allowlist
+if mode == "status-only":  # a client outside the allowlist: refused at connect, before it takes a slot
     c = Client()
-    r = c.ask("PING")
-    say(r == "OK PONG access=status control=remote", "outside the allowlist: PING says access=status (%r)" % r)
-    before = fields(first_record(c) or "OK STATUS")
-    r = c.ask("PRESET 100 60 0") or ""
-    say(r.startswith("ERR 20 PRESET: client 127.0.0.1 is outside the allowlist"), "outside the allowlist: PRESET refused with ERR 20 (%r)" % r)
-    r = c.ask("STOP") or ""
-    say(r.startswith("ERR 20 "), "outside the allowlist: STOP refused with ERR 20 (%r)" % r)
-    time.sleep(1.0)
-    after = fields(c.ask("STATUS") or "OK STATUS")
-    say(after.get("mode") == before.get("mode") and after.get("cmd") == before.get("cmd") and "cmd" in after,
-        "outside the allowlist: mode and commanded position unchanged (%s %s -> %s %s)" %
-        (before.get("mode"), before.get("cmd"), after.get("mode"), after.get("cmd")))
+    r = c.line(10) or ""
+    say(r == "ERR 20 client 127.0.0.1 is outside the allowlist: connection refused",
+        "outside the allowlist: refused at connect with ERR 20 (%r)" % r)
+    try:
+        c.send("STOP")
+        r = c.line(5)
+    except OSError:
+        r = None
+    say(r is None, "outside the allowlist: the connection is closed, a STOP on it is not answered (%r)" % r)
     sys.exit(0)
 
 c = Client()

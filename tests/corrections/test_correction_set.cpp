@@ -129,7 +129,7 @@ TEST(CorrParse, RejectsBadVersionAndHeader) {
     lines[0] = "begin pitch";
     expectReject(join(lines), 1, "must start with");
     expectReject("", 1, "empty");
-    expectReject("# only a comment\n\n", 3, "empty");
+    expectReject("# only a comment\n\n", 2, "empty");
 }
 
 TEST(CorrParse, RejectsWrongCounts) {
@@ -238,9 +238,9 @@ TEST(CorrParse, RejectsMissingEntries) {
 TEST(CorrParse, RejectsTruncatedFiles) {
     const int n = static_cast<int>(lines.size());
     std::vector<std::string> a(lines.begin(), lines.begin() + n / 2);  // inside the IT
-    expectReject(join(a), n / 2 + 1, "truncated: section 'it'");
+    expectReject(join(a), n / 2, "truncated at the end of the file: section 'it'");  // the last line, not one past it
     a.assign(lines.begin(), lines.end() - 1);  // no 'end corrections'
-    expectReject(join(a), n, "truncated: no 'end corrections'");
+    expectReject(join(a), n - 1, "truncated at the end of the file: no 'end corrections'");
     // Cut in the middle of a line (no newline at the end either).
     const std::string cut = text.substr(0, text.find("begin model") + 7);
     expectReject(cut, find(lines, "begin model") + 1, "unknown section 'm'");
@@ -260,7 +260,12 @@ TEST(CorrParse, RejectsTrailingTextAndControlCharacters) {
     expectReject(join(a), i + 1, "control character");
     std::string nul = text;
     nul[text.find("hy_arcsec")] = '\0';
-    expectReject(nul, i + 1, "control character");
+    expectReject(nul, i + 1, "NUL byte at column");
+    std::string longer = text;  // one line over the 4096-byte cap, named by its line
+    longer.insert(text.find("hy_arcsec"), std::string(5000, ' '));
+    expectReject(longer, i + 1, "line of 5");
+    std::string big(kMaxFileBytes + 1, ' ');  // over the size cap: refused before any parsing
+    expectReject(big, 1, "over the 96000000-byte limit");
 }
 
 TEST(CorrParse, NoAllocation) {

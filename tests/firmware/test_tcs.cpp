@@ -144,6 +144,8 @@ TEST(TcsParser, EveryErrorIsNamedAndChangesNothing) {
         {"PRESET inf 40", ErrCode::NotANumber, "inf"}, {"PRESET 0x10 40", ErrCode::NotANumber, "0x10"},
         {"PRESET 10 40deg", ErrCode::NotANumber, "40deg"}, {"PRESET 1e999 40", ErrCode::NotANumber, "1e999"},
         {"PRESET . 40", ErrCode::NotANumber, "."}, {"PRESET 1e 40", ErrCode::NotANumber, "1e"},
+        {"PRESET .5 40", ErrCode::NotANumber, ".5"}, {"PRESET 120. 40", ErrCode::NotANumber, "120."},
+        {"PRESET 120 -.5e1", ErrCode::NotANumber, "-.5e1"}, {"PRESET 1.e2 40", ErrCode::NotANumber, "1.e2"},
         {"PRESET 100000000000000000000000000000000001 40", ErrCode::NotANumber, "PRESET"},
         {"SIM FAULT 3 12x", ErrCode::NotANumber, "12x"},
         {"PRESET 10 29.9", ErrCode::OutOfRange, "el"}, {"PRESET 10 90.1", ErrCode::OutOfRange, "el"},

@@ -112,7 +112,26 @@ TEST(KinGeometry, ParseRejectsBadInputWithLineAndReason) {
     expectReject(withLine("base 2", "base 1 0 0 0"), 3, "duplicate");
     expectReject(withLine("rotation_point", "colour 1 2 3"), 1, "unknown key");
     expectReject(withLine("neutral", "neutral 4.8"), 29, "neutral length does not match");
-    expectReject(withLine("base 3", ""), 0, "missing a base or platform joint");
+    expectReject(withLine("base 3", ""), 29, "missing a base or platform joint");  // the last line, not 0
+    // Scalar keys at most once: a second leg_range (even beyond the jacks) is an error, not "last wins".
+    expectReject(defaultText() + "leg_range 2.5 7.0\n", 30, "duplicate key (first on line 26): 'leg_range'");
+    expectReject(defaultText() + "stow 2.9\n", 30, "duplicate key (first on line 28): 'stow'");
+    expectReject(defaultText() + "ujoint_limit_deg 50\n", 30, "duplicate key (first on line 27)");
+    expectReject(defaultText() + "neutral 4.9\n", 30, "duplicate key (first on line 29)");
+    expectReject(withLine("base 2", "base 2 0 0 0 " + std::string(300, ' ')), 3, "longer than 255");
+}
+
+// A NUL byte is named with its line and column (the buffer form sees the whole text, not up to the NUL).
+TEST(KinGeometry, ParseRejectsNulByte) {
+    std::string t = defaultText();
+    t[t.find("base 2") + 4] = '\0';
+    GeometryParams p = kDefaultGeometry;
+    p.rotation_point[2] = 123.0;
+    ParseError err;
+    CHECK_FALSE(parseGeometry(t.data(), t.size(), p, err));
+    LONGS_EQUAL(3, err.line);
+    STRCMP_EQUAL("NUL byte at column 5", err.reason);
+    DOUBLES_EQUAL(123.0, p.rotation_point[2], 0);
 }
 
 TEST(KinGeometry, BuildRejectsDegenerateGeometry) {
