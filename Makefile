@@ -132,7 +132,7 @@ fuzz: deps
 	@bash scripts/fuzz.sh
 
 sim: deps
-	@$(MAKE) --no-print-directory $(BUILD)/hexsim
+	@$(MAKE) --no-print-directory $(BUILD)/hexsim $(BUILD)/hextool
 	$(BUILD)/hexsim run
 
 clean:

@@ -22,6 +22,8 @@
 #include "firmware/scheduler.hpp"
 #include "firmware/tcs/controller_backend.hpp"
 #include "firmware/tcs/tcs_server.hpp"
+#include "hal/text_file.hpp"
+#include "textio/text_check.hpp"
 #include "hal/posix_clock.hpp"
 #include "hal/sim_can_bus.hpp"
 #include "hal/socketcan.hpp"
@@ -109,14 +111,23 @@ void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { delete
 
 namespace {
 
+const char* const kUsage =
+    "usage: hexacu --bus CAN0,CAN1 [--config FILE] [--sequence preset:AZ:EL:HP,stow] [--duration S]\n"
+    "              [--listen ADDR:PORT|off (default 127.0.0.1:7700)] [--allow CIDR,...]\n"
+    "       hexacu --rt-check SECONDS [--start stow|neutral] [--sequence ...] [--listen ADDR:PORT [--allow CIDR,...]]\n";
+
+// Bad input: one line on stderr, exit 2 (-h / --help prints kUsage on stdout, exit 0).
 int usage(const char* why) {
-    std::fprintf(stderr,
-                 "hexacu: %s\nusage: hexacu --bus CAN0,CAN1 [--config FILE] [--sequence preset:AZ:EL:HP,stow] [--duration S]\n"
-                 "              [--listen ADDR:PORT|off (default 127.0.0.1:7700)] [--allow CIDR,...]\n"
-                 "       hexacu --rt-check SECONDS [--start stow|neutral] [--sequence ...] [--listen ADDR:PORT [--allow CIDR,...]]\n",
-                 why);
+    std::fprintf(stderr, "hexacu: %s (usage: hexacu --help)\n", why);
     return 2;
 }
+
+// The configuration file (`sequence SPEC`, `duration S`, each at most once, '#' comments) through the
+// bounded reader: a regular file under 64 KiB, no NUL byte, lines under 256 bytes; errors name
+// FILE:LINE. Read once, before the loop starts.
+constexpr std::size_t kConfigMaxBytes = 65536;
+constexpr std::size_t kConfigMaxLine = 255;
+char g_config_text[kConfigMaxBytes];
 
 // --rt-check: wake-up latency histogram, 100 ns bins up to 20 ms (allocated before the loop).
 constexpr std::int64_t kLatBinNs = 100;
@@ -345,6 +356,10 @@ int main(int argc, char** argv) {
     double duration_s = 0, rt_check_s = 0;
     for (int i = 1; i < argc; ++i) {
         const char* o = argv[i];
+        if (!std::strcmp(o, "-h") || !std::strcmp(o, "--help")) {
+            std::fputs(kUsage, stdout);
+            return 0;
+        }
         if (i + 1 >= argc) return usage((std::string("option needs a value: ") + o).c_str());
         const char* v = argv[++i];
         if (!std::strcmp(o, "--bus")) bus = v;
@@ -377,22 +392,45 @@ int main(int argc, char** argv) {
     if (start && !rt) return usage("--start places the simulated mount of --rt-check: not with --bus");
     if (!rt && !bus) return usage("--bus CAN0,CAN1 is required");
     if (config) {
-        std::FILE* f = std::fopen(config, "r");
-        if (!f) return usage((std::string("cannot read config '") + config + "'").c_str());
-        char line[256];
-        while (std::fgets(line, sizeof line, f)) {
-            char key[64], val[192];
-            if (line[0] == '#' || std::sscanf(line, "%63s %191s", key, val) != 2) continue;
+        hal::RegularFile f;
+        char why[hal::kFileReasonBytes] = {};
+        std::size_t size = 0;
+        if (!f.open(config, kConfigMaxBytes, why) || !f.readAll(g_config_text, why))
+            return usage((std::string("config '") + config + "': " + why).c_str());
+        size = f.size();
+        f.close();
+        textio::TextError te;
+        auto bad = [&](int line, const std::string& reason) {
+            return usage((std::string("config ") + config + ":" + std::to_string(line) + ": " + reason).c_str());
+        };
+        if (!textio::checkText(g_config_text, size, kConfigMaxBytes, kConfigMaxLine, te)) return bad(te.line, te.reason);
+        textio::LineCursor cur(g_config_text, size);
+        const char* text = nullptr;
+        std::size_t n = 0;
+        int seen_sequence = 0, seen_duration = 0;
+        while (cur.next(text, n)) {
+            char line[kConfigMaxLine + 1];
+            std::memcpy(line, text, n);
+            line[n] = '\0';
+            if (char* hash = std::strchr(line, '#')) *hash = '\0';
+            char key[64], val[192], extra[8];
+            const int k = std::sscanf(line, "%63s %191s %7s", key, val, extra);
+            if (k <= 0) continue;  // blank or comment
+            if (k != 2) return bad(cur.line(), "expected KEY VALUE");
             if (!std::strcmp(key, "sequence")) {
-                if (!parseSequence(a, val)) { std::fclose(f); return usage("bad sequence in config"); }
+                if (seen_sequence) return bad(cur.line(), "duplicate key 'sequence' (first on line " + std::to_string(seen_sequence) + ")");
+                seen_sequence = cur.line();
+                if (!parseSequence(a, val)) return bad(cur.line(), std::string("bad sequence '") + val + "'");
             } else if (!std::strcmp(key, "duration")) {
-                duration_s = std::atof(val);
+                if (seen_duration) return bad(cur.line(), "duplicate key 'duration' (first on line " + std::to_string(seen_duration) + ")");
+                seen_duration = cur.line();
+                char* end = nullptr;
+                duration_s = std::strtod(val, &end);
+                if (*end || !(duration_s > 0)) return bad(cur.line(), std::string("duration is not a positive number: '") + val + "'");
             } else {
-                std::fclose(f);
-                return usage((std::string("unknown config key '") + key + "'").c_str());
+                return bad(cur.line(), std::string("unknown config key '") + key + "'");
             }
         }
-        std::fclose(f);
     }
     // The TCS interface (docs/icd.md): address and allowlist checked and the port bound before any bus
     // is opened; clients wait in the listen backlog until the controller runs.

@@ -134,14 +134,18 @@ int cmdServe(int argc, char** argv) {
     std::int64_t next = t0;
     std::uint64_t slips = 0, over_budget = 0;
     std::int64_t worst_tick_ns = 0;  // the loop's own work per tick (poll, step, afterTick)
+    std::uint32_t worst_tick = 0;
+    std::int64_t worst_cpu_ns = 0;
     while (!g_stop) {
-        const std::int64_t tick0 = nowNs(CLOCK_MONOTONIC);
+        const std::int64_t tick0 = nowNs(CLOCK_MONOTONIC), cpu0 = nowNs(CLOCK_THREAD_CPUTIME_ID);
         backend.base().setUtcNs(board.clock().utcNs());  // the controller's own UTC: replies and records agree with it
         tcs.poll(static_cast<std::int64_t>(board.tick()) * fw::kTickNs);
         board.step();
         backend.base().afterTick();
         const std::int64_t tick_ns = nowNs(CLOCK_MONOTONIC) - tick0;
-        if (tick_ns > worst_tick_ns) worst_tick_ns = tick_ns;
+        const std::int64_t cpu_ns = nowNs(CLOCK_THREAD_CPUTIME_ID) - cpu0;  // without the time the thread was not running
+        if (cpu_ns > worst_cpu_ns) worst_cpu_ns = cpu_ns;
+        if (tick_ns > worst_tick_ns) { worst_tick_ns = tick_ns; worst_tick = board.tick(); }
         if (tick_ns > fw::kTickNs) ++over_budget;
         next += fw::kTickNs;
         if (duration > 0 && (next - t0) * 1e-9 >= duration) break;
@@ -161,8 +165,8 @@ int cmdServe(int argc, char** argv) {
     std::printf("hexsim serve: %.1f s, %u ticks, %llu slips; clients %u (refused %u), lines %u, errors %u, rate-limited %u\n",
                 board.timeS(), board.tick(), static_cast<unsigned long long>(slips), c.accepted, c.refused_clients, c.lines,
                 c.errors, c.rate_limited);
-    std::printf("hexsim serve: worst tick %.3f ms (budget %.0f ms), %llu ticks over budget; idle closed %u, outside refused %u\n",
-                worst_tick_ns * 1e-6, fw::kTickNs * 1e-6, static_cast<unsigned long long>(over_budget), c.idle_closed,
+    std::printf("hexsim serve: worst tick %.3f ms wall (tick %u), %.3f ms on the CPU (budget %.0f ms), %llu ticks over budget; idle closed %u, outside refused %u\n",
+                worst_tick_ns * 1e-6, worst_tick, worst_cpu_ns * 1e-6, fw::kTickNs * 1e-6, static_cast<unsigned long long>(over_budget), c.idle_closed,
                 c.outside_refused);
     return 0;
 }
