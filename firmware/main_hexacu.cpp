@@ -360,6 +360,10 @@ int main(int argc, char** argv) {
             std::fputs(kUsage, stdout);
             return 0;
         }
+        bool known = false;
+        for (const char* k : {"--bus", "--config", "--sequence", "--rt-check", "--listen", "--allow", "--start", "--duration"})
+            known |= !std::strcmp(o, k);
+        if (!known) return usage((std::string("unknown option '") + o + "'").c_str());
         if (i + 1 >= argc) return usage((std::string("option needs a value: ") + o).c_str());
         const char* v = argv[++i];
         if (!std::strcmp(o, "--bus")) bus = v;

@@ -83,6 +83,8 @@ bool parsePointingRun(const std::string& text, const std::string& name, Pointing
                     return fail("gamma_deg is not a number within +-360: '" + v + "'");
                 have_gamma = true;
             } else {
+                for (const auto& kv2 : run.header)
+                    if (kv2.first == k) return fail("header key '" + k + "' given twice");
                 run.header.emplace_back(k, v);
             }
             continue;
