@@ -135,7 +135,7 @@ int cmdServe(int argc, char** argv) {
     std::uint64_t slips = 0, over_budget = 0;
     std::int64_t worst_tick_ns = 0;  // the loop's own work per tick (poll, step, afterTick)
     std::uint32_t worst_tick = 0;
-    std::int64_t worst_cpu_ns = 0;
+    std::int64_t worst_cpu_ns = 0, sum_cpu_ns = 0, ticks = 0;
     while (!g_stop) {
         const std::int64_t tick0 = nowNs(CLOCK_MONOTONIC), cpu0 = nowNs(CLOCK_THREAD_CPUTIME_ID);
         backend.base().setUtcNs(board.clock().utcNs());  // the controller's own UTC: replies and records agree with it
@@ -145,6 +145,8 @@ int cmdServe(int argc, char** argv) {
         const std::int64_t tick_ns = nowNs(CLOCK_MONOTONIC) - tick0;
         const std::int64_t cpu_ns = nowNs(CLOCK_THREAD_CPUTIME_ID) - cpu0;  // without the time the thread was not running
         if (cpu_ns > worst_cpu_ns) worst_cpu_ns = cpu_ns;
+        sum_cpu_ns += cpu_ns;
+        ++ticks;
         if (tick_ns > worst_tick_ns) { worst_tick_ns = tick_ns; worst_tick = board.tick(); }
         if (tick_ns > fw::kTickNs) ++over_budget;
         next += fw::kTickNs;
@@ -165,8 +167,8 @@ int cmdServe(int argc, char** argv) {
     std::printf("hexsim serve: %.1f s, %u ticks, %llu slips; clients %u (refused %u), lines %u, errors %u, rate-limited %u\n",
                 board.timeS(), board.tick(), static_cast<unsigned long long>(slips), c.accepted, c.refused_clients, c.lines,
                 c.errors, c.rate_limited);
-    std::printf("hexsim serve: worst tick %.3f ms wall (tick %u), %.3f ms on the CPU (budget %.0f ms), %llu ticks over budget; idle closed %u, outside refused %u\n",
-                worst_tick_ns * 1e-6, worst_tick, worst_cpu_ns * 1e-6, fw::kTickNs * 1e-6, static_cast<unsigned long long>(over_budget), c.idle_closed,
+    std::printf("hexsim serve: worst tick %.3f ms wall (tick %u), %.3f ms on the CPU, mean %.4f ms on the CPU (budget %.0f ms), %llu ticks over budget; idle closed %u, outside refused %u\n",
+                worst_tick_ns * 1e-6, worst_tick, worst_cpu_ns * 1e-6, ticks ? sum_cpu_ns * 1e-6 / ticks : 0.0, fw::kTickNs * 1e-6, static_cast<unsigned long long>(over_budget), c.idle_closed,
                 c.outside_refused);
     return 0;
 }

@@ -5,7 +5,8 @@
 # exactly one stderr line naming the reason (FILE:LINE where the error is in the text). Parsers:
 # correction sets (hextool corrections check), scenarios (hexsim run --scenario), geometry (hextool
 # geometry --file), pointing runs (hextool pointing fit), pointing error models (hexsim pointing-run
-# --errors), the hexacu configuration (hexacu --config). Scenario files have no keys: no duplicate-key case.
+# --errors), the hexacu configuration (hexacu --config). Scenario files have no keys: no duplicate-key
+# case; instead a scenario command refused by the controller at run time (exit 1, FILE:LINE, reason).
 # Arg: build dir.
 set -u
 build=${1:-build}
@@ -73,6 +74,14 @@ with_nul host-sim/scenarios/default.scn "$tmp/nul.scn" 3
 refused "scenario NUL" "$tmp/nul.scn:3: NUL byte at column 1" "$build/hexsim" "${sc[@]}" "$tmp/nul.scn"
 printf 'at 0 stow\n# no end\n' >"$tmp/noend.scn"
 refused "scenario whole-file error (names the last line)" "$tmp/noend.scn:2: missing 'end'" "$build/hexsim" "${sc[@]}" "$tmp/noend.scn"
+
+# A command the ICD accepts but the controller refuses during the run: exit 1, FILE:LINE and the reason.
+printf '# a star that never rises above 30 deg at Mauna Loa\nat 0 track radec 1 -80 hexpol 0\nafter 1 end\n' >"$tmp/refused.scn"
+err=$(timeout 60 "$build/hexsim" "${sc[@]}" "$tmp/refused.scn" 2>&1 >/dev/null); rc=$?
+[ "$rc" -eq 1 ] && [ "$err" = "hexsim: $tmp/refused.scn:2: 'track radec 1 -80 hexpol 0' refused: elevation below the 30 deg limit" ] && ok ||
+  bad "scenario command refused at run time: exit $rc (wanted 1), stderr: $err"
+printf 'at 0 preset 10 20 0\nafter 1 end\n' >"$tmp/range.scn"
+refused "scenario El 20 (the ICD's range)" "$tmp/range.scn:1: PRESET el 20 deg is outside 30..90 deg" "$build/hexsim" "${sc[@]}" "$tmp/range.scn"
 
 # --- geometry ---------------------------------------------------------------------------------------
 "$build/hextool" geometry >"$tmp/g.geom"
