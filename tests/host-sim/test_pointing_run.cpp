@@ -70,7 +70,7 @@ TEST(PointingRun, BadRowsNameLineAndReason) {
     reject(withRow("2024,S2,1,2,3,40,0,4000,1"), "dx_arcsec 4000 outside");
     reject(withRow("# gamma_deg=3"), "r.csv:4: header line after the column row");
     // Found by tests/fuzz/fuzz_pointing_run.cc: a NUL inside a field was accepted and lost by the writer.
-    reject(withRow(std::string("2024,S") + '\0' + "2,1,2,3,40,0,1,1"), "r.csv:4: control character 0x00");
+    reject(withRow(std::string("2024,S") + '\0' + "2,1,2,3,40,0,1,1"), "r.csv:4: NUL byte at column 7");
     reject(withRow("2024,S2,1,2,3,40,0,1\x01,1"), "r.csv:4: control character 0x01 in the line");
     reject(withRow("2024,S2\r,1,2,3,40,0,1,1"), "r.csv:4: control character 0x0d");
 }
@@ -80,11 +80,12 @@ TEST(PointingRun, BadHeaders) {
     reject("# gamma_deg=abc\n", "r.csv:1: gamma_deg is not a number");
     reject("# gamma_deg=1\n# gamma_deg=2\n", "r.csv:2: gamma_deg given twice");
     reject("# gamma_deg=1\nutc,star,ra\n", "r.csv:2: expected the column row");
-    reject(std::string("# gamma_deg=1\n") + kPointingColumns + "\n", "r.csv:3: no rows");
-    reject("# gamma_deg=1\n", "r.csv:2: no column row");
+    reject(std::string("# gamma_deg=1\n") + kPointingColumns + "\n", "r.csv:2: no rows");  // the last line
+    reject("# gamma_deg=1\n", "r.csv:1: no column row");
+    reject("# gamma_deg=1\n# site=a\n# site=b\n", "r.csv:3: header key 'site' given twice");
 }
 
 TEST(PointingRun, UnreadableFileNamed) {
     CHECK_FALSE(readPointingRun("/nonexistent/run.csv", run, err));
-    CHECK_TEXT(err.find("/nonexistent/run.csv: cannot read") != std::string::npos, err.c_str());
+    CHECK_TEXT(err.find("/nonexistent/run.csv: cannot open: No such file or directory") != std::string::npos, err.c_str());
 }
