@@ -123,9 +123,9 @@ int usage(const char* why) {
 }
 
 // The configuration file (`sequence SPEC`, `duration S`, each at most once, '#' comments) through the
-// bounded reader: a regular file under 64 KiB, no NUL byte, lines under 256 bytes; errors name
+// bounded reader: a regular file of at most 16 KiB, no NUL byte, lines under 256 bytes; errors name
 // FILE:LINE. Read once, before the loop starts.
-constexpr std::size_t kConfigMaxBytes = 65536;
+constexpr std::size_t kConfigMaxBytes = 16384;
 constexpr std::size_t kConfigMaxLine = 255;
 char g_config_text[kConfigMaxBytes];
 
