@@ -23,7 +23,7 @@ trap cleanup EXIT
 count() {
   local l
   while IFS= read -r l; do
-    case "$l" in "ok "*) ok ;; FAIL:*) cli_fail=$((cli_fail+1)); echo "$l" ;; *) echo "$l" ;; esac
+    case "$l" in "ok "*) ok; echo "$l" ;; FAIL:*) cli_fail=$((cli_fail+1)); echo "$l" ;; *) echo "$l" ;; esac
   done <"$1"
 }
 
