@@ -14,6 +14,7 @@
 #include <string>
 
 #include "host-sim/pointing_run.cpp"
+#include "host-sim/text_file.cpp"  // readPointingRun reads through the bounded reader
 
 namespace {
 bool inRange(double v, double lo, double hi) { return std::isfinite(v) && v >= lo && v <= hi; }
