@@ -93,6 +93,8 @@ TcsServer::TcsServer(hal::StreamServer& io, Backend& backend, const TcsConfig& c
     if (m_cfg.max_clients < 1) m_cfg.max_clients = 1;
     if (m_cfg.max_status_clients > m_cfg.max_clients) m_cfg.max_status_clients = m_cfg.max_clients;
     if (m_cfg.max_status_clients < 0) m_cfg.max_status_clients = 0;
+    if (!(m_cfg.idle_timeout_s >= 0)) m_cfg.idle_timeout_s = 0;                    // NaN or negative: never
+    if (m_cfg.idle_timeout_s > kMaxIdleTimeoutS) m_cfg.idle_timeout_s = kMaxIdleTimeoutS;  // keeps the ns in range
     m_allow.add(0x7F000000u, 8);  // 127.0.0.0/8 until configured
 }
 

@@ -98,6 +98,7 @@ public:
     static constexpr int kMaxClients = hal::kMaxStreamSlots - 2;
     // The reserved slot's holder gives way to a new command client once silent this long (ns).
     static constexpr std::int64_t kReserveYieldNs = 1000000000;
+    static constexpr double kMaxIdleTimeoutS = 1e6;  // longer timeouts are cut to this
 
 private:
     struct Session {

@@ -87,8 +87,9 @@ int cmdServe(int argc, char** argv) {
         } else if (o == "--set-dir") set_dir = v;
         else if (o == "--watch") watch = v;
         else if (o == "--idle-timeout") {
-            if (!sim::parseNumber(v.c_str(), tcfg.idle_timeout_s) || !(tcfg.idle_timeout_s >= 0))
-                return usage(("--idle-timeout is not a number of seconds >= 0: '" + v + "'").c_str());
+            if (!sim::parseNumber(v.c_str(), tcfg.idle_timeout_s) || !(tcfg.idle_timeout_s >= 0) ||
+                tcfg.idle_timeout_s > fw::tcs::TcsServer::kMaxIdleTimeoutS)
+                return usage(("--idle-timeout is not a number of seconds in 0..1e6: '" + v + "'").c_str());
         } else return usage(("unknown or repeated option '" + o + "'").c_str());
     }
     std::uint32_t addr = 0;
