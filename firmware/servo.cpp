@@ -10,6 +10,7 @@ Servo::Servo(const kin::Geometry& g, ModeManager& modes, const std::array<hal::J
     : m_nominal(g), m_geo(g), m_modes(modes), m_drives(drives), m_main(main), m_cfg(cfg), m_fk(m_geo) {
     m_state.switches.enabled = 0;  // no set: pass-through
     m_cfg.measure_delay_ticks = std::clamp(m_cfg.measure_delay_ticks, 0, kMaxDelayTicks);
+    m_law.configure(m_cfg.law);
 }
 
 void Servo::pushHistory(const kin::Lengths& L, const kin::MountAngles& a) {
@@ -173,6 +174,15 @@ bool Servo::init() {
         m_state.faults |= kFaultFk;
         return false;
     }
+    if (m_law.loadModelOn()) {  // the encoders' unseen length at this pose, then the pose again
+        m_law.updateUnseen(m_geo, pose);
+        kin::Lengths La = L;
+        m_law.addUnseen(La);
+        if (locate(La, cs, nullptr, true, pose).status != kin::FkStatus::Ok) {
+            m_state.faults |= kFaultFk;
+            return false;
+        }
+    }
     m_state.actual_pose = pose;
     m_state.measured = L;
     kin::mountFromPose(m_geo, pose, 0.0, m_state.mount);
@@ -201,6 +211,7 @@ void Servo::override(const kin::Lengths& v) {
 }
 
 void Servo::hold() {
+    m_law.resetIntegral();
     for (int i = 0; i < 6; ++i) {
         m_drives[i]->setVelocity(0.0);
         m_prev_cmd[i] = 0.0;
@@ -227,6 +238,7 @@ void Servo::tick() {
         return;
     }
     s.measured = L;
+    m_law.addUnseen(L);  // + the load model's length the encoders cannot see (off: nothing)
     const corr::CorrectionSet* cs = preparedSet();
     kin::Pose pose;
     const kin::FkResult fr = locate(L, cs, &s.actual_pose, m_rehold, pose);
@@ -237,6 +249,7 @@ void Servo::tick() {
     }
     s.fk_iterations = fr.iterations;
     s.actual_pose = pose;
+    m_law.updateUnseen(m_geo, pose);  // the next reading's unseen length (load model; off: nothing)
     kin::mountFromPose(m_geo, pose, s.mount.az, s.mount);
     s.actual = s.mount;
     if (cs) {
@@ -325,7 +338,8 @@ void Servo::tick() {
         const double ff = rate + (had_target ? m_cfg.lag_s * (rate - m_prev_rate[i]) / dt : 0.0);
         m_prev_rate[i] = rate;
         s.following[i] = at_measurement[i] - L[i];
-        v[i] = ff + m_cfg.kp_per_s * s.following[i];
+        v[i] = ff + m_cfg.kp_per_s * s.following[i] +
+               m_law.integral(i, s.following[i], dt, enabled && had_target, s.saturation < 1.0);
         vabs = std::max(vabs, std::fabs(v[i]));
     }
     // Coordinated saturation: all six scaled together, for speed and then for acceleration.

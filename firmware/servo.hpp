@@ -5,6 +5,7 @@
 #include <cstdint>
 #include "corrections/correction_set.hpp"
 #include "firmware/modes.hpp"
+#include "firmware/servo_law.hpp"
 #include "hal/encoder.hpp"
 #include "hal/jack_drive.hpp"
 #include "hal/temperature.hpp"
@@ -27,6 +28,8 @@ struct ServoConfig {
     // before the SYNC at which the drive applies it.)
     int measure_delay_ticks = 0;
     hal::EncoderScale main_scale = hal::mainEncoderScale();
+    // Integral action and load compensation (firmware/servo_law.hpp; defaults: off).
+    ServoLawParams law;
 };
 
 // Fault bits the servo raises (latched until reset by the safety/fault logic of later issues).
@@ -97,6 +100,7 @@ public:
     const ServoState& state() const { return m_state; }
     const ServoConfig& config() const { return m_cfg; }
     const ModeManager& modes() const { return m_modes; }
+    const ServoLaw& law() const { return m_law; }
 
 private:
     bool readLengths(kin::Lengths& L);
@@ -156,6 +160,7 @@ private:
     hal::WeatherStation* m_weather = nullptr;
     bool m_weather_live = false;  // m_in.weather read from the station; until then the set's annual means
     kin::GeometryParams m_nominal_params = kin::kDefaultGeometry;
+    ServoLaw m_law;
 };
 
 }  // namespace fw

@@ -5,14 +5,27 @@
 namespace sim {
 
 JackPlant::JackPlant(const JackPlantParams& params, double initial_length_m)
-    : m_params(params), m_lag_factor(std::exp(-params.dt_s / params.tau_s)), m_length_m(initial_length_m) {
+    : m_params(params), m_lag_factor(std::exp(-params.dt_s / params.tau_s)), m_length_m(initial_length_m),
+      m_mech_on(params.mech.enabled),
+      m_mech(params.mech, params.pitch_m, params.worm_ratio, params.bevel_ratio) {
     setLength(initial_length_m);
+}
+
+void JackPlant::setLoad(double compression_n) {
+    if (!m_mech_on || !std::isfinite(compression_n)) return;
+    m_mech.setLoad(m_ms, compression_n);
+    m_length_m = m_mech.trueLength(m_ms);
 }
 
 void JackPlant::setLength(double length_m) {
     if (!std::isfinite(length_m)) length_m = m_params.min_length_m;
     m_length_m = std::fmin(std::fmax(length_m, m_params.min_length_m), m_params.max_length_m);
     m_velocity_mps = 0.0;
+    if (m_mech_on) {  // at rest at that true length under the present load
+        m_ms.v_mps = m_ms.v_ref_mps = m_ms.integ_n = 0.0;
+        m_ms.stuck = true;
+        m_ms.worm_m = m_length_m - m_ms.gap_m + m_ms.load_n / m_params.mech.stiffness_npm;
+    }
 }
 
 hal::Status JackPlant::commandEnable() {
@@ -105,6 +118,47 @@ void JackPlant::followSetpoint() {
     }
 }
 
+// The drive train in substeps: the drive's acceleration-limited reference (profile velocity), its
+// PI velocity loop, quick-stop ramp or brake; the stops act on the worm side.
+void JackPlant::stepMechanics() {
+    const JackMechParams& mp = m_params.mech;
+    const int n = mp.substep_s > 0 ? static_cast<int>(std::lround(m_params.dt_s / mp.substep_s)) : 1;
+    const double h = m_params.dt_s / (n < 1 ? 1 : n);
+    m_peak_torque_nm = 0.0;
+    for (int k = 0; k < n; ++k) {
+        double& vr = m_ms.v_ref_mps;
+        auto ramp = [&](double target, double a) {
+            const double dv = a * h;
+            vr = std::fabs(target - vr) <= dv ? target : vr + std::copysign(dv, target - vr);
+        };
+        switch (m_state) {
+            case hal::DriveState::OperationEnabled:
+                ramp(m_setpoint_mps, m_params.max_accel_mps2);
+                m_mech.stepVelocity(m_ms, vr, false);
+                break;
+            case hal::DriveState::QuickStopActive:
+                ramp(0.0, m_params.quick_stop_decel_mps2);
+                m_mech.stepVelocity(m_ms, vr, false);
+                if (vr == 0.0 && std::fabs(m_ms.v_mps) < 1e-7) m_state = hal::DriveState::SwitchOnDisabled;
+                break;
+            default:
+                vr = 0.0;
+                m_mech.stepVelocity(m_ms, 0.0, true);
+                break;
+        }
+        m_peak_torque_nm = std::fmax(m_peak_torque_nm, std::fabs(m_mech.torqueNm(m_ms)));
+        if (m_ms.worm_m <= m_params.min_length_m && m_ms.v_mps <= 0.0) {
+            m_ms.worm_m = m_params.min_length_m;
+            m_ms.v_mps = 0.0;
+        } else if (m_ms.worm_m >= m_params.max_length_m && m_ms.v_mps >= 0.0) {
+            m_ms.worm_m = m_params.max_length_m;
+            m_ms.v_mps = 0.0;
+        }
+    }
+    m_length_m = m_mech.trueLength(m_ms);
+    m_velocity_mps = m_ms.v_mps;
+}
+
 void JackPlant::step() {
     ++m_steps;
     // Power state machine: one state per step while enabling.
@@ -123,6 +177,10 @@ void JackPlant::step() {
         }
     }
 
+    if (m_mech_on) {
+        stepMechanics();
+        return;
+    }
     switch (m_state) {
         case hal::DriveState::OperationEnabled: followSetpoint(); break;
         case hal::DriveState::QuickStopActive:

@@ -1,10 +1,12 @@
 // sim::JackPlant: one jack's physics for host-sim (drive velocity loop as a first-order lag with speed
-// and acceleration limits, CiA 402 power states, spindle/worm/bevel gearing, end stops, both encoders).
+// and acceleration limits, CiA 402 power states, spindle/worm/bevel gearing, end stops, both encoders);
+// with JackPlantParams::mech enabled the drive train of sim::JackMechanics instead of the lag.
 #pragma once
 #include <cstdint>
 #include "hal/encoder.hpp"
 #include "hal/jack_drive.hpp"
 #include "hal/status.hpp"
+#include "host-sim/jack_mechanics.hpp"
 
 namespace sim {
 
@@ -25,6 +27,8 @@ struct JackPlantParams {
     // The encoders as built (true scales: a pitch or offset error is injected by changing these).
     hal::EncoderScale main_scale = hal::mainEncoderScale();
     hal::EncoderScale aux_scale = hal::auxEncoderScale();
+    // The realistic drive train (plant file, docs/plant.md); disabled: the lag above.
+    JackMechParams mech;
 };
 
 class JackPlant {
@@ -49,12 +53,27 @@ public:
     double lengthM() const { return m_length_m; }
     double velocityMps() const { return m_velocity_mps; }
     double setpointMps() const { return m_setpoint_mps; }  // clamped setpoint in force
-    double wormTurns() const { return (m_length_m - m_params.main_scale.offset_m) / (m_params.pitch_m / m_params.worm_ratio); }
+    double wormTurns() const { return (wormLengthM() - m_params.main_scale.offset_m) / (m_params.pitch_m / m_params.worm_ratio); }
     double motorSpeedRps() const { return m_velocity_mps / m_params.pitch_m * m_params.worm_ratio * m_params.bevel_ratio; }
 
-    // Encoder outputs: true length quantised to the nearest count, saturated at the range.
-    std::int64_t mainCounts() const { return m_params.main_scale.toCounts(m_length_m); }
-    std::int64_t auxCounts() const { return m_params.aux_scale.toCounts(m_length_m); }
+    // Encoder outputs: the worm shaft's length (ideal plant: the true length; the main encoder with
+    // its cyclic error) quantised to the nearest count, saturated at the range.
+    std::int64_t mainCounts() const {
+        return m_params.main_scale.toCounts(m_mech_on ? m_mech.encoderLength(m_ms) : m_length_m);
+    }
+    std::int64_t auxCounts() const { return m_params.aux_scale.toCounts(wormLengthM()); }
+
+    // Realistic plant (mech enabled): the worm shaft as length, the axial load (compression
+    // positive, set by the board from the pose's statics before each step), the motor torque.
+    bool mechanical() const { return m_mech_on; }
+    double wormLengthM() const { return m_mech_on ? m_ms.worm_m : m_length_m; }
+    void setLoad(double compression_n);
+    double loadN() const { return m_ms.load_n; }
+    double torqueNm() const { return m_mech_on ? m_mech.torqueNm(m_ms) : 0.0; }
+    double peakTorqueNm() const { return m_peak_torque_nm; }  // largest |torque| in the last step
+    double torqueLimitNm() const { return m_params.mech.torque_limit_nm; }
+    double backlashGapM() const { return m_ms.gap_m; }
+    const JackMechState& mechState() const { return m_ms; }
 
     bool lowEndSwitch() const { return m_length_m <= m_params.min_length_m + m_params.end_switch_margin_m; }
     bool highEndSwitch() const { return m_length_m >= m_params.max_length_m - m_params.end_switch_margin_m; }
@@ -67,6 +86,7 @@ public:
 private:
     void rampToZero(double decel_mps2);
     void followSetpoint();
+    void stepMechanics();
 
     JackPlantParams m_params;
     double m_lag_factor;  // exp(-dt / tau), computed once
@@ -78,6 +98,10 @@ private:
     std::uint32_t m_enable_progress = 0;
     std::uint16_t m_fault_code = hal::drive_fault::kNone;
     std::uint64_t m_steps = 0;
+    bool m_mech_on = false;
+    JackMechanics m_mech;
+    JackMechState m_ms;
+    double m_peak_torque_nm = 0;
 };
 
 }  // namespace sim

@@ -212,6 +212,15 @@ RunResult runScenario(SimBoard& board, const Scenario& sc, const RunOptions& opt
         cur.trk_rms_rad = cur.n_t ? std::sqrt(cur.sum_t2 / cur.n_t) : 0;
         cur.skypol_rms_rad = cur.n_t ? std::sqrt(cur.sum_p2 / cur.n_t) : 0;
         cur.trk_s = cur.n_t * 0.005;
+        if (cur.n_m) {
+            const double n = static_cast<double>(cur.n_m);
+            cur.mt_ferr_rms_m = std::sqrt(cur.sum_mf2 / (6 * n));
+            cur.mt_seen_rms_rad = std::sqrt(cur.sum_ms2 / n);
+            cur.mt_unseen_rms_rad = std::sqrt(cur.sum_mu2 / n);
+            cur.mt_unseen_len_rms_m = std::sqrt(cur.sum_ml2 / (6 * n));
+            for (int i = 0; i < 6; ++i) cur.mt_unseen_len_mean_m[i] = cur.sum_ml[i] / n;
+        }
+        if (cur.n_s && cur.mech) cur.wind_mean_mps = cur.sum_wind / cur.n_s;
         res.phases.push_back(cur);
     };
     while (!done) {
@@ -229,6 +238,11 @@ RunResult runScenario(SimBoard& board, const Scenario& sc, const RunOptions& opt
             cur.start_s = now;
             ++next;
             if (st.kind == ScenarioStep::Kind::End) { done = true; break; }
+            if (st.kind == ScenarioStep::Kind::Wind) {  // the simulated weather, not a controller command
+                board.setWind(st.wind_mps, st.wind_from_deg);
+                cur.result = "ok";
+                continue;
+            }
             if (st.kind == ScenarioStep::Kind::ProtrackRaster) {
                 std::vector<fw::Command> pts = rasterPoints(st, board.clock().utcNs());
                 for (auto& c : pts) c.source = source;
@@ -307,6 +321,34 @@ RunResult runScenario(SimBoard& board, const Scenario& sc, const RunOptions& opt
             }
             res.events.push_back(ev);
         }
+        if (t.mech) {
+            cur.mech = true;
+            bool sat = false;
+            for (int i = 0; i < 6; ++i) {
+                cur.torque_max_nm = std::fmax(cur.torque_max_nm, t.torque_nm[i]);
+                sat = sat || t.torque_nm[i] >= 0.999 * board.plants()[i].torqueLimitNm();
+            }
+            cur.torque_limit_nm = board.plants()[0].torqueLimitNm();
+            if (sat) ++cur.saturated_ticks;
+            cur.wind_max_mps = std::fmax(cur.wind_max_mps, t.wind_mps);
+            cur.sum_wind += t.wind_mps;
+            if (tracking && board.timeS() - tracking_since >= 1.0) {
+                const double es = skyError(s.commanded, t.believed), eu = skyError(t.believed, t.angles);
+                cur.mt_seen_max_rad = std::fmax(cur.mt_seen_max_rad, es);
+                cur.mt_unseen_max_rad = std::fmax(cur.mt_unseen_max_rad, eu);
+                cur.sum_ms2 += es * es;
+                cur.sum_mu2 += eu * eu;
+                for (int i = 0; i < 6; ++i) {
+                    const double fe = std::fabs(s.following[i]), ul = t.unseen_m[i];
+                    cur.mt_ferr_max_m = std::fmax(cur.mt_ferr_max_m, fe);
+                    cur.sum_mf2 += fe * fe;
+                    cur.mt_unseen_len_max_m = std::fmax(cur.mt_unseen_len_max_m, std::fabs(ul));
+                    cur.sum_ml2 += ul * ul;
+                    cur.sum_ml[i] += ul;
+                }
+                ++cur.n_m;
+            }
+        }
         if (t.limit_tripped) ++cur.limit_ticks;
         cur.faults |= s.faults | ctrl.safetyFaults();
         fw::TelemetryRecord rec;
@@ -348,6 +390,32 @@ void printSummary(std::FILE* f, const RunResult& r) {
         std::fprintf(f, "\n");
     }
     if (r.points_sent) std::fprintf(f, "protrack: %u points streamed, %u rejected\n", r.points_sent, r.points_rejected);
+}
+
+void printPlantSummary(std::FILE* f, const RunResult& r) {
+    bool any = false;
+    for (const auto& p : r.phases) any = any || p.mech;
+    if (!any) return;
+    std::fprintf(f, "\nplant (tracking window as trk_*: following error; sky error seen by the encoders / unseen; unseen jack length)\n");
+    std::fprintf(f, "%-30s %9s %9s %9s %9s %9s %9s %9s %9s %9s %9s %8s %9s %9s\n", "phase", "wind_mean", "wind_max",
+                 "ferr_rms", "ferr_max", "seen_rms", "seen_max", "unsn_rms", "unsn_max", "uLen_rms", "uLen_max",
+                 "tq_max", "tq_limit", "sat_ticks");
+    std::fprintf(f, "%-30s %9s %9s %9s %9s %9s %9s %9s %9s %9s %9s %8s %9s %9s\n", "", "m/s", "m/s", "um", "um", "as",
+                 "as", "as", "as", "um", "um", "Nm", "Nm", "");
+    for (const auto& p : r.phases) {
+        if (!p.mech) continue;
+        char c[8][16];
+        const double v[8] = {p.mt_ferr_rms_m * 1e6, p.mt_ferr_max_m * 1e6, p.mt_seen_rms_rad / kin::kArcsec,
+                             p.mt_seen_max_rad / kin::kArcsec, p.mt_unseen_rms_rad / kin::kArcsec,
+                             p.mt_unseen_max_rad / kin::kArcsec, p.mt_unseen_len_rms_m * 1e6, p.mt_unseen_len_max_m * 1e6};
+        for (int k = 0; k < 8; ++k) {
+            if (p.n_m) std::snprintf(c[k], sizeof c[k], "%.3f", v[k]);
+            else std::snprintf(c[k], sizeof c[k], "-");
+        }
+        std::fprintf(f, "%-30s %9.2f %9.2f %9s %9s %9s %9s %9s %9s %9s %9s %8.2f %9.2f %9u\n", p.name.c_str(),
+                     p.wind_mean_mps, p.wind_max_mps, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], p.torque_max_nm,
+                     p.torque_limit_nm, p.saturated_ticks);
+    }
 }
 
 }  // namespace sim

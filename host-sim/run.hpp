@@ -21,9 +21,20 @@ struct PhaseStats {
     // Tracking (Star-track / Protrack after the join and 1 s of settling): commanded vs true.
     double trk_max_rad = 0, trk_rms_rad = 0, skypol_max_rad = 0, skypol_rms_rad = 0;
     double trk_s = 0;                         // s of tracking scored
+    // Realistic plant (Truth::mech): while tracking (as trk_*), the servo's following error, the sky
+    // error split into what the encoders see (their pose vs commanded) and what they cannot (true vs
+    // their pose), and the unseen jack length; over the whole phase the peak motor torque.
+    bool mech = false;
+    double mt_ferr_max_m = 0, mt_ferr_rms_m = 0;
+    double mt_seen_max_rad = 0, mt_seen_rms_rad = 0, mt_unseen_max_rad = 0, mt_unseen_rms_rad = 0;
+    double mt_unseen_len_max_m = 0, mt_unseen_len_rms_m = 0, mt_unseen_len_mean_m[6] = {};
+    double torque_max_nm = 0, torque_limit_nm = 0, wind_max_mps = 0, wind_mean_mps = 0;
+    std::uint32_t saturated_ticks = 0;
     // accumulators
     double sum_f2 = 0, sum_s2 = 0, sum_t2 = 0, sum_p2 = 0;
     std::uint64_t n_f = 0, n_s = 0, n_t = 0;
+    double sum_mf2 = 0, sum_ms2 = 0, sum_mu2 = 0, sum_ml2 = 0, sum_wind = 0, sum_ml[6] = {};
+    std::uint64_t n_m = 0;
 };
 
 struct RunOptions {
@@ -54,5 +65,7 @@ struct RunResult {
 RunResult runScenario(SimBoard& board, const Scenario& sc, const RunOptions& opt);
 void writeCsvHeader(std::FILE* f, bool timings);
 void printSummary(std::FILE* f, const RunResult& r);
+// The realistic plant's table (nothing when no phase has plant figures).
+void printPlantSummary(std::FILE* f, const RunResult& r);
 
 }  // namespace sim

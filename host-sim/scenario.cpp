@@ -105,6 +105,13 @@ bool parseScenario(const std::string& text, const std::string& filename, Scenari
             if (nargs != 2 && nargs != 3) return fail("offset needs DAZ_ARCSEC DEL_ARCSEC [DHEXPOL_DEG]");
             if (!number(w[3], st.daz_as) || !number(w[4], st.del_as) || (nargs == 3 && !number(w[5], st.hexpol_deg)))
                 return fail("offset: not a finite number");
+        } else if (cmd == "wind") {
+            // wind SPEED_MPS [FROM_DEG]: the mean wind from now on (docs/plant.md)
+            st.kind = ScenarioStep::Kind::Wind;
+            if (nargs != 1 && nargs != 2) return fail("wind needs SPEED_MPS [FROM_DEG]");
+            if (!number(w[3], st.wind_mps) || (nargs == 2 && !number(w[4], st.wind_from_deg)))
+                return fail("wind: not a finite number");
+            if (st.wind_mps < 0 || st.wind_mps > 100) return fail("wind: SPEED_MPS must be within 0..100");
         } else if (cmd == "protrack") {
             if (nargs < 1) return fail("protrack needs clear, start, point or raster");
             const std::string& sub = w[3];

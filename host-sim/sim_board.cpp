@@ -1,5 +1,7 @@
 #include "host-sim/sim_board.hpp"
 
+#include <cmath>
+
 namespace sim {
 
 namespace {
@@ -63,6 +65,43 @@ SimBoard::SimBoard(const SimConfig& cfg) : m_cfg(cfg) {
     m_ctrl->servo().setCorrections(m_corrections.get());
     m_true_fk = std::make_unique<kin::ForwardKinematics>(m_true);
     m_truth.pose = start;
+    if (cfg.plant.mech.enabled) {
+        m_seen_fk = std::make_unique<kin::ForwardKinematics>(m_true);
+        m_seen_pose = start;
+        m_truth.mech = true;
+        m_wind = WindField(cfg.wind, cfg.wind_seed);
+        applyLoads();  // the start pose's loads: the jacks compress before the controller's first look
+        for (int i = 0; i < 6; ++i) m_plants[i].setLength(start_len[i]);
+    } else if (cfg.wind.speed_mps > 0.0) {
+        m_weather->setWind(cfg.wind.speed_mps, cfg.wind.from_deg * kin::kDeg);  // ideal plant: the anemometer only
+    }
+}
+
+void SimBoard::setWind(double speed_mps, double from_deg) {
+    WindParams w = m_cfg.wind;
+    w.speed_mps = speed_mps;
+    w.from_deg = from_deg;
+    m_cfg.wind = w;
+    m_wind = WindField(w, m_cfg.wind_seed + m_tick);
+    m_wind_t0 = timeS();
+    if (!m_cfg.plant.mech.enabled) m_weather->setWind(speed_mps, from_deg * kin::kDeg);
+}
+
+void SimBoard::applyLoads() {
+    const double u = m_wind.speed(timeS() - m_wind_t0);
+    m_truth.wind_mps = u;
+    m_weather->setWind(u, m_cfg.wind.from_deg * kin::kDeg);  // the anemometer sees the gust
+    kin::LegSet legs;
+    kin::inverseKinematics(m_true, m_truth.pose, legs);
+    kin::Wrench w = kin::gravityWrench(m_cfg.plant_mass, m_truth.pose, legs);
+    if (u > 0.0) {
+        const kin::Wrench ww = windWrench(m_cfg.wind, u, m_truth.pose, legs);
+        w.force += ww.force;
+        w.torque += ww.torque;
+    }
+    kin::Lengths f{};
+    kin::legForces(legs, w, f);
+    for (int i = 0; i < 6; ++i) m_plants[i].setLoad(f[i]);
 }
 
 bool SimBoard::init() {
@@ -124,6 +163,24 @@ void SimBoard::updateTruth() {
     hal::LimitSnapshot snap{};
     m_limits->read(snap);
     m_truth.limit_tripped = snap.anyTripped();
+    if (m_truth.mech) {
+        // What the controller can know: the worm-side lengths plus its own unseen estimate, as a
+        // pose in the true geometry; the rest of the true pose's error it cannot see.
+        const kin::Lengths& est = m_ctrl->servo().law().unseen();
+        const bool model = m_ctrl->servo().law().loadModelOn();
+        kin::Lengths seen;
+        for (int i = 0; i < 6; ++i) {
+            seen[i] = m_plants[i].wormLengthM() + (model ? est[i] : 0.0);
+            m_truth.unseen_m[i] = L[i] - seen[i];
+            m_truth.load_n[i] = m_plants[i].loadN();
+            m_truth.torque_nm[i] = m_plants[i].peakTorqueNm();
+        }
+        kin::Pose sp;
+        if (m_seen_fk->solve(seen, m_seen_pose, sp, m_seen_warm).status == kin::FkStatus::Ok ||
+            m_seen_fk->solveCold(seen, sp).status == kin::FkStatus::Ok)
+            m_seen_pose = sp;
+        kin::mountFromPose(m_true, m_seen_pose, m_truth.believed.az, m_truth.believed);
+    }
 }
 
 void SimBoard::step() {
@@ -131,6 +188,7 @@ void SimBoard::step() {
     if (m_link) m_link->beforeTick(t);  // receive: PDOs of the last SYNC into the drivers
     m_ctrl->runTick(m_tick);
     if (m_link) m_link->afterTick(t);   // SYNC, RPDOs out, the nodes answer
+    if (m_truth.mech) applyLoads();  // loads of the pose the platform has now, for this step
     for (auto& p : m_plants) p.step();
     m_clock.advance(fw::kTickNs);
     ++m_tick;

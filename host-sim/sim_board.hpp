@@ -10,6 +10,7 @@
 #include "host-sim/jack_plant.hpp"
 #include "host-sim/sim_clock.hpp"
 #include "host-sim/sim_hal.hpp"
+#include "host-sim/wind.hpp"
 
 namespace sim {
 
@@ -29,6 +30,11 @@ struct SimConfig {
     bool canopen = false;
     fw::ServoConfig servo;
     fw::ModeLimits limits;
+    // Realistic plant (plant.mech.enabled): the platform's mass model for the jack loads, and the
+    // wind (mean and von Karman gusts from wind_seed) on it and at the anemometer (docs/plant.md).
+    kin::MassModel plant_mass;
+    WindParams wind;
+    std::uint64_t wind_seed = 1;
     SimConfig() {
         plant.min_length_m = 2.79;  // the retracted stop lies 10 mm beyond stow (2.80 m)
     }
@@ -42,6 +48,13 @@ struct Truth {
     kin::Lengths speed{};  // m/s
     double ujoint_max = 0; // rad, the largest u-joint angle (exact as kin::ujointAngles near the limit)
     bool limit_tripped = false;
+    // Realistic plant only (mech): loads, torques and what the encoders do not see.
+    bool mech = false;
+    kin::Lengths load_n{};         // axial load, compression positive
+    kin::Lengths torque_nm{};      // largest |motor torque| over the last step
+    kin::Lengths unseen_m{};       // true length - (worm-side length + the servo's unseen estimate)
+    double wind_mps = 0;           // wind speed at the platform now
+    kin::MountAngles believed;     // pointing of the worm-side lengths plus the servo's estimate (true geometry)
 };
 
 class SimBoard {
@@ -72,9 +85,13 @@ public:
     SimCanopenLink* canopen() { return m_link.get(); }
     const kin::Geometry& trueGeometry() const { return m_true; }
     std::array<JackPlant, 6>& plants() { return m_plants; }
+    // Mean wind from now on (scenario `wind`, --wind): the gusts are drawn again from the seed.
+    void setWind(double speed_mps, double from_deg);
+    const WindField& wind() const { return m_wind; }
 
 private:
     void updateTruth();
+    void applyLoads();  // realistic plant: gravity and wind on the platform -> jack loads, anemometer
     kin::Lengths trueLengths(const kin::Pose& near);
 
     SimConfig m_cfg;
@@ -96,6 +113,11 @@ private:
     kin::FkWarm m_true_warm;  // updateTruth's FK: the true pose followed tick by tick
     Truth m_truth;
     std::uint32_t m_tick = 0;
+    WindField m_wind;
+    double m_wind_t0 = 0;  // s: when the present wind field started
+    std::unique_ptr<kin::ForwardKinematics> m_seen_fk;
+    kin::FkWarm m_seen_warm;
+    kin::Pose m_seen_pose;
 };
 
 }  // namespace sim

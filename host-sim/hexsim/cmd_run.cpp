@@ -1,9 +1,11 @@
-// hexsim run [--scenario FILE] [--seed N] [--telemetry FILE.csv] [--realtime] [--timings] [--direct] [--corrections FILE]: a scenario
+// hexsim run [--scenario FILE] [--seed N] [--telemetry FILE.csv] [--realtime] [--timings] [--direct] [--corrections FILE] [--plant FILE] [--wind SPEED_MPS[,FROM_DEG]]: a scenario
 // in lock-step against the simulated mount, with a summary table (docs/sim.md).
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -11,11 +13,12 @@
 #include <sys/stat.h>
 
 #include "host-sim/cli.hpp"
+#include "host-sim/plant_file.hpp"
 #include "host-sim/run.hpp"
 
 namespace {
 int usage(const char* why) {
-    std::fprintf(stderr, "hexsim: %s\nusage: hexsim run [--scenario FILE] [--seed N] [--telemetry FILE.csv] [--realtime] [--timings] [--direct] [--corrections FILE]\n", why);
+    std::fprintf(stderr, "hexsim: %s\nusage: hexsim run [--scenario FILE] [--seed N] [--telemetry FILE.csv] [--realtime] [--timings] [--direct] [--corrections FILE] [--plant FILE] [--wind SPEED_MPS[,FROM_DEG]]\n", why);
     return 2;
 }
 
@@ -23,7 +26,8 @@ int cmdRun(int argc, char** argv) {
     int a = 0;
     std::string scenario_file, csv = "build/sim/telemetry.csv";
     bool realtime = false, timings = false, direct = false;
-    std::string corrections_file;
+    std::string corrections_file, plant_file;
+    double wind_mps = -1, wind_from_deg = 0;
     unsigned long seed = 1;
     for (; a < argc; ++a) {
         std::string o = argv[a];
@@ -42,9 +46,29 @@ int cmdRun(int argc, char** argv) {
         else if (o == "--timings") timings = true;
         else if (o == "--direct") direct = true;
         else if (o == "--corrections") corrections_file = value("--corrections");
+        else if (o == "--plant") plant_file = value("--plant");
+        else if (o == "--wind") {
+            const std::string v = value("--wind");
+            char* end = nullptr;
+            wind_mps = std::strtod(v.c_str(), &end);
+            if (end != v.c_str() && *end == ',') {
+                const char* d = end + 1;
+                wind_from_deg = std::strtod(d, &end);
+                if (end == d) return usage(("--wind: FROM_DEG is not a number in '" + v + "'").c_str());
+            }
+            if (end == v.c_str() || *end || !(wind_mps >= 0 && wind_mps <= 100) || !std::isfinite(wind_from_deg))
+                return usage(("--wind needs SPEED_MPS[,FROM_DEG] with 0 <= SPEED_MPS <= 100, got '" + v + "'").c_str());
+        }
         else return usage((std::string("unknown option '") + o + "'").c_str());
     }
-    (void)seed;  // no random element in the default plant yet; kept for scenarios with noise
+    sim::PlantFile plant;  // the realistic plant when --plant is given (docs/plant.md); else the ideal one
+    if (!plant_file.empty()) {
+        std::string perr;
+        if (!sim::loadPlant(plant_file, plant, perr)) {
+            std::fprintf(stderr, "hexsim: %s\n", perr.c_str());
+            return 2;
+        }
+    }
     sim::Scenario sc;
     std::string err;
     if (!sim::loadScenario(scenario_file, sc, err)) {
@@ -58,6 +82,17 @@ int cmdRun(int argc, char** argv) {
 
     sim::SimConfig cfg;
     cfg.canopen = !direct;  // the firmware's CANopen path unless --direct
+    if (!plant_file.empty()) {
+        cfg.plant.mech = plant.mech;
+        cfg.plant_mass = plant.mass;
+        cfg.wind = plant.wind;
+        if (plant.has_servo) fw::applyGains(plant.gains, cfg.servo);
+    }
+    cfg.wind_seed = seed;  // the gusts (realistic plant)
+    if (wind_mps >= 0) {
+        cfg.wind.speed_mps = wind_mps;
+        cfg.wind.from_deg = wind_from_deg;
+    }
     sim::SimBoard board(cfg);
     if (!corrections_file.empty()) {  // a correction set at start-up (docs/corrections.md)
         std::ifstream cin(corrections_file);
@@ -88,6 +123,7 @@ int cmdRun(int argc, char** argv) {
     std::fclose(f);
     const double wall = std::chrono::duration<double>(w1 - w0).count();
     sim::printSummary(stdout, r);
+    sim::printPlantSummary(stdout, r);
     std::printf("\nsimulated %.1f s in %.3f s wall: %.0fx real time; %llu telemetry records -> %s\n", r.sim_time_s, wall,
                 r.sim_time_s / wall, static_cast<unsigned long long>(r.telemetry_records), csv.c_str());
     fw::Scheduler& s = board.controller().scheduler();
@@ -100,5 +136,5 @@ int cmdRun(int argc, char** argv) {
 }
 
 const sim::CliRegistrar kRegRun(sim::hexsimCommands(),
-                                {"run", cmdRun, "run [--scenario FILE] [--seed N] [--telemetry FILE.csv] [--realtime] [--timings] [--direct] [--corrections FILE]: a scenario against the simulated mount"});
+                                {"run", cmdRun, "run [--scenario FILE] [--seed N] [--telemetry FILE.csv] [--realtime] [--timings] [--direct] [--corrections FILE] [--plant FILE] [--wind SPEED_MPS[,FROM_DEG]]: a scenario against the simulated mount"});
 }  // namespace

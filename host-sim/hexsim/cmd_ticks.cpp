@@ -150,6 +150,7 @@ bool commandOf(const sim::ScenarioStep& st, fw::Source src, std::int64_t utc_now
             c.hexpol = st.hexpol_deg * d;
             return true;
         case K::End:
+        case K::Wind:  // the caller's: the simulated weather, no command
         case K::ProtrackRaster: return false;
     }
     return false;
@@ -212,6 +213,10 @@ bool runTicks(const sim::Scenario& sc, std::uint64_t total_ticks, const std::str
                                  : (!ctrl.modes().moving() && now + 1e-9 >= motion_end_s + st.time_s);
             if (!due) break;
             ++next;
+            if (st.kind == sim::ScenarioStep::Kind::Wind) {
+                board.setWind(st.wind_mps, st.wind_from_deg);
+                continue;
+            }
             fw::Command c;
             if (!commandOf(st, source, board.clock().utcNs(), c)) {
                 // End: the scenario starts over from here.
