@@ -343,6 +343,7 @@ RunResult runScenario(SimBoard& board, const Scenario& sc, const RunOptions& opt
                     cur.mt_ferr_max_m = std::fmax(cur.mt_ferr_max_m, fe);
                     cur.sum_mf2 += fe * fe;
                     cur.mt_unseen_len_max_m = std::fmax(cur.mt_unseen_len_max_m, std::fabs(ul));
+                    cur.mt_torque_max_nm = std::fmax(cur.mt_torque_max_nm, t.torque_nm[i]);
                     cur.sum_ml2 += ul * ul;
                     cur.sum_ml[i] += ul;
                 }
@@ -397,23 +398,23 @@ void printPlantSummary(std::FILE* f, const RunResult& r) {
     for (const auto& p : r.phases) any = any || p.mech;
     if (!any) return;
     std::fprintf(f, "\nplant (tracking window as trk_*: following error; sky error seen by the encoders / unseen; unseen jack length)\n");
-    std::fprintf(f, "%-30s %9s %9s %9s %9s %9s %9s %9s %9s %9s %9s %8s %9s %9s\n", "phase", "wind_mean", "wind_max",
+    std::fprintf(f, "%-30s %9s %9s %9s %9s %9s %9s %9s %9s %9s %9s %8s %8s %9s %9s\n", "phase", "wind_mean", "wind_max",
                  "ferr_rms", "ferr_max", "seen_rms", "seen_max", "unsn_rms", "unsn_max", "uLen_rms", "uLen_max",
-                 "tq_max", "tq_limit", "sat_ticks");
-    std::fprintf(f, "%-30s %9s %9s %9s %9s %9s %9s %9s %9s %9s %9s %8s %9s %9s\n", "", "m/s", "m/s", "um", "um", "as",
-                 "as", "as", "as", "um", "um", "Nm", "Nm", "");
+                 "tq_trk", "tq_max", "tq_limit", "sat_ticks");
+    std::fprintf(f, "%-30s %9s %9s %9s %9s %9s %9s %9s %9s %9s %9s %8s %8s %9s %9s\n", "", "m/s", "m/s", "um", "um", "as",
+                 "as", "as", "as", "um", "um", "Nm", "Nm", "Nm", "");
     for (const auto& p : r.phases) {
         if (!p.mech) continue;
-        char c[8][16];
-        const double v[8] = {p.mt_ferr_rms_m * 1e6, p.mt_ferr_max_m * 1e6, p.mt_seen_rms_rad / kin::kArcsec,
+        char c[9][16];
+        const double v[9] = {p.mt_ferr_rms_m * 1e6, p.mt_ferr_max_m * 1e6, p.mt_seen_rms_rad / kin::kArcsec,
                              p.mt_seen_max_rad / kin::kArcsec, p.mt_unseen_rms_rad / kin::kArcsec,
-                             p.mt_unseen_max_rad / kin::kArcsec, p.mt_unseen_len_rms_m * 1e6, p.mt_unseen_len_max_m * 1e6};
-        for (int k = 0; k < 8; ++k) {
+                             p.mt_unseen_max_rad / kin::kArcsec, p.mt_unseen_len_rms_m * 1e6, p.mt_unseen_len_max_m * 1e6, p.mt_torque_max_nm};
+        for (int k = 0; k < 9; ++k) {
             if (p.n_m) std::snprintf(c[k], sizeof c[k], "%.3f", v[k]);
             else std::snprintf(c[k], sizeof c[k], "-");
         }
-        std::fprintf(f, "%-30s %9.2f %9.2f %9s %9s %9s %9s %9s %9s %9s %9s %8.2f %9.2f %9u\n", p.name.c_str(),
-                     p.wind_mean_mps, p.wind_max_mps, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], p.torque_max_nm,
+        std::fprintf(f, "%-30s %9.2f %9.2f %9s %9s %9s %9s %9s %9s %9s %9s %8s %8.2f %9.2f %9u\n", p.name.c_str(),
+                     p.wind_mean_mps, p.wind_max_mps, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], p.torque_max_nm,
                      p.torque_limit_nm, p.saturated_ticks);
     }
 }

@@ -28,6 +28,7 @@ struct PhaseStats {
     double mt_ferr_max_m = 0, mt_ferr_rms_m = 0;
     double mt_seen_max_rad = 0, mt_seen_rms_rad = 0, mt_unseen_max_rad = 0, mt_unseen_rms_rad = 0;
     double mt_unseen_len_max_m = 0, mt_unseen_len_rms_m = 0, mt_unseen_len_mean_m[6] = {};
+    double mt_torque_max_nm = 0;  // peak motor torque while tracking
     double torque_max_nm = 0, torque_limit_nm = 0, wind_max_mps = 0, wind_mean_mps = 0;
     std::uint32_t saturated_ticks = 0;
     // accumulators

@@ -16,6 +16,7 @@
 
 #include "host-sim/alloc_trap.hpp"
 #include "host-sim/cli.hpp"
+#include "host-sim/plant_file.hpp"
 #include "host-sim/scenario.hpp"
 #include "host-sim/sim_board.hpp"
 
@@ -24,7 +25,7 @@ namespace {
 void* volatile g_sink = nullptr;
 
 constexpr const char* kUsage =
-    "usage: hexsim ticks [--scenario FILE] [--hours H] [--repeat N] [--alloc-after-init new|malloc]";
+    "usage: hexsim ticks [--scenario FILE] [--hours H] [--repeat N] [--alloc-after-init new|malloc] [--plant FILE]";
 
 int usage(const std::string& why) {
     std::fprintf(stderr, "hexsim: ticks: %s\n%s\n", why.c_str(), kUsage);
@@ -182,10 +183,18 @@ struct TickRun {
 // limit's search starts at 107.
 constexpr std::uint32_t kAstroPhases[] = {7, 57, 107, 157};
 
+const sim::PlantFile* g_plant = nullptr;  // hexsim ticks --plant FILE (nullptr: the ideal plant)
+
 bool runTicks(const sim::Scenario& sc, std::uint64_t total_ticks, const std::string& alloc_kind,
               std::vector<std::uint32_t>& tick_ns, TickRun& r) {
     sim::SimConfig cfg;
     cfg.real_cpu_timer = true;
+    if (g_plant) {  // --plant: the realistic plant, its wind and the servo gains of its [servo] section
+        cfg.plant.mech = g_plant->mech;
+        cfg.plant_mass = g_plant->mass;
+        cfg.wind = g_plant->wind;
+        if (g_plant->has_servo) fw::applyGains(g_plant->gains, cfg.servo);
+    }
     sim::SimBoard board(cfg);
     if (!board.init()) {
         std::fprintf(stderr, "hexsim: ticks: the controller could not establish its position\n");
@@ -285,9 +294,19 @@ int cmdTicks(int argc, char** argv) {
     std::string alloc_kind;
     for (int a = 0; a < argc; ++a) {
         const std::string o = argv[a];
-        if (a + 1 >= argc && (o == "--scenario" || o == "--hours" || o == "--alloc-after-init" || o == "--repeat"))
+        if (a + 1 >= argc && (o == "--scenario" || o == "--hours" || o == "--alloc-after-init" || o == "--repeat" ||
+                              o == "--plant"))
             return usage("option needs a value: " + o);
         if (o == "--scenario") scenario_file = argv[++a];
+        else if (o == "--plant") {
+            static sim::PlantFile plant;
+            std::string err;
+            if (!sim::loadPlant(argv[++a], plant, err)) {
+                std::fprintf(stderr, "hexsim: %s\n", err.c_str());
+                return 2;
+            }
+            g_plant = &plant;
+        }
         else if (o == "--hours") {
             const char* v = argv[++a];
             char* end = nullptr;
@@ -388,6 +407,6 @@ int cmdTicks(int argc, char** argv) {
 const sim::CliRegistrar kRegTicks(
     sim::hexsimCommands(),
     {"ticks", cmdTicks,
-     "ticks [--scenario FILE] [--hours H] [--repeat N] [--alloc-after-init new|malloc]: full-tick execution time p50/p99/p99.9/max over H simulated hours, allocation trap armed; with N > 1 the same ticks N times and each tick's minimum"});
+     "ticks [--scenario FILE] [--hours H] [--repeat N] [--alloc-after-init new|malloc] [--plant FILE]: full-tick execution time p50/p99/p99.9/max over H simulated hours, allocation trap armed; with N > 1 the same ticks N times and each tick's minimum"});
 
 }  // namespace
