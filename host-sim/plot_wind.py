@@ -62,7 +62,6 @@ def main():
     a2.plot(speeds, torque_trk, "^-", label="peak motor torque while tracking (any jack)")
     a2.plot(speeds, torque, "o-", label="peak motor torque, whole phase (slew from stow)")
     a2.plot(speeds, limit, "k--", label="drive torque limit")
-    a2.axhline(15.8, color="grey", lw=0.8, ls=":", label="motor rated torque 15.8 Nm")
     a2.set_xlabel("mean wind speed (m/s), gusts von Karman, I = 0.15")
     a2.set_ylabel("Nm")
     a2.legend(fontsize=8)
