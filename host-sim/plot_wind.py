@@ -49,10 +49,25 @@ def main():
         torque_trk.append(float(p[10]) if p[10] != "-" else float("nan"))
         torque.append(float(p[11]))
         limit.append(float(p[12]))
+    # Steady wind (scripts/plant_sweep.sh: turbulence intensity 0, the station never reads > 30 m/s).
+    st_v, st_rms, st_tq = [], [], []
+    for v in ("20", "30"):
+        try:
+            m, p = track_rows(f"{src}/steady_{v}.txt")
+        except OSError:
+            continue
+        st_v.append(float(v))
+        st_rms.append(float(m[8]))
+        st_tq.append(float(p[10]))
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
     a1.plot(speeds, trk_rms, "o-", label="sky error rms (true pose vs target)")
     a1.plot(speeds, trk_max, "s--", label="sky error max")
     a1.plot(speeds, unseen, "^-", label="unseen by the encoders, rms")
+    if st_v:
+        a1.plot(st_v, st_rms, "D", mfc="none", color="k", label="sky error rms, steady wind (no gusts)")
+    for v, r in zip(speeds, trk_rms):
+        if r != r:  # no tracking: the supervisor stowed on a gust above 30 m/s
+            a1.annotate("wind stow,\nno tracking", (v, 1.0), ha="center", fontsize=8)
     a1.axhline(1.0, color="grey", lw=0.8, ls=":")
     a1.set_yscale("log")
     a1.set_ylabel("arcsec")
@@ -61,6 +76,8 @@ def main():
     a1.grid(True, which="both", alpha=0.3)
     a2.plot(speeds, torque_trk, "^-", label="peak motor torque while tracking (any jack)")
     a2.plot(speeds, torque, "o-", label="peak motor torque, whole phase (slew from stow)")
+    if st_v:
+        a2.plot(st_v, st_tq, "D", mfc="none", color="k", label="peak torque while tracking, steady wind")
     a2.plot(speeds, limit, "k--", label="drive torque limit")
     a2.set_xlabel("mean wind speed (m/s), gusts von Karman, I = 0.15")
     a2.set_ylabel("Nm")
