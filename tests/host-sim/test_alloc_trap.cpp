@@ -104,6 +104,15 @@ TEST(AllocTrap, LongRunNeverTripsTheTrap) {
     CHECK_TEXT(c.out.find("2 repetitions") != std::string::npos, c.out.c_str());
 }
 
+// The realistic plant (docs/plant.md) with the wind rising to 28 m/s at 300 s (its gust synthesis
+// redrawn inside the loop) and the supervisor's wind stow: 72 000 ticks armed, zero heap calls.
+TEST(AllocTrap, RealisticPlantWithWindNeverTripsTheTrap) {
+    Child c = runHexsim({"ticks", "--hours", "0.1", "--plant", "host-sim/plants/amiba.plant", "--scenario",
+                         "host-sim/scenarios/wind_stow.scn"});
+    CHECK_TEXT(c.exited(0), ("status " + std::to_string(c.status) + " stderr: " + c.err).c_str());
+    CHECK_TEXT(c.out.find("armed over 72000 ticks, 0 heap calls") != std::string::npos, c.out.c_str());
+}
+
 TEST(AllocTrap, BadOptionIsRefusedWithOneLineNamingIt) {
     Child c = runHexsim({"ticks", "--alloc-after-init", "calloc"});
     CHECK(c.exited(2));
