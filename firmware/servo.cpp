@@ -175,7 +175,7 @@ bool Servo::init() {
         return false;
     }
     if (m_law.loadModelOn()) {  // the encoders' unseen length at this pose, then the pose again
-        m_law.updateUnseen(m_geo, pose);
+        m_law.updateUnseen(m_geo, pose, m_in.wind_speed_mps, m_in.wind_from);
         kin::Lengths La = L;
         m_law.addUnseen(La);
         if (locate(La, cs, nullptr, true, pose).status != kin::FkStatus::Ok) {
@@ -249,7 +249,7 @@ void Servo::tick() {
     }
     s.fk_iterations = fr.iterations;
     s.actual_pose = pose;
-    m_law.updateUnseen(m_geo, pose);  // the next reading's unseen length (load model; off: nothing)
+    m_law.updateUnseen(m_geo, pose, m_in.wind_speed_mps, m_in.wind_from, dt);  // next reading's unseen length (off: nothing)
     kin::mountFromPose(m_geo, pose, s.mount.az, s.mount);
     s.actual = s.mount;
     if (cs) {

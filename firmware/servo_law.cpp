@@ -38,11 +38,22 @@ double ServoLaw::integral(int i, double following_m, double dt_s, bool active, b
 
 void ServoLaw::resetIntegral() { m_integ.fill(0.0); }
 
-void ServoLaw::updateUnseen(const kin::Geometry& g, const kin::Pose& pose) {
+void ServoLaw::updateUnseen(const kin::Geometry& g, const kin::Pose& pose, double wind_mps, double wind_from_rad,
+                            double dt_s) {
     if (!loadModelOn()) return;
     kin::LegSet legs;
     kin::inverseKinematics(g, pose, legs);
-    if (!kin::legForces(legs, kin::gravityWrench(m_p.load, pose, legs), m_load)) {
+    kin::Wrench w = kin::gravityWrench(m_p.load, pose, legs);
+    if ((m_p.wind.drag_area_face_m2 > 0.0 || m_p.wind.drag_area_edge_m2 > 0.0) && std::isfinite(wind_mps) &&
+        wind_mps >= 0.0 && std::isfinite(wind_from_rad)) {
+        const double tau = m_p.wind_smoothing_s;
+        if (m_wind_mps < 0.0 || !(tau > 0.0)) m_wind_mps = wind_mps;
+        else m_wind_mps += (wind_mps - m_wind_mps) * (dt_s / (tau + dt_s));
+        const kin::Wrench d = kin::dragWrench(m_p.wind, m_wind_mps, wind_from_rad, pose, legs);
+        w.force += d.force;
+        w.torque += d.torque;
+    }
+    if (!kin::legForces(legs, w, m_load)) {
         m_unseen.fill(0.0);
         return;
     }
@@ -118,6 +129,10 @@ bool parseServoGains(const char* text, std::size_t size, ServoGains& out, GainsE
             {"stiffness_npm", &g.law.stiffness_npm, 0.0, 1e12},
             {"backlash_m", &g.law.backlash_m, 0.0, 1e-3},
             {"backlash_min_load_n", &g.law.backlash_min_load_n, 0.0, 1e5},
+            {"wind_air_density_kgpm3", &g.law.wind.air_density_kgpm3, 0.1, 2.0},
+            {"wind_drag_area_face_m2", &g.law.wind.drag_area_face_m2, 0.0, 1e3},
+            {"wind_drag_area_edge_m2", &g.law.wind.drag_area_edge_m2, 0.0, 1e3},
+            {"wind_smoothing_s", &g.law.wind_smoothing_s, 0.0, 60.0},
         };
         bool done = false;
         for (const Scalar& sc : scalars) {
@@ -127,11 +142,14 @@ bool parseServoGains(const char* text, std::size_t size, ServoGains& out, GainsE
             *sc.dst = v[0];
             done = true;
         }
-        if (!done && std::strcmp(key, "load_com_m") == 0) {
+        kin::Vec3* vec = std::strcmp(key, "load_com_m") == 0              ? &g.law.load.com_m
+                         : std::strcmp(key, "wind_pressure_centre_m") == 0 ? &g.law.wind.pressure_centre_m
+                                                                           : nullptr;
+        if (!done && vec) {
             if (!numbers(rest, v, 3)) return fail("expected three numbers (m) after", key);
             for (double x : v)
                 if (std::fabs(x) > 10.0) return fail("value out of range for", key);
-            g.law.load.com_m = kin::Vec3(v[0], v[1], v[2]);
+            *vec = kin::Vec3(v[0], v[1], v[2]);
             done = true;
         }
         if (!done) return fail("unknown key", key);

@@ -18,6 +18,10 @@ struct ServoLawParams {
     double stiffness_npm = 0.0;         // jack axial stiffness (N/m); 0: no compression term
     double backlash_m = 0.0;            // worm backlash (total play, m): b/2 by the load's sign
     double backlash_min_load_n = 300.0; // below this |load| the spindle's side is unknown: no term
+    // Wind feed-forward: the drag of the wind the weather station reports (1 Hz) added to the load
+    // model's wrench; drag areas 0: off.
+    kin::DragModel wind;
+    double wind_smoothing_s = 1.0;      // first-order filter on the 1 Hz readings (no step per second)
 };
 
 // The servo's gains as a configuration file sets them (the [servo] section).
@@ -51,7 +55,10 @@ public:
 
     // Predicted true-minus-encoder length of each jack at the pose (m): backlash side minus
     // compression, from the gravity statics of the load model. Heap-free (fixed-size LU).
-    void updateUnseen(const kin::Geometry& g, const kin::Pose& pose);
+    // wind_mps, wind_from_rad: the weather station's last reading (used when the wind model is on).
+    // dt_s: time since the last call (the filter's step; 0 takes the reading as it is).
+    void updateUnseen(const kin::Geometry& g, const kin::Pose& pose, double wind_mps = 0.0, double wind_from_rad = 0.0,
+                      double dt_s = 0.0);
     const kin::Lengths& unseen() const { return m_unseen; }
     // Encoder lengths -> estimated true lengths (nothing without the load model).
     void addUnseen(kin::Lengths& L) const {
@@ -63,6 +70,7 @@ public:
         resetIntegral();
         m_unseen.fill(0.0);
         m_load.fill(0.0);
+        m_wind_mps = -1.0;
     }
 
 private:
@@ -70,6 +78,7 @@ private:
     kin::Lengths m_integ{};
     kin::Lengths m_unseen{};
     kin::Lengths m_load{};
+    double m_wind_mps = -1.0;  // filtered wind speed (-1: none yet)
 };
 
 }  // namespace fw

@@ -49,16 +49,13 @@ double WindField::speed(double t_s) const {
     return u > 0.0 ? u : 0.0;
 }
 
-// Quasi-steady drag q Cd A along the wind; Cd A between the face-on and edge-on values by the angle
-// between the platform normal and the wind.
 kin::Wrench windWrench(const WindParams& p, double u_mps, const kin::Pose& pose, const kin::LegSet& legs) {
-    const double az = p.from_deg * kPi / 180.0;
-    const kin::Vec3 toward(-std::sin(az), -std::cos(az), 0.0);  // x East, y North
-    const kin::Vec3 normal = pose.R * kin::Vec3::UnitZ();
-    const double c = std::fabs(normal.dot(toward));
-    const double cda = p.drag_area_face_m2 * c + p.drag_area_edge_m2 * std::sqrt(std::fmax(0.0, 1.0 - c * c));
-    const double q = 0.5 * p.air_density_kgpm3 * u_mps * u_mps;
-    return kin::forceAt(q * cda * toward, kin::platformCentroid(legs) + pose.R * p.pressure_centre_m, legs);
+    kin::DragModel d;
+    d.air_density_kgpm3 = p.air_density_kgpm3;
+    d.drag_area_face_m2 = p.drag_area_face_m2;
+    d.drag_area_edge_m2 = p.drag_area_edge_m2;
+    d.pressure_centre_m = p.pressure_centre_m;
+    return kin::dragWrench(d, u_mps, p.from_deg * kPi / 180.0, pose, legs);
 }
 
 }  // namespace sim

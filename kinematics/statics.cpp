@@ -33,6 +33,15 @@ Wrench gravityWrench(const MassModel& m, const Pose& pose, const LegSet& legs) {
     return w;
 }
 
+Wrench dragWrench(const DragModel& d, double u_mps, double from_rad, const Pose& pose, const LegSet& legs) {
+    const Vec3 toward(-std::sin(from_rad), -std::cos(from_rad), 0.0);  // x East, y North
+    const Vec3 normal = pose.R * Vec3::UnitZ();
+    const double c = std::fabs(normal.dot(toward));
+    const double cda = d.drag_area_face_m2 * c + d.drag_area_edge_m2 * std::sqrt(std::fmax(0.0, 1.0 - c * c));
+    const double q = 0.5 * d.air_density_kgpm3 * u_mps * u_mps;
+    return forceAt(q * cda * toward, platformCentroid(legs) + pose.R * d.pressure_centre_m, legs);
+}
+
 bool legForces(const LegSet& legs, const Wrench& w, Lengths& compression_n) {
     // Equilibrium: sum f_i u_i + F = 0 and sum f_i (arm_i x u_i) + T = 0, i.e. J^T f = -W with
     // J's rows [u_i^T, (arm_i x u_i)^T] (kin::jacobian).

@@ -18,4 +18,12 @@ run() {  # run PLANT SPEED OUT
 for v in $speeds; do run "$plant" "$v" "build/plant/wind_$v.txt"; done
 sed 's/^turbulence_intensity .*/turbulence_intensity 0/' "$plant" > build/plant/steady.plant
 for v in 20 30; do run build/plant/steady.plant "$v" "build/plant/steady_$v.txt"; done
+# The gains' measured justification (docs/plant.md "What the figures say"): no load model at 0 m/s,
+# no wind feed-forward at 10 m/s, integral action on at 10 m/s.
+sed 's/^load_mass_kg .*/load_mass_kg 0/;s/^load_joint_mass_kg .*/load_joint_mass_kg 0/' "$plant" > build/plant/nocomp.plant
+sed 's/^wind_drag_area_face_m2 .*/wind_drag_area_face_m2 0/;s/^wind_drag_area_edge_m2 .*/wind_drag_area_edge_m2 0/' "$plant" > build/plant/noff.plant
+sed 's/^ki_per_s2 .*/ki_per_s2 4/' "$plant" > build/plant/ki4.plant
+run build/plant/nocomp.plant 0 build/plant/nocomp_0.txt
+run build/plant/noff.plant 10 build/plant/noff_10.txt
+run build/plant/ki4.plant 10 build/plant/ki4_10.txt
 /usr/bin/python3 host-sim/plot_wind.py build/plant docs/img/plant_wind.png $speeds

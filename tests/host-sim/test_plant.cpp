@@ -275,9 +275,47 @@ TEST(ServoLaw, IntegralClampsAndHoldsWhileSaturated) {
     CHECK(std::signbit(off.integral(0, 1e-3, 0.005, true, false)));  // off: -0.0, adds nothing
 }
 
+// Load compensation: the unseen length is -(load / stiffness) - b/2 for the statics of gravity plus
+// the drag of the (filtered) station wind; the filter converges to the reading.
+TEST(ServoLaw, UnseenLengthFromGravityAndWindStatics) {
+    kin::Geometry g;
+    CHECK(kin::buildGeometry(kin::kDefaultGeometry, g) == kin::GeometryError::Ok);
+    const kin::Pose pose = kin::poseFromMount(g, kin::MountAngles{1.0, 55 * kin::kDeg, 0.0}, 0.0);
+    fw::ServoLawParams p;
+    p.load.mass_kg = 3500;
+    p.load.joint_mass_kg = 1267;
+    p.stiffness_npm = 1.5e8;
+    p.backlash_m = 5e-6;
+    p.wind.drag_area_face_m2 = 36;
+    p.wind.drag_area_edge_m2 = 8;
+    p.wind_smoothing_s = 1.0;
+    fw::ServoLaw law;
+    law.configure(p);
+    kin::LegSet legs;
+    kin::inverseKinematics(g, pose, legs);
+    kin::Wrench w = kin::gravityWrench(p.load, pose, legs);
+    const kin::Wrench d = kin::dragWrench(p.wind, 20.0, 0.5, pose, legs);
+    w.force += d.force;
+    w.torque += d.torque;
+    kin::Lengths f{};
+    CHECK(kin::legForces(legs, w, f));
+    auto side = [](double load) { return std::fabs(load) > 300.0 ? (load > 0 ? -2.5e-6 : 2.5e-6) : 0.0; };
+    law.updateUnseen(g, pose, 20.0, 0.5, 0.005);  // first reading taken as it is
+    for (int i = 0; i < 6; ++i) DOUBLES_EQUAL(-f[i] / 1.5e8 + side(f[i]), law.unseen()[i], 1e-12);
+    // A step of the reading to 0: after 5 filter time constants 0.7 % of the drag is left.
+    for (int k = 0; k < 1000; ++k) law.updateUnseen(g, pose, 0.0, 0.5, 0.005);
+    kin::Lengths f0{};
+    CHECK(kin::legForces(legs, kin::gravityWrench(p.load, pose, legs), f0));
+    for (int i = 0; i < 6; ++i) {
+        const double drag_part = (f[i] - f0[i]) / 1.5e8;
+        DOUBLES_EQUAL(-f0[i] / 1.5e8 + side(f0[i]), law.unseen()[i], 0.01 * std::fabs(drag_part) + 1e-12);
+    }
+}
+
 // Gains from a [servo] section; other sections skipped; keys missing keep their values.
 TEST(ServoLaw, GainsParserReadsOnlyItsSection) {
-    const char* t = "[jack]\nkp_per_s 99\n[servo]\nkp_per_s 6 # comment\nload_com_m 0 0 0.3\n[wind]\nspeed_mps 3\n";
+    const char* t = "[jack]\nkp_per_s 99\n[servo]\nkp_per_s 6 # comment\nload_com_m 0 0 0.3\n"
+                    "wind_pressure_centre_m 0 0 0.4\nwind_drag_area_face_m2 30\n[wind]\nspeed_mps 3\n";
     fw::ServoGains g;
     g.lag_s = 0.033;
     fw::GainsError e;
@@ -287,6 +325,8 @@ TEST(ServoLaw, GainsParserReadsOnlyItsSection) {
     DOUBLES_EQUAL(6.0, g.kp_per_s, 0);
     DOUBLES_EQUAL(0.033, g.lag_s, 0);
     DOUBLES_EQUAL(0.3, g.law.load.com_m.z(), 0);
+    DOUBLES_EQUAL(0.4, g.law.wind.pressure_centre_m.z(), 0);
+    DOUBLES_EQUAL(30, g.law.wind.drag_area_face_m2, 0);
     const char* bad = "[servo]\nkp_per_s 6\nlag_s 5\n";
     CHECK_FALSE(fw::parseServoGains(bad, std::strlen(bad), g, e));
     CHECK_EQUAL(3, e.line);
