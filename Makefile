@@ -57,6 +57,18 @@ $(BUILD)/lib/libhostsim.a: $(HOSTSIM_OBJ)
 	@rm -f $@
 	ar rcs $@ $^
 
+# host-sim/pointing: the off-line pointing analysis (fit, Shepard, run file, simulated run), its own
+# library, linked before libhostsim by the programs that use it (NAME_PRELIBS) and the unit tests.
+POINTING_SRC := $(wildcard host-sim/pointing/*.cpp)
+POINTING_OBJ := $(patsubst %.cpp,$(BUILD)/obj/%.o,$(POINTING_SRC))
+POINTING_LIB := $(BUILD)/lib/libpointing.a
+$(POINTING_LIB): $(POINTING_OBJ)
+	@mkdir -p $(@D)
+	@rm -f $@
+	ar rcs $@ $^
+hextool_PRELIBS := $(POINTING_LIB)
+hexsim_PRELIBS := $(POINTING_LIB)
+
 # Link order: higher layers first.
 LIBS := $(BUILD)/lib/libhostsim.a $(BUILD)/lib/libfirmware.a $(BUILD)/lib/libsafety.a \
         $(BUILD)/lib/libcorrections.a $(BUILD)/lib/libhal.a $(BUILD)/lib/libkinematics.a
@@ -68,16 +80,16 @@ PROGRAMS := hextool hexsim
 define prog_rule
 $(1)_SRC ?= $$(wildcard host-sim/$(1)/*.cpp)
 $(1)_OBJ := $$(patsubst %.cpp,$(BUILD)/obj/%.o,$$($(1)_SRC))
-$(BUILD)/$(1): $$($(1)_OBJ) $(LIBS)
-	$(CXX) $(CXXFLAGS) -o $$@ $$($(1)_OBJ) $(LIBS) $(LDLIBS) $$($(1)_LDLIBS)
+$(BUILD)/$(1): $$($(1)_OBJ) $$($(1)_PRELIBS) $(LIBS)
+	$(CXX) $(CXXFLAGS) -o $$@ $$($(1)_OBJ) $$($(1)_PRELIBS) $(LIBS) $(LDLIBS) $$($(1)_LDLIBS)
 endef
 $(foreach p,$(PROGRAMS),$(eval $(call prog_rule,$(p))))
 
 # Statically linked programs from the same objects (the initramfs of the SocketCAN test).
 define static_rule
-$(BUILD)/static/$(1): $$($(1)_OBJ) $(LIBS)
+$(BUILD)/static/$(1): $$($(1)_OBJ) $$($(1)_PRELIBS) $(LIBS)
 	@mkdir -p $$(@D)
-	$(CXX) $(CXXFLAGS) -static -o $$@ $$($(1)_OBJ) $(LIBS) $(LDLIBS) $$($(1)_LDLIBS)
+	$(CXX) $(CXXFLAGS) -static -o $$@ $$($(1)_OBJ) $$($(1)_PRELIBS) $(LIBS) $(LDLIBS) $$($(1)_LDLIBS)
 endef
 $(foreach p,$(PROGRAMS),$(eval $(call static_rule,$(p))))
 
@@ -87,9 +99,9 @@ TEST_SRC := $(filter-out tests/bench/%,$(shell find tests -name '*.cpp' 2>/dev/n
 TEST_OBJ := $(patsubst %.cpp,$(BUILD)/obj/%.o,$(TEST_SRC))
 TEST_WRAP := -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free
 $(BUILD)/obj/tests/%.o: CPPFLAGS += -include tests/support/prelude.hpp
-$(BUILD)/tests/unit_tests: $(TEST_OBJ) $(LIBS)
+$(BUILD)/tests/unit_tests: $(TEST_OBJ) $(POINTING_LIB) $(LIBS)
 	@mkdir -p $(@D)
-	$(CXX) $(CXXFLAGS) -o $@ $(TEST_OBJ) $(LIBS) -lCppUTest -lCppUTestExt $(LDLIBS) $(TEST_WRAP)
+	$(CXX) $(CXXFLAGS) -o $@ $(TEST_OBJ) $(POINTING_LIB) $(LIBS) -lCppUTest -lCppUTestExt $(LDLIBS) $(TEST_WRAP)
 
 BENCH_SRC := $(wildcard tests/bench/*.cpp)
 BENCH_OBJ := $(patsubst %.cpp,$(BUILD)/obj/%.o,$(BENCH_SRC))

@@ -8,7 +8,7 @@
 #include <string>
 
 #include "host-sim/cli.hpp"
-#include "host-sim/pointing_sim.hpp"
+#include "host-sim/pointing/pointing_sim.hpp"
 
 namespace {
 const char* kUsage =

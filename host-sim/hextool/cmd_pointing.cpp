@@ -10,8 +10,8 @@
 #include <string>
 
 #include "host-sim/cli.hpp"
-#include "host-sim/pointing_errors.hpp"
-#include "host-sim/pointing_fit.hpp"
+#include "host-sim/pointing/pointing_errors.hpp"
+#include "host-sim/pointing/pointing_fit.hpp"
 #include "kinematics/types.hpp"
 
 namespace {
@@ -214,7 +214,7 @@ int cmdFit(int argc, char** argv) {
                       ot.a / kArcmin, ot.phi / kDeg, ot.c_az / kArcmin, ot.c_el / kArcmin);
         meta << buf;
         meta.close();
-        const std::string cmd = "/usr/bin/python3 host-sim/plot_pointing.py '" + report + "'";
+        const std::string cmd = "/usr/bin/python3 host-sim/pointing/plot_pointing.py '" + report + "'";
         if (std::system(cmd.c_str()) != 0) {
             std::fprintf(stderr, "hextool pointing: the plot script failed (%s)\n", cmd.c_str());
             return 1;

@@ -1,5 +1,5 @@
 // Injected pointing errors: file format, plant setup, OT line of sight (docs/pointing.md).
-#include "host-sim/pointing_errors.hpp"
+#include "host-sim/pointing/pointing_errors.hpp"
 
 #include <cerrno>
 #include <cmath>

@@ -1,6 +1,6 @@
 // Pointing-run analysis: OT signature, eq. (3) residuals, the IT by cubic Shepard, cross-validation,
 // the model fit and the correction set (docs/pointing.md).
-#include "host-sim/pointing_fit.hpp"
+#include "host-sim/pointing/pointing_fit.hpp"
 
 #include <algorithm>
 #include <cmath>

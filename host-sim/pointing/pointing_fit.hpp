@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 #include "corrections/correction_set.hpp"
-#include "host-sim/pointing_run.hpp"
-#include "host-sim/pointing_shepard.hpp"
+#include "host-sim/pointing/pointing_run.hpp"
+#include "host-sim/pointing/pointing_shepard.hpp"
 
 namespace sim {
 

@@ -4,7 +4,7 @@
 # mount with the set on -> its fit. Prints both runs' figures as `run1 NAME VALUE UNIT` and
 # `run2 NAME VALUE UNIT` lines.
 #
-# usage: host-sim/pointing_loop.sh [--build DIR] [--out DIR] [--report] [--fit-opts "OPTS"] [pointing-run OPTIONS...]
+# usage: host-sim/pointing/pointing_loop.sh [--build DIR] [--out DIR] [--report] [--fit-opts "OPTS"] [pointing-run OPTIONS...]
 #   --build DIR      where hexsim and hextool are (default build)
 #   --out DIR        where run1.csv, set.txt, run2.csv, fit1.txt, fit2.txt go (default: a fresh temp dir, kept)
 #   --report         also write report1/ and report2/ PNGs (`hextool pointing fit --report`)

@@ -1,5 +1,5 @@
 // Pointing-run CSV reader and writer (docs/pointing.md).
-#include "host-sim/pointing_run.hpp"
+#include "host-sim/pointing/pointing_run.hpp"
 
 #include <cerrno>
 #include <cmath>

@@ -1,5 +1,5 @@
 // Cubic Shepard interpolation (Renka 1999, CSHEP2D), planar and on the sky.
-#include "host-sim/pointing_shepard.hpp"
+#include "host-sim/pointing/pointing_shepard.hpp"
 
 #include <algorithm>
 #include <cmath>

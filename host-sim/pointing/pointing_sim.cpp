@@ -1,12 +1,12 @@
 // Simulated pointing run (docs/pointing.md).
-#include "host-sim/pointing_sim.hpp"
+#include "host-sim/pointing/pointing_sim.hpp"
 
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <erfa.h>
 
-#include "host-sim/pointing_fit.hpp"
+#include "host-sim/pointing/pointing_fit.hpp"
 #include "host-sim/sim_board.hpp"
 #include "kinematics/mount.hpp"
 

@@ -5,8 +5,8 @@
 #include <string>
 #include <utility>
 #include <vector>
-#include "host-sim/pointing_errors.hpp"
-#include "host-sim/pointing_run.hpp"
+#include "host-sim/pointing/pointing_errors.hpp"
+#include "host-sim/pointing/pointing_run.hpp"
 
 namespace sim {
 

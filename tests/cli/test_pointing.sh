@@ -14,8 +14,8 @@ within() {
   if [ -n "$v" ] && awk -v v="$v" -v lo="$3" -v hi="$4" 'BEGIN { exit !(v >= lo && v <= hi) }'; then ok; else bad "$1 = '$v' not in [$3, $4] ($2)"; fi
 }
 
-# The verification loop (host-sim/pointing_loop.sh): run 1 -> fit -> set -> run 2 with the set on.
-if bash host-sim/pointing_loop.sh --build "$build" --out "$tmp/loop" --report >"$tmp/loop.txt" 2>&1; then ok; else bad "pointing_loop: $(cat "$tmp/loop.txt")"; fi
+# The verification loop (host-sim/pointing/pointing_loop.sh): run 1 -> fit -> set -> run 2 with the set on.
+if bash host-sim/pointing/pointing_loop.sh --build "$build" --out "$tmp/loop" --report >"$tmp/loop.txt" 2>&1; then ok; else bad "pointing_loop: $(cat "$tmp/loop.txt")"; fi
 grep '^run1 ' "$tmp/loop.txt" | cut -d' ' -f2- >"$tmp/fit1.txt"
 grep '^run2 ' "$tmp/loop.txt" | cut -d' ' -f2- >"$tmp/fit2.txt"
 within residual_rms_arcmin "$tmp/fit1.txt" 0.6 1.4
@@ -51,7 +51,7 @@ expect_bad_input "missing file" "$tool" pointing fit "$tmp/none.csv"
 expect_bad_input "bad grid" "$tool" pointing fit "$tmp/loop/run1.csv" --it-grid 7,30,90,5
 expect_bad_input "unknown option" "$tool" pointing fit "$tmp/loop/run1.csv" --bogus 1
 expect_bad_input "bad pre-model term" "$tool" pointing fit "$tmp/loop/run1.csv" --pre-model hp_eta,bogus
-expect_exit 2 "loop: bad run option" bash host-sim/pointing_loop.sh --build "$build" --out "$tmp/bad" --stars 5
+expect_exit 2 "loop: bad run option" bash host-sim/pointing/pointing_loop.sh --build "$build" --out "$tmp/bad" --stars 5
 expect_bad_input "no --out" "$sim" pointing-run --stars 20
 expect_bad_input "bad stars" "$sim" pointing-run --stars 5 --out "$tmp/x.csv"
 expect_bad_input "bad hexpol" "$sim" pointing-run --hexpol 0,45 --out "$tmp/x.csv"

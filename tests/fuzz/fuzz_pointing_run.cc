@@ -1,4 +1,4 @@
-// libFuzzer target for the pointing-run CSV reader (host-sim/pointing_run.cpp, docs/pointing.md); not
+// libFuzzer target for the pointing-run CSV reader (host-sim/pointing/pointing_run.cpp, docs/pointing.md); not
 // part of the unit-test build (.cc). The reader is host code, so it is compiled in here directly and
 // `make fuzz` (scripts/fuzz.sh, loop-library sources only) needs no change. By hand, from the repo root:
 //   clang++ -std=c++17 -O1 -g -fsanitize=fuzzer,address,undefined -I. tests/fuzz/fuzz_pointing_run.cc \
@@ -13,7 +13,7 @@
 #include <cstring>
 #include <string>
 
-#include "host-sim/pointing_run.cpp"
+#include "host-sim/pointing/pointing_run.cpp"
 
 namespace {
 bool inRange(double v, double lo, double hi) { return std::isfinite(v) && v >= lo && v <= hi; }

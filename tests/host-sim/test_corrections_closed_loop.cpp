@@ -2,7 +2,7 @@
 // u-joint offsets in its geometry: with the matching correction set and geometry the controller
 // points to better than 1 arcsec; with corrections off the error is what the injected errors predict.
 #include "CppUTest/TestHarness.h"
-#include "host-sim/pointing_errors.hpp"
+#include "host-sim/pointing/pointing_errors.hpp"
 #include "host-sim/sim_board.hpp"
 
 using namespace sim;

@@ -1,7 +1,7 @@
 #include "CppUTest/TestHarness.h"
-#include "host-sim/pointing_errors.hpp"
-#include "host-sim/pointing_fit.hpp"
-#include "host-sim/pointing_sim.hpp"
+#include "host-sim/pointing/pointing_errors.hpp"
+#include "host-sim/pointing/pointing_fit.hpp"
+#include "host-sim/pointing/pointing_sim.hpp"
 #include "kinematics/fk.hpp"
 #include "kinematics/mount.hpp"
 

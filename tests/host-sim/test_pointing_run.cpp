@@ -1,5 +1,5 @@
 #include "CppUTest/TestHarness.h"
-#include "host-sim/pointing_run.hpp"
+#include "host-sim/pointing/pointing_run.hpp"
 
 using namespace sim;
 

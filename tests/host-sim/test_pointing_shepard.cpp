@@ -1,5 +1,5 @@
 #include "CppUTest/TestHarness.h"
-#include "host-sim/pointing_shepard.hpp"
+#include "host-sim/pointing/pointing_shepard.hpp"
 
 #include <random>
 
