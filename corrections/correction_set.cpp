@@ -309,7 +309,8 @@ bool Parser::sectionLine() {
             ModelCoefficients& m = d.model;
             const double perdeg = kArcsec / kDeg;
             const double perv2 = kArcsec;  // arcsec/(m/s)^2 -> rad/(m/s)^2
-            Key keys[] = {{"ia_arcsec", &m.ia, kArcsec, -3600, 3600},     {"an_arcsec", &m.an, kArcsec, -3600, 3600},
+            Key keys[] = {{"ca_arcsec", &m.ca, kArcsec, -3600, 3600},     {"ie_arcsec", &m.ie, kArcsec, -3600, 3600},
+                          {"ia_arcsec", &m.ia, kArcsec, -3600, 3600},     {"an_arcsec", &m.an, kArcsec, -3600, 3600},
                           {"aw_arcsec", &m.aw, kArcsec, -3600, 3600},     {"ca_x_arcsec", &m.ca_x, kArcsec, -3600, 3600},
                           {"ca_y_arcsec", &m.ca_y, kArcsec, -3600, 3600}, {"npae_arcsec", &m.npae, kArcsec, -3600, 3600},
                           {"gc_arcsec", &m.gc, kArcsec, -3600, 3600},     {"gs_arcsec", &m.gs, kArcsec, -3600, 3600},
@@ -320,7 +321,7 @@ bool Parser::sectionLine() {
                           {"windup_rate_deg_s", &m.windup_rate, kDeg, 1e-5, 10},
                           {"ea_arcsec", &m.ea, kArcsec, -600, 600},       {"ee_arcsec", &m.ee, kArcsec, -600, 600},
                           {"kx_arcsec_per_mps2", &m.kx, perv2, -10, 10},  {"ke_arcsec_per_mps2", &m.ke, perv2, -10, 10}};
-            return keyLine(keys, 19, m_seen_key);
+            return keyLine(keys, 21, m_seen_key);
         }
         case kItS: {
             if (!std::strcmp(key, "az_deg")) return itAxis(d.az.data(), d.n_az, kItMaxAz, 0.0, 360.0 - 1e-9, true);
@@ -549,6 +550,7 @@ std::size_t formatCorrectionSet(const CorrectionSet& s, char* buf, std::size_t s
     put("begin ot\nhx_arcsec %.17g\nhy_arcsec %.17g\nend ot\n", s.telescope.ot.hx / kArcsec, s.telescope.ot.hy / kArcsec);
     const ModelCoefficients& m = s.telescope.model;
     text("begin model\n");
+    put("ca_arcsec %.17g\nie_arcsec %.17g\n", m.ca / kArcsec, m.ie / kArcsec);
     put("ia_arcsec %.17g\nan_arcsec %.17g\naw_arcsec %.17g\n", m.ia / kArcsec, m.an / kArcsec, m.aw / kArcsec);
     put("ca_x_arcsec %.17g\nca_y_arcsec %.17g\nnpae_arcsec %.17g\n", m.ca_x / kArcsec, m.ca_y / kArcsec, m.npae / kArcsec);
     put("gc_arcsec %.17g\ngs_arcsec %.17g\ntc_arcsec %.17g\nts_arcsec %.17g\n", m.gc / kArcsec, m.gs / kArcsec,

@@ -66,6 +66,8 @@ SkyOffset modelOffset(const ModelCoefficients& m, const Angles& a, const ModelPr
     const double v2 = w.wind_v2;
     const double sd = sA * w.c_wind - cA * w.s_wind, cd = cA * w.c_wind + sA * w.s_wind;  // sin, cos (Az - Az_w)
     SkyOffset o;
+    o.xi = m.ca;                                           // constants (zero partials)
+    o.eta = m.ie;
     o.xi += m.ia * cE;                                     // cone azimuth misorientation
     o.xi += sE * tx;                                       // cone tilt
     o.eta += -(m.an * cA + m.aw * sA);

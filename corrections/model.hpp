@@ -9,6 +9,8 @@ namespace corr {
 // Coefficients, rad unless stated. Sign convention: a positive coefficient times a positive basis
 // function means the true direction lies toward larger Az (xi) or larger El (eta) than the mount's.
 struct ModelCoefficients {
+    double ca = 0.0;          // constant cross-elevation offset (GBT CA): xi = CA
+    double ie = 0.0;          // elevation zero (GBT IE, sign: true minus mount): eta = IE
     double ia = 0.0;          // cone azimuth misorientation: xi = IA cos El  (dAz = IA)
     double an = 0.0;          // cone tilt, top toward North: xi = -AN sin El sin Az, eta = -AN cos Az
     double aw = 0.0;          // cone tilt, top toward East:  xi = +AW sin El cos Az, eta = -AW sin Az

@@ -36,6 +36,8 @@ constexpr Key kKeys[] = {
     {"saddle_arcmin", &PointingErrors::saddle_arcmin, 0, 10},
     {"saddle_phase_deg", &PointingErrors::saddle_phase_deg, -360, 360},
     {"hexpol_el_arcmin_per_deg", &PointingErrors::hexpol_el_arcmin_per_deg, -1, 1},
+    {"ca_arcmin", &PointingErrors::ca_arcmin, -30, 30},
+    {"ie_arcmin", &PointingErrors::ie_arcmin, -30, 30},
     {"noise_arcsec", &PointingErrors::noise_arcsec, 0, 60},
     {"gamma_deg", &PointingErrors::gamma_deg, -180, 180},
 };
@@ -44,6 +46,9 @@ kin::Vec3 rotate(const kin::Vec3& v, const kin::Vec3& axis, double angle) {
     return Eigen::AngleAxisd(angle, axis.normalized()) * v;
 }
 kin::Vec3 eAz(double az) { return kin::Vec3(std::cos(az), -std::sin(az), 0.0); }
+kin::Vec3 eEl(double az, double el) {
+    return kin::Vec3(-std::sin(el) * std::sin(az), -std::sin(el) * std::cos(az), std::cos(el));
+}
 }  // namespace
 
 bool parsePointingErrors(const std::string& text, const std::string& name, PointingErrors& out, std::string& err) {
@@ -138,6 +143,8 @@ double EffectiveCollimation::otPhase() const { return phaseOf(ot_x, ot_y); }
 double EffectiveCollimation::axisAmplitude() const { return std::hypot(axis_x, axis_y); }
 double EffectiveCollimation::amplitude() const { return std::hypot(ot_x + axis_x, ot_y + axis_y); }
 double EffectiveCollimation::phase() const { return phaseOf(ot_x + axis_x, ot_y + axis_y); }
+double EffectiveCollimation::cAz(const PointingErrors& e) const { return -(e.ca_arcmin * kArcmin + sky_xi); }
+double EffectiveCollimation::cEl(const PointingErrors& e) const { return -(e.ie_arcmin * kArcmin + sky_eta); }
 
 bool effectiveCollimation(const PointingErrors& e, const kin::GeometryParams& true_geometry,
                           const std::vector<kin::MountAngles>& poses, EffectiveCollimation& out, std::string& err) {
@@ -150,6 +157,7 @@ bool effectiveCollimation(const PointingErrors& e, const kin::GeometryParams& tr
     }
     const kin::ForwardKinematics fk(tru);
     std::vector<kin::Vec3> v;
+    std::vector<kin::Mat3> frames;
     for (const kin::MountAngles& m : poses) {
         kin::LegSet legs;
         kin::inverseKinematics(nom, kin::poseFromMount(nom, m), legs);
@@ -160,6 +168,7 @@ bool effectiveCollimation(const PointingErrors& e, const kin::GeometryParams& tr
         }
         const kin::Mat3 R = p.R * tru.align;  // true platform frame, as otLineOfSight uses it
         v.push_back(R.transpose() * (kin::pointingVector(tru, p) - kin::directionFromAzEl(m.az, m.el)));
+        frames.push_back(R);
     }
     kin::Vec3 mean = kin::Vec3::Zero();
     for (const auto& x : v) mean += x;
@@ -167,6 +176,11 @@ bool effectiveCollimation(const PointingErrors& e, const kin::GeometryParams& tr
     double s2 = 0;
     for (const auto& x : v) s2 += (x - mean).head<2>().squaredNorm();
     EffectiveCollimation c;
+    for (size_t i = 0; i < v.size(); ++i) {
+        const kin::Vec3 rest = frames[i] * (v[i] - mean);
+        c.sky_xi += rest.dot(eAz(poses[i].az)) / v.size();
+        c.sky_eta += rest.dot(eEl(poses[i].az, poses[i].el)) / v.size();
+    }
     const double t = e.ot_tilt_arcmin * kArcmin, td = e.ot_tilt_dir_deg * kDeg;
     c.ot_x = t * std::cos(td);
     c.ot_y = t * std::sin(td);
@@ -203,6 +217,8 @@ void otLineOfSight(const PointingErrors& e, const kin::Geometry& g, const kin::P
     all(eAz(az), -e.cone_gravity_arcmin * kArcmin * std::cos(el));                 // tips toward Az: El down
     all(eAz(e.cone_tilt_az_deg * kDeg), -e.cone_tilt_arcmin * kArcmin);            // top toward cone_tilt_az
     all(kin::Vec3::UnitZ(), -e.north_arcmin * kArcmin);                            // Az true = Az + north
+    all(eEl(az, el), -e.ca_arcmin * kArcmin);                                      // CA: toward larger Az
+    all(eAz(az), e.ie_arcmin * kArcmin);                                           // IE: El up
     los = d;
     ccd_x = cx;
     ccd_y = cy;

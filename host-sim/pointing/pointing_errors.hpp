@@ -25,6 +25,8 @@ struct PointingErrors {
     double saddle_arcmin = 0.25;         // saddle deformation OT wiggle at El 60 (scales with cos El / cos 60)
     double saddle_phase_deg = 20.0;
     double hexpol_el_arcmin_per_deg = 0.1;  // Fig. 11: elevation error linear in hexpol
+    double ca_arcmin = 0.0;              // constant cross-elevation offset, true minus mount (model term CA)
+    double ie_arcmin = 0.0;              // constant elevation offset (elevation zero), true minus mount (IE)
     double noise_arcsec = 1.0;           // CCD centroid noise, each axis (1 sigma)
     double gamma_deg = 0.7;              // CCD rotation to the sky (eq. 1)
 };
@@ -62,12 +64,18 @@ struct EffectiveCollimation {
     double ot_x = 0, ot_y = 0;      // injected OT tilt, true platform frame (rad)
     double axis_x = 0, axis_y = 0;  // mean u-joint axis tilt, true platform frame (rad)
     double axis_spread = 0;         // rms over the poses of the axis tilt about its mean (rad)
+    // The pose-dependent rest (axis tilt minus its platform mean), on the sky: its mean cross-elevation and
+    // elevation (rad, true minus mount), which a joint fit puts into the constants CA and IE.
+    double sky_xi = 0, sky_eta = 0;
     int poses = 0;
     double otAmplitude() const;
     double otPhase() const;
     double axisAmplitude() const;
     double amplitude() const;  // |OT + axis|: what eq. (2)'s A should recover
     double phase() const;      // its phi
+    // Eq. (2)'s constants (raw error, star minus boresight) a run can see: -(injected CA, IE + sky_xi, sky_eta).
+    double cAz(const PointingErrors& e) const;
+    double cEl(const PointingErrors& e) const;
 };
 bool effectiveCollimation(const PointingErrors& e, const kin::GeometryParams& true_geometry,
                           const std::vector<kin::MountAngles>& poses, EffectiveCollimation& out, std::string& err);

@@ -39,6 +39,7 @@ struct TermRef {
     double corr::ModelCoefficients::*member;
 };
 constexpr TermRef kTerms[] = {
+    {"ca", &corr::ModelCoefficients::ca},     {"ie", &corr::ModelCoefficients::ie},
     {"ia", &corr::ModelCoefficients::ia},     {"an", &corr::ModelCoefficients::an},
     {"aw", &corr::ModelCoefficients::aw},     {"ca_x", &corr::ModelCoefficients::ca_x},
     {"ca_y", &corr::ModelCoefficients::ca_y}, {"npae", &corr::ModelCoefficients::npae},
@@ -201,8 +202,42 @@ std::vector<double> hexpolSlices(const std::vector<PointingSample>& s) {
     return out;
 }
 
+namespace {
+// The images of one slice (or all of them, `shared`) as Shepard nodes: the correction vector (true minus
+// mount) at each direction; images within kMergeTol of each other (a star seen at several hexpols) merge
+// into one node with the mean vector.
+constexpr double kMergeTol = 1e-4;  // rad, 21"
+void sliceNodes(const std::vector<PointingSample>& residuals, double pol, bool shared, std::vector<double>& az,
+                std::vector<double>& el, Eigen::MatrixXd& f) {
+    std::vector<Eigen::Vector3d> dir, v;
+    std::vector<int> count;
+    for (const auto& x : residuals) {
+        if (!shared && std::fabs(x.hexpol - pol) > kHexpolZeroTol) continue;
+        const Eigen::Vector3d p(std::cos(x.el) * std::sin(x.az), std::cos(x.el) * std::cos(x.az), std::sin(x.el));
+        const Eigen::Vector3d c = -(x.xi * eAz(x.az) + x.eta * eEl(x.az, x.el));
+        size_t j = 0;
+        if (shared)
+            while (j < dir.size() && (dir[j] - p).norm() > kMergeTol) ++j;
+        else
+            j = dir.size();
+        if (j == dir.size()) {
+            dir.push_back(p);
+            v.push_back(c);
+            count.push_back(1);
+            az.push_back(x.az);
+            el.push_back(x.el);
+        } else {
+            v[j] += c;
+            ++count[j];
+        }
+    }
+    f.resize(static_cast<Eigen::Index>(v.size()), 3);
+    for (size_t i = 0; i < v.size(); ++i) f.row(static_cast<Eigen::Index>(i)) = (v[i] / count[i]).transpose();
+}
+}  // namespace
+
 bool buildIt(const std::vector<PointingSample>& residuals, const ItGridSpec& grid, const std::vector<double>& pols,
-             const ShepardOptions& opt, corr::InterpolationTable& t, std::string& err) {
+             const ShepardOptions& opt, corr::InterpolationTable& t, std::string& err, bool shared) {
     const int n_az = static_cast<int>(std::lround(360.0 / grid.az_step_deg));
     const int n_el = static_cast<int>(std::lround((grid.el_max_deg - grid.el_min_deg) / grid.el_step_deg)) + 1;
     const int n_pol = static_cast<int>(pols.size());
@@ -217,23 +252,18 @@ bool buildIt(const std::vector<PointingSample>& residuals, const ItGridSpec& gri
     for (int i = 0; i < n_az; ++i) out.az[i] = i * grid.az_step_deg * kDeg;
     for (int i = 0; i < n_el; ++i) out.el[i] = (grid.el_min_deg + i * grid.el_step_deg) * kDeg;
     for (int i = 0; i < n_pol; ++i) out.pol[i] = pols[i];
+    CubicShepard sh;
     for (int ip = 0; ip < n_pol; ++ip) {
-        std::vector<double> az, el;
-        std::vector<Eigen::Vector3d> v;
-        for (const auto& x : residuals) {
-            if (std::fabs(x.hexpol - pols[ip]) > kHexpolZeroTol) continue;
-            az.push_back(x.az);
-            el.push_back(x.el);
-            v.push_back(-(x.xi * eAz(x.az) + x.eta * eEl(x.az, x.el)));  // correction: true minus mount
-        }
-        Eigen::MatrixXd f(v.size(), 3);
-        for (size_t i = 0; i < v.size(); ++i) f.row(i) = v[i].transpose();
-        CubicShepard sh;
-        char what[64];
-        std::snprintf(what, sizeof what, "hexpol %g deg slice: ", pols[ip] / kDeg);
-        if (!sh.buildSky(az, el, f, opt, err)) {
-            err = what + err;
-            return false;
+        if (!shared || ip == 0) {
+            std::vector<double> az, el;
+            Eigen::MatrixXd f;
+            sliceNodes(residuals, pols[ip], shared, az, el, f);
+            char what[64];
+            std::snprintf(what, sizeof what, shared ? "all slices: " : "hexpol %g deg slice: ", pols[ip] / kDeg);
+            if (!sh.buildSky(az, el, f, opt, err)) {
+                err = what + err;
+                return false;
+            }
         }
         for (int ie = 0; ie < n_el; ++ie) {
             const double e = out.el[ie];
@@ -366,6 +396,7 @@ bool fitModel(const std::vector<PointingSample>& raw, const ModelFitOptions& opt
             f.terms.push_back(te);
         }
         f.weights.assign(n, 1.0);
+        f.cov = Eigen::MatrixXd::Zero(p0, p0);
         f.n_used = n;
         f.sky_rms = f.psd = skyRms(raw);
         out = std::move(f);
@@ -439,6 +470,9 @@ bool fitModel(const std::vector<PointingSample>& raw, const ModelFitOptions& opt
     Eigen::VectorXd h(p);
     for (int j = 0; j < p; ++j) h(j) = sv(j) > 1e-12 * sv(0) ? sv(j) / (sv(j) * sv(j) + lam2) : 0.0;
     const Eigen::MatrixXd cov = s2 * V * h.cwiseProduct(h).asDiagonal() * V.transpose();
+    f.cov = Eigen::MatrixXd::Zero(p0, p0);
+    for (int a = 0; a < p; ++a)
+        for (int b = 0; b < p; ++b) f.cov(cols[a], cols[b]) = cov(a, b) / (D(a) * D(b));
     for (int j = 0; j < p0; ++j) {
         TermEstimate te;
         te.name = opt.terms[j];

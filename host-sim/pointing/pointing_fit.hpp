@@ -56,9 +56,11 @@ std::vector<double> hexpolSlices(const std::vector<PointingSample>& s);
 
 // Fills `t` with the IT correction ("true minus mount", coordinate dAz) that cancels the residuals:
 // per slice, the 3-D error vector field is interpolated by cubic Shepard on the sky and projected
-// on the grid node's (Az, El) directions. Each slice needs at least 10 images.
+// on the grid node's (Az, El) directions. Each slice needs at least 10 images. `shared`: one field from
+// the images of every slice (a star seen at several hexpols is one node, its mean), the same in each
+// slice: for residuals the hexpol terms have already taken the hexpol dependence off.
 bool buildIt(const std::vector<PointingSample>& residuals, const ItGridSpec& grid, const std::vector<double>& pols,
-             const ShepardOptions& opt, corr::InterpolationTable& t, std::string& err);
+             const ShepardOptions& opt, corr::InterpolationTable& t, std::string& err, bool shared = false);
 // The on-sky correction (xi, eta) the table gives at (az, el, hexpol) (trilinear, the ACU's lookup).
 void itSkyCorrection(const corr::InterpolationTable& t, double az, double el, double hexpol, double& xi, double& eta);
 
@@ -79,7 +81,7 @@ bool crossValidateIt(const std::vector<PointingSample>& raw, bool with_tilt, con
 // = -raw. Columns are normalised; Tikhonov adds lambda^2 |x|^2 on the normalised coefficients; IRLS
 // (Tukey biweight, c = 4.685 robust sigma) down-weights outliers; weight-0 images count as rejected.
 struct ModelFitOptions {
-    std::vector<std::string> terms = {"ia", "an", "aw", "ca_x", "ca_y", "npae", "gc", "gs", "tc", "ts", "hp_xi", "hp_eta", "ea", "ee"};
+    std::vector<std::string> terms = {"ca", "ie", "ia", "an", "aw", "ca_x", "ca_y", "npae", "gc", "gs", "tc", "ts", "hp_xi", "hp_eta", "ea", "ee"};
     double tikhonov = 0.0;
     bool irls = false;
     int irls_iterations = 20;
@@ -96,6 +98,7 @@ struct ModelFit {
     double sky_rms = 0, psd = 0;   // rad: sqrt(RSS/N), sqrt(RSS/(N - p/2)), N images, p terms
     int n_used = 0, n_rejected = 0;
     std::vector<double> weights;   // per image (IRLS), 1 without
+    Eigen::MatrixXd cov;           // covariance of the terms' values (rad^2, opt.terms order; 0 where undetermined)
 };
 bool fitModel(const std::vector<PointingSample>& raw, const ModelFitOptions& opt, ModelFit& out, std::string& err);
 // A term's on-sky basis (xi, eta) at a position, through corr::modelOffset.

@@ -89,6 +89,7 @@ bool CubicShepard::build(const std::vector<Eigen::Vector3d>& pos, const Eigen::M
     std::vector<double> rc(n), rw(n);
     std::vector<double> d(n);
     std::vector<int> order(n);
+    Eigen::MatrixXd fs = f;  // the nodal values: f, or the smoother's fitted constants
     for (int k = 0; k < n; ++k) {
         for (int i = 0; i < n; ++i) d[i] = distance(pos[k], pos[i]);
         std::iota(order.begin(), order.end(), 0);
@@ -104,28 +105,35 @@ bool CubicShepard::build(const std::vector<Eigen::Vector3d>& pos, const Eigen::M
         rc[k] = radius(nc);
         rw[k] = radius(nw);
         if (m_sky) rw[k] = std::min(rw[k], kMaxSkyRadius), rc[k] = std::min(rc[k], kMaxSkyRadius);
-        Eigen::MatrixXd A = Eigen::MatrixXd::Zero(nc, kTerms), B(nc, f.cols());
+        // Smoothing: one more column (the constant) and the node itself as a row.
+        const int cols = opt.smooth ? kTerms + 1 : kTerms, c0 = opt.smooth ? 1 : 0;
+        Eigen::MatrixXd A = Eigen::MatrixXd::Zero(nc + 1, cols), B(nc + 1, f.cols());
         int rows = 0;
-        for (int j = 1; j <= nc; ++j) {
+        for (int j = opt.smooth ? 0 : 1; j <= nc; ++j) {
             const int i = order[j];
             if (d[i] >= rc[k]) continue;
-            const double w = (rc[k] - d[i]) / (rc[k] * d[i]);  // row weight; squared in the normal equations
+            const double u = d[i] / rc[k];
+            // Row weight (squared in the normal equations): Renka's, or a bounded one for the smoother.
+            const double w = opt.smooth ? (1 - u * u) * (1 - u * u) : (rc[k] - d[i]) / (rc[k] * d[i]);
             double s, t, r[kTerms];
             local(k, pos[k], pos[i], s, t);
             cubicRow(s / rc[k], t / rc[k], r);
-            for (int c = 0; c < kTerms; ++c) A(rows, c) = w * r[c];
-            B.row(rows) = w * (f.row(i) - f.row(k));
+            if (opt.smooth) A(rows, 0) = w;
+            for (int c = 0; c < kTerms; ++c) A(rows, c0 + c) = w * r[c];
+            B.row(rows) = opt.smooth ? Eigen::MatrixXd(w * f.row(i)) : Eigen::MatrixXd(w * (f.row(i) - f.row(k)));
             ++rows;
         }
-        A.conservativeResize(rows, kTerms);
+        A.conservativeResize(rows, cols);
         B.conservativeResize(rows, f.cols());
         // Minimum-norm solution where the neighbourhood cannot determine all nine (e.g. nodes on a line).
         Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeThinU | Eigen::ComputeThinV);
         svd.setThreshold(1e-10);
-        coef[k] = svd.solve(B);
+        const Eigen::MatrixXd x = svd.solve(B);
+        if (opt.smooth) fs.row(k) = x.row(0);
+        coef[k] = x.bottomRows(kTerms);
     }
     m_pos = pos;
-    m_f = f;
+    m_f = fs;
     m_coef = std::move(coef);
     m_rc = std::move(rc);
     m_rw = std::move(rw);

@@ -13,6 +13,11 @@ namespace sim {
 struct ShepardOptions {
     int nc = 17;  // nodes in each nodal function's least-squares fit (Renka: 17)
     int nw = 30;  // nodes within each node's radius of influence (Renka: 30)
+    // false: Renka's interpolant (Q_k(x_k) = f_k, rows weighted (R - d)/(R d)). true: a smoother for
+    // noisy values: each Q_k is a full cubic (its constant fitted too) by least squares over the node and
+    // its nc nearest neighbours with weights (1 - (d/R)^2)^2, so the interpolant no longer passes through
+    // the nodes; larger nc smooths more.
+    bool smooth = false;
 };
 
 class CubicShepard {

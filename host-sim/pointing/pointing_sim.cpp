@@ -101,6 +101,8 @@ bool simulatePointingRun(const PointingRunOptions& opt, PointingRun& out, Pointi
         put("injected_axis_spread_arcmin", ec.axis_spread / am);
         put("injected_effective_amplitude_arcmin", ec.amplitude() / am);
         put("injected_effective_phase_deg", ec.phase() / kDeg);
+        put("injected_c_az_arcmin", ec.cAz(opt.errors) / am);
+        put("injected_c_el_arcmin", ec.cEl(opt.errors) / am);
     }
     std::mt19937 rng(opt.seed);
     std::normal_distribution<double> noise(0.0, opt.errors.noise_arcsec);
