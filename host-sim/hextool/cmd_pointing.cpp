@@ -196,7 +196,7 @@ void printJointOt(const sim::JointOt& o) {
 
 // The truth a simulated run records (docs/pointing.md): printed beside the fit, never used by it.
 void printTruth(const sim::PointingRun& run, const sim::JointOt& ot) {
-    double eff_a = NAN, eff_phi = NAN, c_az = NAN, c_el = NAN;
+    double eff_a = NAN, eff_phi = NAN, c_az = NAN, c_el = NAN, ot_a = NAN, ot_phi = NAN;
     bool acu_ot = false;
     for (const auto& kv : run.header) {
         if (kv.first == "acu_corrects_ot") acu_ot = kv.second == "1";
@@ -208,16 +208,21 @@ void printTruth(const sim::PointingRun& run, const sim::JointOt& ot) {
         if (*end || kv.second.empty()) continue;
         if (kv.first == "injected_effective_amplitude_arcmin") eff_a = v * kArcmin;
         if (kv.first == "injected_effective_phase_deg") eff_phi = v * kDeg;
+        if (kv.first == "injected_ot_amplitude_arcmin") ot_a = v * kArcmin;
+        if (kv.first == "injected_ot_phase_deg") ot_phi = v * kDeg;
         if (kv.first == "injected_c_az_arcmin") c_az = v * kArcmin;
         if (kv.first == "injected_c_el_arcmin") c_el = v * kArcmin;
     }
     if (acu_ot) return;  // a verification run: the ACU already corrects what was injected
-    if (std::isfinite(eff_a) && std::isfinite(eff_phi)) {
-        put("ot_amplitude_error_arcmin", (ot.a - eff_a) / kArcmin, "arcmin");
-        put("ot_phase_error_deg", std::remainder(ot.phi - eff_phi, 2 * kin::kPi) / kDeg, "deg", 3);
+    // Against the injected OT tilt (the joint fit gives the cone-tilt-like share of the u-joint errors to
+    // an, aw), and against the effective collimation (OT + the u-joints' fixed axis tilt: what eq. (2) sees).
+    if (std::isfinite(ot_a) && std::isfinite(ot_phi)) {
+        put("ot_amplitude_error_arcmin", (ot.a - ot_a) / kArcmin, "arcmin");
+        put("ot_phase_error_deg", std::remainder(ot.phi - ot_phi, 2 * kin::kPi) / kDeg, "deg", 3);
+    }
+    if (std::isfinite(eff_a) && std::isfinite(eff_phi))
         put("ot_vector_error_arcmin", std::hypot(ot.a * std::cos(ot.phi) - eff_a * std::cos(eff_phi),
                                                  ot.a * std::sin(ot.phi) - eff_a * std::sin(eff_phi)) / kArcmin, "arcmin");
-    }
     if (std::isfinite(c_az)) put("c_az_error_arcmin", (ot.c_az - c_az) / kArcmin, "arcmin");
     if (std::isfinite(c_el)) put("c_el_error_arcmin", (ot.c_el - c_el) / kArcmin, "arcmin");
 }

@@ -143,8 +143,8 @@ double EffectiveCollimation::otPhase() const { return phaseOf(ot_x, ot_y); }
 double EffectiveCollimation::axisAmplitude() const { return std::hypot(axis_x, axis_y); }
 double EffectiveCollimation::amplitude() const { return std::hypot(ot_x + axis_x, ot_y + axis_y); }
 double EffectiveCollimation::phase() const { return phaseOf(ot_x + axis_x, ot_y + axis_y); }
-double EffectiveCollimation::cAz(const PointingErrors& e) const { return -(e.ca_arcmin * kArcmin + sky_xi); }
-double EffectiveCollimation::cEl(const PointingErrors& e) const { return -(e.ie_arcmin * kArcmin + sky_eta); }
+double EffectiveCollimation::cAz(const PointingErrors& e) const { return -e.ca_arcmin * kArcmin; }
+double EffectiveCollimation::cEl(const PointingErrors& e) const { return -e.ie_arcmin * kArcmin; }
 
 bool effectiveCollimation(const PointingErrors& e, const kin::GeometryParams& true_geometry,
                           const std::vector<kin::MountAngles>& poses, EffectiveCollimation& out, std::string& err) {

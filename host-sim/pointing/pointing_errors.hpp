@@ -73,7 +73,8 @@ struct EffectiveCollimation {
     double axisAmplitude() const;
     double amplitude() const;  // |OT + axis|: what eq. (2)'s A should recover
     double phase() const;      // its phi
-    // Eq. (2)'s constants (raw error, star minus boresight) a run can see: -(injected CA, IE + sky_xi, sky_eta).
+    // Eq. (2)'s constants (raw error, star minus boresight) of the injected CA, IE: -CA, -IE. (sky_xi, sky_eta
+    // are the u-joint errors' share, printed apart: the joint fit gives most of it to the model's other terms.)
     double cAz(const PointingErrors& e) const;
     double cEl(const PointingErrors& e) const;
 };

@@ -51,6 +51,6 @@ step "run 2" "$out/sim2.txt" "$sim" pointing-run --seed 2 "${run_opts[@]}" --set
 step "fit 2" "$out/fit2.txt" "$tool" pointing fit "$out/run2.csv" "${rep2[@]}"
 echo "out $out dir"
 sed 's/^/run1 /' "$out/sim1.txt" | grep -E '^run1 (rejected|sim_time|wall_time) '
-grep -vE '^(wrote|model_)' "$out/fit1.txt" | sed 's/^/run1 /'
+grep -vE '^(wrote|model_term_)' "$out/fit1.txt" | sed 's/^/run1 /'
 sed 's/^/run2 /' "$out/sim2.txt" | grep -E '^run2 (rejected|sim_time|wall_time) '
 grep -E '^(images|raw_rms_arcmin|ot_amplitude_arcmin|ot_phase_deg|c_az_arcmin|c_el_arcmin|residual_rms_arcmin) ' "$out/fit2.txt" | sed 's/^/run2 /'

@@ -77,17 +77,18 @@ bool simulatePointingRun(const PointingRunOptions& opt, PointingRun& out, Pointi
     run.header.emplace_back("acu_corrects_ot",
                             probe.defaults.mode == corr::Mode::Optical && probe.defaults.on(corr::kOt) ? "1" : "0");
     // What the OT fit should recover (docs/pointing.md): the OT tilt plus the fixed axis tilt of the
-    // u-joint errors, over the run's stars at hexpol 0 (the poses eq. (2) is fitted at).
+    // u-joint errors, over every pose of the run (the joint fit uses them all; eq. (2) only hexpol 0).
     const auto stars = spiralStars(opt.stars);
     {
         std::vector<kin::MountAngles> poses;
-        for (const auto& st : stars) {
-            kin::MountAngles m;
-            m.az = st.first;
-            m.el = st.second;
-            m.hexpol = 0.0;
-            poses.push_back(m);
-        }
+        for (const auto& st : stars)
+            for (double hp_deg : opt.hexpol_deg) {
+                kin::MountAngles m;
+                m.az = st.first;
+                m.el = st.second;
+                m.hexpol = hp_deg * kDeg;
+                poses.push_back(m);
+            }
         EffectiveCollimation ec;
         if (!effectiveCollimation(opt.errors, plant.true_geometry, poses, ec, err)) return false;
         const double am = kDeg / 60.0;
@@ -103,6 +104,8 @@ bool simulatePointingRun(const PointingRunOptions& opt, PointingRun& out, Pointi
         put("injected_effective_phase_deg", ec.phase() / kDeg);
         put("injected_c_az_arcmin", ec.cAz(opt.errors) / am);
         put("injected_c_el_arcmin", ec.cEl(opt.errors) / am);
+        put("injected_axis_c_az_arcmin", -ec.sky_xi / am);
+        put("injected_axis_c_el_arcmin", -ec.sky_eta / am);
     }
     std::mt19937 rng(opt.seed);
     std::normal_distribution<double> noise(0.0, opt.errors.noise_arcsec);

@@ -21,17 +21,33 @@ grep '^run2 ' "$tmp/loop.txt" | cut -d' ' -f2- >"$tmp/fit2.txt"
 within residual_rms_arcmin "$tmp/fit1.txt" 0.6 1.4
 within it_cv_rms_arcmin "$tmp/fit1.txt" 0 0.1
 within raw_rms_arcmin "$tmp/fit1.txt" 8 11
-# The OT fit against what a run can recover: the 9' OT tilt plus the fixed axis tilt of the u-joint
-# errors (docs/pointing.md, "What the OT fit recovers"), within 0.3' and 2 deg.
+# The joint OT fit against what a run can recover: the 9' OT tilt plus the fixed axis tilt of the u-joint
+# errors (docs/pointing.md, "What the OT fit recovers"), within 3 of its printed sigmas.
 within injected_ot_amplitude_arcmin "$tmp/fit1.txt" 9 9
-within ot_amplitude_error_arcmin "$tmp/fit1.txt" -0.3 0.3
-within ot_phase_error_deg "$tmp/fit1.txt" -2 2
-within ot_vector_error_arcmin "$tmp/fit1.txt" 0 0.3
+sa=$(val ot_amplitude_sigma_arcmin "$tmp/fit1.txt"); sp=$(val ot_phase_sigma_deg "$tmp/fit1.txt")
+within ot_amplitude_error_arcmin "$tmp/fit1.txt" "-$(awk -v s="$sa" 'BEGIN { print 3 * s }')" "$(awk -v s="$sa" 'BEGIN { print 3 * s }')"
+within ot_phase_error_deg "$tmp/fit1.txt" "-$(awk -v s="$sp" 'BEGIN { print 3 * s }')" "$(awk -v s="$sp" 'BEGIN { print 3 * s }')"
+within ot_vector_error_arcmin "$tmp/fit1.txt" 0 0.6
 for p in polar hexpol vectors; do [ -s "$tmp/loop/report1/pointing_$p.png" ] && ok || bad "no pointing_$p.png"; done
 grep -q "^begin it" "$tmp/loop/set.txt" && ok || bad "the set has no IT"
 within raw_rms_arcmin "$tmp/fit2.txt" 0 0.1
 grep -q '^ot_amplitude_error' "$tmp/fit2.txt" && bad "run 2 (OT corrected) compared with the injected OT" || ok
-echo "run 1: $(grep -E '^(raw_rms|residual_rms|it_cv_rms|ot_amplitude|ot_phase)_' "$tmp/fit1.txt" | tr '\n' ' ')"
+# The three cross-validated figures, the noise estimate, and cv_rms_arcmin = the best of the three
+# (what the set carries, named by `written`); run 2 with that set reproduces it.
+for k in it_cv_rms_arcmin model_cv_rms_arcmin combined_cv_rms_arcmin cv_rms_arcmin noise_estimate_arcmin \
+         ot_amplitude_sigma_arcmin ot_phase_sigma_deg c_az_sigma_arcmin c_el_sigma_arcmin c_az_error_arcmin written; do
+  [ -n "$(val $k "$tmp/fit1.txt")" ] && ok || bad "fit 1 prints no $k"
+done
+best=$(awk '$1 ~ /^(it|model|combined)_cv_rms_arcmin$/ { if (m == "" || $2 < m) m = $2 } END { print m }' "$tmp/fit1.txt")
+within cv_rms_arcmin "$tmp/fit1.txt" "$best" "$best"
+case "$(val written "$tmp/fit1.txt")" in
+  it) k=it_cv_rms_arcmin ;; model) k=model_cv_rms_arcmin ;; combined) k=combined_cv_rms_arcmin ;; *) k=none ;;
+esac
+[ "$(val $k "$tmp/fit1.txt")" = "$(val cv_rms_arcmin "$tmp/fit1.txt")" ] && ok || bad "written does not name the best figure"
+cv=$(val cv_rms_arcmin "$tmp/fit1.txt")
+within raw_rms_arcmin "$tmp/fit2.txt" 0 "$(awk -v c="$cv" 'BEGIN { print 1.3 * c + 0.005 }')"
+grep -q "^ca_arcsec " "$tmp/loop/set.txt" && ok || bad "the set has no ca_arcsec"
+echo "run 1: $(grep -E '^(raw_rms|residual_rms|it_cv_rms|model_cv_rms|combined_cv_rms|cv_rms|noise_estimate|ot_amplitude|ot_phase)_' "$tmp/fit1.txt" | tr '\n' ' ')"
 echo "run 2 (set loaded): $(grep -E '^(raw_rms|residual_rms)_' "$tmp/fit2.txt" | tr '\n' ' ')"
 
 # Without u-joint errors the fit recovers the 9' OT tilt itself (60 stars keep this fast).
