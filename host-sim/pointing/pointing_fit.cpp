@@ -363,6 +363,95 @@ bool modelBasis(const std::string& term, double az, double el, double hexpol, do
     return true;
 }
 
+namespace {
+// The model fit's stages: design matrix, the columns the data can see, the (weighted) solve, the figures.
+void modelDesign(const std::vector<PointingSample>& raw, const std::vector<std::string>& terms, Eigen::MatrixXd& J,
+                 Eigen::VectorXd& y) {
+    const int n = static_cast<int>(raw.size()), p0 = static_cast<int>(terms.size());
+    J.resize(2 * n, p0);
+    y.resize(2 * n);
+    for (int i = 0; i < n; ++i) {
+        for (int j = 0; j < p0; ++j) modelBasis(terms[j], raw[i].az, raw[i].el, raw[i].hexpol, J(2 * i, j), J(2 * i + 1, j));
+        y(2 * i) = -raw[i].xi;  // model terms are "true minus mount"
+        y(2 * i + 1) = -raw[i].eta;
+    }
+}
+
+// Terms the data cannot see (a zero column, e.g. hexpol terms in a hexpol-0 run, whose hexpol is 0 only to
+// the servo's 1e-6 deg) are left out: relative to the largest column, and absolutely below an rms of
+// kHexpolZeroTol (the bases are rad per rad, so a column that small is "hexpol 0").
+std::vector<int> visibleColumns(const Eigen::MatrixXd& J) {
+    std::vector<int> cols;
+    double maxnorm = 0;
+    for (int j = 0; j < J.cols(); ++j) maxnorm = std::max(maxnorm, J.col(j).norm());
+    const double floor = kHexpolZeroTol * std::sqrt(static_cast<double>(J.rows()));
+    for (int j = 0; j < J.cols(); ++j)
+        if (J.col(j).norm() > std::max(1e-4 * maxnorm, floor)) cols.push_back(j);
+    return cols;
+}
+
+ModelFit undeterminedFit(const std::vector<PointingSample>& raw, const std::vector<std::string>& terms) {
+    ModelFit f;
+    for (const auto& t : terms) {
+        TermEstimate te;
+        te.name = t;
+        te.determined = false;
+        f.terms.push_back(te);
+    }
+    f.weights.assign(raw.size(), 1.0);
+    f.cov = Eigen::MatrixXd::Zero(terms.size(), terms.size());
+    f.n_used = static_cast<int>(raw.size());
+    f.sky_rms = f.psd = skyRms(raw);
+    return f;
+}
+
+struct WeightedSolve {
+    Eigen::VectorXd xs, sv;  // normalised coefficients, singular values
+    Eigen::MatrixXd V;
+    std::vector<double> w;   // per image
+};
+// Tikhonov-regularised SVD solve; with IRLS, Tukey-biweight weights iterated to convergence.
+WeightedSolve solveWeighted(const Eigen::MatrixXd& A, const Eigen::VectorXd& y, const ModelFitOptions& opt) {
+    const int n = static_cast<int>(A.rows() / 2), p = static_cast<int>(A.cols());
+    WeightedSolve s;
+    s.w.assign(n, 1.0);
+    const double lam2 = opt.tikhonov * opt.tikhonov;
+    const int iters = opt.irls ? std::max(1, opt.irls_iterations) : 1;
+    for (int it = 0; it < iters; ++it) {
+        Eigen::MatrixXd Aw = A;
+        Eigen::VectorXd yw = y;
+        for (int i = 0; i < n; ++i) {
+            const double sw = std::sqrt(s.w[i]);
+            Aw.row(2 * i) *= sw; Aw.row(2 * i + 1) *= sw;
+            yw(2 * i) *= sw; yw(2 * i + 1) *= sw;
+        }
+        Eigen::JacobiSVD<Eigen::MatrixXd> svd(Aw, Eigen::ComputeThinU | Eigen::ComputeThinV);
+        s.sv = svd.singularValues();
+        s.V = svd.matrixV();
+        const Eigen::VectorXd uty = svd.matrixU().transpose() * yw;
+        Eigen::VectorXd g(p);
+        for (int j = 0; j < p; ++j) g(j) = s.sv(j) / (s.sv(j) * s.sv(j) + lam2 + (lam2 == 0 && s.sv(j) < 1e-12 * s.sv(0) ? INFINITY : 0));
+        s.xs = s.V * g.cwiseProduct(uty);
+        if (!opt.irls) break;
+        const Eigen::VectorXd r = y - A * s.xs;
+        std::vector<double> rn(n);
+        for (int i = 0; i < n; ++i) rn[i] = std::hypot(r(2 * i), r(2 * i + 1));
+        std::vector<double> sorted = rn;
+        std::nth_element(sorted.begin(), sorted.begin() + n / 2, sorted.end());
+        const double sigma = sorted[n / 2] / 1.1774;  // Rayleigh median of a 2-D Gaussian error
+        double change = 0;
+        for (int i = 0; i < n; ++i) {
+            const double u = sigma > 0 ? rn[i] / (4.685 * sigma) : 0.0;
+            const double wn = u < 1 ? (1 - u * u) * (1 - u * u) : 0.0;
+            change = std::max(change, std::fabs(wn - s.w[i]));
+            s.w[i] = wn;
+        }
+        if (change < 1e-6) break;
+    }
+    return s;
+}
+}  // namespace
+
 bool fitModel(const std::vector<PointingSample>& raw, const ModelFitOptions& opt, ModelFit& out, std::string& err) {
     const int n = static_cast<int>(raw.size());
     const int p0 = static_cast<int>(opt.terms.size());
@@ -370,36 +459,13 @@ bool fitModel(const std::vector<PointingSample>& raw, const ModelFitOptions& opt
     for (const auto& t : opt.terms)
         if (!findTerm(t)) { err = "unknown or unfittable model term '" + t + "'"; return false; }
     if (!(opt.tikhonov >= 0) || !std::isfinite(opt.tikhonov)) { err = "tikhonov must be >= 0"; return false; }
-    Eigen::MatrixXd J(2 * n, p0);
-    Eigen::VectorXd y(2 * n);
-    for (int i = 0; i < n; ++i) {
-        for (int j = 0; j < p0; ++j) modelBasis(opt.terms[j], raw[i].az, raw[i].el, raw[i].hexpol, J(2 * i, j), J(2 * i + 1, j));
-        y(2 * i) = -raw[i].xi;  // model terms are "true minus mount"
-        y(2 * i + 1) = -raw[i].eta;
-    }
-    // Terms the data cannot see (a zero column, e.g. hexpol terms in a hexpol-0 run, whose hexpol is 0
-    // only to the servo's 1e-6 deg) are left out: relative to the largest column, and absolutely below an
-    // rms of kHexpolZeroTol (the bases are rad per rad, so a column that small is "hexpol 0").
-    std::vector<int> cols;
-    double maxnorm = 0;
-    for (int j = 0; j < p0; ++j) maxnorm = std::max(maxnorm, J.col(j).norm());
-    const double floor = kHexpolZeroTol * std::sqrt(2.0 * n);
-    for (int j = 0; j < p0; ++j)
-        if (J.col(j).norm() > std::max(1e-4 * maxnorm, floor)) cols.push_back(j);
+    Eigen::MatrixXd J;
+    Eigen::VectorXd y;
+    modelDesign(raw, opt.terms, J, y);
+    const std::vector<int> cols = visibleColumns(J);
     const int p = static_cast<int>(cols.size());
     if (p == 0) {  // nothing the data can see: every term undetermined, the model is zero
-        ModelFit f;
-        for (const auto& t : opt.terms) {
-            TermEstimate te;
-            te.name = t;
-            te.determined = false;
-            f.terms.push_back(te);
-        }
-        f.weights.assign(n, 1.0);
-        f.cov = Eigen::MatrixXd::Zero(p0, p0);
-        f.n_used = n;
-        f.sky_rms = f.psd = skyRms(raw);
-        out = std::move(f);
+        out = undeterminedFit(raw, opt.terms);
         return true;
     }
     if (2 * n <= p) { err = "the model fit needs more than " + std::to_string(p) + " equations"; return false; }
@@ -409,67 +475,29 @@ bool fitModel(const std::vector<PointingSample>& raw, const ModelFitOptions& opt
         D(j) = J.col(cols[j]).norm();
         A.col(j) = J.col(cols[j]) / D(j);
     }
-    std::vector<double> w(n, 1.0);
-    Eigen::VectorXd xs, sv;
-    Eigen::MatrixXd V;
-    double rss = 0;
+    const WeightedSolve ws = solveWeighted(A, y, opt);
+    const std::vector<double>& w = ws.w;
+    const Eigen::VectorXd &xs = ws.xs, &sv = ws.sv;
     const double lam2 = opt.tikhonov * opt.tikhonov;
-    const int iters = opt.irls ? std::max(1, opt.irls_iterations) : 1;
-    for (int it = 0; it < iters; ++it) {
-        Eigen::MatrixXd Aw = A;
-        Eigen::VectorXd yw = y;
-        for (int i = 0; i < n; ++i) {
-            const double sw = std::sqrt(w[i]);
-            Aw.row(2 * i) *= sw; Aw.row(2 * i + 1) *= sw;
-            yw(2 * i) *= sw; yw(2 * i + 1) *= sw;
-        }
-        Eigen::JacobiSVD<Eigen::MatrixXd> svd(Aw, Eigen::ComputeThinU | Eigen::ComputeThinV);
-        sv = svd.singularValues();
-        V = svd.matrixV();
-        const Eigen::VectorXd uty = svd.matrixU().transpose() * yw;
-        Eigen::VectorXd g(p);
-        for (int j = 0; j < p; ++j) g(j) = sv(j) / (sv(j) * sv(j) + lam2 + (lam2 == 0 && sv(j) < 1e-12 * sv(0) ? INFINITY : 0));
-        xs = V * g.cwiseProduct(uty);
-        const Eigen::VectorXd r = y - A * xs;
-        std::vector<double> rn(n);
-        rss = 0;
-        for (int i = 0; i < n; ++i) {
-            rn[i] = std::hypot(r(2 * i), r(2 * i + 1));
-            rss += w[i] * rn[i] * rn[i];
-        }
-        if (!opt.irls) break;
-        std::vector<double> sorted = rn;
-        std::nth_element(sorted.begin(), sorted.begin() + n / 2, sorted.end());
-        const double sigma = sorted[n / 2] / 1.1774;  // Rayleigh median of a 2-D Gaussian error
-        std::vector<double> wn(n);
-        double change = 0;
-        for (int i = 0; i < n; ++i) {
-            const double u = sigma > 0 ? rn[i] / (4.685 * sigma) : 0.0;
-            wn[i] = u < 1 ? (1 - u * u) * (1 - u * u) : 0.0;
-            change = std::max(change, std::fabs(wn[i] - w[i]));
-        }
-        w = wn;
-        if (change < 1e-6) break;
-    }
     ModelFit f;
     f.weights = w;
-    double wsum = 0, sum2 = 0;
+    double wsum = 0, sum2 = 0, rss = 0;
     const Eigen::VectorXd r = y - A * xs;
     for (int i = 0; i < n; ++i) {
+        const double r2 = r(2 * i) * r(2 * i) + r(2 * i + 1) * r(2 * i + 1);
+        rss += w[i] * r2;
         if (w[i] <= 0) { ++f.n_rejected; continue; }
         ++f.n_used;
         wsum += w[i];
-        sum2 += r(2 * i) * r(2 * i) + r(2 * i + 1) * r(2 * i + 1);
+        sum2 += r2;
     }
-    rss = 0;
-    for (int i = 0; i < n; ++i) rss += w[i] * (r(2 * i) * r(2 * i) + r(2 * i + 1) * r(2 * i + 1));
     f.sky_rms = std::sqrt(sum2 / f.n_used);
     f.psd = f.n_used > p / 2.0 ? std::sqrt(rss / wsum * f.n_used / (f.n_used - p / 2.0)) : INFINITY;
     f.cond = sv(p - 1) > 0 ? sv(0) / sv(p - 1) : INFINITY;
     const double s2 = 2 * wsum > p ? rss / (2 * wsum - p) : INFINITY;
     Eigen::VectorXd h(p);
     for (int j = 0; j < p; ++j) h(j) = sv(j) > 1e-12 * sv(0) ? sv(j) / (sv(j) * sv(j) + lam2) : 0.0;
-    const Eigen::MatrixXd cov = s2 * V * h.cwiseProduct(h).asDiagonal() * V.transpose();
+    const Eigen::MatrixXd cov = s2 * ws.V * h.cwiseProduct(h).asDiagonal() * ws.V.transpose();
     f.cov = Eigen::MatrixXd::Zero(p0, p0);
     for (int a = 0; a < p; ++a)
         for (int b = 0; b < p; ++b) f.cov(cols[a], cols[b]) = cov(a, b) / (D(a) * D(b));
