@@ -133,7 +133,7 @@ TEST(PointingModel, OnlyModelErrorsTheItAddsNothing) {
         CHECK_TEXT(cv.rms > s.cv.rms, c.name.c_str());
     }
     const double noise = estimateNoise(modelResiduals(raw, s.fit.coef));
-    CHECK(std::fabs(noise / floor - 1) < 0.15);
+    CHECK(std::fabs(noise / floor - 1) < 0.08);  // 1.03; without the leverage 1.12
 }
 
 // Only local errors: the model adds nothing (model + IT no better than the IT alone, no candidate kept,
@@ -180,4 +180,31 @@ TEST(PointingModel, SmoothingShepardReproducesACubicAndSmoothsNoise) {
     double dev = 0;
     for (int i = 0; i < 200; ++i) dev += std::pow(noisy.eval(x[i], y[i])(0) - f(i, 0), 2);
     CHECK(std::sqrt(dev / 200) < 0.06);  // the noise is 0.1
+}
+
+// The amplitude and phase sigmas are the covariance of (ca_x, ca_y) propagated through A, phi (compared
+// with the propagation by central differences, on a strongly correlated covariance).
+TEST(PointingModel, JointOtSigmasPropagateTheCovariance) {
+    ModelFit f;
+    for (const char* t : {"ca_x", "ca_y", "ca", "ie"}) {
+        TermEstimate te;
+        te.name = t;
+        f.terms.push_back(te);
+    }
+    f.terms[0].value = 200 * kAs;
+    f.terms[1].value = -350 * kAs;
+    f.cov = Eigen::MatrixXd::Zero(4, 4);
+    f.cov(0, 0) = std::pow(4 * kAs, 2);
+    f.cov(1, 1) = std::pow(2 * kAs, 2);
+    f.cov(0, 1) = f.cov(1, 0) = 0.9 * 4 * 2 * kAs * kAs;
+    const JointOt o = jointOt(f);
+    auto ap = [](double hx, double hy) { return Eigen::Vector2d(std::hypot(hx, hy), std::atan2(hy, -hx)); };
+    const double h = 1e-3 * kAs;
+    const double hx = f.terms[0].value, hy = f.terms[1].value;
+    const Eigen::Vector2d gx = (ap(hx + h, hy) - ap(hx - h, hy)) / (2 * h), gy = (ap(hx, hy + h) - ap(hx, hy - h)) / (2 * h);
+    for (int q = 0; q < 2; ++q) {
+        const Eigen::Vector2d g(gx(q), gy(q));
+        const double want = std::sqrt(g.dot(f.cov.topLeftCorner<2, 2>() * g));
+        DOUBLES_EQUAL(want, q == 0 ? o.s_a : o.s_phi, 1e-6 * want);
+    }
 }
