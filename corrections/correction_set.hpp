@@ -11,7 +11,7 @@ namespace corr {
 
 constexpr int kFormatVersion = 1;
 
-// Fixed size (sizeof 237 432 B, 236 304 B of it the IT): keep instances static, never on a small stack.
+// Fixed size (sizeof 237 448 B, 236 304 B of it the IT): keep instances static, never on a small stack.
 struct CorrectionSet {
     int version = kFormatVersion;
     char label[64] = {};     // free text from the file's `label` line
