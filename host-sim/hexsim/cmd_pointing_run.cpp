@@ -9,7 +9,7 @@
 
 #include "host-sim/cli.hpp"
 #include "host-sim/text_file.hpp"
-#include "host-sim/pointing_sim.hpp"
+#include "host-sim/pointing/pointing_sim.hpp"
 
 namespace {
 const char* kUsage =
