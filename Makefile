@@ -33,7 +33,7 @@ FWFLAGS := -fno-exceptions -fno-rtti
 LDLIBS  := -lerfa -lpthread
 
 .DEFAULT_GOAL := all
-.PHONY: all test test-asan bench deps clean sim fuzz
+.PHONY: all test unit test-asan bench deps clean sim fuzz
 
 LIB_DIRS := kinematics corrections safety hal firmware
 define lib_rule
@@ -106,9 +106,16 @@ all: $(addprefix $(BUILD)/,$(PROGRAMS)) $(BUILD)/tests/unit_tests
 deps:
 	@ARCH=$(ARCH) bash scripts/deps.sh
 
+# TEST_MACHINE names the machine in tests/expected-skips (the skips allowed there).
+TEST_MACHINE := $(if $(CROSS),$(ARCH)-on-$(shell uname -m),$(shell uname -m))
 test: deps
 	@$(MAKE) --no-print-directory all
-	@TEST_RUNNER="$(TEST_RUNNER)" bash tests/run.sh $(BUILD)
+	@TEST_RUNNER="$(TEST_RUNNER)" TEST_MACHINE="$(TEST_MACHINE)" bash tests/run.sh $(BUILD)
+
+# The unit tests alone (the CppUTest runner, no command-line or fuzz groups): the fast inner loop.
+unit:
+	@$(MAKE) --no-print-directory $(BUILD)/tests/unit_tests
+	@$(TEST_RUNNER) $(BUILD)/tests/unit_tests
 
 # Kinematics tests under AddressSanitizer and UBSan, in their own build tree.
 test-asan: deps

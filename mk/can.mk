@@ -5,5 +5,5 @@ hexacu_LDLIBS := -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free
 # The SocketCAN test links build/static/hexacu and build/static/hexsim from the same objects (Makefile).
 
 .PHONY: test-socketcan
-test-socketcan:
+test-socketcan: deps
 	@bash tests/socketcan/run.sh

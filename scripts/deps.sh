@@ -1,8 +1,12 @@
 #!/usr/bin/env bash
 # Installs the Debian packages the build and the tests need, only those missing.
 # apt-get update runs only when something is missing (a fresh machine has empty lists).
+# A package counts as installed only for the machine's own architecture (or as Architecture: all):
+# after `make deps ARCH=aarch64` the arm64 twin (liberfa-dev:arm64) does not stand in for the native one.
 set -euo pipefail
-pkgs=(g++ make libeigen3-dev cpputest liberfa-dev libbenchmark-dev python3-matplotlib python3-numpy)
+# python3-erfa: tests/cli/test_sky.sh; clang (libFuzzer, ASan): the fuzz groups of make test (scripts/fuzz.sh).
+pkgs=(g++ make libeigen3-dev cpputest liberfa-dev libbenchmark-dev python3-matplotlib python3-numpy python3-erfa
+      clang file xz-utils)
 # Parts add their own packages in mk/*.deps (one package a line, '#' comments).
 for f in "$(dirname "$0")"/../mk/*.deps; do
   [ -f "$f" ] || continue
@@ -12,13 +16,19 @@ done
 if [ "${ARCH:-}" = "aarch64" ] && [ "$(uname -m)" != "aarch64" ] && [ -f "$(dirname "$0")/aarch64.sh" ]; then
   bash "$(dirname "$0")/aarch64.sh" deps
 fi
+native=$(dpkg --print-architecture)
+installed_native() {  # PKG: installed for the native architecture or as an Architecture: all package
+  local s; s=$(dpkg-query -W -f='${Status} ${Architecture}\n' "$1:$native" "$1:all" 2>/dev/null || true)
+  grep -qE "^install ok installed ($native|all)$" <<<"$s"
+}
 missing=()
 for p in "${pkgs[@]}"; do
-  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  installed_native "$p" || missing+=("$p:$native")
 done
 if [ ${#missing[@]} -gt 0 ]; then
   echo "deps: installing ${missing[*]}"
   SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO=sudo
-  $SUDO apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}" >/dev/null
+  # Another install holding dpkg's lock is waited for (up to 10 min), not taken as a failure.
+  $SUDO apt-get -o DPkg::Lock::Timeout=600 update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get -o DPkg::Lock::Timeout=600 install -y -qq "${missing[@]}" >/dev/null
 fi

@@ -1,9 +1,15 @@
 #!/usr/bin/env bash
 # Runs every test group (the CppUTest runner, then the command-line tests in tests/cli/*.sh) and ends
-# with the plain line "N passed, M failed" that CI reads. Exit status non-zero on any failure.
+# with the plain line "N passed, M failed, K skipped" that CI reads. Exit status non-zero on any failure.
+# K counts what did not run: the skips a group reports itself, and one per command-line group that a
+# cross build does not run. Each skip is also named on a line "skipped: GROUP (N)" and in
+# BUILD/skipped.txt ("GROUP N" a line). A skip that tests/expected-skips does not declare for this
+# machine (TEST_MACHINE: uname -m, or e.g. aarch64-on-x86_64 for a cross build) counts as one failure.
 set -u
 build=${1:-build}
 pass=0; fail=0; skip=0
+skipped=()  # "GROUP N" for every group with skips
+mkdir -p "$build"; : >"$build/skipped.txt"
 run_group() {  # name, command...: the group's last "X: N passed, M failed[, K skipped]" line is summed
   local name=$1; shift
   local out; out=$(mktemp)
@@ -17,16 +23,34 @@ run_group() {  # name, command...: the group's last "X: N passed, M failed[, K s
   f=$(sed -E 's/^[^:]+: [0-9]+ passed, ([0-9]+) failed.*/\1/' <<<"$line")
   s=$(grep -oE '[0-9]+ skipped' <<<"$line" | grep -oE '[0-9]+' || true)
   pass=$((pass+p)); fail=$((fail+f)); skip=$((skip+${s:-0}))
+  [ "${s:-0}" -gt 0 ] && skipped+=("$name ${s}")
   if [ "$rc" -ne 0 ] && [ "$f" -eq 0 ]; then echo "$name: exit $rc with no failed test, counted as one failure"; fail=$((fail+1)); fi
 }
 # TEST_RUNNER (e.g. qemu-aarch64-static for a cross build) runs the unit tests; the command-line
-# tests need native programs, so a cross build runs the unit tests only.
+# tests need native programs, so a cross build runs the unit tests only and counts each command-line
+# group (and each fuzz group) as one skipped.
 run_group unit ${TEST_RUNNER:-} "$build/tests/unit_tests"
-[ -n "${TEST_RUNNER:-}" ] && set -- && cli_skip=1
 for t in tests/cli/test_*.sh; do
-  [ -n "${cli_skip:-}" ] && break
-  [ -f "$t" ] && run_group "$(basename "$t" .sh)" bash "$t" "$build"
+  [ -f "$t" ] || continue
+  if [ -n "${TEST_RUNNER:-}" ]; then skip=$((skip+1)); skipped+=("$(basename "$t" .sh) 1"); continue; fi
+  run_group "$(basename "$t" .sh)" bash "$t" "$build"
 done
+# The fuzz targets (tests/fuzz/*.cc, scripts/fuzz.sh): a short bounded pass each, one group line each.
+if [ -n "${TEST_RUNNER:-}" ]; then
+  for t in tests/fuzz/*.cc; do [ -f "$t" ] && { skip=$((skip+1)); skipped+=("$(basename "$t" .cc) 1"); }; done
+else
+  for t in tests/fuzz/*.cc; do
+    [ -f "$t" ] && run_group "$(basename "$t" .cc)" bash scripts/fuzz.sh --group "$(basename "$t" .cc)"
+  done
+fi
 echo
-if [ "$skip" -gt 0 ]; then echo "$pass passed, $fail failed, $skip skipped"; else echo "$pass passed, $fail failed"; fi
+machine=${TEST_MACHINE:-$(uname -m)}
+for g in "${skipped[@]}"; do
+  echo "skipped: ${g% *} (${g##* })"; echo "$g" >>"$build/skipped.txt"
+  if ! grep -qE "^$machine[[:space:]]+${g% *}([[:space:]]|$)" tests/expected-skips 2>/dev/null; then
+    echo "FAIL: ${g% *} skipped, and tests/expected-skips does not expect that on $machine: counted as one failure"
+    fail=$((fail+1))
+  fi
+done
+echo "$pass passed, $fail failed, $skip skipped"
 [ "$fail" -eq 0 ]

@@ -10,7 +10,8 @@ candump -L vcan0 vcan1 > /tmp/log &
 dump=$!
 hexsim nodes --bus socketcan:vcan0,vcan1 > /tmp/nodes.out 2>&1 &
 nodes=$!
-sleep 0.3
+# hexacu starts once the nodes are on the bus (bounded: 60 s of guest time).
+n=0; while ! grep -q "hexsim nodes: up" /tmp/nodes.out && kill -0 $nodes 2>/dev/null && [ $n -lt 600 ]; do sleep 0.1; n=$((n+1)); done
 hexacu --bus vcan0,vcan1 --sequence preset:30:88:0,stow > /tmp/acu.out 2>&1 &
 acu=$!
 # Wait for the stow to start, let it run 2 s, then kill the nodes.

@@ -2,11 +2,12 @@
 # make test-socketcan: boots Debian's kernel under qemu-system-x86_64 (no KVM) with a busybox initramfs,
 # the can/can-raw/can-dev/vcan modules, static hexacu and hexsim and candump; runs hexsim nodes and hexacu
 # on vcan0/vcan1 through boot, enable, a Preset and a Stow, kills the nodes, and checks the candump log
-# (tests/socketcan/check_log.py). Ends with "socketcan: N passed, M failed, K skipped".
+# (tests/socketcan/check_log.py). Ends with "socketcan: N passed, M failed". make deps installs every part
+# (mk/can.deps); a missing one fails the test, naming it, rather than skipping it.
 set -u
 cd "$(dirname "$0")/../.."
 out=build/socketcan
-skip() { echo "socketcan: skipped: $*"; echo "socketcan: 0 passed, 0 failed, 1 skipped"; exit 0; }
+skip() { echo "FAIL: socketcan: $* (make deps installs it: mk/can.deps)"; echo "socketcan: 0 passed, 1 failed"; exit 1; }
 K=$(ls /lib/modules 2>/dev/null | sort -V | tail -n 1)
 [ -n "$K" ] && [ -f "/boot/vmlinuz-$K" ] || skip "no linux-image-amd64 kernel in /boot"
 command -v qemu-system-x86_64 >/dev/null || skip "qemu-system-x86_64 not installed"
@@ -40,7 +41,8 @@ cp tests/socketcan/init.sh "$root/init"; chmod +x "$root/init"
 
 rm -f "$out/console.txt" "$out/log.b64"
 start=$(date +%s.%N)
-timeout 300 qemu-system-x86_64 -machine q35 -smp 1 -icount shift=1,sleep=off -m 512 -nographic -no-reboot -kernel "/boot/vmlinuz-$K" \
+# The guest clock counts instructions, so host load stretches only the wall time: a generous bound.
+timeout 1200 qemu-system-x86_64 -machine q35 -smp 1 -icount shift=1,sleep=off -m 512 -nographic -no-reboot -kernel "/boot/vmlinuz-$K" \
   -initrd "$out/initramfs.gz" -append "console=ttyS0 quiet panic=-1" \
   -serial "file:$out/console.txt" -serial "file:$out/log.b64" -monitor none >/dev/null 2>&1
 rc=$?
