@@ -464,12 +464,13 @@ int main(int argc, char** argv) {
     fw::canopen::NetworkParams np;
     if (rt) {
         // The in-process nodes run only when the loop does: a stall of the whole process (a loaded host;
-        // 100 ms seen on the 2-core VM) silences the nodes and the master together, which the 125 ms
-        // heartbeat timeouts would report as lost nodes. 500 ms both ways here (the master consumes the
-        // nodes' 50 ms heartbeats, the drives the master's); the target's bus keeps 125 ms.
-        np.master.heartbeat_timeout_num = 10;
+        // 100 ms seen on the 2-core VM, over 500 ms with several builds running) silences the nodes and
+        // the master together, which a heartbeat timeout would report as a lost node: here it measures the
+        // host's scheduling, not the nodes. 5 s both ways (the master consumes the nodes' 50 ms
+        // heartbeats, the drives the master's); the target's bus keeps 125 ms.
+        np.master.heartbeat_timeout_num = 100;
         np.master.heartbeat_timeout_den = 1;
-        np.timing.master_heartbeat_timeout_ms = 500;
+        np.timing.master_heartbeat_timeout_ms = 5000;
     }
     static fw::canopen::MountNetwork net(*a.bus0, *a.bus1, np);
     fw::Devices dev;

@@ -222,7 +222,7 @@ void ModeManager::advance(double dt) {
         const double T = coastTime(mo);
         Setpoint ahead = trackAt(m_utc + ns(dt + T));
         applyOffsets(ahead.angles, m_off_t + dt + T);
-        const bool el_out = ahead.angles.el < m_lim.el_min;
+        const bool el_out = ahead.angles.el < m_lim.el_min || mountBelowLimit(ahead.angles, 0.0);
         const bool hp_out = std::fabs(ahead.angles.hexpol) > m_lim.hexpol_max;
         if (el_out || hp_out) {
             m_limit_cross_utc = m_utc + ns(dt + T);
@@ -261,7 +261,27 @@ double ModeManager::remaining() const {
 
 // ---- checks and planning ------------------------------------------------------------------------
 
-CommandResult ModeManager::checkTarget(const Setpoint& sp) const {
+bool ModeManager::mountOf(const kin::MountAngles& sky, kin::MountAngles& mount) const {
+    mount = sky;
+    if (!m_frame) return true;
+    return m_frame->toMount(sky, mount) && finite3(mount.az, mount.el, mount.hexpol);
+}
+
+bool ModeManager::mountBelowLimit(const kin::MountAngles& sky, double tol) const {
+    kin::MountAngles m;
+    return !mountOf(sky, m) || m.el < m_lim.el_min - tol;
+}
+
+double ModeManager::mountElOffset(const kin::MountAngles& sky) const {
+    kin::MountAngles m;
+    return (m_frame && mountOf(sky, m)) ? sky.el - m.el : 0.0;
+}
+
+CommandResult ModeManager::checkTarget(const Setpoint& sp_sky) const {
+    // Legs and u-joints are mechanical: checked where the mount will be (the mount frame). A lift or
+    // stow setpoint is commanded uncorrected (Servo::targetLengths), so it is checked as it is.
+    Setpoint sp = sp_sky;
+    if (sp.lift_m == 0.0 && !mountOf(sp_sky.angles, sp.angles)) return CommandResult::NotANumber;
     kin::Pose p = setpointPose(m_g, sp);
     kin::LegSet legs;
     kin::inverseKinematics(m_g, p, legs);
@@ -276,6 +296,9 @@ CommandResult ModeManager::checkAngles(const kin::MountAngles& m) const {
     if (!finite3(m.az, m.el, m.hexpol)) return CommandResult::NotANumber;
     if (m.el < m_lim.el_min - 1e-12 || m.el > kin::kPi / 2 + 1e-12) return CommandResult::BelowElevationLimit;
     if (std::fabs(m.hexpol) > m_lim.hexpol_max + 1e-12) return CommandResult::HexpolOutOfRange;
+    // The mount's El as well: a true El just above 30 deg may need the mount below it (optical mode,
+    // the OT tilt), where the supervisor would stop it.
+    if (mountBelowLimit(m, 1e-12)) return CommandResult::BelowElevationLimit;
     Setpoint sp;
     sp.angles = m;
     return checkTarget(sp);
@@ -287,7 +310,8 @@ CommandResult ModeManager::checkPath(const Segment& s) const {
         CommandResult r = checkTarget(sp);
         if (r != CommandResult::Ok) return r;
         if (s.kind() == SegmentKind::Slew) {
-            if (sp.angles.el < m_lim.el_min - 1e-9) return CommandResult::BelowElevationLimit;
+            if (sp.angles.el < m_lim.el_min - 1e-9 || mountBelowLimit(sp.angles, 1e-9))
+                return CommandResult::BelowElevationLimit;
             if (std::fabs(sp.angles.hexpol) > m_lim.hexpol_max + 1e-9) return CommandResult::HexpolOutOfRange;
         }
     }
@@ -479,7 +503,8 @@ void ModeManager::updateTimeToLimit() {
     if (m_mode != Mode::Track || !m_tracker.ready()) return;
     double o[3];
     offsetAt(m_off_t, o);
-    m_ttl_search.start(m_target, m_utc, m_lim.el_min - o[1], m_lim.hexpol_max, o[2], m_lim.limit_horizon_s);
+    const double del_mount = mountElOffset(current().angles);
+    m_ttl_search.start(m_target, m_utc, m_lim.el_min + del_mount - o[1], m_lim.hexpol_max, o[2], m_lim.limit_horizon_s);
     stepTimeToLimit();
 }
 
@@ -532,7 +557,8 @@ CommandResult ModeManager::track(const TrackTarget& t) {
     if (!m_tracker.place(t, m_utc, now)) return CommandResult::NotReady;
     CommandResult r = checkAngles(now.angles);
     if (r != CommandResult::Ok) return r;
-    const double ttl = m_tracker.timeToLimit(t, m_utc, m_lim.el_min, m_lim.hexpol_max, 0.0, m_lim.limit_horizon_s);
+    const double ttl = m_tracker.timeToLimit(t, m_utc, m_lim.el_min + mountElOffset(now.angles), m_lim.hexpol_max, 0.0,
+                                             m_lim.limit_horizon_s);
     if (ttl >= 0 && ttl < m_lim.min_track_s) return CommandResult::LimitTooSoon;
     // Slew to where the target will be on arrival: a few fixed-point iterations on the duration.
     const Motion mo = motionNow();
@@ -570,6 +596,7 @@ CommandResult ModeManager::setOffsets(double daz_sky, double del, double dhexpol
     if (!finite3(daz_sky, del, dhexpol)) return CommandResult::NotANumber;
     if (m_mode != Mode::Track && m_mode != Mode::Protrack) return CommandResult::NotTracking;
     if (std::fabs(del) > 10 * kin::kDeg || std::fabs(daz_sky) > 10 * kin::kDeg) return CommandResult::BadArgument;
+    if (std::fabs(dhexpol) > m_lim.hexpol_max) return CommandResult::BadArgument;  // as the ICD's +-30 deg
     double o[3];
     offsetAt(m_off_t, o);
     const double to[3] = {daz_sky, del, dhexpol};

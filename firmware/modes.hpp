@@ -66,6 +66,18 @@ struct ModeLimits {
     double limit_horizon_s = 12 * 3600.0;    // time-to-limit search horizon (s)
 };
 
+// The mount frame of a target: the mechanical angles the mount must reach for the corrected (true)
+// direction `sky` (the telescope corrections inverted, as the servo commands them). The El limit is a
+// mechanical one and the supervisor checks it on the mount (docs/safety.md, "Which frame"); with a
+// frame set, the mode manager checks El, legs and u-joints there too. Without one, sky = mount.
+class MountFrame {
+public:
+    virtual bool toMount(const kin::MountAngles& sky, kin::MountAngles& mount) const = 0;
+
+protected:
+    ~MountFrame() = default;
+};
+
 // A motion is at most three segments: lift, slew, and the final stow approach.
 using Segments = std::array<Segment, 3>;
 
@@ -81,6 +93,8 @@ public:
         if (m_init && !moving()) m_hold = actual;
     }
     bool initialised() const { return m_init; }
+    // The servo's correction path (nullptr: none, the true and the mount frame are the same).
+    void setMountFrame(const MountFrame* f) { m_frame = f; }
 
     // UTC of this tick (the controller sets it before the servo runs); without it no tracking.
     void setUtc(std::int64_t utc_ns) { m_utc = utc_ns; m_have_utc = true; }
@@ -161,8 +175,17 @@ private:
     void event(ModeEvent e);
     double coastTime(const Motion& m) const;
 
+    // The mount frame of a sky direction (the sky one without a frame); false if the corrections fail.
+    bool mountOf(const kin::MountAngles& sky, kin::MountAngles& mount) const;
+    // El of the mount frame below the limit (the corrections at this direction taken into account).
+    bool mountBelowLimit(const kin::MountAngles& sky, double tol) const;
+    // True El minus mount El at this direction (0 without a frame): the El limit in the true frame is
+    // el_min plus it (the time-to-limit search runs in the true frame).
+    double mountElOffset(const kin::MountAngles& sky) const;
+
     const kin::Geometry& m_g;
     ModeLimits m_lim;
+    const MountFrame* m_frame = nullptr;
     bool m_init = false;
     Mode m_mode = Mode::Idle;
     Source m_control = Source::Local;

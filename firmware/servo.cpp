@@ -10,6 +10,18 @@ Servo::Servo(const kin::Geometry& g, ModeManager& modes, const std::array<hal::J
     : m_nominal(g), m_geo(g), m_modes(modes), m_drives(drives), m_main(main), m_cfg(cfg), m_fk(m_geo) {
     m_state.switches.enabled = 0;  // no set: pass-through
     m_cfg.measure_delay_ticks = std::clamp(m_cfg.measure_delay_ticks, 0, kMaxDelayTicks);
+    m_modes.setMountFrame(this);  // the mode manager checks targets where the mount will be
+}
+
+bool Servo::toMount(const kin::MountAngles& sky, kin::MountAngles& mount) const {
+    mount = sky;
+    const corr::CorrectionSet* cs = set();
+    if (!cs) return true;
+    corr::Inputs in = m_in;
+    in.hexpol = sky.hexpol;
+    corr::Values v;
+    return corr::telescopeInverse(cs->telescope, m_tel_slow, m_state.switches, in, sky.az, sky.el, mount.az, mount.el, v) ==
+           corr::Status::Ok;
 }
 
 void Servo::pushHistory(const kin::Lengths& L, const kin::MountAngles& a) {

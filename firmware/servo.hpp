@@ -60,7 +60,7 @@ struct ServoState {
     unsigned corrections_generation = 0;  // CorrectionBuffer generation in use (0: none)
 };
 
-class Servo {
+class Servo final : public MountFrame {
 public:
     Servo(const kin::Geometry& g, ModeManager& modes, const std::array<hal::JackDrive*, 6>& drives,
           const std::array<hal::AbsoluteEncoder*, 6>& main, const ServoConfig& cfg = ServoConfig());
@@ -97,6 +97,10 @@ public:
     const ServoState& state() const { return m_state; }
     const ServoConfig& config() const { return m_cfg; }
     const ModeManager& modes() const { return m_modes; }
+
+    // MountFrame: the telescope corrections inverted with this tick's set, switches and inputs (the
+    // same as the command path, Servo::targetLengths).
+    bool toMount(const kin::MountAngles& sky, kin::MountAngles& mount) const override;
 
 private:
     bool readLengths(kin::Lengths& L);

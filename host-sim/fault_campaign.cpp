@@ -440,7 +440,7 @@ int printFaultTable(std::FILE* out, const std::vector<FaultRow>& rows) {
 }
 
 
-SoakResult runSoak(double hours, std::uint64_t seed, bool progress) {
+SoakResult runSoak(double hours, std::uint64_t seed, bool progress, bool ignore_resets) {
     SoakResult res;
     const auto wall0 = std::chrono::steady_clock::now();
     SplitMix64 rng(seed);
@@ -465,6 +465,13 @@ SoakResult runSoak(double hours, std::uint64_t seed, bool progress) {
     safety::Cause prev_first = safety::Cause::None;
     std::uint32_t prev_latched = 0;
     std::uint64_t next_progress = 720000;
+    auto execute = [&c, ignore_resets](const fw::Command& cmd) {
+        return (ignore_resets && cmd.kind == fw::Command::Kind::Reset) ? fw::CommandResult::Ok : c.execute(cmd);
+    };
+    // Recovery of a latched fault: latch cleared by recover_by, then the jacks moving by move_by.
+    bool awaiting_clear = false, awaiting_move = false;
+    std::uint64_t recover_by = 0, move_by = 0, next_retry = 0;
+    kin::Lengths moved_from{};
     for (std::uint64_t t = 0; t < total; ++t) {
         const double ts = static_cast<double>(t) * kTick;
         if (t == next_cmd) {
@@ -510,7 +517,7 @@ SoakResult runSoak(double hours, std::uint64_t seed, bool progress) {
             ++res.commands;
             if (invalid) ++res.commands_invalid;
             const std::uint32_t latched_before = c.safetyOutput().latched;
-            const fw::CommandResult cr = c.execute(cmd);
+            const fw::CommandResult cr = execute(cmd);
             if (cr == fw::CommandResult::Ok && handover) remote = cmd.kind == fw::Command::Kind::SetRemote;
             if (cr != fw::CommandResult::Ok) {
                 ++res.commands_refused;
@@ -524,6 +531,7 @@ SoakResult runSoak(double hours, std::uint64_t seed, bool progress) {
                 violation("t=" + fmt("%.1f", ts) + " s: invalid Preset accepted");
             next_cmd = t + 100 + static_cast<std::uint64_t>(uni() * 4000);  // 0.5..20.5 s
         }
+        if (t == next_fault && (awaiting_clear || awaiting_move)) ++next_fault;  // one fault at a time, recovered
         if (t == next_fault && active_fault < 0) {
             active_fault = static_cast<int>(uni() * 9);
             const int j = static_cast<int>(uni() * 6);
@@ -561,10 +569,29 @@ SoakResult runSoak(double hours, std::uint64_t seed, bool progress) {
             fw::Command rs; rs.kind = fw::Command::Kind::Reset; rs.limit_override = true;
             rs.source = remote ? fw::Source::Remote : fw::Source::Local;
             ++res.resets;
-            const fw::CommandResult cr = c.execute(rs);
+            if (c.safetyOutput().latched != 0 && !awaiting_clear) {
+                awaiting_clear = true;
+                recover_by = t + 2000;  // 10 s
+            }
+            next_retry = t + 200;
+            const fw::CommandResult cr = execute(rs);
             if (cr != fw::CommandResult::Ok)
                 ++res.refusals[std::string("operator reset: ") + fw::commandResultText(cr) + " (" +
                                safety::resetResultName(lastReset(c)) + ", " + safety::causeName(c.safety().supervisor().resetRefusalCause()) + ")"];
+        }
+        if (awaiting_clear && t == next_retry) {  // the operator repeats the reset each second
+            fw::Command rs; rs.kind = fw::Command::Kind::Reset; rs.limit_override = true;
+            rs.source = remote ? fw::Source::Remote : fw::Source::Local;
+            ++res.resets;
+            execute(rs);
+            next_retry = t + 200;
+        }
+        if (awaiting_move && t == next_retry) {  // and presets every 5 s until the mount moves
+            fw::Command p = preset(static_cast<double>(t % 600) * 0.01 - 3.0, 60 * kin::kDeg, 0.0);  // no draw from rng
+            p.source = remote ? fw::Source::Remote : fw::Source::Local;
+            const fw::CommandResult pr = execute(p);
+            if (pr != fw::CommandResult::Ok) ++res.refusals[std::string("recovery preset: ") + fw::commandResultText(pr)];
+            next_retry = t + 1000;
         }
         const std::uint64_t heap0 = alloc_trap::calls();
         r.step();
@@ -586,6 +613,30 @@ SoakResult runSoak(double hours, std::uint64_t seed, bool progress) {
         if ((prev_latched & ~o.latched) != 0 && o.latched != 0)
             violation("t=" + fmt("%.1f", ts) + " s: a latched cause vanished without reset");
         if (o.latched == 0 && prev_latched != 0) ++res.resets_accepted;
+        if (awaiting_clear && o.latched == 0) {
+            awaiting_clear = false;
+            awaiting_move = true;
+            move_by = t + 240000;  // 20 min: a wind stow holds unstow for its 10 min calm period
+            next_retry = t + 200;
+            moved_from = b.truth().length;
+        } else if (awaiting_clear && t >= recover_by) {
+            awaiting_clear = false;
+            ++res.unrecovered;
+            violation("t=" + fmt("%.1f", ts) + " s: no recovery: " + safety::causeName(o.first_cause) +
+                      " still latched 10 s after the operator's reset");
+        }
+        if (awaiting_move) {
+            bool moved = false;
+            for (int i = 0; i < 6; ++i) moved = moved || std::fabs(b.truth().length[i] - moved_from[i]) > 0.001;
+            if (moved) {
+                awaiting_move = false;
+                ++res.recoveries;
+            } else if (t >= move_by) {
+                awaiting_move = false;
+                ++res.unrecovered;
+                violation("t=" + fmt("%.1f", ts) + " s: no recovery: the jacks did not move within 20 min of the reset");
+            }
+        }
         if (faulted) ++res.fault_ticks;
         if (o.latched != 0 && prev_latched == 0) { ++res.latches; ++res.first_causes[safety::causeName(o.first_cause)]; }
         prev_latched = o.latched;
@@ -614,6 +665,8 @@ void printSoak(std::FILE* f, const SoakResult& r) {
                  static_cast<unsigned long long>(r.commands), static_cast<unsigned long long>(r.commands_invalid),
                  static_cast<unsigned long long>(r.commands_refused), static_cast<unsigned long long>(r.resets),
                  static_cast<unsigned long long>(r.resets_accepted));
+    std::fprintf(f, "recovery after a latched fault: %llu moved again, %llu did not\n",
+                 static_cast<unsigned long long>(r.recoveries), static_cast<unsigned long long>(r.unrecovered));
     std::fprintf(f, "faults injected: %llu, fault latches: %llu\n", static_cast<unsigned long long>(r.faults_injected),
                  static_cast<unsigned long long>(r.latches));
     auto list = [f](const char* title, const std::map<std::string, std::uint64_t>& m) {

@@ -45,8 +45,16 @@ struct SoakResult {
     std::map<std::string, std::uint64_t> first_causes;  // first cause of each latch -> count
     std::map<std::string, std::uint64_t> faults;        // injected fault class -> count
     double worst_excursion_mm = 0, worst_excursion_arcsec = 0;
+    // Recovery after each injected fault that latched: the operator's reset clears the latch within
+    // 10 s (the operator repeats it each second), then the jacks move again (> 1 mm) within 20 min
+    // (the operator presets every 5 s until they do; a wind stow holds unstow for 10 min of calm).
+    // Each one that does not is a violation.
+    std::uint64_t recoveries = 0;   // latched faults after which the mount moved again
+    std::uint64_t unrecovered = 0;  // latched faults after which it did not (counted in violations too)
 };
-SoakResult runSoak(double hours, std::uint64_t seed, bool progress = false);
+// ignore_resets: the soak's Reset commands are answered Ok without reaching the controller, as a
+// controller that ignores resets would (the negative control of the recovery check).
+SoakResult runSoak(double hours, std::uint64_t seed, bool progress = false, bool ignore_resets = false);
 void printSoak(std::FILE* f, const SoakResult& r);
 
 }  // namespace sim

@@ -30,8 +30,8 @@ bad_exc=$(echo "$out" | awk '/ (PASS|FAIL): / { for (i = 1; i <= NF; i++) if ($i
 # Deterministic for a seed.
 out2=$("$sim" faults --seed 1 2>&1)
 [ "$out" = "$out2" ] && ok || bad "faults: two runs with --seed 1 differ"
-expect_bad_input "faults --seed x" "$sim" faults --seed x
-expect_bad_input "faults --bogus" "$sim" faults --bogus
+expect_bad_input "faults --seed x" "--seed needs a non-negative integer, got 'x'" "$sim" faults --seed x
+expect_bad_input "faults --bogus" "unknown option '--bogus'" "$sim" faults --bogus
 
 # One simulated hour of soak (about 5 s wall on this machine).
 t0=$(date +%s.%N)
@@ -45,7 +45,7 @@ nc=$(echo "$sout" | sed -n 's/^commands: \([0-9]*\) .*/\1/p')
 [ "${nf:-0}" -gt 10 ] && [ "${nc:-0}" -gt 100 ] && ok || bad "soak: too little exercised (faults ${nf:-?}, commands ${nc:-?})"
 echo "$sout" | grep -q "^heap calls inside ticks: 0" && ok || bad "soak: heap calls inside ticks"
 echo "soak 1 h: $(awk -v a="$t0" -v b="$t1" 'BEGIN { printf "%.1f", b - a }') s wall"
-expect_bad_input "soak --hours -1" "$sim" soak --hours -1
-expect_bad_input "soak --hours" "$sim" soak --hours
-expect_bad_input "soak --seed -3" "$sim" soak --hours 1 --seed -3
+expect_bad_input "soak --hours -1" "--hours must be a number in (0, 1000], got '-1'" "$sim" soak --hours -1
+expect_bad_input "soak --hours" "--hours needs a value" "$sim" soak --hours
+expect_bad_input "soak --seed -3" "--seed needs a non-negative integer, got '-3'" "$sim" soak --hours 1 --seed -3
 finish test_faults

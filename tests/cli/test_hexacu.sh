@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
-# hexacu serving the TCS interface (docs/icd.md) on its real 5 ms loop: `hexacu --rt-check 30 --start neutral
+# hexacu serving the TCS interface (docs/icd.md) on its real 5 ms loop: `hexacu --rt-check 60 --start neutral
 # --listen 127.0.0.1:0` (port 0: the kernel picks a free port, hexacu prints it) against the simulated nodes
 # (at neutral: a Preset from stow rises at 12.5 mm/s and would take minutes), driven
 # by a small socket client (/usr/bin/python3): PING and STATUS replies, a bad command refused with
 # ERR <code> <reason> and nothing changed, a Preset accepted and the reported position converging to it,
 # a status subscription at 10 Hz, STOP, QUIT; a second hexacu whose allowlist excludes loopback may only
 # read status; bad options exit 2 naming what was wrong; hexacu exits 0 at the end of --rt-check with the
-# allocation trap armed throughout (it aborts on any heap call in the loop). About 35 s wall; every wait
-# is bounded on the wall clock and generous (a loaded 2-core machine), no timing is asserted tightly.
+# allocation trap armed throughout (it aborts on any heap call in the loop). About 60 s wall; one run, no
+# second attempt: every wait ends on its event and has a generous wall-clock deadline (a loaded 2-core
+# machine), no wall-clock timing is asserted (the 10 Hz stream is checked on the records' own clock).
 # Arg: build dir. HEXACU=path tests another binary (e.g. build/static/hexacu, whose trap also sees libc).
 set -u
 build=${1:-build}
@@ -167,7 +168,7 @@ say(r == "OK PRESET 150.0000000 86.0000000 0.0000000", "PRESET 150 86 0 -> OK PR
 r = c.ask("SUBSCRIBE 10")
 say(r == "OK SUBSCRIBE 10", "SUBSCRIBE 10 -> OK SUBSCRIBE 10 (%r)" % r)
 c.tlm = []
-conv, last, end = None, None, time.monotonic() + 20
+conv, last, end = None, None, time.monotonic() + 45
 while time.monotonic() < end and conv is None:
     c.line(0.5)
     for _, l in c.tlm[-3:]:
@@ -177,19 +178,22 @@ while time.monotonic() < end and conv is None:
         if f["mode"] != "preset" and angdiff(act[0], target[0]) < 1e-3 and abs(act[1] - target[1]) < 1e-3 \
                 and abs(act[2] - target[2]) < 1e-3:
             conv = (f["t"], act)
-say(conv is not None, "Preset: actual position within 0.001 deg of 150/86/0 and the preset ended within 20 s "
+say(conv is not None, "Preset: actual position within 0.001 deg of 150/86/0 and the preset ended (45 s deadline) "
     "(last TLM: %s)" % (last,))
 if conv: print("preset converged at t=%s s: act %s" % conv)
 
-# The stream: TLM lines of the ICD, at 10 Hz of the record's own clock (t=), ticks increasing.
+# The stream: TLM lines of the ICD, at 10 Hz of the record's own clock (t=), ticks increasing; read
+# until 8 records are in (20 s deadline: a loaded host delays their delivery, not their clock).
 c.tlm = []
-c.line(2.5)
+end = time.monotonic() + 20
+while len(c.tlm) < 8 and time.monotonic() < end:
+    c.line(0.5)
 ts = [float(fields(l)["t"]) for _, l in c.tlm]
 ticks = [int(fields(l)["tick"]) for _, l in c.tlm]
 gaps = sorted(b - a for a, b in zip(ts, ts[1:]))
 med = gaps[len(gaps) // 2] if gaps else 0
 say(len(ts) >= 8 and all(re.match(r"^TLM utc=\d+\.\d{6} t=", l) for _, l in c.tlm),
-    "SUBSCRIBE 10: at least 8 TLM records in 2.5 s wall (%d)" % len(ts))
+    "SUBSCRIBE 10: 8 TLM records of the ICD's form (%d in the 20 s deadline)" % len(ts))
 # A late poll (a loaded host) may send the same record twice: ticks never go back, and most are new.
 say(0.08 <= med <= 0.12 and all(b >= a for a, b in zip(ticks, ticks[1:])) and len(set(ticks)) >= 0.7 * len(ticks),
     "SUBSCRIBE 10: records 0.1 s apart on the record clock (median %.3f s), ticks not going back, %d of %d new"
@@ -228,7 +232,7 @@ say(c.line(5.0) is None, "QUIT: the server closes the connection")
 PYEOF
 
 # --- the runs ---------------------------------------------------------------------------------------
-# One attempt: the main hexacu (30 s of --rt-check at neutral, TCS on a free port) with the full client
+# The run: the main hexacu (60 s of --rt-check at neutral, TCS on a free port) with the full client
 # session, and a second one (6 s) whose allowlist excludes loopback with the status-only client. Every
 # check prints "ok WHAT" or "FAIL: WHAT ..."; counted at the end.
 # wait_port LOG PID: the port from "hexacu: TCS interface on 127.0.0.1:PORT" (up to 20 s), or empty.
@@ -241,12 +245,12 @@ wait_port() {
     sleep 0.1
   done
 }
-# wait_exit PID LOG ERR WHAT: bounded wait (40 s); exit 0, the exit line, no trap message, no fault.
+# wait_exit PID LOG ERR WHAT: bounded wait (90 s); exit 0, the exit line, no trap message, no fault.
 # The trap aborts the program (SIGABRT, exit 134) with "hexacu: heap allocation after init (...)".
 wait_exit() {
   local pid=$1 log=$2 err=$3 what=$4 k rc
-  for k in $(seq 1 400); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
-  if kill -0 "$pid" 2>/dev/null; then fail "$what still running 40 s later"; kill "$pid"; fi
+  for k in $(seq 1 900); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+  if kill -0 "$pid" 2>/dev/null; then fail "$what still running 90 s later"; kill "$pid"; fi
   wait "$pid"; rc=$?
   [ "$rc" -eq 0 ] && pass "$what exit 0" || fail "$what: exit $rc, wanted 0: $(tail -n 3 "$err")"
   grep -qE '^hexacu: exit 0 after [0-9]+ ticks' "$log" && pass "$what exit line" \
@@ -257,14 +261,14 @@ wait_exit() {
 attempt() {
   local d=$1 acu acu2 port port2 rc
   mkdir -p "$d"
-  "$bin" --rt-check 30 --start neutral --listen 127.0.0.1:0 >"$d/acu.log" 2>"$d/acu.err" &
+  "$bin" --rt-check 60 --start neutral --listen 127.0.0.1:0 >"$d/acu.log" 2>"$d/acu.err" &
   acu=$!; pids+=("$acu")
   port=$(wait_port "$d/acu.log" "$acu")
   if [ -z "$port" ]; then fail "hexacu did not print its TCS port: $(cat "$d/acu.log" "$d/acu.err")"; return; fi
   pass "port printed"
   # The same port twice: the second hexacu cannot listen (exit 2, the address and the reason).
   bad_opt "--listen on a port in use" "cannot listen on 127.0.0.1:$port: Address already in use" --rt-check 1 --listen "127.0.0.1:$port"
-  timeout 60 "$PY" "$tmp/client.py" "$port" full >"$d/client.out" 2>&1; rc=$?
+  timeout 100 "$PY" "$tmp/client.py" "$port" full >"$d/client.out" 2>&1; rc=$?
   cat "$d/client.out"
   [ "$rc" -eq 0 ] && pass "client" || fail "client exit $rc"
 
@@ -280,25 +284,16 @@ attempt() {
   else
     fail "second hexacu did not print its TCS port: $(cat "$d/acu2.log" "$d/acu2.err")"
   fi
-  wait_exit "$acu" "$d/acu.log" "$d/acu.err" "hexacu --rt-check 30 --listen"
+  wait_exit "$acu" "$d/acu.log" "$d/acu.err" "hexacu --rt-check 60 --listen"
   grep -qE '^hexacu: [0-9.]+ s control to the TCS: ok$' "$d/acu.log" && pass "hand-over" \
     || fail "no 'control to the TCS: ok' line: $(grep -i control "$d/acu.log")"
   ! grep -q 'command 0 submitted' "$d/acu.log" && pass "no default sequence" || fail "--listen without --sequence ran the default sequence"
 }
 
-# A loaded host can hold the whole process off its cores for 100 ms (the in-process nodes with it);
-# --rt-check allows 500 ms of heartbeat silence for that, but a longer stall still stops hexacu with
-# "node lost" (exit 3): the protection working, not the TCS failing. Then, and only then, one more
-# attempt; both shown.
+# One run (no second attempt): --rt-check allows 5 s of heartbeat silence, since its in-process nodes
+# stall with the process on a loaded host.
 attempt "$tmp/a1" >"$tmp/a1.out" 2>&1
-if grep -q '^FAIL' "$tmp/a1.out" && grep -qh 'node lost (heartbeat)' "$tmp/a1"/acu*.err 2>/dev/null; then
-  grep -E '^FAIL|node lost|max wake latency' "$tmp/a1.out" "$tmp/a1"/acu*.log "$tmp/a1"/acu*.err -h | sed 's/^/first attempt: /'
-  attempt "$tmp/a2" >"$tmp/a2.out" 2>&1
-  count "$tmp/a2.out"
-  grep -h '^rt-check: ' "$tmp/a2/acu.log"
-else
-  count "$tmp/a1.out"
-  grep -h '^rt-check: ' "$tmp/a1/acu.log"
-fi
+count "$tmp/a1.out"
+grep -h '^rt-check: ' "$tmp/a1/acu.log"
 
 finish hexacu

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # hextool geometry / ik / fk / workspace: output format, the geometry file round trip, the IK -> FK round
-# trip to 1e-6 deg, the workspace summary against the mount limits, and bad input (exit 2, one stderr line).
+# trip to 1e-6 deg, the workspace summary against the mount limits, the leg-range and u-joint refusals
+# (tightened limits in a geometry file), and bad input (exit 2, one stderr line naming what was wrong).
 set -u
 build=${1:-build}
 source "$(dirname "$0")/lib.bash"
@@ -45,25 +46,23 @@ sed -E 's/^rotation_point .*/rotation_point 0 0 2.45/' "$g" | grep -v '^neutral 
 c=$("$tool" ik --file "$tmp/moved.txt" 30 60 10 2>&1); rc=$?
 [ "$rc" -eq 0 ] && [ "$c" != "$a" ] && ok || bad "ik --file with C moved: exit $rc, same output as default: $c"
 
-# bad_file DESCRIPTION FILE LINE: exit 2, one stderr line, and that line names FILE:LINE.
+# bad_file DESCRIPTION FILE LINE MESSAGE: exit 2, one stderr line naming FILE:LINE: and MESSAGE.
 bad_file() {
-  local what=$1 file=$2 line=$3
-  expect_bad_input "geometry --file: $what" "$tool" geometry --file "$file"
-  local err; err=$("$tool" geometry --file "$file" 2>&1 >/dev/null)
-  grep -q ":$line:" <<<"$err" && ok || bad "geometry --file: $what: stderr does not name line $line: $err"
+  local what=$1 file=$2 line=$3 msg=$4
+  expect_bad_input "geometry --file: $what" "$file:$line: $msg" "$tool" geometry --file "$file"
 }
 stow_line=$(grep -n '^stow ' "$g" | cut -d: -f1)
 sed 's/^stow /stowe /' "$g" >"$tmp/unknown_key.txt"
-bad_file "unknown key" "$tmp/unknown_key.txt" "$stow_line"
+bad_file "unknown key" "$tmp/unknown_key.txt" "$stow_line" "unknown key 'stowe'"
 base3_line=$(grep -n '^base 3 ' "$g" | cut -d: -f1)
 sed -E 's/^base 3 .*/base 3 -0.995857776 -0.83562x893 0/' "$g" >"$tmp/bad_number.txt"
-bad_file "bad number" "$tmp/bad_number.txt" "$base3_line"
+bad_file "bad number" "$tmp/bad_number.txt" "$base3_line" "not a finite number: '-0.83562x893'"
 sed -E 's/^base 3 .*/base 3 -0.995857776 nan 0/' "$g" >"$tmp/nan_number.txt"
-bad_file "NaN coordinate" "$tmp/nan_number.txt" "$base3_line"
+bad_file "NaN coordinate" "$tmp/nan_number.txt" "$base3_line" "not a finite number: 'nan'"
 sed -E 's/^base 3 .*/base 3 -0.995857776 -0.835623893/' "$g" >"$tmp/short_line.txt"
-bad_file "too few numbers" "$tmp/short_line.txt" "$base3_line"
-expect_bad_input "geometry --file missing file"  "$tool" geometry --file "$tmp/does-not-exist.txt"
-expect_bad_input "geometry stray argument"       "$tool" geometry extra
+bad_file "too few numbers" "$tmp/short_line.txt" "$base3_line" "expected 4 numbers after 'base'"
+expect_bad_input "geometry --file missing file" "cannot read geometry file" "$tool" geometry --file "$tmp/does-not-exist.txt"
+expect_bad_input "geometry stray argument" "geometry takes no arguments besides --file FILE (got 'extra')" "$tool" geometry extra
 
 # --- ik: format ---------------------------------------------------------------------------------------
 out=$("$tool" ik 30 60 10); rc=$?
@@ -120,33 +119,43 @@ msg=$(awk '
   }' "$tmp/ws.txt")
 [ $? -eq 0 ] && ok || bad "workspace: $msg"
 
-# --- bad input: exit 2 and exactly one line on stderr ----------------------------------------------------
-expect_bad_input "no command"               "$tool"
-expect_bad_input "unknown command"          "$tool" frobnicate
-expect_bad_input "ik no arguments"          "$tool" ik
-expect_bad_input "ik two numbers"           "$tool" ik 30 60
-expect_bad_input "ik four numbers"          "$tool" ik 30 60 10 0
-expect_bad_input "ik not a number"          "$tool" ik north 60 10
-expect_bad_input "ik trailing junk"         "$tool" ik 30 60deg 10
-expect_bad_input "ik NaN"                   "$tool" ik 30 nan 10
-expect_bad_input "ik inf"                   "$tool" ik 30 60 inf
-expect_bad_input "ik El below 30 deg"       "$tool" ik 0 10 0
-expect_bad_input "ik hexpol 80 deg"         "$tool" ik 0 45 80
-expect_bad_input "ik legs out of range"     "$tool" ik 0 30 60
-expect_bad_input "ik El above 90 deg"       "$tool" ik 0 91 0
-expect_bad_input "fk no arguments"          "$tool" fk
-expect_bad_input "fk five lengths"          "$tool" fk 4 4 4 4 4
-expect_bad_input "fk seven lengths"         "$tool" fk 4 4 4 4 4 4 4
-expect_bad_input "fk not a number"          "$tool" fk 4 4 4 four 4 4
-expect_bad_input "fk NaN"                   "$tool" fk 4 4 4 4 4 nan
-expect_bad_input "fk inf"                   "$tool" fk inf 4 4 4 4 4
-expect_bad_input "fk length below 2.8 m"    "$tool" fk 2.79 4 4 4 4 4
-expect_bad_input "fk length above 6.2 m"    "$tool" fk 5 5 5 5 5 6.21
-expect_bad_input "fk no assembly"           "$tool" fk 2.8 2.8 2.8 2.8 2.8 6.2
-expect_bad_input "workspace step 0"         "$tool" workspace --step 0
-expect_bad_input "workspace step not a number" "$tool" workspace --step fine
-expect_bad_input "workspace step NaN"       "$tool" workspace --step nan
-expect_bad_input "workspace stray argument" "$tool" workspace extra
+# --- bad input: exit 2 and exactly one line on stderr, naming what was wrong --------------------------------
+expect_bad_input "no command" "missing command" "$tool"
+expect_bad_input "unknown command" "unknown command 'frobnicate'" "$tool" frobnicate
+expect_bad_input "ik no arguments" "ik needs AZ EL HEXPOL" "$tool" ik
+expect_bad_input "ik two numbers" "(got 2 numbers)" "$tool" ik 30 60
+expect_bad_input "ik four numbers" "(got 4 numbers)" "$tool" ik 30 60 10 0
+expect_bad_input "ik not a number" "AZ is not a finite number: 'north'" "$tool" ik north 60 10
+expect_bad_input "ik trailing junk" "EL is not a finite number: '60deg'" "$tool" ik 30 60deg 10
+expect_bad_input "ik NaN" "EL is not a finite number: 'nan'" "$tool" ik 30 nan 10
+expect_bad_input "ik inf" "HEXPOL is not a finite number: 'inf'" "$tool" ik 30 60 inf
+expect_bad_input "ik El below 30 deg" "EL '10' deg is outside the 30..90 deg workspace" "$tool" ik 0 10 0
+expect_bad_input "ik hexpol 80 deg" "HEXPOL '80' deg is outside +-30 deg" "$tool" ik 0 45 80
+# The leg-range and u-joint refusals, reached with tightened limits in a geometry file (the default
+# workspace keeps both inside at every El >= 30, |hexpol| <= 30): at (0, 30, 0) leg 4 is 5.281 m and a
+# u-joint 32.75 deg (hextool ik 0 30 0); at (0, 80, 0) both are inside the tightened limits.
+sed -E 's/^leg_range .*/leg_range 2.8 5.2/' "$g" >"$tmp/short_legs.txt"
+sed -E 's/^ujoint_limit_deg .*/ujoint_limit_deg 30/' "$g" >"$tmp/stiff_ujoints.txt"
+expect_bad_input "ik legs out of range (leg_range 2.8 5.2)" "unreachable pose: leg 4 would be 5.2812 m, outside 2.80..5.20 m" \
+  "$tool" ik --geometry "$tmp/short_legs.txt" 0 30 0
+expect_exit 0 "ik inside the tightened leg range"  "$tool" ik --geometry "$tmp/short_legs.txt" 0 80 0
+expect_bad_input "ik u-joint out of range (ujoint_limit_deg 30)" "unreachable pose: a u-joint would be at 32.75 deg, beyond 30.0 deg" \
+  "$tool" ik --geometry "$tmp/stiff_ujoints.txt" 0 30 0
+expect_exit 0 "ik inside the tightened u-joint limit" "$tool" ik --geometry "$tmp/stiff_ujoints.txt" 0 80 0
+expect_bad_input "ik El above 90 deg" "EL '91' deg is outside the 30..90 deg workspace" "$tool" ik 0 91 0
+expect_bad_input "fk no arguments" "fk needs six lengths" "$tool" fk
+expect_bad_input "fk five lengths" "(got 5)" "$tool" fk 4 4 4 4 4
+expect_bad_input "fk seven lengths" "(got 7)" "$tool" fk 4 4 4 4 4 4 4
+expect_bad_input "fk not a number" "length 4 is not a finite number: 'four'" "$tool" fk 4 4 4 four 4 4
+expect_bad_input "fk NaN" "length 6 is not a finite number: 'nan'" "$tool" fk 4 4 4 4 4 nan
+expect_bad_input "fk inf" "length 1 is not a finite number: 'inf'" "$tool" fk inf 4 4 4 4 4
+expect_bad_input "fk length below 2.8 m" "length 1 = 2.79 m is outside the physical range 2.80..6.20 m" "$tool" fk 2.79 4 4 4 4 4
+expect_bad_input "fk length above 6.2 m" "length 6 = 6.21 m is outside the physical range 2.80..6.20 m" "$tool" fk 5 5 5 5 5 6.21
+expect_bad_input "fk no assembly" "no pose for these lengths" "$tool" fk 2.8 2.8 2.8 2.8 2.8 6.2
+expect_bad_input "workspace step 0" "--step must be within 0.1..30 deg: '0'" "$tool" workspace --step 0
+expect_bad_input "workspace step not a number" "--step is not a finite number: 'fine'" "$tool" workspace --step fine
+expect_bad_input "workspace step NaN" "--step is not a finite number: 'nan'" "$tool" workspace --step nan
+expect_bad_input "workspace stray argument" "unknown argument" "$tool" workspace extra
 expect_exit 0 "help exits 0"                "$tool" help
 
 finish hextool

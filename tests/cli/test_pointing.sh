@@ -45,17 +45,17 @@ echo "no u-joint errors: $(grep -E '^ot_(amplitude|phase)_(arcmin|deg) ' "$tmp/f
 
 # Bad input: exit 2, one line naming the problem.
 printf '# gamma_deg=0\nutc,star,ra_h,dec_deg,az_deg,el_deg,hexpol_deg,dx_arcsec,dy_arcsec\nt,S,1,2,3,x,0,1,1\n' >"$tmp/bad.csv"
-expect_bad_input "bad row" "$tool" pointing fit "$tmp/bad.csv"
+expect_bad_input "bad row" "bad.csv:3: el_deg is not a finite number: 'x'" "$tool" pointing fit "$tmp/bad.csv"
 "$tool" pointing fit "$tmp/bad.csv" 2>&1 | grep -q "bad.csv:3: el_deg is not a finite number" && ok || bad "row error not named"
-expect_bad_input "missing file" "$tool" pointing fit "$tmp/none.csv"
-expect_bad_input "bad grid" "$tool" pointing fit "$tmp/loop/run1.csv" --it-grid 7,30,90,5
-expect_bad_input "unknown option" "$tool" pointing fit "$tmp/loop/run1.csv" --bogus 1
-expect_bad_input "bad pre-model term" "$tool" pointing fit "$tmp/loop/run1.csv" --pre-model hp_eta,bogus
+expect_bad_input "missing file" "none.csv: cannot read" "$tool" pointing fit "$tmp/none.csv"
+expect_bad_input "bad grid" "--it-grid AZSTEP must divide 360 deg" "$tool" pointing fit "$tmp/loop/run1.csv" --it-grid 7,30,90,5
+expect_bad_input "unknown option" "unknown option '--bogus'" "$tool" pointing fit "$tmp/loop/run1.csv" --bogus 1
+expect_bad_input "bad pre-model term" "unknown model term 'bogus'" "$tool" pointing fit "$tmp/loop/run1.csv" --pre-model hp_eta,bogus
 expect_exit 2 "loop: bad run option" bash host-sim/pointing_loop.sh --build "$build" --out "$tmp/bad" --stars 5
-expect_bad_input "no --out" "$sim" pointing-run --stars 20
-expect_bad_input "bad stars" "$sim" pointing-run --stars 5 --out "$tmp/x.csv"
-expect_bad_input "bad hexpol" "$sim" pointing-run --hexpol 0,45 --out "$tmp/x.csv"
+expect_bad_input "no --out" "--out RUN.csv is required" "$sim" pointing-run --stars 20
+expect_bad_input "bad stars" "--stars must be a whole number 10..2000, got '5'" "$sim" pointing-run --stars 5 --out "$tmp/x.csv"
+expect_bad_input "bad hexpol" "--hexpol wants a comma list of deg within +-30, got '45'" "$sim" pointing-run --hexpol 0,45 --out "$tmp/x.csv"
 printf 'ot_tilt_arcmin 9\nbogus 1\n' >"$tmp/bad.errors"
-expect_bad_input "bad errors file" "$sim" pointing-run --errors "$tmp/bad.errors" --out "$tmp/x.csv"
+expect_bad_input "bad errors file" "bad.errors:2: unknown key 'bogus'" "$sim" pointing-run --errors "$tmp/bad.errors" --out "$tmp/x.csv"
 expect_exit 0 "default errors file" "$sim" pointing-run --stars 10 --errors host-sim/errors/default.errors --out "$tmp/y.csv"
 finish test_pointing

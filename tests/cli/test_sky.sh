@@ -61,34 +61,34 @@ check "other site, --opt=value"      --utc=2026-09-01T23:59:59.5 --ra=12.0 --dec
 
 # Bad input: exit 2, one line on stderr.
 ok_args=(--utc 2026-12-14T20:00:00 --ra 5.5 --dec 22)
-expect_bad_input "no arguments"             "$tool" sky
-expect_bad_input "missing --utc"            "$tool" sky --ra 5.5 --dec 22
-expect_bad_input "missing --ra"             "$tool" sky --utc 2026-12-14T20:00:00 --dec 22
-expect_bad_input "missing --dec"            "$tool" sky --utc 2026-12-14T20:00:00 --ra 5.5
-expect_bad_input "unknown option"           "$tool" sky "${ok_args[@]}" --frobnicate 1
-expect_bad_input "stray positional"         "$tool" sky "${ok_args[@]}" extra
-expect_bad_input "option without value"     "$tool" sky --utc 2026-12-14T20:00:00 --ra 5.5 --dec
-expect_bad_input "option given twice"       "$tool" sky "${ok_args[@]}" --ra 6
-expect_bad_input "ra not a number"          "$tool" sky --utc 2026-12-14T20:00:00 --ra abc --dec 22
-expect_bad_input "ra trailing junk"         "$tool" sky --utc 2026-12-14T20:00:00 --ra 5.5h --dec 22
-expect_bad_input "dec NaN"                  "$tool" sky --utc 2026-12-14T20:00:00 --ra 5.5 --dec nan
-expect_bad_input "ra inf"                   "$tool" sky --utc 2026-12-14T20:00:00 --ra inf --dec 22
-expect_bad_input "pmra not a number"        "$tool" sky "${ok_args[@]}" --pmra fast
-expect_bad_input "dec above 90"             "$tool" sky --utc 2026-12-14T20:00:00 --ra 5.5 --dec 90.0001
-expect_bad_input "dec below -90"            "$tool" sky --utc 2026-12-14T20:00:00 --ra 5.5 --dec -91
-expect_bad_input "ra 24"                    "$tool" sky --utc 2026-12-14T20:00:00 --ra 24 --dec 22
-expect_bad_input "ra negative"              "$tool" sky --utc 2026-12-14T20:00:00 --ra -0.1 --dec 22
-expect_bad_input "lat out of range"         "$tool" sky "${ok_args[@]}" --lat 95
-expect_bad_input "dut1 out of range"        "$tool" sky "${ok_args[@]}" --dut1 3
-expect_bad_input "Feb 30"                   "$tool" sky --utc 2026-02-30T00:00:00 --ra 5.5 --dec 22
-expect_bad_input "month 13"                 "$tool" sky --utc 2026-13-01T00:00:00 --ra 5.5 --dec 22
-expect_bad_input "hour 24"                  "$tool" sky --utc 2026-12-14T24:00:00 --ra 5.5 --dec 22
-expect_bad_input "leap second"              "$tool" sky --utc 2016-12-31T23:59:60 --ra 5.5 --dec 22
-expect_bad_input "not ISO8601"              "$tool" sky --utc "14 Dec 2026" --ra 5.5 --dec 22
-expect_bad_input "date only"                "$tool" sky --utc 2026-12-14 --ra 5.5 --dec 22
-expect_bad_input "10 fraction digits"       "$tool" sky --utc 2026-12-14T20:00:00.1234567890 --ra 5.5 --dec 22
-expect_bad_input "trailing junk after Z"    "$tool" sky --utc 2026-12-14T20:00:00Zx --ra 5.5 --dec 22
-expect_bad_input "outside int64 ns"         "$tool" sky --utc 2300-01-01T00:00:00 --ra 5.5 --dec 22
+expect_bad_input "no arguments" "missing --utc" "$tool" sky
+expect_bad_input "missing --utc" "missing --utc" "$tool" sky --ra 5.5 --dec 22
+expect_bad_input "missing --ra" "missing --ra" "$tool" sky --utc 2026-12-14T20:00:00 --dec 22
+expect_bad_input "missing --dec" "missing --dec" "$tool" sky --utc 2026-12-14T20:00:00 --ra 5.5
+expect_bad_input "unknown option" "unknown argument '--frobnicate'" "$tool" sky "${ok_args[@]}" --frobnicate 1
+expect_bad_input "stray positional" "unknown argument 'extra'" "$tool" sky "${ok_args[@]}" extra
+expect_bad_input "option without value" "option --dec needs a value" "$tool" sky --utc 2026-12-14T20:00:00 --ra 5.5 --dec
+expect_bad_input "option given twice" "option --ra given twice" "$tool" sky "${ok_args[@]}" --ra 6
+expect_bad_input "ra not a number" "--ra: 'abc' is not a finite number" "$tool" sky --utc 2026-12-14T20:00:00 --ra abc --dec 22
+expect_bad_input "ra trailing junk" "--ra: '5.5h' is not a finite number" "$tool" sky --utc 2026-12-14T20:00:00 --ra 5.5h --dec 22
+expect_bad_input "dec NaN" "--dec: 'nan' is not a finite number" "$tool" sky --utc 2026-12-14T20:00:00 --ra 5.5 --dec nan
+expect_bad_input "ra inf" "--ra: 'inf' is not a finite number" "$tool" sky --utc 2026-12-14T20:00:00 --ra inf --dec 22
+expect_bad_input "pmra not a number" "--pmra: 'fast' is not a finite number" "$tool" sky "${ok_args[@]}" --pmra fast
+expect_bad_input "dec above 90" "--dec must be within [-90, 90] deg" "$tool" sky --utc 2026-12-14T20:00:00 --ra 5.5 --dec 90.0001
+expect_bad_input "dec below -90" "--dec must be within [-90, 90] deg" "$tool" sky --utc 2026-12-14T20:00:00 --ra 5.5 --dec -91
+expect_bad_input "ra 24" "--ra must be within [0, 24) h" "$tool" sky --utc 2026-12-14T20:00:00 --ra 24 --dec 22
+expect_bad_input "ra negative" "--ra must be within [0, 24) h" "$tool" sky --utc 2026-12-14T20:00:00 --ra -0.1 --dec 22
+expect_bad_input "lat out of range" "--lat must be within [-90, 90] deg" "$tool" sky "${ok_args[@]}" --lat 95
+expect_bad_input "dut1 out of range" "--dut1 must be within [-1, 1] s" "$tool" sky "${ok_args[@]}" --dut1 3
+expect_bad_input "Feb 30" "'2026-02-30T00:00:00' is not a valid UTC date/time" "$tool" sky --utc 2026-02-30T00:00:00 --ra 5.5 --dec 22
+expect_bad_input "month 13" "'2026-13-01T00:00:00' is not a valid UTC date/time" "$tool" sky --utc 2026-13-01T00:00:00 --ra 5.5 --dec 22
+expect_bad_input "hour 24" "'2026-12-14T24:00:00' is not a valid UTC date/time" "$tool" sky --utc 2026-12-14T24:00:00 --ra 5.5 --dec 22
+expect_bad_input "leap second" "second 60 (a leap second)" "$tool" sky --utc 2016-12-31T23:59:60 --ra 5.5 --dec 22
+expect_bad_input "not ISO8601" "'14 Dec 2026' is not YYYY-MM-DDTHH:MM:SS" "$tool" sky --utc "14 Dec 2026" --ra 5.5 --dec 22
+expect_bad_input "date only" "'2026-12-14' is not YYYY-MM-DDTHH:MM:SS" "$tool" sky --utc 2026-12-14 --ra 5.5 --dec 22
+expect_bad_input "10 fraction digits" "'2026-12-14T20:00:00.1234567890' is not YYYY-MM-DDTHH:MM:SS" "$tool" sky --utc 2026-12-14T20:00:00.1234567890 --ra 5.5 --dec 22
+expect_bad_input "trailing junk after Z" "'2026-12-14T20:00:00Zx' is not YYYY-MM-DDTHH:MM:SS" "$tool" sky --utc 2026-12-14T20:00:00Zx --ra 5.5 --dec 22
+expect_bad_input "outside int64 ns" "'2300-01-01T00:00:00' is not a valid UTC date/time" "$tool" sky --utc 2300-01-01T00:00:00 --ra 5.5 --dec 22
 expect_exit 0 "valid input exits 0"         "$tool" sky "${ok_args[@]}"
 
 finish sky

@@ -78,3 +78,25 @@ TEST(FaultCampaign, ShortSoakInjectsFaultsAndFindsNoViolation) {
     const sim::SoakResult c = sim::runSoak(0.05, 12);
     CHECK(c.commands != a.commands || c.faults_injected != a.faults_injected || c.latches != a.latches);
 }
+
+// After each injected fault that latched, the operator's reset is accepted and the mount moves again.
+TEST(FaultCampaign, ShortSoakRecoversFromEveryLatchedFault) {
+    const sim::SoakResult a = sim::runSoak(0.05, 11);
+    CHECK(a.latches > 0u);
+    CHECK(a.resets_accepted > 0u);
+    CHECK(a.recoveries > 0u);
+    CHECK_EQUAL(0u, a.unrecovered);
+    CHECK(a.resets_accepted >= a.recoveries);
+}
+
+// The negative control: a controller that ignores resets stays latched, and the soak fails it.
+TEST(FaultCampaign, SoakFailsAControllerThatIgnoresResets) {
+    const sim::SoakResult a = sim::runSoak(0.05, 11, false, true);
+    CHECK(a.latches > 0u);
+    CHECK(a.unrecovered > 0u);
+    CHECK_EQUAL(0u, a.recoveries);
+    CHECK(a.violations >= a.unrecovered);
+    bool named = false;
+    for (const auto& s : a.violation_text) named = named || s.find("no recovery") != std::string::npos;
+    CHECK(named);
+}
