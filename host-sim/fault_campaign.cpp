@@ -474,6 +474,7 @@ SoakResult runSoak(double hours, std::uint64_t seed, bool progress, bool ignore_
     kin::Lengths moved_from{};
     for (std::uint64_t t = 0; t < total; ++t) {
         const double ts = static_cast<double>(t) * kTick;
+        bool reset_ok = false;  // a Reset accepted this tick: the latch may clear and a new one start
         if (t == next_cmd) {
             fw::Command cmd;
             const double u = uni();
@@ -518,6 +519,7 @@ SoakResult runSoak(double hours, std::uint64_t seed, bool progress, bool ignore_
             if (invalid) ++res.commands_invalid;
             const std::uint32_t latched_before = c.safetyOutput().latched;
             const fw::CommandResult cr = execute(cmd);
+            reset_ok = reset_ok || (cr == fw::CommandResult::Ok && cmd.kind == fw::Command::Kind::Reset);
             if (cr == fw::CommandResult::Ok && handover) remote = cmd.kind == fw::Command::Kind::SetRemote;
             if (cr != fw::CommandResult::Ok) {
                 ++res.commands_refused;
@@ -575,6 +577,7 @@ SoakResult runSoak(double hours, std::uint64_t seed, bool progress, bool ignore_
             }
             next_retry = t + 200;
             const fw::CommandResult cr = execute(rs);
+            reset_ok = reset_ok || cr == fw::CommandResult::Ok;
             if (cr != fw::CommandResult::Ok)
                 ++res.refusals[std::string("operator reset: ") + fw::commandResultText(cr) + " (" +
                                safety::resetResultName(lastReset(c)) + ", " + safety::causeName(c.safety().supervisor().resetRefusalCause()) + ")"];
@@ -583,7 +586,7 @@ SoakResult runSoak(double hours, std::uint64_t seed, bool progress, bool ignore_
             fw::Command rs; rs.kind = fw::Command::Kind::Reset; rs.limit_override = true;
             rs.source = remote ? fw::Source::Remote : fw::Source::Local;
             ++res.resets;
-            execute(rs);
+            reset_ok = reset_ok || execute(rs) == fw::CommandResult::Ok;
             next_retry = t + 200;
         }
         if (awaiting_move && t == next_retry) {  // and presets every 5 s until the mount moves
@@ -608,9 +611,9 @@ SoakResult runSoak(double hours, std::uint64_t seed, bool progress, bool ignore_
         if (o.quick_stop && !o.veto) violation("t=" + fmt("%.1f", ts) + " s: quick stop without veto");
         if (o.latched != 0 && !faulted) violation("t=" + fmt("%.1f", ts) + " s: latched cause outside Fault/EStop");
         if (o.latched != 0 && !(o.latched & causeBit(o.first_cause))) violation("t=" + fmt("%.1f", ts) + " s: first cause not latched");
-        if (prev_latched != 0 && o.latched != 0 && o.first_cause != prev_first)
+        if (!reset_ok && prev_latched != 0 && o.latched != 0 && o.first_cause != prev_first)
             violation("t=" + fmt("%.1f", ts) + " s: first cause changed without reset");
-        if ((prev_latched & ~o.latched) != 0 && o.latched != 0)
+        if (!reset_ok && (prev_latched & ~o.latched) != 0 && o.latched != 0)
             violation("t=" + fmt("%.1f", ts) + " s: a latched cause vanished without reset");
         if (o.latched == 0 && prev_latched != 0) ++res.resets_accepted;
         if (awaiting_clear && o.latched == 0) {
