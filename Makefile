@@ -113,7 +113,7 @@ test: deps
 	@TEST_RUNNER="$(TEST_RUNNER)" TEST_MACHINE="$(TEST_MACHINE)" bash tests/run.sh $(BUILD)
 
 # The unit tests alone (the CppUTest runner, no command-line or fuzz groups): the fast inner loop.
-unit:
+unit: deps
 	@$(MAKE) --no-print-directory $(BUILD)/tests/unit_tests
 	@$(TEST_RUNNER) $(BUILD)/tests/unit_tests
 

@@ -9,7 +9,6 @@ expect_exit() { local want=$1 what=$2; shift 2; "$@" >/dev/null 2>&1; local rc=$
 expect_bad_input() {
   local what=$1 want=$2; shift 2
   local err; err=$("$@" 2>&1 >/dev/null); local rc=$?
-  [ -n "${CLI_LOG_BAD_INPUT:-}" ] && printf '%s\t%s\n' "$what" "$err" >>"$CLI_LOG_BAD_INPUT"
   local n; n=$(printf '%s' "$err" | grep -c .)
   if [ "$rc" -eq 2 ] && [ "$n" -eq 1 ] && grep -qF -- "$want" <<<"$err"; then ok
   else bad "$what (exit $rc, wanted one stderr line naming '$want'; stderr: $err)"; fi
