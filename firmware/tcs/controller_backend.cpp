@@ -159,6 +159,8 @@ void ControllerBackend::status(StatusSnapshot& out) {
     out.on_source = tracking && !m_ctrl.modes().joining() && out.rec.tracking_error < kOnSourceRad;
     out.corr_enabled = m_ctrl.servo().state().switches.enabled;
     out.optical = m_ctrl.servo().state().switches.mode == corr::Mode::Optical;
+    out.safety = safety::stateName(m_ctrl.safetyOutput().state);
+    out.cause = safety::causeName(m_ctrl.safetyOutput().first_cause);
 }
 
 }  // namespace tcs

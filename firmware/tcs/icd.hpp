@@ -8,7 +8,7 @@ namespace fw {
 namespace tcs {
 
 constexpr std::size_t kMaxLine = 256;    // bytes of one command line, without the line end
-constexpr std::size_t kMaxReply = 512;   // bytes of one reply or status line, with "\r\n"
+constexpr std::size_t kMaxReply = 1024;  // bytes of one reply or status line, with "\r\n"
 constexpr std::size_t kMaxPath = 200;    // bytes of a path argument (CORR LOAD)
 constexpr std::size_t kMaxReason = 160;  // bytes of an error reason
 

@@ -75,13 +75,29 @@ std::size_t formatStatus(char* buf, std::size_t cap, const char* prefix, const S
         buf, cap,
         "%s utc=%lld.%06ld t=%.3f tick=%u mode=%s cmd=%.7f,%.7f,%.7f act=%.7f,%.7f,%.7f skypol=%.7f,%.7f "
         "len=%.6f,%.6f,%.6f,%.6f,%.6f,%.6f track_err_arcsec=%.3f ttl_s=%.1f faults=0x%08x control=%s track=%s "
-        "onsource=%d corr=0x%02x corrmode=%s\r\n",
+        "onsource=%d corr=0x%02x corrmode=%s",
         prefix, utc_s, utc_us, static_cast<double>(r.time_ns) * 1e-9, static_cast<unsigned>(r.tick), modeName(r.mode),
         r.cmd_az * d, r.cmd_el * d, r.cmd_hexpol * d, r.act_az * d, r.act_el * d, r.act_hexpol * d, r.cmd_skypol * d,
         r.act_skypol * d, r.len_main[0], r.len_main[1], r.len_main[2], r.len_main[3], r.len_main[4], r.len_main[5],
         r.tracking_error * d * 3600.0, r.time_to_limit_s, static_cast<unsigned>(r.faults), s.remote ? "remote" : "local",
         s.track, s.on_source ? 1 : 0, s.corr_enabled & 0xFFu, s.optical ? "optical" : "radio");
     if (n < 0) return 0;
+    if (static_cast<std::size_t>(n) >= cap) return cap - 1;
+    // Appended fields (docs/icd.md): readers of the fields above see the same line up to here.
+    const corr::Values& c = r.corrections;
+    const double as = d * 3600.0;
+    const int m = std::snprintf(
+        buf + n, cap - static_cast<std::size_t>(n),
+        " tgt=%.6f,%.6f,%.6f,%.6f,%.6f,%.6f spd_mm_s=%.3f,%.3f,%.3f,%.3f,%.3f,%.3f ferr_um=%.1f,%.1f,%.1f,%.1f,%.1f,%.1f"
+        " corr_arcsec=%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%.2f dl_um=%.1f,%.1f,%.1f,%.1f,%.1f,%.1f safety=%s cause=%s\r\n",
+        r.len_target[0], r.len_target[1], r.len_target[2], r.len_target[3], r.len_target[4], r.len_target[5],
+        r.speed_cmd[0] * 1e3, r.speed_cmd[1] * 1e3, r.speed_cmd[2] * 1e3, r.speed_cmd[3] * 1e3, r.speed_cmd[4] * 1e3,
+        r.speed_cmd[5] * 1e3, r.following[0] * 1e6, r.following[1] * 1e6, r.following[2] * 1e6, r.following[3] * 1e6,
+        r.following[4] * 1e6, r.following[5] * 1e6, c.del_refraction * as, c.daz_ot * as, c.del_ot * as, c.daz_it * as,
+        c.del_it * as, c.daz_model * as, c.del_model * as, c.dl_tot[0] * 1e6, c.dl_tot[1] * 1e6, c.dl_tot[2] * 1e6,
+        c.dl_tot[3] * 1e6, c.dl_tot[4] * 1e6, c.dl_tot[5] * 1e6, s.safety, s.cause);
+    if (m < 0) return 0;
+    n += m;
     return static_cast<std::size_t>(n) < cap ? static_cast<std::size_t>(n) : cap - 1;
 }
 

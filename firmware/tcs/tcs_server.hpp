@@ -38,6 +38,8 @@ struct StatusSnapshot {
     unsigned corr_enabled = 0;       // corr:: enable bits in force
     bool optical = false;
     bool remote = true;              // filled in by the server
+    const char* safety = "Normal";   // the supervisor's state (safety::stateName)
+    const char* cause = "None";      // its first latched cause (safety::causeName)
 };
 // "<prefix> utc=... mode=... cmd=... act=... len=... faults=...\r\n"; returns the length.
 std::size_t formatStatus(char* buf, std::size_t cap, const char* prefix, const StatusSnapshot& s);

@@ -417,3 +417,71 @@ TEST(TcsController, StatusSaysWhatTracksAndWhenOnSource) {
     CHECK_FALSE(board.controller().modes().joining());
     CHECK(st.rec.tracking_error < 1.0 / 3600.0 * kD);
 }
+
+TEST_GROUP(TcsStatusLine) {};
+
+// The fields after corrmode= are appended: a reader of the older line finds it unchanged up to there,
+// and the appended ones carry the record's values in their units (m, mm/s, um, arcsec).
+TEST(TcsStatusLine, AppendedFieldsFollowTheOriginalLine) {
+    StatusSnapshot s;
+    s.utc_ns = 1797292216912961000LL;
+    s.rec.tick = 661;
+    s.rec.mode = fw::Mode::Track;
+    for (int i = 0; i < 6; ++i) {
+        s.rec.len_main[static_cast<std::size_t>(i)] = 4.0 + 0.1 * i;
+        s.rec.len_target[static_cast<std::size_t>(i)] = 4.5 + 0.1 * i;
+        s.rec.speed_cmd[static_cast<std::size_t>(i)] = -0.0125 + 0.001 * i;
+        s.rec.following[static_cast<std::size_t>(i)] = 1e-6 * (i + 1);
+        s.rec.corrections.dl_tot[static_cast<std::size_t>(i)] = -2e-6 * i;
+    }
+    s.rec.corrections.del_refraction = -60.0 / 3600.0 * kD;
+    s.rec.corrections.daz_model = 12.5 / 3600.0 * kD;
+    s.safety = "Warning";
+    s.cause = "LegLength";
+    char buf[kMaxReply];
+    const std::size_t n = formatStatus(buf, sizeof buf, "TLM", s);
+    const std::string l(buf, n);
+    CHECK(l.size() < kMaxReply - 1);  // not cut: ends in its line end
+    STRCMP_EQUAL("\r\n", l.substr(l.size() - 2).c_str());
+    const std::size_t tail = l.find(" corrmode=radio ");
+    CHECK(tail != std::string::npos);
+    STRCMP_EQUAL(" corrmode=radio tgt=4.500000,4.600000,4.700000,4.800000,4.900000,5.000000 "
+                 "spd_mm_s=-12.500,-11.500,-10.500,-9.500,-8.500,-7.500 ferr_um=1.0,2.0,3.0,4.0,5.0,6.0 "
+                 "corr_arcsec=-60.00,0.00,0.00,0.00,0.00,12.50,0.00 dl_um=-0.0,-2.0,-4.0,-6.0,-8.0,-10.0 "
+                 "safety=Warning cause=LegLength\r\n",
+                 l.substr(tail).c_str());
+    STRNCMP_EQUAL("TLM utc=1797292216.912961 t=0.000 tick=661 mode=track cmd=", l.c_str(), 58);
+    CHECK(l.find(" len=4.000000,4.100000,4.200000,4.300000,4.400000,4.500000 track_err_arcsec=") != std::string::npos);
+}
+
+// The longest line the fields can make (every number at its widest sign and digits) still fits.
+TEST(TcsStatusLine, WidestLineFits) {
+    StatusSnapshot s;
+    s.utc_ns = 4999999999999999999LL;
+    s.rec.mode = fw::Mode::Protrack;
+    s.rec.tick = 4000000000u;
+    s.rec.time_ns = 999999999999999LL;
+    s.rec.cmd_az = s.rec.act_az = -359.9999999 * kD;
+    s.rec.cmd_hexpol = s.rec.act_hexpol = s.rec.cmd_skypol = s.rec.act_skypol = -179.9999999 * kD;
+    s.rec.tracking_error = 9999.0 / 3600.0 * kD;
+    s.rec.time_to_limit_s = 99999.9;
+    s.rec.faults = 0xFFFFFFFFu;
+    for (std::size_t i = 0; i < 6; ++i) {
+        s.rec.len_main[i] = s.rec.len_target[i] = 6.2;
+        s.rec.speed_cmd[i] = -0.099999;
+        s.rec.following[i] = -0.0099999;
+        s.rec.corrections.dl_tot[i] = -0.0099999;
+    }
+    s.rec.corrections.del_refraction = s.rec.corrections.daz_ot = s.rec.corrections.del_ot = -7200.0 / 3600.0 * kD;
+    s.rec.corrections.daz_it = s.rec.corrections.del_it = s.rec.corrections.daz_model = -7200.0 / 3600.0 * kD;
+    s.rec.corrections.del_model = -7200.0 / 3600.0 * kD;
+    s.track = "controller";
+    s.corr_enabled = 0xFF;
+    s.optical = true;
+    s.safety = "Recovery";
+    s.cause = "MainAuxPointing";
+    char buf[kMaxReply];
+    const std::size_t n = formatStatus(buf, sizeof buf, "OK STATUS", s);
+    CHECK(n < kMaxReply - 1);
+    STRCMP_EQUAL("\r\n", std::string(buf + n - 2, 2).c_str());
+}
