@@ -25,7 +25,7 @@ from aiohttp import WSMsgType, web
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 GEOMETRY_MAX_BYTES = 64 * 1024
-HISTORY_S = 300.0          # tracking error kept for a new browser (s)
+HISTORY_S = 300.0          # tracking error and jack lengths kept for a new browser (s)
 EVENTS_KEPT = 200
 NUMBER = re.compile(r"^[+-]?[0-9]+(\.[0-9]+)?([eE][+-]?[0-9]+)?$")
 # verb -> (ICD words, number of numeric arguments allowed (min, max))
@@ -174,7 +174,7 @@ class Gateway:
         self.frames_in += 1
         utc = rec.get("utc", time.time())
         if isinstance(rec.get("track_err_arcsec"), float):
-            self.history.append((utc, rec["track_err_arcsec"]))
+            self.history.append((utc, rec["track_err_arcsec"], rec.get("len")))
         while self.history and self.history[0][0] < utc - HISTORY_S:
             self.history.popleft()
         if prev is None or prev.get("mode") != rec.get("mode"):
@@ -356,7 +356,11 @@ def make_app(gw, args):
     async def index(request):
         return web.FileResponse(os.path.join(web_dir, "index.html"))
 
+    async def no_icon(request):
+        return web.Response(status=204)
+
     app.router.add_get("/", index)
+    app.router.add_get("/favicon.ico", no_icon)
     app.router.add_get("/ws", gw.ws_handler)
     app.router.add_get("/stats", gw.stats)
     app.router.add_static("/static/", web_dir)
