@@ -296,6 +296,10 @@ class Gateway:
                    "info" if reply.startswith("OK") else "fault")
 
     async def ws_handler(self, request):
+        origin = request.headers.get("Origin")
+        if self.args.control and origin is not None and origin != "http://" + request.host:
+            # Another site's page in the operator's browser must not command the mount through us.
+            return web.Response(status=403, text="hexview: WebSocket from origin %s refused (control enabled)\n" % origin[:100])
         if len(self.clients) >= self.args.max_clients:
             return web.Response(status=503, text="hexview: more than %d browsers\n" % self.args.max_clients)
         ws = web.WebSocketResponse(heartbeat=10.0, max_msg_size=4096)

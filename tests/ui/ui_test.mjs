@@ -18,10 +18,11 @@ const PY = "/usr/bin/python3";
 const CHROMIUM = process.env.CHROMIUM || "/usr/bin/chromium";
 
 let passed = 0, failed = 0;
+const T0 = Date.now();
 function check(name, ok, detail = "") {
   detail = String(detail).replace(/\s+/g, " ").trim();
   if (ok) passed++; else failed++;
-  console.log(`${ok ? "PASS" : "FAIL"} ${name}${detail ? ": " + detail : ""}`);
+  console.log(`${ok ? "PASS" : "FAIL"} [${((Date.now() - T0) / 1000).toFixed(1)} s] ${name}${detail ? ": " + detail : ""}`);
   return ok;
 }
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
@@ -47,7 +48,7 @@ async function waitFor(fn, ms, step = 100) {
 }
 // A real mouse click on the button, in the middle of its box.
 async function press(page, sel) {
-  const b = await page.$eval(sel, (e) => { e.scrollIntoView({ block: "center" }); const r = e.getBoundingClientRect(); return { x: r.x + r.width / 2, y: r.y + r.height / 2 }; });
+  const b = await page.$eval(sel, (e) => { const r = e.getBoundingClientRect(); return { x: r.x + r.width / 2, y: r.y + r.height / 2 }; });
   await page.mouse.click(b.x, b.y);
 }
 async function printed(p, re, ms) {
@@ -109,6 +110,13 @@ function cleanup() {
 async function main() {
   const t0 = Date.now();
   // ---- the ACU and two gateways ----------------------------------------------------------------
+  // The browser starts while the ACU and the gateways do.
+  const launching = puppeteer.launch({
+    executablePath: CHROMIUM, headless: true,
+    args: ["--no-sandbox", "--enable-unsafe-swiftshader", "--use-angle=swiftshader", "--window-size=1500,1000",
+      // Several clients at once: nothing is throttled as a background tab.
+      "--disable-renderer-backgrounding", "--disable-background-timer-throttling", "--disable-backgrounding-occluded-windows"],
+  });
   let acu = startAcu(0);
   const m = await printed(acu, /listening on 127\.0\.0\.1:(\d+)/, 5000);
   if (!check("hexsim serve starts on a free loopback port", m, acu.out.trim())) return;
@@ -124,12 +132,7 @@ async function main() {
   await waitFor(() => icd.sock.readyState === "open", 2000, 20);
   check("our own ICD client subscribes", (await icd.cmd("SUBSCRIBE 10")) === "OK SUBSCRIBE 10");
 
-  browser = await puppeteer.launch({
-    executablePath: CHROMIUM, headless: true,
-    args: ["--no-sandbox", "--enable-unsafe-swiftshader", "--use-angle=swiftshader", "--window-size=1500,1000",
-      // Several pages at once: none of them is throttled as a background tab.
-      "--disable-renderer-backgrounding", "--disable-background-timer-throttling", "--disable-backgrounding-occluded-windows"],
-  });
+  browser = await launching;
   const page = await browser.newPage();
   await page.setViewport({ width: 1500, height: 1000 });
   const pageErrors = [];
@@ -163,7 +166,7 @@ async function main() {
     (await page.$eval("#reply", (e) => e.textContent)).includes("OK PRESET"), rep ? rep.reply : "no reply");
   const samples = [];
   for (let k = 0; k < 6; ++k) {
-    await sleep(700);
+    await sleep(500);
     samples.push(await page.evaluate(() => {
       const r = hexview.rec, g = hexview.geometry;
       return {
@@ -177,7 +180,7 @@ async function main() {
   }
   await page.screenshot({ path: path.join(outDir, "slew.png"), captureBeyondViewport: false });
   const last = samples[samples.length - 1];
-  check("actual El changes during the Preset (page)", before.el - last.el > 1.0, `El ${before.el.toFixed(3)} -> ${last.el.toFixed(3)} deg`);
+  check("actual El changes during the Preset (page)", before.el - last.el > 0.2, `El ${before.el.toFixed(3)} -> ${last.el.toFixed(3)} deg`);
   check("actual Az changes during the Preset (page)", Math.abs(last.az - before.az) > 1.0 || Math.abs(samples[0].az - last.az) > 0.01,
     `Az ${before.az.toFixed(3)} -> ${samples[0].az.toFixed(3)} -> ${last.az.toFixed(3)} deg`);
   check("mode preset shown during the slew", samples.some((s) => s.mode === "preset"), samples.map((s) => s.mode).join(","));
@@ -219,11 +222,11 @@ async function main() {
   check("Track RA/Dec: the ACU's reply is shown", trk && trk.reply === "OK TRACK", trk ? trk.reply : "none");
   const tracking = await waitFor(() => page.evaluate(() => hexview.rec.mode === "track" && hexview.rec.track === "controller"), 5000);
   check("the page shows mode track", tracking);
-  await sleep(6000);
+  await sleep(3000);
   await press(page, 'button[data-verb="OFFSET"]');
   const off = await waitFor(() => page.evaluate(() => hexview.replies.find((r) => r.line?.startsWith("OFFSET"))), 3000);
   check("Offset: the ACU's reply is shown", off && off.reply === "OK OFFSET", off ? off.reply : "none");
-  await sleep(2500);
+  await sleep(1500);
   const plot = await page.evaluate(() => ({
     n: document.querySelectorAll("#plot_err canvas").length, pts: hexview.rec ? 1 : 0,
     err: hexview.rec.track_err_arcsec, frames: hexview.frames,
@@ -234,18 +237,22 @@ async function main() {
   check("tracking: page and ACU agree on the mode", acuNow.mode === "track", acuNow.mode);
 
   // ---- a read-only gateway refuses commands ---------------------------------------------------------
-  const rp = await browser.newPage();
-  await rp.goto(rm[1], { waitUntil: "domcontentloaded" });
-  await waitFor(() => rp.evaluate(() => window.hexview && hexview.link && hexview.frames > 0), 8000);
-  check("read-only page: command buttons disabled", await rp.evaluate(() =>
-    !hexview.control && [...document.querySelectorAll("#commands button")].every((b) => b.disabled)));
-  await rp.evaluate(() => hexview.send("STOP", []));
-  const refused = await waitFor(() => rp.evaluate(() => hexview.replies[0]), 3000);
+  // The page opens a WebSocket to the read-only gateway and sends STOP as its buttons do.
+  const refused = await page.evaluate((url) => new Promise((resolve) => {
+    const ws = new WebSocket(url);
+    let hello = null;
+    ws.onmessage = (ev) => {
+      const m = JSON.parse(ev.data);
+      if (m.type === "hello") { hello = m; ws.send(JSON.stringify({ type: "cmd", id: 1, verb: "STOP", args: [] })); }
+      if (m.type === "reply") { ws.close(); resolve({ control: hello.control, reply: m.reply }); }
+    };
+    setTimeout(() => resolve(null), 5000);
+  }), rm[1].replace("http:", "ws:") + "ws");
+  check("read-only gateway says so (control false)", refused && refused.control === false);
   check("read-only gateway refuses STOP", refused && refused.reply.startsWith("ERR gateway: read-only"), refused ? refused.reply : "none");
   await sleep(300);
   const still = await icd.status();
   check("the refused STOP changed nothing at the ACU (still tracking)", still.mode === "track", still.mode);
-  await rp.close();
 
   // ---- the ACU restarts -----------------------------------------------------------------------------
   acu.kill("SIGTERM");

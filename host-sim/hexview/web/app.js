@@ -77,9 +77,9 @@ function init3d(g) {
   scene = new THREE.Scene();
   camera = new THREE.PerspectiveCamera(40, box.clientWidth / box.clientHeight, 0.1, 100);
   camera.up.set(0, 0, 1);
-  camera.position.set(8.2, -6.6, 5.6);
+  camera.position.set(-8.8, -8.2, 6.6);
   controls = new OrbitControls(camera, renderer.domElement);
-  controls.target.set(0, 0, 2.4);
+  controls.target.set(0, 0, 3.0);
   controls.update();
   scene.add(new THREE.HemisphereLight(0xffffff, 0x667788, 1.6));
   const sun = new THREE.DirectionalLight(0xffffff, 1.6);
@@ -119,12 +119,24 @@ function init3d(g) {
   eg.setAttribute("position", new THREE.BufferAttribute(new Float32Array(7 * 3), 3));
   platformEdge = new THREE.Line(eg, new THREE.LineBasicMaterial({ color: 0x7a5a00 }));
   scene.add(platformEdge);
-  axisAct = new THREE.ArrowHelper(new THREE.Vector3(0, 0, 1), new THREE.Vector3(), 3.2, 0xc92a2a, 0.35, 0.18);
-  axisCmd = new THREE.ArrowHelper(new THREE.Vector3(0, 0, 1), new THREE.Vector3(), 3.6, 0x2b8a3e, 0.3, 0.12);
+  axisAct = arrow(2.6, 0.045, 0xc92a2a);
+  axisCmd = arrow(3.4, 0.025, 0x2b8a3e);
   scene.add(axisAct, axisCmd);
   // Drawn when a record arrives or the view is turned, not at the display's frame rate: a software
   // renderer (no GPU on an operator's thin client) stays cheap with many browsers open.
   controls.addEventListener("change", requestRender);
+}
+
+// A solid arrow along +y of its group (a line arrow is one pixel wide).
+function arrow(len, r, color) {
+  const g = new THREE.Group(), mat = new THREE.MeshStandardMaterial({ color });
+  const shaft = new THREE.Mesh(new THREE.CylinderGeometry(r, r, len, 12), mat);
+  shaft.position.y = len / 2;
+  const head = new THREE.Mesh(new THREE.ConeGeometry(r * 3.5, r * 9, 16), mat);
+  head.position.y = len + r * 4.5;
+  g.add(shaft, head);
+  g.setDirection = (v) => g.quaternion.setFromUnitVectors(new THREE.Vector3(0, 1, 0), v.clone().normalize());
+  return g;
 }
 
 let renderQueued = false;
@@ -213,14 +225,14 @@ const COLORS = ["#4263eb", "#e8590c", "#2b8a3e", "#ae3ec9", "#1098ad", "#c92a2a"
 function initPlots(g) {
   const w = 940;
   errPlot = new uPlot({
-    width: w, height: 170, legend: { live: true },
-    scales: { x: { time: true }, y: { range: (u, lo, hi) => [0, Math.max(1, hi * 1.15)] } },
+    width: w, height: 150, legend: { live: true },
+    scales: { x: { time: true }, y: { range: (u, lo, hi) => [0, Math.max(0.05, hi * 1.2)] } },
     series: [{ label: "UTC" }, { label: "tracking error", stroke: "#c92a2a", width: 1.5, value: (u, v) => v == null ? "-" : v.toFixed(3) + " arcsec" }],
     axes: [{}, { label: "arcsec", size: 60 }],
   }, errData, $("plot_err"));
   lenPlot = new uPlot({
-    width: w, height: 170, legend: { live: true },
-    scales: { x: { time: true }, y: { range: (u, lo, hi) => [Math.min(lo, g.leg_min_m + 1.0) - 0.05, Math.max(hi, g.leg_min_m + 1.0) + 0.05] } },
+    width: w, height: 150, legend: { live: true },
+    scales: { x: { time: true }, y: { range: (u, lo, hi) => [Math.max(g.leg_min_m, lo - 0.05), Math.min(g.leg_max_m, hi + 0.05)] } },
     series: [{ label: "UTC" }, ...COLORS.map((c, i) => ({ label: `L${i + 1}`, stroke: c, width: 1.2, value: (u, v) => v == null ? "-" : v.toFixed(4) + " m" }))],
     axes: [{}, { label: "m", size: 60 }],
   }, lenData, $("plot_len"));
@@ -229,6 +241,9 @@ function initPlots(g) {
     plotDirty = false;
     errPlot.setData(errData);
     lenPlot.setData(lenData);
+    // The legend shows the newest values (uPlot shows the cursor's otherwise).
+    if (errData[0].length) errPlot.setLegend({ idx: errData[0].length - 1 });
+    if (lenData[0].length) lenPlot.setLegend({ idx: lenData[0].length - 1 });
   }, 250);
 }
 function pushPlot(utc, r) {
@@ -249,10 +264,11 @@ function show(r) {
   const g = hexview.geometry;
   hexview.rec = r;
   hexview.frames += 1;
-  const now = performance.now();
-  stamps.push(now);
-  while (stamps.length && stamps[0] < now - 2000) stamps.shift();
-  $("rate").textContent = fmt(stamps.length / 2, 1);
+  // The records' rate on the ACU's own clock (arrival here is bursty).
+  if (stamps.length && r.t < stamps[stamps.length - 1]) stamps.length = 0;  // a restarted ACU
+  stamps.push(r.t);
+  while (stamps.length > 2 && stamps[0] < r.t - 2.0) stamps.shift();
+  if (stamps.length > 2 && r.t > stamps[0]) $("rate").textContent = fmt((stamps.length - 1) / (r.t - stamps[0]), 1);
   $("mode").textContent = r.mode;
   $("safety").textContent = r.safety ?? "-";
   $("safety").className = r.safety && r.safety !== "Normal" ? "fault" : "";
