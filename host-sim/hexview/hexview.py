@@ -373,10 +373,16 @@ def make_app(gw, args):
     return app
 
 
+def die(text):
+    """Bad options or files: one line on stderr naming what was wrong, exit 2."""
+    print(text, file=sys.stderr)
+    sys.exit(2)
+
+
 def addr_port(text, what):
     m = re.match(r"^(\d+\.\d+\.\d+\.\d+):(\d+)$", text)
     if not m or int(m.group(2)) > 65535:
-        raise SystemExit("hexview: %s is not A.B.C.D:PORT: '%s'" % (what, text))
+        die("hexview: %s is not A.B.C.D:PORT: '%s'" % (what, text))
     return m.group(1), int(m.group(2))
 
 
@@ -399,16 +405,16 @@ def main(argv=None):
     addr_port(args.acu, "--acu")
     host, port = addr_port(args.listen, "--listen")
     if not 1 <= args.rate <= 10:
-        raise SystemExit("hexview: --rate %d is outside 1..10 Hz" % args.rate)
+        die("hexview: --rate %d is outside 1..10 Hz" % args.rate)
     if args.queue < 1:
-        raise SystemExit("hexview: --queue must be at least 1")
+        die("hexview: --queue must be at least 1")
     for f in ("three/build/three.module.js", "uplot/dist/uPlot.esm.js"):
         if not os.path.isfile(os.path.join(args.modules, f)):
-            raise SystemExit("hexview: %s missing: run make deps (npm ci)" % os.path.join(args.modules, f))
+            die("hexview: %s missing: run make deps (npm ci)" % os.path.join(args.modules, f))
     try:
         geometry = load_geometry(args)
     except GeometryError as e:
-        raise SystemExit("hexview: %s" % e)
+        die("hexview: %s" % e)
     gw = Gateway(args, geometry)
 
     async def run():
@@ -427,7 +433,7 @@ def main(argv=None):
     except KeyboardInterrupt:
         pass
     except OSError as e:
-        raise SystemExit("hexview: cannot listen on %s: %s" % (args.listen, e.strerror))
+        die("hexview: cannot listen on %s: %s" % (args.listen, e.strerror))
 
 
 if __name__ == "__main__":
