@@ -415,7 +415,7 @@ int main(int argc, char** argv) {
                     (addr >> 8) & 255u, addr & 255u, io.port(), allow ? allow : "127.0.0.0/8");
     }
     kin::buildGeometry(kin::kDefaultGeometry, a.geom);
-    LatencyHistogram lat;
+    LatencyHistogram lat, cyc;  // wake-up latency; each cycle's own execution time (TCS poll included)
     if (rt) {
         // The simulated nodes on the in-process bus, on the heap before init (they would add about
         // 0.4 MB to the target's bss as statics): the plants start stowed (or at neutral, --start
@@ -442,7 +442,8 @@ int main(int argc, char** argv) {
         }
         a.nodes = new sim::SimMountNodes(pptr, *s0, *s1);
         lat.bins = static_cast<std::uint32_t*>(std::calloc(kLatBins, sizeof(std::uint32_t)));
-        if (!lat.bins) return usage("--rt-check: no memory for the latency histogram");
+        cyc.bins = static_cast<std::uint32_t*>(std::calloc(kLatBins, sizeof(std::uint32_t)));
+        if (!lat.bins || !cyc.bins) return usage("--rt-check: no memory for the latency histogram");
     } else {
         char names[64];
         std::snprintf(names, sizeof names, "%s", bus);
@@ -505,6 +506,7 @@ int main(int argc, char** argv) {
         if (loop.step() != hal::Status::Ok) break;
         if (rt) {
             lat.add(outer.stats().last_wake_latency_ns);
+            cyc.add(outer.stats().last_tick_exec_ns);
             if (a.clock.monotonicNs() > loop.nextDeadlineNs()) ++overdue;
         }
     }
@@ -526,6 +528,9 @@ int main(int argc, char** argv) {
                     lat.quantileUs(0.5), lat.quantileUs(0.99), lat.quantileUs(0.999), lat.max_ns / 1e3,
                     lat.n ? lat.sum_ns / static_cast<double>(lat.n) / 1e3 : 0.0, rs.missed_ticks, rs.late_wakeups,
                     static_cast<unsigned long long>(overdue), rs.max_tick_exec_ns / 1e3);
+        std::printf("rt-check: cycle cost (us) p50 %.1f p99 %.1f p99.9 %.1f max %.1f mean %.1f\n", cyc.quantileUs(0.5),
+                    cyc.quantileUs(0.99), cyc.quantileUs(0.999), cyc.max_ns / 1e3,
+                    cyc.n ? cyc.sum_ns / static_cast<double>(cyc.n) / 1e3 : 0.0);
     }
     return a.exit_code;
 }

@@ -20,3 +20,11 @@ $(UI_STAMP): host-sim/hexview/package.json host-sim/hexview/package-lock.json
 test-ui: deps
 	@$(MAKE) --no-print-directory $(BUILD)/hexsim $(BUILD)/hextool
 	@bash tests/cli/test_ui.sh $(BUILD)
+
+# The gateway's load on the ACU (docs/benchmarks.md): hexacu --rt-check alone, with hexview, with
+# hexview and five chromium pages; UI_LOAD_S seconds each (default 20).
+UI_LOAD_S ?= 20
+.PHONY: ui-load
+ui-load: deps
+	@$(MAKE) --no-print-directory $(BUILD)/hexacu $(BUILD)/hextool
+	@node tests/ui/load_bench.mjs $(BUILD) $(UI_LOAD_S)
