@@ -220,7 +220,7 @@ function update3d(g, r) {
 // ---- plots ---------------------------------------------------------------------------------------
 const errData = [[], []];
 const lenData = [[], [], [], [], [], [], []];
-let errPlot, lenPlot, plotDirty = false;
+let errPlot, lenPlot;
 const COLORS = ["#4263eb", "#e8590c", "#2b8a3e", "#ae3ec9", "#1098ad", "#c92a2a"];
 function initPlots(g) {
   const w = 940;
@@ -236,15 +236,14 @@ function initPlots(g) {
     series: [{ label: "UTC" }, ...COLORS.map((c, i) => ({ label: `L${i + 1}`, stroke: c, width: 1.2, value: (u, v) => v == null ? "-" : v.toFixed(4) + " m" }))],
     axes: [{}, { label: "m", size: 60 }],
   }, lenData, $("plot_len"));
-  setInterval(() => {
-    if (!plotDirty) return;
-    plotDirty = false;
-    errPlot.setData(errData);
-    lenPlot.setData(lenData);
-    // The legend shows the newest values (uPlot shows the cursor's otherwise).
-    if (errData[0].length) errPlot.setLegend({ idx: errData[0].length - 1 });
-    if (lenData[0].length) lenPlot.setLegend({ idx: lenData[0].length - 1 });
-  }, 250);
+}
+function redrawPlots() {
+  if (!errPlot) return;
+  errPlot.setData(errData);
+  lenPlot.setData(lenData);
+  // The legend shows the newest values (uPlot shows the cursor's otherwise).
+  if (errData[0].length) errPlot.setLegend({ idx: errData[0].length - 1 });
+  if (lenData[0].length) lenPlot.setLegend({ idx: lenData[0].length - 1 });
 }
 function pushPlot(utc, r) {
   const cut = utc - HISTORY_S;
@@ -255,19 +254,33 @@ function pushPlot(utc, r) {
     for (let i = 0; i < 6; ++i) lenData[i + 1].push(r.len[i]);
     while (lenData[0].length && lenData[0][0] < cut) lenData.forEach((a) => a.shift());
   }
-  plotDirty = true;
 }
 
 // ---- telemetry -> page --------------------------------------------------------------------------
 const stamps = [];
-function show(r) {
-  const g = hexview.geometry;
-  hexview.rec = r;
+let pending = null;
+// Every record goes into the plots' data; the page is drawn from the newest one 5 times a second
+// (tables, bars, 3D and plots together, so that they show the same record; drawing each 10 Hz
+// record costs a software-rendered browser more than it shows).
+function ingest(r) {
   hexview.frames += 1;
-  // The records' rate on the ACU's own clock (arrival here is bursty).
   if (stamps.length && r.t < stamps[stamps.length - 1]) stamps.length = 0;  // a restarted ACU
   stamps.push(r.t);
   while (stamps.length > 2 && stamps[0] < r.t - 2.0) stamps.shift();
+  pushPlot(r.utc, r);
+  pending = r;
+}
+setInterval(() => {
+  if (!pending || !hexview.geometry) return;
+  const r = pending;
+  pending = null;
+  show(r);
+  redrawPlots();
+}, 200);
+function show(r) {
+  const g = hexview.geometry;
+  hexview.rec = r;
+  // The records' rate on the ACU's own clock (arrival here is bursty).
   if (stamps.length > 2 && r.t > stamps[0]) $("rate").textContent = fmt((stamps.length - 1) / (r.t - stamps[0]), 1);
   $("mode").textContent = r.mode;
   $("safety").textContent = r.safety ?? "-";
@@ -311,7 +324,6 @@ function show(r) {
     }
     update3d(g, r);
   }
-  pushPlot(r.utc, r);
 }
 
 function setLink(wsOpen, up, why) {
@@ -388,7 +400,7 @@ function connect() {
       $("events").innerHTML = "";
       m.events.forEach(addEvent);
     } else if (m.type === "tlm") {
-      show(m.rec);
+      ingest(m.rec);
       if (!hexview.link) setLink(true, true);
     } else if (m.type === "link") {
       setLink(true, m.up, m.why);
