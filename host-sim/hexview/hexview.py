@@ -202,7 +202,7 @@ class Gateway:
         while True:
             try:
                 reader, writer = await asyncio.wait_for(asyncio.open_connection(host, int(port)), 2.0)
-            except (OSError, asyncio.TimeoutError) as e:
+            except (OSError, asyncio.TimeoutError):
                 await asyncio.sleep(delay)
                 delay = min(delay * 2, 2.0)
                 continue
