@@ -131,6 +131,8 @@ async function main() {
   const icd = new Icd(acuPort);
   await waitFor(() => icd.sock.readyState === "open", 2000, 20);
   check("our own ICD client subscribes", (await icd.cmd("SUBSCRIBE 10")) === "OK SUBSCRIBE 10");
+  // While the browser starts, the mount tilts away from the zenith (so that the pictures show a pose).
+  check("a first Preset from our own client", (await icd.cmd("PRESET 150 65 0")).startsWith("OK PRESET"));
 
   browser = await launching;
   const page = await browser.newPage();
@@ -156,13 +158,13 @@ async function main() {
   check("three more browser connections to the gateway open", extraWs === 3, `${extraWs} open`);
 
   // ---- Preset from the page: actual Az/El change, the bars follow the telemetry ------------------
-  await page.$eval("#p_az", (e) => { e.value = "150"; });
+  await page.$eval("#p_az", (e) => { e.value = "200"; });
   await page.$eval("#p_el", (e) => { e.value = "50"; });
   await page.$eval("#p_hp", (e) => { e.value = "5"; });
   const before = await page.evaluate(() => ({ az: hexview.rec.act[0], el: hexview.rec.act[1], len: hexview.rec.len.slice() }));
   await press(page, 'button[data-verb="PRESET"]');
   const rep = await waitFor(() => page.evaluate(() => hexview.replies.find((r) => r.line?.startsWith("PRESET"))), 3000);
-  check("Preset: the ACU's reply is shown", rep && rep.reply.startsWith("OK PRESET 150.0000000 50.0000000 5.0000000") &&
+  check("Preset: the ACU's reply is shown", rep && rep.reply.startsWith("OK PRESET 200.0000000 50.0000000 5.0000000") &&
     (await page.$eval("#reply", (e) => e.textContent)).includes("OK PRESET"), rep ? rep.reply : "no reply");
   const samples = [];
   for (let k = 0; k < 6; ++k) {
@@ -181,7 +183,7 @@ async function main() {
   await page.screenshot({ path: path.join(outDir, "slew.png"), captureBeyondViewport: false });
   const last = samples[samples.length - 1];
   check("actual El changes during the Preset (page)", before.el - last.el > 0.2, `El ${before.el.toFixed(3)} -> ${last.el.toFixed(3)} deg`);
-  check("actual Az changes during the Preset (page)", Math.abs(last.az - before.az) > 1.0 || Math.abs(samples[0].az - last.az) > 0.01,
+  check("actual Az changes during the Preset (page)", last.az - before.az > 0.2,
     `Az ${before.az.toFixed(3)} -> ${samples[0].az.toFixed(3)} -> ${last.az.toFixed(3)} deg`);
   check("mode preset shown during the slew", samples.some((s) => s.mode === "preset"), samples.map((s) => s.mode).join(","));
   let worstLen = 0, worstBar = 0, worstDrawn = 0, matched = 0;
