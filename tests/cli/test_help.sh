@@ -26,9 +26,9 @@ for p in hexsim hextool; do
   for c in $cmds; do
     help_ok "$p $c -h" "$build/$p" "$c" -h
     help_ok "$p $c --help" "$build/$p" "$c" --help
-    expect_bad_input "$p $c --no-such-option" timeout 10 "$build/$p" "$c" --no-such-option
+    expect_bad_input "$p $c --no-such-option" "$p" timeout 10 "$build/$p" "$c" --no-such-option
   done
-  expect_bad_input "$p no-such-command" "$build/$p" no-such-command
+  expect_bad_input "$p no-such-command" "unknown command 'no-such-command'" "$build/$p" no-such-command
 done
-[ -x "$build/hexacu" ] && expect_bad_input "hexacu --no-such-option" "$build/hexacu" --no-such-option
+[ -x "$build/hexacu" ] && expect_bad_input "hexacu --no-such-option" "unknown option '--no-such-option'" "$build/hexacu" --no-such-option
 finish help

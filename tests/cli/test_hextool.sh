@@ -61,7 +61,7 @@ sed -E 's/^base 3 .*/base 3 -0.995857776 nan 0/' "$g" >"$tmp/nan_number.txt"
 bad_file "NaN coordinate" "$tmp/nan_number.txt" "$base3_line" "not a finite number: 'nan'"
 sed -E 's/^base 3 .*/base 3 -0.995857776 -0.835623893/' "$g" >"$tmp/short_line.txt"
 bad_file "too few numbers" "$tmp/short_line.txt" "$base3_line" "expected 4 numbers after 'base'"
-expect_bad_input "geometry --file missing file" "cannot read geometry file" "$tool" geometry --file "$tmp/does-not-exist.txt"
+expect_bad_input "geometry --file missing file" "does-not-exist.txt: cannot open" "$tool" geometry --file "$tmp/does-not-exist.txt"
 expect_bad_input "geometry stray argument" "geometry takes no arguments besides --file FILE (got 'extra')" "$tool" geometry extra
 
 # --- ik: format ---------------------------------------------------------------------------------------

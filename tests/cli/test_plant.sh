@@ -9,10 +9,10 @@ tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 
 printf '[jack]\nstiffness_npm 1.5e8\ninertia 3\n' > "$tmp/bad.plant"
-expect_bad_input "bad plant key" "$hexsim" run --plant "$tmp/bad.plant" --telemetry "$tmp/t.csv"
+expect_bad_input "bad plant key" "bad.plant:3: unknown key 'inertia'" "$hexsim" run --plant "$tmp/bad.plant" --telemetry "$tmp/t.csv"
 err=$("$hexsim" run --plant "$tmp/bad.plant" --telemetry "$tmp/t.csv" 2>&1 >/dev/null)
 [ "$err" = "hexsim: $tmp/bad.plant:3: unknown key 'inertia' in [jack]" ] && ok || bad "plant error text: $err"
-expect_bad_input "plant file is a directory" "$hexsim" run --plant "$tmp" --telemetry "$tmp/t.csv"
+expect_bad_input "plant file is a directory" "is not a regular file" "$hexsim" run --plant "$tmp" --telemetry "$tmp/t.csv"
 expect_exit 2 "--wind not a number" "$hexsim" run --wind fast --telemetry "$tmp/t.csv"
 err=$("$hexsim" run --wind 12,east --telemetry "$tmp/t.csv" 2>&1 >/dev/null | head -n 1)
 case "$err" in *"--wind: FROM_DEG is not a number in '12,east'"*) ok ;; *) bad "--wind error text: $err" ;; esac

@@ -63,7 +63,7 @@ echo "no u-joint errors: $(grep -E '^ot_(amplitude|phase)_(arcmin|deg) ' "$tmp/f
 printf '# gamma_deg=0\nutc,star,ra_h,dec_deg,az_deg,el_deg,hexpol_deg,dx_arcsec,dy_arcsec\nt,S,1,2,3,x,0,1,1\n' >"$tmp/bad.csv"
 expect_bad_input "bad row" "bad.csv:3: el_deg is not a finite number: 'x'" "$tool" pointing fit "$tmp/bad.csv"
 "$tool" pointing fit "$tmp/bad.csv" 2>&1 | grep -q "bad.csv:3: el_deg is not a finite number" && ok || bad "row error not named"
-expect_bad_input "missing file" "none.csv: cannot read" "$tool" pointing fit "$tmp/none.csv"
+expect_bad_input "missing file" "none.csv: cannot open" "$tool" pointing fit "$tmp/none.csv"
 expect_bad_input "bad grid" "--it-grid AZSTEP must divide 360 deg" "$tool" pointing fit "$tmp/loop/run1.csv" --it-grid 7,30,90,5
 expect_bad_input "unknown option" "unknown option '--bogus'" "$tool" pointing fit "$tmp/loop/run1.csv" --bogus 1
 expect_bad_input "bad pre-model term" "unknown model term 'bogus'" "$tool" pointing fit "$tmp/loop/run1.csv" --pre-model hp_eta,bogus

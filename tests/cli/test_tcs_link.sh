@@ -240,6 +240,6 @@ if [ -n "$port" ]; then
 else bad "hexsim serve --set-dir /dev did not start: $(cat "$tmp/b.log")"; fi
 
 # Options: a set directory that is not one, a bad idle timeout: exit 2, one line.
-expect_bad_input "--set-dir not a directory" "$bin" serve --listen 127.0.0.1:0 --set-dir "$sets/valid.corr" --duration 1
-expect_bad_input "--idle-timeout not a number" "$bin" serve --listen 127.0.0.1:0 --idle-timeout x --duration 1
+expect_bad_input "--set-dir not a directory" "is not a directory" "$bin" serve --listen 127.0.0.1:0 --set-dir "$sets/valid.corr" --duration 1
+expect_bad_input "--idle-timeout not a number" "--idle-timeout is not a number" "$bin" serve --listen 127.0.0.1:0 --idle-timeout x --duration 1
 finish tcs_link

@@ -56,9 +56,9 @@ void sameSet(const corr::CorrectionSet& a, const corr::CorrectionSet& b) {
     near(a.telescope.ot.hx, b.telescope.ot.hx);
     near(a.telescope.ot.hy, b.telescope.ot.hy);
     const corr::ModelCoefficients &ma = a.telescope.model, &mb = b.telescope.model;
-    const double va[] = {ma.ia, ma.an, ma.aw, ma.ca_x, ma.ca_y, ma.npae, ma.gc, ma.gs, ma.tc, ma.ts, ma.hp_xi,
+    const double va[] = {ma.ca, ma.ie, ma.ia, ma.an, ma.aw, ma.ca_x, ma.ca_y, ma.npae, ma.gc, ma.gs, ma.tc, ma.ts, ma.hp_xi,
                          ma.hp_eta, ma.wa, ma.we, ma.windup_rate, ma.ea, ma.ee, ma.kx, ma.ke};
-    const double vb[] = {mb.ia, mb.an, mb.aw, mb.ca_x, mb.ca_y, mb.npae, mb.gc, mb.gs, mb.tc, mb.ts, mb.hp_xi,
+    const double vb[] = {mb.ca, mb.ie, mb.ia, mb.an, mb.aw, mb.ca_x, mb.ca_y, mb.npae, mb.gc, mb.gs, mb.tc, mb.ts, mb.hp_xi,
                          mb.hp_eta, mb.wa, mb.we, mb.windup_rate, mb.ea, mb.ee, mb.kx, mb.ke};
     static_assert(sizeof(corr::ModelCoefficients) == sizeof va, "a model coefficient is missing here");
     for (std::size_t k = 0; k < sizeof va / sizeof va[0]; ++k) near(va[k], vb[k]);
