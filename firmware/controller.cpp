@@ -73,6 +73,7 @@ void Controller::taskSafety(void* p) {
     if (o.stow_request && c->m_modes.mode() != Mode::Stow) c->m_modes.stow();
     if (c->m_pending_reset) {
         c->m_pending_reset = false;
+        c->m_servo.requestFaultReset();  // the drives have had a tick to leave Fault
         const safety::ResetResult rr = c->m_monitor.supervisor().reset(s.now_ns, c->m_pending_override);
         if (rr == safety::ResetResult::Accepted || rr == safety::ResetResult::NothingToReset) c->m_pending_enable = true;
         else c->m_last_result = CommandResult::ResetRefused;
@@ -134,6 +135,15 @@ CommandResult Controller::execute(const Command& cmd) {
             t.el = cmd.el;
             return m_modes.track(t);
         case Command::Kind::Offsets: return m_modes.setOffsets(cmd.az, cmd.el, cmd.hexpol);
+        case Command::Kind::OffsetsAdd: return m_modes.addOffsets(cmd.az, cmd.el);
+        case Command::Kind::Sync:
+            if (cmd.sync_clear) {
+                m_modes.clearSync();
+                return CommandResult::Ok;
+            }
+            t.kind = TargetKind::RaDec;
+            t.star = kin::Star{cmd.ra, cmd.dec, 0, 0, 0, 0};
+            return m_modes.sync(t);
         case Command::Kind::ProtrackClear: return m_modes.protrackClear();
         case Command::Kind::ProtrackAppend:
             return m_modes.protrackAppend(ProtrackPoint{cmd.utc_ns, cmd.az, cmd.el, cmd.hexpol});
@@ -156,6 +166,7 @@ CommandResult Controller::execute(const Command& cmd) {
                 m_pending_override = cmd.limit_override;
                 return CommandResult::Ok;
             }
+            m_servo.requestFaultReset();  // the servo's latch: bits whose cause is gone clear next tick
             const safety::ResetResult rr = m_monitor.supervisor().reset(now, cmd.limit_override);
             if (rr != safety::ResetResult::Accepted && rr != safety::ResetResult::NothingToReset)
                 return CommandResult::ResetRefused;

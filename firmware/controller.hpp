@@ -32,7 +32,9 @@ struct Command {
         SetLocal,        // the operator takes control
         SetRemote,       // control handed to the TCS
         Reset,           // fault reset (limit_override: recover from an open limit switch)
-        Corrections      // corrections_enabled (corr::k* bits), optical (radio when false)
+        Corrections,     // corrections_enabled (corr::k* bits), optical (radio when false)
+        Sync,            // ra, dec (ICRS J2000): that star is where the mount points (sync_clear: zero it)
+        OffsetsAdd       // az, el: added to the offsets in force (dAz cos El, dEl on the sky; guiding)
     } kind = Kind::Stop;
     Source source = Source::Local;
     double az = 0, el = 0, hexpol = 0;
@@ -45,6 +47,7 @@ struct Command {
     bool limit_override = false;         // Reset
     unsigned corrections_enabled = 0;    // Corrections
     bool optical = false;                // Corrections
+    bool sync_clear = false;             // Sync
 };
 
 // Devices of one build, by reference.

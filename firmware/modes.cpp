@@ -40,6 +40,7 @@ const char* commandResultText(CommandResult r) {
         case CommandResult::BadArgument: return "argument out of range";
         case CommandResult::SafetyRefused: return "refused by the safety supervisor";
         case CommandResult::ResetRefused: return "fault reset refused: a cause persists";
+        case CommandResult::SyncWhileSlewing: return "sync refused while the mount slews or joins a track";
     }
     return "?";
 }
@@ -110,6 +111,8 @@ void ModeManager::offsets(double& daz_sky, double& del, double& dhexpol) const {
 void ModeManager::applyOffsets(kin::MountAngles& m, double t) const {
     double o[3];
     offsetAt(t, o);
+    o[0] += m_sync[0];
+    o[1] += m_sync[1];
     if (o[0] == 0 && o[1] == 0 && o[2] == 0) return;
     m.el += o[1];
     const double c = std::cos(m.el > 89.9 * kin::kDeg ? 89.9 * kin::kDeg : m.el);
@@ -479,7 +482,7 @@ void ModeManager::updateTimeToLimit() {
     if (m_mode != Mode::Track || !m_tracker.ready()) return;
     double o[3];
     offsetAt(m_off_t, o);
-    m_ttl_search.start(m_target, m_utc, m_lim.el_min - o[1], m_lim.hexpol_max, o[2], m_lim.limit_horizon_s);
+    m_ttl_search.start(m_target, m_utc, m_lim.el_min - o[1] - m_sync[1], m_lim.hexpol_max, o[2], m_lim.limit_horizon_s);
     stepTimeToLimit();
 }
 
@@ -581,6 +584,46 @@ CommandResult ModeManager::setOffsets(double daz_sky, double del, double dhexpol
     }
     m_off_profile.plan(dist, m_lim.sky_rate, m_lim.sky_accel, m_lim.sky_jerk);
     m_off_t = 0;
+    return CommandResult::Ok;
+}
+
+CommandResult ModeManager::addOffsets(double ddaz_sky, double ddel) {
+    if (!std::isfinite(ddaz_sky) || !std::isfinite(ddel)) return CommandResult::NotANumber;
+    if (m_mode != Mode::Track && m_mode != Mode::Protrack) return CommandResult::NotTracking;
+    const double az = m_off_to[0] + ddaz_sky, el = m_off_to[1] + ddel;
+    if (std::fabs(az) > kMaxOffsetTotal || std::fabs(el) > kMaxOffsetTotal) return CommandResult::BadArgument;
+    return setOffsets(az, el, m_off_to[2]);
+}
+
+CommandResult ModeManager::sync(const TrackTarget& t) {
+    if (!m_init || !m_have_utc) return CommandResult::NotReady;
+    if (t.kind != TargetKind::RaDec || !finite3(t.star.ra_rad, t.star.dec_rad, t.pol_value)) return CommandResult::NotANumber;
+    if (std::fabs(t.star.dec_rad) > kin::kPi / 2) return CommandResult::BadArgument;
+    const bool tracking = m_mode == Mode::Track;
+    if (joining() || (moving() && !tracking)) return CommandResult::SyncWhileSlewing;
+    if (!m_tracker.ready() || std::llabs(m_utc - m_tracker.updateUtcNs()) > 2 * kin::kNsPerSecond)
+        if (m_tracker.update(m_utc) == kin::TimeStatus::BadDate) return CommandResult::NotReady;
+    TargetPlace p;
+    if (!m_tracker.place(t, m_utc, p)) return CommandResult::NotReady;
+    const kin::MountAngles cur = current().angles;  // includes the offsets and the old sync in a track
+    double o[3] = {0, 0, 0};
+    if (tracking) offsetAt(m_off_t, o);
+    const double el = cur.el > 89.9 * kin::kDeg ? 89.9 * kin::kDeg : cur.el;  // as applyOffsets
+    const double s_az = kin::wrapPi(cur.az - p.angles.az) * std::cos(el) - o[0];
+    const double s_el = cur.el - p.angles.el - o[1];
+    if (!std::isfinite(s_az) || !std::isfinite(s_el)) return CommandResult::NotANumber;
+    if (std::fabs(s_az) > kMaxOffsetTotal || std::fabs(s_el) > kMaxOffsetTotal) return CommandResult::BadArgument;
+    m_sync[0] = s_az;
+    m_sync[1] = s_el;
+    if (tracking) {
+        // Continue on `t` from here: its place plus the new sync (and the offsets) is the setpoint now.
+        TrackTarget nt = t;
+        nt.pol = m_target.pol;
+        nt.pol_value = m_target.pol_value;
+        m_target = nt;
+        m_ttl_search = LimitSearch();
+        m_ttl = -1;
+    }
     return CommandResult::Ok;
 }
 

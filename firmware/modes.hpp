@@ -35,7 +35,8 @@ enum class CommandResult : std::uint8_t {
     NotTracking,          // offsets outside Star-track / Protrack
     BadArgument,          // a value outside its range (e.g. Dec beyond +-90 deg)
     SafetyRefused,        // the supervisor refuses it (target outside its limits, stow hold, e-stop)
-    ResetRefused          // fault reset refused: a cause persists (see the supervisor's refusal cause)
+    ResetRefused,         // fault reset refused: a cause persists (see the supervisor's refusal cause)
+    SyncWhileSlewing      // sync refused: the mount is slewing or joining a track
 };
 const char* commandResultText(CommandResult r);
 
@@ -105,6 +106,26 @@ public:
     CommandResult track(const TrackTarget& target);
     // Offsets on the sky (rad): dAz * cos(El) and dEl, and hexpol (rad); ramped in smoothly.
     CommandResult setOffsets(double daz_sky, double del, double dhexpol);
+    // Adds to the offsets in force (rad on the sky; the new total at most kMaxOffsetTotal): guide
+    // pulses and manual motion; only in Star-track / Protrack; a new track clears them (as OFFSET's).
+    CommandResult addOffsets(double ddaz_sky, double ddel);
+    static constexpr double kMaxOffsetTotal = 2.0 * kin::kDeg;  // the ICD's OFFSET range, 7200 arcsec
+    // Sync: the star `t` is where the mount points now. The sync offset (dAz cos El, dEl on the sky,
+    // rad) becomes what puts `t`'s place on the current setpoint; it is added to every sky target's
+    // place, with OFFSET's, before the correction set (it changes no correction). In Star-track on
+    // source the track continues on `t` from where it is (nothing moves); at rest it only changes
+    // what later sky targets add. Refused while slewing or joining. At most kMaxOffsetTotal per axis.
+    CommandResult sync(const TrackTarget& t);
+    void clearSync() { m_sync[0] = m_sync[1] = 0; }
+    void syncOffset(double& daz_sky, double& del) const {
+        daz_sky = m_sync[0];
+        del = m_sync[1];
+    }
+    // The offsets being ramped to (rad; what OFFSET / addOffsets last set).
+    void offsetTarget(double& daz_sky, double& del) const {
+        daz_sky = m_off_to[0];
+        del = m_off_to[1];
+    }
     CommandResult protrackClear();
     CommandResult protrackAppend(const ProtrackPoint& p);  // validated; a refused point changes nothing
     CommandResult protrackStart();
@@ -201,6 +222,7 @@ private:
     double m_off_from[3] = {0, 0, 0}, m_off_to[3] = {0, 0, 0};
     Profile m_off_profile;
     double m_off_t = 0;
+    double m_sync[2] = {0, 0};  // sync offset (rad on the sky: dAz cos El, dEl); kept across tracks
 
     ModeEvent m_event = ModeEvent::None;
     std::int64_t m_event_utc = 0;

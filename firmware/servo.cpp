@@ -209,6 +209,16 @@ void Servo::hold() {
 }
 
 void Servo::tick() {
+    m_causes = 0;
+    tickBody();
+    m_state.faults |= m_causes;
+    if (m_reset_request) {
+        m_reset_request = false;
+        m_state.faults = m_causes;
+    }
+}
+
+void Servo::tickBody() {
     ServoState& s = m_state;
     const double dt = m_cfg.dt_s;
     // A newly loaded correction set takes effect here, between ticks, never within one.
@@ -222,7 +232,7 @@ void Servo::tick() {
     kin::Lengths L;
     s.encoders_ok = readLengths(L);
     if (!s.encoders_ok) {
-        s.faults |= kFaultEncoderInvalid;
+        m_causes |= kFaultEncoderInvalid;
         hold();
         return;
     }
@@ -231,7 +241,7 @@ void Servo::tick() {
     kin::Pose pose;
     const kin::FkResult fr = locate(L, cs, &s.actual_pose, m_rehold, pose);
     if (fr.status != kin::FkStatus::Ok) {
-        s.faults |= kFaultFk;
+        m_causes |= kFaultFk;
         hold();
         return;
     }
@@ -251,7 +261,7 @@ void Servo::tick() {
     bool enabled = true;
     for (auto* d : m_drives) {
         hal::DriveState st = d->state();
-        if (st == hal::DriveState::Fault) s.faults |= kFaultDrive;
+        if (st == hal::DriveState::Fault) m_causes |= kFaultDrive;
         if (st != hal::DriveState::OperationEnabled) enabled = false;
     }
     s.enabled = enabled;
@@ -273,7 +283,7 @@ void Servo::tick() {
         const Setpoint cur = m_modes.current();
         kin::Lengths first;
         if (!targetLengths(cur, first)) {
-            s.faults |= kFaultTarget;
+            m_causes |= kFaultTarget;
             hold();
             return;
         }
@@ -290,7 +300,7 @@ void Servo::tick() {
     kin::Lengths next;
     Setpoint sp = m_modes.peek(k * dt);
     if (!targetLengths(sp, next)) {
-        s.faults |= kFaultTarget;
+        m_causes |= kFaultTarget;
         hold();
         return;
     }
@@ -301,7 +311,7 @@ void Servo::tick() {
         k *= vff / ffmax;
         sp = m_modes.peek(k * dt);
         if (!targetLengths(sp, next)) {
-            s.faults |= kFaultTarget;
+            m_causes |= kFaultTarget;
             hold();
             return;
         }

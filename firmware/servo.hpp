@@ -29,7 +29,8 @@ struct ServoConfig {
     hal::EncoderScale main_scale = hal::mainEncoderScale();
 };
 
-// Fault bits the servo raises (latched until reset by the safety/fault logic of later issues).
+// Fault bits the servo raises. Latched like the safety supervisor's: a bit stays set until a fault
+// reset (requestFaultReset) finds its cause gone in the next tick; a cause still present keeps its bit.
 enum ServoFault : std::uint32_t {
     kFaultEncoderInvalid = 1u << 0,
     kFaultFk = 1u << 1,
@@ -69,6 +70,11 @@ public:
     // drives. Returns false (and sets a fault) when the position cannot be established.
     bool init();
     void tick();
+    // Fault reset: at the end of the next tick the latched fault bits become that tick's causes (a
+    // cause gone clears its bit, a persisting one keeps it).
+    void requestFaultReset() { m_reset_request = true; }
+    // The fault causes seen in the last tick (the bits a reset now would keep).
+    std::uint32_t faultCauses() const { return m_causes; }
     // Zero velocity to every drive (used by the safety veto).
     void hold();
     // Replaces this tick's setpoints (safety recovery: only moves back inside the limits); the
@@ -99,6 +105,7 @@ public:
     const ModeManager& modes() const { return m_modes; }
 
 private:
+    void tickBody();
     bool readLengths(kin::Lengths& L);
     void updateTwist(const kin::Pose& pose);  // m_in.beta: the spindle twist of the pose (B3)
     // Encoder lengths -> actual lengths (B13) -> pose by FK (warm from *warm, else or on failure
@@ -129,6 +136,8 @@ private:
     kin::ForwardKinematics m_fk;
     kin::FkWarm m_fk_warm;  // the feedback FK's state (locate): s.actual_pose followed tick by tick
     ServoState m_state;
+    std::uint32_t m_causes = 0;  // fault causes of the current / last tick
+    bool m_reset_request = false;
     kin::Lengths m_prev_cmd{};
     kin::Lengths m_prev_rate{};  // last tick's leg rate of the path (m/s), for the lag compensation
     // The last targets sent (lengths and angles), newest at m_hist_head (this tick's "now"): the

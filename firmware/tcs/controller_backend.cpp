@@ -1,5 +1,6 @@
 #include "firmware/tcs/controller_backend.hpp"
 
+#include <cmath>
 #include <cstdio>
 
 namespace fw {
@@ -93,7 +94,41 @@ Exec ControllerBackend::execute(const Request& r, char* reply, std::size_t cap) 
             m_ctrl.modes().tracker().setSite(m_site, m_dut1_s);
             std::snprintf(reply, cap, "OK DUT1 %.6f\r\n", m_dut1_s);
             return Exec::Done;
+        case Op::Info: {
+            double saz = 0, sel = 0, oaz = 0, oel = 0;
+            m_ctrl.modes().syncOffset(saz, sel);
+            m_ctrl.modes().offsetTarget(oaz, oel);
+            const double as = kRadToDeg * 3600.0;
+            // Stowed: at rest on the stow pose (the lift at the geometry's stow height, to 1 mm).
+            const Setpoint sp = m_ctrl.modes().current();
+            const bool stowed = m_ctrl.modes().initialised() && !m_ctrl.modes().moving() &&
+                                std::fabs(sp.lift_m - m_ctrl.servo().geometry().stow_dz) < 1e-3;
+            std::snprintf(reply, cap,
+                          "OK INFO site=%.7f,%.7f,%.1f dut1=%.6f sync_arcsec=%.3f,%.3f offset_arcsec=%.3f,%.3f stowed=%d "
+                          "lift_m=%.4f\r\n",
+                          m_site.lat_rad * kRadToDeg, m_site.lon_rad * kRadToDeg, m_site.height_m, m_dut1_s, saz * as, sel * as,
+                          oaz * as, oel * as, stowed ? 1 : 0, sp.lift_m);
+            return Exec::Done;
+        }
+        case Op::Sync:
+            c.kind = Command::Kind::Sync;
+            c.sync_clear = r.sync_clear;
+            c.ra = r.ra;
+            c.dec = r.dec;
+            break;
+        case Op::Guide:
+            c.kind = Command::Kind::OffsetsAdd;
+            c.az = r.daz;
+            c.el = r.del;
+            break;
         case Op::Site:
+            // The site comes from the mount's configuration: changing it under a moving mount would
+            // move the target under it (a track would jump, or leave the travel).
+            if (m_ctrl.modes().moving()) {
+                formatError(reply, cap, ErrCode::Rejected,
+                            "SITE refused: the mount is moving (STOP it first; the site belongs to the mount configuration)");
+                return Exec::Done;
+            }
             m_site = kin::Site{r.lat, r.lon, r.height_m};
             m_ctrl.modes().tracker().setSite(m_site, m_dut1_s);
             std::snprintf(reply, cap, "OK SITE %.6f %.6f %.1f\r\n", r.lat * kRadToDeg, r.lon * kRadToDeg, r.height_m);
@@ -135,9 +170,18 @@ bool ControllerBackend::completed(char* reply, std::size_t cap) {
     m_taken = false;
     const char* name = opName(m_req.op);
     if (m_result == CommandResult::Ok) {
+        const double as = kRadToDeg * 3600.0;
+        double daz = 0, del = 0;
         if (m_req.op == Op::Preset)
             std::snprintf(reply, cap, "OK PRESET %.7f %.7f %.7f\r\n", m_req.az * kRadToDeg, m_req.el * kRadToDeg,
                           m_req.hexpol * kRadToDeg);
+        else if (m_req.op == Op::Sync) {
+            m_ctrl.modes().syncOffset(daz, del);
+            std::snprintf(reply, cap, "OK SYNC sync_arcsec=%.3f,%.3f\r\n", daz * as, del * as);
+        } else if (m_req.op == Op::Guide) {
+            m_ctrl.modes().offsetTarget(daz, del);
+            std::snprintf(reply, cap, "OK GUIDE offset_arcsec=%.3f,%.3f\r\n", daz * as, del * as);
+        }
         else
             std::snprintf(reply, cap, "OK %s\r\n", name);
         return true;

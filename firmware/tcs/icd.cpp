@@ -260,6 +260,24 @@ bool dispatch(const Tokens& tk, Request& r, ParseError& err) {
     if (ieq(v, "NEUTRAL")) return noArgs(Op::Neutral, "NEUTRAL");
     if (ieq(v, "STOP")) return noArgs(Op::Stop, "STOP");
     if (ieq(v, "RESET")) return noArgs(Op::Reset, "RESET");
+    if (ieq(v, "INFO")) return noArgs(Op::Info, "INFO");
+    if (ieq(v, "SYNC")) {
+        r.op = Op::Sync;
+        r.sync_clear = tk.n == 2 && ieq(tk.t[1], "CLEAR");
+        if (r.sync_clear) return true;
+        if (tk.n < 2 || !ieq(tk.t[1], "RADEC")) return fail(err, ErrCode::Syntax, "SYNC takes RADEC RA_H DEC_DEG or CLEAR");
+        if (!argCount("SYNC RADEC", tk, 2, 2, 2, "RA_H DEC_DEG", err) ||
+            !number("SYNC RADEC", "ra", tk.t[2], 0.0, 24.0, "h", kHour, r.ra, err))
+            return false;
+        if (r.ra >= 24.0 * kHour) return fail(err, ErrCode::OutOfRange, "SYNC RADEC ra %.40s h must be below 24 h", tk.t[2]);
+        return number("SYNC RADEC", "dec", tk.t[3], -90.0, 90.0, "deg", kDeg, r.dec, err);
+    }
+    if (ieq(v, "GUIDE")) {
+        r.op = Op::Guide;
+        return argCount("GUIDE", tk, 1, 2, 2, "DAZ_ARCSEC DEL_ARCSEC", err) &&
+               number("GUIDE", "daz", tk.t[1], -600.0, 600.0, "arcsec", kArcsec, r.daz, err) &&
+               number("GUIDE", "del", tk.t[2], -600.0, 600.0, "arcsec", kArcsec, r.del, err);
+    }
     if (ieq(v, "SUBSCRIBE")) {
         r.op = Op::Subscribe;
         return argCount("SUBSCRIBE", tk, 1, 1, 1, "RATE_HZ", err) &&
@@ -345,6 +363,9 @@ const char* opName(Op op) {
         case Op::Reset: return "RESET";
         case Op::Control: return "CONTROL";
         case Op::SimFault: return "SIM FAULT";
+        case Op::Info: return "INFO";
+        case Op::Sync: return "SYNC";
+        case Op::Guide: return "GUIDE";
     }
     return "?";
 }
@@ -354,6 +375,7 @@ bool opChangesState(Op op) {
         case Op::Ping:
         case Op::Status:
         case Op::Subscribe:
+        case Op::Info:
         case Op::Quit: return false;
         default: return true;
     }

@@ -35,6 +35,7 @@ enum class Op : std::uint8_t {
     Preset, Track, ProtrackClear, ProtrackLoad, ProtrackAppend, ProtrackStart,
     Offset, Stow, Neutral, Stop,
     CorrSwitch, CorrMode, CorrLoad, Dut1, Site, Reset, Control, SimFault,
+    Info, Sync, Guide,
 };
 // The ICD's verb of an operation ("PRESET", "PROTRACK LOAD", ...).
 const char* opName(Op op);
@@ -55,7 +56,8 @@ struct Request {
     PolMode pol = PolMode::Hexpol;
     double pol_value = 0;               // rad: the constant hexpol or skypol
     double utc_s = 0;                   // s since 1970 (Protrack point time; Protrack start, 0 = now)
-    double daz = 0, del = 0;            // rad (Offset)
+    double daz = 0, del = 0;            // rad (Offset, Guide)
+    bool sync_clear = false;            // Sync: SYNC CLEAR (else SYNC RADEC ra dec)
     double rate_hz = 0;                 // Subscribe
     unsigned corr_bits = 0;             // CorrSwitch: corr:: enable bits
     bool on = false;                    // CorrSwitch on/off; Control: true = remote

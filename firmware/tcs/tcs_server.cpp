@@ -271,7 +271,7 @@ TcsServer::LineResult TcsServer::handleLine(int slot, const char* line, std::siz
         }
         default: break;
     }
-    if (!m_remote && m_req.op != Op::Stop) {
+    if (!m_remote && m_req.op != Op::Stop && opChangesState(m_req.op)) {  // queries (INFO) stay allowed
         char why[kMaxReason];
         std::snprintf(why, sizeof why, "%s: the ACU is under local control (CONTROL REMOTE hands it back; STOP always works)",
                       opName(m_req.op));

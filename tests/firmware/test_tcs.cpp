@@ -417,3 +417,192 @@ TEST(TcsController, StatusSaysWhatTracksAndWhenOnSource) {
     CHECK_FALSE(board.controller().modes().joining());
     CHECK(st.rec.tracking_error < 1.0 / 3600.0 * kD);
 }
+
+// ---- the servo's fault latch, INFO, SYNC, GUIDE, SITE while moving --------------------------------
+
+namespace {
+struct RemoteBoard {
+    sim::SimConfig cfg;
+    std::unique_ptr<sim::SimBoard> board;
+    RemoteBoard() {
+        cfg.start_stowed = false;
+        cfg.real_cpu_timer = false;
+        board.reset(new sim::SimBoard(cfg));
+        CHECK(board->init());
+        fw::Command remote;
+        remote.kind = fw::Command::Kind::SetRemote;
+        remote.source = fw::Source::Local;
+        board->controller().submit(remote);
+        for (int k = 0; k < 10; ++k) board->step();
+    }
+    std::uint32_t servoFaults() const { return board->controller().servo().state().faults; }
+    void steps(int n) {
+        for (int k = 0; k < n; ++k) board->step();
+    }
+    fw::CommandResult reset() {
+        fw::Command c;
+        c.kind = fw::Command::Kind::Reset;
+        c.source = fw::Source::Remote;
+        CHECK(board->controller().submit(c));
+        board->step();
+        return board->controller().lastResult();
+    }
+};
+
+// One ICD command through the backend, ticking until it is answered; the reply without its line end.
+std::string icd(RemoteBoard& rb, ControllerBackend& be, const char* line) {
+    Request r;
+    ParseError e;
+    if (!parse(line, r, e)) return std::string("parse: ") + e.reason;
+    char reply[kMaxReply] = {};
+    Exec x = be.execute(r, reply, sizeof reply);
+    for (int k = 0; k < 5 && x == Exec::Pending; ++k) {
+        rb.board->step();
+        be.afterTick();
+        if (be.completed(reply, sizeof reply)) x = Exec::Done;
+    }
+    std::string s = reply;
+    while (!s.empty() && (s.back() == '\n' || s.back() == '\r')) s.pop_back();
+    return s;
+}
+
+double infoField(const std::string& info, const char* key, int index) {
+    const std::string k = std::string(key) + "=";
+    std::size_t p = info.find(k);
+    if (p == std::string::npos) return NAN;
+    p += k.size();
+    for (int i = 0; i < index; ++i) p = info.find(',', p) + 1;
+    return std::atof(info.c_str() + p);
+}
+}  // namespace
+
+// The servo latches a drive fault; the bit stays while its cause persists, even through a reset
+// request, and a RESET clears it once the cause is gone (the drive reset with it).
+TEST(TcsController, ServoFaultLatchClearsOnResetOnceTheCauseIsGone) {
+    RemoteBoard rb;
+    LONGS_EQUAL(0, rb.servoFaults());
+    rb.board->plants()[2].injectFault(0x2310);
+    rb.steps(20);
+    CHECK(rb.servoFaults() & fw::kFaultDrive);
+    // A reset request of the servo alone (the drive still in Fault): the cause persists, the bit stays.
+    rb.board->controller().servo().requestFaultReset();
+    rb.steps(5);
+    CHECK(rb.servoFaults() & fw::kFaultDrive);
+    // The drive leaves Fault without a controller reset: the cause is gone, the bit stays latched.
+    rb.board->drive(2).faultReset();
+    rb.steps(20);
+    CHECK(rb.board->drive(2).state() != hal::DriveState::Fault);
+    CHECK(rb.servoFaults() & fw::kFaultDrive);
+    // RESET through the controller: cleared.
+    rb.reset();
+    rb.steps(20);
+    LONGS_EQUAL(0, rb.servoFaults());
+}
+
+// The ICD's RESET on a drive fault raised by the simulation: faults go from nonzero to 0.
+TEST(TcsController, IcdResetClearsADriveFault) {
+    RemoteBoard rb;
+    ControllerBackend be(rb.board->controller());
+    rb.board->plants()[0].injectFault(0x2310);
+    for (int k = 0; k < 20; ++k) {
+        rb.board->step();
+        be.afterTick();
+    }
+    StatusSnapshot st;
+    be.status(st);
+    CHECK(st.rec.faults != 0);
+    STRCMP_EQUAL("OK RESET", icd(rb, be, "RESET").c_str());
+    for (int k = 0; k < 40; ++k) {
+        rb.board->step();
+        be.afterTick();
+    }
+    be.status(st);
+    LONGS_EQUAL(0, st.rec.faults);
+}
+
+// INFO reports the site, sync and offsets and the stow state; SITE is refused while the mount moves.
+TEST(TcsController, InfoAndSiteRefusedWhileMoving) {
+    RemoteBoard rb;
+    ControllerBackend be(rb.board->controller());
+    std::string info = icd(rb, be, "INFO");
+    STRNCMP_EQUAL("OK INFO site=19.5360000,-155.5760000,3396.0 dut1=0.000000 sync_arcsec=0.000,0.000", info.c_str(), 81);
+    CHECK(info.find("stowed=0") != std::string::npos);
+    STRNCMP_EQUAL("OK TRACK", icd(rb, be, "TRACK AZEL 100 80").c_str(), 8);
+    STRNCMP_EQUAL("ERR 50 SITE refused: the mount is moving", icd(rb, be, "SITE 51.47 0 39.1").c_str(), 40);
+    STRNCMP_EQUAL("OK INFO site=19.5360000,-155.5760000,3396.0", icd(rb, be, "INFO").c_str(), 43);
+    STRCMP_EQUAL("OK STOP", icd(rb, be, "STOP").c_str());
+    for (int k = 0; k < 4000 && rb.board->controller().modes().moving(); ++k) {
+        rb.board->step();
+        be.afterTick();
+    }
+    CHECK_FALSE(rb.board->controller().modes().moving());
+    STRCMP_EQUAL("OK SITE 51.470000 0.000000 39.1", icd(rb, be, "SITE 51.47 0 39.1").c_str());
+    // Parser: SYNC and GUIDE arguments are checked like every command's.
+    Request r;
+    ParseError e;
+    CHECK_FALSE(parse("SYNC RADEC 24 10", r, e));
+    LONGS_EQUAL(static_cast<int>(ErrCode::OutOfRange), static_cast<int>(e.code));
+    CHECK_FALSE(parse("GUIDE 601 0", r, e));
+    LONGS_EQUAL(static_cast<int>(ErrCode::OutOfRange), static_cast<int>(e.code));
+    CHECK_FALSE(parse("SYNC", r, e));
+    CHECK(parse("SYNC CLEAR", r, e));
+    CHECK(r.sync_clear);
+}
+
+// GUIDE adds to the offsets in force, only in a track, and its reply is the new total; SYNC while on
+// source keeps the setpoint (nothing moves) and reports the sync offset INFO then shows.
+TEST(TcsController, GuideAddsOffsetsAndSyncKeepsTheSetpoint) {
+    RemoteBoard rb;
+    ControllerBackend be(rb.board->controller());
+    STRNCMP_EQUAL("ERR 50 GUIDE refused by the controller: offsets only", icd(rb, be, "GUIDE 5 0").c_str(), 52);
+    STRNCMP_EQUAL("OK TRACK", icd(rb, be, "TRACK AZEL 100 80").c_str(), 8);
+    StatusSnapshot st;
+    for (int k = 0; k < 12000; ++k) {
+        rb.board->step();
+        be.afterTick();
+        be.status(st);
+        if (st.on_source) break;
+    }
+    CHECK(st.on_source);
+    STRCMP_EQUAL("OK GUIDE offset_arcsec=5.000,-2.000", icd(rb, be, "GUIDE 5 -2").c_str());
+    STRCMP_EQUAL("OK GUIDE offset_arcsec=7.500,-2.000", icd(rb, be, "GUIDE 2.5 0").c_str());
+    std::string info = icd(rb, be, "INFO");
+    DOUBLES_EQUAL(7.5, infoField(info, "offset_arcsec", 0), 1e-9);
+    // Beyond the 2 deg total: refused, nothing changed.
+    for (int k = 0; k < 12; ++k) icd(rb, be, "GUIDE 600 0");
+    CHECK(icd(rb, be, "GUIDE 600 0").rfind("ERR 50", 0) == 0);
+    info = icd(rb, be, "INFO");
+    CHECK(infoField(info, "offset_arcsec", 0) <= 7200.0);
+    // A star near the zenith: RA about the local sidereal time, Dec about the latitude.
+    double last = 0;
+    CHECK(kin::localApparentSiderealTime(rb.board->clock().utcNs(), 0.0, kin::kMaunaLoa.lon_rad, &last) != kin::TimeStatus::BadDate);
+    const double ra_h = std::fmod(last / kD / 15.0 + 0.05, 24.0);
+    char cmd[96];
+    std::snprintf(cmd, sizeof cmd, "TRACK RADEC %.6f 19.2", ra_h);
+    STRNCMP_EQUAL("OK TRACK", icd(rb, be, cmd).c_str(), 8);
+    for (int k = 0; k < 12000; ++k) {
+        rb.board->step();
+        be.afterTick();
+        be.status(st);
+        if (st.on_source) break;
+    }
+    CHECK(st.on_source);
+    const fw::Setpoint before = rb.board->controller().modes().current();
+    std::snprintf(cmd, sizeof cmd, "SYNC RADEC %.6f 19.201", std::fmod(ra_h + 0.0004, 24.0));
+    const std::string r = icd(rb, be, cmd);
+    STRNCMP_EQUAL("OK SYNC sync_arcsec=", r.c_str(), 20);
+    const double saz = infoField(r, "sync_arcsec", 0), sel = infoField(r, "sync_arcsec", 1);
+    CHECK(std::hypot(saz, sel) > 3.0);  // 0.0004 h and 0.001 deg away: several arcsec
+    info = icd(rb, be, "INFO");
+    DOUBLES_EQUAL(saz, infoField(info, "sync_arcsec", 0), 1e-3);
+    DOUBLES_EQUAL(sel, infoField(info, "sync_arcsec", 1), 1e-3);
+    rb.board->step();
+    be.afterTick();
+    const fw::Setpoint after = rb.board->controller().modes().current();
+    // One tick of tracking (about 0.08 arcsec at most) and nothing else: the sync moved nothing.
+    CHECK(std::fabs(after.angles.el - before.angles.el) < 0.5 / 3600.0 * kD);
+    CHECK(std::fabs(std::remainder(after.angles.az - before.angles.az, 2 * M_PI)) * std::cos(after.angles.el) < 0.5 / 3600.0 * kD);
+    be.status(st);
+    STRCMP_EQUAL("controller", st.track);
+    STRCMP_EQUAL("OK SYNC sync_arcsec=0.000,0.000", icd(rb, be, "SYNC CLEAR").c_str());
+}
