@@ -82,6 +82,8 @@ public:
 
     const Servo& servo() const { return m_servo; }
     Servo& servo() { return m_servo; }
+    // Ticks run so far (the `tick` of the next telemetry record).
+    std::uint32_t tick() const { return m_tick; }
     const ModeManager& modes() const { return m_modes; }
     ModeManager& modes() { return m_modes; }
     Scheduler& scheduler() { return m_sched; }

@@ -105,9 +105,9 @@ Exec ControllerBackend::execute(const Request& r, char* reply, std::size_t cap) 
                                 std::fabs(sp.lift_m - m_ctrl.servo().geometry().stow_dz) < 1e-3;
             std::snprintf(reply, cap,
                           "OK INFO site=%.7f,%.7f,%.1f dut1=%.6f sync_arcsec=%.3f,%.3f offset_arcsec=%.3f,%.3f stowed=%d "
-                          "lift_m=%.4f\r\n",
+                          "lift_m=%.4f tick=%u\r\n",
                           m_site.lat_rad * kRadToDeg, m_site.lon_rad * kRadToDeg, m_site.height_m, m_dut1_s, saz * as, sel * as,
-                          oaz * as, oel * as, stowed ? 1 : 0, sp.lift_m);
+                          oaz * as, oel * as, stowed ? 1 : 0, sp.lift_m, static_cast<unsigned>(m_ctrl.tick()));
             return Exec::Done;
         }
         case Op::Sync:
