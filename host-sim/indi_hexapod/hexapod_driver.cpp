@@ -271,7 +271,7 @@ public:
         m_last_line_s = monoS();
         m_motion_ns = m_motion_we = 0;
         m_site_warned = false;
-        deriveState(true);
+        m_connect_pending = true;  // the first poll derives the state (the properties are defined by then)
         return true;
     }
 
@@ -415,7 +415,8 @@ public:
         if (now - m_info_s > 1.0 || m_want_info) readInfo();
         if (!m_link_up) return true;
         stepMotion(now);
-        if (m_status.valid) deriveState(false);
+        if (m_status.valid) deriveState(m_connect_pending);
+        m_connect_pending = false;
         return true;
     }
 
@@ -1061,6 +1062,7 @@ private:
     bool m_link_up = false;
     double m_last_line_s = 0, m_info_s = 0, m_backoff_s = 0.5;
     int m_reconnect_timer = -1;
+    bool m_connect_pending = false;
     bool m_user_disconnect = false;
     bool m_want_info = false;
     std::string m_last_mode;

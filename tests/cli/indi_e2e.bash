@@ -266,6 +266,10 @@ done
 [ "$busy" = 1 ] && ok || bad "unpark: ACU mode '$m', TELESCOPE_PARK $ps (wanted neutral and Busy throughout)"
 n=$(grep -c "Lost the ACU" "$tmp/messages.log"); b=$(grep -c "The ACU is back" "$tmp/messages.log")
 [ "$n" -eq 1 ] && [ "$b" -eq 1 ] && ok || bad "the link loss / return messaged $n / $b times (wanted once each)"
+# "On source" once per goto that reached its target (goto 1, goto 2, Tracking ON): a stale line
+# (the previous track's onsource=1 after a new TRACK) would add one.
+n=$(grep -c "On source, tracking" "$tmp/messages.log")
+[ "$n" -eq 3 ] && ok || bad "'On source' messaged $n times for 3 arrivals"
 n=$(grep -c "ACU faults 0x" "$tmp/messages.log")
 [ "$n" -eq 1 ] && ok || bad "the fault word's one change messaged $n times"
 
