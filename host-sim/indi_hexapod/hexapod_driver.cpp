@@ -266,6 +266,7 @@ public:
         // Nothing of a previous connection is kept: the state is the ACU's now.
         m_target = Target::None;
         m_unparking = false;
+        m_arrived = false;
         m_fault_word_shown = ~0u;
         m_link_up = true;
         m_last_line_s = monoS();
@@ -432,6 +433,7 @@ public:
             return false;
         }
         m_target = Target::Sky;
+        m_arrived = false;
         m_goto_ra = ra_h;
         m_goto_dec = dec_deg;
         TrackState = SCOPE_SLEWING;
@@ -724,7 +726,13 @@ private:
         else if (s.mode == "stow") st = SCOPE_PARKING;
         else if (s.mode == "neutral") st = m_unparking ? SCOPE_PARKING : SCOPE_SLEWING;
         else if (s.mode == "preset") st = SCOPE_SLEWING;
-        else if (tracking) st = s.on_source ? SCOPE_TRACKING : SCOPE_SLEWING;
+        else if (tracking) {
+            // Slewing until the ACU reports the new track joined and on source; after that a guide
+            // pulse, manual motion or a sync (offsets the mount follows) is still Tracking.
+            if (s.on_source) m_arrived = true;
+            st = m_arrived ? SCOPE_TRACKING : SCOPE_SLEWING;
+        }
+        if (!tracking) m_arrived = false;
         const INDI::Telescope::TelescopeStatus was = TrackState;
         const bool was_parked = isParked();
         if (connect) {
@@ -1068,6 +1076,7 @@ private:
     std::string m_last_mode;
     Target m_target = Target::None;
     bool m_unparking = false;
+    bool m_arrived = false;  // the current track has been on source since its TRACK
     double m_goto_ra = 0, m_goto_dec = 0;
     unsigned m_fault_word_shown = ~0u;
     bool m_site_warned = false;

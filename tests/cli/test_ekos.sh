@@ -63,22 +63,40 @@ EOF
 field() { sed -nE "s/.* $2=([^ ]*).*/\1/p" <<<"$1"; }
 near() { $PY -c "import sys; sys.exit(0 if abs(float('$1') - float('$2')) <= float('$3') else 1)" 2>/dev/null; }
 q() { timeout 20 qdbus org.kde.kstars "$@" 2>/dev/null; }
+q_ok() { q "$@" >/dev/null; }
+# indi_set PROPERTY SWITCH|NUMBER NAME VALUE ...: KStars' INDI interface sets the elements and sends
+# the property, all in one D-Bus connection (qdbus calls one by one leave room for a driver update to
+# overwrite KStars' copy of the property in between).
+indi_set() { $PY - "$@" <<'EOF'
+import sys, dbus
+o = dbus.Interface(dbus.SessionBus().get_object("org.kde.kstars", "/KStars/INDI"), "org.kde.kstars.INDI")
+prop, kind, args = sys.argv[1], sys.argv[2], sys.argv[3:]
+for name, value in zip(args[0::2], args[1::2]):
+    if kind == "SWITCH": o.setSwitch("Hexapod", prop, name, value)
+    else: o.setNumber("Hexapod", prop, name, float(value))
+print(o.sendProperty("Hexapod", prop))
+EOF
+}
 mount() { q /KStars/Ekos/Mount "org.kde.kstars.Ekos.Mount.$1"; }
 indi_num() { q /KStars/INDI getNumber Hexapod "$1" "$2"; }
 indi_state() { q /KStars/INDI getPropertyState Hexapod "$1"; }
 # until_true SECONDS CMD...: polls CMD every 0.2 s until it succeeds
 until_true() { local end=$(( $(date +%s) + $1 )); shift; while [ "$(date +%s)" -lt "$end" ]; do "$@" && return 0; sleep 0.2; done; return 1; }
 status_is() { [ "$(mount status)" = "$1" ]; }
+can_park() { [ "$(mount canPark)" = true ]; }
+hexstatus_is() { [ "$(indi_state HEXAPOD_STATUS)" = "$1" ]; }
+train_made() { [ -n "$(sqlite3 "$db" "SELECT id FROM opticaltrains WHERE profile = (SELECT id FROM profile WHERE name = 'Hexapod')")" ]; }
 park_is() { [ "$(mount parkStatus)" = "$1" ]; }
 # Ekos enums (KStars 3.6 ISD::Mount): status 0 idle, 2 slewing, 3 tracking, 4 parking, 5 parked, 6 error;
 # parkStatus 1 parked, 2 parking, 3 unparking, 4 unparked.
-shot() {  # shot NAME: the Ekos window, on its mount tab, to build/ekos/NAME.png
+shot() {  # shot NAME: the Ekos window to build/ekos/NAME.png (setup tab: the mount summary) and NAME-mount.png (mount tab)
   local w; w=$(xdotool search --name "Ekos - " 2>/dev/null | head -n 1)
   [ -n "$w" ] || return 1
   xdotool windowsize "$w" 1100 950 windowraise "$w" 2>/dev/null
-  xdotool mousemove --window "$w" 427 33 click 1 2>/dev/null   # the sixth tab: Mount
-  sleep 1
+  xdotool mousemove --window "$w" 40 33 click 1 2>/dev/null; sleep 1
   import -window root -crop 1100x950+0+0 "$build/ekos/$1.png" 2>/dev/null
+  xdotool mousemove --window "$w" 427 33 click 1 2>/dev/null; sleep 1   # the sixth tab: Mount
+  import -window root -crop 1100x950+0+0 "$build/ekos/$1-mount.png" 2>/dev/null
 }
 
 "$build/hexsim" serve --listen 127.0.0.1:7700 --start neutral --duration 880 >"$tmp/serve.log" 2>&1 &
@@ -107,7 +125,7 @@ TimeZone=-10
 DST=--
 EOF
 # Up: the main window's actions are on D-Bus (KStars registers its name long before).
-start_kstars() { kstars >>"$tmp/kstars.log" 2>&1 & ks_pid=$!; until_true 120 q /kstars/MainWindow_1/actions/ekos; }
+start_kstars() { kstars >>"$tmp/kstars.log" 2>&1 & ks_pid=$!; until_true 120 q_ok /kstars/MainWindow_1/actions/ekos; }
 stop_kstars() {
   q /kstars/MainWindow_1/actions/quit trigger >/dev/null
   until_true 30 eval '! kill -0 "$ks_pid" 2>/dev/null' || kill "$ks_pid"
@@ -124,15 +142,23 @@ INSERT INTO customdrivers (Name, Label, Manufacturer, Family, Exec, Version) VAL
 INSERT INTO profile (name, autoconnect, portselector) VALUES ('Hexapod', 1, 0);
 INSERT INTO driver (label, role, profile) VALUES ('Hexapod', 'Mount', (SELECT id FROM profile WHERE name = 'Hexapod')),
   ('CCD Simulator', 'CCD', (SELECT id FROM profile WHERE name = 'Hexapod'));
-INSERT INTO opticaltrains (profile, name, mount, dustcap, lightbox, scope, reducer, rotator, focuser, filterwheel, camera, guider)
-  VALUES ((SELECT id FROM profile WHERE name = 'Hexapod'), 'Primary', 'Hexapod', '--', '--', '--', 1.0, '--', '--', '--', 'CCD Simulator', 'CCD Simulator');
 EOF
 start_kstars || bad "KStars did not come back on D-Bus"
-q /kstars/MainWindow_1/actions/ekos trigger >/dev/null
-until_true 30 q /KStars/Ekos >/dev/null || bad "no /KStars/Ekos"
+q_ok /kstars/MainWindow_1/actions/ekos trigger
+until_true 30 q_ok /KStars/Ekos || bad "no /KStars/Ekos"
 [ "$(q /KStars/Ekos setProfile Hexapod)" = true ] && ok || bad "Ekos: setProfile Hexapod"
 q /KStars/Ekos start >/dev/null
-if until_true 90 test "$(mount canPark)" = true; then ok; else bad "Ekos: no mount (Hexapod) within 90 s"; fi
+# Ekos makes the profile's optical train at its first start, without a mount when the mount comes up
+# after the camera; the train gets the mount, and Ekos starts again.
+until_true 60 train_made || bad "Ekos made no optical train"
+sleep 5
+sqlite3 "$db" "UPDATE opticaltrains SET mount = 'Hexapod' WHERE profile = (SELECT id FROM profile WHERE name = 'Hexapod')"
+if ! until_true 10 can_park; then
+  q_ok /KStars/Ekos stop
+  sleep 5
+  q_ok /KStars/Ekos start
+fi
+if until_true 90 can_park; then ok; else bad "Ekos: no mount (Hexapod) within 90 s"; fi
 sleep 2
 shot connected
 
@@ -167,12 +193,11 @@ if until_true 40 status_is 3; then ok; else bad "goto 2: not Tracking within 40 
 
 # ---- sync and a guide pulse through KStars' INDI interface ----------------------------------------
 read -r sra sdec < <($PY -c "print('%.7f %.6f' % ((float('$ra2') + 0.0004) % 24, float('$dec2') + 0.002))")
-q /KStars/INDI setSwitch Hexapod ON_COORD_SET SYNC On >/dev/null; q /KStars/INDI sendProperty Hexapod ON_COORD_SET >/dev/null
-q /KStars/INDI setNumber Hexapod EQUATORIAL_EOD_COORD RA "$sra" >/dev/null
-q /KStars/INDI setNumber Hexapod EQUATORIAL_EOD_COORD DEC "$sdec" >/dev/null
-q /KStars/INDI sendProperty Hexapod EQUATORIAL_EOD_COORD >/dev/null
+indi_set ON_COORD_SET SWITCH SYNC On >/dev/null
+sleep 0.5
+indi_set EQUATORIAL_EOD_COORD NUMBER RA "$sra" DEC "$sdec" >/dev/null
 sleep 2
-q /KStars/INDI setSwitch Hexapod ON_COORD_SET TRACK On >/dev/null; q /KStars/INDI sendProperty Hexapod ON_COORD_SET >/dev/null
+indi_set ON_COORD_SET SWITCH TRACK On >/dev/null
 sy=$(field "$(acu INFO)" sync_arcsec); IFS=, read -r saz sel <<<"$sy"
 daz=$(indi_num HEXAPOD_SYNC_OFFSET DAZ); del=$(indi_num HEXAPOD_SYNC_OFFSET DEL)
 if near "$daz" "$saz" 0.01 && near "$del" "$sel" 0.01 && ! near "$($PY -c "import math; print(math.hypot($saz, $sel))")" 0 3; then ok
@@ -183,9 +208,7 @@ import math
 print('%.3f' % math.hypot((float('$nra')-float('$sra'))*15*3600*math.cos(math.radians(float('$sdec'))), (float('$ndec')-float('$sdec'))*3600))")
 near "$sep" 0 1.5 && ok || bad "sync: Ekos' position is $sep arcsec from the synced place"
 o0=$(field "$(acu INFO)" offset_arcsec)
-q /KStars/INDI setNumber Hexapod TELESCOPE_TIMED_GUIDE_NS TIMED_GUIDE_N 1000 >/dev/null
-q /KStars/INDI setNumber Hexapod TELESCOPE_TIMED_GUIDE_NS TIMED_GUIDE_S 0 >/dev/null
-q /KStars/INDI sendProperty Hexapod TELESCOPE_TIMED_GUIDE_NS >/dev/null
+indi_set TELESCOPE_TIMED_GUIDE_NS NUMBER TIMED_GUIDE_N 1000 TIMED_GUIDE_S 0 >/dev/null
 sleep 2
 o1=$(field "$(acu INFO)" offset_arcsec)
 g=$($PY -c "
@@ -203,10 +226,10 @@ m=$(field "$(acu STATUS)" mode); [ "$m" = hold ] || [ "$m" = stop ] && ok || bad
 
 # ---- a fault raised in the simulation, cleared from Ekos through RESET ------------------------------
 r=$(acu "SIM FAULT 2 0x2310"); [ "${r:0:15}" = "OK SIM FAULT 2 " ] && ok || bad "SIM FAULT: $r"
-if until_true 5 test "$(indi_state HEXAPOD_STATUS)" = Alert; then ok; else bad "fault: Ekos sees HEXAPOD_STATUS $(indi_state HEXAPOD_STATUS)"; fi
+if until_true 5 hexstatus_is Alert; then ok; else bad "fault: Ekos sees HEXAPOD_STATUS $(indi_state HEXAPOD_STATUS)"; fi
 shot fault
-q /KStars/INDI setSwitch Hexapod HEXAPOD_RESET RESET On >/dev/null; q /KStars/INDI sendProperty Hexapod HEXAPOD_RESET >/dev/null
-if until_true 5 test "$(indi_state HEXAPOD_STATUS)" = Ok; then ok; else bad "RESET from Ekos: HEXAPOD_STATUS $(indi_state HEXAPOD_STATUS)"; fi
+indi_set HEXAPOD_RESET SWITCH RESET On >/dev/null
+if until_true 5 hexstatus_is Ok; then ok; else bad "RESET from Ekos: HEXAPOD_STATUS $(indi_state HEXAPOD_STATUS)"; fi
 af=$(field "$(acu STATUS)" faults); [ "$af" = 0x00000000 ] && ok || bad "RESET from Ekos: the ACU's faults $af"
 
 # ---- park: Parked only once stowed; unpark: Busy until neutral ---------------------------------
