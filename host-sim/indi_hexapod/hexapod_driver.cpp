@@ -729,7 +729,10 @@ private:
         else if (tracking) {
             // Slewing until the ACU reports the new track joined and on source; after that a guide
             // pulse, manual motion or a sync (offsets the mount follows) is still Tracking.
-            if (s.on_source) m_arrived = true;
+            if (s.on_source && !m_arrived) {
+                m_arrived = true;
+                LOG_INFO("On source, tracking (the ACU reports onsource=1).");
+            }
             st = m_arrived ? SCOPE_TRACKING : SCOPE_SLEWING;
         }
         if (!tracking) m_arrived = false;
@@ -758,7 +761,6 @@ private:
             SyncParkStatus(false);  // the ACU left the stow by another client's command
         }
         TrackState = st;
-        if (st == SCOPE_TRACKING && was == SCOPE_SLEWING) LOG_INFO("On source, tracking (the ACU reports onsource=1).");
         if (m_target == Target::Horizontal && at_rest && m_horNP.s == IPS_BUSY) m_horNP.s = IPS_OK;
         showPosition(true);
         showTrackState(tracking);
