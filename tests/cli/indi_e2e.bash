@@ -257,6 +257,7 @@ sleep 1
 # Unpark: Busy while the ACU goes to neutral (about 3 minutes from the stow; not waited for).
 indi_setprop -t 3 "$D.TELESCOPE_PARK.UNPARK=On"
 if wait_for "\"$D.TELESCOPE_PARK._STATE\"==2" 5; then ok; else bad "unpark: TELESCOPE_PARK not Busy"; fi
+sleep 0.5   # a STATUS right after a command's reply can still show the record of the tick before it
 busy=1
 for i in 1 2 3 4 5 6; do
   m=$(field "$(acu STATUS)" mode); ps=$(get TELESCOPE_PARK._STATE)
