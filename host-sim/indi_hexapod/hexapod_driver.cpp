@@ -220,7 +220,8 @@ public:
         INDI::Telescope::updateProperties();
         INumberVectorProperty* nps[] = {&m_horNP, &m_polValueNP, &m_polNP, &m_lenNP, &m_syncNP, &m_checkNP, &GuideNSNP, &GuideWENP, &m_guideRateNP};
         ISwitchVectorProperty* sps[] = {&m_polModeSP, &m_corrSP, &m_corrModeSP, &m_resetSP};
-        // No aperture or focal length is known to the ACU: TELESCOPE_INFO is left out, not shown as zeros.
+        // No aperture or focal length is known to the ACU: TELESCOPE_INFO is deleted here (libindi 1.9.9
+        // defines it again, zeros, for each later getProperties: docs/icd.md).
         deleteProperty("TELESCOPE_INFO");
         if (isConnected()) {
             for (auto* p : nps) defineProperty(p);
