@@ -28,7 +28,7 @@ ifeq ($(ARCH),aarch64)
 # the closed loop computes the same bits on both architectures (make determinism-aarch64).
 CPPFLAGS += -U__ARM_FEATURE_FMA
 endif
-# The loop libraries: no exceptions, no RTTI (DESIGN.md section 5).
+# The loop libraries: no exceptions, no RTTI (docs/architecture.md, layers).
 FWFLAGS := -fno-exceptions -fno-rtti
 LDLIBS  := -lerfa -lpthread
 
@@ -50,34 +50,37 @@ $(foreach d,$(LIB_DIRS),$(eval $(call lib_rule,$(d))))
 $(foreach d,$(LIB_DIRS),$(eval $(BUILD)/obj/$(d)/%.o: CXXFLAGS += $(FWFLAGS)))
 
 # host-sim: library part (plant, simulated HAL, board) plus one folder per program.
-HOSTSIM_SRC := $(wildcard host-sim/*.cpp)
+HOSTSIM_SRC := $(wildcard host-sim/*.cpp host-sim/sim/*.cpp)
 HOSTSIM_OBJ := $(patsubst %.cpp,$(BUILD)/obj/%.o,$(HOSTSIM_SRC))
 $(BUILD)/lib/libhostsim.a: $(HOSTSIM_OBJ)
 	@mkdir -p $(@D)
 	@rm -f $@
 	ar rcs $@ $^
 
-# Link order: higher layers first.
-LIBS := $(BUILD)/lib/libhostsim.a $(BUILD)/lib/libfirmware.a $(BUILD)/lib/libsafety.a \
+# Link order: higher layers first. TARGET_LIBS: the loop libraries, all a target program may link.
+TARGET_LIBS := $(BUILD)/lib/libfirmware.a $(BUILD)/lib/libsafety.a \
         $(BUILD)/lib/libcorrections.a $(BUILD)/lib/libhal.a $(BUILD)/lib/libkinematics.a
+LIBS := $(BUILD)/lib/libhostsim.a $(TARGET_LIBS)
 
 # Programs: one folder each under host-sim/. Fragments in mk/*.mk may add programs (PROGRAMS +=),
-# their extra libraries (NAME_LDLIBS), targets and test groups, so that a part owns its build lines.
+# their libraries of this tree (NAME_LIBS, default all of LIBS), their extra libraries (NAME_LDLIBS),
+# targets and test groups, so that a part owns its build lines.
 PROGRAMS := hextool hexsim
 -include $(wildcard mk/*.mk)
 define prog_rule
 $(1)_SRC ?= $$(wildcard host-sim/$(1)/*.cpp)
 $(1)_OBJ := $$(patsubst %.cpp,$(BUILD)/obj/%.o,$$($(1)_SRC))
-$(BUILD)/$(1): $$($(1)_OBJ) $(LIBS)
-	$(CXX) $(CXXFLAGS) -o $$@ $$($(1)_OBJ) $(LIBS) $(LDLIBS) $$($(1)_LDLIBS)
+$(1)_LIBS ?= $(LIBS)
+$(BUILD)/$(1): $$($(1)_OBJ) $$($(1)_LIBS)
+	$(CXX) $(CXXFLAGS) -o $$@ $$($(1)_OBJ) $$($(1)_LIBS) $(LDLIBS) $$($(1)_LDLIBS)
 endef
 $(foreach p,$(PROGRAMS),$(eval $(call prog_rule,$(p))))
 
 # Statically linked programs from the same objects (the initramfs of the SocketCAN test).
 define static_rule
-$(BUILD)/static/$(1): $$($(1)_OBJ) $(LIBS)
+$(BUILD)/static/$(1): $$($(1)_OBJ) $$($(1)_LIBS)
 	@mkdir -p $$(@D)
-	$(CXX) $(CXXFLAGS) -static -o $$@ $$($(1)_OBJ) $(LIBS) $(LDLIBS) $$($(1)_LDLIBS)
+	$(CXX) $(CXXFLAGS) -static -o $$@ $$($(1)_OBJ) $$($(1)_LIBS) $(LDLIBS) $$($(1)_LDLIBS)
 endef
 $(foreach p,$(PROGRAMS),$(eval $(call static_rule,$(p))))
 
@@ -113,7 +116,7 @@ test: deps
 # Kinematics tests under AddressSanitizer and UBSan, in their own build tree.
 test-asan: deps
 	@$(MAKE) --no-print-directory BUILD=build/asan OPT="-O1 -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all" \
-	  TEST_SRC="tests/main.cpp tests/support/alloc_counter.cpp $(wildcard tests/kinematics/*.cpp)" \
+	  TEST_SRC="tests/main.cpp tests/support/alloc_counter.cpp firmware/alloc_trap.cpp $(wildcard tests/kinematics/*.cpp)" \
 	  LIBS=build/asan/lib/libkinematics.a build/asan/tests/unit_tests
 	ASAN_OPTIONS=detect_leaks=0 build/asan/tests/unit_tests -g Kin -g Sky
 

@@ -1,4 +1,4 @@
-// hal::CanBus: the thin CAN bus interface (SocketCAN on the target, hal::SimCanBus in host-sim):
+// hal::CanBus: the thin CAN bus interface (SocketCAN on the target, sim::SimCanBus in host-sim):
 // non-blocking send (Sent / QueueFull / Error), receive with kernel timestamps, bus state and counters.
 #pragma once
 #include <array>

@@ -41,7 +41,6 @@ constexpr std::uint16_t kMotorEncoder = 0x7305;
 constexpr std::uint16_t kCommunication = 0x8100;
 constexpr std::uint16_t kFollowingError = 0x8611;
 constexpr std::uint16_t kEndOfTravel = 0xFF01;
-constexpr std::uint16_t kInjected = 0xFFFF;  // host-sim fault injection without a specific cause
 }  // namespace drive_fault
 
 // Requests are asynchronous: Ok means accepted; watch state() for the transition.

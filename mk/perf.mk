@@ -2,16 +2,16 @@
 # the real-time check against cyclictest, the size / stack report, the aarch64 cross build under qemu.
 # Docs: docs/performance.md. Packages: mk/perf.deps.
 
-# hexsim: every C heap call goes through host-sim/alloc_trap.cpp (operator new/delete are replaced
+# hexsim: every C heap call goes through firmware/alloc_trap.cpp (operator new/delete are replaced
 # there in any link), so an allocation inside an armed region aborts with a message.
 PERF_WRAP := -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free
 hexsim_LDLIBS += $(PERF_WRAP)
 
 .PHONY: rt-compare size-report stack-report ticks-report determinism-aarch64 perf-report
 
-# hexacu --rt-check and cyclictest -i 5000 side by side in one run (RT_SECONDS each, default 30).
+# hexsim rt-check (the target's loop against the simulated nodes) and cyclictest -i 5000 side by side in one run (RT_SECONDS each, default 30).
 RT_SECONDS ?= 30
-rt-compare: $(BUILD)/hexacu
+rt-compare: $(BUILD)/hexsim
 	@bash scripts/perf_rt_compare.sh $(BUILD) $(RT_SECONDS)
 
 # text / data / bss of hexacu for x86-64 and aarch64 (builds both), and what dominates the static data.

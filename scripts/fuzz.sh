@@ -8,7 +8,8 @@ out=build/fuzz
 mkdir -p "$out"
 command -v clang++ >/dev/null || { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq clang >/dev/null; }
 dirs=$(for d in kinematics corrections hal firmware safety; do if [ -d $d ]; then echo $d; fi; done)
-srcs=$(find $dirs -name '*.cpp' ! -name 'main_*' | sort)
+srcs=$(find $dirs -name '*.cpp' ! -name 'main_*' ! -name 'alloc_trap.cpp' | sort)
+srcs="$srcs host-sim/sim/sim_can_bus.cpp"  # the in-process bus the CAN decoders are driven over
 status=0
 for t in tests/fuzz/*.cc; do
   [ -f "$t" ] || continue

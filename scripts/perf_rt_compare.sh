@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# make rt-compare: hexacu --rt-check SECONDS and cyclictest (Debian rt-tests) at the same 5 ms interval,
+# make rt-compare: hexsim rt-check SECONDS (the target's loop, fw::AcuProgram) and cyclictest (Debian rt-tests) at the same 5 ms interval,
 # SCHED_FIFO 80 and mlockall, running at the same time on the same machine (one core each on a 2-core
 # machine; cyclictest also holds /dev/cpu_dma_latency at 0 for both). Prints both and their ratio.
 # Usage: scripts/perf_rt_compare.sh BUILD_DIR SECONDS   (RT_SERIAL=1: one after the other instead)
@@ -11,17 +11,17 @@ if ! command -v cyclictest >/dev/null; then
   echo "rt-compare: cyclictest not found (Debian rt-tests, mk/perf.deps: make deps)" >&2
   exit 2
 fi
-[ -x "$build/hexacu" ] || { echo "rt-compare: $build/hexacu not built" >&2; exit 2; }
+[ -x "$build/hexsim" ] || { echo "rt-compare: $build/hexsim not built" >&2; exit 2; }
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 echo "rt-compare: $secs s each, 5000 us interval, $(nproc) CPUs, load average $(cut -d' ' -f1-3 /proc/loadavg), $(uname -r)"
 run_cyclic() { cyclictest -m -p 80 -i 5000 -t 1 -l "$loops" -h 20000 -q > "$tmp/cyclic.txt" 2>&1; }
-run_hexacu() { "$build/hexacu" --rt-check "$secs" > "$tmp/hexacu.txt" 2> "$tmp/hexacu.err"; }
+run_hexacu() { "$build/hexsim" rt-check "$secs" > "$tmp/hexacu.txt" 2> "$tmp/hexacu.err"; }
 if [ "${RT_SERIAL:-0}" = 1 ]; then
   run_hexacu; run_cyclic
 else
   run_cyclic & cpid=$!
-  run_hexacu || { echo "rt-compare: hexacu --rt-check failed:" >&2; tail -5 "$tmp/hexacu.err" >&2; kill "$cpid" 2>/dev/null; exit 1; }
+  run_hexacu || { echo "rt-compare: hexsim rt-check failed:" >&2; tail -5 "$tmp/hexacu.err" >&2; kill "$cpid" 2>/dev/null; exit 1; }
   wait "$cpid"
 fi
 # cyclictest histogram: "LATENCY_US COUNT" rows (1 us bins), overflows beyond 20000 us.
@@ -38,7 +38,7 @@ read -r c_n c_p50 c_p99 c_p999 c_max c_mean < <(awk '
     if (p99 < 0) p99 = mx; if (p999 < 0) p999 = mx
     printf "%d %d %d %d %d %.1f\n", n, p50, p99, p999, mx, n ? sum / n : 0 }' "$tmp/cyclic.txt")
 line=$(grep '^rt-check:' "$tmp/hexacu.txt" || true)
-[ -n "$line" ] || { echo "rt-compare: no rt-check line from hexacu" >&2; cat "$tmp/hexacu.txt" >&2; exit 1; }
+[ -n "$line" ] || { echo "rt-compare: no rt-check line from hexsim rt-check" >&2; cat "$tmp/hexacu.txt" >&2; exit 1; }
 h_p50=$(sed -E 's/.* p50 ([0-9.]+) .*/\1/' <<<"$line")
 h_p99=$(sed -E 's/.* p99 ([0-9.]+) .*/\1/' <<<"$line")
 h_p999=$(sed -E 's/.* p99\.9 ([0-9.]+) .*/\1/' <<<"$line")
@@ -46,7 +46,7 @@ h_max=$(sed -E 's/.* max ([0-9.]+) mean.*/\1/' <<<"$line")
 h_missed=$(sed -E 's/.*missed deadlines ([0-9]+).*/\1/' <<<"$line")
 grep -q "SCHED_FIFO not permitted" "$tmp/hexacu.err" && echo "rt-compare: warning: hexacu ran without SCHED_FIFO"
 printf '%-34s %10s %10s %10s %10s %8s\n' "wake-up latency (us)" p50 p99 p99.9 max samples
-printf '%-34s %10s %10s %10s %10s %8s\n' "hexacu --rt-check (full loop)" "$h_p50" "$h_p99" "$h_p999" "$h_max" \
+printf '%-34s %10s %10s %10s %10s %8s\n' "hexsim rt-check (full loop)" "$h_p50" "$h_p99" "$h_p999" "$h_max" \
   "$(sed -E 's/.* s, ([0-9]+) cycles.*/\1/' <<<"$line")"
 printf '%-34s %10s %10s %10s %10s %8s\n' "cyclictest -i 5000 -p 80 -m" "$c_p50" "$c_p99" "$c_p999" "$c_max" "$c_n"
 ratio=$(awk -v h="$h_p99" -v c="$c_p99" 'BEGIN { if (c > 0) printf "%.2f", h / c; else print "inf" }')

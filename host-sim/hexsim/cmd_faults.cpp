@@ -2,8 +2,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <string>
-#include "host-sim/cli.hpp"
-#include "host-sim/fault_campaign.hpp"
+#include "host-sim/sim/cli.hpp"
+#include "host-sim/sim/fault_campaign.hpp"
 
 namespace {
 

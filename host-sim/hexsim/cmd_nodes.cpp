@@ -8,8 +8,8 @@
 #include <time.h>
 
 #include "hal/socketcan.hpp"
-#include "host-sim/can_nodes.hpp"
-#include "host-sim/cli.hpp"
+#include "host-sim/sim/can_nodes.hpp"
+#include "host-sim/sim/cli.hpp"
 #include "kinematics/geometry.hpp"
 #include "kinematics/ik.hpp"
 

@@ -7,7 +7,7 @@
 #include <sstream>
 #include <string>
 
-#include "host-sim/cli.hpp"
+#include "host-sim/sim/cli.hpp"
 #include "host-sim/pointing_sim.hpp"
 
 namespace {

@@ -10,8 +10,8 @@
 #include <string>
 #include <sys/stat.h>
 
-#include "host-sim/cli.hpp"
-#include "host-sim/run.hpp"
+#include "host-sim/sim/cli.hpp"
+#include "host-sim/sim/run.hpp"
 
 namespace {
 int usage(const char* why) {

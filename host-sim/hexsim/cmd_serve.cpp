@@ -11,8 +11,8 @@
 
 #include "firmware/tcs/controller_backend.hpp"
 #include "hal/tcp_server.hpp"
-#include "host-sim/cli.hpp"
-#include "host-sim/sim_board.hpp"
+#include "host-sim/sim/cli.hpp"
+#include "host-sim/sim/sim_board.hpp"
 #include "kinematics/sky.hpp"
 
 namespace {
@@ -116,15 +116,11 @@ int cmdServe(int argc, char** argv) {
     sim::SimBoard board(cfg);
     board.clock().setUtc(nowNs(CLOCK_REALTIME));  // the controller's astronomy runs on real UTC here
     if (!board.init()) { std::fprintf(stderr, "hexsim: the controller could not establish its position\n"); return 1; }
-    {   // The operator on the controller hands control to the TCS.
-        fw::Command remote;
-        remote.kind = fw::Command::Kind::SetRemote;
-        remote.source = fw::Source::Local;
-        board.controller().submit(remote);
-    }
     hal::TcpServer io;
     ServeBackend backend(board);
     fw::tcs::TcsServer tcs(io, backend);
+    // The lifecycle serves the TCS each cycle and hands it control at its first tick (docs/architecture.md).
+    board.acu().attachTcs(&backend.base(), &tcs);
     char why[fw::tcs::kMaxReason] = {};
     if (!tcs.allowlist().parse(allow.c_str(), why)) return usage(why);
     if (io.listen(addr, port) != hal::Status::Ok) {
@@ -144,10 +140,7 @@ int cmdServe(int argc, char** argv) {
     std::int64_t next = t0;
     std::uint64_t slips = 0;
     while (!g_stop) {
-        backend.base().setUtcNs(board.clock().utcNs());  // the controller's own UTC: replies and records agree with it
-        tcs.poll(static_cast<std::int64_t>(board.tick()) * fw::kTickNs);
-        board.step();
-        backend.base().afterTick();
+        board.step();  // TCS poll on the controller's own UTC, tick, bus: one cycle of the lifecycle
         next += fw::kTickNs;
         if (duration > 0 && (next - t0) * 1e-9 >= duration) break;
         const std::int64_t now = nowNs(CLOCK_MONOTONIC);

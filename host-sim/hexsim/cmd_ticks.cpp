@@ -14,10 +14,10 @@
 #include <string>
 #include <vector>
 
-#include "host-sim/alloc_trap.hpp"
-#include "host-sim/cli.hpp"
-#include "host-sim/scenario.hpp"
-#include "host-sim/sim_board.hpp"
+#include "firmware/alloc_trap.hpp"
+#include "host-sim/sim/cli.hpp"
+#include "host-sim/sim/scenario.hpp"
+#include "host-sim/sim/sim_board.hpp"
 
 namespace {
 
@@ -97,7 +97,7 @@ void baseline(int it, std::uint64_t n, Histogram* h, std::vector<std::uint32_t>*
     }
 }
 
-// The scenario's command for a step (the subset of host-sim/run.cpp's commandOf that needs no heap).
+// The scenario's command for a step (the subset of host-sim/sim/run.cpp's commandOf that needs no heap).
 bool commandOf(const sim::ScenarioStep& st, fw::Source src, std::int64_t utc_now, fw::Command& c) {
     c = fw::Command();
     c.source = src;
@@ -192,11 +192,11 @@ bool runTicks(const sim::Scenario& sc, std::uint64_t total_ticks, const std::str
     }
     fw::Controller& ctrl = board.controller();
     r.first_tick = board.tick();
-    const std::uint64_t calls0 = sim::alloc_trap::calls();
+    const std::uint64_t calls0 = fw::alloc_trap::calls();
 
     // The tick loop: no heap from here on (the trap aborts on any heap call).
     auto w0 = std::chrono::steady_clock::now();
-    sim::alloc_trap::arm("hexsim ticks: tick loop");
+    fw::alloc_trap::arm("hexsim ticks: tick loop");
     std::size_t next = 0;
     double rep_start_s = board.timeS(), motion_end_s = rep_start_s;
     bool was_moving = false;
@@ -252,9 +252,9 @@ bool runTicks(const sim::Scenario& sc, std::uint64_t total_ticks, const std::str
         while (ctrl.telemetry().pop(rec)) {
         }
     }
-    sim::alloc_trap::disarm();
+    fw::alloc_trap::disarm();
     r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
-    r.heap_calls = sim::alloc_trap::calls() - calls0;
+    r.heap_calls = fw::alloc_trap::calls() - calls0;
     r.final_pose = board.truth().pose;
     fw::Scheduler& s = ctrl.scheduler();
     char buf[96];
@@ -344,7 +344,7 @@ int cmdTicks(int argc, char** argv) {
     std::printf("task max / mean execution time (us):%s\n", r.tasks.c_str());
     std::printf("alloc trap: armed over %llu ticks, %llu heap calls, C calls %s\n",
                 static_cast<unsigned long long>(total_ticks), static_cast<unsigned long long>(r.heap_calls),
-                sim::alloc_trap::cWrapped() ? "wrapped (--wrap=malloc,calloc,realloc,free)" : "not wrapped (operator new/delete only)");
+                fw::alloc_trap::cWrapped() ? "wrapped (--wrap=malloc,calloc,realloc,free)" : "not wrapped (operator new/delete only)");
     if (repeat > 1) {
         // The same ticks again: a run is deterministic (same commands at the same ticks, same plant), so tick
         // k does the same work in every run, and its minimum over the runs is its execution time without

@@ -1,6 +1,6 @@
 // hextool corrections: `check FILE` validates a correction set and prints each section's summary;
 // `apply` runs the command path for one position and prints every contribution (name value unit).
-#include "host-sim/cli.hpp"
+#include "host-sim/sim/cli.hpp"
 #include <cerrno>
 #include <cmath>
 #include <cstdio>

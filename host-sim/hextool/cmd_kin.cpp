@@ -8,7 +8,7 @@
 #include <sstream>
 #include <string>
 
-#include "host-sim/cli.hpp"
+#include "host-sim/sim/cli.hpp"
 #include "kinematics/fk.hpp"
 #include "kinematics/mount.hpp"
 

@@ -7,7 +7,7 @@
 #include <cstring>
 #include <string>
 
-#include "host-sim/cli.hpp"
+#include "host-sim/sim/cli.hpp"
 #include "kinematics/sky.hpp"
 
 namespace sim::hextool {

@@ -1,7 +1,7 @@
 // hextool workspace [--geometry FILE] [--step DEG]: leg-length and u-joint ranges over the sky.
 // One line `AZ EL LMIN LMAX UJMAX` (deg, m, m, deg) per (Az, El), the extremes taken over hexpol
 // -30..30 deg, then `summary LMIN LMAX UJMAX` over the whole scan.
-#include "host-sim/cli.hpp"
+#include "host-sim/sim/cli.hpp"
 #include <cerrno>
 #include <cmath>
 #include <cstdio>

@@ -1,4 +1,4 @@
-#include "host-sim/can_nodes.hpp"
+#include "host-sim/sim/can_nodes.hpp"
 
 #include <cstdio>
 #include <cstdlib>
@@ -693,28 +693,32 @@ SimCanopenLink::SimCanopenLink(std::array<JackPlant*, 6> plants, const hal::Cloc
       m_nodes(plants, *m_slave0, *m_slave1) {}
 
 bool SimCanopenLink::boot(SimClock& clock, int max_steps) {
-    m_nodes.powerOn(clock.monotonicNs());
-    m_net.startBoot(clock.monotonicNs());
-    m_nodes.process(clock.monotonicNs());
-    for (m_boot_steps = 0; m_boot_steps < max_steps; ++m_boot_steps) {
+    LockstepBoard board(clock, this);
+    fw::Acu acu(board, nullptr);
+    return bootLockstep(acu, clock, max_steps, m_boot_steps);
+}
+
+hal::Clock& LockstepBoard::clock() { return m_clock; }
+fw::canopen::MountNetwork* LockstepBoard::network() { return m_link ? &m_link->network() : nullptr; }
+void LockstepBoard::powerOn(std::int64_t now_ns) {
+    if (m_link) m_link->nodes().powerOn(now_ns);
+}
+void LockstepBoard::afterTransmit(std::int64_t now_ns) {
+    if (m_link) m_link->nodes().process(now_ns);
+}
+
+bool bootLockstep(fw::Acu& acu, SimClock& clock, int max_cycles, int& cycles) {
+    acu.start(clock.monotonicNs());
+    for (cycles = 0; cycles < max_cycles; ++cycles) {
         const std::int64_t now = clock.monotonicNs();
-        m_net.poll(now);
-        if (m_net.bootFailed()) return false;
-        if (m_net.bootDone()) break;
-        m_net.cycle(now);
-        m_nodes.process(now);
-        clock.advance(5'000'000);
+        acu.receive(now);
+        acu.advance(now);
+        if (acu.failed()) return false;
+        if (acu.phase() == fw::Acu::Phase::Running) return true;
+        acu.transmit(now);
+        clock.advance(fw::kTickNs);
     }
-    if (!m_net.bootDone()) return false;
-    // Two more cycles so that every driver holds a first TPDO (encoders valid) before the servo starts.
-    for (int k = 0; k < 2; ++k) {
-        const std::int64_t now = clock.monotonicNs();
-        m_net.cycle(now);
-        m_nodes.process(now);
-        clock.advance(5'000'000);
-        m_net.poll(clock.monotonicNs());
-    }
-    return true;
+    return false;
 }
 
 }  // namespace sim

@@ -1,21 +1,22 @@
 // Simulated CANopen slaves for host-sim, attached to the sim::JackPlant models: CiA 402 drives, CiA 406
 // aux encoders and a CiA 401 I/O node, each with NMT, an expedited SDO server on its object dictionary,
 // heartbeat producer (drives also consume the master's), EMCY on faults and SYNC-driven PDOs mapped as
-// the master configured them. They run over any hal::CanBus (hal::SimCanBus or hal::SocketCan).
+// the master configured them. They run over any hal::CanBus (sim::SimCanBus or hal::SocketCan).
 #pragma once
 #include <array>
 #include <cstdint>
 #include <limits>
 #include <vector>
+#include "firmware/acu.hpp"
 #include "firmware/canopen/frames.hpp"
 #include "firmware/canopen/mount_network.hpp"
 #include "hal/can.hpp"
 #include "hal/limit_switches.hpp"
-#include "hal/sim_can_bus.hpp"
+#include "host-sim/sim/sim_can_bus.hpp"
 #include "hal/temperature.hpp"
 #include "hal/weather.hpp"
-#include "host-sim/jack_plant.hpp"
-#include "host-sim/sim_clock.hpp"
+#include "host-sim/sim/jack_plant.hpp"
+#include "host-sim/sim/sim_clock.hpp"
 
 namespace sim {
 
@@ -308,9 +309,33 @@ private:
     std::uint64_t m_syncs = 0;
 };
 
+class SimCanopenLink;
+
+// The board a lock-step run hands the application lifecycle (fw::Acu): the simulated clock, advanced
+// by the caller one tick per cycle, and the CANopen link (nullptr: devices wired directly, no bus).
+class LockstepBoard final : public fw::AcuBoard {
+public:
+    LockstepBoard(SimClock& clock, SimCanopenLink* link) : m_clock(clock), m_link(link) {}
+    hal::Clock& clock() override;
+    fw::canopen::MountNetwork* network() override;
+    fw::AcuTiming timing() const override { return fw::lockstepTiming(m_link != nullptr); }
+    void powerOn(std::int64_t now_ns) override;
+    void afterTransmit(std::int64_t now_ns) override;
+
+private:
+    SimClock& m_clock;
+    SimCanopenLink* m_link;
+};
+
+// Runs a lifecycle in lock-step (receive, advance, transmit, clock + 5 ms) until its first controller
+// tick is due, which the board's next step runs. False when the boot or the init failed or max_cycles
+// passed; cycles: how many it took.
+bool bootLockstep(fw::Acu& acu, SimClock& clock, int max_cycles, int& cycles);
+
 // The whole simulated CANopen path in one process, for a lock-step board: two SimCanNetworks, the
 // firmware's MountNetwork (masters + drivers) on one endpoint of each, the SimMountNodes on another.
-// Per tick: beforeTick(now) -> controller tick -> afterTick(now) -> plants step -> clock advance.
+// The lifecycle (fw::Acu on a LockstepBoard) runs it: per cycle network poll -> controller tick ->
+// network cycle -> nodes answer, then the plants step and the clock advances.
 class SimCanopenLink {
 public:
     SimCanopenLink(std::array<JackPlant*, 6> plants, const hal::Clock& clock,
@@ -318,9 +343,11 @@ public:
     SimCanopenLink(const SimCanopenLink&) = delete;
     SimCanopenLink& operator=(const SimCanopenLink&) = delete;
 
-    // Power the nodes on and boot both buses, advancing clock by 5 ms per step (plants not stepped).
-    // False when a node failed or max_steps passed; the events say which node, object and abort code.
+    // Power the nodes on and boot both buses with the lifecycle and no controller, advancing clock by
+    // 5 ms per cycle (plants not stepped), until every driver holds its first PDOs. False when a node
+    // failed or max_steps passed; the events say which node, object and abort code.
     bool boot(SimClock& clock, int max_steps = 400);
+    // One bus cycle without a lifecycle (tests of the bus alone): receive, then transmit and answer.
     void beforeTick(std::int64_t now_ns) { m_net.poll(now_ns); }
     void afterTick(std::int64_t now_ns) {
         m_net.cycle(now_ns);
@@ -331,13 +358,13 @@ public:
 
     fw::canopen::MountNetwork& network() { return m_net; }
     SimMountNodes& nodes() { return m_nodes; }
-    hal::SimCanNetwork& bus0() { return m_bus0; }
-    hal::SimCanNetwork& bus1() { return m_bus1; }
+    sim::SimCanNetwork& bus0() { return m_bus0; }
+    sim::SimCanNetwork& bus1() { return m_bus1; }
     // Endpoints on bus 0 (can0) or 1 (can1), for fault injection (bus-off, error frames, detaching):
     // the controller's (the master's CAN controller) and the one the simulated nodes share.
-    hal::SimCanBus& masterEndpoint(int bus) { return bus == 0 ? *m_master0 : *m_master1; }
-    hal::SimCanBus& nodeEndpoint(int bus) { return bus == 0 ? *m_slave0 : *m_slave1; }
-    // Random frame loss on both buses (hal::SimCanNetwork::setLossRate; each bus its own sequence).
+    sim::SimCanBus& masterEndpoint(int bus) { return bus == 0 ? *m_master0 : *m_master1; }
+    sim::SimCanBus& nodeEndpoint(int bus) { return bus == 0 ? *m_slave0 : *m_slave1; }
+    // Random frame loss on both buses (sim::SimCanNetwork::setLossRate; each bus its own sequence).
     void setFrameLoss(double rate, std::uint64_t seed) {
         m_bus0.setLossRate(rate, seed);
         m_bus1.setLossRate(rate, seed ^ 0xC0FFEEull);
@@ -346,11 +373,11 @@ public:
     int bootSteps() const { return m_boot_steps; }
 
 private:
-    hal::SimCanNetwork m_bus0, m_bus1;
-    hal::SimCanBus* m_master0;
-    hal::SimCanBus* m_master1;
-    hal::SimCanBus* m_slave0;
-    hal::SimCanBus* m_slave1;
+    sim::SimCanNetwork m_bus0, m_bus1;
+    sim::SimCanBus* m_master0;
+    sim::SimCanBus* m_master1;
+    sim::SimCanBus* m_slave0;
+    sim::SimCanBus* m_slave1;
     fw::canopen::MountNetwork m_net;
     SimMountNodes m_nodes;
     int m_boot_steps = 0;

@@ -1,4 +1,4 @@
-#include "host-sim/cli.hpp"
+#include "host-sim/sim/cli.hpp"
 
 #include <algorithm>
 #include <cerrno>

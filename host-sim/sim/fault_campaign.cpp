@@ -1,12 +1,12 @@
 // The fault-injection campaign and the soak: see fault_campaign.hpp and docs/faults.md.
-#include "host-sim/fault_campaign.hpp"
+#include "host-sim/sim/fault_campaign.hpp"
 #include <chrono>
 #include <cmath>
 #include <functional>
 #include <limits>
 #include <memory>
-#include "host-sim/alloc_trap.hpp"
-#include "host-sim/sim_board.hpp"
+#include "firmware/alloc_trap.hpp"
+#include "host-sim/sim/sim_board.hpp"
 #include "safety/types.hpp"
 
 namespace sim {
@@ -566,9 +566,9 @@ SoakResult runSoak(double hours, std::uint64_t seed, bool progress) {
                 ++res.refusals[std::string("operator reset: ") + fw::commandResultText(cr) + " (" +
                                safety::resetResultName(lastReset(c)) + ", " + safety::causeName(c.safety().supervisor().resetRefusalCause()) + ")"];
         }
-        const std::uint64_t heap0 = alloc_trap::calls();
+        const std::uint64_t heap0 = fw::alloc_trap::calls();
         r.step();
-        res.heap_calls_in_ticks += alloc_trap::calls() - heap0;
+        res.heap_calls_in_ticks += fw::alloc_trap::calls() - heap0;
         // Invariants.
         const safety::Output& o = c.safetyOutput();
         const fw::ServoState& st = c.servo().state();
@@ -627,7 +627,7 @@ void printSoak(std::FILE* f, const SoakResult& r) {
     std::fprintf(f, "time in Fault/EStop: %.1f %%\n", r.ticks ? 100.0 * static_cast<double>(r.fault_ticks) / static_cast<double>(r.ticks) : 0.0);
     std::fprintf(f, "worst excursion beyond a hard limit: %.3f mm, %.2f arcsec\n", r.worst_excursion_mm, r.worst_excursion_arcsec);
     std::fprintf(f, "heap calls inside ticks: %llu%s\n", static_cast<unsigned long long>(r.heap_calls_in_ticks),
-                 alloc_trap::cWrapped() ? "" : " (operator new only: C heap calls not wrapped in this binary)");
+                 fw::alloc_trap::cWrapped() ? "" : " (operator new only: C heap calls not wrapped in this binary)");
     std::fprintf(f, "violations: %llu\n", static_cast<unsigned long long>(r.violations));
     for (const std::string& s : r.violation_text) std::fprintf(f, "  %s\n", s.c_str());
 }

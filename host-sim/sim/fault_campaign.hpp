@@ -38,7 +38,7 @@ struct SoakResult {
     std::uint64_t faults_injected = 0, resets = 0, latches = 0;
     std::uint64_t resets_accepted = 0;   // latched -> clear transitions (a reset was accepted)
     std::uint64_t fault_ticks = 0;       // ticks in Fault or EStop
-    std::uint64_t heap_calls_in_ticks = 0;  // sim::alloc_trap::calls() delta across SimBoard::step()
+    std::uint64_t heap_calls_in_ticks = 0;  // fw::alloc_trap::calls() delta across SimBoard::step()
     std::uint64_t violations = 0;
     std::vector<std::string> violation_text;  // the first few
     std::map<std::string, std::uint64_t> refusals;      // command result text -> count

@@ -1,4 +1,4 @@
-#include "host-sim/jack_plant.hpp"
+#include "host-sim/sim/jack_plant.hpp"
 
 #include <cmath>
 
@@ -65,7 +65,7 @@ hal::Status JackPlant::commandVelocity(double speed_mps) {
 
 void JackPlant::injectFault(std::uint16_t code) {
     m_state = hal::DriveState::Fault;
-    m_fault_code = code == hal::drive_fault::kNone ? hal::drive_fault::kInjected : code;
+    m_fault_code = code == hal::drive_fault::kNone ? kInjectedFault : code;
     m_enable_requested = false;
     m_enable_progress = 0;
     m_setpoint_mps = 0.0;

@@ -8,6 +8,10 @@
 
 namespace sim {
 
+// The fault code of an injected drive fault given without a cause (injectFault(kNone)); 0xFFxx are
+// the project's own codes (hal/jack_drive.hpp), 0xFFFF the simulation's.
+constexpr std::uint16_t kInjectedFault = 0xFFFF;
+
 struct JackPlantParams {
     double dt_s = 0.005;                  // integration step = the 5 ms tick
     double tau_s = 0.020;                 // drive velocity loop time constant

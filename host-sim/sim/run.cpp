@@ -1,4 +1,4 @@
-#include "host-sim/run.hpp"
+#include "host-sim/sim/run.hpp"
 
 #include <algorithm>
 #include <charconv>

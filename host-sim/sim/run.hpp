@@ -4,8 +4,8 @@
 #include <cstdio>
 #include <string>
 #include <vector>
-#include "host-sim/scenario.hpp"
-#include "host-sim/sim_board.hpp"
+#include "host-sim/sim/scenario.hpp"
+#include "host-sim/sim/sim_board.hpp"
 
 namespace sim {
 

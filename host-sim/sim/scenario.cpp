@@ -1,4 +1,4 @@
-#include "host-sim/scenario.hpp"
+#include "host-sim/sim/scenario.hpp"
 
 #include <cerrno>
 #include <cmath>

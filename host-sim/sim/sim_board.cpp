@@ -1,4 +1,4 @@
-#include "host-sim/sim_board.hpp"
+#include "host-sim/sim/sim_board.hpp"
 
 namespace sim {
 
@@ -63,19 +63,15 @@ SimBoard::SimBoard(const SimConfig& cfg) : m_cfg(cfg) {
     m_ctrl->servo().setCorrections(m_corrections.get());
     m_true_fk = std::make_unique<kin::ForwardKinematics>(m_true);
     m_truth.pose = start;
+    m_acu_board = std::make_unique<LockstepBoard>(m_clock, m_link.get());
+    m_acu = std::make_unique<fw::Acu>(*m_acu_board, m_ctrl.get());
 }
 
+// The plants do not move during the boot: the truth at its start is the truth at the controller's init.
 bool SimBoard::init() {
-    if (m_link && !m_link->boot(m_clock)) return false;
-    if (m_link) {  // the first PDOs carry the encoders to the controller
-        const std::int64_t t = m_clock.monotonicNs();
-        m_link->beforeTick(t);
-        m_link->afterTick(t);
-        m_clock.advance(fw::kTickNs);
-        m_link->beforeTick(m_clock.monotonicNs());
-    }
     updateTruth();
-    return m_ctrl->init();
+    int cycles = 0;
+    return bootLockstep(*m_acu, m_clock, 400, cycles);
 }
 
 kin::Lengths SimBoard::trueLengths(const kin::Pose& near) {
@@ -128,9 +124,8 @@ void SimBoard::updateTruth() {
 
 void SimBoard::step() {
     const std::int64_t t = m_clock.monotonicNs();
-    if (m_link) m_link->beforeTick(t);  // receive: PDOs of the last SYNC into the drivers
-    m_ctrl->runTick(m_tick);
-    if (m_link) m_link->afterTick(t);   // SYNC, RPDOs out, the nodes answer
+    if (m_acu->phase() == fw::Acu::Phase::Boot && m_acu->cycles() == 0) m_acu->startWithoutInit(t);  // init() skipped
+    m_acu->cycle(t);  // receive (PDOs of the last SYNC), controller tick, SYNC and RPDOs out, nodes answer
     for (auto& p : m_plants) p.step();
     m_clock.advance(fw::kTickNs);
     ++m_tick;

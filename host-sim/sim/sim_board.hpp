@@ -6,10 +6,10 @@
 #include "corrections/correction_set.hpp"
 #include "firmware/controller.hpp"
 #include "hal/posix_clock.hpp"
-#include "host-sim/can_nodes.hpp"
-#include "host-sim/jack_plant.hpp"
-#include "host-sim/sim_clock.hpp"
-#include "host-sim/sim_hal.hpp"
+#include "host-sim/sim/can_nodes.hpp"
+#include "host-sim/sim/jack_plant.hpp"
+#include "host-sim/sim/sim_clock.hpp"
+#include "host-sim/sim/sim_hal.hpp"
 
 namespace sim {
 
@@ -47,8 +47,11 @@ struct Truth {
 class SimBoard {
 public:
     explicit SimBoard(const SimConfig& cfg = SimConfig());
+    // The lifecycle's boot and init in lock-step (fw::Acu); false when the controller has no position.
     bool init();
-    void step();  // controller tick, then the plant integrates over the tick
+    void step();  // one lifecycle cycle (the controller's tick), then the plant integrates over the tick
+    // The application lifecycle on this board: attach a TCS to it before init() (hexsim serve).
+    fw::Acu& acu() { return *m_acu; }
 
     fw::Controller& controller() { return *m_ctrl; }
     const fw::Controller& controller() const { return *m_ctrl; }
@@ -92,6 +95,8 @@ private:
     std::unique_ptr<SimWeather> m_weather;
     std::unique_ptr<corr::CorrectionBuffer> m_corrections;
     std::unique_ptr<fw::Controller> m_ctrl;
+    std::unique_ptr<LockstepBoard> m_acu_board;
+    std::unique_ptr<fw::Acu> m_acu;
     std::unique_ptr<kin::ForwardKinematics> m_true_fk;
     kin::FkWarm m_true_warm;  // updateTruth's FK: the true pose followed tick by tick
     Truth m_truth;

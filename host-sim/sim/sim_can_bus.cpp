@@ -1,8 +1,8 @@
-#include "hal/sim_can_bus.hpp"
+#include "host-sim/sim/sim_can_bus.hpp"
 
 #include "hal/can_log.hpp"
 
-namespace hal {
+namespace sim {
 
 const char* SimCanBus::name() const { return m_net ? m_net->name() : "sim"; }
 
@@ -130,4 +130,4 @@ inline void SimCanNetwork::broadcast(const SimCanBus* from, const CanFrame& f) {
         if (to != from && !(m_loss_threshold != 0 && loseDelivery())) to->deliver(f, ts);
 }
 
-}  // namespace hal
+}  // namespace sim

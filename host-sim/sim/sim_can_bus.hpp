@@ -1,4 +1,4 @@
-// hal::SimCanNetwork and hal::SimCanBus: an in-process CAN bus for host-sim and tests. Every frame sent
+// sim::SimCanNetwork and sim::SimCanBus: an in-process CAN bus for host-sim and tests. Every frame sent
 // on one endpoint reaches every other endpoint of the network (as SocketCAN delivers to other sockets),
 // timestamped with the network's clock; fault injection: transmit queue full, bus-off, error frames,
 // and a deterministic (seeded) random loss of frame deliveries.
@@ -8,11 +8,26 @@
 #include <cstdint>
 #include "hal/can.hpp"
 #include "hal/clock.hpp"
-#include "hal/splitmix64.hpp"
+#include "host-sim/sim/splitmix64.hpp"
 
 namespace hal {
-
 class CanLogWriter;
+}
+
+namespace sim {
+
+// The bus contract this simulation implements (hal/can.hpp).
+using hal::CanBus;
+using hal::CanBusState;
+using hal::CanBusStats;
+using hal::CanFilter;
+using hal::CanFrame;
+using hal::CanLogWriter;
+using hal::CanRxFrame;
+using hal::CanTx;
+using hal::Clock;
+namespace can_err = hal::can_err;
+
 class SimCanNetwork;
 
 class SimCanBus final : public CanBus {
@@ -114,4 +129,4 @@ constexpr std::uint32_t canFrameBitsWorstCase(std::uint8_t dlc, bool ext = false
     return ext ? 67u + 8u * dlc + (54u + 8u * dlc - 1u) / 4u : 47u + 8u * dlc + (34u + 8u * dlc - 1u) / 4u;
 }
 
-}  // namespace hal
+}  // namespace sim

@@ -1,4 +1,4 @@
-#include "host-sim/sim_clock.hpp"
+#include "host-sim/sim/sim_clock.hpp"
 
 namespace sim {
 

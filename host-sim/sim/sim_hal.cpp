@@ -1,4 +1,4 @@
-#include "host-sim/sim_hal.hpp"
+#include "host-sim/sim/sim_hal.hpp"
 
 #include <cmath>
 

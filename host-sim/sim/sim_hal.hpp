@@ -8,15 +8,12 @@
 #include "hal/encoder.hpp"
 #include "hal/jack_drive.hpp"
 #include "hal/limit_switches.hpp"
-#include "hal/splitmix64.hpp"
+#include "host-sim/sim/splitmix64.hpp"
 #include "hal/temperature.hpp"
 #include "hal/weather.hpp"
-#include "host-sim/jack_plant.hpp"
+#include "host-sim/sim/jack_plant.hpp"
 
 namespace sim {
-
-// Deterministic pseudo-random numbers (splitmix64, hal/splitmix64.hpp).
-using SplitMix64 = hal::SplitMix64;
 
 class SimJackDrive final : public hal::JackDrive {
 public:

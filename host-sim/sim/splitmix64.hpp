@@ -1,9 +1,9 @@
-// hal::SplitMix64: deterministic pseudo-random numbers (splitmix64) for simulation and fault injection
-// (noise in host-sim's devices, frame loss on hal::SimCanNetwork): same seed, same sequence everywhere.
+// sim::SplitMix64: deterministic pseudo-random numbers (splitmix64) for simulation and fault injection
+// (noise in host-sim's devices, frame loss on sim::SimCanNetwork): same seed, same sequence everywhere.
 #pragma once
 #include <cstdint>
 
-namespace hal {
+namespace sim {
 
 class SplitMix64 {
 public:
@@ -25,4 +25,4 @@ private:
     std::uint64_t m_state;
 };
 
-}  // namespace hal
+}  // namespace sim

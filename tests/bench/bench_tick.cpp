@@ -9,7 +9,7 @@
 
 #include "firmware/canopen/pdo.hpp"
 #include "firmware/tcs/icd.hpp"
-#include "host-sim/sim_board.hpp"
+#include "host-sim/sim/sim_board.hpp"
 
 namespace {
 

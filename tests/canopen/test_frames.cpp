@@ -5,8 +5,8 @@
 #include "firmware/canopen/frames.hpp"
 #include "firmware/canopen/pdo.hpp"
 #include "hal/can_log.hpp"
-#include "hal/sim_can_bus.hpp"
-#include "host-sim/sim_clock.hpp"
+#include "host-sim/sim/sim_can_bus.hpp"
+#include "host-sim/sim/sim_clock.hpp"
 
 using namespace fw::canopen;
 
@@ -244,10 +244,10 @@ TEST_GROUP(SimCanBus) {};
 
 TEST(SimCanBus, DeliversToOthersWithTimestampsQueueFullAndBusOff) {
     sim::SimClock clock(0, 1000000000LL);
-    hal::SimCanNetwork net("can0", clock);
-    hal::SimCanBus* a = net.attach();
-    hal::SimCanBus* b = net.attach();
-    hal::SimCanBus* c = net.attach();
+    sim::SimCanNetwork net("can0", clock);
+    sim::SimCanBus* a = net.attach();
+    sim::SimCanBus* b = net.attach();
+    sim::SimCanBus* c = net.attach();
     clock.advance(7000);
     CHECK(a->send(syncFrame()) == hal::CanTx::Sent);
     hal::CanRxFrame rx;
@@ -281,9 +281,9 @@ TEST(SimCanBus, DeliversToOthersWithTimestampsQueueFullAndBusOff) {
 TEST(SimCanBus, FrameLossIsSeededAndNearItsRate) {
     sim::SimClock clock;
     auto received = [&clock](double rate, std::uint64_t seed, std::uint64_t& lost, std::uint32_t& first_pattern) {
-        hal::SimCanNetwork net("can1", clock);
-        hal::SimCanBus* a = net.attach();
-        hal::SimCanBus* b = net.attach();
+        sim::SimCanNetwork net("can1", clock);
+        sim::SimCanBus* a = net.attach();
+        sim::SimCanBus* b = net.attach();
         net.setLossRate(rate, seed);
         std::uint32_t got = 0;
         first_pattern = 0;
@@ -314,9 +314,9 @@ TEST(SimCanBus, FrameLossIsSeededAndNearItsRate) {
 
 TEST(SimCanBus, BusOffEndpointNeitherSendsNorReceivesUntilRestarted) {
     sim::SimClock clock;
-    hal::SimCanNetwork net("can0", clock);
-    hal::SimCanBus* a = net.attach();
-    hal::SimCanBus* b = net.attach();
+    sim::SimCanNetwork net("can0", clock);
+    sim::SimCanBus* a = net.attach();
+    sim::SimCanBus* b = net.attach();
     a->injectBusOff();
     CHECK(a->send(syncFrame()) == hal::CanTx::Error);   // off the bus at once
     CHECK(b->send(syncFrame()) == hal::CanTx::Sent);
@@ -339,12 +339,12 @@ TEST(SimCanBus, BusOffEndpointNeitherSendsNorReceivesUntilRestarted) {
 // frame or still pending, error passive (still sending), recovery, detaching, filters, failNextSends.
 TEST(SimCanBus, GatesFollowBusOffErrorPassiveRecoveryDetachFiltersAndFailedSends) {
     sim::SimClock clock;
-    hal::SimCanNetwork net("can0", clock);
-    hal::SimCanBus lone;  // on no network: nothing to send on
+    sim::SimCanNetwork net("can0", clock);
+    sim::SimCanBus lone;  // on no network: nothing to send on
     CHECK_FALSE(lone.sendOpen());
     CHECK(lone.send(syncFrame()) == hal::CanTx::Error);
-    hal::SimCanBus* a = net.attach();
-    hal::SimCanBus* b = net.attach();
+    sim::SimCanBus* a = net.attach();
+    sim::SimCanBus* b = net.attach();
     hal::CanRxFrame rx;
     CHECK(a->sendOpen() && a->receiveOpen());
     a->injectErrorFrame(hal::can_err::kCtrl, hal::can_err::kCtrlTxPassive);

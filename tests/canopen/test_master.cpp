@@ -3,8 +3,8 @@
 #include "CppUTest/TestHarness.h"
 #include "firmware/canopen/mount_network.hpp"
 #include "hal/can_log.hpp"
-#include "host-sim/can_nodes.hpp"
-#include "host-sim/run.hpp"
+#include "host-sim/sim/can_nodes.hpp"
+#include "host-sim/sim/run.hpp"
 #include "kinematics/ik.hpp"
 #include "tests/support/alloc_counter.hpp"
 
@@ -204,10 +204,10 @@ TEST(CanopenMaster, BusOffLosesEveryNodeOfThatBus) {
     Net n;
     CHECK(n.link.boot(n.clock));
     // Error passive first (a warning), then bus off.
-    hal::SimCanBus* ep = nullptr;
+    sim::SimCanBus* ep = nullptr;
     (void)ep;
     // The master endpoint is the first one attached to bus0: reach it through the master's bus.
-    auto& bus = static_cast<hal::SimCanBus&>(n.link.network().master0().bus());
+    auto& bus = static_cast<sim::SimCanBus&>(n.link.network().master0().bus());
     bus.injectErrorFrame(hal::can_err::kCtrl, hal::can_err::kCtrlRxPassive);
     n.tick();
     CHECK_FALSE(n.link.network().anyLost());
@@ -331,7 +331,7 @@ TEST(CanopenMaster, TpdoShortcutCountsAsTheFullDispatch) {
     Master& m = n.link.network().master1();
     const MasterStats before = m.stats();
     const std::uint32_t pdos_before = m.node(0).pdos;
-    hal::SimCanBus* junk = n.link.bus1().attach();
+    sim::SimCanBus* junk = n.link.bus1().attach();
     const std::uint32_t enc0 = kEncoderNodeBase + 0;
     hal::CanFrame f = encodeEncoderTpdo(static_cast<std::uint8_t>(enc0), 1000);
     hal::CanFrame rtr = f, tpdo2 = f, nobody = f, node0 = f, ext = f;
@@ -363,7 +363,7 @@ TEST(CanopenMaster, BadFramesAreCountedAndNeverCrash) {
     CHECK(n.link.network().aux(1).read().valid);
     CHECK(n.link.network().aux(1).duplicates() >= 9);
     // Junk straight onto the bus: unknown ids, wrong DLCs, another SYNC producer, stray SDO replies.
-    hal::SimCanBus* junk = n.link.bus1().attach();
+    sim::SimCanBus* junk = n.link.bus1().attach();
     hal::CanFrame f;
     std::uint32_t seed = 12345;
     for (int k = 0; k < 2000; ++k) {

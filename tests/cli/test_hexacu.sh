@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
-# hexacu serving the TCS interface (docs/icd.md) on its real 5 ms loop: `hexacu --rt-check 30 --start neutral
-# --listen 127.0.0.1:0` (port 0: the kernel picks a free port, hexacu prints it) against the simulated nodes
+# The ACU serving the TCS interface (docs/icd.md) on the target's real 5 ms loop: `hexsim rt-check 30 --start
+# neutral --listen 127.0.0.1:0` (the lifecycle of hexacu, fw::AcuProgram; port 0: the kernel picks a free
+# port, the program prints it) against the simulated nodes
 # (at neutral: a Preset from stow rises at 12.5 mm/s and would take minutes), driven
 # by a small socket client (/usr/bin/python3): PING and STATUS replies, a bad command refused with
 # ERR <code> <reason> and nothing changed, a Preset accepted and the reported position converging to it,
 # a status subscription at 10 Hz, STOP, QUIT; a second hexacu whose allowlist excludes loopback may only
-# read status; bad options exit 2 naming what was wrong; hexacu exits 0 at the end of --rt-check with the
+# read status; bad options exit 2 naming what was wrong; rt-check exits 0 at its end with the
 # allocation trap armed throughout (it aborts on any heap call in the loop). About 35 s wall; every wait
 # is bounded on the wall clock and generous (a loaded 2-core machine), no timing is asserted tightly.
 # Arg: build dir. HEXACU=path tests another binary (e.g. build/static/hexacu, whose trap also sees libc).
@@ -13,12 +14,13 @@ set -u
 build=${1:-build}
 source "$(dirname "$0")/lib.bash"
 bin=${HEXACU:-$build/hexacu}
+sim=${HEXSIM:-$build/hexsim}
 PY=/usr/bin/python3
 tmp=$(mktemp -d)
 pids=()
 cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null; done; wait 2>/dev/null; rm -rf "$tmp"; }
 trap cleanup EXIT
-[ -x "$bin" ] || { bad "$bin not built"; finish hexacu; exit; }
+[ -x "$bin" ] && [ -x "$sim" ] || { bad "$bin or $sim not built"; finish hexacu; exit; }
 # Checks print "ok WHAT" or "FAIL: WHAT ..." (the client too); count FILE adds them up.
 pass() { echo "ok $*"; }
 fail() { echo "FAIL: $*"; }
@@ -30,27 +32,29 @@ count() {
 }
 
 # --- bad options: exit 2, the first stderr line names the bad value (then the usage) -----------------
-# bad_opt DESCRIPTION WORD ARGS...: exit 2, nothing on stdout, stderr starts "hexacu: " and its first
-# line contains WORD.
+# bad_opt DESCRIPTION WORD PROGRAM ARGS...: exit 2, nothing on stdout, stderr starts "hexacu: " or
+# "hexsim: " and its first line contains WORD.
 bad_opt() {
   local what=$1 word=$2; shift 2
   local out err rc
-  out=$(timeout 20 "$bin" "$@" 2>"$tmp/opt.err"); rc=$?; err=$(head -n 1 "$tmp/opt.err")
-  if [ "$rc" -eq 2 ] && [ -z "$out" ] && [[ "$err" == "hexacu: "* ]] && grep -qF -- "$word" <<<"$err"; then pass "$what"
+  out=$(timeout 20 "$@" 2>"$tmp/opt.err"); rc=$?; err=$(head -n 1 "$tmp/opt.err")
+  if [ "$rc" -eq 2 ] && [ -z "$out" ] && [[ "$err" == "hexacu: "* || "$err" == "hexsim: "* ]] && grep -qF -- "$word" <<<"$err"; then pass "$what"
   else fail "$what: exit $rc (wanted 2), stdout '$out', first stderr line does not name '$word': $err"; fi
 }
 {
-bad_opt "--listen without a port"      "'127.0.0.1'"      --rt-check 1 --listen 127.0.0.1
-bad_opt "--listen port over 65535"     "127.0.0.1:70000"  --rt-check 1 --listen 127.0.0.1:70000
-bad_opt "--listen host name"           "localhost:7700"   --rt-check 1 --listen localhost:7700
-bad_opt "--allow prefix over 32"       "10.0.0.0/33"      --rt-check 1 --listen 127.0.0.1:0 --allow 10.0.0.0/33
-bad_opt "--allow second item bad"      "'x'"              --rt-check 1 --listen 127.0.0.1:0 --allow 127.0.0.0/8,x
-bad_opt "--allow without --listen"     "--listen"         --rt-check 1 --allow 127.0.0.0/8
-bad_opt "--allow with --listen off"     "--listen"         --rt-check 1 --listen off --allow 127.0.0.0/8
-bad_opt "--listen repeated"            "repeated option '--listen'" --rt-check 1 --listen 127.0.0.1:0 --listen 127.0.0.1:0
-bad_opt "--listen without a value"     "--listen"         --rt-check 1 --listen
-bad_opt "--start not stow or neutral"  "'zenith'"         --rt-check 1 --start zenith
-bad_opt "--start with --bus"           "--start"          --bus vcan0,vcan1 --start neutral
+bad_opt "--listen without a port"      "'127.0.0.1'"      "$sim" rt-check 1 --listen 127.0.0.1
+bad_opt "--listen port over 65535"     "127.0.0.1:70000"  "$sim" rt-check 1 --listen 127.0.0.1:70000
+bad_opt "--listen host name"           "localhost:7700"   "$sim" rt-check 1 --listen localhost:7700
+bad_opt "--allow prefix over 32"       "10.0.0.0/33"      "$sim" rt-check 1 --listen 127.0.0.1:0 --allow 10.0.0.0/33
+bad_opt "--allow second item bad"      "'x'"              "$sim" rt-check 1 --listen 127.0.0.1:0 --allow 127.0.0.0/8,x
+bad_opt "--allow without --listen"     "--listen"         "$sim" rt-check 1 --allow 127.0.0.0/8
+bad_opt "--allow with --listen off"     "--listen"         "$sim" rt-check 1 --listen off --allow 127.0.0.0/8
+bad_opt "--listen repeated"            "repeated option '--listen'" "$sim" rt-check 1 --listen 127.0.0.1:0 --listen 127.0.0.1:0
+bad_opt "--listen without a value"     "--listen"         "$sim" rt-check 1 --listen
+bad_opt "--start not stow or neutral"  "'zenith'"         "$sim" rt-check 1 --start zenith
+bad_opt "--start with --bus"           "--start"          "$bin" --bus vcan0,vcan1 --start neutral
+bad_opt "hexacu --rt-check moved"      "hexsim rt-check"  "$bin" --rt-check 1
+bad_opt "hexacu --listen host name"    "localhost:7700"   "$bin" --bus vcan0,vcan1 --listen localhost:7700
 } >"$tmp/opts.out"
 count "$tmp/opts.out"
 
@@ -228,7 +232,7 @@ say(c.line(5.0) is None, "QUIT: the server closes the connection")
 PYEOF
 
 # --- the runs ---------------------------------------------------------------------------------------
-# One attempt: the main hexacu (30 s of --rt-check at neutral, TCS on a free port) with the full client
+# One attempt: the main ACU (30 s of hexsim rt-check at neutral, TCS on a free port) with the full client
 # session, and a second one (6 s) whose allowlist excludes loopback with the status-only client. Every
 # check prints "ok WHAT" or "FAIL: WHAT ..."; counted at the end.
 # wait_port LOG PID: the port from "hexacu: TCS interface on 127.0.0.1:PORT" (up to 20 s), or empty.
@@ -242,7 +246,7 @@ wait_port() {
   done
 }
 # wait_exit PID LOG ERR WHAT: bounded wait (40 s); exit 0, the exit line, no trap message, no fault.
-# The trap aborts the program (SIGABRT, exit 134) with "hexacu: heap allocation after init (...)".
+# The trap aborts the program (SIGABRT, exit 134) with "alloc trap: heap call after init: ...".
 wait_exit() {
   local pid=$1 log=$2 err=$3 what=$4 k rc
   for k in $(seq 1 400); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
@@ -251,24 +255,24 @@ wait_exit() {
   [ "$rc" -eq 0 ] && pass "$what exit 0" || fail "$what: exit $rc, wanted 0: $(tail -n 3 "$err")"
   grep -qE '^hexacu: exit 0 after [0-9]+ ticks' "$log" && pass "$what exit line" \
     || fail "$what: no 'hexacu: exit 0 after' line: $(grep -E '^hexacu: exit' "$log")"
-  ! grep -q 'heap allocation after init' "$err" && pass "$what trap" || fail "$what: the allocation trap tripped: $(grep heap "$err")"
+  ! grep -q 'heap call after init' "$err" && pass "$what trap" || fail "$what: the allocation trap tripped: $(grep heap "$err")"
   ! grep -q 'safety fault' "$log" && pass "$what no fault" || fail "$what: $(grep 'safety fault' "$log" | head -n 3)"
 }
 attempt() {
   local d=$1 acu acu2 port port2 rc
   mkdir -p "$d"
-  "$bin" --rt-check 30 --start neutral --listen 127.0.0.1:0 >"$d/acu.log" 2>"$d/acu.err" &
+  "$sim" rt-check 30 --start neutral --listen 127.0.0.1:0 >"$d/acu.log" 2>"$d/acu.err" &
   acu=$!; pids+=("$acu")
   port=$(wait_port "$d/acu.log" "$acu")
   if [ -z "$port" ]; then fail "hexacu did not print its TCS port: $(cat "$d/acu.log" "$d/acu.err")"; return; fi
   pass "port printed"
   # The same port twice: the second hexacu cannot listen (exit 2, the address and the reason).
-  bad_opt "--listen on a port in use" "cannot listen on 127.0.0.1:$port: Address already in use" --rt-check 1 --listen "127.0.0.1:$port"
+  bad_opt "--listen on a port in use" "cannot listen on 127.0.0.1:$port: Address already in use" "$sim" rt-check 1 --listen "127.0.0.1:$port"
   timeout 60 "$PY" "$tmp/client.py" "$port" full >"$d/client.out" 2>&1; rc=$?
   cat "$d/client.out"
   [ "$rc" -eq 0 ] && pass "client" || fail "client exit $rc"
 
-  "$bin" --rt-check 6 --start neutral --listen 127.0.0.1:0 --allow 10.0.0.0/8 >"$d/acu2.log" 2>"$d/acu2.err" &
+  "$sim" rt-check 6 --start neutral --listen 127.0.0.1:0 --allow 10.0.0.0/8 >"$d/acu2.log" 2>"$d/acu2.err" &
   acu2=$!; pids+=("$acu2")
   port2=$(wait_port "$d/acu2.log" "$acu2")
   if [ -n "$port2" ]; then
@@ -280,14 +284,14 @@ attempt() {
   else
     fail "second hexacu did not print its TCS port: $(cat "$d/acu2.log" "$d/acu2.err")"
   fi
-  wait_exit "$acu" "$d/acu.log" "$d/acu.err" "hexacu --rt-check 30 --listen"
+  wait_exit "$acu" "$d/acu.log" "$d/acu.err" "hexsim rt-check 30 --listen"
   grep -qE '^hexacu: [0-9.]+ s control to the TCS: ok$' "$d/acu.log" && pass "hand-over" \
     || fail "no 'control to the TCS: ok' line: $(grep -i control "$d/acu.log")"
   ! grep -q 'command 0 submitted' "$d/acu.log" && pass "no default sequence" || fail "--listen without --sequence ran the default sequence"
 }
 
 # A loaded host can hold the whole process off its cores for 100 ms (the in-process nodes with it);
-# --rt-check allows 500 ms of heartbeat silence for that, but a longer stall still stops hexacu with
+# rt-check allows 500 ms of heartbeat silence for that, but a longer stall still stops the ACU with
 # "node lost" (exit 3): the protection working, not the TCS failing. Then, and only then, one more
 # attempt; both shown.
 attempt "$tmp/a1" >"$tmp/a1.out" 2>&1

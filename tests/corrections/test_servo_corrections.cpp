@@ -4,7 +4,7 @@
 // every slow update, Servo::slowUpdate).
 #include "CppUTest/TestHarness.h"
 #include <cmath>
-#include "host-sim/sim_board.hpp"
+#include "host-sim/sim/sim_board.hpp"
 
 namespace {
 // A Preset to (az, 60 deg), then `settle_ticks` more ticks (by then the slow task has read the sensors).

@@ -6,7 +6,7 @@
 #include "firmware/tcs/controller_backend.hpp"
 #include "firmware/tcs/icd.hpp"
 #include "firmware/tcs/tcs_server.hpp"
-#include "host-sim/sim_board.hpp"
+#include "host-sim/sim/sim_board.hpp"
 #include "tests/support/alloc_counter.hpp"
 #include "CppUTest/TestHarness.h"
 

@@ -1,7 +1,7 @@
 // libFuzzer target for every CAN decoder: CANopen frames, PDOs, the candump log parser, and the master's
 // dispatch with the CiA 402 / 406 / 401 drivers and the sensor adapter behind it (not part of the unit-test build: .cc).
 //   clang++ -std=c++17 -O1 -g -fsanitize=fuzzer,address,undefined -I. -isystem /usr/include/eigen3 \
-//     tests/fuzz/fuzz_can_decoders.cc firmware/canopen/*.cpp hal/sim_can_bus.cpp hal/can_log.cpp \
+//     tests/fuzz/fuzz_can_decoders.cc firmware/canopen/*.cpp host-sim/sim/sim_can_bus.cpp hal/can_log.cpp \
 //     firmware/scheduler.cpp -o build/fuzz_can_decoders && build/fuzz_can_decoders -runs=200000
 // Input: a sequence of 10-byte records (id lo, id hi, dlc, 8 data bytes -> frames) or, for the log parser,
 // the raw text. Invariants: no crash or sanitizer report; decoders never accept DLC > 8.
@@ -9,7 +9,7 @@
 #include <cstdlib>
 #include "firmware/canopen/mount_network.hpp"
 #include "hal/can_log.hpp"
-#include "hal/sim_can_bus.hpp"
+#include "host-sim/sim/sim_can_bus.hpp"
 
 namespace {
 struct ZeroClock final : hal::Clock {
@@ -24,11 +24,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     hal::CanLogEntry e;
     if (hal::parseCanLogLine(reinterpret_cast<const char*>(data), size, e) && e.frame.dlc > 8) std::abort();
     static ZeroClock clock;
-    static hal::SimCanNetwork n0("can0", clock), n1("can1", clock);
-    static hal::SimCanBus* m0 = n0.attach();
-    static hal::SimCanBus* m1 = n1.attach();
-    static hal::SimCanBus* j0 = n0.attach();
-    static hal::SimCanBus* j1 = n1.attach();
+    static sim::SimCanNetwork n0("can0", clock), n1("can1", clock);
+    static sim::SimCanBus* m0 = n0.attach();
+    static sim::SimCanBus* m1 = n1.attach();
+    static sim::SimCanBus* j0 = n0.attach();
+    static sim::SimCanBus* j1 = n1.attach();
     static fw::canopen::MountNetwork net(*m0, *m1);
     static bool booted = false;
     if (!booted) { net.startBoot(0); booted = true; }

@@ -1,4 +1,4 @@
-// The allocation trap (host-sim/alloc_trap.hpp) in the real program: build/hexsim (next to this runner's
+// The allocation trap (firmware/alloc_trap.hpp) in the real program: build/hexsim (next to this runner's
 // folder) is run as a child with a debug option that allocates after init, and for a long run that must
 // not allocate at all; and `hexsim ticks --repeat`, the replay that takes each tick's minimum.
 #include <spawn.h>
@@ -7,7 +7,8 @@
 
 extern char** environ;
 
-#include "host-sim/alloc_trap.hpp"
+#include "firmware/alloc_trap.hpp"
+#include "tests/support/alloc_counter.hpp"
 
 #include "CppUTest/TestHarness.h"
 
@@ -142,27 +143,40 @@ TEST(HexsimTicks, BadRepeatIsRefusedWithOneLineNamingIt) {
 TEST(AllocTrap, PauseDisarmsAndRearms) {
     // In this runner CppUTest's operator new and the counting __wrap_malloc take precedence over the
     // trap's, so arming here is harmless; only the arm / pause bookkeeping is checked.
-    CHECK_FALSE(sim::alloc_trap::armed());
-    sim::alloc_trap::arm("test");
-    CHECK(sim::alloc_trap::armed());
+    CHECK_FALSE(fw::alloc_trap::armed());
+    fw::alloc_trap::arm("test");
+    CHECK(fw::alloc_trap::armed());
     {
-        sim::alloc_trap::Pause p;
-        CHECK_FALSE(sim::alloc_trap::armed());
+        fw::alloc_trap::Pause p;
+        CHECK_FALSE(fw::alloc_trap::armed());
     }
-    CHECK(sim::alloc_trap::armed());
-    sim::alloc_trap::disarm();
+    CHECK(fw::alloc_trap::armed());
+    fw::alloc_trap::disarm();
     {
-        sim::alloc_trap::Pause p;  // not armed before: stays disarmed after
+        fw::alloc_trap::Pause p;  // not armed before: stays disarmed after
     }
-    CHECK_FALSE(sim::alloc_trap::armed());
+    CHECK_FALSE(fw::alloc_trap::armed());
 }
 
-// The target binary's trap (firmware/main_hexacu.cpp) over its real 5 ms loop: one second of the full
-// controller against the simulated CANopen nodes (boot, enable, a preset under way) ends normally.
-TEST(AllocTrap, HexacuRtCheckLoopNeverTripsTheTrap) {
-    Child c = runProgram("hexacu", {"--rt-check", "1"});
+// The target's loop and trap (fw::AcuProgram, the lifecycle hexacu runs) on the simulated clock: 200
+// cycles of the full controller against the simulated CANopen nodes (boot, enable, a preset under way)
+// end normally with the trap armed throughout; the same work on any host, however slow.
+TEST(AllocTrap, TargetLoopNeverTripsTheTrap) {
+    Child c = runHexsim({"rt-check", "1", "--clock", "sim"});
     CHECK_TEXT(c.exited(0), ("status " + std::to_string(c.status) + " stderr: " + c.err).c_str());
-    CHECK(c.err.find("heap allocation after init") == std::string::npos);
+    CHECK(c.err.find("heap call after init") == std::string::npos);
     CHECK_TEXT(c.out.find("rt-check: 1.0 s, ") != std::string::npos, c.out.c_str());
     CHECK_TEXT(c.out.find("command 0 submitted") != std::string::npos, c.out.c_str());  // booted and moving
+}
+
+// Positive control of the counter the tests use (tests/support/alloc_counter.hpp): it is the trap's,
+// and it does see a malloc and an operator new of the tested code.
+TEST(AllocTrap, CounterSeesMallocAndNew) {
+    testsupport::AllocationScope scope;
+    void* volatile p = std::malloc(64);  // volatile: the malloc/free pair is not optimised away
+    std::free(p);
+    UNSIGNED_LONGS_EQUAL(1, scope.count());
+    int* volatile q = new int(3);
+    delete q;
+    UNSIGNED_LONGS_EQUAL(2, scope.count());
 }

@@ -3,7 +3,7 @@
 #include "CppUTest/TestHarness.h"
 #include "firmware/canopen/cia402_drive.hpp"
 #include "firmware/canopen/frames.hpp"
-#include "host-sim/can_nodes.hpp"
+#include "host-sim/sim/can_nodes.hpp"
 
 using namespace fw::canopen;
 
@@ -11,11 +11,11 @@ namespace {
 struct Bench {
     sim::SimClock clock;
     std::array<sim::JackPlant, 6> plants;
-    hal::SimCanNetwork net0{"can0", clock}, net1{"can1", clock};
-    hal::SimCanBus* tester0 = net0.attach();  // plays the master on can0
-    hal::SimCanBus* nodes0 = net0.attach();
-    hal::SimCanBus* tester1 = net1.attach();
-    hal::SimCanBus* nodes1 = net1.attach();
+    sim::SimCanNetwork net0{"can0", clock}, net1{"can1", clock};
+    sim::SimCanBus* tester0 = net0.attach();  // plays the master on can0
+    sim::SimCanBus* nodes0 = net0.attach();
+    sim::SimCanBus* tester1 = net1.attach();
+    sim::SimCanBus* nodes1 = net1.attach();
     sim::SimMountNodes nodes{{{&plants[0], &plants[1], &plants[2], &plants[3], &plants[4], &plants[5]}}, *nodes0, *nodes1};
 
     void send(const hal::CanFrame& f) {

@@ -2,7 +2,7 @@
 // same results as the direct simulated HAL.
 #include "CppUTest/TestHarness.h"
 #include <limits>
-#include "host-sim/run.hpp"
+#include "host-sim/sim/run.hpp"
 
 using namespace sim;
 

@@ -1,6 +1,6 @@
 // Closed-loop tests of the controller against the simulated mount (host-sim plant, lock-step).
 #include "CppUTest/TestHarness.h"
-#include "host-sim/run.hpp"
+#include "host-sim/sim/run.hpp"
 #include "tests/support/alloc_counter.hpp"
 
 using namespace sim;

@@ -3,7 +3,7 @@
 // points to better than 1 arcsec; with corrections off the error is what the injected errors predict.
 #include "CppUTest/TestHarness.h"
 #include "host-sim/pointing_errors.hpp"
-#include "host-sim/sim_board.hpp"
+#include "host-sim/sim/sim_board.hpp"
 
 using namespace sim;
 

@@ -1,5 +1,5 @@
 #include "CppUTest/TestHarness.h"
-#include "host-sim/fault_campaign.hpp"
+#include "host-sim/sim/fault_campaign.hpp"
 
 TEST_GROUP(FaultCampaign) {};
 

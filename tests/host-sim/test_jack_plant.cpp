@@ -1,9 +1,9 @@
 // host-sim: sim::JackPlant physics (lag, limits, gearing, end stops, power states), sim::SimClock and
 // SimCpuTimer, and the simulated HAL devices with their fault injection.
 #include "firmware/scheduler.hpp"
-#include "host-sim/jack_plant.hpp"
-#include "host-sim/sim_clock.hpp"
-#include "host-sim/sim_hal.hpp"
+#include "host-sim/sim/jack_plant.hpp"
+#include "host-sim/sim/sim_clock.hpp"
+#include "host-sim/sim/sim_hal.hpp"
 #include "tests/support/alloc_counter.hpp"
 
 #include "CppUTest/TestHarness.h"
@@ -213,7 +213,7 @@ TEST(JackPlant, FaultInjectionAndReset) {
     LONGS_EQUAL(hal::drive_fault::kNone, p.faultCode());
     enableNow(p);
     p.injectFault(0);  // no code given: still a fault, with the generic injected code
-    LONGS_EQUAL(hal::drive_fault::kInjected, p.faultCode());
+    LONGS_EQUAL(sim::kInjectedFault, p.faultCode());
 }
 
 TEST(JackPlant, Deterministic) {

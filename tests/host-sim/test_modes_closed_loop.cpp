@@ -3,7 +3,7 @@
 // 60 deg Preset, and Protrack refusals while a raster runs.
 #include <fstream>
 #include "CppUTest/TestHarness.h"
-#include "host-sim/run.hpp"
+#include "host-sim/sim/run.hpp"
 
 using namespace sim;
 

@@ -1,6 +1,6 @@
 #include <fstream>
 #include "CppUTest/TestHarness.h"
-#include "host-sim/scenario.hpp"
+#include "host-sim/sim/scenario.hpp"
 
 using namespace sim;
 

@@ -1,5 +1,5 @@
-// Counts heap allocations in the test runner (malloc, calloc, realloc are link-time wrapped), so
-// tests can assert that code allocates nothing. Not thread-aware: tests are single-threaded.
+// Counts heap allocations in the test runner (malloc, calloc, realloc and operator new, through the
+// programs' allocation trap, firmware/alloc_trap.hpp), so tests can assert that code allocates nothing.
 #pragma once
 #include <cstdint>
 

@@ -1,0 +1,117 @@
+#include "firmware/acu_program.hpp"
+
+#include <sched.h>
+#include <sys/mman.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+
+#include "firmware/alloc_trap.hpp"
+
+namespace fw {
+
+kin::Geometry AcuProgram::defaultGeometry() {
+    kin::Geometry g;
+    kin::buildGeometry(kin::kDefaultGeometry, g);
+    return g;
+}
+
+Devices AcuProgram::devicesOf(canopen::MountNetwork& net, hal::Clock& clock, hal::CpuTimer& cpu) {
+    Devices dev;
+    net.fillDevices(dev);
+    dev.clock = &clock;
+    dev.cpu = &cpu;
+    return dev;
+}
+
+AcuProgram::AcuProgram(hal::CanBus& can0, hal::CanBus& can1, hal::Clock& clock, hal::CpuTimer& cpu,
+                       const canopen::NetworkParams& np)
+    : m_can0(can0),
+      m_can1(can1),
+      m_clock(clock),
+      m_geom(defaultGeometry()),
+      m_net(can0, can1, np),
+      m_ctrl(m_geom, devicesOf(m_net, clock, cpu), canopen::servoConfig()),
+      m_backend(m_ctrl),
+      m_tcs(m_io, m_backend),
+      m_log("hexacu: "),
+      m_acu(*this, &m_ctrl) {
+    Devices dev = devicesOf(m_net, clock, cpu);
+    m_ctrl.servo().attachSensors(dev.temperatures, dev.weather);  // thermal and refraction from the sensor node
+}
+
+void AcuProgram::powerOn(std::int64_t now_ns) {
+    if (m_nodes) m_nodes->powerOn(now_ns);
+}
+
+void AcuProgram::afterTransmit(std::int64_t now_ns) {
+    if (m_nodes) m_nodes->afterTransmit(now_ns);
+}
+
+bool AcuProgram::listen(const char* listen, const char* allow, char* why, std::size_t cap) {
+    std::uint32_t addr = 0;
+    std::uint16_t port = 0;
+    if (!hal::parseIpv4Port(listen, addr, port)) {
+        std::snprintf(why, cap, "--listen is not A.B.C.D:PORT: '%s'", listen);
+        return false;
+    }
+    char reason[tcs::kMaxReason] = {};
+    if (!m_tcs.allowlist().parse(allow ? allow : "127.0.0.0/8", reason)) {
+        std::snprintf(why, cap, "--allow: %s", reason);
+        return false;
+    }
+    if (m_io.listen(addr, port) != hal::Status::Ok) {
+        std::snprintf(why, cap, "cannot listen on %s: %s", listen, std::strerror(m_io.lastErrno()));
+        return false;
+    }
+    std::printf("hexacu: TCS interface on %u.%u.%u.%u:%u (allow %s)\n", (addr >> 24) & 255u, (addr >> 16) & 255u,
+                (addr >> 8) & 255u, addr & 255u, m_io.port(), allow ? allow : "127.0.0.0/8");
+    m_listening = true;
+    return true;
+}
+
+void AcuProgram::enterRealTime() {
+    if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
+        std::fprintf(stderr, "hexacu: warning: mlockall failed (%s): pages may fault in the loop\n", std::strerror(errno));
+    struct sched_param sp;
+    std::memset(&sp, 0, sizeof sp);
+    sp.sched_priority = 80;
+    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0)
+        std::fprintf(stderr, "hexacu: warning: SCHED_FIFO not permitted (%s): running at normal priority\n",
+                     std::strerror(errno));
+}
+
+int AcuProgram::run(const AcuProgramOptions& opt, WakeObserver observe, void* observe_ctx) {
+    enterRealTime();
+    if (m_listening) m_acu.attachTcs(&m_backend, &m_tcs);
+    m_acu.attachLog(&m_log);
+    m_acu.setSequence(opt.sequence);
+    std::printf("hexacu: buses %s %s%s, booting\n", m_can0.name(), m_can1.name(),
+                m_nodes ? " (simulated nodes, hexsim rt-check)" : "");
+    std::fflush(stdout);
+    m_log.startThread();  // before the trap: the thread's stack and state come from the heap
+    const std::int64_t t0 = m_clock.monotonicNs();
+    if (opt.duration_s > 0) m_acu.setEnd(t0 + static_cast<std::int64_t>(opt.duration_s * 1e9));
+    m_acu.start(t0);
+    alloc_trap::arm("hexacu: 5 ms loop");
+    const bool ok = runRealTime(m_acu, m_clock, m_stats, observe, observe_ctx);
+    alloc_trap::disarm();
+    m_log.stop();
+    const int code = ok ? m_acu.exitCode() : 2;
+    report(code);
+    return code;
+}
+
+void AcuProgram::report(int exit_code) {
+    if (m_log.dropped() > 0) std::printf("hexacu: %u console lines dropped (log ring full)\n", m_log.dropped());
+    std::printf("hexacu: exit %d after %llu ticks, missed %u, max wake latency %.3f ms, max cycle %.3f ms\n", exit_code,
+                static_cast<unsigned long long>(m_stats.cycles), m_stats.missed,
+                static_cast<double>(m_stats.max_wake_latency_ns) / 1e6, static_cast<double>(m_stats.max_cycle_ns) / 1e6);
+    const canopen::MasterStats& m0 = m_net.master0().stats();
+    std::printf("hexacu: can0 sync %llu rx %llu bad %u unknown %u queue-full %u\n",
+                static_cast<unsigned long long>(m0.sync_sent), static_cast<unsigned long long>(m0.rx_frames),
+                m0.bad_frames, m0.unknown_cob, m0.tx_queue_full);
+}
+
+}  // namespace fw

@@ -1,0 +1,52 @@
+// fw::EventLog: the console lines of the application lifecycle (boot, commands, faults, bus events),
+// written by the 5 ms loop into a bounded ring and printed by a thread that is not real-time, so the
+// loop never blocks on a terminal or a file. One writer (the loop), one reader (the drain thread).
+#pragma once
+#include <array>
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <thread>
+
+namespace fw {
+
+class EventLog {
+public:
+    enum class Stream : std::uint8_t { Out, Err };
+    static constexpr std::size_t kLines = 256;   // a full ring drops new lines (counted), never waits
+    static constexpr std::size_t kLineChars = 200;
+
+    // prefix: printed before every line ("hexacu: "); a string literal.
+    explicit EventLog(const char* prefix) : m_prefix(prefix) {}
+    EventLog(const EventLog&) = delete;
+    EventLog& operator=(const EventLog&) = delete;
+    ~EventLog() { stop(); }
+
+    // From the loop: one line (printf format, no newline), no heap, no system call.
+    void post(Stream s, const char* fmt, ...) __attribute__((format(printf, 3, 4)));
+    std::uint32_t dropped() const { return m_dropped.load(std::memory_order_relaxed); }
+
+    // Prints every line queued so far (the drain thread, or the caller when no thread runs).
+    void drain();
+    // The drain thread (started before the loop: it allocates its stack); stop() drains what is left.
+    void startThread();
+    void stop();
+
+private:
+    struct Line {
+        Stream stream = Stream::Out;
+        char text[kLineChars] = {};
+    };
+    void drainLoop();
+
+    const char* m_prefix;
+    std::array<Line, kLines> m_lines{};
+    std::atomic<std::size_t> m_head{0};  // next to write (loop)
+    std::atomic<std::size_t> m_tail{0};  // next to print (drain)
+    std::atomic<std::uint32_t> m_dropped{0};
+    std::atomic<bool> m_run{false};
+    std::thread m_thread;
+};
+
+}  // namespace fw

@@ -1,0 +1,181 @@
+// hexsim rt-check SECONDS [--start stow|neutral] [--sequence ...] [--listen ADDR:PORT [--allow CIDR,...]]
+// [--clock real|sim]: the target's loop (fw::AcuProgram, as in hexacu) against the simulated CANopen
+// nodes on the in-process bus (sim::SimCanNetwork, sim::SimMountNodes, plants stepped at each SYNC,
+// starting stowed or at neutral), printing the wake-up latency distribution and the missed deadlines
+// (docs/performance.md). --clock sim runs the same cycles on the simulated clock, as fast as the host
+// goes: the same work, no wall-clock dependence (the allocation-trap test).
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <memory>
+#include <string>
+
+#include "firmware/acu_program.hpp"
+#include "hal/posix_clock.hpp"
+#include "host-sim/sim/can_nodes.hpp"
+#include "host-sim/sim/cli.hpp"
+#include "kinematics/ik.hpp"
+
+namespace {
+
+int usage(const std::string& why) {
+    std::fprintf(stderr,
+                 "hexsim: %s\nusage: hexsim rt-check SECONDS [--start stow|neutral] [--sequence ...] "
+                 "[--listen ADDR:PORT [--allow CIDR,...]] [--clock real|sim]\n",
+                 why.c_str());
+    return 2;
+}
+
+// Wake-up latency histogram, 100 ns bins up to 20 ms (allocated before the loop).
+constexpr std::int64_t kLatBinNs = 100;
+constexpr std::size_t kLatBins = 200'000;
+struct LatencyHistogram {
+    std::uint32_t* bins = nullptr;
+    std::uint64_t n = 0, over = 0;
+    std::int64_t max_ns = 0;
+    double sum_ns = 0;
+    static void observe(void* self, std::int64_t ns) { static_cast<LatencyHistogram*>(self)->add(ns); }
+    void add(std::int64_t ns) {
+        const std::size_t b = static_cast<std::size_t>(ns / kLatBinNs);
+        if (b < kLatBins) ++bins[b];
+        else ++over;
+        ++n;
+        sum_ns += static_cast<double>(ns);
+        if (ns > max_ns) max_ns = ns;
+    }
+    // Upper edge of the bin holding quantile q, us (the maximum when in the overflow).
+    double quantileUs(double q) const {
+        const double want = q * static_cast<double>(n);
+        double acc = 0;
+        for (std::size_t b = 0; b < kLatBins; ++b) {
+            acc += bins[b];
+            if (acc >= want && acc > 0) {
+                const double edge = static_cast<double>((b + 1) * kLatBinNs);
+                return (edge < static_cast<double>(max_ns) ? edge : static_cast<double>(max_ns)) / 1e3;
+            }
+        }
+        return static_cast<double>(max_ns) / 1e3;
+    }
+};
+
+struct Args {
+    double seconds = 0;
+    bool stowed = true;
+    bool sim_clock = false;
+    fw::AcuProgramOptions opt;
+};
+
+int parseArgs(int argc, char** argv, Args& a) {
+    if (argc < 1) return usage("rt-check needs SECONDS");
+    char* end = nullptr;
+    a.seconds = std::strtod(argv[0], &end);
+    if (*end || !(a.seconds > 0) || a.seconds > 86400)
+        return usage(std::string("rt-check takes seconds in (0, 86400]: '") + argv[0] + "'");
+    for (int i = 1; i < argc; ++i) {
+        const std::string o = argv[i];
+        if (i + 1 >= argc) return usage("option needs a value: " + o);
+        const char* v = argv[++i];
+        if (o == "--sequence") {
+            if (!a.opt.sequence.parse(v)) return usage(std::string("bad --sequence '") + v + "'");
+        } else if (o == "--listen" || o == "--allow") {
+            const char*& dst = o == "--listen" ? a.opt.listen : a.opt.allow;
+            if (dst) return usage("repeated option '" + o + "'");
+            dst = v;
+        } else if (o == "--start") {
+            if (std::strcmp(v, "stow") && std::strcmp(v, "neutral"))
+                return usage(std::string("--start wants stow or neutral, not '") + v + "'");
+            a.stowed = !std::strcmp(v, "stow");
+        } else if (o == "--clock") {
+            if (std::strcmp(v, "real") && std::strcmp(v, "sim")) return usage(std::string("--clock wants real or sim, not '") + v + "'");
+            a.sim_clock = !std::strcmp(v, "sim");
+        } else {
+            return usage("unknown option '" + o + "'");
+        }
+    }
+    if (a.opt.listen && !std::strcmp(a.opt.listen, "off")) a.opt.listen = nullptr;
+    if (a.opt.allow && !a.opt.listen) return usage("--allow is for the TCS interface: give --listen ADDR:PORT too");
+    // A measurement with its own default sequence; with the TCS, control goes to it at once.
+    if (a.opt.sequence.count == 0 && !a.opt.listen) (void)a.opt.sequence.parse("preset:120:45:0,preset:300:75:20,stow");
+    a.opt.duration_s = a.seconds;
+    return 0;
+}
+
+// The simulated mount: six plants (stowed or at neutral) and the CANopen nodes on them, stepped at
+// each SYNC. On the heap before init (they would add about 0.4 MB of statics).
+class SimulatedMount final : public fw::InProcessNodes {
+public:
+    SimulatedMount(hal::CanBus& can0, hal::CanBus& can1, bool stowed) {
+        kin::Geometry g;
+        kin::buildGeometry(kin::kDefaultGeometry, g);
+        kin::Pose pose;  // neutral: the identity pose (zenith, hexpol 0)
+        if (stowed) pose.t = kin::Vec3(0, 0, g.stow_dz);
+        kin::LegSet legs;
+        kin::inverseKinematics(g, pose, legs);
+        sim::JackPlantParams pp;
+        pp.min_length_m = 2.79;  // the retracted stop 10 mm beyond stow, as in the simulation's board
+        std::array<sim::JackPlant*, kin::kJacks> ptr{};
+        for (int i = 0; i < kin::kJacks; ++i) {
+            const std::size_t k = static_cast<std::size_t>(i);
+            m_plants[k] = sim::JackPlant(pp, legs.length[i]);
+            ptr[k] = &m_plants[k];
+        }
+        m_nodes = std::make_unique<sim::SimMountNodes>(ptr, can0, can1);
+    }
+    void powerOn(std::int64_t now_ns) override { m_nodes->powerOn(now_ns); }
+    void afterTransmit(std::int64_t now_ns) override { m_nodes->process(now_ns, true); }
+
+private:
+    std::array<sim::JackPlant, kin::kJacks> m_plants;
+    std::unique_ptr<sim::SimMountNodes> m_nodes;
+};
+
+// The in-process nodes run only when the loop does: a stall of the whole process (a loaded host; 100 ms
+// seen on the 2-core VM) silences the nodes and the master together, which the 125 ms heartbeat
+// timeouts would report as lost nodes. 500 ms both ways here (the master consumes the nodes' 50 ms
+// heartbeats, the drives the master's); the target's bus keeps 125 ms.
+fw::canopen::NetworkParams rtCheckNetwork() {
+    fw::canopen::NetworkParams np;
+    np.master.heartbeat_timeout_num = 10;
+    np.master.heartbeat_timeout_den = 1;
+    np.timing.master_heartbeat_timeout_ms = 500;
+    return np;
+}
+
+void printReport(const Args& a, const fw::AcuRunStats& st, const LatencyHistogram& lat) {
+    std::printf("rt-check: %.1f s, %llu cycles of %lld us: wake-up latency (us) p50 %.1f p99 %.1f p99.9 %.1f max %.1f "
+                "mean %.1f; missed deadlines %u (late wake-ups %u, cycles ending after the next deadline %llu); "
+                "max cycle %.1f us\n",
+                a.seconds, static_cast<unsigned long long>(lat.n), static_cast<long long>(fw::kTickNs / 1000),
+                lat.quantileUs(0.5), lat.quantileUs(0.99), lat.quantileUs(0.999), static_cast<double>(lat.max_ns) / 1e3,
+                lat.n ? lat.sum_ns / static_cast<double>(lat.n) / 1e3 : 0.0, st.missed, st.late_wakeups,
+                static_cast<unsigned long long>(st.overdue), static_cast<double>(st.max_cycle_ns) / 1e3);
+}
+
+int cmdRtCheck(int argc, char** argv) {
+    Args a;
+    if (const int rc = parseArgs(argc, argv, a)) return rc;
+    static hal::PosixClock real_clock;
+    static sim::SimClock sim_clock;
+    hal::Clock& clock = a.sim_clock ? static_cast<hal::Clock&>(sim_clock) : real_clock;
+    static hal::MonotonicCpuTimer cpu;
+    static sim::SimCanNetwork n0("can0", clock), n1("can1", clock);
+    static fw::AcuProgram acu(*n0.attach(), *n1.attach(), clock, cpu, rtCheckNetwork());
+    SimulatedMount mount(*n0.attach(), *n1.attach(), a.stowed);
+    acu.setNodes(&mount);
+    char why[256];
+    if (a.opt.listen && !acu.listen(a.opt.listen, a.opt.allow, why, sizeof why)) return usage(why);
+    LatencyHistogram lat;
+    lat.bins = static_cast<std::uint32_t*>(std::calloc(kLatBins, sizeof(std::uint32_t)));
+    if (!lat.bins) return usage("no memory for the latency histogram");
+    const int code = acu.run(a.opt, &LatencyHistogram::observe, &lat);
+    printReport(a, acu.stats(), lat);
+    std::free(lat.bins);
+    return code;
+}
+
+const sim::CliRegistrar kRegRtCheck(sim::hexsimCommands(),
+                                    {"rt-check", cmdRtCheck,
+                                     "rt-check SECONDS [--start stow|neutral] [--sequence ...] [--listen ADDR:PORT [--allow CIDR,...]] "
+                                     "[--clock real|sim]: the target's 5 ms loop against the simulated nodes (docs/performance.md)"});
+}  // namespace

@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# The layering check (scripts/check_includes.sh, docs/architecture.md): the repository passes it, and a
+# copy of a loop library with one forbidden include added fails it, naming FILE:LINE, for each rule.
+# Arg: build dir (unused: the check reads sources).
+set -u
+source "$(dirname "$0")/lib.bash"
+check=scripts/check_includes.sh
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+
+out=$(bash "$check" . 2>&1); rc=$?
+[ "$rc" -eq 0 ] && [ -z "$out" ] && ok || bad "the repository breaks the layering (exit $rc): $out"
+
+# forbidden WHAT DIR INCLUDE: a tree with DIR/probe.cpp including INCLUDE fails, naming DIR/probe.cpp:2.
+forbidden() {
+  local what=$1 dir=$2 inc=$3 t
+  t=$(mktemp -d -p "$tmp")
+  mkdir -p "$t/$dir"
+  printf '#include <cstdint>\n#include "%s"\n' "$inc" >"$t/$dir/probe.cpp"
+  out=$(bash "$check" "$t" 2>&1); rc=$?
+  if [ "$rc" -eq 1 ] && grep -qF "$dir/probe.cpp:2: " <<<"$out"; then ok; else bad "$what: exit $rc, output: $out"; fi
+}
+forbidden "firmware into host-sim"      firmware    "host-sim/sim/sim_board.hpp"
+forbidden "hal into host-sim"           hal         "host-sim/sim/sim_can_bus.hpp"
+forbidden "safety into host-sim"        safety      "host-sim/sim/jack_plant.hpp"
+forbidden "kinematics into corrections" kinematics  "corrections/model.hpp"
+forbidden "kinematics into hal"         kinematics  "hal/clock.hpp"
+forbidden "corrections into firmware"   corrections "firmware/servo.hpp"
+forbidden "corrections into hal"        corrections "hal/status.hpp"
+
+# Allowed includes stay allowed (the check does not fail everything).
+t=$(mktemp -d -p "$tmp"); mkdir -p "$t/corrections" "$t/firmware"
+printf '#include "kinematics/types.hpp"\n' >"$t/corrections/a.cpp"
+printf '#include "hal/clock.hpp"\n#include "safety/monitor.hpp"\n' >"$t/firmware/b.cpp"
+out=$(bash "$check" "$t" 2>&1); rc=$?
+[ "$rc" -eq 0 ] && ok || bad "allowed includes refused (exit $rc): $out"
+
+finish includes
