@@ -2,17 +2,11 @@
 
 namespace fw {
 
-namespace {
-// Period and offset in 5 ms ticks, budget in us (DESIGN.md section 6). Safety runs after the servo
-// in the same tick, before the setpoints leave (the servo's setVelocity is vetoed by safety's hold).
-constexpr std::array<TaskSpec, 5> kTasks = {{
-    {"servo", 1, 0, 1000, nullptr, nullptr},
-    {"safety", 1, 0, 200, nullptr, nullptr},
-    {"comms", 1, 0, 200, nullptr, nullptr},
-    {"telemetry", 20, 1, 200, nullptr, nullptr},
-    {"slow", 200, 3, 2000, nullptr, nullptr},
-}};
-}  // namespace
+// Every row valid (a function, period >= 1, offset < period) and the budgets of all tasks, were they
+// all due in one tick, inside the 5 ms tick.
+static_assert(taskTableValid(Controller::kTasks), "a row of the controller's task table is invalid");
+static_assert(taskBudgetsUs(Controller::kTasks) <= static_cast<std::uint64_t>(kTickNs / 1000),
+              "the controller's task budgets exceed the tick");
 
 Controller::Controller(const kin::Geometry& g, const Devices& dev, const ServoConfig& scfg, const ModeLimits& mlim)
     : m_g(g),
@@ -21,14 +15,9 @@ Controller::Controller(const kin::Geometry& g, const Devices& dev, const ServoCo
       m_servo(g, m_modes, dev.drives, dev.main, scfg),
       m_monitor(g, safety::MonitorDevices{dev.aux, dev.limits, dev.drives, dev.weather, dev.temperatures}),
       m_sched(*dev.cpu) {
-    std::array<TaskSpec, 5> table = kTasks;
-    table[0].fn = &Controller::taskServo;
-    table[1].fn = &Controller::taskSafety;
-    table[2].fn = &Controller::taskComms;
-    table[3].fn = &Controller::taskTelemetry;
-    table[4].fn = &Controller::taskSlow;
-    m_sched.init(table.data(), table.size(), this);
-    m_servo_task = m_sched.findTask("servo");
+    // Cannot fail: the table is checked at compile time above.
+    if (m_sched.init(kTasks, this) != hal::Status::Ok) m_servo_task = -1;
+    else m_servo_task = m_sched.findTask("servo");
 }
 
 bool Controller::init() { return m_servo.init(); }
@@ -67,10 +56,10 @@ void Controller::taskSafety(void* p) {
     const safety::Output& o = c->m_monitor.tick(s);
     c->m_safety_out = o;
     if (o.quick_stop)
-        for (auto* d : c->m_dev.drives) d->quickStop();
+        for (auto* d : c->m_dev.drives) (void)d->quickStop();  // refused: not enabled or lost, which the supervisor sees
     if (o.veto) c->m_servo.hold();
     else if (o.restricted) c->m_servo.override(o.allowed_mps);
-    if (o.stow_request && c->m_modes.mode() != Mode::Stow) c->m_modes.stow();
+    if (o.stow_request && c->m_modes.mode() != Mode::Stow) (void)c->m_modes.stow();  // refused (no position yet): the request repeats while it holds
     if (c->m_pending_reset) {
         c->m_pending_reset = false;
         const safety::ResetResult rr = c->m_monitor.supervisor().reset(s.now_ns, c->m_pending_override);
@@ -78,7 +67,7 @@ void Controller::taskSafety(void* p) {
         else c->m_last_result = CommandResult::ResetRefused;
     }
     if (c->m_pending_enable && !o.quick_stop) {
-        for (auto* d : c->m_dev.drives) d->enable();
+        for (auto* d : c->m_dev.drives) (void)d->enable();  // refused: the drive stays disabled, which the servo's state shows
         c->m_pending_enable = false;
     }
     c->m_safety_faults = st.faults | o.latched;
@@ -148,7 +137,7 @@ CommandResult Controller::execute(const Command& cmd) {
             bool drive_fault = false;
             for (auto* d : m_dev.drives)
                 if (d->state() == hal::DriveState::Fault) {
-                    d->faultReset();
+                    (void)d->faultReset();  // judged by the supervisor's reset in the next safety task
                     drive_fault = true;
                 }
             if (drive_fault) {

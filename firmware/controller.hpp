@@ -94,6 +94,20 @@ private:
     static void taskTelemetry(void* self);
     static void taskSlow(void* self);  // 1 Hz: slow corrections (thermal), apparent place
 
+public:
+    // The task table (docs/scheduler.md): period and offset in 5 ms ticks, budget in us. Safety runs
+    // after the servo in the same tick, before the setpoints leave (the servo's setVelocity is vetoed
+    // by safety's hold). Checked at compile time below (controller.cpp).
+    static constexpr std::array<TaskSpec, 5> kTasks = {{
+        {"servo", 1, 0, 1000, &Controller::taskServo, nullptr},
+        {"safety", 1, 0, 200, &Controller::taskSafety, nullptr},
+        {"comms", 1, 0, 200, &Controller::taskComms, nullptr},
+        {"telemetry", 20, 1, 200, &Controller::taskTelemetry, nullptr},
+        {"slow", 200, 3, 2000, &Controller::taskSlow, nullptr},
+    }};
+
+private:
+
     const kin::Geometry& m_g;
     Devices m_dev;
     ModeManager m_modes;

@@ -15,7 +15,7 @@ namespace fw {
 enum class Mode : std::uint8_t { Idle, Preset, Stow, Stop, Hold, Neutral, Track, Protrack };
 const char* modeName(Mode m);
 
-enum class CommandResult : std::uint8_t {
+enum class [[nodiscard]] CommandResult : std::uint8_t {
     Ok,
     BelowElevationLimit,  // El < 30 deg
     HexpolOutOfRange,     // |hexpol| > 30 deg

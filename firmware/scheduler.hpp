@@ -1,4 +1,4 @@
-// fw::Scheduler: the cooperative 5 ms tick scheduler (DESIGN.md section 6) with its constexpr task
+// fw::Scheduler: the cooperative 5 ms tick scheduler (docs/scheduler.md) with its constexpr task
 // table, per-task timing statistics (overruns, slips) and fw::TickLoop, the absolute-deadline run loop.
 #pragma once
 #include <array>
@@ -38,6 +38,14 @@ constexpr bool taskTableValid(const std::array<TaskSpec, N>& table) {
     for (std::size_t i = 0; i < N; ++i)
         if (!taskSpecValid(table[i])) return false;
     return true;
+}
+
+// Sum of the table's budgets, us: all tasks due in one tick must fit in it.
+template <std::size_t N>
+constexpr std::uint64_t taskBudgetsUs(const std::array<TaskSpec, N>& table) {
+    std::uint64_t sum = 0;
+    for (std::size_t i = 0; i < N; ++i) sum += table[i].budget_us;
+    return sum;
 }
 
 struct TaskStats {

@@ -185,7 +185,7 @@ bool Servo::init() {
     const Setpoint sp = holdSetpoint(pose, m_state.mount, m_state.actual, m_geo.stow_dz);
     m_state.actual = sp.angles;
     m_modes.initFrom(sp);
-    for (auto* d : m_drives) d->enable();
+    for (auto* d : m_drives) (void)d->enable();  // refused: the servo's `enabled` stays false and nothing moves
     m_have_target = false;
     return true;
 }
@@ -194,7 +194,7 @@ bool Servo::init() {
 
 void Servo::override(const kin::Lengths& v) {
     for (int i = 0; i < 6; ++i) {
-        m_drives[i]->setVelocity(v[i]);
+        (void)m_drives[i]->setVelocity(v[i]);  // refused by a disabled drive: nothing moves (its state is read each tick)
         m_prev_cmd[i] = v[i];
         m_state.command[i] = v[i];
     }
@@ -202,7 +202,7 @@ void Servo::override(const kin::Lengths& v) {
 
 void Servo::hold() {
     for (int i = 0; i < 6; ++i) {
-        m_drives[i]->setVelocity(0.0);
+        (void)m_drives[i]->setVelocity(0.0);  // refused by a disabled drive: it is not moving
         m_prev_cmd[i] = 0.0;
         m_state.command[i] = 0.0;
     }
@@ -340,7 +340,7 @@ void Servo::tick() {
         if (!enabled) out = 0.0;
         s.command[i] = out;
         m_prev_cmd[i] = out;
-        m_drives[i]->setVelocity(out);
+        (void)m_drives[i]->setVelocity(out);  // refused by a disabled drive: nothing moves (its state is read each tick)
     }
     s.saturation = scale * ascale;
     s.target = next;

@@ -30,7 +30,7 @@ struct CanRxFrame {
 };
 
 // Result of a send; the caller counts QueueFull and Error and retries at its next cycle.
-enum class CanTx : std::uint8_t {
+enum class [[nodiscard]] CanTx : std::uint8_t {
     Sent = 0,   // handed to the controller's transmit queue
     QueueFull,  // transmit queue full (ENOBUFS / EAGAIN): dropped
     Error,      // bus off, interface down, bad frame: dropped

@@ -5,7 +5,7 @@
 
 namespace hal {
 
-enum class Status : std::uint8_t {
+enum class [[nodiscard]] Status : std::uint8_t {
     Ok = 0,         // done (or accepted; a command takes effect at the next bus cycle)
     NotReady,       // device not in a state that accepts the request (e.g. velocity before enable)
     Fault,          // device reports a fault; read its fault code

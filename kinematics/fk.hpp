@@ -29,7 +29,7 @@ struct FkOptions {
     double min_pivot_ratio = 1e-9;       // smallest/largest |U_ii| of the LU
 };
 
-struct FkResult {
+struct [[nodiscard]] FkResult {
     FkStatus status = FkStatus::NoConvergence;
     int iterations = 0;       // Newton steps (LU solves) taken
     double residual_m = 0.0;  // max |L_i(pose) - L_i| at the end

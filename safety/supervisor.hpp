@@ -63,7 +63,7 @@ struct Output {
     double aux_speed_max_mps = 0.0;
 };
 
-enum class ResetResult : std::uint8_t {
+enum class [[nodiscard]] ResetResult : std::uint8_t {
     Accepted,          // back to Normal/Warning, or into Recovery when outside the soft limits
     NothingToReset,
     CausePersists,     // a latched non-position cause is still present (see refusal cause)
@@ -72,7 +72,7 @@ enum class ResetResult : std::uint8_t {
 };
 const char* resetResultName(ResetResult r);
 
-enum class CommandCheck : std::uint8_t {
+enum class [[nodiscard]] CommandCheck : std::uint8_t {
     Ok,
     NotANumber,
     BelowElevationLimit,

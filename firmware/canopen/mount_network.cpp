@@ -62,8 +62,8 @@ void MountNetwork::cycle(std::int64_t now_ns) {
 
 void MountNetwork::quickStopAll() {
     for (auto& d : m_drive) {
-        d.setVelocity(0.0);
-        d.quickStop();
+        (void)d.setVelocity(0.0);
+        (void)d.quickStop();  // refused by a drive not enabled or not reachable: nothing else stops it; the stop cycles repeat
     }
 }
 

@@ -42,7 +42,7 @@ struct StatusSnapshot {
 // "<prefix> utc=... mode=... cmd=... act=... len=... faults=...\r\n"; returns the length.
 std::size_t formatStatus(char* buf, std::size_t cap, const char* prefix, const StatusSnapshot& s);
 
-enum class Exec : std::uint8_t {
+enum class [[nodiscard]] Exec : std::uint8_t {
     Done,     // the reply (OK ... or ERR ...) is in the reply buffer
     Pending,  // handed to the controller's queue; the reply comes from completed()
     Busy,     // cannot take it now (queue full); the server keeps the line and retries next poll

@@ -100,7 +100,7 @@ void SimCanopenNode::setIdentityProduct(std::uint32_t p) {
 }
 
 void SimCanopenNode::send(hal::CanBus& bus, const hal::CanFrame& f) {
-    if (!m_silent) bus.send(f);
+    if (!m_silent) (void)bus.send(f);  // a full queue loses the frame, as on a real bus
 }
 
 void SimCanopenNode::sendEmcy(hal::CanBus& bus, std::uint16_t code, std::uint8_t reg) {
@@ -409,8 +409,10 @@ SimDriveNode::SimDriveNode(std::uint8_t id, JackPlant& plant)
     m_target_velocity = position(kObjTargetVelocity, 0);
 }
 
+// The node's CiA 402 state machine commands its plant with (void): the plant refuses only what its own
+// state forbids (a fault), and the node reports that state in its statusword, which the master reads.
 void SimDriveNode::onResetApplication() {
-    m_plant.commandDisable();
+    (void)m_plant.commandDisable();
     m_state = m_plant.driveState() == hal::DriveState::Fault ? hal::DriveState::Fault : hal::DriveState::SwitchOnDisabled;
     m_prev_cw = 0;
 }
@@ -431,10 +433,10 @@ void SimDriveNode::onMasterLost(hal::CanBus&, std::int64_t) {
     const auto reaction = static_cast<std::int16_t>(get(kObjAbortConnection, 0));
     if (m_state != hal::DriveState::OperationEnabled) return;
     if (reaction == 3) {
-        m_plant.commandQuickStop();
+        (void)m_plant.commandQuickStop();
         m_state = hal::DriveState::QuickStopActive;
     } else if (reaction == 2) {
-        m_plant.commandDisable();
+        (void)m_plant.commandDisable();
         m_state = hal::DriveState::SwitchOnDisabled;
     } else if (reaction == 1) {
         m_plant.injectFault(hal::drive_fault::kCommunication);
@@ -448,7 +450,7 @@ void SimDriveNode::controlword(hal::CanBus& bus, std::uint16_t c) {
     m_prev_cw = c;
     if (m_state == S::Fault) {
         if (reset_edge) {
-            m_plant.commandFaultReset();
+            (void)m_plant.commandFaultReset();
             if (m_plant.driveState() != S::Fault) {
                 m_state = S::SwitchOnDisabled;
                 sendEmcy(bus, 0x0000, 0x00);  // error reset
@@ -474,18 +476,18 @@ void SimDriveNode::controlword(hal::CanBus& bus, std::uint16_t c) {
             if (disable_voltage || quick_stop) m_state = S::SwitchOnDisabled;
             else if (shutdown) m_state = S::ReadyToSwitchOn;
             else if (enable_op) {
-                if (m_plant.driveState() != S::OperationEnabled) m_plant.commandEnable();
+                if (m_plant.driveState() != S::OperationEnabled) (void)m_plant.commandEnable();
                 if (m_plant.driveState() == S::OperationEnabled) m_state = S::OperationEnabled;
             }
             break;
         case S::OperationEnabled:
-            if (quick_stop) { m_plant.commandQuickStop(); m_state = S::QuickStopActive; }
-            else if (disable_voltage) { m_plant.commandDisable(); m_state = S::SwitchOnDisabled; }
-            else if (shutdown) { m_plant.commandDisable(); m_state = S::ReadyToSwitchOn; }
-            else if (switch_on) { m_plant.commandDisable(); m_state = S::SwitchedOn; }
+            if (quick_stop) { (void)m_plant.commandQuickStop(); m_state = S::QuickStopActive; }
+            else if (disable_voltage) { (void)m_plant.commandDisable(); m_state = S::SwitchOnDisabled; }
+            else if (shutdown) { (void)m_plant.commandDisable(); m_state = S::ReadyToSwitchOn; }
+            else if (switch_on) { (void)m_plant.commandDisable(); m_state = S::SwitchedOn; }
             break;
         case S::QuickStopActive:
-            if (disable_voltage && !quick_stop) { m_plant.commandDisable(); m_state = S::SwitchOnDisabled; }
+            if (disable_voltage && !quick_stop) { (void)m_plant.commandDisable(); m_state = S::SwitchOnDisabled; }
             break;
         case S::Fault: break;
     }
@@ -510,7 +512,7 @@ void SimDriveNode::onSync(hal::CanBus& bus, std::int64_t) {
         const double v = halt || static_cast<std::int8_t>(value(m_modes_display)) != kModeCsv
                              ? 0.0
                              : VelocityScale{m_plant.params().main_scale.metres_per_count}.toMps(target);
-        m_plant.commandVelocity(v);
+        (void)m_plant.commandVelocity(v);
     }
     setValue(m_sw, statuswordFor(m_state) | sw::kVoltageEnabled | sw::kRemote);
     setValue(m_position, static_cast<std::uint32_t>(static_cast<std::int32_t>(m_plant.mainCounts())));

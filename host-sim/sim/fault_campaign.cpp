@@ -199,7 +199,7 @@ FaultRow runRow(const FaultSpec& f, Moment m, std::uint64_t seed) {
     kin::Lengths L0 = r.board->truth().length;
     if (f.pre_init) {
         // The operator tries to move off the bad power-up.
-        c.execute(preset(0.3, 60 * kin::kDeg, 0.0));
+        (void)c.execute(preset(0.3, 60 * kin::kDeg, 0.0));  // a setpoint for the fault: its acceptance is not what the campaign measures
     } else if (f.inject) {
         f.inject(r, seed);
     }
@@ -379,7 +379,7 @@ std::vector<FaultSpec> specs() {
       v.push_back(f); }
     { FaultSpec f; f.name = "jack temperature sensor open (NaN)"; f.warning = true; f.end = End::Continues; f.limit_ms = -1;
       f.causes = 0;
-      f.inject = [](Rig& r, std::uint64_t) { r.board->temperatures().setJack(1, 0, std::numeric_limits<double>::quiet_NaN()); };
+      f.inject = [](Rig& r, std::uint64_t) { (void)r.board->temperatures().setJack(1, 0, std::numeric_limits<double>::quiet_NaN()); };  // NaN is the injected fault
       v.push_back(f); }
     { FaultSpec f; f.name = "wind gust 35 m/s"; f.warning = true; f.end = End::Stowed; f.window_s = 400; f.limit_ms = 10;
       f.causes = causeBit(Cause::WindHigh);
@@ -548,7 +548,7 @@ SoakResult runSoak(double hours, std::uint64_t seed, bool progress) {
             for (int j = 0; j < 6; ++j) {
                 b.mainEncoder(j).setStuck(false); b.mainEncoder(j).setBiasCounts(0); b.mainEncoder(j).setNoise(0, 1);
                 b.aux(j).setBiasCounts(0); b.aux(j).setInvalid(false);
-                b.drive(j).faultReset();
+                (void)b.drive(j).faultReset();  // the campaign's reaction row reads the drive state
             }
             b.limits().forceTripped(hal::LimitSnapshot{});
             b.temperatures().setAmbient(288.15);

@@ -118,7 +118,7 @@ void SimBoard::updateTruth() {
     m_limits->setUJointMask(mask);
     if (m_link) m_link->nodes().io().setUJointMask(mask);
     hal::LimitSnapshot snap{};
-    m_limits->read(snap);
+    (void)m_limits->read(snap);  // the simulated switches always answer
     m_truth.limit_tripped = snap.anyTripped();
 }
 

@@ -3,6 +3,7 @@
 #include "CppUTest/TestHarness.h"
 #include "firmware/canopen/cia402_drive.hpp"
 #include "tests/support/alloc_counter.hpp"
+// Device calls whose acceptance is not what a test checks are discarded with (void): it checks their effect.
 
 using namespace fw::canopen;
 using hal::DriveState;
@@ -62,7 +63,7 @@ TEST(Cia402Drive, EnableSequenceWalksShutdownSwitchOnEnableOperation) {
 TEST(Cia402Drive, NoEnableOperationUntilTheDriveShowsCsv) {
     Rig r;
     r.cycle(0x0250, 0, 0);
-    r.d.enable();
+    (void)r.d.enable();
     r.cycle(0x0250, 0, 0);
     r.cycle(0x0231, 0, 0);
     UNSIGNED_LONGS_EQUAL(cw::kSwitchOn, r.cycle(0x0233, 0, 0));  // mode display 0: wait, targets zero
@@ -74,7 +75,7 @@ TEST(Cia402Drive, NoEnableOperationUntilTheDriveShowsCsv) {
 TEST(Cia402Drive, ModeNotAcceptedTimesOutIntoALocalFault) {
     Rig r;
     r.cycle(0x0250, 0, 0);
-    r.d.enable();
+    (void)r.d.enable();
     r.cycle(0x0250, 0, 0);
     r.cycle(0x0231, 0, 0);
     for (int k = 0; k < 45; ++k) r.cycle(0x0233, 0, 3);
@@ -88,7 +89,7 @@ TEST(Cia402Drive, ModeNotAcceptedTimesOutIntoALocalFault) {
 TEST(Cia402Drive, StuckTransitionTimesOut) {
     Rig r;
     r.cycle(0x0250);
-    r.d.enable();
+    (void)r.d.enable();
     for (int k = 0; k < 39; ++k) UNSIGNED_LONGS_EQUAL(cw::kShutdown, r.cycle(0x0250));  // 195 ms
     CHECK(r.d.state() == DriveState::SwitchOnDisabled);
     r.cycle(0x0250);
@@ -100,12 +101,12 @@ TEST(Cia402Drive, StuckTransitionTimesOut) {
 TEST(Cia402Drive, QuickStopThenSwitchOnDisabled) {
     Rig r;
     r.cycle(0x0250);
-    r.d.enable();
+    (void)r.d.enable();
     r.cycle(0x0250);
     r.cycle(0x0231);
     r.cycle(0x0233);
     r.cycle(0x0637);
-    r.d.setVelocity(0.02);
+    (void)r.d.setVelocity(0.02);
     CHECK(r.d.quickStop() == hal::Status::Ok);
     UNSIGNED_LONGS_EQUAL(cw::kQuickStop, r.cycle(0x0637));
     LONGS_EQUAL(0, r.last.target_velocity);
@@ -120,17 +121,17 @@ TEST(Cia402Drive, QuickStopThenSwitchOnDisabled) {
 TEST(Cia402Drive, HaltSetsBit8AndZeroesTheTarget) {
     Rig r;
     r.cycle(0x0250);
-    r.d.enable();
+    (void)r.d.enable();
     r.cycle(0x0250);
     r.cycle(0x0231);
     r.cycle(0x0233);
     r.cycle(0x0637);
-    r.d.setVelocity(0.01);
+    (void)r.d.setVelocity(0.01);
     r.d.setHalt(true);
     UNSIGNED_LONGS_EQUAL(cw::kEnableOperation | cw::kHalt, r.cycle(0x0637));
     LONGS_EQUAL(0, r.last.target_velocity);
     r.d.setHalt(false);
-    r.d.setVelocity(0.01);
+    (void)r.d.setVelocity(0.01);
     UNSIGNED_LONGS_EQUAL(cw::kEnableOperation, r.cycle(0x0637));
     CHECK(r.last.target_velocity > 0);
 }
@@ -138,7 +139,7 @@ TEST(Cia402Drive, HaltSetsBit8AndZeroesTheTarget) {
 TEST(Cia402Drive, DisableFromOperationEnabled) {
     Rig r;
     r.cycle(0x0250);
-    r.d.enable();
+    (void)r.d.enable();
     r.cycle(0x0250);
     r.cycle(0x0231);
     r.cycle(0x0233);
@@ -151,7 +152,7 @@ TEST(Cia402Drive, DisableFromOperationEnabled) {
 TEST(Cia402Drive, FaultWithEmcyCodeAndResetOnARisingEdge) {
     Rig r;
     r.cycle(0x0250);
-    r.d.enable();
+    (void)r.d.enable();
     r.cycle(0x0250);
     r.cycle(0x0231);
     r.cycle(0x0233);
@@ -226,11 +227,11 @@ TEST(Cia402Drive, NodeLossIsACommunicationFault) {
 TEST(Cia402Drive, CyclesAllocateNothing) {
     Rig r;
     r.cycle(0x0250);
-    r.d.enable();
+    (void)r.d.enable();
     testsupport::AllocationScope scope;
     for (int k = 0; k < 1000; ++k) {
         r.cycle(k < 3 ? (k == 0 ? 0x0250 : (k == 1 ? 0x0231 : 0x0233)) : 0x0637, 1000 + k);
-        r.d.setVelocity(0.001 * (k % 7));
+        (void)r.d.setVelocity(0.001 * (k % 7));
     }
     UNSIGNED_LONGS_EQUAL(0, scope.count());
 }

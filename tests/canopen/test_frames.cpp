@@ -7,6 +7,7 @@
 #include "hal/can_log.hpp"
 #include "host-sim/sim/sim_can_bus.hpp"
 #include "host-sim/sim/sim_clock.hpp"
+// Device calls whose acceptance is not what a test checks are discarded with (void): it checks their effect.
 
 using namespace fw::canopen;
 
@@ -271,8 +272,8 @@ TEST(SimCanBus, DeliversToOthersWithTimestampsQueueFullAndBusOff) {
     hal::CanFilter flt{0x180, 0x780};
     CHECK(c->setFilters(&flt, 1));
     while (c->receive(rx)) {}
-    b->send(syncFrame());
-    b->send(encodeEncoderTpdo(0x11, 5));
+    (void)b->send(syncFrame());
+    (void)b->send(encodeEncoderTpdo(0x11, 5));
     CHECK(c->receive(rx));
     UNSIGNED_LONGS_EQUAL(0x191, rx.frame.id);
     CHECK_FALSE(c->receive(rx));
@@ -289,7 +290,7 @@ TEST(SimCanBus, FrameLossIsSeededAndNearItsRate) {
         first_pattern = 0;
         hal::CanRxFrame rx;
         for (std::uint32_t k = 0; k < 10000; ++k) {
-            a->send(syncFrame());
+            (void)a->send(syncFrame());
             const bool arrived = b->receive(rx);
             if (arrived) ++got;
             if (k < 32 && arrived) first_pattern |= 1u << k;
@@ -389,11 +390,11 @@ TEST(SimCanBus, GatesFollowBusOffErrorPassiveRecoveryDetachFiltersAndFailedSends
     const hal::CanFilter flt{0x180, 0x780};
     CHECK(b->setFilters(&flt, 1));
     CHECK_FALSE(b->receiveOpen());
-    a->send(syncFrame());
+    (void)a->send(syncFrame());
     CHECK_FALSE(b->receive(rx));                 // filtered out
     CHECK(b->setFilters(nullptr, 0));
     CHECK(b->receiveOpen());
-    a->send(syncFrame());
+    (void)a->send(syncFrame());
     CHECK(b->receive(rx));
 }
 

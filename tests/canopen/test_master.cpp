@@ -7,6 +7,7 @@
 #include "host-sim/sim/run.hpp"
 #include "kinematics/ik.hpp"
 #include "tests/support/alloc_counter.hpp"
+// Device calls whose acceptance is not what a test checks are discarded with (void): it checks their effect.
 
 using namespace fw::canopen;
 
@@ -162,7 +163,7 @@ TEST(CanopenMaster, HeartbeatLossIsDetectedWithinThreePeriodsAndFaultsTheDrive) 
 TEST(CanopenMaster, DriveDetectsMasterLossAndQuickStops) {
     Net n;
     CHECK(n.link.boot(n.clock));
-    n.link.network().drive(0).enable();
+    (void)n.link.network().drive(0).enable();
     for (int k = 0; k < 10; ++k) n.tick();
     CHECK(n.link.nodes().drive(0).state() == hal::DriveState::OperationEnabled);
     // The master goes quiet (nodes keep running on their own timers).
@@ -300,9 +301,9 @@ TEST(CanopenMaster, NodeHealthOverwritesEverySlotOfAReusedSnapshot) {
 TEST(CanopenMaster, AliveNodeDeclaredLostIsStoppedByNmtAndQuickStops) {
     Net n;
     CHECK(n.link.boot(n.clock));
-    n.link.network().drive(0).enable();
+    (void)n.link.network().drive(0).enable();
     for (int k = 0; k < 10; ++k) n.tick();
-    n.link.network().drive(0).setVelocity(0.01);
+    (void)n.link.network().drive(0).setVelocity(0.01);
     for (int k = 0; k < 80; ++k) n.tick();  // the plant accelerates at 0.05 m/s^2
     CHECK(n.link.nodes().drive(0).state() == hal::DriveState::OperationEnabled);
     CHECK(n.plants.p[0].velocityMps() > 0.005);
@@ -371,7 +372,7 @@ TEST(CanopenMaster, BadFramesAreCountedAndNeverCrash) {
         f.id = (seed >> 8) & 0x7FF;
         f.dlc = static_cast<std::uint8_t>((seed >> 20) % 9);
         for (auto& b : f.data) b = static_cast<std::uint8_t>(seed >> 3);
-        junk->send(f);
+        (void)junk->send(f);
         if (k % 50 == 0) n.tick();
     }
     n.tick();
@@ -516,8 +517,8 @@ TEST(CanopenSensors, ValuesRoundTripWithTheDocumentedResolution) {
     sim::SimTemperatures temps(n.clock, 280.0);
     sim::SimWeather weather(n.clock);
     for (int i = 0; i < 6; ++i)
-        for (int s = 0; s < 3; ++s) temps.setJack(i, s, 263.15 + 3.1234 * i + 0.4567 * s);  // -10 C .. +7 C
-    temps.setCone(2, 301.239);
+        for (int s = 0; s < 3; ++s) (void)temps.setJack(i, s, 263.15 + 3.1234 * i + 0.4567 * s);  // -10 C .. +7 C
+    (void)temps.setCone(2, 301.239);
     temps.setAmbient(271.004);
     hal::WeatherReading w{};
     w.pressure_pa = 68012.0;
@@ -566,7 +567,7 @@ TEST(CanopenSensors, OpenSensorReadsInvalidAndALostNodeMakesEverythingInvalid) {
     sim::SimWeather weather(n.clock);
     n.link.nodes().sensors().setSources(&temps, &weather);
     CHECK(n.link.boot(n.clock));
-    temps.setJack(4, 1, std::nan(""));   // open sensor
+    (void)temps.setJack(4, 1, std::nan(""));   // open sensor
     temps.setAmbient(1000.0);            // shorted: out of the plausible range
     for (int k = 0; k < 21; ++k) n.tick();  // the next transmission (every 20th SYNC)
     n.link.beforeTick(n.clock.monotonicNs());

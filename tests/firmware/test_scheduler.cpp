@@ -5,6 +5,7 @@
 #include "tests/support/alloc_counter.hpp"
 
 #include "CppUTest/TestHarness.h"
+// Device calls whose acceptance is not what a test checks are discarded with (void): it checks their effect.
 
 namespace {
 
@@ -48,7 +49,7 @@ struct Fixture {
     Log log;
     Fixture() {
         log.cpu = &cpu;
-        sched.init(kTable, &log);
+        (void)sched.init(kTable, &log);
     }
     std::size_t run(std::uint32_t tick) {
         log.tick = tick;
@@ -278,14 +279,14 @@ TEST(TickLoop, LateWakeupWithinAPeriodIsLatencyNotASlip) {
     fakes::FakeClock clock;
     fw::TickLoop loop(f.sched, clock);
     loop.start(fw::kTickNs);
-    loop.step();
+    (void)loop.step();
     clock.next_wake_late_ns = 4'000'000;  // 4 ms late: tick 1 still runs, as tick 1
-    loop.step();
+    (void)loop.step();
     LONGS_EQUAL(4'000'000, f.sched.stats().last_wake_latency_ns);
     LONGS_EQUAL(4'000'000, f.sched.stats().max_wake_latency_ns);
     LONGS_EQUAL(0, f.sched.stats().missed_ticks);
     LONGS_EQUAL(1, f.sched.stats().tick);
-    loop.step();
+    (void)loop.step();
     LONGS_EQUAL(0, f.sched.stats().last_wake_latency_ns);  // the deadline grid was not moved
     LONGS_EQUAL(3 * fw::kTickNs, clock.last_deadline_ns);
 }
@@ -295,15 +296,15 @@ TEST(TickLoop, WakeupPeriodsLateSkipsTicksAndStaysOnGrid) {
     fakes::FakeClock clock;
     fw::TickLoop loop(f.sched, clock);
     loop.start(fw::kTickNs);
-    loop.step();                            // tick 0 at 5 ms
+    (void)loop.step();                            // tick 0 at 5 ms
     clock.next_wake_late_ns = 12'500'000;   // deadline of tick 1 is 10 ms; woke at 22.5 ms
-    loop.step();                            // ticks 1 and 2 missed, this runs tick 3
+    (void)loop.step();                            // ticks 1 and 2 missed, this runs tick 3
     LONGS_EQUAL(3, f.sched.stats().tick);
     LONGS_EQUAL(2, f.sched.stats().missed_ticks);
     LONGS_EQUAL(2, f.sched.taskStats(0).slips);
     LONGS_EQUAL(4, loop.nextTick());
     LONGS_EQUAL(25'000'000, loop.nextDeadlineNs());  // tick 4 at 5 ms + 4 * 5 ms
-    loop.step();
+    (void)loop.step();
     LONGS_EQUAL(4, f.sched.stats().tick);
     LONGS_EQUAL(2, f.sched.stats().missed_ticks);
 }

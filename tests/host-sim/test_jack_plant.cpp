@@ -7,6 +7,7 @@
 #include "tests/support/alloc_counter.hpp"
 
 #include "CppUTest/TestHarness.h"
+// Device calls whose acceptance is not what a test checks are discarded with (void): it checks their effect.
 
 namespace {
 
@@ -57,7 +58,7 @@ TEST(JackPlant, SpeedLimitHolds) {
 TEST(JackPlant, AccelerationLimitHolds) {
     sim::JackPlant p;
     enableNow(p);
-    p.commandVelocity(0.020);
+    (void)p.commandVelocity(0.020);
     const double dv_max = 0.050 * 0.005;
     double v_prev = p.velocityMps();
     int limited_steps = 0;
@@ -72,7 +73,7 @@ TEST(JackPlant, AccelerationLimitHolds) {
     CHECK(limited_steps >= 70);
     CHECK(limited_steps <= 80);
     // Reversal is limited the same way.
-    p.commandVelocity(-0.020);
+    (void)p.commandVelocity(-0.020);
     p.step();
     DOUBLES_EQUAL(v_prev - dv_max, p.velocityMps(), 1e-15);
 }
@@ -80,7 +81,7 @@ TEST(JackPlant, AccelerationLimitHolds) {
 TEST(JackPlant, GearingFromLengthRateToMotor) {
     sim::JackPlant p;
     enableNow(p);
-    p.commandVelocity(0.020);
+    (void)p.commandVelocity(0.020);
     stepN(p, 400);
     // 20 mm/s: 1 spindle turn/s, 10.67 worm turns/s, 42.68 motor turns/s.
     DOUBLES_EQUAL(42.68, p.motorSpeedRps(), 1e-6);
@@ -129,13 +130,13 @@ TEST(JackPlant, EndStopClampsAndReportsSwitch) {
     sim::JackPlant p(sim::JackPlantParams{}, 6.19);
     enableNow(p);
     CHECK_FALSE(p.highEndSwitch());
-    p.commandVelocity(0.020);
+    (void)p.commandVelocity(0.020);
     stepN(p, 400);  // would be 8 cm further without the stop
     DOUBLES_EQUAL(6.2, p.lengthM(), 0.0);
     CHECK(p.velocityMps() <= 0.0);
     CHECK(p.highEndSwitch());
     CHECK_FALSE(p.lowEndSwitch());
-    p.commandVelocity(-0.020);  // driving away works
+    (void)p.commandVelocity(-0.020);  // driving away works
     stepN(p, 200);
     CHECK(p.lengthM() < 6.2 - 0.002);
     CHECK_FALSE(p.highEndSwitch());
@@ -149,7 +150,7 @@ TEST(JackPlant, EndStopClampsAndReportsSwitch) {
 TEST(JackPlant, QuickStopDeceleratesToZero) {
     sim::JackPlant p;
     enableNow(p);
-    p.commandVelocity(0.020);
+    (void)p.commandVelocity(0.020);
     stepN(p, 400);
     const double L0 = p.lengthM();
     CHECK(p.commandQuickStop() == hal::Status::Ok);
@@ -177,17 +178,17 @@ TEST(JackPlant, PowerStateSequence) {
     CHECK(p.driveState() == hal::DriveState::SwitchOnDisabled);
     CHECK(p.commandVelocity(0.001) == hal::Status::NotReady);
     CHECK(p.commandVelocity(std::numeric_limits<double>::quiet_NaN()) == hal::Status::Invalid);
-    p.commandEnable();
+    (void)p.commandEnable();
     p.step();
     CHECK(p.driveState() == hal::DriveState::ReadyToSwitchOn);
     p.step();
     CHECK(p.driveState() == hal::DriveState::SwitchedOn);
     p.step();
     CHECK(p.driveState() == hal::DriveState::OperationEnabled);
-    p.commandVelocity(0.01);
+    (void)p.commandVelocity(0.01);
     stepN(p, 100);
     CHECK(p.velocityMps() > 0.009);
-    p.commandDisable();
+    (void)p.commandDisable();
     CHECK(p.driveState() == hal::DriveState::SwitchOnDisabled);
     stepN(p, 10);  // brake: 10 mm/s at 500 mm/s^2 stops in 20 ms
     DOUBLES_EQUAL(0.0, p.velocityMps(), 0.0);
@@ -197,14 +198,14 @@ TEST(JackPlant, PowerStateSequence) {
 TEST(JackPlant, FaultInjectionAndReset) {
     sim::JackPlant p;
     enableNow(p);
-    p.commandVelocity(0.020);
+    (void)p.commandVelocity(0.020);
     stepN(p, 100);
     p.injectFault(hal::drive_fault::kOverCurrent);
     CHECK(p.driveState() == hal::DriveState::Fault);
     LONGS_EQUAL(hal::drive_fault::kOverCurrent, p.faultCode());
     CHECK(p.commandVelocity(0.01) == hal::Status::Fault);
     CHECK(p.commandEnable() == hal::Status::Fault);
-    p.commandDisable();  // does not clear a fault
+    (void)p.commandDisable();  // does not clear a fault
     CHECK(p.driveState() == hal::DriveState::Fault);
     stepN(p, 20);
     DOUBLES_EQUAL(0.0, p.velocityMps(), 0.0);  // brake
@@ -222,8 +223,8 @@ TEST(JackPlant, Deterministic) {
     enableNow(b);
     for (int i = 0; i < 1000; ++i) {
         const double v = 0.02 * std::sin(i * 0.01);
-        a.commandVelocity(v);
-        b.commandVelocity(v);
+        (void)a.commandVelocity(v);
+        (void)b.commandVelocity(v);
         a.step();
         b.step();
     }
@@ -241,7 +242,7 @@ TEST(SimClock, AdvancesOnlyWhenTold) {
     CHECK(c.waitUntil(6000) == hal::Status::Ok);
     LONGS_EQUAL(6000, c.monotonicNs());
     LONGS_EQUAL(sim::kUtcJ2000Ns + 5000, c.utcNs());
-    c.waitUntil(10);  // in the past: no change
+    (void)c.waitUntil(10);  // in the past: no change
     LONGS_EQUAL(6000, c.monotonicNs());
     c.advance(-5);
     LONGS_EQUAL(6000, c.monotonicNs());
@@ -266,11 +267,11 @@ TEST(SimClock, HookAndWakeDelay) {
     sim::SimClock c;
     HookLog h;
     c.setAdvanceHook(&hook, &h);
-    c.waitUntil(5'000'000);
+    (void)c.waitUntil(5'000'000);
     LONGS_EQUAL(1, h.calls);
     LONGS_EQUAL(5'000'000, h.last);
     c.setWakeDelayNs(1'000);
-    c.waitUntil(10'000'000);
+    (void)c.waitUntil(10'000'000);
     LONGS_EQUAL(10'001'000, c.monotonicNs());
     LONGS_EQUAL(2, h.calls);
 }
@@ -309,7 +310,7 @@ TEST(SimHal, DriveForwardsToThePlant) {
 TEST(SimHal, DriveOfflineTimesOutAndTripsItsWatchdog) {
     sim::JackPlant p;
     sim::SimJackDrive d(p);
-    d.enable();
+    (void)d.enable();
     stepN(p, 3);
     d.setOffline(true);
     CHECK(d.setVelocity(0.01) == hal::Status::Timeout);
@@ -385,7 +386,7 @@ TEST(SimHal, LimitSwitches) {
     LONGS_EQUAL(77, s.timestamp_ns);
     sw.setUJointMask(0xF001);  // bits above 11 are not u-joints
     sw.setEstop(true);
-    sw.read(s);
+    (void)sw.read(s);
     LONGS_EQUAL(0x001, s.ujoint_mask);
     CHECK(s.estop);
     hal::LimitSnapshot stuck_off;
@@ -394,7 +395,7 @@ TEST(SimHal, LimitSwitches) {
     hal::LimitSnapshot stuck_on;
     stuck_on.ujoint_mask = 1u << 7;
     sw.forceTripped(stuck_on);
-    sw.read(s);
+    (void)sw.read(s);
     LONGS_EQUAL(0, s.jack_low_mask);
     LONGS_EQUAL(0x081, s.ujoint_mask);
     sw.setOffline(true);
@@ -427,7 +428,7 @@ TEST(SimHal, TemperaturesAndWeather) {
     CHECK(r.valid);
     DOUBLES_EQUAL(68000.0, r.pressure_pa, 0.0);
     w.setWind(25.0, 1.0);
-    w.read(r);
+    (void)w.read(r);
     DOUBLES_EQUAL(25.0, r.wind_speed_mps, 0.0);
     w.setOffline(true);
     CHECK(w.read(r) == hal::Status::Timeout);
@@ -455,8 +456,8 @@ void servoTask(void* ctx) {
     auto* w = static_cast<World*>(ctx);
     ++w->servo_runs;
     for (auto& d : w->drives) {
-        if (d.state() != hal::DriveState::OperationEnabled) d.enable();
-        else d.setVelocity(0.010);
+        if (d.state() != hal::DriveState::OperationEnabled) (void)d.enable();
+        else (void)d.setVelocity(0.010);
     }
 }
 }  // namespace

@@ -2,6 +2,7 @@
 #include "kinematics/fk.hpp"
 #include "tests/kinematics/kin_test_util.hpp"
 #include "tests/support/alloc_counter.hpp"
+// Device calls whose acceptance is not what a test checks are discarded with (void): it checks their effect.
 
 using namespace kin;
 
@@ -187,7 +188,7 @@ TEST(KinFk, WarmSolveAllocatesNothing) {
     testsupport::AllocationScope scope;
     FkResult r = fk.solve(L, prev, out);
     Pose cold;
-    fk.solveCold(L, cold);
+    (void)fk.solveCold(L, cold);
     CHECK_EQUAL(0u, scope.count());
     CHECK(r.status == FkStatus::Ok);
 }

@@ -4,6 +4,7 @@
 #include "kinematics/mount.hpp"
 #include "safety/supervisor.hpp"
 #include "tests/support/alloc_counter.hpp"
+// Device calls whose acceptance is not what a test checks are discarded with (void): it checks their effect.
 
 using safety::Cause;
 using safety::State;
@@ -829,7 +830,7 @@ TEST(SafetyAlloc, NoAllocationPerTick) {
         r.setLengths(L);
         r.in.velocity_cmd_mps.fill(k % 2 ? 0.0002 : 0.0001);
         r.step();
-        if (k == 1000) r.sup.reset(r.in.now_ns);
+        if (k == 1000) (void)r.sup.reset(r.in.now_ns);
     }
     CHECK_EQUAL(0u, scope.count());
 }
