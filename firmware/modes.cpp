@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "hal/clock.hpp"
+
 namespace fw {
 
 const char* modeName(Mode m) {
@@ -181,7 +183,7 @@ Setpoint ModeManager::peek(double dt) const {
 }
 
 Motion ModeManager::motionNow() const {
-    const double h = 0.005;
+    const double h = hal::kTickS;  // one tick ahead
     Motion m;
     m.at = peek(0.0);
     const Setpoint b = peek(h);

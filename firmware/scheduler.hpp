@@ -9,8 +9,9 @@
 
 namespace fw {
 
-constexpr std::int64_t kTickNs = 5'000'000;  // base tick 5 ms
-constexpr std::uint32_t kTicksPerSecond = 200;
+using hal::kTickNs;  // base tick 5 ms (hal/clock.hpp)
+using hal::kTickS;
+using hal::kTicksPerSecond;
 constexpr std::size_t kMaxTasks = 16;
 
 using TaskFn = void (*)(void* ctx);

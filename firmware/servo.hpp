@@ -5,6 +5,7 @@
 #include <cstdint>
 #include "corrections/correction_set.hpp"
 #include "firmware/modes.hpp"
+#include "firmware/scheduler.hpp"
 #include "hal/encoder.hpp"
 #include "hal/jack_drive.hpp"
 #include "hal/temperature.hpp"
@@ -16,7 +17,7 @@ namespace fw {
 constexpr int kMaxDelayTicks = 3;
 
 struct ServoConfig {
-    double dt_s = 0.005;
+    double dt_s = kTickS;
     double kp_per_s = 8.0;          // position loop gain (1/s), well inside the 20 ms drive lag
     double lag_s = 0.020;           // drive velocity-loop lag (s), led by the feed-forward
     double vmax_mps = 0.020;        // jack stroke rate limit

@@ -6,6 +6,12 @@
 
 namespace hal {
 
+// The loop's period, the one definition every dt derives from: 5 ms, in ns, in s, per second.
+constexpr std::int64_t kTickNs = 5'000'000;
+constexpr double kTickS = static_cast<double>(kTickNs) / 1e9;  // = 0.005 exactly as a literal would round
+constexpr std::uint32_t kTicksPerSecond = static_cast<std::uint32_t>(1'000'000'000 / kTickNs);
+static_assert(kTickS == 0.005 && kTicksPerSecond == 200, "the 5 ms tick");
+
 class Clock {
 public:
     virtual ~Clock() = default;

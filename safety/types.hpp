@@ -3,6 +3,7 @@
 #pragma once
 #include <array>
 #include <cstdint>
+#include "hal/clock.hpp"
 #include "kinematics/types.hpp"
 
 namespace safety {
@@ -67,7 +68,7 @@ bool causeIsPosition(Cause c);
 
 // Thresholds. Defaults are the documented values of docs/safety.md (SI units: m, rad, s, K).
 struct Limits {
-    double dt_s = 0.005;  // tick
+    double dt_s = hal::kTickS;  // tick
     // Leg length window (mechanical end of travel) and its soft margins.
     double leg_min_m = 2.8;
     double leg_max_m = 6.2;

@@ -12,7 +12,7 @@
 namespace sim {
 namespace {
 
-constexpr double kTick = 0.005;
+constexpr double kTick = fw::kTickS;
 // Beyond the hard limits: legs (the stow rests on leg_min and the plant's retracted stop is 10 mm
 // beyond) by more than the supervisor's documented leg tolerance (safety::Limits::leg_tolerance_m,
 // 0.5 mm); angles by more than 0.01 arcsec (numerical zero).

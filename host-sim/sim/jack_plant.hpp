@@ -2,6 +2,7 @@
 // and acceleration limits, CiA 402 power states, spindle/worm/bevel gearing, end stops, both encoders).
 #pragma once
 #include <cstdint>
+#include "hal/clock.hpp"
 #include "hal/encoder.hpp"
 #include "hal/jack_drive.hpp"
 #include "hal/status.hpp"
@@ -13,7 +14,7 @@ namespace sim {
 constexpr std::uint16_t kInjectedFault = 0xFFFF;
 
 struct JackPlantParams {
-    double dt_s = 0.005;                  // integration step = the 5 ms tick
+    double dt_s = hal::kTickS;            // integration step = the 5 ms tick
     double tau_s = 0.020;                 // drive velocity loop time constant
     double max_speed_mps = 0.020;         // stroke rate limit (seed: 0-20 mm/s); setpoints are clamped
     double max_accel_mps2 = 0.050;        // acceleration limit of the velocity loop

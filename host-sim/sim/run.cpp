@@ -211,7 +211,7 @@ RunResult runScenario(SimBoard& board, const Scenario& sc, const RunOptions& opt
         cur.rms_sky_rad = cur.n_s ? std::sqrt(cur.sum_s2 / cur.n_s) : 0;
         cur.trk_rms_rad = cur.n_t ? std::sqrt(cur.sum_t2 / cur.n_t) : 0;
         cur.skypol_rms_rad = cur.n_t ? std::sqrt(cur.sum_p2 / cur.n_t) : 0;
-        cur.trk_s = cur.n_t * 0.005;
+        cur.trk_s = cur.n_t * fw::kTickS;
         res.phases.push_back(cur);
     };
     while (!done) {

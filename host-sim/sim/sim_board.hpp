@@ -57,7 +57,7 @@ public:
     const fw::Controller& controller() const { return *m_ctrl; }
     const Truth& truth() const { return m_truth; }
     std::uint32_t tick() const { return m_tick; }
-    double timeS() const { return m_tick * 0.005; }
+    double timeS() const { return m_tick * fw::kTickS; }
     const kin::Geometry& nominalGeometry() const { return m_nominal; }
     // The controller's correction sets: load() a text into it, or fill beginLoad() and publish().
     corr::CorrectionBuffer& corrections() { return *m_corrections; }

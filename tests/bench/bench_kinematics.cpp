@@ -132,7 +132,7 @@ static void BM_FKCold(benchmark::State& st) {
     size_t k = 0;
     Pose out;
     for (auto _ : st) {
-        fk.solveCold(cases[k].L, out);
+        benchmark::DoNotOptimize(fk.solveCold(cases[k].L, out));  // timed: the result is not checked here
         benchmark::DoNotOptimize(out);
         if (++k == cases.size()) k = 0;
     }
