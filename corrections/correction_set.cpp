@@ -81,7 +81,7 @@ private:
     bool m_header = false, m_footer = false;
     int m_section = kNone;
     bool m_seen_section[kSections] = {};
-    bool m_seen_jack[6] = {};
+    bool m_seen_jack[kin::kJackCount] = {};
     bool m_seen_key[32] = {};
     bool m_seen_mode = false, m_seen_enable = false, m_seen_label = false;
     std::uint8_t m_node_seen[kItMaxNodes / 8 + 1] = {};
@@ -176,7 +176,7 @@ bool Parser::endSection() {
     const char* name = kSectionNames[m_section];
     switch (m_section) {
         case kPitchS: case kThermalS: case kRotationS:
-            for (int i = 0; i < 6; ++i)
+            for (int i = 0; i < kin::kJacks; ++i)
                 if (!m_seen_jack[i]) {
                     char j[8];
                     std::snprintf(j, sizeof j, "%d", i + 1);
@@ -527,18 +527,18 @@ std::size_t formatCorrectionSet(const CorrectionSet& s, char* buf, std::size_t s
     if (!any) text(" none");
     text("\nend options\n");
     text("begin pitch\n# jack centre_m half_range_m a1..a10 (m), u = (L - centre)/half_range\n");
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < kin::kJacks; ++i) {
         const PitchPolynomial& p = s.jack.pitch[i];
         put("jack %d %.17g %.17g", i + 1, p.centre_m, p.half_range_m);
         for (double a : p.a) put(" %.17g", a);
         text("\n");
     }
     put("end pitch\nbegin thermal\nalpha_per_k %.17g\nreference_c %.17g\n", s.jack.alpha_per_k, s.jack.reference_c);
-    for (int i = 0; i < 6; ++i)
+    for (int i = 0; i < kin::kJacks; ++i)
         put("sensors %d %.17g %.17g %.17g\n", i + 1, s.jack.sensor_pos_m[i][0], s.jack.sensor_pos_m[i][1],
             s.jack.sensor_pos_m[i][2]);
     put("end thermal\nbegin rotation\nscrew_pitch_m %.17g\n", s.jack.screw_pitch_m);
-    for (int i = 0; i < 6; ++i) put("beta_ref_deg %d %.17g\n", i + 1, s.jack.beta_ref[i] / kDeg);
+    for (int i = 0; i < kin::kJacks; ++i) put("beta_ref_deg %d %.17g\n", i + 1, s.jack.beta_ref[i] / kDeg);
     put("end rotation\nbegin cone\nalpha_per_k %.17g\nreference_c %.17g\nend cone\n", s.jack.cone_alpha_per_k,
         s.jack.cone_reference_c);
     const RefractionParams& r = s.telescope.refraction;

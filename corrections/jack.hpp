@@ -20,11 +20,11 @@ struct PitchPolynomial {
 };
 
 struct JackParams {
-    std::array<PitchPolynomial, 6> pitch;
-    std::array<std::array<double, 3>, 6> sensor_pos_m{};  // P1 < P2 < P3, m from the jack's zero
+    std::array<PitchPolynomial, kin::kJackCount> pitch;
+    std::array<std::array<double, 3>, kin::kJackCount> sensor_pos_m{};  // P1 < P2 < P3, m from the jack's zero
     double alpha_per_k = kSteelAlpha;                     // jack steel
     double reference_c = kReferenceTempC;
-    std::array<double, 6> beta_ref{};                     // rad (B3)
+    std::array<double, kin::kJackCount> beta_ref{};                     // rad (B3)
     double screw_pitch_m = kScrewPitch;
     double cone_alpha_per_k = kSteelAlpha;                // support cone (B4, B5)
     double cone_reference_c = kReferenceTempC;
@@ -71,9 +71,9 @@ double rotationCorrection(double beta_ref, double beta, double screw_pitch_m);
 // at 1 Hz and whenever the set changes (Servo::slowUpdate, a set swap), not every tick. The
 // overloads below without it compute it on each call (tests, tools).
 struct JackSlow {
-    std::array<ThermalProfile, 6> thermal;
-    std::array<PitchPrepared, 6> pitch;
-    std::array<double, 6> thermal_curvature{};  // 1/m, alpha max |dT'|: the bound on |d2(dL_thermal)/dL2|
+    std::array<ThermalProfile, kin::kJackCount> thermal;
+    std::array<PitchPrepared, kin::kJackCount> pitch;
+    std::array<double, kin::kJackCount> thermal_curvature{};  // 1/m, alpha max |dT'|: the bound on |d2(dL_thermal)/dL2|
 };
 JackSlow jackSlow(const JackParams& p, const Inputs& in);
 

@@ -45,7 +45,7 @@ struct Weather {
 
 // Per-call inputs. Slow ones (temperatures, weather) change at 1 Hz; the rest per tick.
 struct Inputs {
-    std::array<std::array<double, 3>, 6> jack_temp_c{};  // C, sensor k (at P_k) of jack i
+    std::array<std::array<double, 3>, kin::kJackCount> jack_temp_c{};  // C, sensor k (at P_k) of jack i
     Weather weather;
     Lengths beta{};                // rad, kin::legTwist at the current pose (B3)
     double hexpol = 0.0;           // rad

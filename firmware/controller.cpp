@@ -196,7 +196,7 @@ void Controller::taskTelemetry(void* p) {
     r.act_az = s.actual.az;
     r.act_el = s.actual.el;
     r.act_hexpol = s.actual.hexpol;
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < kin::kJacks; ++i) {
         r.len_target[i] = s.target[i];
         r.len_main[i] = s.measured[i];
         hal::EncoderReading a = c->m_dev.aux[i] ? c->m_dev.aux[i]->read() : hal::EncoderReading{};

@@ -49,9 +49,9 @@ struct Command {
 
 // Devices of one build, by reference.
 struct Devices {
-    std::array<hal::JackDrive*, 6> drives{};
-    std::array<hal::AbsoluteEncoder*, 6> main{};
-    std::array<hal::AbsoluteEncoder*, 6> aux{};
+    std::array<hal::JackDrive*, kin::kJackCount> drives{};
+    std::array<hal::AbsoluteEncoder*, kin::kJackCount> main{};
+    std::array<hal::AbsoluteEncoder*, kin::kJackCount> aux{};
     hal::LimitSwitches* limits = nullptr;
     hal::TemperatureSensors* temperatures = nullptr;  // optional: thermal corrections
     hal::WeatherStation* weather = nullptr;           // optional: refraction, wind

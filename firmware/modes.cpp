@@ -309,7 +309,7 @@ void legExtremes(const kin::Geometry& g, const Segment& s, int samples, double& 
         kin::inverseKinematics(g, setpointPose(g, s.at(t - h)), a);
         kin::inverseKinematics(g, setpointPose(g, s.at(t)), b);
         kin::inverseKinematics(g, setpointPose(g, s.at(t + h)), c);
-        for (int i = 0; i < 6; ++i) {
+        for (int i = 0; i < kin::kJacks; ++i) {
             vmax = std::fmax(vmax, std::fabs(c.length[i] - a.length[i]) / (2 * h));
             amax = std::fmax(amax, std::fabs(c.length[i] - 2 * b.length[i] + a.length[i]) / (h * h));
         }
@@ -617,7 +617,7 @@ CommandResult ModeManager::protrackAppend(const ProtrackPoint& p) {
         kin::LegSet la, lb;
         kin::inverseKinematics(m_g, setpointPose(m_g, sa), la);
         kin::inverseKinematics(m_g, setpointPose(m_g, sb), lb);
-        for (int i = 0; i < 6; ++i)
+        for (int i = 0; i < kin::kJacks; ++i)
             if (std::fabs(lb.length[i] - la.length[i]) / dt > m_lim.leg_speed_mps) return CommandResult::TooFastForJacks;
     } else if (m_mode == Mode::Protrack && p.utc_ns <= m_utc) {
         return CommandResult::TimeNotIncreasing;

@@ -5,8 +5,8 @@
 
 namespace fw {
 
-Servo::Servo(const kin::Geometry& g, ModeManager& modes, const std::array<hal::JackDrive*, 6>& drives,
-             const std::array<hal::AbsoluteEncoder*, 6>& main, const ServoConfig& cfg)
+Servo::Servo(const kin::Geometry& g, ModeManager& modes, const std::array<hal::JackDrive*, kin::kJackCount>& drives,
+             const std::array<hal::AbsoluteEncoder*, kin::kJackCount>& main, const ServoConfig& cfg)
     : m_nominal(g), m_geo(g), m_modes(modes), m_drives(drives), m_main(main), m_cfg(cfg), m_fk(m_geo) {
     m_state.switches.enabled = 0;  // no set: pass-through
     m_cfg.measure_delay_ticks = std::clamp(m_cfg.measure_delay_ticks, 0, kMaxDelayTicks);
@@ -84,7 +84,7 @@ void Servo::updateTwist(const kin::Pose& pose) {
 }
 
 bool Servo::readLengths(kin::Lengths& L) {
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < kin::kJacks; ++i) {
         hal::EncoderReading r = m_main[i]->read();
         if (!r.valid) return false;
         L[i] = m_cfg.main_scale.toMetres(r.counts);
@@ -121,7 +121,7 @@ bool Servo::targetLengths(const Setpoint& sp, kin::Lengths& L) {
         L = legs.length;
     }
     // The travel limits are on the physical lengths; the encoder lengths differ by the corrections.
-    for (int i = 0; i < 6; ++i)
+    for (int i = 0; i < kin::kJacks; ++i)
         if (!(legs.length[i] >= m_geo.leg_min - 1e-6 && legs.length[i] <= m_geo.leg_max)) return false;
     return true;
 }
@@ -130,7 +130,7 @@ void Servo::slowUpdate() {
     if (m_temps) {
         hal::TemperatureSnapshot t{};
         if (m_temps->read(t) == hal::Status::Ok) {
-            for (int i = 0; i < 6; ++i)
+            for (int i = 0; i < kin::kJacks; ++i)
                 for (int k = 0; k < 3; ++k)
                     if (t.jack[i][k].valid) m_in.jack_temp_c[i][k] = t.jack[i][k].celsius();
             // B4/B5: the lower joints follow the cone's mean temperature.
@@ -193,7 +193,7 @@ bool Servo::init() {
 
 
 void Servo::override(const kin::Lengths& v) {
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < kin::kJacks; ++i) {
         (void)m_drives[i]->setVelocity(v[i]);  // refused by a disabled drive: nothing moves (its state is read each tick)
         m_prev_cmd[i] = v[i];
         m_state.command[i] = v[i];
@@ -201,7 +201,7 @@ void Servo::override(const kin::Lengths& v) {
 }
 
 void Servo::hold() {
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < kin::kJacks; ++i) {
         (void)m_drives[i]->setVelocity(0.0);  // refused by a disabled drive: it is not moving
         m_prev_cmd[i] = 0.0;
         m_state.command[i] = 0.0;
@@ -295,7 +295,7 @@ void Servo::tick() {
         return;
     }
     double ffmax = 0;
-    for (int i = 0; i < 6; ++i) ffmax = std::max(ffmax, std::fabs(next[i] - now[i]) / dt);
+    for (int i = 0; i < kin::kJacks; ++i) ffmax = std::max(ffmax, std::fabs(next[i] - now[i]) / dt);
     const double vff = 0.95 * m_cfg.vmax_mps;  // leave room for the position loop
     if (ffmax > vff) {
         k *= vff / ffmax;
@@ -318,7 +318,7 @@ void Servo::tick() {
     // the change in rate), and a proportional correction of the following error.
     kin::Lengths v;
     double vabs = 0;
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < kin::kJacks; ++i) {
         // The drive's first-order lag (lag_s) delays the rate it reaches: lead it by lag_s times the
         // rate's change (backward difference over the last tick).
         const double rate = (next[i] - now[i]) / dt;
@@ -332,10 +332,10 @@ void Servo::tick() {
     double scale = 1.0;
     if (vabs > m_cfg.vmax_mps) scale = m_cfg.vmax_mps / vabs;
     double dvmax = 0;
-    for (int i = 0; i < 6; ++i) dvmax = std::max(dvmax, std::fabs(v[i] * scale - m_prev_cmd[i]));
+    for (int i = 0; i < kin::kJacks; ++i) dvmax = std::max(dvmax, std::fabs(v[i] * scale - m_prev_cmd[i]));
     const double dvlim = m_cfg.amax_mps2 * dt;
     double ascale = dvmax > dvlim ? dvlim / dvmax : 1.0;
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < kin::kJacks; ++i) {
         double out = m_prev_cmd[i] + (v[i] * scale - m_prev_cmd[i]) * ascale;
         if (!enabled) out = 0.0;
         s.command[i] = out;

@@ -63,8 +63,8 @@ struct ServoState {
 
 class Servo {
 public:
-    Servo(const kin::Geometry& g, ModeManager& modes, const std::array<hal::JackDrive*, 6>& drives,
-          const std::array<hal::AbsoluteEncoder*, 6>& main, const ServoConfig& cfg = ServoConfig());
+    Servo(const kin::Geometry& g, ModeManager& modes, const std::array<hal::JackDrive*, kin::kJackCount>& drives,
+          const std::array<hal::AbsoluteEncoder*, kin::kJackCount>& main, const ServoConfig& cfg = ServoConfig());
 
     // Reads the encoders, finds the pose by a cold FK and hands it to the mode manager; enables the
     // drives. Returns false (and sets a fault) when the position cannot be established.
@@ -124,8 +124,8 @@ private:
     const kin::Geometry& m_nominal;  // as loaded; m_geo is it with the cone's thermal shift (B4/B5)
     kin::Geometry m_geo;
     ModeManager& m_modes;
-    std::array<hal::JackDrive*, 6> m_drives;
-    std::array<hal::AbsoluteEncoder*, 6> m_main;
+    std::array<hal::JackDrive*, kin::kJackCount> m_drives;
+    std::array<hal::AbsoluteEncoder*, kin::kJackCount> m_main;
     ServoConfig m_cfg;
     kin::ForwardKinematics m_fk;
     kin::FkWarm m_fk_warm;  // the feedback FK's state (locate): s.actual_pose followed tick by tick

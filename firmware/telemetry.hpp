@@ -15,9 +15,9 @@ struct TelemetryRecord {
     Mode mode = Mode::Idle;
     double cmd_az = 0, cmd_el = 0, cmd_hexpol = 0;   // rad
     double act_az = 0, act_el = 0, act_hexpol = 0;   // rad, from the main encoders
-    std::array<double, 6> len_target{}, len_main{}, len_aux{};  // m
-    std::array<double, 6> speed_cmd{};               // m/s
-    std::array<double, 6> following{};               // m
+    std::array<double, kin::kJackCount> len_target{}, len_main{}, len_aux{};  // m
+    std::array<double, kin::kJackCount> speed_cmd{};               // m/s
+    std::array<double, kin::kJackCount> following{};               // m
     double cmd_skypol = 0, act_skypol = 0;           // rad (tracking modes; 0 otherwise)
     double tracking_error = 0;                       // rad on the sky, commanded vs actual
     double time_to_limit_s = -1;                     // s until El 30 / hexpol 30 on the current track (-1: none)

@@ -3,11 +3,20 @@
 #pragma once
 #include <cstdint>
 #include "hal/status.hpp"
+#include "kinematics/types.hpp"
 
 namespace hal {
 
-constexpr int kJackCount = 6;
-constexpr int kUJointCount = 12;  // 0-5 lower (cone) joints of jacks 0-5, 6-11 upper (platform) joints
+constexpr int kJackCount = kin::kJacks;
+constexpr int kUJointCount = 2 * kJackCount;  // 0-5 lower (cone) joints of jacks 0-5, 6-11 upper (platform) joints
+
+// The switch index layout: a bit of ujoint_mask, and the index of a LimitSwitch fault in the
+// supervisor's log (docs/safety.md): u-joints 0-11 as above, then 12-17 jack low ends, 18-23 high ends.
+constexpr int lowerUJointSwitch(int jack) { return jack; }
+constexpr int upperUJointSwitch(int jack) { return kJackCount + jack; }
+constexpr int jackLowSwitch(int jack) { return kUJointCount + jack; }
+constexpr int jackHighSwitch(int jack) { return kUJointCount + kJackCount + jack; }
+constexpr int kSwitchCount = kUJointCount + 2 * kJackCount;
 
 struct LimitSnapshot {
     std::uint16_t ujoint_mask = 0;    // bit j: u-joint j at an end switch (any axis, any direction)

@@ -168,7 +168,7 @@ bool parseGeometry(const char* text, GeometryParams& result, ParseError& err) {
     GeometryParams p = {};
     // Which records were seen: rotation point, 6 base, 6 platform, 6+6 axes, range, limit, stow.
     bool seen_c = false, seen_range = false, seen_limit = false, seen_stow = false;
-    bool seen_b[6] = {}, seen_p[6] = {}, seen_ba[6] = {}, seen_pa[6] = {};
+    bool seen_b[kin::kJackCount] = {}, seen_p[kin::kJackCount] = {}, seen_ba[kin::kJackCount] = {}, seen_pa[kin::kJackCount] = {};
     double neutral = -1.0;
     int neutral_line = 0;
     char line[256];
@@ -187,7 +187,7 @@ bool parseGeometry(const char* text, GeometryParams& result, ParseError& err) {
         int nw = splitWords(line, w, 7);
         if (nw == 0) continue;
         if (nw > 7) { setErr(err, lineno, "too many fields"); return false; }
-        double v[6];
+        double v[kin::kJackCount];
         for (int k = 1; k < nw; ++k)
             if (!toNumber(w[k], v[k - 1])) { setErr(err, lineno, "not a finite number:", w[k]); return false; }
         const char* key = w[0];
@@ -246,7 +246,7 @@ bool parseGeometry(const char* text, GeometryParams& result, ParseError& err) {
         }
     }
     if (!seen_c) { setErr(err, 0, "missing rotation_point"); return false; }
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < kin::kJacks; ++i) {
         if (!seen_b[i] || !seen_p[i]) { setErr(err, 0, "missing a base or platform joint (need 1..6 each)"); return false; }
         // Axes default to the neutral leg direction when not given.
         if (!seen_ba[i] || !seen_pa[i]) {
@@ -279,12 +279,12 @@ std::size_t formatGeometry(const GeometryParams& p, const Geometry& g, char* buf
         used = (n < 0) ? size : used + static_cast<std::size_t>(n);
     };
     put("rotation_point %.9f %.9f %.9f\n", p.rotation_point[0], p.rotation_point[1], p.rotation_point[2]);
-    for (int i = 0; i < 6; ++i) put("base %d %.9f %.9f %.9f\n", i + 1, p.base[i][0], p.base[i][1], p.base[i][2]);
-    for (int i = 0; i < 6; ++i)
+    for (int i = 0; i < kin::kJacks; ++i) put("base %d %.9f %.9f %.9f\n", i + 1, p.base[i][0], p.base[i][1], p.base[i][2]);
+    for (int i = 0; i < kin::kJacks; ++i)
         put("platform %d %.9f %.9f %.9f\n", i + 1, p.platform[i][0], p.platform[i][1], p.platform[i][2]);
-    for (int i = 0; i < 6; ++i)
+    for (int i = 0; i < kin::kJacks; ++i)
         put("base_axis %d %.12f %.12f %.12f\n", i + 1, p.base_axis[i][0], p.base_axis[i][1], p.base_axis[i][2]);
-    for (int i = 0; i < 6; ++i)
+    for (int i = 0; i < kin::kJacks; ++i)
         put("platform_axis %d %.12f %.12f %.12f\n", i + 1, p.platform_axis[i][0], p.platform_axis[i][1],
             p.platform_axis[i][2]);
     put("leg_range %.6f %.6f\n", p.leg_min_m, p.leg_max_m);

@@ -9,10 +9,10 @@ namespace kin {
 // Plain numbers, so that the default can be constexpr. Base frame: x East, y North, z Up (m).
 struct GeometryParams {
     double rotation_point[3];
-    double base[6][3];           // lower u-joint centres on the support cone
-    double platform[6][3];       // upper u-joint centres at neutral (zenith, hexpol 0)
-    double base_axis[6][3];      // mounting axis of each lower u-joint (base frame, along the leg)
-    double platform_axis[6][3];  // mounting axis of each upper u-joint (platform frame = base frame at neutral)
+    double base[kin::kJackCount][3];           // lower u-joint centres on the support cone
+    double platform[kin::kJackCount][3];       // upper u-joint centres at neutral (zenith, hexpol 0)
+    double base_axis[kin::kJackCount][3];      // mounting axis of each lower u-joint (base frame, along the leg)
+    double platform_axis[kin::kJackCount][3];  // mounting axis of each upper u-joint (platform frame = base frame at neutral)
     double stow_length_m;        // every leg at stow (fully retracted)
     double leg_min_m, leg_max_m; // jack travel
     double ujoint_max_deg;       // u-joint limit switches (each of the two angles)
@@ -27,18 +27,18 @@ extern const GeometryParams kDefaultGeometry;
 // derived platform normal and stow translation.
 struct Geometry {
     Vec3 c;                        // rotation point C
-    std::array<Vec3, 6> base;      // b_i
-    std::array<Vec3, 6> platform;  // p_i0 at neutral
-    std::array<Vec3, 6> arm0;      // p_i0 - C
+    std::array<Vec3, kin::kJackCount> base;      // b_i
+    std::array<Vec3, kin::kJackCount> platform;  // p_i0 at neutral
+    std::array<Vec3, kin::kJackCount> arm0;      // p_i0 - C
     // u-joint frames: columns x (first axis, tangential), y, z (mounting axis), lower in the base
     // frame, upper in the platform frame.
-    std::array<Mat3, 6> lower_frame;
-    std::array<Mat3, 6> upper_frame;
+    std::array<Mat3, kin::kJackCount> lower_frame;
+    std::array<Mat3, kin::kJackCount> upper_frame;
     Mat3 align = Mat3::Identity();  // rotation taking e_z to the platform normal n0 at neutral
     Vec3 normal0 = Vec3::UnitZ();   // best-fit plane normal of the upper joints at neutral
     double stow_dz = 0.0;           // translation along z at stow (m, negative: platform lowered)
     double stow_length = 2.8;
-    double neutral_length[6] = {};
+    double neutral_length[kin::kJackCount] = {};
     double leg_min = 2.8, leg_max = 6.2;  // m
     double ujoint_max = 52.0 * kDeg;      // rad
 };

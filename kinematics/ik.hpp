@@ -8,9 +8,9 @@ namespace kin {
 // Per-leg state of one pose; the input of the Jacobian and of the rate forms.
 struct LegSet {
     Lengths length{};              // m
-    std::array<Vec3, 6> unit;      // unit vector from lower to upper joint
-    std::array<Vec3, 6> arm;       // R (p_i0 - C): upper joint relative to the moved rotation point
-    std::array<Vec3, 6> upper;     // upper joint position, base frame
+    std::array<Vec3, kin::kJackCount> unit;      // unit vector from lower to upper joint
+    std::array<Vec3, kin::kJackCount> arm;       // R (p_i0 - C): upper joint relative to the moved rotation point
+    std::array<Vec3, kin::kJackCount> upper;     // upper joint position, base frame
 };
 
 // The two angles of a u-joint (rad): about its first (tangential) axis and about the second.
@@ -19,8 +19,8 @@ struct UJointAngles {
     double a2 = 0.0;
 };
 struct UJointSet {
-    std::array<UJointAngles, 6> lower;
-    std::array<UJointAngles, 6> upper;
+    std::array<UJointAngles, kin::kJackCount> lower;
+    std::array<UJointAngles, kin::kJackCount> upper;
     double max_abs = 0.0;  // largest |angle| of all 24 (rad)
 };
 

@@ -12,9 +12,9 @@ using Vec3 = Eigen::Matrix<double, 3, 1>;
 using Mat3 = Eigen::Matrix<double, 3, 3>;
 using Vec6 = Eigen::Matrix<double, 6, 1>;
 using Mat6 = Eigen::Matrix<double, 6, 6>;
-using Lengths = std::array<double, 6>;  // jack lengths, m
-
-constexpr int kJacks = 6;
+constexpr int kJacks = 6;                 // jacks (legs) of the hexapod: the one count every per-jack array uses
+constexpr std::size_t kJackCount = kJacks;  // the same, as an array size
+using Lengths = std::array<double, kJackCount>;  // jack lengths, m
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kDeg = kPi / 180.0;             // rad per degree
 constexpr double kArcsec = kDeg / 3600.0;        // rad per arcsec

@@ -9,7 +9,7 @@ SafetyMonitor::SafetyMonitor(const kin::Geometry& g, const MonitorDevices& dev, 
                              const hal::EncoderScale& aux_scale)
     : m_dev(dev), m_sup(g, lim, aux_scale) {
     bool ok = m_dev.limits != nullptr;
-    for (int i = 0; i < 6; ++i) ok = ok && m_dev.aux[static_cast<std::size_t>(i)] && m_dev.drives[static_cast<std::size_t>(i)];
+    for (int i = 0; i < kin::kJacks; ++i) ok = ok && m_dev.aux[static_cast<std::size_t>(i)] && m_dev.drives[static_cast<std::size_t>(i)];
     m_configured = ok;
     m_unconfigured.veto = true;
     m_unconfigured.quick_stop = true;
@@ -20,7 +20,7 @@ const Output& SafetyMonitor::tick(const ServoSnapshot& s) {
     if (!m_configured) return m_unconfigured;
     Input& in = m_in;
     in.now_ns = s.now_ns;
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < kin::kJacks; ++i) {
         const std::size_t k = static_cast<std::size_t>(i);
         in.aux[k] = m_dev.aux[k]->read();
         in.drive_state[k] = m_dev.drives[k]->state();

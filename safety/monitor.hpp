@@ -15,9 +15,9 @@ namespace safety {
 // Devices by reference (not owned). aux, limits and drives are required; weather and temperatures
 // may be nullptr (not fitted: those checks are off).
 struct MonitorDevices {
-    std::array<hal::AbsoluteEncoder*, 6> aux{};
+    std::array<hal::AbsoluteEncoder*, kin::kJackCount> aux{};
     hal::LimitSwitches* limits = nullptr;
-    std::array<hal::JackDrive*, 6> drives{};
+    std::array<hal::JackDrive*, kin::kJackCount> drives{};
     hal::WeatherStation* weather = nullptr;
     hal::TemperatureSensors* temperatures = nullptr;
 };

@@ -148,7 +148,7 @@ void Supervisor::raise(Cause c, int index, double value, double limit) {
 Supervisor::Excess Supervisor::hardExcess(const kin::Lengths& L, const kin::MountAngles& m, double uj) const {
     Excess x;
     const double tl = m_lim.leg_tolerance_m, ta = m_lim.angle_tolerance_rad;
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < kin::kJacks; ++i) {
         x.leg = dmax(x.leg, (m_lim.leg_min_m - tl) - L[i]);
         x.leg = dmax(x.leg, L[i] - (m_lim.leg_max_m + tl));
     }
@@ -160,7 +160,7 @@ Supervisor::Excess Supervisor::hardExcess(const kin::Lengths& L, const kin::Moun
 
 Supervisor::Excess Supervisor::softExcess(const kin::Lengths& L, const kin::MountAngles& m, double uj) const {
     Excess x;
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < kin::kJacks; ++i) {
         x.leg = dmax(x.leg, m_lim.leg_min_m - L[i]);
         x.leg = dmax(x.leg, L[i] - m_lim.leg_max_m);
     }
@@ -180,7 +180,7 @@ bool Supervisor::auxPose(const Input& in) {
         oldest_ok_ns = std::min(oldest_ok_ns, m_tick_ns[(m_ticks_seen - back) % m_tick_ns.size()]);
     m_tick_ns[m_ticks_seen % m_tick_ns.size()] = in.now_ns;
     ++m_ticks_seen;
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < kin::kJacks; ++i) {
         const hal::EncoderReading& r = in.aux[static_cast<std::size_t>(i)];
         if (!r.valid) {
             raise(Cause::AuxInvalid, i, 0.0, 0.0);
@@ -201,7 +201,7 @@ bool Supervisor::auxPose(const Input& in) {
         m_hist_n = 0;
         return false;
     }
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < kin::kJacks; ++i) {
         const double L = m_L[static_cast<std::size_t>(i)];
         if (L < m_lim.leg_min_m - m_lim.leg_tolerance_m) raise(Cause::LegLength, i, L, m_lim.leg_min_m);
         else if (L > m_lim.leg_max_m + m_lim.leg_tolerance_m) raise(Cause::LegLength, i, L, m_lim.leg_max_m);
@@ -252,7 +252,7 @@ bool Supervisor::auxPose(const Input& in) {
         const int old = (head - w + kSpeedRing) % kSpeedRing;
         const double dt = static_cast<double>(m_hist_t[static_cast<std::size_t>(head)] - m_hist_t[static_cast<std::size_t>(old)]) * 1e-9;
         if (dt > 0) {
-            for (int i = 0; i < 6; ++i) {
+            for (int i = 0; i < kin::kJacks; ++i) {
                 const double v = (m_hist[static_cast<std::size_t>(head)][static_cast<std::size_t>(i)] -
                                   m_hist[static_cast<std::size_t>(old)][static_cast<std::size_t>(i)]) / dt;
                 m_out.aux_speed_max_mps = dmax(m_out.aux_speed_max_mps, std::fabs(v));
@@ -265,8 +265,8 @@ bool Supervisor::auxPose(const Input& in) {
 
 kin::Pose stopPoseFirstOrder(const kin::Pose& pose, const kin::LegSet& legs, const kin::Lu6& lu,
                              const kin::Lengths& Ls) {
-    double dL[6], tw[6];
-    for (int i = 0; i < 6; ++i) dL[i] = Ls[static_cast<std::size_t>(i)] - legs.length[i];
+    double dL[kin::kJackCount], tw[kin::kJackCount];
+    for (int i = 0; i < kin::kJacks; ++i) dL[i] = Ls[static_cast<std::size_t>(i)] - legs.length[i];
     lu.solve(dL, tw);  // (v, w): dL_i = u_i . (v + w x arm_i), as kin::ForwardKinematics
     kin::Pose p = pose;
     p.t += kin::Vec3(tw[0], tw[1], tw[2]);
@@ -281,7 +281,7 @@ kin::Pose stopPoseFirstOrder(const kin::Pose& pose, const kin::LegSet& legs, con
 // full FK's pose is inside them too and every excess the callers compare is the same: zero for the
 // angles, the exact Ls for the legs); otherwise, or without this tick's Jacobian, the full FK.
 bool Supervisor::predictStop(const kin::Lengths& v, kin::Lengths& Ls, kin::MountAngles& m, double& uj) const {
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < kin::kJacks; ++i) {
         const double s = std::fabs(v[static_cast<std::size_t>(i)]);
         const double d = s * m_lim.reaction_s + s * s / (2.0 * m_lim.stop_decel_mps2);
         Ls[static_cast<std::size_t>(i)] = m_L[static_cast<std::size_t>(i)] + (v[static_cast<std::size_t>(i)] < 0 ? -d : d);
@@ -322,7 +322,7 @@ void Supervisor::envelope(const Input& in, kin::Lengths& allowed) {
     allowed = in.velocity_cmd_mps;
     double k = 1.0;
     bool moving = false;
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < kin::kJacks; ++i) {
         const double v = allowed[static_cast<std::size_t>(i)];
         const double L = m_L[static_cast<std::size_t>(i)];
         if (v == 0.0) continue;
@@ -370,7 +370,7 @@ void Supervisor::recoveryMove(const Input& in, kin::Lengths& allowed) {
     // A limit switch being recovered from: only moves that shorten the path back (no further
     // outward on a jack at its end switch).
     if (ok && (m_exempt & causeBit(Cause::LimitSwitch))) {
-        for (int i = 0; i < 6; ++i) {
+        for (int i = 0; i < kin::kJacks; ++i) {
             const double v = allowed[static_cast<std::size_t>(i)];
             if ((in.limits.jackLow(i) && v < 0) || (in.limits.jackHigh(i) && v > 0)) ok = false;
         }
@@ -433,9 +433,9 @@ const Output& Supervisor::tick(const Input& in) {
         if (in.limits.estop) raise(Cause::EStop, -1, 1.0, 0.0);
         for (int j = 0; j < hal::kUJointCount; ++j)
             if (in.limits.ujoint(j)) raise(Cause::LimitSwitch, j, static_cast<double>(in.limits.ujoint_mask), 0.0);
-        for (int i = 0; i < 6; ++i) {
-            if (in.limits.jackLow(i)) raise(Cause::LimitSwitch, 12 + i, static_cast<double>(in.limits.jack_low_mask), 0.0);
-            if (in.limits.jackHigh(i)) raise(Cause::LimitSwitch, 18 + i, static_cast<double>(in.limits.jack_high_mask), 0.0);
+        for (int i = 0; i < kin::kJacks; ++i) {
+            if (in.limits.jackLow(i)) raise(Cause::LimitSwitch, hal::jackLowSwitch(i), static_cast<double>(in.limits.jack_low_mask), 0.0);
+            if (in.limits.jackHigh(i)) raise(Cause::LimitSwitch, hal::jackHighSwitch(i), static_cast<double>(in.limits.jack_high_mask), 0.0);
         }
         // In Recovery the switches open at the reset are exempt; any other one is a new fault.
         if (m_state == State::Recovery && (m_active & causeBit(Cause::LimitSwitch))) {
@@ -451,7 +451,7 @@ const Output& Supervisor::tick(const Input& in) {
     }
 
     // Drives, watchdog, bus.
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < kin::kJacks; ++i) {
         const std::uint16_t code = in.drive_fault[static_cast<std::size_t>(i)];
         if (in.drive_state[static_cast<std::size_t>(i)] == hal::DriveState::Fault || code != hal::drive_fault::kNone)
             raise(Cause::DriveFault, i, static_cast<double>(code), 0.0);
@@ -480,8 +480,8 @@ const Output& Supervisor::tick(const Input& in) {
     if (!main_ok) {
         raise(Cause::MainInvalid, -1, 0.0, 0.0);
     } else if (pose_ok) {
-        double dL[6];
-        for (int i = 0; i < 6; ++i) {
+        double dL[kin::kJackCount];
+        for (int i = 0; i < kin::kJacks; ++i) {
             const double d = in.main_m[static_cast<std::size_t>(i)] - m_L[static_cast<std::size_t>(i)];
             dL[i] = d;
             o.main_aux_max_m = dmax(o.main_aux_max_m, std::fabs(d));
@@ -494,7 +494,7 @@ const Output& Supervisor::tick(const Input& in) {
         if (!m_lu_at_legs) aw.pivot_ratio = aw.lu.factor(m_legs.unit.data(), m_legs.arm.data());
         m_lu_at_legs = true;
         m_lu_ok = aw.pivot_ratio > 0.0;  // 0: exactly singular
-        double tw[6];
+        double tw[kin::kJackCount];
         aw.lu.solve(dL, tw);
         const kin::Vec3 w(tw[3], tw[4], tw[5]);
         const kin::Vec3 p = kin::pointingVector(m_g, m_pose);
@@ -505,7 +505,7 @@ const Output& Supervisor::tick(const Input& in) {
     }
 
     // Commanded velocities: speed and acceleration (only increases of speed; stops are fine).
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < kin::kJacks; ++i) {
         const double v = in.velocity_cmd_mps[static_cast<std::size_t>(i)];
         const double prev = m_prev_cmd[static_cast<std::size_t>(i)];
         if (!finite(v) || std::fabs(v) > m_lim.speed_cmd_max_mps) {
@@ -516,7 +516,7 @@ const Output& Supervisor::tick(const Input& in) {
         if (inc > m_lim.accel_cmd_max_mps2 * m_lim.dt_s)
             raise(Cause::AccelCommand, i, inc / m_lim.dt_s, m_lim.accel_cmd_max_mps2);
     }
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < kin::kJacks; ++i) {
         const double v = in.velocity_cmd_mps[static_cast<std::size_t>(i)];
         m_prev_cmd[static_cast<std::size_t>(i)] = finite(v) ? v : 0.0;
     }
@@ -564,7 +564,7 @@ const Output& Supervisor::tick(const Input& in) {
         else envelope(in, o.allowed_mps);
     }
     o.restricted = false;
-    for (int i = 0; i < 6; ++i)
+    for (int i = 0; i < kin::kJacks; ++i)
         if (o.allowed_mps[static_cast<std::size_t>(i)] != in.velocity_cmd_mps[static_cast<std::size_t>(i)]) o.restricted = true;
     return o;
 }

@@ -19,12 +19,12 @@ constexpr std::int32_t kNodeNotMonitored = -1;
 // Everything the supervisor looks at in one tick.
 struct Input {
     std::int64_t now_ns = 0;  // monotonic
-    std::array<hal::EncoderReading, 6> aux{};  // auxiliary encoders (second bus)
+    std::array<hal::EncoderReading, kin::kJackCount> aux{};  // auxiliary encoders (second bus)
     kin::Lengths main_m{};                      // main encoder lengths as the servo reports them
     bool main_valid = true;
     hal::LimitSnapshot limits{};
-    std::array<hal::DriveState, 6> drive_state{};
-    std::array<std::uint16_t, 6> drive_fault{};
+    std::array<hal::DriveState, kin::kJackCount> drive_state{};
+    std::array<std::uint16_t, kin::kJackCount> drive_fault{};
     kin::Lengths velocity_cmd_mps{};            // the setpoints about to be sent
     std::uint32_t servo_consecutive_overruns = 0;
     // Per node ages in ms; kNodeNotMonitored (-1) for nodes not on the bus (host-sim: 0).

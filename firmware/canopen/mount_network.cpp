@@ -31,11 +31,11 @@ MountNetwork::MountNetwork(hal::CanBus& can0, hal::CanBus& can1, const NetworkPa
     auto slot = [this](std::size_t s, const Master& m, int node) {
         if (node >= 0) m_slots[s] = Slot{&m, static_cast<std::size_t>(node)};
     };
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < kin::kJacks; ++i) {
         driveNodeConfig(static_cast<std::uint8_t>(kDriveNodeBase + i), p.timing, c);
         slot(hal::kSlotDrive0 + static_cast<std::size_t>(i), m_m0, m_m0.addNode(c, &m_drive[static_cast<std::size_t>(i)]));
     }
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < kin::kJacks; ++i) {
         encoderNodeConfig(static_cast<std::uint8_t>(kEncoderNodeBase + i), p.timing, c);
         slot(hal::kSlotAux0 + static_cast<std::size_t>(i), m_m1, m_m1.addNode(c, &m_aux[static_cast<std::size_t>(i)]));
     }
@@ -73,7 +73,7 @@ void MountNetwork::stopAllNodes() {
 }
 
 void MountNetwork::fillDevices(Devices& dev) {
-    for (std::size_t i = 0; i < 6; ++i) {
+    for (std::size_t i = 0; i < kin::kJackCount; ++i) {
         dev.drives[i] = &m_drive[i];
         dev.main[i] = &m_drive[i];
         dev.aux[i] = &m_aux[i];

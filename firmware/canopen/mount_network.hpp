@@ -19,8 +19,8 @@ namespace canopen {
 struct NetworkParams {
     BusTiming timing;
     MasterConfig master;
-    std::array<hal::EncoderScale, 6> main_scale{};  // per jack (calibration offsets)
-    std::array<hal::EncoderScale, 6> aux_scale{};
+    std::array<hal::EncoderScale, kin::kJackCount> main_scale{};  // per jack (calibration offsets)
+    std::array<hal::EncoderScale, kin::kJackCount> aux_scale{};
     NetworkParams() {
         main_scale.fill(hal::mainEncoderScale());
         aux_scale.fill(hal::auxEncoderScale());
@@ -71,8 +71,8 @@ public:
 
 private:
     Master m_m0, m_m1;
-    std::array<Cia402Drive, 6> m_drive;
-    std::array<Cia406Encoder, 6> m_aux;
+    std::array<Cia402Drive, kin::kJackCount> m_drive;
+    std::array<Cia406Encoder, kin::kJackCount> m_aux;
     Cia401Io m_io;
     Cia401Sensors m_sensors;
     // Health slot -> (master, node position in it), filled by the constructor from addNode().

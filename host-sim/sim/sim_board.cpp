@@ -111,8 +111,8 @@ void SimBoard::updateTruth() {
             auto over = [&](const kin::UJointAngles& a) {
                 return std::fabs(a.a1) > m_true.ujoint_max || std::fabs(a.a2) > m_true.ujoint_max;
             };
-            if (over(uj.lower[i])) mask |= static_cast<std::uint16_t>(1u << i);
-            if (over(uj.upper[i])) mask |= static_cast<std::uint16_t>(1u << (6 + i));
+            if (over(uj.lower[i])) mask |= static_cast<std::uint16_t>(1u << hal::lowerUJointSwitch(i));
+            if (over(uj.upper[i])) mask |= static_cast<std::uint16_t>(1u << hal::upperUJointSwitch(i));
         }
     }
     m_limits->setUJointMask(mask);
