@@ -10,7 +10,7 @@ namespace corr {
 
 constexpr int kPitchOrder = 10;
 
-// B1, normalised (DESIGN.md section 9): u = (L - centre)/half_range, clamped to [-1, 1] (the
+// B1, normalised (docs/corrections.md): u = (L - centre)/half_range, clamped to [-1, 1] (the
 // calibrated range; beyond it the correction is held), dL = sum_{k=1..10} a[k-1] u^k, by Horner in
 // u^2 on the even and odd halves.
 struct PitchPolynomial {

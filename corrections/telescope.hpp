@@ -21,7 +21,7 @@ struct RefractionParams {
 
 // Water-vapour pressure (hPa) from relative humidity: H/100 c0 10^(c1 T/(c2 + T)), T in C.
 double waterVapourHpa(const RefractionParams& r, const Weather& w);
-// B6: ref0 = (N^2 - 1)/(2 N^2), N = 1 + (k_dry P + k_wet w_v / T)/T (DESIGN.md section 9), T in K.
+// B6: ref0 = (N^2 - 1)/(2 N^2), N = 1 + (k_dry P + k_wet w_v / T)/T (the printed sign corrected: docs/corrections.md), T in K.
 double radioRef0(const RefractionParams& r, const Weather& w);
 // B7 factor: optical_factor P/1013.2 283.15/T (T in K).
 double opticalScale(const RefractionParams& r, const Weather& w);

@@ -16,7 +16,7 @@ reachable by a pure z translation (horizontal leg extent < 2.8 m at neutral), wh
 4..5 m long, and whose 6x6 Jacobian stays well conditioned over the scan; the survivor with the best
 conditioning and u-joint margin was rounded to the values below.
 
-Conventions (DESIGN.md section 2, docs/geometry.md): base frame x East, y North, z Up (m); the pose
+Conventions (docs/geometry.md): base frame x East, y North, z Up (m); the pose
 for (Az, El, hexpol) is R = Rz(-Az) Rx(-(90 deg - El)) Rz(Az) Rz(hexpol), p_j = C + R (p_j0 - C).
 Each mounting axis minimises the largest cone angle between it and the leg direction over the scan
 plus the stow pose: the lower axis in the base frame, the upper axis in the platform frame. That

@@ -1,4 +1,4 @@
-// Mount angles (Az, El, hexpol) <-> platform pose (DESIGN.md section 2), the platform twist from
+// Mount angles (Az, El, hexpol) <-> platform pose (docs/geometry.md), the platform twist from
 // mount-angle rates, and geodesic interpolation between two orientations for the Preset planner.
 #pragma once
 #include "kinematics/geometry.hpp"

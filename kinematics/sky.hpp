@@ -62,7 +62,7 @@ void hd2ae(double ha_rad, double dec_rad, double lat_rad, double* az_rad, double
 void ae2hd(double az_rad, double el_rad, double lat_rad, double* ha_rad, double* dec_rad);
 // Parallactic angle (rad, (-pi, pi]): eraHd2pa, positive west of the meridian.
 double parallacticAngle(double ha_rad, double dec_rad, double lat_rad);
-// skypol = ObsPol - PA, wrapped to (-pi, pi]; ObsPol = Az + hexpol (DESIGN.md section 2).
+// skypol = ObsPol - PA, wrapped to (-pi, pi]; ObsPol = Az + hexpol (docs/geometry.md).
 double skypol(double obspol_rad, double pa_rad);
 inline double obsPol(double az_rad, double hexpol_rad) { return az_rad + hexpol_rad; }
 // The hexpol that holds a given skypol at (Az, PA), wrapped to (-pi, pi] (Star-track, skypol = const).

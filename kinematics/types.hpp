@@ -19,7 +19,7 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr double kDeg = kPi / 180.0;             // rad per degree
 constexpr double kArcsec = kDeg / 3600.0;        // rad per arcsec
 
-// Platform pose: upper joint j is at C + R (p_j0 - C) + t (DESIGN.md section 2).
+// Platform pose: upper joint j is at C + R (p_j0 - C) + t (docs/geometry.md).
 struct Pose {
     Mat3 R = Mat3::Identity();
     Vec3 t = Vec3::Zero();  // m

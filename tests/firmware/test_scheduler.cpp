@@ -32,7 +32,7 @@ void task(void* ctx) {
     if (log.cpu != nullptr) log.cpu->advance(log.cost_ns[Id]);
 }
 
-// The shape of the firmware table (DESIGN.md section 6).
+// The shape of the firmware table (docs/architecture.md, the task table).
 constexpr std::array<fw::TaskSpec, 6> kTable{{
     {"servo", 1, 0, 1500, &task<0>},
     {"safety", 1, 0, 500, &task<1>},

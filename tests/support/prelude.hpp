@@ -1,5 +1,5 @@
 // Forced include for every test file: standard and library headers must come before CppUTest's
-// operator-new macros (DESIGN.md section 8), so they are all pulled in here first.
+// operator-new macros (its memory-leak detector redefines new), so they are all pulled in here first.
 #pragma once
 #include <algorithm>
 #include <array>
