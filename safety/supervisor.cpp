@@ -425,8 +425,20 @@ const Output& Supervisor::tick(const Input& in) {
     m_lu_ok = false;
     m_last_limits = in.limits;
     Output& o = m_out;
+    checkInterlocks(in);
+    checkDevices(in);
+    const bool pose_ok = auxPose(in);  // the independent position path
+    checkMainAgainstAux(in, pose_ok, o);
+    checkCommands(in);
+    checkTarget(in);
+    environment(in);
+    updateState();
+    fillOutputs(in, pose_ok, o);
+    return o;
+}
 
-    // Interlocks first: e-stop and switches (fail safe on a lost I/O node).
+// Interlocks first: e-stop and switches (fail safe on a lost I/O node).
+void Supervisor::checkInterlocks(const Input& in) {
     if (!in.limits.valid) {
         raise(Cause::LimitIoLost, -1, 0.0, 0.0);
     } else {
@@ -449,8 +461,10 @@ const Output& Supervisor::tick(const Input& in) {
             }
         }
     }
+}
 
-    // Drives, watchdog, bus.
+// Drives, watchdog, bus.
+void Supervisor::checkDevices(const Input& in) {
     for (int i = 0; i < kin::kJacks; ++i) {
         const std::uint16_t code = in.drive_fault[static_cast<std::size_t>(i)];
         if (in.drive_state[static_cast<std::size_t>(i)] == hal::DriveState::Fault || code != hal::drive_fault::kNone)
@@ -468,11 +482,10 @@ const Output& Supervisor::tick(const Input& in) {
         if (in.emcy_code[static_cast<std::size_t>(n)] != 0)
             raise(Cause::Emcy, n, static_cast<double>(in.emcy_code[static_cast<std::size_t>(n)]), 0.0);
     }
+}
 
-    // The independent position path.
-    const bool pose_ok = auxPose(in);
-
-    // Main encoders (as the servo reports them) against the aux path.
+// Main encoders (as the servo reports them) against the aux path.
+void Supervisor::checkMainAgainstAux(const Input& in, bool pose_ok, Output& o) {
     o.main_aux_max_m = 0.0;
     o.main_aux_pointing_rad = 0.0;
     bool main_ok = in.main_valid;
@@ -503,8 +516,10 @@ const Output& Supervisor::tick(const Input& in) {
         if (!(o.main_aux_pointing_rad <= m_lim.main_aux_pointing_max_rad))
             raise(Cause::MainAuxPointing, -1, o.main_aux_pointing_rad, m_lim.main_aux_pointing_max_rad);
     }
+}
 
-    // Commanded velocities: speed and acceleration (only increases of speed; stops are fine).
+// Commanded velocities: speed and acceleration (only increases of speed; stops are fine).
+void Supervisor::checkCommands(const Input& in) {
     for (int i = 0; i < kin::kJacks; ++i) {
         const double v = in.velocity_cmd_mps[static_cast<std::size_t>(i)];
         const double prev = m_prev_cmd[static_cast<std::size_t>(i)];
@@ -520,8 +535,10 @@ const Output& Supervisor::tick(const Input& in) {
         const double v = in.velocity_cmd_mps[static_cast<std::size_t>(i)];
         m_prev_cmd[static_cast<std::size_t>(i)] = finite(v) ? v : 0.0;
     }
+}
 
-    // The commanded target against the workspace.
+// The commanded target against the workspace.
+void Supervisor::checkTarget(const Input& in) {
     if (in.has_target) {
         const kin::MountAngles& t = in.target;
         const double ta = m_lim.angle_tolerance_rad;
@@ -534,11 +551,11 @@ const Output& Supervisor::tick(const Input& in) {
         else if (std::fabs(t.hexpol) > m_lim.hexpol_max_rad + ta)
             raise(Cause::TargetOutside, -1, t.hexpol, m_lim.hexpol_max_rad);
     }
+}
 
-    environment(in);
-    updateState();
-
-    // Outputs.
+// What the monitor acts on: state, causes, the aux path's figures, the stow and quick-stop requests,
+// the veto or the allowed speeds.
+void Supervisor::fillOutputs(const Input& in, bool pose_ok, Output& o) {
     o.state = m_state;
     o.active = m_active;
     o.latched = m_latched;
@@ -566,7 +583,6 @@ const Output& Supervisor::tick(const Input& in) {
     o.restricted = false;
     for (int i = 0; i < kin::kJacks; ++i)
         if (o.allowed_mps[static_cast<std::size_t>(i)] != in.velocity_cmd_mps[static_cast<std::size_t>(i)]) o.restricted = true;
-    return o;
 }
 
 void Supervisor::updateState() {

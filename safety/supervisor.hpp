@@ -131,6 +131,13 @@ private:
     void recoveryMove(const Input& in, kin::Lengths& allowed);
     void environment(const Input& in);
     void updateState();
+    // The stages of tick(), in their order.
+    void checkInterlocks(const Input& in);
+    void checkDevices(const Input& in);
+    void checkMainAgainstAux(const Input& in, bool pose_ok, Output& o);
+    void checkCommands(const Input& in);
+    void checkTarget(const Input& in);
+    void fillOutputs(const Input& in, bool pose_ok, Output& o);
 
     kin::Geometry m_g;
     Limits m_lim;
