@@ -170,7 +170,21 @@ Supervisor::Excess Supervisor::softExcess(const kin::Lengths& L, const kin::Moun
     return x;
 }
 
+// The independent position path: aux lengths -> own FK -> limits -> measured speeds. False (and the
+// pose and speed history dropped) when a reading or the FK fails.
 bool Supervisor::auxPose(const Input& in) {
+    if (!readAuxLengths(in) || !solveAuxPose()) {
+        m_have_pose = false;
+        m_hist_n = 0;
+        return false;
+    }
+    checkAuxLimits();
+    checkAuxSpeed(in);
+    return true;
+}
+
+// The six aux readings into m_L (valid, fresh, inside the encoder's range), then the leg lengths.
+bool Supervisor::readAuxLengths(const Input& in) {
     bool ok = true;
     // Stale: older than aux_max_age_s and older than the tick that many nominal ticks back.
     const std::int64_t max_age_ns = static_cast<std::int64_t>(m_lim.aux_max_age_s * 1e9);
@@ -196,16 +210,17 @@ bool Supervisor::auxPose(const Input& in) {
             m_L[static_cast<std::size_t>(i)] = m_scale.toMetres(r.counts);
         }
     }
-    if (!ok) {
-        m_have_pose = false;
-        m_hist_n = 0;
-        return false;
-    }
+    if (!ok) return false;
     for (int i = 0; i < kin::kJacks; ++i) {
         const double L = m_L[static_cast<std::size_t>(i)];
         if (L < m_lim.leg_min_m - m_lim.leg_tolerance_m) raise(Cause::LegLength, i, L, m_lim.leg_min_m);
         else if (L > m_lim.leg_max_m + m_lim.leg_tolerance_m) raise(Cause::LegLength, i, L, m_lim.leg_max_m);
     }
+    return true;
+}
+
+// The own FK, warm from the last pose (cold when that fails), and what follows from the pose.
+bool Supervisor::solveAuxPose() {
     kin::Pose pose;
     kin::FkResult fr;
     fr.status = kin::FkStatus::NoConvergence;
@@ -214,8 +229,6 @@ bool Supervisor::auxPose(const Input& in) {
     if (!warm) fr = m_fk.solveCold(m_L, pose);
     if (fr.status != kin::FkStatus::Ok) {
         raise(Cause::AuxFk, -1, static_cast<double>(fr.status), 0.0);
-        m_have_pose = false;
-        m_hist_n = 0;
         return false;
     }
     // At rest the warm solve returns last tick's pose itself: its legs, u-joint angle and mount
@@ -230,7 +243,11 @@ bool Supervisor::auxPose(const Input& in) {
         kin::mountFromPose(m_g, m_pose, m_have_pose ? m_angles.az : 0.0, m_angles);
     }
     m_have_pose = true;
+    return true;
+}
 
+// Elevation, hexpol and u-joint limits (hard and soft) of the aux pose.
+void Supervisor::checkAuxLimits() {
     const double ta = m_lim.angle_tolerance_rad;
     if (m_angles.el < m_lim.el_min_rad - ta) raise(Cause::Elevation, -1, m_angles.el, m_lim.el_min_rad);
     if (std::fabs(m_angles.hexpol) > m_lim.hexpol_max_rad + ta)
@@ -239,7 +256,9 @@ bool Supervisor::auxPose(const Input& in) {
     if (m_angles.el < m_lim.el_soft_rad || std::fabs(m_angles.hexpol) > m_lim.hexpol_soft_rad ||
         m_uj_max > m_lim.ujoint_soft_rad)
         raise(Cause::SoftLimit, -1, m_angles.el, m_lim.el_soft_rad);
+}
 
+void Supervisor::checkAuxSpeed(const Input& in) {
     // Aux speed over a window of ticks (quantisation 0.46 um / 20 ms = 0.02 mm/s).
     const int w = m_lim.speed_window_ticks < 1 ? 1 : (m_lim.speed_window_ticks >= kSpeedRing ? kSpeedRing - 1 : m_lim.speed_window_ticks);
     m_hist[static_cast<std::size_t>(m_hist_head)] = m_L;
@@ -260,7 +279,6 @@ bool Supervisor::auxPose(const Input& in) {
             }
         }
     }
-    return true;
 }
 
 kin::Pose stopPoseFirstOrder(const kin::Pose& pose, const kin::LegSet& legs, const kin::Lu6& lu,

@@ -124,6 +124,10 @@ private:
     };
     void raise(Cause c, int index, double value, double limit);
     bool auxPose(const Input& in);
+    bool readAuxLengths(const Input& in);
+    bool solveAuxPose();
+    void checkAuxLimits();
+    void checkAuxSpeed(const Input& in);
     Excess hardExcess(const kin::Lengths& L, const kin::MountAngles& m, double ujoint) const;
     Excess softExcess(const kin::Lengths& L, const kin::MountAngles& m, double ujoint) const;
     bool predictStop(const kin::Lengths& v, kin::Lengths& Lstop, kin::MountAngles& m, double& uj) const;

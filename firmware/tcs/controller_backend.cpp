@@ -25,6 +25,54 @@ bool ControllerBackend::submit(const Command& c, Inflight who) {
 
 bool ControllerBackend::submitInternal(const Command& c) { return submit(c, Inflight::Internal); }
 
+namespace {
+// TRACK: the target in its frame and the polarisation mode.
+Command trackCommand(const Request& r) {
+    Command c;
+    c.kind = r.frame == TrackFrame::RaDec   ? Command::Kind::TrackRaDec
+             : r.frame == TrackFrame::HaDec ? Command::Kind::TrackHaDec
+                                            : Command::Kind::TrackAzEl;
+    c.ra = r.ra;
+    c.ha = r.ha;
+    c.dec = r.dec;
+    c.az = r.az;
+    c.el = r.el;
+    c.pmra_masyr = r.pmra_masyr;
+    c.pmdec_masyr = r.pmdec_masyr;
+    c.pol = r.pol == PolMode::Skypol ? fw::PolMode::SkypolConst : fw::PolMode::HexpolConst;
+    c.pol_value = r.pol_value;
+    return c;
+}
+}  // namespace
+
+// CORR switches and mode, DUT1, SITE: applied here at once (nothing moves), replied Done.
+Exec ControllerBackend::applySetting(const Request& r, char* reply, std::size_t cap) {
+    corr::Switches sw = m_ctrl.servo().state().switches;
+    switch (r.op) {
+        case Op::CorrSwitch:
+            sw.enabled = r.on ? (sw.enabled | r.corr_bits) : (sw.enabled & ~r.corr_bits);
+            m_ctrl.servo().setSwitches(sw);
+            std::snprintf(reply, cap, "OK CORR 0x%02x\r\n", sw.enabled & 0xFFu);
+            break;
+        case Op::CorrMode:
+            sw.mode = r.optical ? corr::Mode::Optical : corr::Mode::Radio;
+            m_ctrl.servo().setSwitches(sw);
+            put(reply, cap, r.optical ? "OK CORR MODE OPTICAL\r\n" : "OK CORR MODE RADIO\r\n");
+            break;
+        case Op::Dut1:
+            m_dut1_s = r.dut1_s;
+            m_ctrl.modes().tracker().setSite(m_site, m_dut1_s);
+            std::snprintf(reply, cap, "OK DUT1 %.6f\r\n", m_dut1_s);
+            break;
+        default:  // Op::Site
+            m_site = kin::Site{r.lat, r.lon, r.height_m};
+            m_ctrl.modes().tracker().setSite(m_site, m_dut1_s);
+            std::snprintf(reply, cap, "OK SITE %.6f %.6f %.1f\r\n", r.lat * kRadToDeg, r.lon * kRadToDeg, r.height_m);
+            break;
+    }
+    return Exec::Done;
+}
+
 Exec ControllerBackend::execute(const Request& r, char* reply, std::size_t cap) {
     Command c;
     switch (r.op) {
@@ -37,20 +85,7 @@ Exec ControllerBackend::execute(const Request& r, char* reply, std::size_t cap) 
         case Op::Stow: c.kind = Command::Kind::Stow; break;
         case Op::Stop: c.kind = Command::Kind::Stop; break;
         case Op::Neutral: c.kind = Command::Kind::Neutral; break;
-        case Op::Track:
-            c.kind = r.frame == TrackFrame::RaDec ? Command::Kind::TrackRaDec
-                     : r.frame == TrackFrame::HaDec ? Command::Kind::TrackHaDec
-                                                    : Command::Kind::TrackAzEl;
-            c.ra = r.ra;
-            c.ha = r.ha;
-            c.dec = r.dec;
-            c.az = r.az;
-            c.el = r.el;
-            c.pmra_masyr = r.pmra_masyr;
-            c.pmdec_masyr = r.pmdec_masyr;
-            c.pol = r.pol == PolMode::Skypol ? fw::PolMode::SkypolConst : fw::PolMode::HexpolConst;
-            c.pol_value = r.pol_value;
-            break;
+        case Op::Track: c = trackCommand(r); break;
         case Op::Offset:
             c.kind = Command::Kind::Offsets;
             c.az = r.daz;
@@ -74,30 +109,10 @@ Exec ControllerBackend::execute(const Request& r, char* reply, std::size_t cap) 
             break;
         case Op::ProtrackStart: c.kind = Command::Kind::ProtrackStart; break;
         case Op::Reset: c.kind = Command::Kind::Reset; break;
-        case Op::CorrSwitch: {
-            corr::Switches sw = m_ctrl.servo().state().switches;
-            sw.enabled = r.on ? (sw.enabled | r.corr_bits) : (sw.enabled & ~r.corr_bits);
-            m_ctrl.servo().setSwitches(sw);
-            std::snprintf(reply, cap, "OK CORR 0x%02x\r\n", sw.enabled & 0xFFu);
-            return Exec::Done;
-        }
-        case Op::CorrMode: {
-            corr::Switches sw = m_ctrl.servo().state().switches;
-            sw.mode = r.optical ? corr::Mode::Optical : corr::Mode::Radio;
-            m_ctrl.servo().setSwitches(sw);
-            put(reply, cap, r.optical ? "OK CORR MODE OPTICAL\r\n" : "OK CORR MODE RADIO\r\n");
-            return Exec::Done;
-        }
+        case Op::CorrSwitch:
+        case Op::CorrMode:
         case Op::Dut1:
-            m_dut1_s = r.dut1_s;
-            m_ctrl.modes().tracker().setSite(m_site, m_dut1_s);
-            std::snprintf(reply, cap, "OK DUT1 %.6f\r\n", m_dut1_s);
-            return Exec::Done;
-        case Op::Site:
-            m_site = kin::Site{r.lat, r.lon, r.height_m};
-            m_ctrl.modes().tracker().setSite(m_site, m_dut1_s);
-            std::snprintf(reply, cap, "OK SITE %.6f %.6f %.1f\r\n", r.lat * kRadToDeg, r.lon * kRadToDeg, r.height_m);
-            return Exec::Done;
+        case Op::Site: return applySetting(r, reply, cap);
         default: {
             char why[kMaxReason];
             std::snprintf(why, sizeof why, "%s not available yet (the controller has no such mode)", opName(r.op));

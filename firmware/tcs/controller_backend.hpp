@@ -41,6 +41,7 @@ private:
     Controller& m_ctrl;
     enum class Inflight : std::uint8_t { None, Client, Internal };
     bool submit(const Command& c, Inflight who);
+    Exec applySetting(const Request& r, char* reply, std::size_t cap);
 
     Inflight m_inflight = Inflight::None;
     bool m_taken = false;
