@@ -52,9 +52,9 @@ struct Command {
 
 // Devices of one build, by reference.
 struct Devices {
-    std::array<hal::JackDrive*, 6> drives{};
-    std::array<hal::AbsoluteEncoder*, 6> main{};
-    std::array<hal::AbsoluteEncoder*, 6> aux{};
+    std::array<hal::JackDrive*, kin::kJackCount> drives{};
+    std::array<hal::AbsoluteEncoder*, kin::kJackCount> main{};
+    std::array<hal::AbsoluteEncoder*, kin::kJackCount> aux{};
     hal::LimitSwitches* limits = nullptr;
     hal::TemperatureSensors* temperatures = nullptr;  // optional: thermal corrections
     hal::WeatherStation* weather = nullptr;           // optional: refraction, wind
@@ -98,6 +98,20 @@ private:
     static void taskComms(void* self);
     static void taskTelemetry(void* self);
     static void taskSlow(void* self);  // 1 Hz: slow corrections (thermal), apparent place
+
+public:
+    // The task table (docs/scheduler.md): period and offset in 5 ms ticks, budget in us. Safety runs
+    // after the servo in the same tick, before the setpoints leave (the servo's setVelocity is vetoed
+    // by safety's hold). Checked at compile time below (controller.cpp).
+    static constexpr std::array<TaskSpec, 5> kTasks = {{
+        {"servo", 1, 0, 1000, &Controller::taskServo, nullptr},
+        {"safety", 1, 0, 200, &Controller::taskSafety, nullptr},
+        {"comms", 1, 0, 200, &Controller::taskComms, nullptr},
+        {"telemetry", 20, 1, 200, &Controller::taskTelemetry, nullptr},
+        {"slow", 200, 3, 2000, &Controller::taskSlow, nullptr},
+    }};
+
+private:
 
     const kin::Geometry& m_g;
     Devices m_dev;

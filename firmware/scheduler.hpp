@@ -1,4 +1,4 @@
-// fw::Scheduler: the cooperative 5 ms tick scheduler (DESIGN.md section 6) with its constexpr task
+// fw::Scheduler: the cooperative 5 ms tick scheduler (docs/scheduler.md) with its constexpr task
 // table, per-task timing statistics (overruns, slips) and fw::TickLoop, the absolute-deadline run loop.
 #pragma once
 #include <array>
@@ -9,8 +9,9 @@
 
 namespace fw {
 
-constexpr std::int64_t kTickNs = 5'000'000;  // base tick 5 ms
-constexpr std::uint32_t kTicksPerSecond = 200;
+using hal::kTickNs;  // base tick 5 ms (hal/clock.hpp)
+using hal::kTickS;
+using hal::kTicksPerSecond;
 constexpr std::size_t kMaxTasks = 16;
 
 using TaskFn = void (*)(void* ctx);
@@ -38,6 +39,14 @@ constexpr bool taskTableValid(const std::array<TaskSpec, N>& table) {
     for (std::size_t i = 0; i < N; ++i)
         if (!taskSpecValid(table[i])) return false;
     return true;
+}
+
+// Sum of the table's budgets, us: all tasks due in one tick must fit in it.
+template <std::size_t N>
+constexpr std::uint64_t taskBudgetsUs(const std::array<TaskSpec, N>& table) {
+    std::uint64_t sum = 0;
+    for (std::size_t i = 0; i < N; ++i) sum += table[i].budget_us;
+    return sum;
 }
 
 struct TaskStats {

@@ -6,6 +6,7 @@
 #include "corrections/correction_set.hpp"
 #include "firmware/modes.hpp"
 #include "firmware/servo_law.hpp"
+#include "firmware/scheduler.hpp"
 #include "hal/encoder.hpp"
 #include "hal/jack_drive.hpp"
 #include "hal/temperature.hpp"
@@ -17,7 +18,7 @@ namespace fw {
 constexpr int kMaxDelayTicks = 3;
 
 struct ServoConfig {
-    double dt_s = 0.005;
+    double dt_s = kTickS;
     double kp_per_s = 8.0;          // position loop gain (1/s), well inside the 20 ms drive lag
     double lag_s = 0.020;           // drive velocity-loop lag (s), led by the feed-forward
     double vmax_mps = 0.020;        // jack stroke rate limit
@@ -66,8 +67,8 @@ struct ServoState {
 
 class Servo final : public MountFrame {
 public:
-    Servo(const kin::Geometry& g, ModeManager& modes, const std::array<hal::JackDrive*, 6>& drives,
-          const std::array<hal::AbsoluteEncoder*, 6>& main, const ServoConfig& cfg = ServoConfig());
+    Servo(const kin::Geometry& g, ModeManager& modes, const std::array<hal::JackDrive*, kin::kJackCount>& drives,
+          const std::array<hal::AbsoluteEncoder*, kin::kJackCount>& main, const ServoConfig& cfg = ServoConfig());
 
     // Reads the encoders, finds the pose by a cold FK and hands it to the mode manager; enables the
     // drives. Returns false (and sets a fault) when the position cannot be established.
@@ -138,8 +139,8 @@ private:
     const kin::Geometry& m_nominal;  // as loaded; m_geo is it with the cone's thermal shift (B4/B5)
     kin::Geometry m_geo;
     ModeManager& m_modes;
-    std::array<hal::JackDrive*, 6> m_drives;
-    std::array<hal::AbsoluteEncoder*, 6> m_main;
+    std::array<hal::JackDrive*, kin::kJackCount> m_drives;
+    std::array<hal::AbsoluteEncoder*, kin::kJackCount> m_main;
     ServoConfig m_cfg;
     kin::ForwardKinematics m_fk;
     kin::FkWarm m_fk_warm;  // the feedback FK's state (locate): s.actual_pose followed tick by tick

@@ -148,7 +148,7 @@ void Supervisor::raise(Cause c, int index, double value, double limit) {
 Supervisor::Excess Supervisor::hardExcess(const kin::Lengths& L, const kin::MountAngles& m, double uj) const {
     Excess x;
     const double tl = m_lim.leg_tolerance_m, ta = m_lim.angle_tolerance_rad;
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < kin::kJacks; ++i) {
         x.leg = dmax(x.leg, (m_lim.leg_min_m - tl) - L[i]);
         x.leg = dmax(x.leg, L[i] - (m_lim.leg_max_m + tl));
     }
@@ -160,7 +160,7 @@ Supervisor::Excess Supervisor::hardExcess(const kin::Lengths& L, const kin::Moun
 
 Supervisor::Excess Supervisor::softExcess(const kin::Lengths& L, const kin::MountAngles& m, double uj) const {
     Excess x;
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < kin::kJacks; ++i) {
         x.leg = dmax(x.leg, m_lim.leg_min_m - L[i]);
         x.leg = dmax(x.leg, L[i] - m_lim.leg_max_m);
     }
@@ -170,7 +170,21 @@ Supervisor::Excess Supervisor::softExcess(const kin::Lengths& L, const kin::Moun
     return x;
 }
 
+// The independent position path: aux lengths -> own FK -> limits -> measured speeds. False (and the
+// pose and speed history dropped) when a reading or the FK fails.
 bool Supervisor::auxPose(const Input& in) {
+    if (!readAuxLengths(in) || !solveAuxPose()) {
+        m_have_pose = false;
+        m_hist_n = 0;
+        return false;
+    }
+    checkAuxLimits();
+    checkAuxSpeed(in);
+    return true;
+}
+
+// The six aux readings into m_L (valid, fresh, inside the encoder's range), then the leg lengths.
+bool Supervisor::readAuxLengths(const Input& in) {
     bool ok = true;
     // Stale: older than aux_max_age_s and older than the tick that many nominal ticks back.
     const std::int64_t max_age_ns = static_cast<std::int64_t>(m_lim.aux_max_age_s * 1e9);
@@ -180,7 +194,7 @@ bool Supervisor::auxPose(const Input& in) {
         oldest_ok_ns = std::min(oldest_ok_ns, m_tick_ns[(m_ticks_seen - back) % m_tick_ns.size()]);
     m_tick_ns[m_ticks_seen % m_tick_ns.size()] = in.now_ns;
     ++m_ticks_seen;
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < kin::kJacks; ++i) {
         const hal::EncoderReading& r = in.aux[static_cast<std::size_t>(i)];
         if (!r.valid) {
             raise(Cause::AuxInvalid, i, 0.0, 0.0);
@@ -196,16 +210,17 @@ bool Supervisor::auxPose(const Input& in) {
             m_L[static_cast<std::size_t>(i)] = m_scale.toMetres(r.counts);
         }
     }
-    if (!ok) {
-        m_have_pose = false;
-        m_hist_n = 0;
-        return false;
-    }
-    for (int i = 0; i < 6; ++i) {
+    if (!ok) return false;
+    for (int i = 0; i < kin::kJacks; ++i) {
         const double L = m_L[static_cast<std::size_t>(i)];
         if (L < m_lim.leg_min_m - m_lim.leg_tolerance_m) raise(Cause::LegLength, i, L, m_lim.leg_min_m);
         else if (L > m_lim.leg_max_m + m_lim.leg_tolerance_m) raise(Cause::LegLength, i, L, m_lim.leg_max_m);
     }
+    return true;
+}
+
+// The own FK, warm from the last pose (cold when that fails), and what follows from the pose.
+bool Supervisor::solveAuxPose() {
     kin::Pose pose;
     kin::FkResult fr;
     fr.status = kin::FkStatus::NoConvergence;
@@ -214,8 +229,6 @@ bool Supervisor::auxPose(const Input& in) {
     if (!warm) fr = m_fk.solveCold(m_L, pose);
     if (fr.status != kin::FkStatus::Ok) {
         raise(Cause::AuxFk, -1, static_cast<double>(fr.status), 0.0);
-        m_have_pose = false;
-        m_hist_n = 0;
         return false;
     }
     // At rest the warm solve returns last tick's pose itself: its legs, u-joint angle and mount
@@ -230,7 +243,11 @@ bool Supervisor::auxPose(const Input& in) {
         kin::mountFromPose(m_g, m_pose, m_have_pose ? m_angles.az : 0.0, m_angles);
     }
     m_have_pose = true;
+    return true;
+}
 
+// Elevation, hexpol and u-joint limits (hard and soft) of the aux pose.
+void Supervisor::checkAuxLimits() {
     const double ta = m_lim.angle_tolerance_rad;
     if (m_angles.el < m_lim.el_min_rad - ta) raise(Cause::Elevation, -1, m_angles.el, m_lim.el_min_rad);
     if (std::fabs(m_angles.hexpol) > m_lim.hexpol_max_rad + ta)
@@ -239,7 +256,9 @@ bool Supervisor::auxPose(const Input& in) {
     if (m_angles.el < m_lim.el_soft_rad || std::fabs(m_angles.hexpol) > m_lim.hexpol_soft_rad ||
         m_uj_max > m_lim.ujoint_soft_rad)
         raise(Cause::SoftLimit, -1, m_angles.el, m_lim.el_soft_rad);
+}
 
+void Supervisor::checkAuxSpeed(const Input& in) {
     // Aux speed over a window of ticks (quantisation 0.46 um / 20 ms = 0.02 mm/s).
     const int w = m_lim.speed_window_ticks < 1 ? 1 : (m_lim.speed_window_ticks >= kSpeedRing ? kSpeedRing - 1 : m_lim.speed_window_ticks);
     m_hist[static_cast<std::size_t>(m_hist_head)] = m_L;
@@ -252,7 +271,7 @@ bool Supervisor::auxPose(const Input& in) {
         const int old = (head - w + kSpeedRing) % kSpeedRing;
         const double dt = static_cast<double>(m_hist_t[static_cast<std::size_t>(head)] - m_hist_t[static_cast<std::size_t>(old)]) * 1e-9;
         if (dt > 0) {
-            for (int i = 0; i < 6; ++i) {
+            for (int i = 0; i < kin::kJacks; ++i) {
                 const double v = (m_hist[static_cast<std::size_t>(head)][static_cast<std::size_t>(i)] -
                                   m_hist[static_cast<std::size_t>(old)][static_cast<std::size_t>(i)]) / dt;
                 m_out.aux_speed_max_mps = dmax(m_out.aux_speed_max_mps, std::fabs(v));
@@ -260,13 +279,12 @@ bool Supervisor::auxPose(const Input& in) {
             }
         }
     }
-    return true;
 }
 
 kin::Pose stopPoseFirstOrder(const kin::Pose& pose, const kin::LegSet& legs, const kin::Lu6& lu,
                              const kin::Lengths& Ls) {
-    double dL[6], tw[6];
-    for (int i = 0; i < 6; ++i) dL[i] = Ls[static_cast<std::size_t>(i)] - legs.length[i];
+    double dL[kin::kJackCount], tw[kin::kJackCount];
+    for (int i = 0; i < kin::kJacks; ++i) dL[i] = Ls[static_cast<std::size_t>(i)] - legs.length[i];
     lu.solve(dL, tw);  // (v, w): dL_i = u_i . (v + w x arm_i), as kin::ForwardKinematics
     kin::Pose p = pose;
     p.t += kin::Vec3(tw[0], tw[1], tw[2]);
@@ -281,7 +299,7 @@ kin::Pose stopPoseFirstOrder(const kin::Pose& pose, const kin::LegSet& legs, con
 // full FK's pose is inside them too and every excess the callers compare is the same: zero for the
 // angles, the exact Ls for the legs); otherwise, or without this tick's Jacobian, the full FK.
 bool Supervisor::predictStop(const kin::Lengths& v, kin::Lengths& Ls, kin::MountAngles& m, double& uj) const {
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < kin::kJacks; ++i) {
         const double s = std::fabs(v[static_cast<std::size_t>(i)]);
         const double d = s * m_lim.reaction_s + s * s / (2.0 * m_lim.stop_decel_mps2);
         Ls[static_cast<std::size_t>(i)] = m_L[static_cast<std::size_t>(i)] + (v[static_cast<std::size_t>(i)] < 0 ? -d : d);
@@ -322,7 +340,7 @@ void Supervisor::envelope(const Input& in, kin::Lengths& allowed) {
     allowed = in.velocity_cmd_mps;
     double k = 1.0;
     bool moving = false;
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < kin::kJacks; ++i) {
         const double v = allowed[static_cast<std::size_t>(i)];
         const double L = m_L[static_cast<std::size_t>(i)];
         if (v == 0.0) continue;
@@ -370,7 +388,7 @@ void Supervisor::recoveryMove(const Input& in, kin::Lengths& allowed) {
     // A limit switch being recovered from: only moves that shorten the path back (no further
     // outward on a jack at its end switch).
     if (ok && (m_exempt & causeBit(Cause::LimitSwitch))) {
-        for (int i = 0; i < 6; ++i) {
+        for (int i = 0; i < kin::kJacks; ++i) {
             const double v = allowed[static_cast<std::size_t>(i)];
             if ((in.limits.jackLow(i) && v < 0) || (in.limits.jackHigh(i) && v > 0)) ok = false;
         }
@@ -425,17 +443,29 @@ const Output& Supervisor::tick(const Input& in) {
     m_lu_ok = false;
     m_last_limits = in.limits;
     Output& o = m_out;
+    checkInterlocks(in);
+    checkDevices(in);
+    const bool pose_ok = auxPose(in);  // the independent position path
+    checkMainAgainstAux(in, pose_ok, o);
+    checkCommands(in);
+    checkTarget(in);
+    environment(in);
+    updateState();
+    fillOutputs(in, pose_ok, o);
+    return o;
+}
 
-    // Interlocks first: e-stop and switches (fail safe on a lost I/O node).
+// Interlocks first: e-stop and switches (fail safe on a lost I/O node).
+void Supervisor::checkInterlocks(const Input& in) {
     if (!in.limits.valid) {
         raise(Cause::LimitIoLost, -1, 0.0, 0.0);
     } else {
         if (in.limits.estop) raise(Cause::EStop, -1, 1.0, 0.0);
         for (int j = 0; j < hal::kUJointCount; ++j)
             if (in.limits.ujoint(j)) raise(Cause::LimitSwitch, j, static_cast<double>(in.limits.ujoint_mask), 0.0);
-        for (int i = 0; i < 6; ++i) {
-            if (in.limits.jackLow(i)) raise(Cause::LimitSwitch, 12 + i, static_cast<double>(in.limits.jack_low_mask), 0.0);
-            if (in.limits.jackHigh(i)) raise(Cause::LimitSwitch, 18 + i, static_cast<double>(in.limits.jack_high_mask), 0.0);
+        for (int i = 0; i < kin::kJacks; ++i) {
+            if (in.limits.jackLow(i)) raise(Cause::LimitSwitch, hal::jackLowSwitch(i), static_cast<double>(in.limits.jack_low_mask), 0.0);
+            if (in.limits.jackHigh(i)) raise(Cause::LimitSwitch, hal::jackHighSwitch(i), static_cast<double>(in.limits.jack_high_mask), 0.0);
         }
         // In Recovery the switches open at the reset are exempt; any other one is a new fault.
         if (m_state == State::Recovery && (m_active & causeBit(Cause::LimitSwitch))) {
@@ -449,9 +479,11 @@ const Output& Supervisor::tick(const Input& in) {
             }
         }
     }
+}
 
-    // Drives, watchdog, bus.
-    for (int i = 0; i < 6; ++i) {
+// Drives, watchdog, bus.
+void Supervisor::checkDevices(const Input& in) {
+    for (int i = 0; i < kin::kJacks; ++i) {
         const std::uint16_t code = in.drive_fault[static_cast<std::size_t>(i)];
         if (in.drive_state[static_cast<std::size_t>(i)] == hal::DriveState::Fault || code != hal::drive_fault::kNone)
             raise(Cause::DriveFault, i, static_cast<double>(code), 0.0);
@@ -468,11 +500,10 @@ const Output& Supervisor::tick(const Input& in) {
         if (in.emcy_code[static_cast<std::size_t>(n)] != 0)
             raise(Cause::Emcy, n, static_cast<double>(in.emcy_code[static_cast<std::size_t>(n)]), 0.0);
     }
+}
 
-    // The independent position path.
-    const bool pose_ok = auxPose(in);
-
-    // Main encoders (as the servo reports them) against the aux path.
+// Main encoders (as the servo reports them) against the aux path.
+void Supervisor::checkMainAgainstAux(const Input& in, bool pose_ok, Output& o) {
     o.main_aux_max_m = 0.0;
     o.main_aux_pointing_rad = 0.0;
     bool main_ok = in.main_valid;
@@ -480,8 +511,8 @@ const Output& Supervisor::tick(const Input& in) {
     if (!main_ok) {
         raise(Cause::MainInvalid, -1, 0.0, 0.0);
     } else if (pose_ok) {
-        double dL[6];
-        for (int i = 0; i < 6; ++i) {
+        double dL[kin::kJackCount];
+        for (int i = 0; i < kin::kJacks; ++i) {
             const double d = in.main_m[static_cast<std::size_t>(i)] - m_L[static_cast<std::size_t>(i)];
             dL[i] = d;
             o.main_aux_max_m = dmax(o.main_aux_max_m, std::fabs(d));
@@ -494,7 +525,7 @@ const Output& Supervisor::tick(const Input& in) {
         if (!m_lu_at_legs) aw.pivot_ratio = aw.lu.factor(m_legs.unit.data(), m_legs.arm.data());
         m_lu_at_legs = true;
         m_lu_ok = aw.pivot_ratio > 0.0;  // 0: exactly singular
-        double tw[6];
+        double tw[kin::kJackCount];
         aw.lu.solve(dL, tw);
         const kin::Vec3 w(tw[3], tw[4], tw[5]);
         const kin::Vec3 p = kin::pointingVector(m_g, m_pose);
@@ -503,9 +534,11 @@ const Output& Supervisor::tick(const Input& in) {
         if (!(o.main_aux_pointing_rad <= m_lim.main_aux_pointing_max_rad))
             raise(Cause::MainAuxPointing, -1, o.main_aux_pointing_rad, m_lim.main_aux_pointing_max_rad);
     }
+}
 
-    // Commanded velocities: speed and acceleration (only increases of speed; stops are fine).
-    for (int i = 0; i < 6; ++i) {
+// Commanded velocities: speed and acceleration (only increases of speed; stops are fine).
+void Supervisor::checkCommands(const Input& in) {
+    for (int i = 0; i < kin::kJacks; ++i) {
         const double v = in.velocity_cmd_mps[static_cast<std::size_t>(i)];
         const double prev = m_prev_cmd[static_cast<std::size_t>(i)];
         if (!finite(v) || std::fabs(v) > m_lim.speed_cmd_max_mps) {
@@ -516,12 +549,14 @@ const Output& Supervisor::tick(const Input& in) {
         if (inc > m_lim.accel_cmd_max_mps2 * m_lim.dt_s)
             raise(Cause::AccelCommand, i, inc / m_lim.dt_s, m_lim.accel_cmd_max_mps2);
     }
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < kin::kJacks; ++i) {
         const double v = in.velocity_cmd_mps[static_cast<std::size_t>(i)];
         m_prev_cmd[static_cast<std::size_t>(i)] = finite(v) ? v : 0.0;
     }
+}
 
-    // The commanded target against the workspace.
+// The commanded target against the workspace.
+void Supervisor::checkTarget(const Input& in) {
     if (in.has_target) {
         const kin::MountAngles& t = in.target;
         const double ta = m_lim.angle_tolerance_rad;
@@ -534,11 +569,11 @@ const Output& Supervisor::tick(const Input& in) {
         else if (std::fabs(t.hexpol) > m_lim.hexpol_max_rad + ta)
             raise(Cause::TargetOutside, -1, t.hexpol, m_lim.hexpol_max_rad);
     }
+}
 
-    environment(in);
-    updateState();
-
-    // Outputs.
+// What the monitor acts on: state, causes, the aux path's figures, the stow and quick-stop requests,
+// the veto or the allowed speeds.
+void Supervisor::fillOutputs(const Input& in, bool pose_ok, Output& o) {
     o.state = m_state;
     o.active = m_active;
     o.latched = m_latched;
@@ -564,9 +599,8 @@ const Output& Supervisor::tick(const Input& in) {
         else envelope(in, o.allowed_mps);
     }
     o.restricted = false;
-    for (int i = 0; i < 6; ++i)
+    for (int i = 0; i < kin::kJacks; ++i)
         if (o.allowed_mps[static_cast<std::size_t>(i)] != in.velocity_cmd_mps[static_cast<std::size_t>(i)]) o.restricted = true;
-    return o;
 }
 
 void Supervisor::updateState() {

@@ -19,12 +19,12 @@ constexpr std::int32_t kNodeNotMonitored = -1;
 // Everything the supervisor looks at in one tick.
 struct Input {
     std::int64_t now_ns = 0;  // monotonic
-    std::array<hal::EncoderReading, 6> aux{};  // auxiliary encoders (second bus)
+    std::array<hal::EncoderReading, kin::kJackCount> aux{};  // auxiliary encoders (second bus)
     kin::Lengths main_m{};                      // main encoder lengths as the servo reports them
     bool main_valid = true;
     hal::LimitSnapshot limits{};
-    std::array<hal::DriveState, 6> drive_state{};
-    std::array<std::uint16_t, 6> drive_fault{};
+    std::array<hal::DriveState, kin::kJackCount> drive_state{};
+    std::array<std::uint16_t, kin::kJackCount> drive_fault{};
     kin::Lengths velocity_cmd_mps{};            // the setpoints about to be sent
     std::uint32_t servo_consecutive_overruns = 0;
     // Per node ages in ms; kNodeNotMonitored (-1) for nodes not on the bus (host-sim: 0).
@@ -63,7 +63,7 @@ struct Output {
     double aux_speed_max_mps = 0.0;
 };
 
-enum class ResetResult : std::uint8_t {
+enum class [[nodiscard]] ResetResult : std::uint8_t {
     Accepted,          // back to Normal/Warning, or into Recovery when outside the soft limits
     NothingToReset,
     CausePersists,     // a latched non-position cause is still present (see refusal cause)
@@ -72,7 +72,7 @@ enum class ResetResult : std::uint8_t {
 };
 const char* resetResultName(ResetResult r);
 
-enum class CommandCheck : std::uint8_t {
+enum class [[nodiscard]] CommandCheck : std::uint8_t {
     Ok,
     NotANumber,
     BelowElevationLimit,
@@ -124,6 +124,10 @@ private:
     };
     void raise(Cause c, int index, double value, double limit);
     bool auxPose(const Input& in);
+    bool readAuxLengths(const Input& in);
+    bool solveAuxPose();
+    void checkAuxLimits();
+    void checkAuxSpeed(const Input& in);
     Excess hardExcess(const kin::Lengths& L, const kin::MountAngles& m, double ujoint) const;
     Excess softExcess(const kin::Lengths& L, const kin::MountAngles& m, double ujoint) const;
     bool predictStop(const kin::Lengths& v, kin::Lengths& Lstop, kin::MountAngles& m, double& uj) const;
@@ -131,6 +135,13 @@ private:
     void recoveryMove(const Input& in, kin::Lengths& allowed);
     void environment(const Input& in);
     void updateState();
+    // The stages of tick(), in their order.
+    void checkInterlocks(const Input& in);
+    void checkDevices(const Input& in);
+    void checkMainAgainstAux(const Input& in, bool pose_ok, Output& o);
+    void checkCommands(const Input& in);
+    void checkTarget(const Input& in);
+    void fillOutputs(const Input& in, bool pose_ok, Output& o);
 
     kin::Geometry m_g;
     Limits m_lim;

@@ -7,9 +7,9 @@
 #include <sstream>
 #include <string>
 
-#include "host-sim/cli.hpp"
-#include "host-sim/text_file.hpp"
 #include "host-sim/pointing/pointing_sim.hpp"
+#include "host-sim/sim/cli.hpp"
+#include "host-sim/sim/text_file.hpp"
 
 namespace {
 const char* kUsage =

@@ -12,10 +12,10 @@
 #include <string>
 #include <sys/stat.h>
 
-#include "host-sim/cli.hpp"
-#include "host-sim/plant_file.hpp"
-#include "host-sim/run.hpp"
-#include "host-sim/text_file.hpp"
+#include "host-sim/sim/cli.hpp"
+#include "host-sim/sim/plant_file.hpp"
+#include "host-sim/sim/run.hpp"
+#include "host-sim/sim/text_file.hpp"
 
 namespace {
 int usage(const char* why) {

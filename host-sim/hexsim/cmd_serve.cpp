@@ -12,9 +12,9 @@
 
 #include "firmware/tcs/controller_backend.hpp"
 #include "hal/tcp_server.hpp"
-#include "host-sim/cli.hpp"
-#include "host-sim/corr_loader.hpp"
-#include "host-sim/sim_board.hpp"
+#include "host-sim/sim/cli.hpp"
+#include "host-sim/sim/corr_loader.hpp"
+#include "host-sim/sim/sim_board.hpp"
 #include "kinematics/sky.hpp"
 
 namespace {
@@ -104,15 +104,11 @@ int cmdServe(int argc, char** argv) {
     sim::SimBoard board(cfg);
     board.clock().setUtc(nowNs(CLOCK_REALTIME));  // the controller's astronomy runs on real UTC here
     if (!board.init()) { std::fprintf(stderr, "hexsim: the controller could not establish its position\n"); return 1; }
-    {   // The operator on the controller hands control to the TCS.
-        fw::Command remote;
-        remote.kind = fw::Command::Kind::SetRemote;
-        remote.source = fw::Source::Local;
-        board.controller().submit(remote);
-    }
     hal::TcpServer io;
     ServeBackend backend(board);
     fw::tcs::TcsServer tcs(io, backend, tcfg);
+    // The lifecycle serves the TCS each cycle and hands it control at its first tick (docs/architecture.md).
+    board.acu().attachTcs(&backend.base(), &tcs);
     char why[fw::tcs::kMaxReason] = {};
     if (!tcs.allowlist().parse(allow.c_str(), why)) return usage(why);
     if (!watch.empty() && !tcs.watchlist().parse(watch.c_str(), why)) return usage((std::string("--watch: ") + why).c_str());
@@ -139,10 +135,7 @@ int cmdServe(int argc, char** argv) {
     std::int64_t worst_cpu_ns = 0, sum_cpu_ns = 0, ticks = 0;
     while (!g_stop) {
         const std::int64_t tick0 = nowNs(CLOCK_MONOTONIC), cpu0 = nowNs(CLOCK_THREAD_CPUTIME_ID);
-        backend.base().setUtcNs(board.clock().utcNs());  // the controller's own UTC: replies and records agree with it
-        tcs.poll(static_cast<std::int64_t>(board.tick()) * fw::kTickNs);
-        board.step();
-        backend.base().afterTick();
+        board.step();  // TCS poll on the controller's own UTC, tick, bus: one cycle of the lifecycle
         const std::int64_t tick_ns = nowNs(CLOCK_MONOTONIC) - tick0;
         const std::int64_t cpu_ns = nowNs(CLOCK_THREAD_CPUTIME_ID) - cpu0;  // without the time the thread was not running
         if (cpu_ns > worst_cpu_ns) worst_cpu_ns = cpu_ns;

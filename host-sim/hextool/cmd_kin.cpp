@@ -8,8 +8,8 @@
 #include <sstream>
 #include <string>
 
-#include "host-sim/cli.hpp"
-#include "host-sim/text_file.hpp"
+#include "host-sim/sim/cli.hpp"
+#include "host-sim/sim/text_file.hpp"
 #include "kinematics/fk.hpp"
 #include "kinematics/mount.hpp"
 

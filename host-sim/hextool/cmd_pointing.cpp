@@ -11,8 +11,8 @@
 #include <sstream>
 #include <string>
 
-#include "host-sim/cli.hpp"
-#include "host-sim/text_file.hpp"
+#include "host-sim/sim/cli.hpp"
+#include "host-sim/sim/text_file.hpp"
 #include "host-sim/pointing/pointing_errors.hpp"
 #include "host-sim/pointing/pointing_fit.hpp"
 #include "host-sim/pointing/pointing_model.hpp"

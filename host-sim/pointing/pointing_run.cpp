@@ -1,7 +1,7 @@
 // Pointing-run CSV reader and writer (docs/pointing.md).
 #include "host-sim/pointing/pointing_run.hpp"
 
-#include "host-sim/text_file.hpp"
+#include "host-sim/sim/text_file.hpp"
 #include "textio/text_check.hpp"
 
 #include <cerrno>

@@ -7,7 +7,7 @@
 #include <erfa.h>
 
 #include "host-sim/pointing/pointing_fit.hpp"
-#include "host-sim/sim_board.hpp"
+#include "host-sim/sim/sim_board.hpp"
 #include "kinematics/mount.hpp"
 
 namespace sim {

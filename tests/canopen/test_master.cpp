@@ -3,10 +3,11 @@
 #include "CppUTest/TestHarness.h"
 #include "firmware/canopen/mount_network.hpp"
 #include "hal/can_log.hpp"
-#include "host-sim/can_nodes.hpp"
-#include "host-sim/run.hpp"
+#include "host-sim/sim/can_nodes.hpp"
+#include "host-sim/sim/run.hpp"
 #include "kinematics/ik.hpp"
 #include "tests/support/alloc_counter.hpp"
+// Device calls whose acceptance is not what a test checks are discarded with (void): it checks their effect.
 
 using namespace fw::canopen;
 
@@ -162,7 +163,7 @@ TEST(CanopenMaster, HeartbeatLossIsDetectedWithinThreePeriodsAndFaultsTheDrive) 
 TEST(CanopenMaster, DriveDetectsMasterLossAndQuickStops) {
     Net n;
     CHECK(n.link.boot(n.clock));
-    n.link.network().drive(0).enable();
+    (void)n.link.network().drive(0).enable();
     for (int k = 0; k < 10; ++k) n.tick();
     CHECK(n.link.nodes().drive(0).state() == hal::DriveState::OperationEnabled);
     // The master goes quiet (nodes keep running on their own timers).
@@ -204,10 +205,10 @@ TEST(CanopenMaster, BusOffLosesEveryNodeOfThatBus) {
     Net n;
     CHECK(n.link.boot(n.clock));
     // Error passive first (a warning), then bus off.
-    hal::SimCanBus* ep = nullptr;
+    sim::SimCanBus* ep = nullptr;
     (void)ep;
     // The master endpoint is the first one attached to bus0: reach it through the master's bus.
-    auto& bus = static_cast<hal::SimCanBus&>(n.link.network().master0().bus());
+    auto& bus = static_cast<sim::SimCanBus&>(n.link.network().master0().bus());
     bus.injectErrorFrame(hal::can_err::kCtrl, hal::can_err::kCtrlRxPassive);
     n.tick();
     CHECK_FALSE(n.link.network().anyLost());
@@ -300,9 +301,9 @@ TEST(CanopenMaster, NodeHealthOverwritesEverySlotOfAReusedSnapshot) {
 TEST(CanopenMaster, AliveNodeDeclaredLostIsStoppedByNmtAndQuickStops) {
     Net n;
     CHECK(n.link.boot(n.clock));
-    n.link.network().drive(0).enable();
+    (void)n.link.network().drive(0).enable();
     for (int k = 0; k < 10; ++k) n.tick();
-    n.link.network().drive(0).setVelocity(0.01);
+    (void)n.link.network().drive(0).setVelocity(0.01);
     for (int k = 0; k < 80; ++k) n.tick();  // the plant accelerates at 0.05 m/s^2
     CHECK(n.link.nodes().drive(0).state() == hal::DriveState::OperationEnabled);
     CHECK(n.plants.p[0].velocityMps() > 0.005);
@@ -331,7 +332,7 @@ TEST(CanopenMaster, TpdoShortcutCountsAsTheFullDispatch) {
     Master& m = n.link.network().master1();
     const MasterStats before = m.stats();
     const std::uint32_t pdos_before = m.node(0).pdos;
-    hal::SimCanBus* junk = n.link.bus1().attach();
+    sim::SimCanBus* junk = n.link.bus1().attach();
     const std::uint32_t enc0 = kEncoderNodeBase + 0;
     hal::CanFrame f = encodeEncoderTpdo(static_cast<std::uint8_t>(enc0), 1000);
     hal::CanFrame rtr = f, tpdo2 = f, nobody = f, node0 = f, ext = f;
@@ -363,7 +364,7 @@ TEST(CanopenMaster, BadFramesAreCountedAndNeverCrash) {
     CHECK(n.link.network().aux(1).read().valid);
     CHECK(n.link.network().aux(1).duplicates() >= 9);
     // Junk straight onto the bus: unknown ids, wrong DLCs, another SYNC producer, stray SDO replies.
-    hal::SimCanBus* junk = n.link.bus1().attach();
+    sim::SimCanBus* junk = n.link.bus1().attach();
     hal::CanFrame f;
     std::uint32_t seed = 12345;
     for (int k = 0; k < 2000; ++k) {
@@ -371,7 +372,7 @@ TEST(CanopenMaster, BadFramesAreCountedAndNeverCrash) {
         f.id = (seed >> 8) & 0x7FF;
         f.dlc = static_cast<std::uint8_t>((seed >> 20) % 9);
         for (auto& b : f.data) b = static_cast<std::uint8_t>(seed >> 3);
-        junk->send(f);
+        (void)junk->send(f);
         if (k % 50 == 0) n.tick();
     }
     n.tick();
@@ -516,8 +517,8 @@ TEST(CanopenSensors, ValuesRoundTripWithTheDocumentedResolution) {
     sim::SimTemperatures temps(n.clock, 280.0);
     sim::SimWeather weather(n.clock);
     for (int i = 0; i < 6; ++i)
-        for (int s = 0; s < 3; ++s) temps.setJack(i, s, 263.15 + 3.1234 * i + 0.4567 * s);  // -10 C .. +7 C
-    temps.setCone(2, 301.239);
+        for (int s = 0; s < 3; ++s) (void)temps.setJack(i, s, 263.15 + 3.1234 * i + 0.4567 * s);  // -10 C .. +7 C
+    (void)temps.setCone(2, 301.239);
     temps.setAmbient(271.004);
     hal::WeatherReading w{};
     w.pressure_pa = 68012.0;
@@ -566,7 +567,7 @@ TEST(CanopenSensors, OpenSensorReadsInvalidAndALostNodeMakesEverythingInvalid) {
     sim::SimWeather weather(n.clock);
     n.link.nodes().sensors().setSources(&temps, &weather);
     CHECK(n.link.boot(n.clock));
-    temps.setJack(4, 1, std::nan(""));   // open sensor
+    (void)temps.setJack(4, 1, std::nan(""));   // open sensor
     temps.setAmbient(1000.0);            // shorted: out of the plausible range
     for (int k = 0; k < 21; ++k) n.tick();  // the next transmission (every 20th SYNC)
     n.link.beforeTick(n.clock.monotonicNs());

@@ -17,7 +17,7 @@
 #include "firmware/canopen/mount_network.hpp"
 #include "firmware/canopen/pdo.hpp"
 #include "hal/can_log.hpp"
-#include "hal/sim_can_bus.hpp"
+#include "host-sim/sim/sim_can_bus.cpp"  // the in-process bus (simulation: not in the loop libraries)
 
 using namespace fw::canopen;
 
@@ -136,16 +136,16 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     if (hal::parseCanLogLine(reinterpret_cast<const char*>(data), size, e)) check(e.frame.dlc <= 8);
     // A fresh network for every input (the same storage, constructed anew).
     static std::optional<ZeroClock> clock;
-    static std::optional<hal::SimCanNetwork> n0, n1;
+    static std::optional<sim::SimCanNetwork> n0, n1;
     static std::optional<MountNetwork> net;
     net.reset(); n0.reset(); n1.reset();
     clock.emplace();
     n0.emplace("can0", *clock);
     n1.emplace("can1", *clock);
-    hal::SimCanBus* m0 = n0->attach();
-    hal::SimCanBus* m1 = n1->attach();
-    hal::SimCanBus* j0 = n0->attach();
-    hal::SimCanBus* j1 = n1->attach();
+    sim::SimCanBus* m0 = n0->attach();
+    sim::SimCanBus* m1 = n1->attach();
+    sim::SimCanBus* j0 = n0->attach();
+    sim::SimCanBus* j1 = n1->attach();
     check(m0 && m1 && j0 && j1);
     net.emplace(*m0, *m1);
     net->startBoot(0);

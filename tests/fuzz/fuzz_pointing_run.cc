@@ -14,7 +14,7 @@
 #include <string>
 
 #include "host-sim/pointing/pointing_run.cpp"
-#include "host-sim/text_file.cpp"  // readPointingRun reads through the bounded reader
+#include "host-sim/sim/text_file.cpp"  // readPointingRun reads through the bounded reader
 
 namespace {
 bool inRange(double v, double lo, double hi) { return std::isfinite(v) && v >= lo && v <= hi; }

@@ -6,8 +6,8 @@
 #include <cstdlib>
 
 #include "CppUTest/TestHarness.h"
-#include "host-sim/plant_file.hpp"
-#include "host-sim/run.hpp"
+#include "host-sim/sim/plant_file.hpp"
+#include "host-sim/sim/run.hpp"
 #include "tests/support/alloc_counter.hpp"
 
 using namespace sim;

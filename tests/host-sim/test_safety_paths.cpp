@@ -5,7 +5,7 @@
 // limit is refused at command time with the reason, one whose mount El is above it is reached
 // without a fault.
 #include "CppUTest/TestHarness.h"
-#include "host-sim/sim_board.hpp"
+#include "host-sim/sim/sim_board.hpp"
 
 using namespace sim;
 

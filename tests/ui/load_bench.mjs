@@ -1,4 +1,4 @@
-// make ui-load: the gateway's load on the ACU. hexacu --rt-check (the target's 5 ms loop, TCS poll
+// make ui-load: the gateway's load on the ACU. hexsim rt-check (the target's 5 ms loop, TCS poll
 // inside each cycle) three times for SECONDS each, the mount tracking (TRACK AZEL 100 80 from a plain
 // ICD client): alone, with the hexview gateway subscribed at 10 Hz, and with the gateway and five
 // headless-chromium pages of the live view. Prints hexacu's cycle cost and wake-up latency per run.
@@ -31,7 +31,7 @@ async function until(fn, ms) {
 }
 
 async function once(kind) {
-  const acu = run(path.join(build, "hexacu"), ["--rt-check", String(secs + 4), "--start", "neutral", "--listen", "127.0.0.1:0"]);
+  const acu = run(path.join(build, "hexsim"), ["rt-check", String(secs + 4), "--start", "neutral", "--listen", "127.0.0.1:0"]);
   const m = await until(() => acu.out.match(/TCS interface on 127\.0\.0\.1:(\d+)/), 5000);
   const port = Number(m[1]);
   await until(() => acu.out.includes("control to the TCS"), 5000);
@@ -65,7 +65,7 @@ async function once(kind) {
   return { kind, load, lat, cyc, missed: cl ? cl[1] : "?", ok: !!cyc };
 }
 
-console.log(`ui-load: hexacu --rt-check ${secs + 4} --start neutral --listen 127.0.0.1:0, tracking; ${os.cpus().length} CPUs, load average ${os.loadavg()[0].toFixed(1)} at start`);
+console.log(`ui-load: hexsim rt-check ${secs + 4} --start neutral --listen 127.0.0.1:0, tracking; ${os.cpus().length} CPUs, load average ${os.loadavg()[0].toFixed(1)} at start`);
 console.log("| ACU's clients | cycle cost p50 / p99 / p99.9 / max / mean (us) | wake-up latency p50 / p99 / max (us) | missed deadlines | load average |");
 console.log("| --- | --- | --- | --- | --- |");
 for (const kind of ["alone", "gateway", "browsers"]) {

@@ -1,4 +1,4 @@
-#include "host-sim/sim_board.hpp"
+#include "host-sim/sim/sim_board.hpp"
 
 #include <cmath>
 
@@ -65,6 +65,8 @@ SimBoard::SimBoard(const SimConfig& cfg) : m_cfg(cfg) {
     m_ctrl->servo().setCorrections(m_corrections.get());
     m_true_fk = std::make_unique<kin::ForwardKinematics>(m_true);
     m_truth.pose = start;
+    m_acu_board = std::make_unique<LockstepBoard>(m_clock, m_link.get());
+    m_acu = std::make_unique<fw::Acu>(*m_acu_board, m_ctrl.get());
     if (cfg.plant.mech.enabled) {
         m_seen_fk = std::make_unique<kin::ForwardKinematics>(m_true);
         m_seen_pose = start;
@@ -104,17 +106,11 @@ void SimBoard::applyLoads() {
     for (int i = 0; i < 6; ++i) m_plants[i].setLoad(f[i]);
 }
 
+// The plants do not move during the boot: the truth at its start is the truth at the controller's init.
 bool SimBoard::init() {
-    if (m_link && !m_link->boot(m_clock)) return false;
-    if (m_link) {  // the first PDOs carry the encoders to the controller
-        const std::int64_t t = m_clock.monotonicNs();
-        m_link->beforeTick(t);
-        m_link->afterTick(t);
-        m_clock.advance(fw::kTickNs);
-        m_link->beforeTick(m_clock.monotonicNs());
-    }
     updateTruth();
-    return m_ctrl->init();
+    int cycles = 0;
+    return bootLockstep(*m_acu, m_clock, 400, cycles);
 }
 
 kin::Lengths SimBoard::trueLengths(const kin::Pose& near) {
@@ -154,14 +150,14 @@ void SimBoard::updateTruth() {
             auto over = [&](const kin::UJointAngles& a) {
                 return std::fabs(a.a1) > m_true.ujoint_max || std::fabs(a.a2) > m_true.ujoint_max;
             };
-            if (over(uj.lower[i])) mask |= static_cast<std::uint16_t>(1u << i);
-            if (over(uj.upper[i])) mask |= static_cast<std::uint16_t>(1u << (6 + i));
+            if (over(uj.lower[i])) mask |= static_cast<std::uint16_t>(1u << hal::lowerUJointSwitch(i));
+            if (over(uj.upper[i])) mask |= static_cast<std::uint16_t>(1u << hal::upperUJointSwitch(i));
         }
     }
     m_limits->setUJointMask(mask);
     if (m_link) m_link->nodes().io().setUJointMask(mask);
     hal::LimitSnapshot snap{};
-    m_limits->read(snap);
+    (void)m_limits->read(snap);  // the simulated switches always answer
     m_truth.limit_tripped = snap.anyTripped();
     if (m_truth.mech) {
         // What the controller can know: the worm-side lengths plus its own unseen estimate, as a
@@ -185,9 +181,8 @@ void SimBoard::updateTruth() {
 
 void SimBoard::step() {
     const std::int64_t t = m_clock.monotonicNs();
-    if (m_link) m_link->beforeTick(t);  // receive: PDOs of the last SYNC into the drivers
-    m_ctrl->runTick(m_tick);
-    if (m_link) m_link->afterTick(t);   // SYNC, RPDOs out, the nodes answer
+    if (m_acu->phase() == fw::Acu::Phase::Boot && m_acu->cycles() == 0) m_acu->startWithoutInit(t);  // init() skipped
+    m_acu->cycle(t);  // receive (PDOs of the last SYNC), controller tick, SYNC and RPDOs out, nodes answer
     if (m_truth.mech) applyLoads();  // loads of the pose the platform has now, for this step
     for (auto& p : m_plants) p.step();
     m_clock.advance(fw::kTickNs);

@@ -1,4 +1,4 @@
-#include "host-sim/plant_file.hpp"
+#include "host-sim/sim/plant_file.hpp"
 
 #include <sys/stat.h>
 

@@ -1,4 +1,4 @@
-#include "host-sim/text_file.hpp"
+#include "host-sim/sim/text_file.hpp"
 
 #include "hal/text_file.hpp"
 #include "textio/text_check.hpp"

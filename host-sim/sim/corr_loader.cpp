@@ -1,4 +1,4 @@
-#include "host-sim/corr_loader.hpp"
+#include "host-sim/sim/corr_loader.hpp"
 
 #include <pthread.h>
 #include <sched.h>

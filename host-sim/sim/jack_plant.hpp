@@ -3,15 +3,20 @@
 // with JackPlantParams::mech enabled the drive train of sim::JackMechanics instead of the lag.
 #pragma once
 #include <cstdint>
+#include "hal/clock.hpp"
 #include "hal/encoder.hpp"
 #include "hal/jack_drive.hpp"
 #include "hal/status.hpp"
-#include "host-sim/jack_mechanics.hpp"
+#include "host-sim/sim/jack_mechanics.hpp"
 
 namespace sim {
 
+// The fault code of an injected drive fault given without a cause (injectFault(kNone)); 0xFFxx are
+// the project's own codes (hal/jack_drive.hpp), 0xFFFF the simulation's.
+constexpr std::uint16_t kInjectedFault = 0xFFFF;
+
 struct JackPlantParams {
-    double dt_s = 0.005;                  // integration step = the 5 ms tick
+    double dt_s = hal::kTickS;            // integration step = the 5 ms tick
     double tau_s = 0.020;                 // drive velocity loop time constant
     double max_speed_mps = 0.020;         // stroke rate limit (seed: 0-20 mm/s); setpoints are clamped
     double max_accel_mps2 = 0.050;        // acceleration limit of the velocity loop

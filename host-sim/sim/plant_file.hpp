@@ -4,8 +4,8 @@
 #pragma once
 #include <string>
 #include "firmware/servo_law.hpp"
-#include "host-sim/jack_mechanics.hpp"
-#include "host-sim/wind.hpp"
+#include "host-sim/sim/jack_mechanics.hpp"
+#include "host-sim/sim/wind.hpp"
 
 namespace sim {
 

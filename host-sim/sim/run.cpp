@@ -1,4 +1,4 @@
-#include "host-sim/run.hpp"
+#include "host-sim/sim/run.hpp"
 
 #include <algorithm>
 #include <charconv>
@@ -212,7 +212,7 @@ RunResult runScenario(SimBoard& board, const Scenario& sc, const RunOptions& opt
         cur.rms_sky_rad = cur.n_s ? std::sqrt(cur.sum_s2 / cur.n_s) : 0;
         cur.trk_rms_rad = cur.n_t ? std::sqrt(cur.sum_t2 / cur.n_t) : 0;
         cur.skypol_rms_rad = cur.n_t ? std::sqrt(cur.sum_p2 / cur.n_t) : 0;
-        cur.trk_s = cur.n_t * 0.005;
+        cur.trk_s = cur.n_t * fw::kTickS;
         if (cur.n_m) {
             const double n = static_cast<double>(cur.n_m);
             cur.mt_ferr_rms_m = std::sqrt(cur.sum_mf2 / (6 * n));

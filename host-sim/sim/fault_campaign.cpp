@@ -1,18 +1,18 @@
 // The fault-injection campaign and the soak: see fault_campaign.hpp and docs/faults.md.
-#include "host-sim/fault_campaign.hpp"
+#include "host-sim/sim/fault_campaign.hpp"
 #include <chrono>
 #include <cmath>
 #include <functional>
 #include <limits>
 #include <memory>
-#include "host-sim/alloc_trap.hpp"
-#include "host-sim/sim_board.hpp"
+#include "firmware/alloc_trap.hpp"
+#include "host-sim/sim/sim_board.hpp"
 #include "safety/types.hpp"
 
 namespace sim {
 namespace {
 
-constexpr double kTick = 0.005;
+constexpr double kTick = fw::kTickS;
 // Beyond the hard limits: legs (the stow rests on leg_min and the plant's retracted stop is 10 mm
 // beyond) by more than the supervisor's documented leg tolerance (safety::Limits::leg_tolerance_m,
 // 0.5 mm); angles by more than 0.01 arcsec (numerical zero).
@@ -199,7 +199,7 @@ FaultRow runRow(const FaultSpec& f, Moment m, std::uint64_t seed) {
     kin::Lengths L0 = r.board->truth().length;
     if (f.pre_init) {
         // The operator tries to move off the bad power-up.
-        c.execute(preset(0.3, 60 * kin::kDeg, 0.0));
+        (void)c.execute(preset(0.3, 60 * kin::kDeg, 0.0));  // a setpoint for the fault: its acceptance is not what the campaign measures
     } else if (f.inject) {
         f.inject(r, seed);
     }
@@ -379,7 +379,7 @@ std::vector<FaultSpec> specs() {
       v.push_back(f); }
     { FaultSpec f; f.name = "jack temperature sensor open (NaN)"; f.warning = true; f.end = End::Continues; f.limit_ms = -1;
       f.causes = 0;
-      f.inject = [](Rig& r, std::uint64_t) { r.board->temperatures().setJack(1, 0, std::numeric_limits<double>::quiet_NaN()); };
+      f.inject = [](Rig& r, std::uint64_t) { (void)r.board->temperatures().setJack(1, 0, std::numeric_limits<double>::quiet_NaN()); };  // NaN is the injected fault
       v.push_back(f); }
     { FaultSpec f; f.name = "wind gust 35 m/s"; f.warning = true; f.end = End::Stowed; f.window_s = 400; f.limit_ms = 10;
       f.causes = causeBit(Cause::WindHigh);
@@ -558,7 +558,7 @@ SoakResult runSoak(double hours, std::uint64_t seed, bool progress, bool ignore_
             for (int j = 0; j < 6; ++j) {
                 b.mainEncoder(j).setStuck(false); b.mainEncoder(j).setBiasCounts(0); b.mainEncoder(j).setNoise(0, 1);
                 b.aux(j).setBiasCounts(0); b.aux(j).setInvalid(false);
-                b.drive(j).faultReset();
+                (void)b.drive(j).faultReset();  // the campaign's reaction row reads the drive state
             }
             b.limits().forceTripped(hal::LimitSnapshot{});
             b.temperatures().setAmbient(288.15);
@@ -596,9 +596,9 @@ SoakResult runSoak(double hours, std::uint64_t seed, bool progress, bool ignore_
             if (pr != fw::CommandResult::Ok) ++res.refusals[std::string("recovery preset: ") + fw::commandResultText(pr)];
             next_retry = t + 1000;
         }
-        const std::uint64_t heap0 = alloc_trap::calls();
+        const std::uint64_t heap0 = fw::alloc_trap::calls();
         r.step();
-        res.heap_calls_in_ticks += alloc_trap::calls() - heap0;
+        res.heap_calls_in_ticks += fw::alloc_trap::calls() - heap0;
         // Invariants.
         const safety::Output& o = c.safetyOutput();
         const fw::ServoState& st = c.servo().state();
@@ -683,7 +683,7 @@ void printSoak(std::FILE* f, const SoakResult& r) {
     std::fprintf(f, "time in Fault/EStop: %.1f %%\n", r.ticks ? 100.0 * static_cast<double>(r.fault_ticks) / static_cast<double>(r.ticks) : 0.0);
     std::fprintf(f, "worst excursion beyond a hard limit: %.3f mm, %.2f arcsec\n", r.worst_excursion_mm, r.worst_excursion_arcsec);
     std::fprintf(f, "heap calls inside ticks: %llu%s\n", static_cast<unsigned long long>(r.heap_calls_in_ticks),
-                 alloc_trap::cWrapped() ? "" : " (operator new only: C heap calls not wrapped in this binary)");
+                 fw::alloc_trap::cWrapped() ? "" : " (operator new only: C heap calls not wrapped in this binary)");
     std::fprintf(f, "violations: %llu\n", static_cast<unsigned long long>(r.violations));
     for (const std::string& s : r.violation_text) std::fprintf(f, "  %s\n", s.c_str());
 }

@@ -1,11 +1,11 @@
-#include "host-sim/scenario.hpp"
+#include "host-sim/sim/scenario.hpp"
 
 #include <cmath>
 #include <cstdio>
 #include <sstream>
 
 #include "firmware/tcs/icd.hpp"
-#include "host-sim/text_file.hpp"
+#include "host-sim/sim/text_file.hpp"
 #include "textio/text_check.hpp"
 
 namespace sim {

@@ -1,4 +1,4 @@
-#include "host-sim/jack_mechanics.hpp"
+#include "host-sim/sim/jack_mechanics.hpp"
 
 #include <cmath>
 

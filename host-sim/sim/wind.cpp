@@ -1,13 +1,13 @@
-#include "host-sim/wind.hpp"
+#include "host-sim/sim/wind.hpp"
 
 #include <cmath>
-#include "hal/splitmix64.hpp"
+#include "host-sim/sim/splitmix64.hpp"
 
 namespace sim {
 
 namespace {
 constexpr double kPi = 3.14159265358979323846;
-double uniform01(hal::SplitMix64& r) { return (r.next() >> 11) * (1.0 / 9007199254740992.0); }
+double uniform01(sim::SplitMix64& r) { return (r.next() >> 11) * (1.0 / 9007199254740992.0); }
 }  // namespace
 
 double vonKarmanSu(double f_hz, double mean_mps, double sigma_mps, double length_m) {
@@ -26,7 +26,7 @@ WindField::WindField(const WindParams& p, std::uint64_t seed) : m_p(p) {
         m_n = 0;
         return;
     }
-    hal::SplitMix64 rng(seed ^ 0x57494E44ull);  // "WIND"
+    sim::SplitMix64 rng(seed ^ 0x57494E44ull);  // "WIND"
     const double lr = std::log(p.f_max_hz / p.f_min_hz) / m_n;
     const double size = std::sqrt(p.drag_area_face_m2 > 0 ? p.drag_area_face_m2 : 1.0);
     double var = 0.0;
