@@ -622,6 +622,7 @@ TEST(TcsStatusLine, WidestLineFits) {
     const std::size_t n = formatStatus(buf, sizeof buf, "OK STATUS", s);
     CHECK(n < kMaxReply - 1);
     STRCMP_EQUAL("\r\n", std::string(buf + n - 2, 2).c_str());
+}
 
 // ---- the servo's fault latch, INFO, SYNC, GUIDE, SITE while moving --------------------------------
 
