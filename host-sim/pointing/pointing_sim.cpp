@@ -14,7 +14,7 @@ namespace sim {
 namespace {
 using kin::kDeg;
 using kin::kPi;
-constexpr double kLatDeg = 19.536, kLonDeg = -155.576;  // Mauna Loa (DESIGN.md)
+constexpr double kLatDeg = 19.536, kLonDeg = -155.576;  // Mauna Loa, the default site (docs/sky.md)
 }  // namespace
 
 std::vector<std::pair<double, double>> spiralStars(int n, double el_min_deg) {
