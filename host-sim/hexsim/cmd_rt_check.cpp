@@ -19,11 +19,9 @@
 
 namespace {
 
+// Bad input: one line on stderr, exit 2 (`hexsim rt-check --help` prints the usage).
 int usage(const std::string& why) {
-    std::fprintf(stderr,
-                 "hexsim: %s\nusage: hexsim rt-check SECONDS [--start stow|neutral] [--sequence ...] "
-                 "[--listen ADDR:PORT [--allow CIDR,...]] [--clock real|sim]\n",
-                 why.c_str());
+    std::fprintf(stderr, "hexsim rt-check: %s (usage: hexsim rt-check --help)\n", why.c_str());
     return 2;
 }
 

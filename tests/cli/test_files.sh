@@ -115,7 +115,7 @@ refused "errors file duplicate key" "$tmp/dup.errors:2: north_arcmin given twice
 
 # --- the hexacu configuration ----------------------------------------------------------------------
 printf '# test\nduration 1\n' >"$tmp/acu.conf"
-cf=(--rt-check 1 --config)
+cf=(--bus none0,none1 --config)
 each_bad_file "hexacu config" "$build/hexacu" "${cf[@]}" @
 with_nul "$tmp/acu.conf" "$tmp/nul.conf" 2
 refused "hexacu config NUL" "$tmp/nul.conf:2: NUL byte at column 1" "$build/hexacu" "${cf[@]}" "$tmp/nul.conf"
