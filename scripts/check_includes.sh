@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The layering rule of docs/architecture.md, checked on the quoted includes of a source tree:
 #   - firmware/, hal/, safety/, corrections/, kinematics/ (the loop libraries) include nothing of host-sim/;
-#   - kinematics/ includes only kinematics/; corrections/ only corrections/ and kinematics/.
+#   - kinematics/ includes only kinematics/; corrections/ only corrections/ and kinematics/;
+#   - textio/ (the bounded text check over a buffer, below every layer) includes nothing of this tree,
+#     and every loop library may include it.
 # Usage: scripts/check_includes.sh [ROOT]   (default: the repository). Prints one line per forbidden
 # include, FILE:LINE: the include and the rule it breaks; exit 1 if there is any, 0 otherwise.
 set -u
@@ -11,12 +13,13 @@ status=0
 # allowed DIR: the top-level folders DIR may include from (besides system headers).
 allowed() {
   case $1 in
-    kinematics) echo "kinematics" ;;
-    corrections) echo "corrections kinematics" ;;
-    safety|hal|firmware) echo "firmware hal safety corrections kinematics" ;;
+    textio) echo "textio" ;;
+    kinematics) echo "kinematics textio" ;;
+    corrections) echo "corrections kinematics textio" ;;
+    safety|hal|firmware) echo "firmware hal safety corrections kinematics textio" ;;
   esac
 }
-for dir in firmware hal safety corrections kinematics; do
+for dir in firmware hal safety corrections kinematics textio; do
   [ -d "$dir" ] || continue
   ok_dirs=$(allowed "$dir")
   while IFS= read -r hit; do
