@@ -65,6 +65,20 @@ private:
     bool beginSection(const char* name);
     bool endSection();
     bool sectionLine();
+    bool optionsLine();
+    bool optionsMode();
+    bool optionsEnable();
+    bool pitchLine();
+    bool thermalLine();
+    bool thermalSensors();
+    bool rotationLine();
+    bool rotationBetaRef();
+    bool coneLine();
+    bool refractionLine();
+    bool otLine();
+    bool modelLine();
+    bool itLine();
+    bool itNode();
     bool keyLine(Key* keys, int n, bool* seen);
     bool itAxis(double* axis, int& n, int max, double lo, double hi, bool wraps);
 
@@ -201,152 +215,189 @@ bool Parser::endSection() {
     return true;
 }
 
+// One handler per section kind: each knows its own keys and bounds; sectionLine only routes.
 bool Parser::sectionLine() {
-    const char* key = m_w[0];
-    Draft& d = m_d;
     switch (m_section) {
-        case kOptions:
-            if (!std::strcmp(key, "mode")) {
-                if (m_seen_mode) return fail("duplicate key 'mode'");
-                if (!want(1)) return false;
-                if (!std::strcmp(m_w[1], "radio")) d.defaults.mode = Mode::Radio;
-                else if (!std::strcmp(m_w[1], "optical")) d.defaults.mode = Mode::Optical;
-                else return fail("mode must be radio or optical, not '%.40s'", m_w[1]);
-                m_seen_mode = true;
-                return true;
-            }
-            if (!std::strcmp(key, "enable")) {
-                if (m_seen_enable) return fail("duplicate key 'enable'");
-                static const char* const names[8] = {"pitch", "thermal", "rotation", "cone", "refraction", "ot", "it", "model"};
-                unsigned mask = 0;
-                for (int k = 1; k < m_nw; ++k) {
-                    if (!std::strcmp(m_w[k], "all")) { mask = kAllCorrections; continue; }
-                    if (!std::strcmp(m_w[k], "none")) continue;
-                    int b = 0;
-                    while (b < 8 && std::strcmp(m_w[k], names[b]) != 0) ++b;
-                    if (b == 8) return fail("unknown correction '%.40s' in enable", m_w[k]);
-                    mask |= 1u << b;
-                }
-                d.defaults.enabled = mask;
-                m_seen_enable = true;
-                return true;
-            }
-            return fail("unknown key '%.40s' in section '%.20s'", key, "options");
-        case kPitchS: {
-            if (std::strcmp(key, "jack")) return fail("unknown key '%.40s' in section '%.20s'", key, "pitch");
-            if (!want(2 + 1 + kPitchOrder)) return false;
-            int i;
-            if (!index(m_w[1], 6, i)) return false;
-            if (m_seen_jack[i]) return fail("duplicate jack %.40s in section 'pitch'", m_w[1]);
-            PitchPolynomial p;
-            if (!number(m_w[2], 0.0, 10.0, p.centre_m) || !number(m_w[3], 0.01, 10.0, p.half_range_m)) return false;
-            double bound = 0.0;
-            for (int k = 0; k < kPitchOrder; ++k) {
-                if (!number(m_w[4 + k], -0.01, 0.01, p.a[k])) return false;
-                bound += (k + 1) * std::fabs(p.a[k]);
-            }
-            // |dL/dL| <= sum k |a_k| / half_range: keeps the command-path fixed point contracting.
-            if (bound / p.half_range_m > 0.01) return fail("jack %.40s pitch polynomial slope bound exceeds 0.01", m_w[1]);
-            d.jack.pitch[i] = p;
-            m_seen_jack[i] = true;
-            return true;
-        }
-        case kThermalS: {
-            if (!std::strcmp(key, "sensors")) {
-                if (!want(4)) return false;
-                int i;
-                if (!index(m_w[1], 6, i)) return false;
-                if (m_seen_jack[i]) return fail("duplicate jack %.40s in section 'thermal'", m_w[1]);
-                std::array<double, 3> p;
-                for (int k = 0; k < 3; ++k)
-                    if (!number(m_w[2 + k], 0.0, 10.0, p[k])) return false;
-                if (!(p[0] < p[1] && p[1] < p[2])) return fail("sensor positions of jack %.40s must increase (P1 < P2 < P3)", m_w[1]);
-                d.jack.sensor_pos_m[i] = p;
-                m_seen_jack[i] = true;
-                return true;
-            }
-            Key keys[] = {{"alpha_per_k", &d.jack.alpha_per_k, 1.0, 0.0, 1e-4},
-                          {"reference_c", &d.jack.reference_c, 1.0, -50.0, 50.0}};
-            return keyLine(keys, 2, m_seen_key);
-        }
-        case kRotationS: {
-            if (!std::strcmp(key, "beta_ref_deg")) {
-                if (!want(2)) return false;
-                int i;
-                if (!index(m_w[1], 6, i)) return false;
-                if (m_seen_jack[i]) return fail("duplicate jack %.40s in section 'rotation'", m_w[1]);
-                double v;
-                if (!number(m_w[2], -180.0, 180.0, v)) return false;
-                d.jack.beta_ref[i] = v * kDeg;
-                m_seen_jack[i] = true;
-                return true;
-            }
-            Key keys[] = {{"screw_pitch_m", &d.jack.screw_pitch_m, 1.0, 1e-4, 0.1}};
-            return keyLine(keys, 1, m_seen_key);
-        }
-        case kConeS: {
-            Key keys[] = {{"alpha_per_k", &d.jack.cone_alpha_per_k, 1.0, 0.0, 1e-4},
-                          {"reference_c", &d.jack.cone_reference_c, 1.0, -50.0, 50.0}};
-            return keyLine(keys, 2, m_seen_key);
-        }
-        case kRefractionS: {
-            RefractionParams& r = d.refraction;
-            Key keys[] = {{"pressure_hpa", &r.weather.pressure_hpa, 1.0, 300.0, 1100.0},
-                          {"temperature_c", &r.weather.temp_c, 1.0, -50.0, 50.0},
-                          {"humidity_pct", &r.weather.humidity_pct, 1.0, 0.0, 100.0},
-                          {"k_dry", &r.k_dry, 1.0, 1e-6, 1e-3},
-                          {"k_wet", &r.k_wet, 1.0, 0.0, 10.0},
-                          {"sat_c0", &r.sat_c0, 1.0, 0.1, 100.0},
-                          {"sat_c1", &r.sat_c1, 1.0, 0.1, 20.0},
-                          {"sat_c2", &r.sat_c2, 1.0, 100.0, 400.0},
-                          {"optical_factor", &r.optical_factor, 1.0, 0.5, 2.0}};
-            return keyLine(keys, 9, m_seen_key);
-        }
-        case kOtS: {
-            Key keys[] = {{"hx_arcsec", &d.ot.hx, kArcsec, -3600.0, 3600.0},
-                          {"hy_arcsec", &d.ot.hy, kArcsec, -3600.0, 3600.0}};
-            return keyLine(keys, 2, m_seen_key);
-        }
-        case kModelS: {
-            ModelCoefficients& m = d.model;
-            const double perdeg = kArcsec / kDeg;
-            const double perv2 = kArcsec;  // arcsec/(m/s)^2 -> rad/(m/s)^2
-            Key keys[] = {{"ca_arcsec", &m.ca, kArcsec, -3600, 3600},     {"ie_arcsec", &m.ie, kArcsec, -3600, 3600},
-                          {"ia_arcsec", &m.ia, kArcsec, -3600, 3600},     {"an_arcsec", &m.an, kArcsec, -3600, 3600},
-                          {"aw_arcsec", &m.aw, kArcsec, -3600, 3600},     {"ca_x_arcsec", &m.ca_x, kArcsec, -3600, 3600},
-                          {"ca_y_arcsec", &m.ca_y, kArcsec, -3600, 3600}, {"npae_arcsec", &m.npae, kArcsec, -3600, 3600},
-                          {"gc_arcsec", &m.gc, kArcsec, -3600, 3600},     {"gs_arcsec", &m.gs, kArcsec, -3600, 3600},
-                          {"tc_arcsec", &m.tc, kArcsec, -3600, 3600},     {"ts_arcsec", &m.ts, kArcsec, -3600, 3600},
-                          {"hp_xi_arcsec_per_deg", &m.hp_xi, perdeg, -100, 100},
-                          {"hp_eta_arcsec_per_deg", &m.hp_eta, perdeg, -100, 100},
-                          {"wa_arcsec", &m.wa, kArcsec, -600, 600},       {"we_arcsec", &m.we, kArcsec, -600, 600},
-                          {"windup_rate_deg_s", &m.windup_rate, kDeg, 1e-5, 10},
-                          {"ea_arcsec", &m.ea, kArcsec, -600, 600},       {"ee_arcsec", &m.ee, kArcsec, -600, 600},
-                          {"kx_arcsec_per_mps2", &m.kx, perv2, -10, 10},  {"ke_arcsec_per_mps2", &m.ke, perv2, -10, 10}};
-            return keyLine(keys, 21, m_seen_key);
-        }
-        case kItS: {
-            if (!std::strcmp(key, "az_deg")) return itAxis(d.az.data(), d.n_az, kItMaxAz, 0.0, 360.0 - 1e-9, true);
-            if (!std::strcmp(key, "el_deg")) return itAxis(d.el.data(), d.n_el, kItMaxEl, 0.0, 90.0, false);
-            if (!std::strcmp(key, "hexpol_deg")) return itAxis(d.pol.data(), d.n_pol, kItMaxPol, -90.0, 90.0, false);
-            if (!std::strcmp(key, "node")) {
-                if (d.n_az == 0 || d.n_el == 0 || d.n_pol == 0) return fail("node before the three axes");
-                if (!want(5)) return false;
-                int ia, ie, ip;
-                if (!index(m_w[1], d.n_az, ia) || !index(m_w[2], d.n_el, ie) || !index(m_w[3], d.n_pol, ip)) return false;
-                double vz, ve;
-                if (!number(m_w[4], -3600.0, 3600.0, vz) || !number(m_w[5], -3600.0, 3600.0, ve)) return false;
-                const int idx = InterpolationTable::index(ia, ie, ip);
-                if (m_node_seen[idx / 8] & (1u << (idx % 8))) return fail("duplicate node %.40s", m_w[1]);
-                m_node_seen[idx / 8] |= static_cast<std::uint8_t>(1u << (idx % 8));
-                ++m_nodes;
-                if (m_daz) { m_daz[idx] = static_cast<ItValue>(vz * kArcsec); m_del[idx] = static_cast<ItValue>(ve * kArcsec); }
-                return true;
-            }
-            return fail("unknown key '%.40s' in section '%.20s'", key, "it");
-        }
+        case kOptions: return optionsLine();
+        case kPitchS: return pitchLine();
+        case kThermalS: return thermalLine();
+        case kRotationS: return rotationLine();
+        case kConeS: return coneLine();
+        case kRefractionS: return refractionLine();
+        case kOtS: return otLine();
+        case kModelS: return modelLine();
+        case kItS: return itLine();
         default: return fail("internal: no section");
     }
+}
+
+bool Parser::optionsLine() {
+    const char* key = m_w[0];
+    if (!std::strcmp(key, "mode")) return optionsMode();
+    if (!std::strcmp(key, "enable")) return optionsEnable();
+    return fail("unknown key '%.40s' in section '%.20s'", key, "options");
+}
+
+bool Parser::optionsMode() {
+    if (m_seen_mode) return fail("duplicate key 'mode'");
+    if (!want(1)) return false;
+    if (!std::strcmp(m_w[1], "radio")) m_d.defaults.mode = Mode::Radio;
+    else if (!std::strcmp(m_w[1], "optical")) m_d.defaults.mode = Mode::Optical;
+    else return fail("mode must be radio or optical, not '%.40s'", m_w[1]);
+    m_seen_mode = true;
+    return true;
+}
+
+bool Parser::optionsEnable() {
+    if (m_seen_enable) return fail("duplicate key 'enable'");
+    static const char* const names[8] = {"pitch", "thermal", "rotation", "cone", "refraction", "ot", "it", "model"};
+    unsigned mask = 0;
+    for (int k = 1; k < m_nw; ++k) {
+        if (!std::strcmp(m_w[k], "all")) { mask = kAllCorrections; continue; }
+        if (!std::strcmp(m_w[k], "none")) continue;
+        int b = 0;
+        while (b < 8 && std::strcmp(m_w[k], names[b]) != 0) ++b;
+        if (b == 8) return fail("unknown correction '%.40s' in enable", m_w[k]);
+        mask |= 1u << b;
+    }
+    m_d.defaults.enabled = mask;
+    m_seen_enable = true;
+    return true;
+}
+
+bool Parser::pitchLine() {
+    const char* key = m_w[0];
+    if (std::strcmp(key, "jack")) return fail("unknown key '%.40s' in section '%.20s'", key, "pitch");
+    if (!want(2 + 1 + kPitchOrder)) return false;
+    int i;
+    if (!index(m_w[1], 6, i)) return false;
+    if (m_seen_jack[i]) return fail("duplicate jack %.40s in section 'pitch'", m_w[1]);
+    PitchPolynomial p;
+    if (!number(m_w[2], 0.0, 10.0, p.centre_m) || !number(m_w[3], 0.01, 10.0, p.half_range_m)) return false;
+    double bound = 0.0;
+    for (int k = 0; k < kPitchOrder; ++k) {
+        if (!number(m_w[4 + k], -0.01, 0.01, p.a[k])) return false;
+        bound += (k + 1) * std::fabs(p.a[k]);
+    }
+    // |dL/dL| <= sum k |a_k| / half_range: keeps the command-path fixed point contracting.
+    if (bound / p.half_range_m > 0.01) return fail("jack %.40s pitch polynomial slope bound exceeds 0.01", m_w[1]);
+    m_d.jack.pitch[i] = p;
+    m_seen_jack[i] = true;
+    return true;
+}
+
+bool Parser::thermalLine() {
+    Draft& d = m_d;
+    if (!std::strcmp(m_w[0], "sensors")) return thermalSensors();
+    Key keys[] = {{"alpha_per_k", &d.jack.alpha_per_k, 1.0, 0.0, 1e-4},
+                  {"reference_c", &d.jack.reference_c, 1.0, -50.0, 50.0}};
+    return keyLine(keys, 2, m_seen_key);
+}
+
+bool Parser::thermalSensors() {
+    if (!want(4)) return false;
+    int i;
+    if (!index(m_w[1], 6, i)) return false;
+    if (m_seen_jack[i]) return fail("duplicate jack %.40s in section 'thermal'", m_w[1]);
+    std::array<double, 3> p;
+    for (int k = 0; k < 3; ++k)
+        if (!number(m_w[2 + k], 0.0, 10.0, p[k])) return false;
+    if (!(p[0] < p[1] && p[1] < p[2])) return fail("sensor positions of jack %.40s must increase (P1 < P2 < P3)", m_w[1]);
+    m_d.jack.sensor_pos_m[i] = p;
+    m_seen_jack[i] = true;
+    return true;
+}
+
+bool Parser::rotationLine() {
+    Draft& d = m_d;
+    if (!std::strcmp(m_w[0], "beta_ref_deg")) return rotationBetaRef();
+    Key keys[] = {{"screw_pitch_m", &d.jack.screw_pitch_m, 1.0, 1e-4, 0.1}};
+    return keyLine(keys, 1, m_seen_key);
+}
+
+bool Parser::rotationBetaRef() {
+    if (!want(2)) return false;
+    int i;
+    if (!index(m_w[1], 6, i)) return false;
+    if (m_seen_jack[i]) return fail("duplicate jack %.40s in section 'rotation'", m_w[1]);
+    double v;
+    if (!number(m_w[2], -180.0, 180.0, v)) return false;
+    m_d.jack.beta_ref[i] = v * kDeg;
+    m_seen_jack[i] = true;
+    return true;
+}
+
+bool Parser::coneLine() {
+    Draft& d = m_d;
+    Key keys[] = {{"alpha_per_k", &d.jack.cone_alpha_per_k, 1.0, 0.0, 1e-4},
+                  {"reference_c", &d.jack.cone_reference_c, 1.0, -50.0, 50.0}};
+    return keyLine(keys, 2, m_seen_key);
+}
+
+bool Parser::refractionLine() {
+    RefractionParams& r = m_d.refraction;
+    Key keys[] = {{"pressure_hpa", &r.weather.pressure_hpa, 1.0, 300.0, 1100.0},
+                  {"temperature_c", &r.weather.temp_c, 1.0, -50.0, 50.0},
+                  {"humidity_pct", &r.weather.humidity_pct, 1.0, 0.0, 100.0},
+                  {"k_dry", &r.k_dry, 1.0, 1e-6, 1e-3},
+                  {"k_wet", &r.k_wet, 1.0, 0.0, 10.0},
+                  {"sat_c0", &r.sat_c0, 1.0, 0.1, 100.0},
+                  {"sat_c1", &r.sat_c1, 1.0, 0.1, 20.0},
+                  {"sat_c2", &r.sat_c2, 1.0, 100.0, 400.0},
+                  {"optical_factor", &r.optical_factor, 1.0, 0.5, 2.0}};
+    return keyLine(keys, 9, m_seen_key);
+}
+
+bool Parser::otLine() {
+    Draft& d = m_d;
+    Key keys[] = {{"hx_arcsec", &d.ot.hx, kArcsec, -3600.0, 3600.0},
+                  {"hy_arcsec", &d.ot.hy, kArcsec, -3600.0, 3600.0}};
+    return keyLine(keys, 2, m_seen_key);
+}
+
+bool Parser::modelLine() {
+    ModelCoefficients& m = m_d.model;
+    const double perdeg = kArcsec / kDeg;
+    const double perv2 = kArcsec;  // arcsec/(m/s)^2 -> rad/(m/s)^2
+    Key keys[] = {{"ca_arcsec", &m.ca, kArcsec, -3600, 3600},     {"ie_arcsec", &m.ie, kArcsec, -3600, 3600},
+                  {"ia_arcsec", &m.ia, kArcsec, -3600, 3600},     {"an_arcsec", &m.an, kArcsec, -3600, 3600},
+                  {"aw_arcsec", &m.aw, kArcsec, -3600, 3600},     {"ca_x_arcsec", &m.ca_x, kArcsec, -3600, 3600},
+                  {"ca_y_arcsec", &m.ca_y, kArcsec, -3600, 3600}, {"npae_arcsec", &m.npae, kArcsec, -3600, 3600},
+                  {"gc_arcsec", &m.gc, kArcsec, -3600, 3600},     {"gs_arcsec", &m.gs, kArcsec, -3600, 3600},
+                  {"tc_arcsec", &m.tc, kArcsec, -3600, 3600},     {"ts_arcsec", &m.ts, kArcsec, -3600, 3600},
+                  {"hp_xi_arcsec_per_deg", &m.hp_xi, perdeg, -100, 100},
+                  {"hp_eta_arcsec_per_deg", &m.hp_eta, perdeg, -100, 100},
+                  {"wa_arcsec", &m.wa, kArcsec, -600, 600},       {"we_arcsec", &m.we, kArcsec, -600, 600},
+                  {"windup_rate_deg_s", &m.windup_rate, kDeg, 1e-5, 10},
+                  {"ea_arcsec", &m.ea, kArcsec, -600, 600},       {"ee_arcsec", &m.ee, kArcsec, -600, 600},
+                  {"kx_arcsec_per_mps2", &m.kx, perv2, -10, 10},  {"ke_arcsec_per_mps2", &m.ke, perv2, -10, 10}};
+    return keyLine(keys, 21, m_seen_key);
+}
+
+bool Parser::itLine() {
+    const char* key = m_w[0];
+    Draft& d = m_d;
+    if (!std::strcmp(key, "az_deg")) return itAxis(d.az.data(), d.n_az, kItMaxAz, 0.0, 360.0 - 1e-9, true);
+    if (!std::strcmp(key, "el_deg")) return itAxis(d.el.data(), d.n_el, kItMaxEl, 0.0, 90.0, false);
+    if (!std::strcmp(key, "hexpol_deg")) return itAxis(d.pol.data(), d.n_pol, kItMaxPol, -90.0, 90.0, false);
+    if (!std::strcmp(key, "node")) return itNode();
+    return fail("unknown key '%.40s' in section '%.20s'", key, "it");
+}
+
+bool Parser::itNode() {
+    const Draft& d = m_d;
+    if (d.n_az == 0 || d.n_el == 0 || d.n_pol == 0) return fail("node before the three axes");
+    if (!want(5)) return false;
+    int ia, ie, ip;
+    if (!index(m_w[1], d.n_az, ia) || !index(m_w[2], d.n_el, ie) || !index(m_w[3], d.n_pol, ip)) return false;
+    double vz, ve;
+    if (!number(m_w[4], -3600.0, 3600.0, vz) || !number(m_w[5], -3600.0, 3600.0, ve)) return false;
+    const int idx = InterpolationTable::index(ia, ie, ip);
+    if (m_node_seen[idx / 8] & (1u << (idx % 8))) return fail("duplicate node %.40s", m_w[1]);
+    m_node_seen[idx / 8] |= static_cast<std::uint8_t>(1u << (idx % 8));
+    ++m_nodes;
+    if (m_daz) { m_daz[idx] = static_cast<ItValue>(vz * kArcsec); m_del[idx] = static_cast<ItValue>(ve * kArcsec); }
+    return true;
 }
 
 bool Parser::line() {
