@@ -241,60 +241,102 @@ void Servo::tick() {
     }
 }
 
+// One tick of the servo, stage by stage: a stage that faults holds and ends the tick.
 void Servo::tickBody() {
     ServoState& s = m_state;
-    const double dt = m_cfg.dt_s;
-    // A newly loaded correction set takes effect here, between ticks, never within one.
-    if (m_corr && m_corr->swapIfPending()) {
-        s.switches = m_corr->active().defaults;
-        s.corrections_generation = m_corr->generation();
-        m_rehold = true;
-    }
-
-    // Feedback path: encoders -> lengths -> FK (warm) -> mount angles.
+    takePendingSet();
     kin::Lengths L;
-    s.encoders_ok = readLengths(L);
-    if (!s.encoders_ok) {
-        m_causes |= kFaultEncoderInvalid;
-        hold();
-        return;
-    }
-    s.measured = L;
-    m_law.addUnseen(L);  // + the load model's length the encoders cannot see (off: nothing)
+    if (!readFeedback(L)) return;
     const corr::CorrectionSet* cs = preparedSet();
     kin::Pose pose;
-    const kin::FkResult fr = locate(L, cs, &s.actual_pose, m_rehold, pose);
-    if (fr.status != kin::FkStatus::Ok) {
-        m_causes |= kFaultFk;
-        hold();
-        return;
-    }
-    s.fk_iterations = fr.iterations;
-    s.actual_pose = pose;
-    m_law.updateUnseen(m_geo, pose, m_in.wind_speed_mps, m_in.wind_from, dt);  // next reading's unseen length (off: nothing)
-    kin::mountFromPose(m_geo, pose, s.mount.az, s.mount);
-    s.actual = s.mount;
-    if (cs) {
-        // B3 needs the spindle twist of the current pose; B14/B15 give the actual position.
-        if (s.switches.on(corr::kRotation)) updateTwist(pose);  // the twist feeds only B3
-        m_in.hexpol = s.mount.hexpol;
-        if (s.mount.el < kin::kPi / 2 - 1e-9 || s.commanded_lift_m == 0.0)
-            corr::telescopeForward(cs->telescope, m_tel_slow, s.switches, m_in, s.mount.az, s.mount.el, s.actual.az,
-                                   s.actual.el, s.corrections);
-    }
-
-    bool enabled = true;
-    for (auto* d : m_drives) {
-        hal::DriveState st = d->state();
-        if (st == hal::DriveState::Fault) m_causes |= kFaultDrive;
-        if (st != hal::DriveState::OperationEnabled) enabled = false;
-    }
+    if (!locatePose(L, cs, pose)) return;
+    applyCorrections(cs, pose);
+    const bool enabled = readDriveStates();
     s.enabled = enabled;
 
     // Command path: the target for now is last tick's target for this instant; the next one is
     // the setpoint one tick ahead, time-scaled down when a jack would exceed its speed.
     const bool had_target = m_have_target;
     const kin::MountAngles prev_commanded = s.commanded;
+    if (!ensureTarget(pose)) return;
+    kin::Lengths next;
+    Setpoint sp;
+    if (!advanceMode(enabled, next, sp)) return;
+    recordCommand(sp, had_target, prev_commanded);
+    kin::Lengths v;
+    const double vabs = jackVelocities(L, next, enabled, had_target, v);
+    s.saturation = saturateAndWrite(v, vabs, enabled);
+    s.target = next;
+    pushHistory(next, sp.angles);
+}
+
+// A newly loaded correction set takes effect here, between ticks, never within one.
+void Servo::takePendingSet() {
+    if (m_corr && m_corr->swapIfPending()) {
+        m_state.switches = m_corr->active().defaults;
+        m_state.corrections_generation = m_corr->generation();
+        m_rehold = true;
+    }
+}
+
+// Feedback path, first step: encoders -> lengths (plus the load model's unseen length).
+bool Servo::readFeedback(kin::Lengths& L) {
+    ServoState& s = m_state;
+    s.encoders_ok = readLengths(L);
+    if (!s.encoders_ok) {
+        m_causes |= kFaultEncoderInvalid;
+        hold();
+        return false;
+    }
+    s.measured = L;
+    m_law.addUnseen(L);  // + the load model's length the encoders cannot see (off: nothing)
+    return true;
+}
+
+// Feedback path: lengths -> FK (warm) -> pose -> mount angles.
+bool Servo::locatePose(const kin::Lengths& L, const corr::CorrectionSet* cs, kin::Pose& pose) {
+    ServoState& s = m_state;
+    const kin::FkResult fr = locate(L, cs, &s.actual_pose, m_rehold, pose);
+    if (fr.status != kin::FkStatus::Ok) {
+        m_causes |= kFaultFk;
+        hold();
+        return false;
+    }
+    s.fk_iterations = fr.iterations;
+    s.actual_pose = pose;
+    m_law.updateUnseen(m_geo, pose, m_in.wind_speed_mps, m_in.wind_from, m_cfg.dt_s);  // next reading's unseen length (off: nothing)
+    kin::mountFromPose(m_geo, pose, s.mount.az, s.mount);
+    s.actual = s.mount;
+    return true;
+}
+
+// Mount angles -> the telescope's actual position (the correction set's forward path).
+void Servo::applyCorrections(const corr::CorrectionSet* cs, const kin::Pose& pose) {
+    ServoState& s = m_state;
+    if (!cs) return;
+    // B3 needs the spindle twist of the current pose; B14/B15 give the actual position.
+    if (s.switches.on(corr::kRotation)) updateTwist(pose);  // the twist feeds only B3
+    m_in.hexpol = s.mount.hexpol;
+    if (s.mount.el < kin::kPi / 2 - 1e-9 || s.commanded_lift_m == 0.0)
+        corr::telescopeForward(cs->telescope, m_tel_slow, s.switches, m_in, s.mount.az, s.mount.el, s.actual.az,
+                               s.actual.el, s.corrections);
+}
+
+// Latches a drive fault; true when every drive is in Operation Enabled.
+bool Servo::readDriveStates() {
+    bool enabled = true;
+    for (auto* d : m_drives) {
+        hal::DriveState st = d->state();
+        if (st == hal::DriveState::Fault) m_causes |= kFaultDrive;
+        if (st != hal::DriveState::OperationEnabled) enabled = false;
+    }
+    return enabled;
+}
+
+// The target history holds a target for now: re-hold after a new set or switch, and fill the
+// history from the current setpoint when there is none.
+bool Servo::ensureTarget(const kin::Pose& pose) {
+    ServoState& s = m_state;
     // A new set or switch moves where these readings put the mount; holding, hold there (a hold
     // computed without them may lie a fraction of a mm outside the travel at the stow).
     if (m_rehold) {
@@ -310,24 +352,27 @@ void Servo::tickBody() {
         if (!targetLengths(cur, first)) {
             m_causes |= kFaultTarget;
             hold();
-            return;
+            return false;
         }
         for (int j = 0; j < kHistory; ++j) pushHistory(first, cur.angles);
         m_have_target = true;
     }
-    // Now is last tick's target for this instant; the measurement is compared with the target of
-    // the instant it was taken, measure_delay_ticks ago.
-    const int dm = m_cfg.measure_delay_ticks;
+    // The measurement is compared with the target of the instant it was taken, measure_delay_ticks ago.
+    s.measured_setpoint = m_angles_hist[static_cast<std::size_t>(histIndex(m_cfg.measure_delay_ticks))];
+    return true;
+}
+
+// Advances the mode by one tick, time-scaled so that no jack's feed-forward exceeds 95 % of
+// its speed limit; sp and next are the setpoint one tick ahead and its jack lengths.
+bool Servo::advanceMode(bool enabled, kin::Lengths& next, Setpoint& sp) {
+    const double dt = m_cfg.dt_s;
     const kin::Lengths& now = m_target_hist[static_cast<std::size_t>(histIndex(0))];
-    const kin::Lengths& at_measurement = m_target_hist[static_cast<std::size_t>(histIndex(dm))];
-    s.measured_setpoint = m_angles_hist[static_cast<std::size_t>(histIndex(dm))];
     double k = enabled ? 1.0 : 0.0;  // the path waits until the drives are enabled
-    kin::Lengths next;
-    Setpoint sp = m_modes.peek(k * dt);
+    sp = m_modes.peek(k * dt);
     if (!targetLengths(sp, next)) {
         m_causes |= kFaultTarget;
         hold();
-        return;
+        return false;
     }
     double ffmax = 0;
     for (int i = 0; i < kin::kJacks; ++i) ffmax = std::max(ffmax, std::fabs(next[i] - now[i]) / dt);
@@ -338,20 +383,34 @@ void Servo::tickBody() {
         if (!targetLengths(sp, next)) {
             m_causes |= kFaultTarget;
             hold();
-            return;
+            return false;
         }
     }
     m_modes.advance(k * dt);
-    s.time_scale = k;
+    m_state.time_scale = k;
+    return true;
+}
+
+// The commanded setpoint and its mount rates (for the windup model term of the next tick).
+void Servo::recordCommand(const Setpoint& sp, bool had_target, const kin::MountAngles& prev_commanded) {
+    ServoState& s = m_state;
+    const double dt = m_cfg.dt_s;
     s.commanded = sp.angles;
     // Commanded mount rates for the windup model term (the next tick's corrections, both directions).
     m_in.az_rate = had_target ? kin::wrapPi(sp.angles.az - prev_commanded.az) / dt : 0.0;
     m_in.el_rate = had_target ? (sp.angles.el - prev_commanded.el) / dt : 0.0;
     s.commanded_lift_m = sp.lift_m;
+}
 
-    // Per-jack loop: feed-forward of the leg rate over this tick (plus the drive lag's share of
-    // the change in rate), and a proportional correction of the following error.
-    kin::Lengths v;
+// Per-jack loop: feed-forward of the leg rate over this tick (plus the drive lag's share of the
+// change in rate), and a proportional (and integral) correction of the following error.
+// Returns the largest |v| (m/s).
+double Servo::jackVelocities(const kin::Lengths& L, const kin::Lengths& next, bool enabled, bool had_target,
+                             kin::Lengths& v) {
+    ServoState& s = m_state;
+    const double dt = m_cfg.dt_s;
+    const kin::Lengths& now = m_target_hist[static_cast<std::size_t>(histIndex(0))];
+    const kin::Lengths& at_measurement = m_target_hist[static_cast<std::size_t>(histIndex(m_cfg.measure_delay_ticks))];
     double vabs = 0;
     for (int i = 0; i < kin::kJacks; ++i) {
         // The drive's first-order lag (lag_s) delays the rate it reaches: lead it by lag_s times the
@@ -364,7 +423,14 @@ void Servo::tickBody() {
                m_law.integral(i, s.following[i], dt, enabled && had_target, s.saturation < 1.0);
         vabs = std::max(vabs, std::fabs(v[i]));
     }
-    // Coordinated saturation: all six scaled together, for speed and then for acceleration.
+    return vabs;
+}
+
+// Coordinated saturation: all six scaled together, for speed and then for acceleration; then
+// written to the drives (zero while any is not enabled). Returns the combined scale (1: none).
+double Servo::saturateAndWrite(const kin::Lengths& v, double vabs, bool enabled) {
+    ServoState& s = m_state;
+    const double dt = m_cfg.dt_s;
     double scale = 1.0;
     if (vabs > m_cfg.vmax_mps) scale = m_cfg.vmax_mps / vabs;
     double dvmax = 0;
@@ -378,9 +444,7 @@ void Servo::tickBody() {
         m_prev_cmd[i] = out;
         (void)m_drives[i]->setVelocity(out);  // refused by a disabled drive: nothing moves (its state is read each tick)
     }
-    s.saturation = scale * ascale;
-    s.target = next;
-    pushHistory(next, sp.angles);
+    return scale * ascale;
 }
 
 }  // namespace fw

@@ -115,6 +115,18 @@ public:
 
 private:
     void tickBody();
+    // The stages of tickBody, in order (a bool stage returns false after it faulted and held).
+    void takePendingSet();
+    [[nodiscard]] bool readFeedback(kin::Lengths& L);
+    [[nodiscard]] bool locatePose(const kin::Lengths& L, const corr::CorrectionSet* cs, kin::Pose& pose);
+    void applyCorrections(const corr::CorrectionSet* cs, const kin::Pose& pose);
+    [[nodiscard]] bool readDriveStates();
+    [[nodiscard]] bool ensureTarget(const kin::Pose& pose);
+    [[nodiscard]] bool advanceMode(bool enabled, kin::Lengths& next, Setpoint& sp);
+    void recordCommand(const Setpoint& sp, bool had_target, const kin::MountAngles& prev_commanded);
+    double jackVelocities(const kin::Lengths& L, const kin::Lengths& next, bool enabled, bool had_target,
+                          kin::Lengths& v);
+    double saturateAndWrite(const kin::Lengths& v, double vabs, bool enabled);
     bool readLengths(kin::Lengths& L);
     void updateTwist(const kin::Pose& pose);  // m_in.beta: the spindle twist of the pose (B3)
     // Encoder lengths -> actual lengths (B13) -> pose by FK (warm from *warm, else or on failure
