@@ -280,6 +280,8 @@ void TcsServer::handleLines(int slot, std::int64_t now_ns) {
     }
 }
 
+// One request line: parse, charge the rate limit, answer what the server answers itself, check
+// the allowlist and local control, then hand the request to the controller.
 TcsServer::LineResult TcsServer::handleLine(int slot, const char* line, std::size_t len, std::int64_t now_ns) {
     Session& s = m_s[slot];
     std::size_t b = 0;
@@ -291,8 +293,21 @@ TcsServer::LineResult TcsServer::handleLine(int slot, const char* line, std::siz
     const bool needs_backend = parsed && opChangesState(m_req.op) && m_req.op != Op::Control &&
                                s.allowed && (m_remote || m_req.op == Op::Stop);
     if (needs_backend && m_pending) return LineResult::Retry;  // one command in the controller at a time
+    if (!chargeRateLimit(slot, now_ns)) return LineResult::Handled;
+    if (!parsed) {
+        replyError(slot, err.code, err.reason);
+        return LineResult::Handled;
+    }
+    if (!admitted(slot)) return LineResult::Handled;
+    if (answerInServer(slot, now_ns)) return LineResult::Handled;
+    if (!underRemoteControl(slot)) return LineResult::Handled;
+    return toBackend(slot);
+}
 
-    // Rate limit (token bucket on the poll clock), charged once per line.
+// Rate limit (token bucket on the poll clock), charged once per line; false: the line is dropped
+// (and answered).
+bool TcsServer::chargeRateLimit(int slot, std::int64_t now_ns) {
+    Session& s = m_s[slot];
     const double dt = static_cast<double>(now_ns - s.last_ns) * 1e-9;
     s.last_ns = now_ns;
     if (dt > 0) s.tokens = std::fmin(m_cfg.burst, s.tokens + dt * m_cfg.rate_per_s);
@@ -303,62 +318,77 @@ TcsServer::LineResult TcsServer::handleLine(int slot, const char* line, std::siz
         std::snprintf(why, sizeof why, "rate limit: at most %.0f commands per second (burst %.0f); line dropped",
                       m_cfg.rate_per_s, m_cfg.burst);
         replyError(slot, ErrCode::RateLimited, why);
-        return LineResult::Handled;
+        return false;
     }
     s.tokens -= 1.0;
+    return true;
+}
 
-    if (!parsed) {
-        replyError(slot, err.code, err.reason);
-        return LineResult::Handled;
-    }
+// A client outside the allowlist may only read; false: refused (and answered).
+bool TcsServer::admitted(int slot) {
+    const Session& s = m_s[slot];
+    if (!opChangesState(m_req.op) || s.allowed) return true;
+    char why[kMaxReason];
+    std::snprintf(why, sizeof why, "%s: client %u.%u.%u.%u is outside the allowlist (status only)", opName(m_req.op),
+                  (s.peer >> 24) & 255u, (s.peer >> 16) & 255u, (s.peer >> 8) & 255u, s.peer & 255u);
+    replyError(slot, ErrCode::NotAllowed, why);
+    return false;
+}
+
+// The requests the server answers itself (PING, STATUS, SUBSCRIBE, QUIT, CONTROL); true: answered.
+bool TcsServer::answerInServer(int slot, std::int64_t now_ns) {
+    Session& s = m_s[slot];
     char text[kMaxReply];
-    if (opChangesState(m_req.op) && !s.allowed) {
-        char why[kMaxReason];
-        std::snprintf(why, sizeof why, "%s: client %u.%u.%u.%u is outside the allowlist (status only)", opName(m_req.op),
-                      (s.peer >> 24) & 255u, (s.peer >> 16) & 255u, (s.peer >> 8) & 255u, s.peer & 255u);
-        replyError(slot, ErrCode::NotAllowed, why);
-        return LineResult::Handled;
-    }
     switch (m_req.op) {
         case Op::Ping: {
             const int n = std::snprintf(text, sizeof text, "OK PONG access=%s control=%s\r\n",
                                         s.allowed ? "command" : "status", m_remote ? "remote" : "local");
             reply(slot, text, static_cast<std::size_t>(n));
-            return LineResult::Handled;
+            return true;
         }
         case Op::Status: {
             StatusSnapshot snap;
             m_backend.status(snap);
             snap.remote = m_remote;
             reply(slot, text, formatStatus(text, sizeof text, "OK STATUS", snap));
-            return LineResult::Handled;
+            return true;
         }
         case Op::Subscribe: {
             s.sub_period_ns = m_req.rate_hz > 0 ? static_cast<std::int64_t>(1e9 / m_req.rate_hz + 0.5) : 0;
             s.next_status_ns = now_ns;
             const int n = std::snprintf(text, sizeof text, "OK SUBSCRIBE %g\r\n", m_req.rate_hz);
             reply(slot, text, static_cast<std::size_t>(n));
-            return LineResult::Handled;
+            return true;
         }
         case Op::Quit:
             reply(slot, "OK BYE\r\n", 8);
             s.quit = true;
-            return LineResult::Handled;
+            return true;
         case Op::Control: {
             m_remote = m_req.on;
             const int n = std::snprintf(text, sizeof text, "OK CONTROL %s\r\n", m_remote ? "REMOTE" : "LOCAL");
             reply(slot, text, static_cast<std::size_t>(n));
-            return LineResult::Handled;
+            return true;
         }
-        default: break;
+        default: return false;
     }
-    if (!m_remote && m_req.op != Op::Stop && opChangesState(m_req.op)) {  // queries (INFO) stay allowed
-        char why[kMaxReason];
-        std::snprintf(why, sizeof why, "%s: the ACU is under local control (CONTROL REMOTE hands it back; STOP always works)",
-                      opName(m_req.op));
-        replyError(slot, ErrCode::Local, why);
-        return LineResult::Handled;
-    }
+}
+
+// Under local control only STOP and queries (INFO) pass; false: refused (and answered).
+bool TcsServer::underRemoteControl(int slot) {
+    if (m_remote || m_req.op == Op::Stop || !opChangesState(m_req.op)) return true;
+    char why[kMaxReason];
+    std::snprintf(why, sizeof why, "%s: the ACU is under local control (CONTROL REMOTE hands it back; STOP always works)",
+                  opName(m_req.op));
+    replyError(slot, ErrCode::Local, why);
+    return false;
+}
+
+// The controller executes the request: answered now, later (pending, background), or busy (retried,
+// the rate-limit token refunded).
+TcsServer::LineResult TcsServer::toBackend(int slot) {
+    Session& s = m_s[slot];
+    char text[kMaxReply];
     text[0] = '\0';
     const Exec e = m_backend.execute(m_req, text, sizeof text);
     if (e == Exec::Busy) {

@@ -127,6 +127,13 @@ private:
     void readInput(int slot);
     void handleLines(int slot, std::int64_t now_ns);
     LineResult handleLine(int slot, const char* line, std::size_t len, std::int64_t now_ns);
+    // The stages of handleLine, in order: chargeRateLimit, admitted and underRemoteControl return false,
+    // answerInServer true, when they answered the line (it ends there).
+    [[nodiscard]] bool chargeRateLimit(int slot, std::int64_t now_ns);
+    [[nodiscard]] bool admitted(int slot);
+    [[nodiscard]] bool answerInServer(int slot, std::int64_t now_ns);
+    [[nodiscard]] bool underRemoteControl(int slot);
+    LineResult toBackend(int slot);
     bool reply(int slot, const char* text, std::size_t len);
     bool replyError(int slot, ErrCode code, const char* reason);
     void streamStatus(std::int64_t now_ns);
