@@ -250,94 +250,114 @@ bool parseCorr(const Tokens& tk, Request& r, ParseError& err) {
                 "CORR '%.40s' is not PITCH, THERMAL, ROTATION, CONE, REFRACTION, OT, IT, MODEL, ALL, MODE or LOAD", tk.t[1]);
 }
 
+bool parseSync(const Tokens& tk, Request& r, ParseError& err) {
+    r.op = Op::Sync;
+    r.sync_clear = tk.n == 2 && ieq(tk.t[1], "CLEAR");
+    if (r.sync_clear) return true;
+    if (tk.n < 2 || !ieq(tk.t[1], "RADEC")) return fail(err, ErrCode::Syntax, "SYNC takes RADEC RA_H DEC_DEG or CLEAR");
+    if (!argCount("SYNC RADEC", tk, 2, 2, 2, "RA_H DEC_DEG", err) ||
+        !number("SYNC RADEC", "ra", tk.t[2], 0.0, 24.0, "h", kHour, r.ra, err))
+        return false;
+    if (r.ra >= 24.0 * kHour) return fail(err, ErrCode::OutOfRange, "SYNC RADEC ra %.40s h must be below 24 h", tk.t[2]);
+    return number("SYNC RADEC", "dec", tk.t[3], -90.0, 90.0, "deg", kDeg, r.dec, err);
+}
+
+bool parseGuide(const Tokens& tk, Request& r, ParseError& err) {
+    r.op = Op::Guide;
+    return argCount("GUIDE", tk, 1, 2, 2, "DAZ_ARCSEC DEL_ARCSEC", err) &&
+           number("GUIDE", "daz", tk.t[1], -600.0, 600.0, "arcsec", kArcsec, r.daz, err) &&
+           number("GUIDE", "del", tk.t[2], -600.0, 600.0, "arcsec", kArcsec, r.del, err);
+}
+
+bool parseSubscribe(const Tokens& tk, Request& r, ParseError& err) {
+    r.op = Op::Subscribe;
+    return argCount("SUBSCRIBE", tk, 1, 1, 1, "RATE_HZ", err) &&
+           number("SUBSCRIBE", "rate", tk.t[1], 0.0, 10.0, "Hz", 1.0, r.rate_hz, err);
+}
+
+bool parsePreset(const Tokens& tk, Request& r, ParseError& err) {
+    r.op = Op::Preset;
+    r.hexpol = 0;
+    return argCount("PRESET", tk, 1, 2, 3, "AZ_DEG EL_DEG [HEXPOL_DEG]", err) && azel("PRESET", tk.t[1], tk.t[2], r, err) &&
+           (tk.n == 3 || number("PRESET", "hexpol", tk.t[3], -30.0, 30.0, "deg", kDeg, r.hexpol, err));
+}
+
+bool parseTrackVerb(const Tokens& tk, Request& r, ParseError& err) {
+    r.op = Op::Track;
+    r.pmra_masyr = r.pmdec_masyr = 0;
+    return parseTrack(tk, r, err);
+}
+
+bool parseOffset(const Tokens& tk, Request& r, ParseError& err) {
+    r.op = Op::Offset;
+    r.hexpol = 0;
+    return argCount("OFFSET", tk, 1, 2, 3, "DAZ_ARCSEC DEL_ARCSEC [DHEXPOL_DEG]", err) &&
+           number("OFFSET", "daz", tk.t[1], -7200.0, 7200.0, "arcsec", kArcsec, r.daz, err) &&
+           number("OFFSET", "del", tk.t[2], -7200.0, 7200.0, "arcsec", kArcsec, r.del, err) &&
+           (tk.n == 3 || number("OFFSET", "dhexpol", tk.t[3], -30.0, 30.0, "deg", kDeg, r.hexpol, err));
+}
+
+bool parseDut1(const Tokens& tk, Request& r, ParseError& err) {
+    r.op = Op::Dut1;
+    return argCount("DUT1", tk, 1, 1, 1, "SECONDS", err) &&
+           number("DUT1", "dut1", tk.t[1], -0.9, 0.9, "s", 1.0, r.dut1_s, err);
+}
+
+bool parseSite(const Tokens& tk, Request& r, ParseError& err) {
+    r.op = Op::Site;
+    return argCount("SITE", tk, 1, 3, 3, "LAT_DEG LON_DEG HEIGHT_M", err) &&
+           number("SITE", "lat", tk.t[1], -90.0, 90.0, "deg", kDeg, r.lat, err) &&
+           number("SITE", "lon", tk.t[2], -180.0, 180.0, "deg", kDeg, r.lon, err) &&
+           number("SITE", "height", tk.t[3], -500.0, 9000.0, "m", 1.0, r.height_m, err);
+}
+
+bool parseControl(const Tokens& tk, Request& r, ParseError& err) {
+    r.op = Op::Control;
+    if (!argCount("CONTROL", tk, 1, 1, 1, "LOCAL or REMOTE", err)) return false;
+    if (ieq(tk.t[1], "REMOTE")) r.on = true;
+    else if (ieq(tk.t[1], "LOCAL")) r.on = false;
+    else return fail(err, ErrCode::Syntax, "CONTROL wants LOCAL or REMOTE, not '%.40s'", tk.t[1]);
+    return true;
+}
+
+bool parseSimFault(const Tokens& tk, Request& r, ParseError& err) {
+    if (tk.n < 2 || !ieq(tk.t[1], "FAULT")) return fail(err, ErrCode::Unknown, "SIM takes FAULT JACK CODE");
+    r.op = Op::SimFault;
+    long jack = 0, code = 0;
+    if (!argCount("SIM FAULT", tk, 2, 2, 2, "JACK CODE", err) || !integer("SIM FAULT", "jack", tk.t[2], 1, 6, jack, err) ||
+        !integer("SIM FAULT", "code", tk.t[3], 1, 0xFFFF, code, err))
+        return false;
+    r.jack = static_cast<int>(jack);
+    r.fault_code = static_cast<unsigned>(code);
+    return true;
+}
+
+// The verbs without arguments, and the parser of each verb that takes some.
+struct PlainVerb {
+    const char* name;
+    Op op;
+};
+constexpr PlainVerb kPlainVerbs[] = {{"PING", Op::Ping}, {"STATUS", Op::Status},   {"QUIT", Op::Quit},
+                                     {"STOW", Op::Stow}, {"NEUTRAL", Op::Neutral}, {"STOP", Op::Stop},
+                                     {"RESET", Op::Reset}, {"INFO", Op::Info}};
+struct VerbParser {
+    const char* name;
+    bool (*parse)(const Tokens& tk, Request& r, ParseError& err);
+};
+constexpr VerbParser kVerbParsers[] = {
+    {"SYNC", parseSync},     {"GUIDE", parseGuide},   {"SUBSCRIBE", parseSubscribe}, {"PRESET", parsePreset},
+    {"TRACK", parseTrackVerb}, {"PROTRACK", parseProtrack}, {"OFFSET", parseOffset},   {"CORR", parseCorr},
+    {"DUT1", parseDut1},     {"SITE", parseSite},     {"CONTROL", parseControl},     {"SIM", parseSimFault}};
+
 bool dispatch(const Tokens& tk, Request& r, ParseError& err) {
     const char* v = tk.t[0];
-    auto noArgs = [&](Op op, const char* name) {
-        r.op = op;
-        return argCount(name, tk, 1, 0, 0, "no arguments", err);
-    };
-    if (ieq(v, "PING")) return noArgs(Op::Ping, "PING");
-    if (ieq(v, "STATUS")) return noArgs(Op::Status, "STATUS");
-    if (ieq(v, "QUIT")) return noArgs(Op::Quit, "QUIT");
-    if (ieq(v, "STOW")) return noArgs(Op::Stow, "STOW");
-    if (ieq(v, "NEUTRAL")) return noArgs(Op::Neutral, "NEUTRAL");
-    if (ieq(v, "STOP")) return noArgs(Op::Stop, "STOP");
-    if (ieq(v, "RESET")) return noArgs(Op::Reset, "RESET");
-    if (ieq(v, "INFO")) return noArgs(Op::Info, "INFO");
-    if (ieq(v, "SYNC")) {
-        r.op = Op::Sync;
-        r.sync_clear = tk.n == 2 && ieq(tk.t[1], "CLEAR");
-        if (r.sync_clear) return true;
-        if (tk.n < 2 || !ieq(tk.t[1], "RADEC")) return fail(err, ErrCode::Syntax, "SYNC takes RADEC RA_H DEC_DEG or CLEAR");
-        if (!argCount("SYNC RADEC", tk, 2, 2, 2, "RA_H DEC_DEG", err) ||
-            !number("SYNC RADEC", "ra", tk.t[2], 0.0, 24.0, "h", kHour, r.ra, err))
-            return false;
-        if (r.ra >= 24.0 * kHour) return fail(err, ErrCode::OutOfRange, "SYNC RADEC ra %.40s h must be below 24 h", tk.t[2]);
-        return number("SYNC RADEC", "dec", tk.t[3], -90.0, 90.0, "deg", kDeg, r.dec, err);
+    for (const PlainVerb& p : kPlainVerbs) {
+        if (!ieq(v, p.name)) continue;
+        r.op = p.op;
+        return argCount(p.name, tk, 1, 0, 0, "no arguments", err);
     }
-    if (ieq(v, "GUIDE")) {
-        r.op = Op::Guide;
-        return argCount("GUIDE", tk, 1, 2, 2, "DAZ_ARCSEC DEL_ARCSEC", err) &&
-               number("GUIDE", "daz", tk.t[1], -600.0, 600.0, "arcsec", kArcsec, r.daz, err) &&
-               number("GUIDE", "del", tk.t[2], -600.0, 600.0, "arcsec", kArcsec, r.del, err);
-    }
-    if (ieq(v, "SUBSCRIBE")) {
-        r.op = Op::Subscribe;
-        return argCount("SUBSCRIBE", tk, 1, 1, 1, "RATE_HZ", err) &&
-               number("SUBSCRIBE", "rate", tk.t[1], 0.0, 10.0, "Hz", 1.0, r.rate_hz, err);
-    }
-    if (ieq(v, "PRESET")) {
-        r.op = Op::Preset;
-        r.hexpol = 0;
-        return argCount("PRESET", tk, 1, 2, 3, "AZ_DEG EL_DEG [HEXPOL_DEG]", err) && azel("PRESET", tk.t[1], tk.t[2], r, err) &&
-               (tk.n == 3 || number("PRESET", "hexpol", tk.t[3], -30.0, 30.0, "deg", kDeg, r.hexpol, err));
-    }
-    if (ieq(v, "TRACK")) {
-        r.op = Op::Track;
-        r.pmra_masyr = r.pmdec_masyr = 0;
-        return parseTrack(tk, r, err);
-    }
-    if (ieq(v, "PROTRACK")) return parseProtrack(tk, r, err);
-    if (ieq(v, "OFFSET")) {
-        r.op = Op::Offset;
-        r.hexpol = 0;
-        return argCount("OFFSET", tk, 1, 2, 3, "DAZ_ARCSEC DEL_ARCSEC [DHEXPOL_DEG]", err) &&
-               number("OFFSET", "daz", tk.t[1], -7200.0, 7200.0, "arcsec", kArcsec, r.daz, err) &&
-               number("OFFSET", "del", tk.t[2], -7200.0, 7200.0, "arcsec", kArcsec, r.del, err) &&
-               (tk.n == 3 || number("OFFSET", "dhexpol", tk.t[3], -30.0, 30.0, "deg", kDeg, r.hexpol, err));
-    }
-    if (ieq(v, "CORR")) return parseCorr(tk, r, err);
-    if (ieq(v, "DUT1")) {
-        r.op = Op::Dut1;
-        return argCount("DUT1", tk, 1, 1, 1, "SECONDS", err) &&
-               number("DUT1", "dut1", tk.t[1], -0.9, 0.9, "s", 1.0, r.dut1_s, err);
-    }
-    if (ieq(v, "SITE")) {
-        r.op = Op::Site;
-        return argCount("SITE", tk, 1, 3, 3, "LAT_DEG LON_DEG HEIGHT_M", err) &&
-               number("SITE", "lat", tk.t[1], -90.0, 90.0, "deg", kDeg, r.lat, err) &&
-               number("SITE", "lon", tk.t[2], -180.0, 180.0, "deg", kDeg, r.lon, err) &&
-               number("SITE", "height", tk.t[3], -500.0, 9000.0, "m", 1.0, r.height_m, err);
-    }
-    if (ieq(v, "CONTROL")) {
-        r.op = Op::Control;
-        if (!argCount("CONTROL", tk, 1, 1, 1, "LOCAL or REMOTE", err)) return false;
-        if (ieq(tk.t[1], "REMOTE")) r.on = true;
-        else if (ieq(tk.t[1], "LOCAL")) r.on = false;
-        else return fail(err, ErrCode::Syntax, "CONTROL wants LOCAL or REMOTE, not '%.40s'", tk.t[1]);
-        return true;
-    }
-    if (ieq(v, "SIM")) {
-        if (tk.n < 2 || !ieq(tk.t[1], "FAULT")) return fail(err, ErrCode::Unknown, "SIM takes FAULT JACK CODE");
-        r.op = Op::SimFault;
-        long jack = 0, code = 0;
-        if (!argCount("SIM FAULT", tk, 2, 2, 2, "JACK CODE", err) || !integer("SIM FAULT", "jack", tk.t[2], 1, 6, jack, err) ||
-            !integer("SIM FAULT", "code", tk.t[3], 1, 0xFFFF, code, err))
-            return false;
-        r.jack = static_cast<int>(jack);
-        r.fault_code = static_cast<unsigned>(code);
-        return true;
-    }
+    for (const VerbParser& p : kVerbParsers)
+        if (ieq(v, p.name)) return p.parse(tk, r, err);
     return fail(err, ErrCode::Unknown, "unknown command '%.40s'", v);
 }
 }  // namespace
