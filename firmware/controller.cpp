@@ -88,19 +88,12 @@ CommandClass classOf(Command::Kind k) {
 }
 }  // namespace
 
+// A command passes the mode manager's permission and the supervisor's word, then goes to the
+// mode manager (motion), the reset sequence or the correction switches.
 CommandResult Controller::execute(const Command& cmd) {
-    CommandResult r = m_modes.permit(cmd.source, classOf(cmd.kind));
+    const CommandResult r = m_modes.permit(cmd.source, classOf(cmd.kind));
     if (r != CommandResult::Ok) return r;
-    // The supervisor's word on motion: stow/stop always (but in e-stop), others not during a hold.
-    const safety::Supervisor& sup = m_monitor.supervisor();
-    // Reset and correction switches move nothing: never held back by a stow hold.
-    const bool motion = (classOf(cmd.kind) == CommandClass::Motion || classOf(cmd.kind) == CommandClass::Protrack) &&
-                        cmd.kind != Command::Kind::Reset && cmd.kind != Command::Kind::Corrections;
-    if (cmd.kind == Command::Kind::Stow && !sup.stowAllowed()) return CommandResult::SafetyRefused;
-    if (motion && cmd.kind != Command::Kind::Stow && m_safety_out.unstow_inhibit) return CommandResult::SafetyRefused;
-    if (cmd.kind == Command::Kind::Preset &&
-        sup.checkCommand(kin::MountAngles{cmd.az, cmd.el, cmd.hexpol}) != safety::CommandCheck::Ok)
-        return CommandResult::SafetyRefused;
+    if (!safetyPermits(cmd)) return CommandResult::SafetyRefused;
     TrackTarget t;
     t.pol = cmd.pol;
     t.pol_value = cmd.pol_value;
@@ -125,52 +118,72 @@ CommandResult Controller::execute(const Command& cmd) {
             return m_modes.track(t);
         case Command::Kind::Offsets: return m_modes.setOffsets(cmd.az, cmd.el, cmd.hexpol);
         case Command::Kind::OffsetsAdd: return m_modes.addOffsets(cmd.az, cmd.el);
-        case Command::Kind::Sync:
-            if (cmd.sync_clear) {
-                m_modes.clearSync();
-                return CommandResult::Ok;
-            }
-            t.kind = TargetKind::RaDec;
-            t.star = kin::Star{cmd.ra, cmd.dec, 0, 0, 0, 0};
-            return m_modes.sync(t);
+        case Command::Kind::Sync: return executeSync(cmd, t);
         case Command::Kind::ProtrackClear: return m_modes.protrackClear();
         case Command::Kind::ProtrackAppend:
             return m_modes.protrackAppend(ProtrackPoint{cmd.utc_ns, cmd.az, cmd.el, cmd.hexpol});
         case Command::Kind::ProtrackStart: return m_modes.protrackStart();
         case Command::Kind::SetLocal: return m_modes.setControl(cmd.source, Source::Local);
         case Command::Kind::SetRemote: return m_modes.setControl(cmd.source, Source::Remote);
-        case Command::Kind::Reset: {
-            const std::int64_t now =
-                m_dev.clock ? m_dev.clock->monotonicNs() : static_cast<std::int64_t>(m_tick) * kTickNs;
-            // Drive faults first (a drive still in Fault would keep the supervisor's cause alive);
-            // the supervisor then judges the reset on this tick's conditions.
-            bool drive_fault = false;
-            for (auto* d : m_dev.drives)
-                if (d->state() == hal::DriveState::Fault) {
-                    (void)d->faultReset();  // judged by the supervisor's reset in the next safety task
-                    drive_fault = true;
-                }
-            if (drive_fault) {
-                m_pending_reset = true;  // the supervisor's reset follows in the next safety task
-                m_pending_override = cmd.limit_override;
-                return CommandResult::Ok;
-            }
-            m_servo.requestFaultReset();  // the servo's latch: bits whose cause is gone clear next tick
-            const safety::ResetResult rr = m_monitor.supervisor().reset(now, cmd.limit_override);
-            if (rr != safety::ResetResult::Accepted && rr != safety::ResetResult::NothingToReset)
-                return CommandResult::ResetRefused;
-            m_pending_enable = true;
-            return CommandResult::Ok;
-        }
-        case Command::Kind::Corrections: {
-            corr::Switches sw;
-            sw.enabled = cmd.corrections_enabled & corr::kAllCorrections;
-            sw.mode = cmd.optical ? corr::Mode::Optical : corr::Mode::Radio;
-            m_servo.setSwitches(sw);
-            return CommandResult::Ok;
-        }
+        case Command::Kind::Reset: return executeReset(cmd);
+        case Command::Kind::Corrections: return executeCorrections(cmd);
     }
     return CommandResult::BadArgument;
+}
+
+// The supervisor's word on motion: stow/stop always (but in e-stop), others not during a hold.
+bool Controller::safetyPermits(const Command& cmd) const {
+    const safety::Supervisor& sup = m_monitor.supervisor();
+    // Reset and correction switches move nothing: never held back by a stow hold.
+    const bool motion = (classOf(cmd.kind) == CommandClass::Motion || classOf(cmd.kind) == CommandClass::Protrack) &&
+                        cmd.kind != Command::Kind::Reset && cmd.kind != Command::Kind::Corrections;
+    if (cmd.kind == Command::Kind::Stow && !sup.stowAllowed()) return false;
+    if (motion && cmd.kind != Command::Kind::Stow && m_safety_out.unstow_inhibit) return false;
+    if (cmd.kind == Command::Kind::Preset &&
+        sup.checkCommand(kin::MountAngles{cmd.az, cmd.el, cmd.hexpol}) != safety::CommandCheck::Ok)
+        return false;
+    return true;
+}
+
+CommandResult Controller::executeSync(const Command& cmd, TrackTarget& t) {
+    if (cmd.sync_clear) {
+        m_modes.clearSync();
+        return CommandResult::Ok;
+    }
+    t.kind = TargetKind::RaDec;
+    t.star = kin::Star{cmd.ra, cmd.dec, 0, 0, 0, 0};
+    return m_modes.sync(t);
+}
+
+CommandResult Controller::executeReset(const Command& cmd) {
+    const std::int64_t now = m_dev.clock ? m_dev.clock->monotonicNs() : static_cast<std::int64_t>(m_tick) * kTickNs;
+    // Drive faults first (a drive still in Fault would keep the supervisor's cause alive);
+    // the supervisor then judges the reset on this tick's conditions.
+    bool drive_fault = false;
+    for (auto* d : m_dev.drives)
+        if (d->state() == hal::DriveState::Fault) {
+            (void)d->faultReset();  // judged by the supervisor's reset in the next safety task
+            drive_fault = true;
+        }
+    if (drive_fault) {
+        m_pending_reset = true;  // the supervisor's reset follows in the next safety task
+        m_pending_override = cmd.limit_override;
+        return CommandResult::Ok;
+    }
+    m_servo.requestFaultReset();  // the servo's latch: bits whose cause is gone clear next tick
+    const safety::ResetResult rr = m_monitor.supervisor().reset(now, cmd.limit_override);
+    if (rr != safety::ResetResult::Accepted && rr != safety::ResetResult::NothingToReset)
+        return CommandResult::ResetRefused;
+    m_pending_enable = true;
+    return CommandResult::Ok;
+}
+
+CommandResult Controller::executeCorrections(const Command& cmd) {
+    corr::Switches sw;
+    sw.enabled = cmd.corrections_enabled & corr::kAllCorrections;
+    sw.mode = cmd.optical ? corr::Mode::Optical : corr::Mode::Radio;
+    m_servo.setSwitches(sw);
+    return CommandResult::Ok;
 }
 
 void Controller::taskComms(void* p) {

@@ -93,6 +93,11 @@ public:
     const safety::Output& safetyOutput() const { return m_safety_out; }
 
 private:
+    // The stages of execute: the supervisor's word, and the commands that are more than one call.
+    [[nodiscard]] bool safetyPermits(const Command& cmd) const;
+    CommandResult executeSync(const Command& cmd, TrackTarget& t);
+    CommandResult executeReset(const Command& cmd);
+    CommandResult executeCorrections(const Command& cmd);
     static void taskServo(void* self);
     static void taskSafety(void* self);
     static void taskComms(void* self);
