@@ -15,7 +15,6 @@
 #include <vector>
 
 #include "firmware/alloc_trap.hpp"
-#include "host-sim/alloc_trap.hpp"
 #include "host-sim/sim/cli.hpp"
 #include "host-sim/sim/plant_file.hpp"
 #include "host-sim/sim/scenario.hpp"

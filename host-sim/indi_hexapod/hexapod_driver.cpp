@@ -216,13 +216,29 @@ public:
         return true;
     }
 
+    // libindi 1.9.9's Telescope::ISGetProperties defines TELESCOPE_INFO (aperture and focal length, zeros
+    // here) and SCOPE_CONFIG_NAME for every client, on top of DefaultDevice's, which already sends every
+    // defined property once. The ACU knows no optics, so the mount has no TELESCOPE_INFO: this is that
+    // function without the two, and its GOTO-mount part (ACTIVE_DEVICES, DOME_POLICY) done once, after
+    // which DefaultDevice sends them like every other defined property (docs/icd.md).
+    void ISGetProperties(const char* dev) override {
+        INDI::DefaultDevice::ISGetProperties(dev);
+        if (m_gotProperties || !CanGOTO()) return;
+        m_gotProperties = true;
+        defineProperty(&ActiveDeviceTP);
+        loadConfig(true, "ACTIVE_DEVICES");
+        ISState ignored = ISS_OFF;
+        if (IUGetConfigSwitch(getDeviceName(), DomePolicySP.name, DomePolicyS[DOME_IGNORED].name, &ignored) == 0) {
+            DomePolicyS[DOME_IGNORED].s = ignored;
+            DomePolicyS[DOME_LOCKS].s = ignored == ISS_ON ? ISS_OFF : ISS_ON;
+        }
+        defineProperty(&DomePolicySP);
+    }
+
     bool updateProperties() override {
         INDI::Telescope::updateProperties();
         INumberVectorProperty* nps[] = {&m_horNP, &m_polValueNP, &m_polNP, &m_lenNP, &m_syncNP, &m_checkNP, &GuideNSNP, &GuideWENP, &m_guideRateNP};
         ISwitchVectorProperty* sps[] = {&m_polModeSP, &m_corrSP, &m_corrModeSP, &m_resetSP};
-        // No aperture or focal length is known to the ACU: TELESCOPE_INFO is deleted here (libindi 1.9.9
-        // defines it again, zeros, for each later getProperties: docs/icd.md).
-        deleteProperty("TELESCOPE_INFO");
         if (isConnected()) {
             for (auto* p : nps) defineProperty(p);
             for (auto* p : sps) defineProperty(p);
@@ -1083,6 +1099,7 @@ private:
     double m_goto_ra = 0, m_goto_dec = 0;
     unsigned m_fault_word_shown = ~0u;
     bool m_site_warned = false;
+    bool m_gotProperties = false;  // the first getProperties has defined the GOTO-mount properties
     double m_warned_site[3] = {0, 0, 0};
     double m_time_shown_utc = 0;
     int m_motion_ns = 0, m_motion_we = 0;
