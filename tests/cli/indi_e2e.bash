@@ -87,29 +87,13 @@ if wait_for "\"$D.CONNECTION.CONNECT\"==1 && \"$D.EQUATORIAL_EOD_COORD._STATE\"<
 sleep 1
 
 # ---- TELESCOPE_INFO: the ACU knows no aperture or focal length, so the property is left out ------
-# A client that asks after the connect (a fresh getProperties) sees no TELESCOPE_INFO (libindi 1.9.9
-# would show zeros), and every property of the device is defined once in the reply.
+# A client that asks after the connect (a fresh getProperties; libindi 1.9.9 alone would define
+# TELESCOPE_INFO with zeros) sees no TELESCOPE_INFO, and no property defined twice (indi_getprop
+# prints each element once per definition it receives).
 all=$(indi_getprop -t 3 "$D.*.*" 2>/dev/null)
-if [ -n "$all" ] && ! grep -q "^$D\.TELESCOPE_INFO\." <<<"$all"; then ok; else bad "indi_getprop shows TELESCOPE_INFO: $(grep "^$D\.TELESCOPE_INFO\." <<<"$all" | tr '\n' ' ')"; fi
-defs=$($PY - 7624 "$D" <<'EOF'
-import re, socket, sys, time
-s = socket.create_connection(("127.0.0.1", int(sys.argv[1])), timeout=0.2)
-s.sendall(('<getProperties version="1.7" device="%s"/>' % sys.argv[2]).encode())
-buf, end = b"", time.time() + 2
-while time.time() < end:
-    try:
-        d = s.recv(65536)
-    except socket.timeout:
-        continue
-    if not d:
-        break
-    buf += d
-for m in re.finditer(rb'<def\w+Vector\b[^>]*\bname="([^"]*)"', buf):
-    print(m.group(1).decode())
-EOF
-)
-dup=$(sort <<<"$defs" | uniq -d | tr '\n' ' ')
-if [ "$(grep -c . <<<"$defs")" -ge 20 ] && ! grep -qx TELESCOPE_INFO <<<"$defs" && [ -z "$dup" ]; then ok; else bad "getProperties after connect: $(grep -c . <<<"$defs") definitions, TELESCOPE_INFO $(grep -cx TELESCOPE_INFO <<<"$defs") times, defined twice: '$dup'"; fi
+dup=$(cut -d= -f1 <<<"$all" | sort | uniq -d | cut -d. -f2 | sort -u | tr '\n' ' ')
+if [ "$(grep -c . <<<"$all")" -ge 50 ] && ! grep -q "^$D\.TELESCOPE_INFO\." <<<"$all"; then ok; else bad "indi_getprop ($(grep -c . <<<"$all") elements) shows TELESCOPE_INFO: $(grep "^$D\.TELESCOPE_INFO\." <<<"$all" | tr '\n' ' ')"; fi
+[ -z "$dup" ] && ok || bad "getProperties after connect: defined twice: $dup"
 
 # ---- site, UTC, corrections: the ACU's ----------------------------------------------------------
 info=$(acu INFO); site=$(field "$info" site)
