@@ -695,12 +695,12 @@ TEST(TcsController, ServoFaultLatchClearsOnResetOnceTheCauseIsGone) {
     rb.steps(5);
     CHECK(rb.servoFaults() & fw::kFaultDrive);
     // The drive leaves Fault without a controller reset: the cause is gone, the bit stays latched.
-    rb.board->drive(2).faultReset();
+    CHECK(rb.board->drive(2).faultReset() == hal::Status::Ok);
     rb.steps(20);
     CHECK(rb.board->drive(2).state() != hal::DriveState::Fault);
     CHECK(rb.servoFaults() & fw::kFaultDrive);
     // RESET through the controller: cleared.
-    rb.reset();
+    CHECK(rb.reset() == fw::CommandResult::Ok);
     rb.steps(20);
     LONGS_EQUAL(0, rb.servoFaults());
 }
