@@ -86,6 +86,15 @@ indi_setprop -t 3 "$D.CONNECTION.CONNECT=On"
 if wait_for "\"$D.CONNECTION.CONNECT\"==1 && \"$D.EQUATORIAL_EOD_COORD._STATE\"<3" 10; then ok; else bad "connect"; fi
 sleep 1
 
+# ---- TELESCOPE_INFO: the ACU knows no aperture or focal length, so the property is left out ------
+# A client that asks after the connect (a fresh getProperties; libindi 1.9.9 alone would define
+# TELESCOPE_INFO with zeros) sees no TELESCOPE_INFO, and no property defined twice (indi_getprop
+# prints each element once per definition it receives).
+all=$(indi_getprop -t 3 "$D.*.*" 2>/dev/null)
+dup=$(cut -d= -f1 <<<"$all" | sort | uniq -d | cut -d. -f2 | sort -u | tr '\n' ' ')
+if [ "$(grep -c . <<<"$all")" -ge 50 ] && ! grep -q "^$D\.TELESCOPE_INFO\." <<<"$all"; then ok; else bad "indi_getprop ($(grep -c . <<<"$all") elements) shows TELESCOPE_INFO: $(grep "^$D\.TELESCOPE_INFO\." <<<"$all" | tr '\n' ' ')"; fi
+[ -z "$dup" ] && ok || bad "getProperties after connect: defined twice: $dup"
+
 # ---- site, UTC, corrections: the ACU's ----------------------------------------------------------
 info=$(acu INFO); site=$(field "$info" site)
 IFS=, read -r alat alon ah <<<"$site"
