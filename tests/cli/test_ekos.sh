@@ -250,7 +250,9 @@ early=0; t0=$(date +%s)
 while [ $(( $(date +%s) - t0 )) -lt 300 ]; do
   p=$(mount parkStatus); m=$(field "$(acu STATUS)" mode)
   if [ "$p" = 4 ]; then [ "$m" = hold ] || early=1; break; fi
-  [ "$m" = neutral ] || [ "$p" != 3 ] || early=1
+  # While Ekos shows unparking the ACU moves to neutral, or has just arrived (the driver's next poll
+  # ends the Busy); unparked before the ACU is at rest is the error the first line catches.
+  [ "$m" = neutral ] || [ "$m" = hold ] || [ "$p" != 3 ] || early=1
   sleep 1
 done
 [ "$p" = 4 ] && [ "$early" = 0 ] && ok || bad "unpark: Ekos parkStatus $p, the ACU's mode $m (early $early)"

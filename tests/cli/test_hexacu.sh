@@ -39,7 +39,7 @@ bad_opt() {
   local what=$1 word=$2; shift 2
   local out err rc
   out=$(timeout 20 "$@" 2>"$tmp/opt.err"); rc=$?; err=$(head -n 1 "$tmp/opt.err")
-  if [ "$rc" -eq 2 ] && [ -z "$out" ] && [[ "$err" == "hexacu: "* || "$err" == "hexsim: "* ]] && grep -qF -- "$word" <<<"$err"; then pass "$what"
+  if [ "$rc" -eq 2 ] && [ -z "$out" ] && [[ "$err" == "hexacu: "* || "$err" == "hexsim: "* || "$err" == "hexsim rt-check: "* ]] && grep -qF -- "$word" <<<"$err"; then pass "$what"
   else fail "$what: exit $rc (wanted 2), stdout '$out', first stderr line does not name '$word': $err"; fi
 }
 {
