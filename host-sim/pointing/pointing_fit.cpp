@@ -295,17 +295,29 @@ void itSkyCorrection(const corr::InterpolationTable& t, double az, double el, do
     eta = s.del;
 }
 
-bool crossValidateIt(const std::vector<PointingSample>& raw, bool with_tilt, const ItGridSpec& grid,
-                     const ShepardOptions& opt, int k, unsigned seed, CvResult& out, std::string& err,
-                     const std::vector<std::string>& pre_terms) {
-    const int n = static_cast<int>(raw.size());
-    if (k < 2 || k > n) { err = "cross-validation needs 2 <= k <= images"; return false; }
+std::vector<int> cvFolds(int n, int k, unsigned seed) {
     std::vector<int> idx(n);
     std::iota(idx.begin(), idx.end(), 0);
     std::mt19937 rng(seed);
     std::shuffle(idx.begin(), idx.end(), rng);
     std::vector<int> fold(n);
     for (int i = 0; i < n; ++i) fold[idx[i]] = i % k;
+    return fold;
+}
+
+std::vector<PointingSample> trainingImages(const std::vector<PointingSample>& raw, const std::vector<int>& fold, int f) {
+    std::vector<PointingSample> train;
+    for (std::size_t i = 0; i < raw.size(); ++i)
+        if (fold[i] != f) train.push_back(raw[i]);
+    return train;
+}
+
+bool crossValidateIt(const std::vector<PointingSample>& raw, bool with_tilt, const ItGridSpec& grid,
+                     const ShepardOptions& opt, int k, unsigned seed, CvResult& out, std::string& err,
+                     const std::vector<std::string>& pre_terms) {
+    const int n = static_cast<int>(raw.size());
+    if (k < 2 || k > n) { err = "cross-validation needs 2 <= k <= images"; return false; }
+    const std::vector<int> fold = cvFolds(n, k, seed);
     const std::vector<double> pols = hexpolSlices(raw);
     auto table = std::make_unique<corr::InterpolationTable>();
     CvResult r;
@@ -313,9 +325,7 @@ bool crossValidateIt(const std::vector<PointingSample>& raw, bool with_tilt, con
     r.errors.resize(n);
     double sum = 0;
     for (int f = 0; f < k; ++f) {
-        std::vector<PointingSample> train;
-        for (int i = 0; i < n; ++i)
-            if (fold[i] != f) train.push_back(raw[i]);
+        const std::vector<PointingSample> train = trainingImages(raw, fold, f);
         OtFit ot;
         ModelFit pre;
         ModelFitOptions popt;

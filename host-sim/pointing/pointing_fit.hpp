@@ -71,6 +71,10 @@ struct CvResult {
     int folds = 0, predicted = 0;
     std::vector<PointingSample> errors;  // prediction errors (raw - predicted), per image
 };
+// Fold of each image for k-fold cross-validation: a shuffle seeded by `seed`, image idx[i] in fold i % k.
+std::vector<int> cvFolds(int n, int k, unsigned seed);
+// The training images of fold f: every image whose fold is not f.
+std::vector<PointingSample> trainingImages(const std::vector<PointingSample>& raw, const std::vector<int>& fold, int f);
 // With `pre_terms` non-empty the pre-IT model is fitted in each fold too (from the training images only)
 // and added to the prediction.
 bool crossValidateIt(const std::vector<PointingSample>& raw, bool with_tilt, const ItGridSpec& grid,

@@ -44,15 +44,6 @@ double pairedZ(const CvResult& a, const CvResult& b) {
 bool contains(const std::vector<std::string>& v, const std::string& s) { return std::find(v.begin(), v.end(), s) != v.end(); }
 }  // namespace
 
-std::vector<int> cvFolds(int n, int k, unsigned seed) {
-    std::vector<int> idx(n);
-    std::iota(idx.begin(), idx.end(), 0);
-    std::mt19937 rng(seed);
-    std::shuffle(idx.begin(), idx.end(), rng);
-    std::vector<int> fold(n);
-    for (int i = 0; i < n; ++i) fold[idx[i]] = i % k;
-    return fold;
-}
 
 std::vector<std::string> baseModelTerms() { return {"ca_x", "ca_y", "ca", "ie", "an", "aw", "ia", "gc"}; }
 std::vector<std::string> candidateModelTerms() { return {"npae", "gs", "tc", "ts", "ea", "ee", "hp_xi", "hp_eta"}; }
@@ -67,9 +58,7 @@ bool crossValidateModel(const std::vector<PointingSample>& raw, const std::vecto
     ModelFitOptions mo;
     mo.terms = terms;
     for (int f = 0; f < k; ++f) {
-        std::vector<PointingSample> train;
-        for (int i = 0; i < n; ++i)
-            if (fold[i] != f) train.push_back(raw[i]);
+        const std::vector<PointingSample> train = trainingImages(raw, fold, f);
         ModelFit mf;
         if (!fitModel(train, mo, mf, err)) {
             err = "model CV fold " + std::to_string(f + 1) + ": " + err;
@@ -220,9 +209,7 @@ bool crossValidateCombined(const std::vector<PointingSample>& raw, const std::ve
     ModelFitOptions mo;
     mo.terms = terms;
     for (int f = 0; f < k; ++f) {
-        std::vector<PointingSample> train;
-        for (int i = 0; i < n; ++i)
-            if (fold[i] != f) train.push_back(raw[i]);
+        const std::vector<PointingSample> train = trainingImages(raw, fold, f);
         ModelFit mf;
         if (!fitModel(train, mo, mf, err) ||
             !buildIt(modelResiduals(train, mf.coef), grid, pols, it.shepard, *table, err, it.shared)) {

@@ -10,9 +10,6 @@
 
 namespace sim {
 
-// Fold of each image: a shuffle seeded by `seed`, image idx[i] in fold i % k (the IT's CV uses the same).
-std::vector<int> cvFolds(int n, int k, unsigned seed);
-
 // Always fitted: the OT collimation (platform frame) and the two constants, with the terms that alias into
 // them over El 30-90 deg: the cone tilt (an, aw: at high El the form of the OT signature), the azimuth
 // zero ia (xi = cos El, against ca) and gravity gc (eta = cos El, against ie). Without them the OT and the
