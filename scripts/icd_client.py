@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """A small TCS client for the ICD (docs/icd.md): sends command lines, prints every reply line.
 
-    scripts/icd_client.py [--host 127.0.0.1] [--port 7700] [--timeout S] [COMMAND ...]
+    scripts/icd_client.py [--host 127.0.0.1] [--port 7700] [--timeout S] [--no-tlm] [COMMAND ...]
 
 With COMMANDs (each one argument, e.g. 'PRESET 120 60 5'), sends them one at a time, waits for each
 reply (TLM records of a subscription are printed as they come) and exits 0 if every reply was OK, 1 if
@@ -19,6 +19,7 @@ def main():
     ap.add_argument("--host", default="127.0.0.1")
     ap.add_argument("--port", type=int, default=7700)
     ap.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for each reply (default 5)")
+    ap.add_argument("--no-tlm", action="store_true", help="print only the replies, not the TLM records")
     ap.add_argument("commands", nargs="*")
     a = ap.parse_args()
     try:
@@ -36,9 +37,11 @@ def main():
             while b"\n" in buf:
                 line, buf = buf.split(b"\n", 1)
                 text = line.decode(errors="replace").rstrip("\r")
-                print(text, flush=True)
                 if not text.startswith("TLM "):
+                    print(text, flush=True)
                     return text
+                if not a.no_tlm:
+                    print(text, flush=True)
             left = end - time.monotonic()
             if left <= 0:
                 return None

@@ -22,16 +22,7 @@ if [ -z "${TCS_IN_NETNS:-}" ]; then
     command -v "$t" >/dev/null 2>&1 || { skip "$t not installed (Debian indi-bin / iproute2)"; summary; exit; }
   done
   [ -x "$build/hexsim" ] && [ -x "$build/indi_hexapod" ] || { bad "$build/hexsim or $build/indi_hexapod not built"; summary; exit; }
-  ns="hexapod_indi_$$"
-  if ! ip netns add "$ns" 2>/dev/null; then skip "cannot create a network namespace (not root?)"; summary; exit; fi
-  ip netns exec "$ns" ip link set lo up
-  out=$(TCS_IN_NETNS=1 timeout -k 2 170 ip netns exec "$ns" bash "$0" "$build" 2>&1); rc=$?
-  ip netns del "$ns"
-  printf '%s\n' "$out" | grep -v -E '^indi: [0-9]+ passed'
-  line=$(printf '%s\n' "$out" | grep -E '^indi: [0-9]+ passed' | tail -n 1)
-  if [ -z "$line" ]; then bad "the namespace run ended without a summary (exit $rc; timeout is 124)"; summary; exit; fi
-  echo "$line"
-  [ "$rc" -eq 0 ]
+  netns_rerun indi TCS_IN_NETNS 170 "$0" "$build"
   exit
 fi
 
@@ -50,21 +41,6 @@ start_acu() {  # start_acu stow|neutral
   return 1
 }
 PY=/usr/bin/python3
-# acu LINE...: each line to the ACU on a connection of its own; prints the replies (one per line).
-acu() { $PY - "$@" <<'EOF'
-import socket, sys
-s = socket.create_connection(("127.0.0.1", 7700), timeout=3)
-f = s.makefile("rwb")
-for line in sys.argv[1:]:
-    f.write((line + "\n").encode()); f.flush()
-    r = f.readline().decode().strip()
-    while r.startswith("TLM "):
-        r = f.readline().decode().strip()
-    print(r)
-EOF
-}
-# field LINE KEY: the value of KEY=... in a status / INFO line
-field() { sed -nE "s/.* $2=([^ ]*).*/\1/p" <<<"$1"; }
 get() { indi_getprop -1 -t 3 "$D.$1" 2>/dev/null; }
 # wait_for EXPR SECONDS: indi_eval -w until the expression holds
 wait_for() { timeout "$2" indi_eval -t "$2" -w "$1" >/dev/null 2>&1; }

@@ -19,17 +19,8 @@ if [ -z "${EKOS_IN_NETNS:-}" ]; then
     command -v "$t" >/dev/null 2>&1 || { skip "$t not installed (make deps installs mk/ekos.deps)"; summary; exit; }
   done
   [ -x "$build/hexsim" ] && [ -x "$build/indi_hexapod" ] || { bad "$build/hexsim or $build/indi_hexapod not built"; summary; exit; }
-  ns="hexapod_ekos_$$"
-  if ! ip netns add "$ns" 2>/dev/null; then skip "cannot create a network namespace (not root?)"; summary; exit; fi
-  ip netns exec "$ns" ip link set lo up
   mkdir -p "$build/ekos"
-  out=$(EKOS_IN_NETNS=1 timeout -k 5 900 ip netns exec "$ns" bash "$0" "$build" 2>&1); rc=$?
-  ip netns del "$ns"
-  printf '%s\n' "$out" | grep -v -E '^ekos: [0-9]+ passed'
-  line=$(printf '%s\n' "$out" | grep -E '^ekos: [0-9]+ passed' | tail -n 1)
-  if [ -z "$line" ]; then bad "the namespace run ended without a summary (exit $rc; timeout is 124)"; summary; exit; fi
-  echo "$line"
-  [ "$rc" -eq 0 ]
+  netns_rerun ekos EKOS_IN_NETNS 900 "$0" "$build"
   exit
 fi
 
@@ -48,19 +39,6 @@ cleanup() {
 }
 trap cleanup EXIT
 PY=/usr/bin/python3
-acu() { $PY - "$@" <<'EOF'
-import socket, sys
-s = socket.create_connection(("127.0.0.1", 7700), timeout=3)
-f = s.makefile("rwb")
-for line in sys.argv[1:]:
-    f.write((line + "\n").encode()); f.flush()
-    r = f.readline().decode().strip()
-    while r.startswith("TLM "):
-        r = f.readline().decode().strip()
-    print(r)
-EOF
-}
-field() { sed -nE "s/.* $2=([^ ]*).*/\1/p" <<<"$1"; }
 near() { $PY -c "import sys; sys.exit(0 if abs(float('$1') - float('$2')) <= float('$3') else 1)" 2>/dev/null; }
 q() { timeout 20 qdbus org.kde.kstars "$@" 2>/dev/null; }
 q_ok() { q "$@" >/dev/null; }
