@@ -12,7 +12,9 @@ skipped=()  # "GROUP N" for every group with skips
 mkdir -p "$build"; : >"$build/skipped.txt"
 run_group() {  # name, command...: the group's last "X: N passed, M failed[, K skipped]" line is summed
   local name=$1; shift
-  local out; out=$(mktemp)
+  # The group's output beside the build, not in /tmp: a long group (the unit tests under qemu) outlives
+  # whatever cleans /tmp meanwhile.
+  local out="$build/group-$name.out"
   "$@" 2>&1 | tee "$out"
   local rc=${PIPESTATUS[0]}
   local line; line=$(grep -E '^[A-Za-z0-9_-]+: [0-9]+ passed, [0-9]+ failed' "$out" | tail -n 1)
@@ -28,11 +30,11 @@ run_group() {  # name, command...: the group's last "X: N passed, M failed[, K s
 }
 # TEST_RUNNER (e.g. qemu-aarch64-static for a cross build) runs the unit tests; the command-line
 # tests need native programs, so a cross build runs the unit tests only and counts each command-line
-# group (and each fuzz group) as one skipped.
+# group (and each fuzz group) as one skipped, but a group marked '# cross build: runs' (sources only).
 run_group unit ${TEST_RUNNER:-} "$build/tests/unit_tests"
 for t in tests/cli/test_*.sh; do
   [ -f "$t" ] || continue
-  if [ -n "${TEST_RUNNER:-}" ]; then skip=$((skip+1)); skipped+=("$(basename "$t" .sh) 1"); continue; fi
+  if [ -n "${TEST_RUNNER:-}" ] && ! grep -qx '# cross build: runs' "$t"; then skip=$((skip+1)); skipped+=("$(basename "$t" .sh) 1"); continue; fi
   run_group "$(basename "$t" .sh)" bash "$t" "$build"
 done
 # The fuzz targets (tests/fuzz/*.cc, scripts/fuzz.sh): a short bounded pass each, one group line each.

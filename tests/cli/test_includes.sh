@@ -2,6 +2,7 @@
 # The layering check (scripts/check_includes.sh, docs/architecture.md): the repository passes it, and a
 # copy of a loop library with one forbidden include added fails it, naming FILE:LINE, for each rule.
 # Arg: build dir (unused: the check reads sources).
+# cross build: runs
 set -u
 source "$(dirname "$0")/lib.bash"
 check=scripts/check_includes.sh
