@@ -218,11 +218,13 @@ void Acu::logBusEvents() {
     }
 }
 
-bool runRealTime(Acu& acu, hal::Clock& clock, AcuRunStats& st, WakeObserver observe, void* observe_ctx) {
+bool runRealTime(Acu& acu, hal::Clock& clock, AcuRunStats& st, WakeObserver observe, void* observe_ctx,
+                 CycleCounters* counters) {
     std::int64_t deadline = acu.startNs() + kTickNs;
     while (acu.phase() != Acu::Phase::Done) {
         if (clock.waitUntil(deadline) != hal::Status::Ok) return false;
         const std::int64_t woke = clock.monotonicNs();
+        if (counters) counters->atWake();
         std::int64_t latency = woke - deadline;
         if (latency < 0) latency = 0;  // an early return from the wait is not lateness
         const std::int64_t late = latency / kTickNs;  // whole periods missed: skipped, not run in a burst
@@ -234,6 +236,7 @@ bool runRealTime(Acu& acu, hal::Clock& clock, AcuRunStats& st, WakeObserver obse
         deadline += (late + 1) * kTickNs;
         acu.cycle(woke);
         const std::int64_t end = clock.monotonicNs();
+        if (counters) counters->atEnd();
         if (end - woke > st.max_cycle_ns) st.max_cycle_ns = end - woke;
         if (end > deadline) ++st.overdue;
         ++st.cycles;

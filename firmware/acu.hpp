@@ -8,6 +8,7 @@
 #include "firmware/canopen/mount_network.hpp"
 #include "firmware/controller.hpp"
 #include "firmware/event_log.hpp"
+#include "firmware/rt_thread.hpp"
 #include "firmware/scheduler.hpp"
 #include "firmware/tcs/controller_backend.hpp"
 #include "firmware/tcs/tcs_server.hpp"
@@ -141,8 +142,9 @@ struct AcuRunStats {
 };
 // Called after every cycle with its wake-up latency (the rt-check histogram); may be nullptr.
 using WakeObserver = void (*)(void* ctx, std::int64_t latency_ns, std::int64_t cycle_ns);
-// Runs until the lifecycle is Done (or the wait fails: false).
+// Runs until the lifecycle is Done (or the wait fails: false). counters (may be nullptr): the loop
+// thread's getrusage at each wake-up and each cycle's end.
 bool runRealTime(Acu& acu, hal::Clock& clock, AcuRunStats& stats, WakeObserver observe = nullptr,
-                 void* observe_ctx = nullptr);
+                 void* observe_ctx = nullptr, CycleCounters* counters = nullptr);
 
 }  // namespace fw

@@ -1,8 +1,5 @@
 #include "firmware/acu_program.hpp"
 
-#include <sched.h>
-#include <sys/mman.h>
-
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -71,31 +68,28 @@ bool AcuProgram::listen(const char* listen, const char* allow, char* why, std::s
     return true;
 }
 
-void AcuProgram::enterRealTime() {
-    if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
-        std::fprintf(stderr, "hexacu: warning: mlockall failed (%s): pages may fault in the loop\n", std::strerror(errno));
-    struct sched_param sp;
-    std::memset(&sp, 0, sizeof sp);
-    sp.sched_priority = 80;
-    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0)
-        std::fprintf(stderr, "hexacu: warning: SCHED_FIFO not permitted (%s): running at normal priority\n",
-                     std::strerror(errno));
-}
-
 int AcuProgram::run(const AcuProgramOptions& opt, WakeObserver observe, void* observe_ctx) {
-    enterRealTime();
     if (m_listening) m_acu.attachTcs(&m_backend, &m_tcs);
     m_acu.attachLog(&m_log);
     m_acu.setSequence(opt.sequence);
     std::printf("hexacu: buses %s %s%s, booting\n", m_can0.name(), m_can1.name(),
                 m_nodes ? " (simulated nodes, hexsim rt-check)" : "");
     std::fflush(stdout);
-    m_log.startThread();  // before the trap: the thread's stack and state come from the heap
+    char why[200];
+    if (resolveLoopCpu(opt.rt, why, sizeof why) < 0 || !m_log.startThread(opt.rt, why, sizeof why)) {
+        std::fprintf(stderr, "hexacu: %s\n", why);
+        return 2;
+    }
+    // The helpers are started first (before the trap: stacks; before SCHED_FIFO: nothing inherits it).
+    m_rt = enterLoopThread(opt.rt);
+    printRtWarnings(m_rt, "hexacu: ");
+    printRtState(m_rt, "hexacu: ");
+    std::fflush(stdout);
     const std::int64_t t0 = m_clock.monotonicNs();
     if (opt.duration_s > 0) m_acu.setEnd(t0 + static_cast<std::int64_t>(opt.duration_s * 1e9));
     m_acu.start(t0);
     alloc_trap::arm("hexacu: 5 ms loop");
-    const bool ok = runRealTime(m_acu, m_clock, m_stats, observe, observe_ctx);
+    const bool ok = runRealTime(m_acu, m_clock, m_stats, observe, observe_ctx, opt.counters);
     alloc_trap::disarm();
     m_log.stop();
     const int code = ok ? m_acu.exitCode() : 2;

@@ -5,6 +5,7 @@
 #pragma once
 #include "firmware/acu.hpp"
 #include "firmware/event_log.hpp"
+#include "firmware/rt_thread.hpp"
 #include "hal/tcp_server.hpp"
 #include "kinematics/geometry.hpp"
 
@@ -23,6 +24,8 @@ struct AcuProgramOptions {
     double duration_s = 0;          // 0: until stopped
     const char* listen = nullptr;   // TCS A.B.C.D:PORT, nullptr: none
     const char* allow = nullptr;    // TCS allowlist, nullptr: loopback only
+    RtSettings rt;                  // the loop thread's SCHED_FIFO priority and CPU
+    CycleCounters* counters = nullptr;  // per-cycle getrusage of the loop thread (rt-check --counters)
 };
 
 class AcuProgram final : public AcuBoard {
@@ -41,19 +44,21 @@ public:
     // Checks the address and the allowlist and binds the port, before any bus traffic; false with
     // the reason in why (clients then wait in the listen backlog until the controller runs).
     bool listen(const char* listen, const char* allow, char* why, std::size_t cap);
-    // Real-time set-up (mlockall, SCHED_FIFO 80 when permitted: warnings otherwise), the log thread,
-    // then the lifecycle until it is Done, the allocation trap armed throughout; prints the closing
-    // lines. Returns the lifecycle's exit code (2 when the clock wait failed).
+    // The log thread (a helper: SCHED_OTHER, off the loop's CPU), then this thread becomes the loop
+    // (fw::enterLoopThread: mlockall, SCHED_FIFO opt.rt.priority on CPU opt.rt.cpu, timer slack 1 ns,
+    // stack pre-faulted; a refused part is a warning and a line saying so), then the lifecycle until
+    // it is Done, the allocation trap armed throughout; prints the closing lines. Returns the
+    // lifecycle's exit code (2 when the clock wait failed or the log thread could not start).
     int run(const AcuProgramOptions& opt, WakeObserver observe = nullptr, void* observe_ctx = nullptr);
 
     const AcuRunStats& stats() const { return m_stats; }
+    const RtState& rtState() const { return m_rt; }
     canopen::MountNetwork& net() { return m_net; }
     Controller& controller() { return m_ctrl; }
 
 private:
     static kin::Geometry defaultGeometry();
     static Devices devicesOf(canopen::MountNetwork& net, hal::Clock& clock, hal::CpuTimer& cpu);
-    void enterRealTime();
     void report(int exit_code);
 
     hal::CanBus& m_can0;
@@ -69,6 +74,7 @@ private:
     EventLog m_log;
     Acu m_acu;
     AcuRunStats m_stats;
+    RtState m_rt;
     bool m_listening = false;
 };
 

@@ -44,13 +44,20 @@ void EventLog::drainLoop() {
     drain();
 }
 
-void EventLog::startThread() {
-    if (m_run.exchange(true)) return;
-    m_thread = std::thread([this] { drainLoop(); });
+void* EventLog::drainMain(void* self) {
+    static_cast<EventLog*>(self)->drainLoop();
+    return nullptr;
+}
+
+bool EventLog::startThread(const RtSettings& rt, char* why, std::size_t cap) {
+    if (m_run.exchange(true)) return true;
+    if (startHelperThread(m_thread, &EventLog::drainMain, this, rt, "hexacu-log", why, cap)) return true;
+    m_run.store(false);
+    return false;
 }
 
 void EventLog::stop() {
-    if (m_run.exchange(false)) m_thread.join();
+    if (m_run.exchange(false)) (void)pthread_join(m_thread, nullptr);  // joinable: started by startThread
     drain();
 }
 

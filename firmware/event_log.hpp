@@ -7,7 +7,9 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
-#include <thread>
+#include <pthread.h>
+
+#include "firmware/rt_thread.hpp"
 
 namespace fw {
 
@@ -29,8 +31,9 @@ public:
 
     // Prints every line queued so far (the drain thread, or the caller when no thread runs).
     void drain();
-    // The drain thread (started before the loop: it allocates its stack); stop() drains what is left.
-    void startThread();
+    // The drain thread (started before the loop: it allocates its stack), a helper thread of rt
+    // (SCHED_OTHER, off the loop's CPU); false with the reason in why. stop() drains what is left.
+    bool startThread(const RtSettings& rt, char* why, std::size_t cap);
     void stop();
 
 private:
@@ -39,6 +42,7 @@ private:
         char text[kLineChars] = {};
     };
     void drainLoop();
+    static void* drainMain(void* self);
 
     const char* m_prefix;
     std::array<Line, kLines> m_lines{};
@@ -46,7 +50,7 @@ private:
     std::atomic<std::size_t> m_tail{0};  // next to print (drain)
     std::atomic<std::uint32_t> m_dropped{0};
     std::atomic<bool> m_run{false};
-    std::thread m_thread;
+    pthread_t m_thread{};
 };
 
 }  // namespace fw

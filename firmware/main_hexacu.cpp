@@ -1,5 +1,5 @@
 // The target binary: `hexacu --bus CAN0,CAN1 [--config FILE] [--sequence preset:AZ:EL:HP,stow]
-// [--duration S] [--listen ADDR:PORT|off] [--allow CIDR,...]`, serving the TCS on 127.0.0.1:7700 unless
+// [--duration S] [--listen ADDR:PORT|off] [--allow CIDR,...] [--rt-priority N] [--rt-cpu N]`, serving the TCS on 127.0.0.1:7700 unless
 // told otherwise. Its board: two SocketCAN buses and the POSIX clock handed to fw::AcuProgram (the
 // CANopen network, the controller, the TCS interface, the lifecycle on absolute 5 ms deadlines with the
 // allocation trap armed; docs/architecture.md). It links the loop libraries only: the same loop against
@@ -20,6 +20,7 @@ namespace {
 const char* const kUsage =
     "usage: hexacu --bus CAN0,CAN1 [--config FILE] [--sequence preset:AZ:EL:HP,stow] [--duration S]\n"
     "              [--listen ADDR:PORT|off (default 127.0.0.1:7700)] [--allow CIDR,...]\n"
+    "              [--rt-priority N (SCHED_FIFO, default 80)] [--rt-cpu N (default: the last CPU)]\n"
     "The same loop against simulated nodes: hexsim rt-check (hexsim rt-check --help).\n";
 
 // Bad input: one line on stderr, exit 2 (-h / --help prints kUsage on stdout, exit 0).
@@ -52,7 +53,7 @@ int parseArgs(int argc, char** argv, Args& a) {
             return -1;
         }
         bool known = false;
-        for (const char* k : {"--bus", "--config", "--sequence", "--listen", "--allow", "--duration", "--rt-check", "--start"})
+        for (const char* k : {"--bus", "--config", "--sequence", "--listen", "--allow", "--duration", "--rt-check", "--start", "--rt-priority", "--rt-cpu"})
             known = known || !std::strcmp(o, k);
         if (!known) return usage("unknown option '%s'", o);
         if (i + 1 >= argc) return usage("option needs a value: %s", o);
@@ -69,6 +70,12 @@ int parseArgs(int argc, char** argv, Args& a) {
             char* end = nullptr;
             a.opt.duration_s = std::strtod(v, &end);
             if (*end || !(a.opt.duration_s > 0)) return usage("--duration is not a positive number: '%s'", v);
+        } else if (!std::strcmp(o, "--rt-priority") || !std::strcmp(o, "--rt-cpu")) {
+            char why[200];
+            const bool prio = o[5] == 'p';
+            if (prio ? !fw::parseRtPriority(v, a.opt.rt.priority, why, sizeof why)
+                     : !fw::parseRtCpu(v, a.opt.rt.cpu, why, sizeof why) || fw::resolveLoopCpu(a.opt.rt, why, sizeof why) < 0)
+                return usage("%s", why);
         } else if (!std::strcmp(o, "--rt-check") || !std::strcmp(o, "--start")) {
             return usage("%s runs on simulated nodes: it is `hexsim rt-check` now", o);
         }

@@ -1,9 +1,12 @@
 // hexsim rt-check SECONDS [--start stow|neutral] [--sequence ...] [--listen ADDR:PORT [--allow CIDR,...]]
-// [--clock real|sim]: the target's loop (fw::AcuProgram, as in hexacu) against the simulated CANopen
+// [--clock real|sim] [--rt-priority N] [--rt-cpu N] [--counters] [--histogram FILE]: the target's loop (fw::AcuProgram, as in hexacu) against the simulated CANopen
 // nodes on the in-process bus (sim::SimCanNetwork, sim::SimMountNodes, plants stepped at each SYNC,
 // starting stowed or at neutral), printing the wake-up latency distribution and the missed deadlines
 // (docs/performance.md). --clock sim runs the same cycles on the simulated clock, as fast as the host
-// goes: the same work, no wall-clock dependence (the allocation-trap test).
+// goes: the same work, no wall-clock dependence (the allocation-trap test). --counters reads the loop
+// thread's getrusage at each wake-up and cycle end (page faults, context switches inside the cycle);
+// --histogram writes the wake-up latencies as "US COUNT" lines (1 us bins, as cyclictest -h).
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -12,6 +15,7 @@
 #include <string>
 
 #include "firmware/acu_program.hpp"
+#include "firmware/alloc_trap.hpp"
 #include "hal/posix_clock.hpp"
 #include "host-sim/sim/can_nodes.hpp"
 #include "host-sim/sim/cli.hpp"
@@ -58,6 +62,8 @@ struct LatencyHistogram {
 // Each cycle's wake-up latency and its own execution time (TCS poll included).
 struct CycleHistograms {
     LatencyHistogram lat, cyc;
+    const fw::CycleCounters* counters = nullptr;
+    std::uint64_t heap_calls = 0;  // the trap's count over the loop (it aborts on the first one)
     static void observe(void* self, std::int64_t latency_ns, std::int64_t cycle_ns) {
         static_cast<CycleHistograms*>(self)->lat.add(latency_ns);
         static_cast<CycleHistograms*>(self)->cyc.add(cycle_ns);
@@ -68,6 +74,8 @@ struct Args {
     double seconds = 0;
     bool stowed = true;
     bool sim_clock = false;
+    bool counters = false;
+    const char* histogram = nullptr;
     fw::AcuProgramOptions opt;
 };
 
@@ -79,9 +87,21 @@ int parseArgs(int argc, char** argv, Args& a) {
         return usage(std::string("rt-check takes seconds in (0, 86400]: '") + argv[0] + "'");
     for (int i = 1; i < argc; ++i) {
         const std::string o = argv[i];
+        if (o == "--counters") {
+            a.counters = true;
+            continue;
+        }
         if (i + 1 >= argc) return usage("option needs a value: " + o);
         const char* v = argv[++i];
-        if (o == "--sequence") {
+        char why[200];
+        if (o == "--rt-priority") {
+            if (!fw::parseRtPriority(v, a.opt.rt.priority, why, sizeof why)) return usage(std::string("--rt-priority: ") + why);
+        } else if (o == "--rt-cpu") {
+            if (!fw::parseRtCpu(v, a.opt.rt.cpu, why, sizeof why) || fw::resolveLoopCpu(a.opt.rt, why, sizeof why) < 0)
+                return usage(std::string("--rt-cpu: ") + why);
+        } else if (o == "--histogram") {
+            a.histogram = v;
+        } else if (o == "--sequence") {
             if (!a.opt.sequence.parse(v)) return usage(std::string("bad --sequence '") + v + "'");
         } else if (o == "--listen" || o == "--allow") {
             const char*& dst = o == "--listen" ? a.opt.listen : a.opt.allow;
@@ -157,10 +177,38 @@ void printReport(const Args& a, const fw::AcuRunStats& st, const CycleHistograms
                 lat.quantileUs(0.5), lat.quantileUs(0.99), lat.quantileUs(0.999), static_cast<double>(lat.max_ns) / 1e3,
                 lat.n ? lat.sum_ns / static_cast<double>(lat.n) / 1e3 : 0.0, st.missed, st.late_wakeups,
                 static_cast<unsigned long long>(st.overdue), static_cast<double>(st.max_cycle_ns) / 1e3);
+    if (a.counters && h.counters) {
+        const fw::CycleCounters& c = *h.counters;
+        std::printf("rt-check: loop thread inside the cycle (wake-up to sleep), %llu cycles after %llu of warm-up: "
+                    "page faults %lld (minor %lld, major %lld; cycles with one %llu), voluntary context switches %lld "
+                    "(cycles with one %llu), involuntary %lld; heap calls while armed %llu; getrusage errors %llu\n",
+                    static_cast<unsigned long long>(c.cycles), static_cast<unsigned long long>(c.warmup),
+                    static_cast<long long>(c.sum.minor_faults + c.sum.major_faults), static_cast<long long>(c.sum.minor_faults),
+                    static_cast<long long>(c.sum.major_faults), static_cast<unsigned long long>(c.cycles_with_fault),
+                    static_cast<long long>(c.sum.voluntary), static_cast<unsigned long long>(c.cycles_with_voluntary),
+                    static_cast<long long>(c.sum.involuntary), static_cast<unsigned long long>(h.heap_calls),
+                    static_cast<unsigned long long>(c.read_errors));
+    }
     const LatencyHistogram& cyc = h.cyc;
     std::printf("rt-check: cycle cost (us) p50 %.1f p99 %.1f p99.9 %.1f max %.1f mean %.1f\n", cyc.quantileUs(0.5),
                 cyc.quantileUs(0.99), cyc.quantileUs(0.999), static_cast<double>(cyc.max_ns) / 1e3,
                 cyc.n ? cyc.sum_ns / static_cast<double>(cyc.n) / 1e3 : 0.0);
+}
+
+// The wake-up latencies in 1 us bins, "US COUNT" per non-empty bin, then "overflow N" (beyond 20 ms).
+bool writeHistogram(const char* path, const LatencyHistogram& lat) {
+    std::FILE* f = std::fopen(path, "w");
+    if (!f) return false;
+    std::uint64_t acc = 0;
+    for (std::size_t b = 0; b < kLatBins; ++b) {
+        acc += lat.bins[b];
+        if ((b + 1) % 10 == 0) {
+            if (acc) std::fprintf(f, "%zu %llu\n", b / 10, static_cast<unsigned long long>(acc));
+            acc = 0;
+        }
+    }
+    std::fprintf(f, "overflow %llu\n", static_cast<unsigned long long>(lat.over));
+    return std::fclose(f) == 0;
 }
 
 int cmdRtCheck(int argc, char** argv) {
@@ -180,8 +228,19 @@ int cmdRtCheck(int argc, char** argv) {
     h.lat.bins = static_cast<std::uint32_t*>(std::calloc(kLatBins, sizeof(std::uint32_t)));
     h.cyc.bins = static_cast<std::uint32_t*>(std::calloc(kLatBins, sizeof(std::uint32_t)));
     if (!h.lat.bins || !h.cyc.bins) return usage("no memory for the latency histograms");
+    static fw::CycleCounters counters;
+    if (a.counters) {
+        a.opt.counters = &counters;
+        h.counters = &counters;
+    }
+    const std::uint64_t calls0 = fw::alloc_trap::calls();
     const int code = acu.run(a.opt, &CycleHistograms::observe, &h);
+    h.heap_calls = fw::alloc_trap::calls() - calls0;
     printReport(a, acu.stats(), h);
+    if (a.histogram && !writeHistogram(a.histogram, h.lat)) {
+        std::fprintf(stderr, "hexsim rt-check: cannot write --histogram '%s': %s\n", a.histogram, std::strerror(errno));
+        return code ? code : 1;
+    }
     std::free(h.lat.bins);
     std::free(h.cyc.bins);
     return code;
@@ -190,5 +249,5 @@ int cmdRtCheck(int argc, char** argv) {
 const sim::CliRegistrar kRegRtCheck(sim::hexsimCommands(),
                                     {"rt-check", cmdRtCheck,
                                      "rt-check SECONDS [--start stow|neutral] [--sequence ...] [--listen ADDR:PORT [--allow CIDR,...]] "
-                                     "[--clock real|sim]: the target's 5 ms loop against the simulated nodes (docs/performance.md)"});
+                                     "[--clock real|sim] [--rt-priority N] [--rt-cpu N] [--counters] [--histogram FILE]: the target's 5 ms loop against the simulated nodes (docs/performance.md)"});
 }  // namespace
