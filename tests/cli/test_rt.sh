@@ -1,0 +1,133 @@
+#!/usr/bin/env bash
+# The real-time structure of the target's loop (fw::AcuProgram, fw::enterLoopThread; docs/performance.md)
+# on `hexsim rt-check`, checked by counts, never by timing:
+# - the loop thread runs at the SCHED_FIFO priority and on the CPU it is given (--rt-priority 71
+#   --rt-cpu C), read back from /proc/PID/task/TID/stat and status while it runs; the log-drain
+#   helper runs at SCHED_OTHER and, with two or more CPUs, not on the loop's CPU;
+# - inside every cycle after warm-up (wake-up to the next sleep, getrusage RUSAGE_THREAD, --counters):
+#   zero page faults, zero voluntary context switches, zero heap calls (the allocation trap);
+# - the loop thread's system calls between its first and last absolute-deadline sleep (strace -f):
+#   nothing but clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME) (the simulated bus is in-process, so
+#   no bus I/O); with the TCS interface on, its accept4 each cycle is seen (the counter counts);
+# - without the privilege for SCHED_FIFO and mlockall (setpriv drops CAP_SYS_NICE and CAP_IPC_LOCK,
+#   or the test already runs unprivileged) it falls back to SCHED_OTHER and says so on stdout and
+#   stderr, and the counts above still hold;
+# - bad --rt-priority / --rt-cpu values exit 2 naming the value (hexsim rt-check and hexacu).
+# About 12 s wall (three 2-3 s runs, one under strace). Packages: strace, util-linux (setpriv), mk/perf.deps.
+# Arg: build dir.
+set -u
+build=${1:-build}
+source "$(dirname "$0")/lib.bash"
+sim=$build/hexsim
+acu=$build/hexacu
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+[ -x "$sim" ] && [ -x "$acu" ] || { bad "$sim or $acu not built"; finish rt; exit; }
+ncpu=$(nproc)
+loop_cpu=0   # not the default (the last CPU): shows that the option is applied
+prio=71      # not the default 80, for the same reason
+
+# --- bad values: exit 2, one stderr line naming the value --------------------------------------------
+expect_bad_input "rt-check --rt-priority 0"    "'0'"    "$sim" rt-check 1 --rt-priority 0
+expect_bad_input "rt-check --rt-priority 99"   "'99'"   "$sim" rt-check 1 --rt-priority 99
+expect_bad_input "rt-check --rt-priority x"    "'x'"    "$sim" rt-check 1 --rt-priority x
+expect_bad_input "rt-check --rt-cpu abc"       "'abc'"  "$sim" rt-check 1 --rt-cpu abc
+expect_bad_input "rt-check --rt-cpu beyond"    "CPU $ncpu is not one" "$sim" rt-check 1 --rt-cpu "$ncpu"
+expect_bad_input "hexacu --rt-priority 99"     "'99'"   "$acu" --bus vcan0,vcan1 --rt-priority 99
+expect_bad_input "hexacu --rt-cpu beyond"      "CPU $ncpu is not one" "$acu" --bus vcan0,vcan1 --rt-cpu "$ncpu"
+
+# --- one run: placement read from /proc while it runs, counts at its end -------------------------------
+# thread_field PID TID: "POLICY RTPRIO CPUS_ALLOWED" of one thread (stat fields 41, 40; status list).
+thread_field() {
+  local st; st=$(sed -E 's/^.*\) //' "/proc/$1/task/$2/stat" 2>/dev/null) || return 1
+  # after the ") " the fields start at stat field 3: rt_priority is field 40, policy 41
+  local rtprio policy
+  rtprio=$(awk '{ print $38 }' <<<"$st"); policy=$(awk '{ print $39 }' <<<"$st")
+  echo "$policy $rtprio $(awk '/^Cpus_allowed_list:/ { print $2 }' "/proc/$1/task/$2/status")"
+}
+# check_run LABEL EXPECT_FIFO(1|0) [PREFIX...]: runs rt-check 3 --counters under PREFIX, checks it all.
+check_run() {
+  local label=$1 fifo=$2; shift 2
+  "$@" "$sim" rt-check 3 --counters --rt-priority $prio --rt-cpu $loop_cpu >"$tmp/out" 2>"$tmp/err" & local pid=$!
+  local main="" helper="" i
+  for i in $(seq 1 100); do  # the log thread exists once the program prints its placement line
+    grep -q "loop thread" "$tmp/out" 2>/dev/null && break; sleep 0.05
+  done
+  sleep 0.5
+  for t in /proc/$pid/task/*; do
+    local tid=${t##*/} comm; comm=$(cat "$t/comm" 2>/dev/null)
+    if [ "$tid" = "$pid" ]; then main=$(thread_field "$pid" "$tid"); elif [ "$comm" = hexacu-log ]; then helper=$(thread_field "$pid" "$tid"); fi
+  done
+  wait "$pid"; local rc=$?
+  [ "$rc" -eq 0 ] && ok || bad "$label: rt-check exit $rc: $(tail -3 "$tmp/err")"
+  local want_main want_helper="0 0"
+  if [ "$fifo" = 1 ]; then want_main="1 $prio $loop_cpu"; else want_main="0 0 $loop_cpu"; fi
+  [ "$main" = "$want_main" ] && ok || bad "$label: loop thread policy/rtprio/CPUs '$main', wanted '$want_main'"
+  if [ "${helper% *}" = "$want_helper" ]; then ok; else bad "$label: log thread policy/rtprio '$helper', wanted SCHED_OTHER '$want_helper'"; fi
+  if [ "$ncpu" -ge 2 ]; then
+    # its CPU list must not contain the loop's CPU
+    local cpus=${helper##* } on=0 part
+    IFS=, read -ra parts <<<"$cpus"
+    for part in "${parts[@]}"; do
+      local lo=${part%-*} hi=${part#*-}
+      [ "$loop_cpu" -ge "$lo" ] && [ "$loop_cpu" -le "$hi" ] && on=1
+    done
+    [ -n "$cpus" ] && [ "$on" = 0 ] && ok || bad "$label: log thread on CPUs '$cpus', which include the loop's CPU $loop_cpu"
+  fi
+  local line; line=$(grep '^rt-check: loop thread inside the cycle' "$tmp/out")
+  echo "$label: $(grep 'hexacu: loop thread' "$tmp/out")"
+  echo "$label: $line"
+  local n; n=$(sed -E 's/.* ([0-9]+) cycles after .*/\1/' <<<"$line")
+  [[ "$n" =~ ^[0-9]+$ ]] && [ "$n" -ge 100 ] && ok || bad "$label: fewer than 100 counted cycles: '$line'"
+  grep -qE 'page faults 0 \(' <<<"$line" && ok || bad "$label: page faults inside the cycle: $line"
+  grep -qE 'voluntary context switches 0 \(' <<<"$line" && ok || bad "$label: voluntary context switches inside the cycle: $line"
+  grep -qE 'heap calls while armed 0;' <<<"$line" && ok || bad "$label: heap calls: $line"
+  grep -qE 'getrusage errors 0$' <<<"$line" && ok || bad "$label: getrusage failed: $line"
+  if [ "$fifo" = 1 ]; then
+    grep -q "loop thread SCHED_FIFO $prio on CPU $loop_cpu" "$tmp/out" && ok || bad "$label: no SCHED_FIFO placement line"
+  else
+    grep -q "loop thread SCHED_OTHER (SCHED_FIFO $prio not permitted: fallback) on CPU $loop_cpu" "$tmp/out" && ok ||
+      bad "$label: the fallback is not stated on stdout"
+    grep -q "warning: SCHED_FIFO $prio not permitted" "$tmp/err" && ok || bad "$label: no warning on stderr"
+  fi
+}
+if chrt -f 1 true 2>/dev/null; then
+  check_run "privileged" 1
+  if command -v setpriv >/dev/null; then
+    check_run "unprivileged (setpriv without CAP_SYS_NICE, CAP_IPC_LOCK)" 0 setpriv --bounding-set -sys_nice,-ipc_lock --
+  else
+    bad "setpriv (util-linux) not found: the fallback is not checked"
+  fi
+else
+  echo "note: SCHED_FIFO is not permitted to this user: the run below checks the fallback (SCHED_OTHER)"
+  check_run "unprivileged" 0
+fi
+
+# --- system calls of the loop thread inside its cycles (strace -f) -------------------------------------
+# loop_syscalls TRACE: "SLEEPS OTHER NAMES" of the loop thread (the traced process's main thread, the
+# first PID in the trace) between its first and last absolute-deadline sleep.
+loop_syscalls() {
+  local p; p=$(awk 'NR == 1 { print $1 }' "$1")
+  awk -v p="$p" '$1 == p && $2 !~ /^<\.\.\./ { sub(/^[0-9]+ +/, ""); print }' "$1" >"$tmp/main.txt"
+  awk '/^clock_nanosleep\(CLOCK_MONOTONIC, TIMER_ABSTIME/ { s[++n] = NR } { l[NR] = $0 }
+    END { other = 0; names = ""
+      for (i = s[1] + 1; i < s[n]; i++) if (l[i] !~ /^clock_nanosleep\(CLOCK_MONOTONIC, TIMER_ABSTIME/) {
+        other++; split(l[i], f, "("); if (index(names, f[1]) == 0) names = names " " f[1] }
+      printf "%d %d%s\n", n, other, names }' "$tmp/main.txt"
+}
+if ! command -v strace >/dev/null; then
+  bad "strace not found (mk/perf.deps: make deps): the system calls are not counted"
+else
+  strace -f -qq -o "$tmp/trace" "$sim" rt-check 2 >"$tmp/s.out" 2>&1; rc=$?
+  [ "$rc" -eq 0 ] && ok || bad "strace rt-check exit $rc: $(tail -3 "$tmp/s.out")"
+  read -r sleeps other names < <(loop_syscalls "$tmp/trace")
+  echo "strace: loop thread, $sleeps absolute-deadline sleeps, $other other system calls between them${names:+:$names}"
+  [ "${sleeps:-0}" -ge 100 ] && ok || bad "strace saw ${sleeps:-0} absolute-deadline sleeps of the loop thread (wanted >= 100)"
+  [ "${other:-1}" -eq 0 ] && ok || bad "the loop thread made $other system calls inside its cycles:$names"
+  # Positive control: the TCS interface's poll accepts (accept4, non-blocking) once a cycle.
+  strace -f -qq -o "$tmp/trace2" "$sim" rt-check 1 --listen 127.0.0.1:0 >"$tmp/s2.out" 2>&1
+  read -r sleeps other names < <(loop_syscalls "$tmp/trace2")
+  echo "strace: with --listen, $sleeps sleeps, $other other system calls between them:$names"
+  [ "${other:-0}" -gt 0 ] && grep -q accept4 <<<"$names" && ok || bad "with the TCS on, the count saw no accept4 ($other:$names)"
+fi
+finish rt
