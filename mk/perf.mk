@@ -9,10 +9,14 @@ hexsim_LDLIBS += $(PERF_WRAP)
 
 .PHONY: rt-compare size-report stack-report ticks-report determinism-aarch64 perf-report
 
-# hexsim rt-check (the target's loop against the simulated nodes) and cyclictest -i 5000 side by side in one run (RT_SECONDS each, default 30).
+# RT_PAIRS pairs (default 5) of hexsim rt-check (the target's loop against the simulated nodes) and
+# cyclictest -i 5000 at the same time, RT_SECONDS each (default 30), SCHED_FIFO RT_PRIORITY (80);
+# table and PNG in $(BUILD)/perf/rt_compare/.
 RT_SECONDS ?= 30
+RT_PAIRS ?= 5
+RT_PRIORITY ?= 80
 rt-compare: $(BUILD)/hexsim
-	@bash scripts/perf_rt_compare.sh $(BUILD) $(RT_SECONDS)
+	@bash scripts/perf_rt_compare.sh $(BUILD) $(RT_SECONDS) $(RT_PAIRS) $(RT_PRIORITY)
 
 # text / data / bss of hexacu for x86-64 and aarch64 (builds both), and what dominates the static data.
 size-report:

@@ -1,54 +1,83 @@
 #!/usr/bin/env bash
-# make rt-compare: hexsim rt-check SECONDS (the target's loop, fw::AcuProgram) and cyclictest (Debian rt-tests) at the same 5 ms interval,
-# SCHED_FIFO 80 and mlockall, running at the same time on the same machine (one core each on a 2-core
-# machine; cyclictest also holds /dev/cpu_dma_latency at 0 for both). Prints both and their ratio.
-# Usage: scripts/perf_rt_compare.sh BUILD_DIR SECONDS   (RT_SERIAL=1: one after the other instead)
+# make rt-compare: RT_PAIRS pairs (default 5) of hexsim rt-check SECONDS (the target's loop, fw::AcuProgram)
+# and cyclictest (Debian rt-tests) running at the same time, both at the same 5000 us interval,
+# SCHED_FIFO PRIORITY and mlockall, each pinned to its own CPU (with two or more CPUs the loop and
+# cyclictest swap CPUs from one pair to the next, so neither keeps the CPU that takes the interrupts).
+# Prints each pair's p50 / p99 / p99.9 / max of both, the ratio at p99, the load average before the
+# pair, the median of the ratios, and a PNG of both latency distributions (host-sim/plot_rt_compare.py).
+# Quantiles of both come from their 1 us histograms the same way: the upper edge of the bin that
+# holds the quantile.
+# Usage: scripts/perf_rt_compare.sh BUILD_DIR SECONDS [PAIRS] [PRIORITY]
+#   RT_OUT=DIR (default BUILD_DIR/perf/rt_compare): histograms, outputs and rt_compare.png.
 set -euo pipefail
 build=${1:-build}
 secs=${2:-30}
+pairs=${3:-5}
+prio=${4:-80}
+out=${RT_OUT:-$build/perf/rt_compare}
 loops=$(awk -v s="$secs" 'BEGIN { printf "%d", s * 200 }')
 if ! command -v cyclictest >/dev/null; then
   echo "rt-compare: cyclictest not found (Debian rt-tests, mk/perf.deps: make deps)" >&2
   exit 2
 fi
 [ -x "$build/hexsim" ] || { echo "rt-compare: $build/hexsim not built" >&2; exit 2; }
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-echo "rt-compare: $secs s each, 5000 us interval, $(nproc) CPUs, load average $(cut -d' ' -f1-3 /proc/loadavg), $(uname -r)"
-run_cyclic() { cyclictest -m -p 80 -i 5000 -t 1 -l "$loops" -h 20000 -q > "$tmp/cyclic.txt" 2>&1; }
-run_hexacu() { "$build/hexsim" rt-check "$secs" > "$tmp/hexacu.txt" 2> "$tmp/hexacu.err"; }
-if [ "${RT_SERIAL:-0}" = 1 ]; then
-  run_hexacu; run_cyclic
+[[ "$pairs" =~ ^[1-9][0-9]*$ ]] || { echo "rt-compare: PAIRS is not a positive integer: '$pairs'" >&2; exit 2; }
+mkdir -p "$out"
+rm -f "$out"/pair*.hist "$out"/pair*.txt "$out"/pair*.err "$out"/summary.txt
+ncpu=$(nproc)
+echo "rt-compare: $pairs pairs of $secs s, 5000 us interval, SCHED_FIFO $prio, $ncpu CPUs, $(uname -r)" | tee "$out/summary.txt"
+# quantiles FILE: "N P50 P99 P999" of "US COUNT" lines (cyclictest -h or hexsim rt-check --histogram),
+# overflows ("overflow N" / "# Histogram Overflows: N") counted in N and above every bin.
+quantiles() {
+  awk '/^[0-9]+[ \t]+[0-9]+$/ { c = $2 + 0; if (c > 0) { lat[$1 + 0] += c; n += c; if ($1 + 0 > top) top = $1 + 0 } }
+    /^overflow / { of += $2 }
+    /Histogram Overflows/ { of += $4 }
+    END { n += of; p50 = p99 = p999 = -1; acc = 0
+      for (v = 0; v <= top; v++) { acc += lat[v]
+        if (p50 < 0 && acc >= 0.5 * n) p50 = v + 1
+        if (p99 < 0 && acc >= 0.99 * n) p99 = v + 1
+        if (p999 < 0 && acc >= 0.999 * n) p999 = v + 1 }
+      if (p50 < 0) p50 = "over"; if (p99 < 0) p99 = "over"; if (p999 < 0) p999 = "over"
+      printf "%d %s %s %s\n", n, p50, p99, p999 }' "$1"
+}
+printf '%-5s %-13s %-9s | %-34s | %-34s | %-9s %s\n' pair load CPUs "rt-check p50 p99 p99.9 max (us)" \
+  "cyclictest p50 p99 p99.9 max (us)" "ratio p99" missed | tee -a "$out/summary.txt"
+ratios=()
+fallback=0
+for k in $(seq 1 "$pairs"); do
+  load=$(cut -d' ' -f1-3 /proc/loadavg)
+  if [ "$ncpu" -ge 2 ]; then
+    if [ $((k % 2)) -eq 1 ]; then lcpu=$((ncpu - 1)); ccpu=0; else lcpu=0; ccpu=$((ncpu - 1)); fi
+  else
+    lcpu=0; ccpu=0
+  fi
+  cyclictest -m -p "$prio" -i 5000 -t 1 -a "$ccpu" -l "$loops" -h 20000 -q >"$out/pair${k}_cyclic.hist" 2>&1 & cpid=$!
+  if ! "$build/hexsim" rt-check "$secs" --rt-priority "$prio" --rt-cpu "$lcpu" --histogram "$out/pair${k}_hexacu.hist" \
+      >"$out/pair${k}_hexacu.txt" 2>"$out/pair${k}_hexacu.err"; then
+    echo "rt-compare: pair $k: hexsim rt-check failed:" >&2; tail -5 "$out/pair${k}_hexacu.err" >&2
+    kill "$cpid" 2>/dev/null || true
+    exit 1
+  fi
+  wait "$cpid" || { echo "rt-compare: pair $k: cyclictest failed: $(tail -3 "$out/pair${k}_cyclic.hist")" >&2; exit 1; }
+  grep -q "SCHED_FIFO $prio not permitted" "$out/pair${k}_hexacu.err" && fallback=1
+  line=$(grep '^rt-check:.*wake-up latency' "$out/pair${k}_hexacu.txt" || true)
+  [ -n "$line" ] || { echo "rt-compare: pair $k: no rt-check line" >&2; cat "$out/pair${k}_hexacu.txt" >&2; exit 1; }
+  h_max=$(sed -E 's/.* max ([0-9.]+) mean.*/\1/' <<<"$line")
+  h_missed=$(sed -E 's/.*missed deadlines ([0-9]+).*/\1/' <<<"$line")
+  c_max=$(awk '/Max Latencies/ { print $4 + 0 }' "$out/pair${k}_cyclic.hist")
+  read -r _ h50 h99 h999 < <(quantiles "$out/pair${k}_hexacu.hist")
+  read -r _ c50 c99 c999 < <(quantiles "$out/pair${k}_cyclic.hist")
+  ratio=$(awk -v h="$h99" -v c="$c99" 'BEGIN { if (c + 0 > 0 && h != "over") printf "%.2f", h / c; else print "inf" }')
+  ratios+=("$ratio")
+  printf '%-5s %-13s %-9s | %6s %6s %7s %9s   | %6s %6s %7s %9s   | %-9s %s\n' "$k" "${load// /,}" "$lcpu vs $ccpu" \
+    "$h50" "$h99" "$h999" "$h_max" "$c50" "$c99" "$c999" "$c_max" "$ratio" "$h_missed" | tee -a "$out/summary.txt"
+done
+median=$(printf '%s\n' "${ratios[@]}" | sort -g | awk '{ v[NR] = $1 } END { if (NR % 2) print v[(NR + 1) / 2]; else printf "%.2f\n", (v[NR / 2] + v[NR / 2 + 1]) / 2 }')
+echo "median ratio at p99: $median (goal: every pair <= 1.2, median <= 1.0, on a quiet machine: load average below 0.5)" | tee -a "$out/summary.txt"
+echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)" | tee -a "$out/summary.txt"
+[ "$fallback" = 1 ] && echo "rt-compare: warning: hexsim rt-check ran without SCHED_FIFO (not permitted): not a comparison" | tee -a "$out/summary.txt"
+if /usr/bin/python3 -c 'import matplotlib' 2>/dev/null; then
+  /usr/bin/python3 host-sim/plot_rt_compare.py "$out" "$out/rt_compare.png" && echo "rt-compare: plot $out/rt_compare.png"
 else
-  run_cyclic & cpid=$!
-  run_hexacu || { echo "rt-compare: hexsim rt-check failed:" >&2; tail -5 "$tmp/hexacu.err" >&2; kill "$cpid" 2>/dev/null; exit 1; }
-  wait "$cpid"
+  echo "rt-compare: warning: no matplotlib for /usr/bin/python3 (python3-matplotlib, make deps): no plot" >&2
 fi
-# cyclictest histogram: "LATENCY_US COUNT" rows (1 us bins), overflows beyond 20000 us.
-read -r c_n c_p50 c_p99 c_p999 c_max c_mean < <(awk '
-  /^[0-9]+ [0-9]+$/ { v = $1 + 0; c = $2 + 0; if (c > 0) { lat[v] += c; n += c; sum += v * c; if (v > mx) mx = v } }
-  /Histogram Overflows/ { of = $4 + 0 }
-  /Max Latencies/ { m = $4 + 0; if (m > mx) mx = m }
-  END {
-    n += of; p50 = p99 = p999 = -1; acc = 0
-    for (v = 0; v <= 20000; v++) { acc += lat[v]
-      if (p50 < 0 && acc >= 0.5 * n) p50 = v
-      if (p99 < 0 && acc >= 0.99 * n) p99 = v
-      if (p999 < 0 && acc >= 0.999 * n) p999 = v }
-    if (p99 < 0) p99 = mx; if (p999 < 0) p999 = mx
-    printf "%d %d %d %d %d %.1f\n", n, p50, p99, p999, mx, n ? sum / n : 0 }' "$tmp/cyclic.txt")
-line=$(grep '^rt-check:' "$tmp/hexacu.txt" || true)
-[ -n "$line" ] || { echo "rt-compare: no rt-check line from hexsim rt-check" >&2; cat "$tmp/hexacu.txt" >&2; exit 1; }
-h_p50=$(sed -E 's/.* p50 ([0-9.]+) .*/\1/' <<<"$line")
-h_p99=$(sed -E 's/.* p99 ([0-9.]+) .*/\1/' <<<"$line")
-h_p999=$(sed -E 's/.* p99\.9 ([0-9.]+) .*/\1/' <<<"$line")
-h_max=$(sed -E 's/.* max ([0-9.]+) mean.*/\1/' <<<"$line")
-h_missed=$(sed -E 's/.*missed deadlines ([0-9]+).*/\1/' <<<"$line")
-grep -q "SCHED_FIFO not permitted" "$tmp/hexacu.err" && echo "rt-compare: warning: hexacu ran without SCHED_FIFO"
-printf '%-34s %10s %10s %10s %10s %8s\n' "wake-up latency (us)" p50 p99 p99.9 max samples
-printf '%-34s %10s %10s %10s %10s %8s\n' "hexsim rt-check (full loop)" "$h_p50" "$h_p99" "$h_p999" "$h_max" \
-  "$(sed -E 's/.* s, ([0-9]+) cycles.*/\1/' <<<"$line")"
-printf '%-34s %10s %10s %10s %10s %8s\n' "cyclictest -i 5000 -p 80 -m" "$c_p50" "$c_p99" "$c_p999" "$c_max" "$c_n"
-ratio=$(awk -v h="$h_p99" -v c="$c_p99" 'BEGIN { if (c > 0) printf "%.2f", h / c; else print "inf" }')
-echo "ratio hexacu / cyclictest at p99: $ratio (goal <= 1.2); hexacu missed deadlines: $h_missed"
-echo "$line"
