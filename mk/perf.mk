@@ -7,7 +7,7 @@
 PERF_WRAP := -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free
 hexsim_LDLIBS += $(PERF_WRAP)
 
-.PHONY: rt-compare size-report stack-report ticks-report determinism-aarch64 perf-report
+.PHONY: rt-compare rt-trace size-report stack-report ticks-report determinism-aarch64 perf-report
 
 # RT_PAIRS pairs (default 5) of hexsim rt-check (the target's loop against the simulated nodes) and
 # cyclictest -i 5000 at the same time, RT_SECONDS each (default 30), SCHED_FIFO RT_PRIORITY (80);
@@ -17,6 +17,11 @@ RT_PAIRS ?= 5
 RT_PRIORITY ?= 80
 rt-compare: $(BUILD)/hexsim
 	@bash scripts/perf_rt_compare.sh $(BUILD) $(RT_SECONDS) $(RT_PAIRS) $(RT_PRIORITY)
+
+# Where late wake-ups come from: perf's timer and scheduler trace of one rt-check / cyclictest pair,
+# each wake-up split into timer, wakeup and run delay (root, linux-perf; docs/performance.md).
+rt-trace: $(BUILD)/hexsim
+	@bash scripts/perf_rt_trace.sh $(BUILD) $(RT_SECONDS) $(RT_PRIORITY)
 
 # text / data / bss of hexacu for x86-64 and aarch64 (builds both), and what dominates the static data.
 size-report:

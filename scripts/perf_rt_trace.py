@@ -1,0 +1,106 @@
+#!/usr/bin/python3
+"""Where a late wake-up comes from: the kernel's own trace of each 5 ms wake-up, split in three parts.
+
+usage: perf script -i perf.data | /usr/bin/python3 scripts/perf_rt_trace.py COMM [COMM...]
+The trace (scripts/perf_rt_trace.sh) holds timer:hrtimer_start, timer:hrtimer_expire_entry,
+sched:sched_wakeup and sched:sched_switch of every CPU. For each COMM the thread that armed the most
+hrtimer_wakeup timers (its absolute-deadline sleeps: the loop thread of hexsim rt-check, cyclictest's
+measuring thread) is followed through each sleep:
+  timer   the timer interrupt's "now" minus the deadline (CLOCK_MONOTONIC): the interrupt came late;
+          nothing in the guest ran instead when the vCPU itself was not running (a virtual machine's
+          host), or interrupts were off
+  wakeup  from the timer's expiry to sched_wakeup of the thread (the hrtimer handler)
+  run     from sched_wakeup to sched_switch onto the thread: another task of the guest ran first
+          (a higher or equal SCHED_FIFO priority, or no preemption point yet); named in 'ran before'
+Prints the quantiles of each part and the 10 latest wake-ups with what ran on the CPU before them.
+"""
+import re
+import sys
+from collections import Counter, defaultdict
+
+LINE = re.compile(r"^\s*(?P<comm>.+?)\s+(?P<tid>\d+)\s+\[(?P<cpu>\d+)\]\s+(?P<ts>[\d.]+):\s+(?P<ev>[\w:]+):\s*(?P<rest>.*)$")
+
+
+def quant(xs, q):
+    if not xs:
+        return float("nan")
+    s = sorted(xs)
+    return s[min(len(s) - 1, int(q * len(s)))]
+
+
+def main():
+    comms = sys.argv[1:]
+    if not comms:
+        sys.exit(__doc__)
+    events = []
+    starts = defaultdict(Counter)  # comm -> tid -> hrtimer_wakeup starts
+    for line in sys.stdin:
+        m = LINE.match(line)
+        if not m:
+            continue
+        ev = m.group("ev")
+        rest = m.group("rest")
+        e = (float(m.group("ts")), int(m.group("cpu")), m.group("comm").strip(), int(m.group("tid")), ev, rest)
+        events.append(e)
+        if ev == "timer:hrtimer_start" and "function=hrtimer_wakeup" in rest:
+            starts[e[2]][e[3]] += 1
+    for comm in comms:
+        if not starts[comm]:
+            print("%s: no hrtimer_wakeup timer armed by a thread of that name" % comm)
+            continue
+        tid = starts[comm].most_common(1)[0][0]
+        follow(comm, tid, events)
+
+
+def follow(comm, tid, events):
+    pending = {}   # hrtimer address -> deadline (monotonic ns)
+    cur = None     # the current sleep: dict
+    rows = []
+    last_on_cpu = {}  # cpu -> comm of the task switched out last
+    for ts, cpu, c, t, ev, rest in events:
+        if ev == "sched:sched_switch":
+            m = re.search(r"prev_comm=(.*?) prev_pid=(\d+).*next_comm=(.*?) next_pid=(\d+)", rest)
+            if not m:
+                continue
+            if cur and int(m.group(4)) == tid and "wake_ts" in cur:
+                cur["run_us"] = (ts - cur["wake_ts"]) * 1e6
+                cur["before"] = m.group(1)
+                rows.append(cur)
+                cur = None
+            last_on_cpu[cpu] = m.group(1)
+        elif ev == "timer:hrtimer_start" and t == tid and "function=hrtimer_wakeup" in rest:
+            m = re.search(r"hrtimer=(\S+).*softexpires=(\d+)", rest)
+            if m:
+                pending[m.group(1)] = int(m.group(2))
+        elif ev == "timer:hrtimer_expire_entry" and "function=hrtimer_wakeup" in rest:
+            m = re.search(r"hrtimer=(\S+).*now=(\d+)", rest)
+            if m and m.group(1) in pending:
+                cur = {"timer_us": (int(m.group(2)) - pending.pop(m.group(1))) / 1e3, "irq_ts": ts, "cpu": cpu,
+                       "interrupted": c}
+        elif ev == "sched:sched_wakeup" and cur and "irq_ts" in cur and "wake_ts" not in cur:
+            m = re.search(r"pid=(\d+)", rest)
+            if m and int(m.group(1)) == tid:
+                cur["wake_ts"] = ts
+                cur["wakeup_us"] = (ts - cur["irq_ts"]) * 1e6
+    if not rows:
+        print("%s[%d]: no complete wake-up in the trace" % (comm, tid))
+        return
+    print("%s[%d]: %d wake-ups (us)          p50     p99   p99.9     max" % (comm, tid, len(rows)))
+    for k in ("timer_us", "wakeup_us", "run_us"):
+        xs = [r[k] for r in rows]
+        print("  %-28s %7.1f %7.1f %7.1f %7.1f" % (k[:-3], quant(xs, 0.5), quant(xs, 0.99), quant(xs, 0.999), max(xs)))
+    tot = [r["timer_us"] + r["wakeup_us"] + r["run_us"] for r in rows]
+    print("  %-28s %7.1f %7.1f %7.1f %7.1f" % ("sum", quant(tot, 0.5), quant(tot, 0.99), quant(tot, 0.999), max(tot)))
+    late = sorted(rows, key=lambda r: -(r["timer_us"] + r["wakeup_us"] + r["run_us"]))[:10]
+    print("  the 10 latest: timer + wakeup + run (us), CPU, interrupted task, ran before it")
+    for r in late:
+        print("    %8.1f + %6.1f + %8.1f  CPU %d  %-16s %s" % (r["timer_us"], r["wakeup_us"], r["run_us"], r["cpu"],
+                                                          r["interrupted"], r["before"]))
+    over = [r for r in rows if r["run_us"] > 20]
+    who = Counter(r["before"] for r in over)
+    print("  wake-ups that waited > 20 us to run: %d; what ran before them: %s" %
+          (len(over), ", ".join("%s %d" % kv for kv in who.most_common(6)) or "-"))
+
+
+if __name__ == "__main__":
+    main()
