@@ -19,9 +19,10 @@ rt-compare: $(BUILD)/hexsim
 	@bash scripts/perf_rt_compare.sh $(BUILD) $(RT_SECONDS) $(RT_PAIRS) $(RT_PRIORITY)
 
 # Where late wake-ups come from: perf's timer and scheduler trace of one rt-check / cyclictest pair,
-# each wake-up split into timer, wakeup and run delay (root, linux-perf; docs/performance.md).
+# each wake-up split into timer, wakeup and run delay (root, linux-perf; docs/performance.md);
+# RT_TRACE_CPU: the loop's CPU (default the last one).
 rt-trace: $(BUILD)/hexsim
-	@bash scripts/perf_rt_trace.sh $(BUILD) $(RT_SECONDS) $(RT_PRIORITY)
+	@bash scripts/perf_rt_trace.sh $(BUILD) $(RT_SECONDS) $(RT_PRIORITY) $(RT_TRACE_CPU)
 
 # text / data / bss of hexacu for x86-64 and aarch64 (builds both), and what dominates the static data.
 size-report:

@@ -40,7 +40,7 @@ quantiles() {
       if (p50 < 0) p50 = "over"; if (p99 < 0) p99 = "over"; if (p999 < 0) p999 = "over"
       printf "%d %s %s %s\n", n, p50, p99, p999 }' "$1"
 }
-printf '%-5s %-13s %-9s | %-34s | %-34s | %-9s %s\n' pair load CPUs "rt-check p50 p99 p99.9 max (us)" \
+printf '%-5s %-16s %-9s | %-34s | %-34s | %-9s %s\n' pair load CPUs "rt-check p50 p99 p99.9 max (us)" \
   "cyclictest p50 p99 p99.9 max (us)" "ratio p99" missed | tee -a "$out/summary.txt"
 ratios=()
 fallback=0
@@ -69,7 +69,7 @@ for k in $(seq 1 "$pairs"); do
   read -r _ c50 c99 c999 < <(quantiles "$out/pair${k}_cyclic.hist")
   ratio=$(awk -v h="$h99" -v c="$c99" 'BEGIN { if (c + 0 > 0 && h != "over") printf "%.2f", h / c; else print "inf" }')
   ratios+=("$ratio")
-  printf '%-5s %-13s %-9s | %6s %6s %7s %9s   | %6s %6s %7s %9s   | %-9s %s\n' "$k" "${load// /,}" "$lcpu vs $ccpu" \
+  printf '%-5s %-16s %-9s | %6s %6s %7s %9s   | %6s %6s %7s %9s   | %-9s %s\n' "$k" "${load// /,}" "$lcpu vs $ccpu" \
     "$h50" "$h99" "$h999" "$h_max" "$c50" "$c99" "$c999" "$c_max" "$ratio" "$h_missed" | tee -a "$out/summary.txt"
 done
 median=$(printf '%s\n' "${ratios[@]}" | sort -g | awk '{ v[NR] = $1 } END { if (NR % 2) print v[(NR + 1) / 2]; else printf "%.2f\n", (v[NR / 2] + v[NR / 2 + 1]) / 2 }')

@@ -5,7 +5,7 @@
 # CPU and cyclictest on CPU 0, same 5 ms interval and SCHED_FIFO priority), then splits every wake-up
 # of both into timer (the interrupt late) + wakeup (the handler) + run (another task ran first), and
 # names what ran before the latest ones (scripts/perf_rt_trace.py). Needs root and perf (linux-perf).
-# Usage: scripts/perf_rt_trace.sh BUILD_DIR SECONDS [PRIORITY]
+# Usage: scripts/perf_rt_trace.sh BUILD_DIR SECONDS [PRIORITY] [LOOP_CPU]   (cyclictest on another CPU)
 set -euo pipefail
 build=${1:-build}
 secs=${2:-10}
@@ -16,7 +16,8 @@ command -v cyclictest >/dev/null || { echo "rt-trace: cyclictest not found (rt-t
 out=$build/perf/rt_trace
 mkdir -p "$out"
 ncpu=$(nproc)
-lcpu=$((ncpu - 1)); ccpu=0
+lcpu=${4:-$((ncpu - 1))}; ccpu=0
+[ "$ncpu" -ge 2 ] && [ "$lcpu" = 0 ] && ccpu=$((ncpu - 1))
 loops=$(awk -v s="$secs" 'BEGIN { printf "%d", s * 200 }')
 echo "rt-trace: $secs s, SCHED_FIFO $prio, loop on CPU $lcpu, cyclictest on CPU $ccpu, load average $(cut -d' ' -f1-3 /proc/loadavg), $(uname -r)"
 cat >"$out/pair.sh" <<PAIR
