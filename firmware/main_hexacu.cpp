@@ -71,11 +71,13 @@ int parseArgs(int argc, char** argv, Args& a) {
             a.opt.duration_s = std::strtod(v, &end);
             if (*end || !(a.opt.duration_s > 0)) return usage("--duration is not a positive number: '%s'", v);
         } else if (!std::strcmp(o, "--rt-priority") || !std::strcmp(o, "--rt-cpu")) {
-            char why[200];
-            const bool prio = o[5] == 'p';
-            if (prio ? !fw::parseRtPriority(v, a.opt.rt.priority, why, sizeof why)
-                     : !fw::parseRtCpu(v, a.opt.rt.cpu, why, sizeof why) || fw::resolveLoopCpu(a.opt.rt, why, sizeof why) < 0)
-                return usage("%s", why);
+            char why[200], msg[240];
+            const bool ok = !std::strcmp(o, "--rt-priority")
+                                ? fw::parseRtPriority(v, a.opt.rt.priority, why, sizeof why)
+                                : fw::parseRtCpu(v, a.opt.rt.cpu, why, sizeof why) &&
+                                      fw::resolveLoopCpu(a.opt.rt, why, sizeof why) >= 0;
+            std::snprintf(msg, sizeof msg, "%s: %s", o, why);
+            if (!ok) return usage("%s", msg);
         } else if (!std::strcmp(o, "--rt-check") || !std::strcmp(o, "--start")) {
             return usage("%s runs on simulated nodes: it is `hexsim rt-check` now", o);
         }
