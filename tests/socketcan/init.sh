@@ -1,29 +1,117 @@
 #!/bin/sh
-# PID 1 of the SocketCAN test's initramfs (copied to /init by tests/socketcan/run.sh).
+# PID 1 of the SocketCAN test's initramfs (copied to /init by tests/socketcan/run.sh). Four SJA1000
+# controllers (QEMU kvaser_pci) on two emulated CAN buses: can0 and can2 on bus 0 (the drives), can1
+# and can3 on bus 1 (encoders, I/O, sensors); hexacu on can0,can1, `hexsim nodes` on can2,can3, so every
+# frame crosses QEMU's emulated wire. The test is a list of phases (PHASES, at the end): each is one
+# shell function phase_NAME; its output goes to /tmp/NAME.out and is printed between "=== NAME" and the
+# next "===" line. A new phase is one function and one word in PHASES.
 export PATH=/bin
+IP=/sbin/ip  # iproute2's (busybox's ip cannot set a CAN bitrate)
 mount -t proc proc /proc; mount -t sysfs sys /sys; mount -t devtmpfs dev /dev
-t0=$(cat /proc/uptime | cut -d' ' -f1 2>/dev/null || cat /proc/uptime)
-for m in can can-raw can-dev vcan; do insmod /mod/$m.ko || echo "insmod $m failed"; done
-ip link set lo up  # hexacu serves its TCS on 127.0.0.1:7700
-for i in 0 1; do ip link add dev vcan$i type vcan; ip link set vcan$i up; done
-candump -L vcan0 vcan1 > /tmp/log &
-dump=$!
-hexsim nodes --bus socketcan:vcan0,vcan1 > /tmp/nodes.out 2>&1 &
-nodes=$!
-# hexacu starts once the nodes are on the bus (bounded: 60 s of guest time).
-n=0; while ! grep -q "hexsim nodes: up" /tmp/nodes.out && kill -0 $nodes 2>/dev/null && [ $n -lt 600 ]; do sleep 0.1; n=$((n+1)); done
-hexacu --bus vcan0,vcan1 --sequence preset:30:88:0,stow > /tmp/acu.out 2>&1 &
-acu=$!
-# Wait for the stow to start, let it run 2 s, then kill the nodes.
-n=0; while ! grep -q "command 1 submitted" /tmp/acu.out && kill -0 $acu 2>/dev/null && [ $n -lt 600 ]; do sleep 0.1; n=$((n+1)); done
-sleep 2
-echo "killing nodes at $(cat /proc/uptime)" >> /tmp/acu.out
-kill -9 $nodes
-n=0; while kill -0 $acu 2>/dev/null && [ $n -lt 50 ]; do sleep 0.1; n=$((n+1)); done
-kill $acu 2>/dev/null
-wait $acu; echo "hexacu exit $?" >> /tmp/acu.out
+up() { cut -d' ' -f1 /proc/uptime; }
+# wait_for FILE TEXT PID [TENTHS]: until FILE contains TEXT, PID has exited, or TENTHS x 0.1 s of guest
+# time (default 600: 60 s) have passed.
+wait_for() {
+  n=0; while ! grep -q "$2" "$1" 2>/dev/null && kill -0 "$3" 2>/dev/null && [ $n -lt "${4:-600}" ]; do sleep 0.1; n=$((n+1)); done
+}
+# wait_exit PID TENTHS: until PID has exited (SIGKILL after TENTHS x 0.1 s); its status in $rc.
+wait_exit() {
+  n=0; while kill -0 "$1" 2>/dev/null && [ $n -lt "$2" ]; do sleep 0.1; n=$((n+1)); done
+  kill -9 "$1" 2>/dev/null; wait "$1"; rc=$?
+}
+# tcs COMMAND: one TCS command to hexacu on 127.0.0.1:7700, its reply line (QUIT 0.5 s later: a
+# controller command is answered when the controller took it, a tick or more after it arrived).
+tcs() { { printf '%s\n' "$1"; sleep 0.5; printf 'QUIT\n'; } | timeout 5 nc 127.0.0.1 7700 | head -n 1; }
+# can_setup IFACE: "IFACE: bitrate B restart-ms R state S" (ip -details).
+can_setup() {
+  $IP -details link show "$1" | awk -v n="$1" '/can state/ { st = $3; for (i = 1; i <= NF; i++) if ($i == "restart-ms") r = $(i + 1) }
+    /bitrate/ { for (i = 1; i <= NF; i++) if ($i == "bitrate") b = $(i + 1) } END { print n ": bitrate " b " restart-ms " r " state " st }'
+}
+# can_state IFACE: "state S (berr-counter tx N rx M) restarts R bus-errors E bus-off B" (ip -details -statistics).
+can_state() {
+  $IP -details -statistics link show "$1" | awk '/can state/ { s = $0; sub(/.*can state /, "", s); sub(/ restart-ms.*/, "", s) }
+    /re-started/ { getline; r = $1; e = $2; b = $6 } END { print "state " s " restarts " r " bus-errors " e " bus-off " b }'
+}
+start_nodes() {
+  hexsim nodes --bus socketcan:can2,can3 > /tmp/nodes.out 2>&1 &
+  nodes=$!
+  wait_for /tmp/nodes.out "hexsim nodes: up" $nodes
+}
+
+# The controllers, brought up as on the mount: 1 Mbit/s, restart 100 ms after a bus-off.
+phase_controllers() {
+  for m in can can-raw can-dev sja1000 kvaser_pci; do insmod /mod/$m.ko || echo "insmod $m failed"; done
+  $IP link set lo up  # hexacu serves its TCS on 127.0.0.1:7700
+  for i in 0 1 2 3; do
+    echo "can$i at $(basename "$(readlink /sys/class/net/can$i/device)") driver $(basename "$(readlink /sys/class/net/can$i/device/driver)")"
+    $IP link set can$i type can bitrate 1000000 restart-ms 100 && $IP link set can$i up || echo "can$i: bring-up failed"
+    can_setup can$i
+  done
+  candump -D -L can0 can1 can2,080:7FF,000:7FF can3,080:7FF,000:7FF > /tmp/log &
+  dump=$!
+}
+
+# hexsim nodes, then hexacu through boot, enable, a Preset and a Stow; 2 s into the Stow the nodes
+# are killed: hexacu must report the heartbeat loss and stop (exit 3).
+phase_sequence() {
+  start_nodes
+  hexacu --bus can0,can1 --sequence preset:30:88:0,stow > /tmp/acu.out 2>&1 &
+  acu=$!
+  wait_for /tmp/acu.out "command 1 submitted" $acu
+  sleep 2
+  echo "killing nodes at $(up)" >> /tmp/acu.out
+  kill -9 $nodes; wait $nodes 2>/dev/null
+  wait_exit $acu 50; echo "hexacu exit $rc" >> /tmp/acu.out
+  cat /tmp/acu.out
+}
+
+# The nearest real thing to a bus-off that QEMU's SJA1000 can produce (docs/can.md, "Bus-off under
+# QEMU"): hexacu's can1 controller taken off the bus (ip link set can1 down: the driver puts the chip
+# in reset mode, it neither sends nor receives). hexacu must see it (sends fail ENETDOWN, the bus state
+# goes BusOff, every node of can1 lost), quick-stop and exit 3. The controller restarted
+# (ip link set can1 up: the driver's start, as a restart-ms restart) must carry the nodes' frames again.
+phase_busoff() {
+  start_nodes
+  hexacu --bus can0,can1 > /tmp/acu2.out 2>&1 &
+  acu=$!
+  wait_for /tmp/acu2.out "control to the TCS" $acu
+  echo "tcs before: $(tcs STATUS | cut -c1-60)"
+  echo "can1 down at $(up)"
+  $IP link set can1 down
+  wait_exit $acu 50; echo "hexacu exit $rc"
+  # The nodes' can3 is now alone on bus 1: on a real bus its frames go unacknowledged (ACK errors,
+  # error passive); QEMU's bus needs no ACK.
+  sleep 0.3
+  echo "can3 alone on bus 1: $(can_state can3)"
+  echo "can1 up at $(up)"
+  $IP link set can1 type can bitrate 1000000 restart-ms 100 && $IP link set can1 up
+  sleep 0.5
+  echo "can1 restarted: $(can_state can1)"
+  echo "hexacu:"; cat /tmp/acu2.out
+}
+
+# hexacu started again on the restarted controller (what the service's Restart=on-failure does): it
+# boots every node again and takes TCS commands.
+phase_restart() {
+  hexacu --bus can0,can1 --duration 4 > /tmp/acu3.out 2>&1 &
+  acu=$!
+  wait_for /tmp/acu3.out "control to the TCS" $acu
+  echo "tcs PING: $(tcs PING)"
+  echo "tcs RESET: $(tcs RESET)"
+  wait_exit $acu 100; echo "hexacu exit $rc"
+  kill -9 $nodes; wait $nodes 2>/dev/null
+  echo "hexacu:"; cat /tmp/acu3.out
+  echo "nodes:"; cat /tmp/nodes.out
+}
+
+PHASES="controllers sequence busoff restart"
+for p in $PHASES; do
+  echo "=== $p at $(up)" > /tmp/$p.out
+  phase_$p >> /tmp/$p.out 2>&1
+done
 sleep 0.2; kill $dump
-echo "=== acu"; cat /tmp/acu.out; echo "=== nodes"; cat /tmp/nodes.out; echo "=== uptime $(cat /proc/uptime)"; echo "=== end"
+for p in $PHASES; do cat /tmp/$p.out; done
+echo "=== uptime $(up)"; echo "=== end"
 gzip -1 /tmp/log
 stty -F /dev/ttyS1 raw -echo 2>/dev/null
 base64 /tmp/log.gz > /dev/ttyS1

@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
 # make test-socketcan: boots Debian's kernel under qemu-system-x86_64 (no KVM) with a busybox initramfs,
-# the can/can-raw/can-dev/vcan modules, static hexacu and hexsim and candump; runs hexsim nodes and hexacu
-# on vcan0/vcan1 through boot, enable, a Preset and a Stow, kills the nodes, and checks the candump log
-# (tests/socketcan/check_log.py). Ends with "socketcan: N passed, M failed". make deps installs every part
-# (mk/can.deps); a missing one fails the test, naming it, rather than skipping it.
+# four emulated SJA1000 CAN controllers (QEMU kvaser_pci) on two emulated CAN buses (QEMU can-bus), the
+# can/can-raw/can-dev/sja1000/kvaser_pci modules, iproute2's ip, static hexacu and hexsim and candump;
+# runs the phases of tests/socketcan/init.sh (hexsim nodes on can2/can3 and hexacu on can0/can1 through
+# boot, a Preset, a Stow and the nodes' death; can1 off the bus and restarted; hexacu booted again) and
+# checks the candump log and the console (tests/socketcan/check_log.py). Ends with "socketcan: N passed,
+# M failed". make deps installs every part (mk/can.deps); a missing one fails the test, naming it,
+# rather than skipping it.
 set -u
 cd "$(dirname "$0")/../.."
 out=build/socketcan
@@ -25,13 +28,18 @@ make --no-print-directory -s build/static/hexacu build/static/hexsim >"$out/buil
 root=$out/root
 rm -rf "$root"; mkdir -p "$root"/{bin,lib,lib64,proc,sys,dev,tmp,mod}
 cp "$BB" "$root/bin/busybox"
-for a in sh mount insmod ip sleep cat grep kill gzip base64 stty poweroff date wc head tail seq echo ps; do ln -s busybox "$root/bin/$a"; done
+for a in sh mount insmod sleep cat grep kill gzip base64 stty poweroff date wc head tail seq echo ps cut basename readlink nc timeout printf; do ln -s busybox "$root/bin/$a"; done
 cp build/static/hexacu build/static/hexsim "$root/bin/"
 strip "$root/bin/hexacu" "$root/bin/hexsim"
-cp "$(command -v candump)" "$root/bin/"
-for l in $(ldd "$(command -v candump)" | grep -oE '/[^ ]+'); do mkdir -p "$root$(dirname "$l")"; cp -L "$l" "$root$l"; done
+# candump, and iproute2's ip (busybox's cannot set a CAN bitrate), with their shared libraries.
+IP=$(command -v ip || echo /usr/sbin/ip)
+[ -x "$IP" ] && "$IP" link help 2>&1 | grep -q "can" || skip "iproute2's ip not installed"
+# ip goes to /sbin/ip, called by that path: busybox's shell runs its own applet for a bare "ip".
+mkdir -p "$root/sbin"; cp "$(command -v candump)" "$root/bin/"; cp "$IP" "$root/sbin/ip"
+for l in $(ldd "$(command -v candump)" "$IP" | grep -v ':$' | grep -oE '/[^ ]+' | sort -u); do mkdir -p "$root$(dirname "$l")"; cp -L "$l" "$root$l"; done
 M=/lib/modules/$K/kernel
-for m in net/can/can.ko net/can/can-raw.ko drivers/net/can/dev/can-dev.ko drivers/net/can/vcan.ko; do
+for m in net/can/can.ko net/can/can-raw.ko drivers/net/can/dev/can-dev.ko drivers/net/can/sja1000/sja1000.ko \
+         drivers/net/can/sja1000/kvaser_pci.ko; do
   f=$M/$m; [ -f "$f" ] || f=$(ls "$f".* 2>/dev/null | head -n 1)
   [ -f "$f" ] || skip "module $m missing"
   case "$f" in *.xz) xz -dc "$f" > "$root/mod/$(basename "$m")";; *.zst) zstd -dcq "$f" > "$root/mod/$(basename "$m")";; *) cp "$f" "$root/mod/";; esac
@@ -42,12 +50,16 @@ cp tests/socketcan/init.sh "$root/init"; chmod +x "$root/init"
 rm -f "$out/console.txt" "$out/log.b64"
 start=$(date +%s.%N)
 # The guest clock counts instructions, so host load stretches only the wall time: a generous bound.
+# Two emulated CAN buses, two SJA1000 controllers on each (PCI slots 0x10-0x13: can0..can3 in the
+# guest, in slot order): can0 (hexacu) and can2 (nodes) on canbus0, can1 and can3 on canbus1.
+can=(-object can-bus,id=canbus0 -object can-bus,id=canbus1)
+for i in 0 1 2 3; do can+=(-device "kvaser_pci,canbus=canbus$((i % 2)),addr=0x1$i"); done
 timeout 1200 qemu-system-x86_64 -machine q35 -smp 1 -icount shift=1,sleep=off -m 512 -nographic -no-reboot -kernel "/boot/vmlinuz-$K" \
-  -initrd "$out/initramfs.gz" -append "console=ttyS0 quiet panic=-1" \
+  -initrd "$out/initramfs.gz" -append "console=ttyS0 quiet panic=-1" "${can[@]}" \
   -serial "file:$out/console.txt" -serial "file:$out/log.b64" -monitor none >/dev/null 2>&1
 rc=$?
 end=$(date +%s.%N)
 echo "socketcan: qemu exit $rc, wall time $(echo "$end - $start" | bc) s"
-tr -d "\r" < "$out/console.txt" | sed -n "s/.*=== acu/=== acu/; /^=== acu/,/^=== end/p"
+tr -d "\r" < "$out/console.txt" | sed -n "s/.*=== controllers/=== controllers/; /^=== controllers/,/^=== end/p"
 base64 -di "$out/log.b64" 2>/dev/null | gunzip -c > "$out/candump.log" 2>/dev/null
 /usr/bin/python3 tests/socketcan/check_log.py "$out/candump.log" "$out/console.txt"
