@@ -121,21 +121,24 @@ if m: print("socketcan: CANopen boot (reset to all operational) %s s" % m.group(
 # the nearest state the emulation gives, a controller that neither sends nor receives.
 frames = runs[1]
 con = phase["busoff"]
-c1 = [f[0] for f in frames if f[1] == "can1"]
-gaps = [(b - a, a, b) for a, b in zip(c1, c1[1:])]
-gap, t_down, t_up = max(gaps) if gaps else (0, 0, 0)
-check(gap > 0.05, "can1 silent while off the bus (gap %.1f ms)" % (gap * 1e3))
+# hexacu's NMT stop all on can0 marks its reaction; can1's last frame before it is the moment can1
+# left the bus, its first frame after it the restarted controller's.
+stop = [f[0] for f in frames if f[1] == "can0" and f[2] == 0 and f[3] == b"\x02\x00"]
+check(len(stop) > 0, "hexacu sent NMT stop all on can0 after can1 left the bus")
+t_stop = stop[0] if stop else frames[-1][0]
+before = [f[0] for f in frames if f[1] == "can1" and f[0] < t_stop]
+after = [f for f in frames if f[1] == "can1" and f[0] > t_stop]
+t_down = before[-1] if before else t_stop
+if stop:
+    lat = (t_stop - t_down) * 1e3
+    print("socketcan: can1 off the bus -> NMT stop all on can0: %.1f ms" % lat)
+    check(lat <= 60, "NMT stop on can0 within 60 ms of can1 leaving the bus (%.1f ms)" % lat)
 check(re.search(r"^hexacu: .* can1 node 17 bus off$", con, re.M) and re.search(r"^hexacu: .* can1 node 33 bus off$", con, re.M),
       "hexacu reported every can1 node lost by bus-off")
 check("hexacu exit 3" in con, "hexacu stopped with exit 3 (node lost)")
-stop = [f[0] for f in frames if f[1] == "can0" and f[2] == 0 and f[3] == b"\x02\x00" and f[0] > t_down]
-if stop:
-    lat = (stop[0] - t_down) * 1e3
-    print("socketcan: can1 off the bus -> NMT stop all on can0: %.1f ms" % lat)
-    check(lat <= 60, "NMT stop on can0 within 60 ms of can1 leaving the bus (%.1f ms)" % lat)
-else:
-    check(False, "NMT stop on can0 after can1 left the bus")
-after = [f for f in frames if f[1] == "can1" and f[0] >= t_up]
+gap = (after[0][0] - t_down) if after else 0
+print("socketcan: can1 off the bus for %.1f ms" % (gap * 1e3))
+check(gap > 0.05, "can1 silent while off the bus (%.1f ms)" % (gap * 1e3))
 check(any(0x711 <= f[2] <= 0x721 for f in after), "the restarted can1 receives the nodes' frames again")
 check(re.search(r"^can3 alone on bus 1: state ERROR-ACTIVE \(berr-counter tx 0 rx 0\) restarts 0 bus-errors 0 bus-off 0$", con, re.M),
       "can3, alone on its bus and unacknowledged, stays error active with zero error counters (no emulated ACK)")
