@@ -136,6 +136,7 @@ if stop:
 check(re.search(r"^hexacu: .* can1 node 17 bus off$", con, re.M) and re.search(r"^hexacu: .* can1 node 33 bus off$", con, re.M),
       "hexacu reported every can1 node lost by bus-off")
 check("hexacu exit 3" in con, "hexacu stopped with exit 3 (node lost)")
+check(re.search(r"^tcs before: OK STATUS ", con, re.M), "hexacu answered STATUS over the TCS before can1 left the bus")
 gap = (after[0][0] - t_down) if after else 0
 print("socketcan: can1 off the bus for %.1f ms" % (gap * 1e3))
 check(gap > 0.05, "can1 silent while off the bus (%.1f ms)" % (gap * 1e3))
