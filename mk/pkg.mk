@@ -21,12 +21,12 @@ build/pkg/default.geometry: build/hextool
 	@mkdir -p $(@D)
 	build/hextool geometry > $@.tmp && mv $@.tmp $@
 
-# HEXACU: the binary to install (the native build's by default; scripts/package.sh passes the cross one).
-HEXACU ?= $(BUILD)/hexacu
-install: $(HEXACU) build/pkg/default.geometry
+# INSTALL_HEXACU: the binary to install (the native build's by default; scripts/package.sh passes the cross one).
+INSTALL_HEXACU ?= $(BUILD)/hexacu
+install: $(INSTALL_HEXACU) build/pkg/default.geometry
 	install -d $(DESTDIR)$(BINDIR) $(DESTDIR)$(UNITDIR) $(DESTDIR)$(DATADIR) $(DESTDIR)$(DOCDIR) \
 	  $(DESTDIR)$(SYSCONFDIR)/hexacu $(DESTDIR)$(PREFIX)/lib/sysusers.d
-	install -m 0755 $(HEXACU) $(DESTDIR)$(BINDIR)/hexacu
+	install -m 0755 $(INSTALL_HEXACU) $(DESTDIR)$(BINDIR)/hexacu
 	sed -e 's|@BINDIR@|$(BINDIR)|g' -e 's|@SYSCONFDIR@|$(SYSCONFDIR)|g' -e 's|@DOCDIR@|$(DOCDIR)|g' \
 	  packaging/hexacu.service.in > $(DESTDIR)$(UNITDIR)/hexacu.service
 	chmod 0644 $(DESTDIR)$(UNITDIR)/hexacu.service

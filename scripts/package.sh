@@ -15,7 +15,7 @@ work=build/pkg/$arch
 stage=$work/debian/hexacu
 rm -rf "$work"; mkdir -p "$stage/DEBIAN"
 : > "$work/debian/control"  # dpkg-shlibdeps reads it; the real control file is DEBIAN/control below
-MAKEFLAGS= MFLAGS= make --no-print-directory -s install DESTDIR="$(pwd)/$stage" PREFIX=/usr SYSCONFDIR=/etc HEXACU="$bin" >/dev/null
+MAKEFLAGS= MFLAGS= make --no-print-directory -s install DESTDIR="$(pwd)/$stage" PREFIX=/usr SYSCONFDIR=/etc INSTALL_HEXACU="$bin" >/dev/null
 case "$arch" in
   "$native") strip_tool=strip ;;
   arm64) strip_tool=aarch64-linux-gnu-strip ;;
