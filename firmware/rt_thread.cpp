@@ -4,6 +4,8 @@
 #include <sys/mman.h>
 #include <sys/prctl.h>
 #include <sys/resource.h>
+#include <fcntl.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <cstdio>
@@ -31,6 +33,25 @@ __attribute__((noinline)) std::size_t prefaultStack() {
     for (std::size_t i = 0; i < sizeof buf; i += 4096) buf[i] = 0;
     buf[sizeof buf - 1] = 0;
     return sizeof buf;
+}
+
+// The open PM QoS request: the kernel keeps the CPUs out of idle states slower than the value written
+// for as long as the file stays open.
+int g_dma_latency_fd = -1;
+
+// Holds /dev/cpu_dma_latency at 0 us; 0 or errno.
+int holdZeroDmaLatency() {
+    if (g_dma_latency_fd >= 0) return 0;
+    const int fd = open("/dev/cpu_dma_latency", O_WRONLY | O_CLOEXEC);
+    if (fd < 0) return errno;
+    const std::int32_t zero = 0;
+    if (write(fd, &zero, sizeof zero) != static_cast<ssize_t>(sizeof zero)) {
+        const int e = errno;
+        (void)close(fd);  // the request failed: nothing to keep
+        return e ? e : EIO;
+    }
+    g_dma_latency_fd = fd;
+    return 0;
 }
 
 }  // namespace
@@ -86,6 +107,8 @@ RtState enterLoopThread(const RtSettings& s) {
     else st.lock_errno = errno;
     if (prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL) == 0) st.slack_min = true;
     else st.slack_errno = errno;
+    st.dma_errno = holdZeroDmaLatency();
+    st.dma_latency_zero = st.dma_errno == 0;
     if (st.cpu >= 0) {
         cpu_set_t one;
         CPU_ZERO(&one);
@@ -118,6 +141,9 @@ void printRtWarnings(const RtState& st, const char* prefix) {
                      std::strerror(st.pin_errno));
     if (!st.slack_min)
         std::fprintf(stderr, "%swarning: timer slack not set to 1 ns (%s)\n", prefix, std::strerror(st.slack_errno));
+    if (!st.dma_latency_zero)
+        std::fprintf(stderr, "%swarning: /dev/cpu_dma_latency not held at 0 us (%s): idle states may delay wake-ups\n",
+                     prefix, std::strerror(st.dma_errno));
 }
 
 void printRtState(const RtState& st, const char* prefix) {
@@ -127,8 +153,9 @@ void printRtState(const RtState& st, const char* prefix) {
     else std::printf(" on any CPU (not pinned)");
     if (st.helper_cpus > 0) std::printf(", helper threads SCHED_OTHER on the %d other CPU%s", st.helper_cpus, st.helper_cpus > 1 ? "s" : "");
     else std::printf(", helper threads SCHED_OTHER on the same CPU (one CPU)");
-    std::printf(", memory %s, timer slack %s, %zu KiB of stack pre-faulted\n", st.memory_locked ? "locked" : "NOT locked",
-                st.slack_min ? "1 ns" : "default", st.stack_prefaulted / 1024);
+    std::printf(", memory %s, timer slack %s, cpu_dma_latency %s, %zu KiB of stack pre-faulted\n",
+                st.memory_locked ? "locked" : "NOT locked", st.slack_min ? "1 ns" : "default",
+                st.dma_latency_zero ? "0 us" : "NOT held", st.stack_prefaulted / 1024);
 }
 
 bool startHelperThread(pthread_t& thread, void* (*body)(void*), void* arg, const RtSettings& s, const char* name,

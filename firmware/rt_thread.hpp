@@ -32,10 +32,11 @@ struct RtState {
     bool fifo = false;            // SCHED_FIFO at `priority`; false: SCHED_OTHER (not permitted)
     bool pinned = false;          // affinity = {cpu}
     bool slack_min = false;       // PR_SET_TIMERSLACK 1 ns
+    bool dma_latency_zero = false;  // /dev/cpu_dma_latency held at 0 us (no deep idle states), as cyclictest
     int priority = 0;
     int cpu = -1;
     int helper_cpus = 0;          // CPUs left to the helper threads (0: they share the loop's one)
-    int lock_errno = 0, fifo_errno = 0, pin_errno = 0, slack_errno = 0;
+    int lock_errno = 0, fifo_errno = 0, pin_errno = 0, slack_errno = 0, dma_errno = 0;
     std::size_t stack_prefaulted = 0;  // bytes of the loop thread's stack touched before the loop
 };
 
@@ -47,6 +48,7 @@ constexpr std::size_t kHelperStack = 128 * 1024;
 // Makes the calling thread the loop thread (name "hexacu-loop"). Call after the helper threads are
 // started (they then do not inherit SCHED_FIFO) and before the first cycle.
 RtState enterLoopThread(const RtSettings& s);
+// The PM QoS request stays open for the life of the process (closing the file would drop it).
 // One line per part that was refused, on stderr, prefixed (e.g. "hexacu: "): "warning: ...".
 void printRtWarnings(const RtState& st, const char* prefix);
 // One line on stdout: "PREFIXloop thread SCHED_FIFO 80 on CPU 1 (helpers on 1 other CPU), memory locked, ...".

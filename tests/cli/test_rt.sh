@@ -5,7 +5,8 @@
 #   --rt-cpu C), read back from /proc/PID/task/TID/stat and status while it runs; the log-drain
 #   helper runs at SCHED_OTHER and, with two or more CPUs, not on the loop's CPU;
 # - inside every cycle after warm-up (wake-up to the next sleep, getrusage RUSAGE_THREAD, --counters):
-#   zero page faults, zero voluntary context switches, zero heap calls (the allocation trap);
+#   zero page faults, zero voluntary context switches, zero heap calls (the allocation trap); and
+#   /dev/cpu_dma_latency held at 0 us where this user may write it;
 # - the loop thread's system calls between its first and last absolute-deadline sleep (strace -f):
 #   nothing but clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME) (the simulated bus is in-process, so
 #   no bus I/O); with the TCS interface on, its accept4 each cycle is seen (the counter counts);
@@ -83,6 +84,12 @@ check_run() {
   grep -qE 'voluntary context switches 0 \(' <<<"$line" && ok || bad "$label: voluntary context switches inside the cycle: $line"
   grep -qE 'heap calls while armed 0;' <<<"$line" && ok || bad "$label: heap calls: $line"
   grep -qE 'getrusage errors 0$' <<<"$line" && ok || bad "$label: getrusage failed: $line"
+  # the PM QoS request (as cyclictest's): held wherever this user may write the device, stated either way
+  if [ -w /dev/cpu_dma_latency ]; then
+    grep -q "cpu_dma_latency 0 us" "$tmp/out" && ok || bad "$label: /dev/cpu_dma_latency is writable, but not held at 0"
+  else
+    grep -q "cpu_dma_latency NOT held" "$tmp/out" && ok || bad "$label: the idle-state request's failure is not stated"
+  fi
   if [ "$fifo" = 1 ]; then
     grep -q "loop thread SCHED_FIFO $prio on CPU $loop_cpu" "$tmp/out" && ok || bad "$label: no SCHED_FIFO placement line"
   else
