@@ -84,6 +84,7 @@ void Acu::transmit(std::int64_t now_ns) {
     if (m_net) m_net->cycle(now_ns);
     m_board.afterTransmit(now_ns);  // the SYNC just sent steps the simulated nodes
     logBusEvents();
+    if (m_ctrl) m_ctrl->runBackground();  // the cycle's idle part: the setpoints have left
 }
 
 void Acu::requestStop() {

@@ -189,10 +189,11 @@ CommandResult Controller::executeCorrections(const Command& cmd) {
 void Controller::taskComms(void* p) {
     auto* c = static_cast<Controller*>(p);
     // 1 Hz astrometry in ticks of its own (docs/scheduler.md): the apparent place at phase 7, the
-    // time to limit at 107, the slow part of the next epoch's apparent place at 57 and 157.
+    // time to limit at 107; the slow part of the next epoch's apparent place (and a fresh start's) is
+    // background work (runBackground), posted and collected at 57 and 157.
     const std::uint32_t phase = c->m_tick % kTicksPerSecond;
-    if (phase == 7) c->m_modes.updateAstrometry();
-    if (phase == 57 || phase == 157) c->m_modes.advanceAstrometry();
+    if (phase == 7) c->m_modes.updateAstrometry(true);
+    if (phase == 57 || phase == 157) c->m_modes.pumpAstrometry();
     if (phase == 107) c->m_modes.updateTimeToLimit();
     else c->m_modes.stepTimeToLimit();
     Command cmd;

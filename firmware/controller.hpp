@@ -70,6 +70,10 @@ public:
 
     bool init();                         // finds the position and starts the drives
     void runTick(std::uint32_t tick);    // runs the tasks due at this tick
+    // Background work outside the tick (docs/scheduler.md, "Background work"): the slow astrometry
+    // a tick posted, whose result a later tick collects whole. The lifecycle calls it once a cycle,
+    // after the setpoints left (fw::Acu::transmit); without it the collecting tick computes it.
+    void runBackground() { m_modes.runBackground(); }
     bool submit(const Command& c);       // false when the queue is full
     CommandResult lastResult() const { return m_last_result; }
     std::uint32_t lastResultId() const { return m_last_id; }

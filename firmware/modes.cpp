@@ -496,8 +496,14 @@ CommandResult ModeManager::stop() {
 
 // ---- Star-track ---------------------------------------------------------------------------------
 
-void ModeManager::updateAstrometry() {
-    if (m_have_utc) m_tracker.update(m_utc);
+void ModeManager::updateAstrometry(bool defer_fresh) {
+    if (m_have_utc) m_tracker.update(m_utc, defer_fresh);
+}
+
+void ModeManager::pumpAstrometry() {
+    if (!m_have_utc) return;
+    m_tracker.collect(m_utc);
+    (void)m_tracker.post();  // false: nothing due
 }
 
 void ModeManager::advanceAstrometry() {

@@ -102,10 +102,16 @@ public:
     bool haveUtc() const { return m_have_utc; }
     std::int64_t utc() const { return m_utc; }
     // 1 Hz steps, in ticks of their own: the apparent place (about 2 us), then the time to limit.
-    void updateAstrometry();
+    void updateAstrometry(bool defer_fresh = false);
     // The slow part of the apparent place for the next epoch, one ERFA part (about 35 us) per call when
     // one is due (two calls a minute do work: Tracker::advance()).
     void advanceAstrometry();
+    // The same slow parts as a background job (Tracker::post/collect): pumpAstrometry() in a tick
+    // takes a finished job's result and posts the next one due; runBackground() computes it outside
+    // the tick (the idle part of the cycle). updateAstrometry(true) posts a fresh start instead of
+    // computing it (the apparent place is ready from the pump's next collect).
+    void pumpAstrometry();
+    void runBackground() { m_tracker.runBackground(); }
     // The time to limit: updateTimeToLimit() (1 Hz) starts a search, stepTimeToLimit() (every tick)
     // continues it, kLimitStepsPerTick steps at a time (a few us), and takes its result when done.
     void updateTimeToLimit();

@@ -10,7 +10,7 @@ double parallacticAngleAzEl(double az, double el, double lat) {
     return kin::parallacticAngle(ha, dec, lat);
 }
 
-kin::TimeStatus Tracker::update(std::int64_t utc_ns) {
+kin::TimeStatus Tracker::update(std::int64_t utc_ns, bool defer_fresh) {
     // Past the later epoch with the next one complete: move the window on.
     if (m_epochs == 2 && m_next_parts == 2 && utc_ns >= m_epoch_utc[1]) {
         m_epoch[0] = m_epoch[1];
@@ -27,6 +27,16 @@ kin::TimeStatus Tracker::update(std::int64_t utc_ns) {
     // outside, start afresh.
     const std::int64_t reach = m_epochs == 2 ? 2 * kSlowPeriodNs : kSlowPeriodNs;
     if (m_epochs == 0 || utc_ns < m_epoch_utc[0] || utc_ns > m_epoch_utc[0] + reach) {
+        if (defer_fresh) {  // the background job computes it; collect() takes it and assembles
+            if (m_job != Job::Fresh) {
+                m_job = Job::Fresh;
+                m_job_done = false;
+                m_job_utc = utc_ns;
+                m_job_tt = tt;
+            }
+            return kin::TimeStatus::Ok;
+        }
+        m_job = Job::None;  // a pending job was for the state this replaces
         kin::earthMotion(tt, &m_epoch[0]);
         kin::cipAndCio(tt, &m_epoch[0]);
         m_epoch_utc[0] = utc_ns;
@@ -49,6 +59,13 @@ bool Tracker::advance() {
         return true;
     }
     kin::cipAndCio(tt, &m_next);
+    installNext(m_next);
+    return true;
+}
+
+// The next epoch complete (both parts in e): what advance()'s second part leaves.
+void Tracker::installNext(const kin::EarthOrientation& e) {
+    m_next = e;
     m_next_parts = 2;
     if (m_epochs == 1) {  // the second epoch of a fresh start: the window is complete
         m_epoch[1] = m_next;
@@ -57,7 +74,42 @@ bool Tracker::advance() {
         m_next_utc += kSlowPeriodNs;
         m_next_parts = 0;
     }
+}
+
+bool Tracker::post() {
+    if (m_job != Job::None || m_epochs == 0 || m_next_parts == 2) return false;
+    kin::TwoPartJd ut1{}, tt{};
+    if (kin::ut1AndTt(m_next_utc, m_dut1, &ut1, &tt) == kin::TimeStatus::BadDate) return false;
+    m_job = Job::Next;
+    m_job_done = false;
+    m_job_utc = m_next_utc;
+    m_job_tt = tt;
+    m_job_out = m_next;  // a part already done (m_next_parts 1) is kept
     return true;
+}
+
+void Tracker::runBackground() {
+    if (m_job == Job::None || m_job_done) return;
+    if (m_job == Job::Fresh || m_next_parts == 0) kin::earthMotion(m_job_tt, &m_job_out);
+    kin::cipAndCio(m_job_tt, &m_job_out);
+    m_job_done = true;
+}
+
+void Tracker::collect(std::int64_t utc_ns) {
+    if (m_job == Job::None) return;
+    runBackground();  // no background context ran it: the tick does (same result)
+    const Job job = m_job;
+    m_job = Job::None;
+    if (job == Job::Next) {
+        if (m_job_utc == m_next_utc && m_next_parts < 2) installNext(m_job_out);
+        return;
+    }
+    m_epoch[0] = m_job_out;
+    m_epoch_utc[0] = m_job_utc;
+    m_epochs = 1;
+    m_next_utc = m_job_utc + kSlowPeriodNs;
+    m_next_parts = 0;
+    (void)update(utc_ns);  // within one period of the new epoch: assembles from it (about 2 us)
 }
 
 bool Tracker::place(const TrackTarget& t, std::int64_t utc_ns, TargetPlace& out) const {

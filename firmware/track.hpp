@@ -48,9 +48,24 @@ public:
     const kin::Site& site() const { return m_site; }
 
     // 1 Hz: refresh the apparent place for utc_ns (about 2 us; 70 us when it must start afresh).
-    kin::TimeStatus update(std::int64_t utc_ns);
+    // With defer_fresh, a fresh start is not computed here: it is posted as a background job (below)
+    // and the apparent place becomes ready when collect() takes its result.
+    kin::TimeStatus update(std::int64_t utc_ns, bool defer_fresh = false);
     // One slow part for the next epoch, when one is due (about 35 us); false when nothing was due.
     bool advance();
+
+    // The slow parts as a background job (docs/scheduler.md, "Background work"): post() (in a tick,
+    // cheap) snapshots what is due, either the next epoch's two parts (what two advance() calls
+    // compute) or the fresh start update(.., true) deferred; runBackground() (the idle part of the
+    // cycle, outside the tick: about 725 000 instructions) computes it into the job's own buffer and
+    // touches nothing else; collect(utc_ns) (in a later tick, cheap) takes the result whole, exactly
+    // as advance()/update() would have left the state, and for a fresh start assembles the apparent
+    // place for utc_ns. A job nobody ran is computed by collect() itself (same result, in the tick);
+    // a fresh start by update() drops a pending job. post() returns false when nothing is due.
+    bool post();
+    void runBackground();
+    void collect(std::int64_t utc_ns);
+    bool jobPending() const { return m_job != Job::None; }
     bool ready() const { return m_ap.valid(); }
     std::int64_t updateUtcNs() const { return m_ap.updateUtcNs(); }
 
@@ -76,6 +91,14 @@ private:
     kin::EarthOrientation m_next;
     std::int64_t m_next_utc = 0;
     int m_next_parts = 0;
+    // The background job: what it computes, for which UTC/TT, its result, and whether it ran.
+    enum class Job : std::uint8_t { None, Next, Fresh };
+    Job m_job = Job::None;
+    bool m_job_done = false;
+    std::int64_t m_job_utc = 0;
+    kin::TwoPartJd m_job_tt{0.0, 0.0};
+    kin::EarthOrientation m_job_out;
+    void installNext(const kin::EarthOrientation& e);
 };
 
 // Tracker::timeToLimit as a search that can be spread over ticks: start(), then run() with at most

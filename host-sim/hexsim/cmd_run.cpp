@@ -83,6 +83,9 @@ int cmdRun(int argc, char** argv) {
 
     sim::SimConfig cfg;
     cfg.canopen = !direct;  // the firmware's CANopen path unless --direct
+    // Under the instruction counter (HEXSIM_ICOUNT, make icount-report) ticks take ~50 times their wall
+    // time: the deterministic CPU timer keeps the overrun watchdog from seeing it (the same run as natively).
+    if (const char* ic = std::getenv("HEXSIM_ICOUNT"); ic && *ic) cfg.real_cpu_timer = false;
     if (!plant_file.empty()) {
         cfg.plant.mech = plant.mech;
         cfg.plant_mass = plant.mass;
