@@ -3,7 +3,7 @@
 // wrapper reads the guest instruction count of `valgrind --tool=icount` (host-sim/icount/) before and
 // after every tick, histograms the differences and, at exit, writes the distribution to that file:
 // ticks, p50, p99, p99.9, max and what the maximum tick was doing (tick, tick % 200, the mode before and
-// after, commands taken). Without HEXSIM_ICOUNT the wrapper only calls the tick.
+// after, commands taken), and the same for the ticks that took no command. Without HEXSIM_ICOUNT the wrapper only calls the tick.
 #include <cinttypes>
 #include <cstdio>
 #include <cstdlib>
@@ -27,6 +27,10 @@ struct Probe {
     std::uint32_t max_tick = 0, max_index = 0;
     fw::Mode max_from = fw::Mode::Idle, max_to = fw::Mode::Idle;
     std::uint32_t max_cmds = 0;
+    // The same over the ticks that took no command (the command's own work excluded: docs/scheduler.md).
+    std::uint64_t max_nocmd = 0;
+    std::uint32_t max_nocmd_tick = 0, max_nocmd_index = 0;
+    fw::Mode max_nocmd_mode = fw::Mode::Idle;
     std::uint64_t overhead = 0;  // the two reads themselves, measured once
     // The first kListed ticks above the budget, each with what it was doing.
     struct Over {
@@ -66,6 +70,8 @@ void Probe::write() const {
     std::fprintf(f, "max_at tick %" PRIu32 " (call %" PRIu32 ", tick %% 200 = %" PRIu32 "), mode %s -> %s, %" PRIu32
                  " command(s) taken\n",
                  max_tick, max_index, max_tick % 200, fw::modeName(max_from), fw::modeName(max_to), max_cmds);
+    std::fprintf(f, "max_nocmd %" PRIu64 " at tick %" PRIu32 " (call %" PRIu32 ", tick %% 200 = %" PRIu32 "), mode %s\n",
+                 max_nocmd, max_nocmd_tick, max_nocmd_index, max_nocmd_tick % 200, fw::modeName(max_nocmd_mode));
     for (std::size_t k = 0; k < n_listed; ++k) {
         const Over& o = listed[k];
         std::fprintf(f, "over %" PRIu64 " tick %" PRIu32 " (call %" PRIu32 ", tick %% 200 = %" PRIu32 "), mode %s -> %s, %" PRIu32
@@ -119,6 +125,12 @@ extern "C" void __wrap__ZN2fw10Controller7runTickEj(fw::Controller* self, std::u
         if (p.n_listed < Probe::kListed)
             p.listed[p.n_listed++] = {d, tick, static_cast<std::uint32_t>(p.n - 1), self->commandsTaken() - taken, from,
                                       self->modes().mode()};
+    }
+    if (self->commandsTaken() == taken && d > p.max_nocmd) {
+        p.max_nocmd = d;
+        p.max_nocmd_tick = tick;
+        p.max_nocmd_index = static_cast<std::uint32_t>(p.n - 1);
+        p.max_nocmd_mode = self->modes().mode();
     }
     if (d > p.max) {
         p.max = d;

@@ -132,6 +132,72 @@ TEST(FwTrackerPipeline, UpdateAndAdvanceDoNotAllocate) {
     CHECK_EQUAL(static_cast<std::uint64_t>(0), scope.count());
 }
 
+// The slow parts as a background job (post at 57 and 157 after collecting, runBackground outside the
+// tick, the fresh start deferred at phase 7): every tick's place from the fresh start's collect on is
+// bit for bit the one of update() + advance() in the tick, with the background run and without it
+// (collect computes the job itself); posts happen once per epoch, the fresh start one.
+TEST(FwTrackerPipeline, BackgroundJobGivesTheSameStateAsAdvanceInTheTick) {
+    const std::int64_t t0 = calNs(2026, 12, 14, 8, 0, 0);
+    for (bool background : {true, false}) {
+        Tracker ref, bg;
+        int posts = 0;
+        for (int k = 0; k < 600 * 200; ++k) {
+            const std::int64_t t = t0 + k * kTick;
+            const int phase = k % 200;
+            if (phase == 7) {
+                CHECK(ref.update(t) != kin::TimeStatus::BadDate);
+                CHECK(bg.update(t, true) != kin::TimeStatus::BadDate);
+            }
+            if (phase == 57 || phase == 157) {
+                (void)ref.advance();
+                bg.collect(t);
+                posts += bg.post() ? 1 : 0;
+            }
+            if (background) bg.runBackground();
+            if (k < 57) {  // the fresh start is posted, not yet collected
+                CHECK(!bg.ready());
+                continue;
+            }
+            if (k % 13) continue;
+            TargetPlace a, b;
+            CHECK(ref.place(crab(), t, a));
+            CHECK(bg.place(crab(), t, b));
+            if (k >= 207) {  // from the second update on, both assemble at the same instants
+                DOUBLES_EQUAL(a.angles.az, b.angles.az, 0.0);
+                DOUBLES_EQUAL(a.angles.el, b.angles.el, 0.0);
+            } else {
+                DOUBLES_EQUAL(a.angles.el, b.angles.el, 1000 * kUas);  // assembled 250 ms later: within 1 mas
+            }
+        }
+        CHECK_EQUAL(1 + 10, posts);  // the fresh start's second epoch, then one epoch a minute
+        CHECK(!bg.jobPending());
+    }
+}
+
+// A fresh start in the tick (a Star-track command's update) drops a job posted for the old state.
+TEST(FwTrackerPipeline, AFreshStartDropsAPendingJob) {
+    const std::int64_t t0 = calNs(2026, 3, 20, 12, 0, 0);
+    Tracker tr;
+    CHECK(tr.update(t0) != kin::TimeStatus::BadDate);
+    CHECK(tr.post());
+    CHECK(tr.jobPending());
+    CHECK(tr.update(t0 + 3600 * kin::kNsPerSecond) != kin::TimeStatus::BadDate);  // a clock jump
+    CHECK(!tr.jobPending());
+}
+
+TEST(FwTrackerPipeline, BackgroundJobDoesNotAllocate) {
+    Tracker tr;
+    const std::int64_t t0 = calNs(2026, 7, 1, 0, 0, 0);
+    testsupport::AllocationScope scope;
+    for (int s = 0; s < 300; ++s) {
+        (void)tr.update(t0 + s * kin::kNsPerSecond, true);
+        tr.collect(t0 + s * kin::kNsPerSecond);
+        (void)tr.post();
+        tr.runBackground();
+    }
+    CHECK_EQUAL(static_cast<std::uint64_t>(0), scope.count());
+}
+
 TEST_GROUP(FwLimitSearch){};
 
 // The search spread over calls of a few steps gives the same answer as at once, bit for bit.
