@@ -113,10 +113,11 @@ public:
     void pumpAstrometry();
     void runBackground() { m_tracker.runBackground(); }
     // The time to limit: updateTimeToLimit() (1 Hz) starts a search, stepTimeToLimit() (every tick)
-    // continues it, kLimitStepsPerTick steps at a time (a few us), and takes its result when done.
+    // continues it, kLimitStepsPerTick steps at a time (a few us; 2 keeps a tracking tick under 60 000
+    // instructions, docs/scheduler.md), and takes its result when done.
     void updateTimeToLimit();
     void stepTimeToLimit();
-    static constexpr int kLimitStepsPerTick = 4;
+    static constexpr int kLimitStepsPerTick = 2;
     Tracker& tracker() { return m_tracker; }
 
     CommandResult preset(const kin::MountAngles& target);

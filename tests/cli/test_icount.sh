@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The per-tick instruction count (issue 25, docs/scheduler.md "Background work"): hexsim's default
-# scenario under valgrind --tool=icount (host-sim/icount/, mk/icount.mk; valgrind from mk/perf.deps).
+# scenario and limits (Star-track with its time-to-limit searches) under valgrind --tool=icount (host-sim/icount/, mk/icount.mk; valgrind from mk/perf.deps).
 # Every tick that takes no command stays within 60 000 instructions (the 1 Hz astrometry is background
 # work, the time-to-limit search is spread); the counts are plausible and the same run as natively;
 # HEXSIM_ICOUNT without the tool is refused.
@@ -12,19 +12,21 @@ budget=60000
 
 make --no-print-directory -s BUILD="$build" "$build/icount/icount-amd64-linux" >/dev/null 2>&1 && ok ||
   bad "icount: cannot build $build/icount/icount-amd64-linux (make $build/icount/icount-amd64-linux)"
-out=$(bash scripts/icount_ticks.sh "$build" --only default 2>&1); rc=$?
+out=$(bash scripts/icount_ticks.sh "$build" --only default --only limits 2>&1); rc=$?
 [ "$rc" -eq 0 ] && ok || bad "icount: scripts/icount_ticks.sh exit $rc: $out"
-f=$build/icount/default.txt
-val() { awk -v k="$1" '$1 == k { print $2; exit }' "$f" 2>/dev/null; }
-ticks=$(val ticks); p50=$(val p50); nocmd=$(val max_nocmd)
-# 644.9 s simulated (hexsim run's summary) at 200 ticks a second, and a tick is thousands of instructions.
-[ "${ticks:-0}" -ge 128000 ] && [ "${ticks:-0}" -le 130000 ] && ok || bad "icount: $ticks ticks counted, want the default scenario's ~129 000"
-[ "${p50:-0}" -ge 5000 ] && [ "${p50:-0}" -le "$budget" ] && ok || bad "icount: p50 $p50 instructions a tick is implausible"
-[ -n "$nocmd" ] && [ "$nocmd" -le "$budget" ] && ok ||
-  bad "icount: a tick without a command ran ${nocmd:-?} instructions, above $budget: $(grep '^max_nocmd' "$f")"
-n=$(grep '^over ' "$f" | grep -vc ' 0 command(s) taken$' || true)
-m=$(grep -c '^over ' "$f" || true)
-[ "$n" -eq "$m" ] && ok || bad "icount: $((m - n)) ticks above $budget took no command: $(grep '^over ' "$f" | grep ' 0 command(s) taken$' | head -3)"
+# The run's ticks: 644.9 s (default) and 766.7 s (limits) simulated at 200 a second (hexsim run's summary).
+for run in default:128985 limits:153331; do
+  name=${run%%:*} want=${run##*:}
+  f=$build/icount/$name.txt
+  val() { awk -v k="$1" '$1 == k { print $2; exit }' "$f" 2>/dev/null; }
+  ticks=$(val ticks); p50=$(val p50); nocmd=$(val max_nocmd)
+  [ "${ticks:-0}" -eq "$want" ] && ok || bad "icount: $name: ${ticks:-no} ticks counted, want $want"
+  [ "${p50:-0}" -ge 5000 ] && [ "${p50:-0}" -le "$budget" ] && ok || bad "icount: $name: p50 $p50 instructions a tick is implausible"
+  [ -n "$nocmd" ] && [ "$nocmd" -le "$budget" ] && ok ||
+    bad "icount: $name: a tick without a command ran ${nocmd:-?} instructions, above $budget: $(grep '^max_nocmd' "$f")"
+  n=$(grep '^over ' "$f" | grep -c ' 0 command(s) taken$' || true)
+  [ "$n" -eq 0 ] && ok || bad "icount: $name: $n ticks above $budget took no command: $(grep '^over ' "$f" | grep ' 0 command(s) taken$' | head -3)"
+done
 out=$(HEXSIM_ICOUNT=/dev/null "$sim" run 2>&1); rc=$?
 [ "$rc" -eq 2 ] && grep -q "not running under valgrind --tool=icount" <<<"$out" && ok ||
   bad "icount: HEXSIM_ICOUNT without the tool: exit $rc, $out"
