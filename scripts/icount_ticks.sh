@@ -5,15 +5,17 @@
 # doing, the ticks above BUDGET (default 60 000) with theirs. Files in build/icount/ (NAME.txt: the
 # summary and the histogram in 100-instruction bins). Exit 1 when a run fails or, with --assert, when a
 # tick is above BUDGET.
-# Usage: scripts/icount_ticks.sh BUILD_DIR [--assert] [--only NAME...]
+# --table prints the table from the files of an earlier run without running anything.
+# Usage: scripts/icount_ticks.sh BUILD_DIR [--assert] [--table] [--only NAME...]
 set -euo pipefail
 build=${1:-build}; shift || true
-assert=0; only=()
+assert=0; only=(); table=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --assert) assert=1 ;;
+    --table) table=1 ;;
     --only) shift; only+=("$1") ;;
-    *) echo "icount_ticks.sh: unknown argument '$1' (usage: BUILD_DIR [--assert] [--only NAME])" >&2; exit 2 ;;
+    *) echo "icount_ticks.sh: unknown argument '$1' (usage: BUILD_DIR [--assert] [--table] [--only NAME])" >&2; exit 2 ;;
   esac
   shift
 done
@@ -44,25 +46,28 @@ one() {  # NAME: runs it under the tool, its summary in $out/NAME.txt
   [ -s "$out/$name.txt" ] || { echo "icount_ticks.sh: no counts from hexsim ${args[*]} ($out/$name.log)" >&2; return 1; }
 }
 pids=(); fail=0
-for r in "${runs[@]}"; do
+[ $table -eq 1 ] && runs_to_do=() || runs_to_do=("${runs[@]}")
+for r in "${runs_to_do[@]}"; do
   one "$r" & pids+=($!)
   if [ ${#pids[@]} -ge 2 ]; then wait "${pids[0]}" || fail=1; pids=("${pids[@]:1}"); fi
 done
 for p in "${pids[@]}"; do wait "$p" || fail=1; done
 [ $fail -eq 0 ] || exit 1
 
-printf '%-12s %9s %7s %7s %7s %8s %9s %6s  %s\n' run ticks mean p50 p99 p99.9 max ">$budget" "at the max"
-worst=0
+printf '%-12s %9s %7s %7s %7s %8s %9s %6s %9s  %s\n' run ticks mean p50 p99 p99.9 max ">$budget" "max, no command" "at the max"
+worst=0; worst_nocmd=0
 for r in "${runs[@]}"; do
   f=$out/$r.txt
+  [ -s "$f" ] || { echo "icount_ticks.sh: no $f (run without --table first)" >&2; exit 1; }
   v() { awk -v k="$1" '$1 == k { print $2; exit }' "$f"; }
   above=$(awk '$1 == "above" { print $3; exit }' "$f")
   max=$(v max)
-  printf '%-12s %9s %7s %7s %7s %8s %9s %6s  %s\n' "$r" "$(v ticks)" "$(v mean)" "$(v p50)" "$(v p99)" "$(v p99.9)" "$max" "$above" \
+  printf '%-12s %9s %7s %7s %7s %8s %9s %6s %9s  %s\n' "$r" "$(v ticks)" "$(v mean)" "$(v p50)" "$(v p99)" "$(v p99.9)" "$max" "$above" "$(v max_nocmd)" \
     "$(sed -n 's/^max_at //p' "$f")"
   [ "$max" -le "$worst" ] || worst=$max
+  [ "$(v max_nocmd)" -le "$worst_nocmd" ] || worst_nocmd=$(v max_nocmd)
 done
-echo "max over all runs: $worst instructions a tick (budget $budget)"
+echo "max over all runs: $worst instructions a tick (budget $budget); over the ticks that took no command: $worst_nocmd"
 for r in "${runs[@]}"; do
   n=$(grep -c '^over ' "$out/$r.txt" || true)
   [ "$n" -eq 0 ] || { echo "$r: ticks above $budget (first $n):"; sed -n 's/^over /  /p' "$out/$r.txt" | head -20; }
