@@ -41,6 +41,7 @@ constexpr std::uint16_t kMotorEncoder = 0x7305;
 constexpr std::uint16_t kCommunication = 0x8100;
 constexpr std::uint16_t kFollowingError = 0x8611;
 constexpr std::uint16_t kEndOfTravel = 0xFF01;
+constexpr std::uint16_t kSafeTorqueOff = 0xFF20;  // the STO input went low while the drive produced torque
 }  // namespace drive_fault
 
 // Requests are asynchronous: Ok means accepted; watch state() for the transition.

@@ -458,9 +458,10 @@ void Hpc::emit(std::int64_t now) {
     push(kBusSafety, sto);
     o.nmt_stop_sent = false;
     if (m_state == HpcState::Tripped && m_nmt_due && now >= m_nmt_next) {
-        bool drive_alive = m_nmt_sends == 0;  // the first at once, then while a drive still sends PDOs
+        // The first at once, then again while a drive still sends PDOs after the last one.
+        bool drive_alive = m_nmt_sends == 0;
         for (std::int64_t t : m_main_t)
-            if (fresh(t, now, m_lim.nmt_repeat_s)) drive_alive = true;
+            if (t > m_nmt_last) drive_alive = true;
         if (drive_alive) {
             hal::CanFrame nmt;
             nmt.id = kCobNmt;
@@ -470,6 +471,7 @@ void Hpc::emit(std::int64_t now) {
             push(kBusDrives, nmt);
             o.nmt_stop_sent = true;
             ++m_nmt_sends;
+            m_nmt_last = now;
         }
         m_nmt_next = now + ns(m_lim.nmt_repeat_s);
     }

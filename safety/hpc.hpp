@@ -237,6 +237,7 @@ private:
     std::int64_t m_hb_next = 0, m_nmt_next = 0;
     bool m_nmt_due = false;
     int m_nmt_sends = 0;  // NMT Stops sent since the trip
+    std::int64_t m_nmt_last = -1;  // when the last one went out
 };
 
 }  // namespace safety

@@ -449,7 +449,7 @@ void SimDriveNode::controlword(hal::CanBus& bus, std::uint16_t c) {
     const bool reset_edge = (c & 0x80) && !(m_prev_cw & 0x80);
     m_prev_cw = c;
     if (m_state == S::Fault) {
-        if (reset_edge) {
+        if (reset_edge && !m_sto_off) {
             (void)m_plant.commandFaultReset();
             if (m_plant.driveState() != S::Fault) {
                 m_state = S::SwitchOnDisabled;
@@ -475,7 +475,7 @@ void SimDriveNode::controlword(hal::CanBus& bus, std::uint16_t c) {
         case S::SwitchedOn:
             if (disable_voltage || quick_stop) m_state = S::SwitchOnDisabled;
             else if (shutdown) m_state = S::ReadyToSwitchOn;
-            else if (enable_op) {
+            else if (enable_op && !m_sto_off) {
                 if (m_plant.driveState() != S::OperationEnabled) (void)m_plant.commandEnable();
                 if (m_plant.driveState() == S::OperationEnabled) m_state = S::OperationEnabled;
             }
@@ -518,6 +518,17 @@ void SimDriveNode::onSync(hal::CanBus& bus, std::int64_t) {
     setValue(m_position, static_cast<std::uint32_t>(static_cast<std::int32_t>(m_plant.mainCounts())));
 }
 
+void SimDriveNode::setSafeTorqueOff(hal::CanBus& bus, bool off) {
+    m_sto_off = off;
+    if (!off) return;
+    const hal::DriveState p = m_plant.driveState();
+    if (p != hal::DriveState::OperationEnabled && p != hal::DriveState::QuickStopActive) return;  // no torque
+    m_plant.injectFault(hal::drive_fault::kSafeTorqueOff);  // power off, brake
+    m_state = hal::DriveState::Fault;
+    ++m_emcy_sent;
+    sendEmcy(bus, hal::drive_fault::kSafeTorqueOff, 0x01);
+}
+
 // --- CiA 406 encoder ---
 
 SimEncoderNode::SimEncoderNode(std::uint8_t id, const JackPlant& plant)
@@ -537,6 +548,20 @@ SimIoNode::SimIoNode(std::uint8_t id, const std::array<const JackPlant*, hal::kJ
     add(kObjDigitalInputs, 0, 1, false, 4);
     for (std::uint8_t s = 1; s <= 4; ++s) add(kObjDigitalInputs, s, 1, false, 0);
     for (std::uint8_t s = 1; s <= 4; ++s) m_inputs[s - 1u] = position(kObjDigitalInputs, s);
+    add(0x6200, 0, 1, false, 1);
+    add(0x6200, 1, 1, false, 0);  // not writable by SDO: only the HPC's RPDO sets it
+    m_outputs = position(0x6200, 1);
+}
+
+void SimIoNode::stoFrame(const hal::CanFrame& f, std::int64_t now_ns) {
+    if (silent() || nmtState() != NmtState::Operational || f.dlc != 1) return;
+    setValue(m_outputs, f.data[0]);
+    m_sto_t = now_ns;
+}
+
+bool SimIoNode::stoReleased(std::int64_t now_ns) const {
+    return !silent() && nmtState() == NmtState::Operational && (value(m_outputs) & 1u) != 0 && m_sto_t >= 0 &&
+           now_ns - m_sto_t <= kStoWatchdogNs;
 }
 
 void SimIoNode::onSync(hal::CanBus&, std::int64_t) {
@@ -676,7 +701,14 @@ void SimMountNodes::process(std::int64_t now_ns, bool step_plants) {
                 for (auto* p : m_plants) p->step();
         }
     }
-    for (int k = 0; k < 1024 && m_can1.receive(rx); ++k) m_route1.deliver(m_can1, rx.frame, now_ns);
+    for (int k = 0; k < 1024 && m_can1.receive(rx); ++k) {
+        if (rx.frame.id == 0x200u + kIoNode) m_io.stoFrame(rx.frame, now_ns);  // 11-bit, no flags: the STO RPDO
+        m_route1.deliver(m_can1, rx.frame, now_ns);
+    }
+    if (m_sto_wired) {
+        const bool off = !m_io.stoReleased(now_ns);
+        for (auto& d : m_drives) d.setSafeTorqueOff(m_can0, off);
+    }
     for (auto& d : m_drives) d.timers(m_can0, now_ns);
     for (auto& e : m_encoders) e.timers(m_can1, now_ns);
     m_io.timers(m_can1, now_ns);
@@ -684,7 +716,7 @@ void SimMountNodes::process(std::int64_t now_ns, bool step_plants) {
 }
 
 SimCanopenLink::SimCanopenLink(std::array<JackPlant*, 6> plants, const hal::Clock& clock,
-                               const fw::canopen::NetworkParams& params)
+                               const fw::canopen::NetworkParams& params, const kin::Geometry* hpc_geometry)
     : m_bus0("can0", clock),
       m_bus1("can1", clock),
       m_master0(m_bus0.attach()),
@@ -692,7 +724,12 @@ SimCanopenLink::SimCanopenLink(std::array<JackPlant*, 6> plants, const hal::Cloc
       m_slave0(m_bus0.attach()),
       m_slave1(m_bus1.attach()),
       m_net(*m_master0, *m_master1, params),
-      m_nodes(plants, *m_slave0, *m_slave1) {}
+      m_nodes(plants, *m_slave0, *m_slave1) {
+    if (hpc_geometry) {
+        m_hpc = std::make_unique<SimHpcNode>(*hpc_geometry, *m_bus0.attach(), *m_bus1.attach());
+        m_nodes.wireSto(true);
+    }
+}
 
 bool SimCanopenLink::boot(SimClock& clock, int max_steps) {
     LockstepBoard board(clock, this);
@@ -706,7 +743,9 @@ void LockstepBoard::powerOn(std::int64_t now_ns) {
     if (m_link) m_link->nodes().powerOn(now_ns);
 }
 void LockstepBoard::afterTransmit(std::int64_t now_ns) {
-    if (m_link) m_link->nodes().process(now_ns);
+    if (!m_link) return;
+    m_link->nodes().process(now_ns);
+    m_link->processHpc(now_ns);
 }
 
 bool bootLockstep(fw::Acu& acu, SimClock& clock, int max_cycles, int& cycles) {

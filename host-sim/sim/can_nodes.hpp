@@ -6,6 +6,7 @@
 #include <array>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <vector>
 #include "firmware/acu.hpp"
 #include "firmware/canopen/frames.hpp"
@@ -15,6 +16,7 @@
 #include "host-sim/sim/sim_can_bus.hpp"
 #include "hal/temperature.hpp"
 #include "hal/weather.hpp"
+#include "host-sim/sim/hpc_node.hpp"
 #include "host-sim/sim/jack_plant.hpp"
 #include "host-sim/sim/sim_clock.hpp"
 
@@ -198,6 +200,11 @@ public:
     SimDriveNode(std::uint8_t id, JackPlant& plant);
     hal::DriveState state() const { return m_state; }
     std::uint32_t emcySent() const { return m_emcy_sent; }
+    // The Safe Torque Off input (wired from the I/O node's output): off = true removes the torque at
+    // once (the plant's next step) with the brake applied: a drive producing torque drops into Fault
+    // (hal::drive_fault::kSafeTorqueOff, EMCY); while it is off the drive neither enables nor resets.
+    void setSafeTorqueOff(hal::CanBus& bus, bool off);
+    bool safeTorqueOff() const { return m_sto_off; }
 
 protected:
     void onSync(hal::CanBus& bus, std::int64_t now_ns) override;
@@ -212,6 +219,7 @@ private:
     hal::DriveState m_state = hal::DriveState::SwitchOnDisabled;
     std::uint16_t m_prev_cw = 0;
     std::uint32_t m_emcy_sent = 0;
+    bool m_sto_off = false;
 };
 
 class SimEncoderNode final : public SimCanopenNode {
@@ -229,10 +237,19 @@ public:
     SimIoNode(std::uint8_t id, const std::array<const JackPlant*, hal::kJackCount>& plants);
     void setUJointMask(std::uint16_t m) { m_ujoint = m & hal::kUJointAllMask; }
     void setEstop(bool e) { m_estop = e; }
+    // The Safe Torque Off output, digital output 0x6200:01 bit 0 (1 = torque permitted): written by
+    // the HPC's event-driven RPDO 0x220 (applied on receipt, not at a SYNC: the ACU produces the
+    // SYNC), in Operational only; released while the last frame released it and is no older than the
+    // watchdog (20 ms). Off at power-up, when the node leaves Operational, and when the frames stop.
+    static constexpr std::int64_t kStoWatchdogNs = 20'000'000;
+    void stoFrame(const hal::CanFrame& f, std::int64_t now_ns);
+    bool stoReleased(std::int64_t now_ns) const;
 protected:
     void onSync(hal::CanBus& bus, std::int64_t now_ns) override;
 private:
     std::array<const JackPlant*, hal::kJackCount> m_plants;
+    std::size_t m_outputs = 0;   // position() of 0x6200:01
+    std::int64_t m_sto_t = -1;   // when the output was last written
     std::array<std::size_t, 4> m_inputs{};  // position() of the digital inputs 0x6000:01-04
     std::uint16_t m_ujoint = 0;
     bool m_estop = false;
@@ -294,6 +311,9 @@ public:
     SimEncoderNode& encoder(int i) { return m_encoders[static_cast<std::size_t>(i)]; }
     SimIoNode& io() { return m_io; }
     SimSensorNode& sensors() { return m_sensors; }
+    // The drives' STO inputs wired to the I/O node's output (an HPC on the bus drives it); unwired,
+    // the drives ignore it (a simulation without an HPC).
+    void wireSto(bool on) { m_sto_wired = on; }
     void setAllSilent(bool s);
     std::uint64_t syncsSeen() const { return m_syncs; }
 
@@ -307,6 +327,7 @@ private:
     SimSensorNode m_sensors;
     CobRouter m_route0, m_route1;  // can0's and can1's nodes
     std::uint64_t m_syncs = 0;
+    bool m_sto_wired = false;
 };
 
 class SimCanopenLink;
@@ -338,8 +359,11 @@ bool bootLockstep(fw::Acu& acu, SimClock& clock, int max_cycles, int& cycles);
 // network cycle -> nodes answer, then the plants step and the clock advances.
 class SimCanopenLink {
 public:
+    // hpc_geometry: the HPC's geometry, which puts an HPC (sim::SimHpcNode) on both buses, its own
+    // endpoint on each, and wires the drives' STO; nullptr: no HPC.
     SimCanopenLink(std::array<JackPlant*, 6> plants, const hal::Clock& clock,
-                   const fw::canopen::NetworkParams& params = fw::canopen::NetworkParams());
+                   const fw::canopen::NetworkParams& params = fw::canopen::NetworkParams(),
+                   const kin::Geometry* hpc_geometry = nullptr);
     SimCanopenLink(const SimCanopenLink&) = delete;
     SimCanopenLink& operator=(const SimCanopenLink&) = delete;
 
@@ -352,7 +376,13 @@ public:
     void afterTick(std::int64_t now_ns) {
         m_net.cycle(now_ns);
         m_nodes.process(now_ns);
+        processHpc(now_ns);
     }
+    // The HPC's cycle (after the nodes answered the SYNC), when there is one.
+    void processHpc(std::int64_t now_ns) {
+        if (m_hpc) m_hpc->process(now_ns);
+    }
+    SimHpcNode* hpc() { return m_hpc.get(); }
     // Drives, main and aux encoders and limit switches into dev.
     void fillDevices(fw::Devices& dev) { m_net.fillDevices(dev); }
 
@@ -380,6 +410,7 @@ private:
     sim::SimCanBus* m_slave1;
     fw::canopen::MountNetwork m_net;
     SimMountNodes m_nodes;
+    std::unique_ptr<SimHpcNode> m_hpc;
     int m_boot_steps = 0;
 };
 

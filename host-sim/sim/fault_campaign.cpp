@@ -95,10 +95,11 @@ fw::Command preset(double az, double el, double hp) {
 
 // Builds and initialises a board, brings it to the moment. pre_init: faults present at power-up.
 bool prepare(Rig& r, Moment m, bool canopen, std::string& note,
-             const std::function<void(SimBoard&)>& pre_init = nullptr) {
+             const std::function<void(SimBoard&)>& pre_init = nullptr, bool hpc = false) {
     SimConfig cfg;
     cfg.real_cpu_timer = false;
     cfg.canopen = canopen;
+    cfg.hpc = canopen && hpc;  // the rows of the ACU's own supervisor run without the HPC (docs/faults.md)
     cfg.start_stowed = (m == Moment::Slew);
     r.board = std::make_unique<SimBoard>(cfg);
     r.exc = Excursion(*r.board);
@@ -151,6 +152,10 @@ struct FaultSpec {
     double ramp_limit_ms = -1;           // drift faults: the time the drift reaches the threshold
     std::uint32_t also_ok = 0;           // first causes accepted when an expected cause latched in the same tick
     std::function<std::string(Rig&)> check;  // extra criterion at the end of the window: "" or why it failed
+    // ACU rows: the CANopen board with the HPC; detected when the HPC latches one of hpc_causes
+    // (0: the ACU's supervisor's causes as above).
+    bool hpc = false;
+    std::uint32_t hpc_causes = 0;
 };
 
 std::int64_t countsFor(double metres, bool aux) {
@@ -191,7 +196,7 @@ FaultRow runRow(const FaultSpec& f, Moment m, std::uint64_t seed) {
     }
     Rig r;
     std::string note;
-    if (!prepare(r, f.pre_init ? Moment::Slew : m, f.canopen, note, f.pre_init)) {
+    if (!prepare(r, f.pre_init ? Moment::Slew : m, f.canopen, note, f.pre_init, f.hpc)) {
         if (!f.pre_init) { row.pass = false; row.why = "setup: " + note; return row; }
         row.reaction = note;  // power-up: init may refuse
     }
@@ -225,6 +230,14 @@ FaultRow runRow(const FaultSpec& f, Moment m, std::uint64_t seed) {
             for (int i = 0; i < 6; ++i)
                 if (std::fabs(r.board->truth().length[i] - L0[i]) > 0.001) moved_1mm_ms = k * kTick * 1e3;
         const safety::Output& o = c.safetyOutput();
+        if (f.hpc_causes) {
+            const safety::Hpc& h = r.board->canopen()->hpc()->hpc();
+            if (row.detected_ms < 0 && (h.latched() & f.hpc_causes)) {
+                row.detected_ms = k * kTick * 1e3;
+                row.cause = std::string("HPC ") + safety::hpcCauseName(h.firstTrip().cause);
+            }
+            continue;
+        }
         const std::uint32_t seen = f.warning ? o.active : o.latched;
         if (first_latch_k < 0 && o.latched != 0) first_latch_k = k;
         if (det_k < 0 && (seen & (f.causes ? f.causes : kAll))) det_k = k;
@@ -254,7 +267,16 @@ FaultRow runRow(const FaultSpec& f, Moment m, std::uint64_t seed) {
         else if (row.detected_ms < 0) { row.limit_ms = -1; }
     }
     if (f.ramp_limit_ms >= 0) row.limit_ms = f.ramp_limit_ms;
-    if (f.flood) {
+    if (f.hpc_causes) {
+        const safety::Hpc& h = r.board->canopen()->hpc()->hpc();
+        row.reaction = std::string("HPC ") + safety::hpcStateName(h.state()) + ", STO " +
+                       (r.board->canopen()->hpc()->firstStoDropNs() >= 0 ? "off" : "on") + ", NMT Stop x" +
+                       std::to_string(r.board->canopen()->hpc()->nmtStopsSent()) + "; ACU " + row.reaction;
+        if (row.detected_ms < 0) why += "not detected; ";
+        else if (row.detected_ms > row.limit_ms + 1e-9) why += "late; ";
+        if (row.detected_ms >= 0 && !(safety::hpcCauseBit(h.firstTrip().cause) & f.hpc_causes))
+            why += std::string("first HPC cause ") + safety::hpcCauseName(h.firstTrip().cause) + "; ";
+    } else if (f.flood) {
         if (o.latched != 0) why += "fault latched by a flood; ";
         if (flood_rejected == 0) why += "queue never full; ";
         if (c.execute(fw::Command{}) != fw::CommandResult::Ok) why += "Stop refused after the flood; ";
@@ -268,6 +290,8 @@ FaultRow runRow(const FaultSpec& f, Moment m, std::uint64_t seed) {
     }
     if (f.warning && o.latched != 0) why += std::string("unexpected latch ") + safety::causeName(o.first_cause) + "; ";
     if (row.cause.empty()) row.cause = o.latched ? safety::causeName(o.first_cause) : "none";
+    if (!f.hpc_causes && f.hpc && r.board->canopen()->hpc()->hpc().latched())  // the ACU detected it; the HPC too?
+        row.reaction += std::string(", HPC ") + safety::hpcCauseName(r.board->canopen()->hpc()->hpc().firstTrip().cause);
     if (row.excursion_mm > kExcTolMm || row.excursion_arcsec > kExcTolArcsec) why += "hard limit crossed; ";
     if (r.nan_setpoint) why += "NaN setpoint; ";
     if (f.end == End::Still && !still) why += "not still; ";
@@ -276,6 +300,41 @@ FaultRow runRow(const FaultSpec& f, Moment m, std::uint64_t seed) {
     row.why = why;
     row.pass = why.empty();
     return row;
+}
+
+// The ACU itself fails (docs/faults.md, "ACU rows"): the HPC must stop the mount on its own, and
+// when the HPC fails the ACU must stop and refuse to move.
+void acuRows(std::vector<FaultSpec>& v) {
+    using safety::HpcCause;
+    using safety::hpcCauseBit;
+    const std::uint32_t acu_gone = hpcCauseBit(HpcCause::AcuSync) | hpcCauseBit(HpcCause::AcuPdo) |
+                                   hpcCauseBit(HpcCause::AcuHeartbeat) | hpcCauseBit(HpcCause::AuxStale) |
+                                   hpcCauseBit(HpcCause::DriveStale) | hpcCauseBit(HpcCause::IoStale);
+    const std::uint32_t runaway = hpcCauseBit(HpcCause::StopEnvelope) | hpcCauseBit(HpcCause::Lateral) |
+                                  hpcCauseBit(HpcCause::JackSpeed) | hpcCauseBit(HpcCause::PlatformSpeed) |
+                                  hpcCauseBit(HpcCause::LegLength) | hpcCauseBit(HpcCause::Elevation) |
+                                  hpcCauseBit(HpcCause::UJoint) | hpcCauseBit(HpcCause::Hexpol);
+    auto base = [](const char* name) {
+        FaultSpec f;
+        f.name = name;
+        f.canopen = true;
+        f.hpc = true;
+        return f;
+    };
+    // Frozen (SIGSTOP) and killed: its SYNC stops, so the nodes' synchronous PDOs stop; the HPC sees
+    // its SYNC older than 20 ms (4 periods) at the 5th cycle after the last one.
+    { FaultSpec f = base("ACU frozen (SIGSTOP)"); f.hpc_causes = acu_gone; f.limit_ms = 30;
+      f.inject = [](Rig& r, std::uint64_t) { r.board->setAcuFailure(SimBoard::AcuFailure::Frozen); }; v.push_back(f); }
+    { FaultSpec f = base("ACU killed (SIGKILL)"); f.hpc_causes = acu_gone; f.limit_ms = 30;
+      f.inject = [](Rig& r, std::uint64_t) { r.board->setAcuFailure(SimBoard::AcuFailure::Killed); }; v.push_back(f); }
+    { FaultSpec f = base("ACU heartbeat on, SYNC/PDOs stop"); f.hpc_causes = acu_gone; f.limit_ms = 30;
+      f.inject = [](Rig& r, std::uint64_t) { r.board->setAcuFailure(SimBoard::AcuFailure::LoopStopped); }; v.push_back(f); }
+    // Runaway: a servo bug after the ACU's supervisor; the ACU's RPDO carries it, its own checks see
+    // what it meant to send. Window 120 s: a runaway away from every limit runs until one is near.
+    { FaultSpec f = base("ACU runaway: jack 2 full speed out"); f.hpc_causes = runaway; f.limit_ms = 120000; f.window_s = 120;
+      f.inject = [](Rig& r, std::uint64_t) { r.board->setRunaway(2, RunawayDrive::Bug::Full); }; v.push_back(f); }
+    { FaultSpec f = base("ACU runaway: wrong sign, every jack"); f.hpc_causes = runaway; f.limit_ms = 120000; f.window_s = 120;
+      f.inject = [](Rig& r, std::uint64_t) { r.board->setRunaway(-1, RunawayDrive::Bug::WrongSign); }; v.push_back(f); }
 }
 
 std::vector<FaultSpec> specs() {
@@ -386,6 +445,7 @@ std::vector<FaultSpec> specs() {
       f.inject = [](Rig& r, std::uint64_t) { r.board->weather().setWind(35.0, 1.0); }; v.push_back(f); }
     { FaultSpec f; f.name = "command flood (50/tick for 1 s)"; f.flood = true; f.end = End::Continues; f.limit_ms = -1;
       v.push_back(f); }
+    acuRows(v);
     { FaultSpec f; f.name = "power-up, aux 2 off by 5 mm"; f.causes = causeBit(Cause::MainAuxJack) | causeBit(Cause::MainAuxPointing);
       f.limit_ms = 10;
       f.pre_init = [](SimBoard& b) { b.aux(2).setBiasCounts(countsFor(0.005, true)); }; v.push_back(f); }

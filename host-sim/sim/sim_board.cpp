@@ -52,9 +52,15 @@ SimBoard::SimBoard(const SimConfig& cfg) : m_cfg(cfg) {
     if (cfg.canopen) {
         std::array<JackPlant*, 6> plants{};
         for (int i = 0; i < 6; ++i) plants[i] = &m_plants[i];
-        m_link = std::make_unique<SimCanopenLink>(plants, m_clock);
+        m_link = std::make_unique<SimCanopenLink>(plants, m_clock, fw::canopen::NetworkParams(),
+                                                  cfg.hpc ? &m_nominal : nullptr);
         m_link->nodes().sensors().setSources(m_temps.get(), m_weather.get());  // the sensor node reads these
         m_link->fillDevices(dev);  // drives, main and aux encoders, limit switches, sensors over CANopen
+        if (cfg.hpc)
+            for (int i = 0; i < 6; ++i) {  // the fault campaign's servo bug sits between them
+                m_runaway[i].attach(dev.drives[i]);
+                dev.drives[i] = &m_runaway[i];
+            }
     }
     dev.cpu = cfg.real_cpu_timer ? static_cast<hal::CpuTimer*>(&m_real_cpu) : &m_sim_cpu;
     m_ctrl = std::make_unique<fw::Controller>(m_nominal, dev, cfg.canopen ? fw::canopen::servoConfig(cfg.servo) : cfg.servo,
@@ -179,10 +185,25 @@ void SimBoard::updateTruth() {
     }
 }
 
+void SimBoard::setAcuFailure(AcuFailure f) {
+    m_acu_failure = f;
+    if (!m_link) return;
+    for (int b = 0; b < 2; ++b) {
+        m_link->masterEndpoint(b).setDetached(f == AcuFailure::Killed);
+        m_link->masterEndpoint(b).setDropCyclic(f == AcuFailure::LoopStopped);
+    }
+}
+
+void SimBoard::setRunaway(int jack, RunawayDrive::Bug bug) {
+    for (int i = 0; i < 6; ++i)
+        if (jack < 0 || jack == i) m_runaway[i].setBug(bug);
+}
+
 void SimBoard::step() {
     const std::int64_t t = m_clock.monotonicNs();
     if (m_acu->phase() == fw::Acu::Phase::Boot && m_acu->cycles() == 0) m_acu->startWithoutInit(t);  // init() skipped
-    m_acu->cycle(t);  // receive (PDOs of the last SYNC), controller tick, SYNC and RPDOs out, nodes answer
+    if (m_acu_failure == AcuFailure::Frozen || m_acu_failure == AcuFailure::Killed) m_acu_board->afterTransmit(t);  // the others go on
+    else m_acu->cycle(t);  // receive (PDOs of the last SYNC), controller tick, SYNC and RPDOs out, nodes answer
     if (m_truth.mech) applyLoads();  // loads of the pose the platform has now, for this step
     for (auto& p : m_plants) p.step();
     m_clock.advance(fw::kTickNs);

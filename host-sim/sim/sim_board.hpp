@@ -28,6 +28,9 @@ struct SimConfig {
     // master and CiA 402/406/401 drivers over the in-process bus to simulated nodes on the plant
     // (measurements then arrive one tick later, as on the mount).
     bool canopen = false;
+    // With canopen: the HPC (safety::Hpc, sim::SimHpcNode) on both buses, the drives' STO wired to it,
+    // and the ACU gated on its state (docs/safety.md, "Two levels").
+    bool hpc = true;
     fw::ServoConfig servo;
     fw::ModeLimits limits;
     // Realistic plant (plant.mech.enabled): the platform's mass model for the jack loads, and the
@@ -82,6 +85,14 @@ public:
     SimMainEncoder& mainEncoder(int i) { return *m_main[i]; }
     SimJackDrive& drive(int i) { return *m_drives[i]; }
     SimLimitSwitches& limits() { return *m_limits; }
+    // ACU failures (fault campaign): Frozen, the process stopped (SIGSTOP: no receive, tick or
+    // transmit, its sockets stay); Killed, gone (its endpoints detached); LoopStopped, its SYNC and
+    // PDOs stop while its heartbeat runs. The nodes, the HPC and the plants go on.
+    enum class AcuFailure : std::uint8_t { None, Frozen, Killed, LoopStopped };
+    void setAcuFailure(AcuFailure f);
+    AcuFailure acuFailure() const { return m_acu_failure; }
+    // The servo bug after the supervisor (canopen with hpc): jack `jack` (-1: all) gets the bug.
+    void setRunaway(int jack, RunawayDrive::Bug bug);
     // The deterministic CPU timer (SimConfig::real_cpu_timer = false): charge() it to inject overruns.
     SimCpuTimer& simCpu() { return m_sim_cpu; }
     // The CANopen link (nullptr unless SimConfig::canopen): nodes, buses and the master, for faults.
@@ -108,6 +119,8 @@ private:
     std::array<std::unique_ptr<SimAuxEncoder>, 6> m_aux;
     std::unique_ptr<SimLimitSwitches> m_limits;
     std::unique_ptr<SimCanopenLink> m_link;
+    std::array<RunawayDrive, 6> m_runaway;
+    AcuFailure m_acu_failure = AcuFailure::None;
     std::unique_ptr<SimTemperatures> m_temps;
     std::unique_ptr<SimWeather> m_weather;
     std::unique_ptr<corr::CorrectionBuffer> m_corrections;

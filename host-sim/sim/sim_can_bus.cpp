@@ -8,7 +8,7 @@ const char* SimCanBus::name() const { return m_net ? m_net->name() : "sim"; }
 
 void SimCanBus::updateGates() {
     const bool off = m_bus_off_pending || m_state == CanBusState::BusOff;
-    m_tx_open = m_net != nullptr && !m_detached && !off && m_fail_sends == 0;
+    m_tx_open = m_net != nullptr && !m_detached && !off && m_fail_sends == 0 && !m_drop_cyclic;
     m_rx_open = !m_detached && !off && m_filter_count == 0;
 }
 
@@ -48,6 +48,13 @@ CanTx SimCanBus::sendRefused(const CanFrame& f) {
     if (m_detached || !m_net || m_state == CanBusState::BusOff || m_bus_off_pending || f.dlc > 8 || f.isError()) {
         ++m_stats.tx_errors;
         return CanTx::Error;
+    }
+    if (m_fail_sends == 0) {  // only setDropCyclic() closed the gate
+        const std::uint32_t cob = f.cobId();
+        if (!f.isExt() && (cob == 0x080 || (cob >= 0x180 && cob < 0x580))) return CanTx::Sent;  // never on the wire
+        ++m_stats.tx_frames;
+        m_net->broadcast(this, f);
+        return CanTx::Sent;
     }
     // Only failNextSends() is left to close the gate.
     --m_fail_sends;

@@ -51,6 +51,9 @@ public:
     void restartBus() { m_bus_off_pending = false; updateGates(); injectErrorFrame(can_err::kRestarted); }
     // Detached from the medium: sends return Error and nothing arrives (a node that died or a cut cable).
     void setDetached(bool d) { m_detached = d; updateGates(); }
+    // The sender's cyclic frames dropped (SYNC and PDOs, COB-IDs 0x080 and 0x180-0x57F) while the rest
+    // goes out: a controller whose loop stopped while its heartbeat thread runs (fault campaign).
+    void setDropCyclic(bool d) { m_drop_cyclic = d; updateGates(); }
     // Receive filters (up to 8, none = everything passes). Returns false when too many.
     bool setFilters(const CanFilter* filters, std::size_t n);
     std::size_t pending() const { return m_count; }
@@ -77,6 +80,7 @@ private:
     std::uint32_t m_fail_sends = 0;
     bool m_detached = false;
     bool m_bus_off_pending = false;  // injectBusOff(): off the medium even before the error frame is read
+    bool m_drop_cyclic = false;      // setDropCyclic()
     // One flag per direction for the per-frame paths instead of the five-way state check (updateGates()):
     // send: on a network, not detached, not bus-off (read or pending), no failNextSends() left;
     // receive: not detached, not bus-off, no filters (then every frame is queued while there is room).
