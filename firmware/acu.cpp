@@ -102,13 +102,21 @@ void Acu::fail(AcuExit why, const char* what) {
 // Boot of the bus: done (then the settle cycles start in this one), failed, or timed out.
 void Acu::advanceBoot(std::int64_t now) {
     if (m_net && m_net->bootFailed()) return fail(AcuExit::BootFailed, "boot failed; drives stay disabled");
-    if (!m_net || (m_net->bootDone() && m_cycles > m_timing.min_boot_cycles)) {
+    // Done once every node is operational and, with an HPC fitted, its state says the envelope is clear:
+    // the drives are not enabled before (docs/safety.md, "Two levels").
+    const bool nodes_done = m_net && m_net->bootDone() && m_cycles > m_timing.min_boot_cycles;
+    if (nodes_done && m_nodes_done_ns < 0) m_nodes_done_ns = now;
+    const bool hpc_ok = nodes_done && m_net->hpcReady();
+    if (nodes_done && !hpc_ok && now - m_nodes_done_ns >= m_timing.hpc_wait_ns && m_log)
+        m_log->post(Out::Err, "the HPC is not clear: the drives stay disabled until RESET");
+    if (!m_net || hpc_ok || (nodes_done && now - m_nodes_done_ns >= m_timing.hpc_wait_ns)) {
         m_boot_done_ns = now;
         m_phase = Phase::Settle;
         m_settle = 0;
         return advanceSettle(now);
     }
-    if (m_timing.boot_timeout_ns > 0 && now - m_t0 > m_timing.boot_timeout_ns) fail(AcuExit::BootFailed, "boot timed out");
+    if (m_timing.boot_timeout_ns > 0 && now - m_t0 > m_timing.boot_timeout_ns)
+        fail(AcuExit::BootFailed, "boot timed out");
 }
 
 // The controller's init in cycle init_cycle after the boot-done one, its first tick after run_cycle.

@@ -25,6 +25,9 @@ struct AcuTiming {
     std::uint32_t run_cycle = 2;          // first controller tick in the cycle after this one (>= init_cycle)
     std::uint32_t stop_cycles = 4;        // quick-stop cycles before the NMT stop of every node
     bool stop_on_node_loss = true;        // a lost node (heartbeat) stops the application (exit 3)
+    // With an HPC fitted the boot waits this long after the nodes for its state to say clear; then the
+    // init goes on without enabling the drives (the supervisor latches Hpc until an operator RESET).
+    std::int64_t hpc_wait_ns = 1'000'000'000;
 };
 
 // Timing of a lock-step board (host-sim): no boot limit of its own, init once the first PDOs are in.
@@ -121,6 +124,7 @@ private:
     Phase m_phase = Phase::Boot;
     AcuExit m_exit = AcuExit::Done;
     std::int64_t m_t0 = 0, m_end_ns = 0, m_boot_done_ns = 0;
+    std::int64_t m_nodes_done_ns = -1;  // every node operational (the HPC wait starts)
     std::uint64_t m_cycles = 0;
     std::uint32_t m_settle = 0, m_stop = 0, m_tick = 0;
     int m_step = 0;

@@ -20,7 +20,15 @@ Controller::Controller(const kin::Geometry& g, const Devices& dev, const ServoCo
     else m_servo_task = m_sched.findTask("servo");
 }
 
-bool Controller::init() { return m_servo.init(); }
+bool Controller::init() { return m_servo.init(hpcPermits()); }
+
+// No HPC fitted, or its state (fresh) says the envelope is clear: the drives may be enabled.
+bool Controller::hpcPermits() const {
+    if (!m_dev.nodes) return true;
+    hal::NodeHealthSnapshot h;
+    m_dev.nodes->readHealth(h);
+    return h.hpc_age_ms == hal::kNodeAbsent || (h.hpc_clear && h.hpc_age_ms >= 0 && h.hpc_age_ms <= 20);
+}
 
 void Controller::runTick(std::uint32_t tick) {
     m_tick = tick;
@@ -63,11 +71,12 @@ void Controller::taskSafety(void* p) {
     if (c->m_pending_reset) {
         c->m_pending_reset = false;
         c->m_servo.requestFaultReset();  // the drives have had a tick to leave Fault
+        if (c->m_dev.nodes) c->m_dev.nodes->requestSafetyLevelReset(c->m_pending_override);  // the HPC judges its own
         const safety::ResetResult rr = c->m_monitor.supervisor().reset(s.now_ns, c->m_pending_override);
         if (rr == safety::ResetResult::Accepted || rr == safety::ResetResult::NothingToReset) c->m_pending_enable = true;
         else c->m_last_result = CommandResult::ResetRefused;
     }
-    if (c->m_pending_enable && !o.quick_stop) {
+    if (c->m_pending_enable && !o.quick_stop && c->hpcPermits()) {
         for (auto* d : c->m_dev.drives) (void)d->enable();  // refused: the drive stays disabled, which the servo's state shows
         c->m_pending_enable = false;
     }

@@ -68,7 +68,8 @@ public:
     Controller(const kin::Geometry& g, const Devices& dev, const ServoConfig& scfg = ServoConfig(),
                const ModeLimits& mlim = ModeLimits());
 
-    bool init();                         // finds the position and starts the drives
+    bool init();                         // finds the position and starts the drives (the HPC permitting)
+    bool hpcPermits() const;             // no HPC fitted, or its fresh state says the envelope is clear
     void runTick(std::uint32_t tick);    // runs the tasks due at this tick
     bool submit(const Command& c);       // false when the queue is full
     CommandResult lastResult() const { return m_last_result; }

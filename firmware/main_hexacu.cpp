@@ -19,7 +19,8 @@ namespace {
 
 const char* const kUsage =
     "usage: hexacu --bus CAN0,CAN1 [--config FILE] [--sequence preset:AZ:EL:HP,stow] [--duration S]\n"
-    "              [--listen ADDR:PORT|off (default 127.0.0.1:7700)] [--allow CIDR,...]\n"
+    "              [--listen ADDR:PORT|off (default 127.0.0.1:7700)] [--allow CIDR,...] [--hpc on|off]\n"
+    "--hpc off: no independent safety level (hexhpc) on the bus; the drives are then enabled without it.\n"
     "The same loop against simulated nodes: hexsim rt-check (hexsim rt-check --help).\n";
 
 // Bad input: one line on stderr, exit 2 (-h / --help prints kUsage on stdout, exit 0).
@@ -40,6 +41,7 @@ char g_config_text[kConfigMaxBytes];
 struct Args {
     const char* bus = nullptr;
     const char* config = nullptr;
+    bool hpc = true;  // hexhpc on can1 gates the drives (docs/safety.md, "Two levels")
     fw::AcuProgramOptions opt;
 };
 
@@ -52,12 +54,16 @@ int parseArgs(int argc, char** argv, Args& a) {
             return -1;
         }
         bool known = false;
-        for (const char* k : {"--bus", "--config", "--sequence", "--listen", "--allow", "--duration", "--rt-check", "--start"})
+        for (const char* k : {"--bus", "--config", "--sequence", "--listen", "--allow", "--duration", "--rt-check", "--start", "--hpc"})
             known = known || !std::strcmp(o, k);
         if (!known) return usage("unknown option '%s'", o);
         if (i + 1 >= argc) return usage("option needs a value: %s", o);
         const char* v = argv[++i];
         if (!std::strcmp(o, "--bus")) a.bus = v;
+        else if (!std::strcmp(o, "--hpc")) {
+            if (std::strcmp(v, "on") && std::strcmp(v, "off")) return usage("--hpc is on or off, got '%s'", v);
+            a.hpc = !std::strcmp(v, "on");
+        }
         else if (!std::strcmp(o, "--config")) a.config = v;
         else if (!std::strcmp(o, "--sequence")) {
             if (!a.opt.sequence.parse(v)) return usage("bad --sequence '%s'", v);
@@ -177,5 +183,6 @@ int main(int argc, char** argv) {
     if (a.opt.listen && !g_acu.listen(a.opt.listen, a.opt.allow, why, sizeof why)) return usage("%s", why);
     rc = openBuses(a.bus, g_can0, g_can1);
     if (rc != 0) return rc;
+    g_acu.net().setHpcFitted(a.hpc);
     return g_acu.run(a.opt);
 }

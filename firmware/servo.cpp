@@ -173,7 +173,7 @@ void Servo::slowUpdate() {
     prepareCorrections();
 }
 
-bool Servo::init() {
+bool Servo::init(bool enable_drives) {
     slowUpdate();  // the corrections' temperatures and weather as they are now
     kin::Lengths L;
     if (!readLengths(L)) {
@@ -207,7 +207,8 @@ bool Servo::init() {
     const Setpoint sp = holdSetpoint(pose, m_state.mount, m_state.actual, m_geo.stow_dz);
     m_state.actual = sp.angles;
     m_modes.initFrom(sp);
-    for (auto* d : m_drives) (void)d->enable();  // refused: the servo's `enabled` stays false and nothing moves
+    if (enable_drives)
+        for (auto* d : m_drives) (void)d->enable();  // refused: the servo's `enabled` stays false and nothing moves
     m_have_target = false;
     return true;
 }

@@ -72,7 +72,7 @@ public:
 
     // Reads the encoders, finds the pose by a cold FK and hands it to the mode manager; enables the
     // drives. Returns false (and sets a fault) when the position cannot be established.
-    bool init();
+    bool init(bool enable_drives = true);  // enable_drives false: the independent safety level is not clear
     void tick();
     // Fault reset: at the end of the next tick the latched fault bits become that tick's causes (a
     // cause gone clears its bit, a persisting one keeps it).

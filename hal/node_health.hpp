@@ -23,6 +23,13 @@ struct NodeHealthSnapshot {
     // The node's current EMCY error code: the last EMCY received, 0 = none or cleared by an
     // error-reset EMCY (code 0x0000).
     std::array<std::uint16_t, kNodeSlots> emcy_code;
+    // The independent safety level (the HPC, docs/safety.md): kNodeAbsent when none is fitted, else
+    // ms since its last state PDO (kNodeLostAgeMs: none heard, or its heartbeat timed out), and what
+    // that PDO says (safety::HpcState / HpcCause wire values).
+    std::int32_t hpc_age_ms = kNodeAbsent;
+    bool hpc_clear = false;       // its state says the envelope is clear (the ACU may enable the drives)
+    bool hpc_resettable = false;  // tripped, and its cause is gone: a reset would be accepted
+    std::uint8_t hpc_state = 0, hpc_cause = 0;
     NodeHealthSnapshot() {
         heartbeat_age_ms.fill(kNodeAbsent);
         pdo_age_ms.fill(kNodeAbsent);
@@ -36,6 +43,8 @@ public:
     // Every slot of out (absent slots kNodeAbsent). Ages are taken at the last bus poll (the start of
     // this tick). No allocation, no bus traffic.
     virtual void readHealth(NodeHealthSnapshot& out) const = 0;
+    // The operator's reset, forwarded to the independent safety level (none fitted: nothing to do).
+    virtual void requestSafetyLevelReset(bool limit_override) { (void)limit_override; }
 };
 
 }  // namespace hal

@@ -36,6 +36,8 @@ const Output& SafetyMonitor::tick(const ServoSnapshot& s) {
     in.heartbeat_age_ms = s.nodes.heartbeat_age_ms;
     in.pdo_age_ms = s.nodes.pdo_age_ms;
     in.emcy_code = s.nodes.emcy_code;
+    in.hpc_age_ms = s.nodes.hpc_age_ms;
+    in.hpc_clear = s.nodes.hpc_clear;
     in.has_target = s.has_target;
     in.target = s.target;
     in.weather_fitted = m_dev.weather != nullptr;

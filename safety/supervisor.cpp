@@ -64,6 +64,7 @@ const char* causeName(Cause c) {
         case Cause::WindSensor: return "WindSensor";
         case Cause::AmbientRange: return "AmbientRange";
         case Cause::AmbientSensor: return "AmbientSensor";
+        case Cause::Hpc: return "Hpc";
         case Cause::Count: break;
     }
     return "?";
@@ -77,6 +78,7 @@ Severity causeSeverity(Cause c) {
         case Cause::SpeedMeasured:
         case Cause::Heartbeat:
         case Cause::DriveFault:
+        case Cause::Hpc:
         case Cause::Watchdog: return Severity::Trip;
         case Cause::SoftLimit:
         case Cause::WindHigh:
@@ -500,6 +502,10 @@ void Supervisor::checkDevices(const Input& in) {
         if (in.emcy_code[static_cast<std::size_t>(n)] != 0)
             raise(Cause::Emcy, n, static_cast<double>(in.emcy_code[static_cast<std::size_t>(n)]), 0.0);
     }
+    // The HPC: silent (state PDO older than its timeout, heartbeat lost) or not clear.
+    if (in.hpc_age_ms != kNodeNotMonitored &&
+        (in.hpc_age_ms < 0 || in.hpc_age_ms > m_lim.hpc_timeout_ms || !in.hpc_clear))
+        raise(Cause::Hpc, -1, static_cast<double>(in.hpc_age_ms), static_cast<double>(m_lim.hpc_timeout_ms));
 }
 
 // Main encoders (as the servo reports them) against the aux path.

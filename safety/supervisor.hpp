@@ -31,6 +31,10 @@ struct Input {
     std::array<std::int32_t, kMaxNodes> heartbeat_age_ms{};
     std::array<std::int32_t, kMaxNodes> pdo_age_ms{};
     std::array<std::uint16_t, kMaxNodes> emcy_code{};  // last EMCY error code per node, 0 = none
+    // The HPC: kNodeNotMonitored (-1) when none is fitted, else the age of its state PDO in ms, and
+    // whether it says the envelope is clear.
+    std::int32_t hpc_age_ms = kNodeNotMonitored;
+    bool hpc_clear = false;
     bool weather_fitted = true;  // false: no station in this build (wind checks off)
     double wind_mps = 0.0;
     bool wind_valid = false;

@@ -48,6 +48,8 @@ enum class Cause : std::uint8_t {
     WindSensor,       // wind reading invalid or NaN (no unstow)
     AmbientRange,     // ambient outside -10..30 C (stow hold active)
     AmbientSensor,    // ambient reading invalid or NaN
+    // Latched (Trip), after the warnings so that every other cause keeps its number:
+    Hpc,              // the independent safety level (HPC) silent, or its state not clear
     Count
 };
 constexpr int kCauseCount = static_cast<int>(Cause::Count);
@@ -99,6 +101,7 @@ struct Limits {
     std::int32_t heartbeat_timeout_ms = 300;  // backstop: 6 periods of 50 ms (the master's consumer declares at 125 ms)
     std::int32_t pdo_timeout_ms = 20;         // 4 SYNC periods of 5 ms
     std::uint32_t overrun_max = 3;            // consecutive servo overruns -> watchdog trip
+    std::int32_t hpc_timeout_ms = 20;         // the HPC's state PDO (every 5 ms) older than this: Hpc
     // Wind: stow above stow threshold; no unstow until below the lower one for calm_s.
     double wind_stow_mps = 30.0;
     double wind_unstow_mps = 20.0;

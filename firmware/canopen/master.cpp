@@ -226,6 +226,7 @@ void Master::onHeartbeat(Node& n, NmtState s, std::int64_t now_ns) {
 
 // A TPDO of node n (nullptr: no such node) to its driver.
 void Master::onPdoFrame(Node* n, const hal::CanRxFrame& rx, std::int64_t now_ns) {
+    if (!n && m_foreign && m_foreign->onForeignFrame(rx, now_ns)) return;
     if (!n || !n->listener) { ++m_stats.unknown_cob; return; }
     if (rx.frame.isRtr() || !n->listener->onPdo(rx, now_ns)) {
         ++m_stats.bad_frames;
@@ -290,6 +291,7 @@ void Master::dispatch(const hal::CanRxFrame& rx, std::int64_t now_ns) {
             return;
         }
         case kCobHeartbeat: {
+            if (!n && m_foreign && m_foreign->onForeignFrame(rx, now_ns)) return;
             if (!n) { ++m_stats.unknown_cob; return; }
             std::uint8_t node = 0;
             NmtState s = NmtState::Unknown;

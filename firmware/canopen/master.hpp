@@ -70,6 +70,14 @@ public:
     virtual void onOperational() {}
 };
 
+// Frames of a node the master does not manage (the HPC's heartbeat and state PDO): offered here
+// before they are counted as unknown. True: taken.
+class ForeignFrameListener {
+public:
+    virtual ~ForeignFrameListener() = default;
+    virtual bool onForeignFrame(const hal::CanRxFrame& f, std::int64_t now_ns) = 0;
+};
+
 enum class BootPhase : std::uint8_t { Idle, WaitBootUp, ReadVendor, ReadProduct, Writing, Starting, Done, Failed };
 enum class BootFailure : std::uint8_t { None, NoBootUp, SdoTimeout, SdoAbort, IdentityMismatch, NotOperational, SendFailed };
 const char* bootPhaseName(BootPhase p);
@@ -193,6 +201,8 @@ public:
         return h;
     }
     hal::CanBus& bus() { return m_bus; }
+    void setForeignListener(ForeignFrameListener* l) { m_foreign = l; }
+    std::int64_t lastPollNs() const { return m_last_poll_ns; }
     const MasterConfig& config() const { return m_cfg; }
 
     static constexpr std::size_t kMaxRxPerPoll = 256;
@@ -232,6 +242,7 @@ private:
     Node* find(std::uint8_t id);
 
     hal::CanBus& m_bus;
+    ForeignFrameListener* m_foreign = nullptr;
     MasterConfig m_cfg;
     std::array<Node, kMaxNodes> m_nodes{};
     std::size_t m_count = 0;

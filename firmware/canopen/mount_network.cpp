@@ -26,7 +26,10 @@ MountNetwork::MountNetwork(hal::CanBus& can0, hal::CanBus& can1, const NetworkPa
       m_aux{{Cia406Encoder(encParams(0, p)), Cia406Encoder(encParams(1, p)), Cia406Encoder(encParams(2, p)),
              Cia406Encoder(encParams(3, p)), Cia406Encoder(encParams(4, p)), Cia406Encoder(encParams(5, p))}},
       m_io(kIoNode),
-      m_sensors(kSensorNode) {
+      m_sensors(kSensorNode),
+      m_can1(can1),
+      m_hpc_fitted(p.hpc) {
+    if (m_hpc_fitted) m_m1.setForeignListener(&m_hpc);
     NodeConfig c;
     auto slot = [this](std::size_t s, const Master& m, int node) {
         if (node >= 0) m_slots[s] = Slot{&m, static_cast<std::size_t>(node)};
@@ -58,6 +61,7 @@ void MountNetwork::poll(std::int64_t now_ns) {
 void MountNetwork::cycle(std::int64_t now_ns) {
     m_m0.cycle(now_ns);
     m_m1.cycle(now_ns);
+    if (m_hpc_fitted) m_hpc.transmit(m_can1);
 }
 
 void MountNetwork::quickStopAll() {
@@ -99,6 +103,8 @@ void MountNetwork::readHealth(hal::NodeHealthSnapshot& out) const {
         out.pdo_age_ms[s] = h.pdo_age_ms;
         out.emcy_code[s] = h.emcy_code;
     }
+    if (m_hpc_fitted) m_hpc.fill(out, m_m1.lastPollNs());
+    else out.hpc_age_ms = hal::kNodeAbsent;
 }
 
 }  // namespace canopen

@@ -9,6 +9,7 @@
 #include "firmware/canopen/cia401_sensors.hpp"
 #include "firmware/canopen/cia402_drive.hpp"
 #include "firmware/canopen/cia406_encoder.hpp"
+#include "firmware/canopen/hpc_link.hpp"
 #include "firmware/canopen/master.hpp"
 #include "firmware/canopen/node_config.hpp"
 #include "firmware/controller.hpp"
@@ -21,6 +22,7 @@ struct NetworkParams {
     MasterConfig master;
     std::array<hal::EncoderScale, kin::kJackCount> main_scale{};  // per jack (calibration offsets)
     std::array<hal::EncoderScale, kin::kJackCount> aux_scale{};
+    bool hpc = false;  // an HPC on can1: its state gates the drives (docs/safety.md, "Two levels")
     NetworkParams() {
         main_scale.fill(hal::mainEncoderScale());
         aux_scale.fill(hal::auxEncoderScale());
@@ -61,6 +63,18 @@ public:
     // hal::NodeHealth: drives -> slots 0-5, aux encoders 6-11, I/O node 12 (Master::health()). The
     // sensor node's slot 13 stays absent: its loss reads as invalid sensors (warnings, docs/safety.md).
     void readHealth(hal::NodeHealthSnapshot& out) const override;
+    void requestSafetyLevelReset(bool limit_override) override {
+        if (m_hpc_fitted) m_hpc.requestReset(limit_override);
+    }
+    // No HPC fitted, or it says the envelope is clear (the boot waits for it before the init).
+    bool hpcReady() const { return !m_hpc_fitted || m_hpc.clear(m_m1.lastPollNs()); }
+    bool hpcFitted() const { return m_hpc_fitted; }
+    // Before the boot (a program's option): an HPC on can1 or none.
+    void setHpcFitted(bool on) {
+        m_hpc_fitted = on;
+        m_m1.setForeignListener(on ? &m_hpc : nullptr);
+    }
+    const HpcLink& hpc() const { return m_hpc; }
 
     Master& master0() { return m_m0; }
     Master& master1() { return m_m1; }
@@ -75,6 +89,9 @@ private:
     std::array<Cia406Encoder, kin::kJackCount> m_aux;
     Cia401Io m_io;
     Cia401Sensors m_sensors;
+    hal::CanBus& m_can1;
+    bool m_hpc_fitted;
+    HpcLink m_hpc;
     // Health slot -> (master, node position in it), filled by the constructor from addNode().
     struct Slot {
         const Master* master = nullptr;  // nullptr: absent

@@ -1,6 +1,9 @@
-// hexsim nodes --bus socketcan:CAN0,CAN1 [--stowed] [--duration S]: the simulated CANopen nodes (six
-// CiA 402 drives, six CiA 406 encoders, the CiA 401 I/O node) on real SocketCAN, as a separate process.
-// The plants step one 5 ms dt per SYNC received on CAN0: the master's SYNC is the simulation's clock.
+// hexsim nodes --bus socketcan:CAN0,CAN1 [--stowed] [--duration S] [--no-hpc]: the simulated CANopen
+// nodes (six CiA 402 drives, six CiA 406 encoders, the CiA 401 I/O node) on real SocketCAN, as a
+// separate process, and the HPC (safety::Hpc, the code of hexhpc) on sockets of its own, cycling every
+// 5 ms on the wall clock; --no-hpc when a real hexhpc runs. The drives honour the I/O node's STO
+// output either way. The plants step one 5 ms dt per SYNC received on CAN0: the master's SYNC is the
+// simulation's clock.
 #include <csignal>
 #include <cstdio>
 #include <cstring>
@@ -30,11 +33,12 @@ std::int64_t nowNs() {
 
 int cmdNodes(int argc, char** argv) {
     std::string bus;
-    bool stowed = false;
+    bool stowed = false, hpc_on = true;
     double duration_s = 0;
     for (int a = 0; a < argc; ++a) {
         std::string o = argv[a];
         if (o == "--stowed") { stowed = true; continue; }
+        if (o == "--no-hpc") { hpc_on = false; continue; }
         if (a + 1 >= argc) return usage(o + " needs a value");
         std::string v = argv[++a];
         if (o == "--bus") bus = v;
@@ -49,9 +53,11 @@ int cmdNodes(int argc, char** argv) {
     const std::string names = bus.substr(prefix.size());
     const auto comma = names.find(',');
     if (comma == std::string::npos) return usage("--bus needs two interfaces: '" + bus + "'");
-    hal::SocketCan can0, can1;
+    hal::SocketCan can0, can1, hpc0, hpc1;
     if (can0.open(names.substr(0, comma).c_str()) != hal::Status::Ok) return usage(can0.errorText());
     if (can1.open(names.substr(comma + 1).c_str()) != hal::Status::Ok) return usage(can1.errorText());
+    if (hpc_on && hpc0.open(names.substr(0, comma).c_str()) != hal::Status::Ok) return usage(hpc0.errorText());
+    if (hpc_on && hpc1.open(names.substr(comma + 1).c_str()) != hal::Status::Ok) return usage(hpc1.errorText());
 
     kin::Geometry g;
     kin::buildGeometry(kin::kDefaultGeometry, g);
@@ -66,18 +72,27 @@ int cmdNodes(int argc, char** argv) {
     std::array<sim::JackPlant*, 6> ptr{};
     for (int i = 0; i < 6; ++i) ptr[static_cast<std::size_t>(i)] = &plants[static_cast<std::size_t>(i)];
     sim::SimMountNodes nodes(ptr, can0, can1);
+    nodes.wireSto(true);
+    sim::SimHpcNode hpc(g, hpc0, hpc1);
 
     std::signal(SIGTERM, onSignal);
     std::signal(SIGINT, onSignal);
     const std::int64_t t0 = nowNs();
     nodes.powerOn(t0);
-    std::printf("hexsim nodes: up on %s %s (%s)\n", can0.name(), can1.name(), stowed ? "stowed" : "neutral");
+    std::printf("hexsim nodes: up on %s %s (%s%s)\n", can0.name(), can1.name(), stowed ? "stowed" : "neutral",
+                hpc_on ? ", HPC" : ", no HPC");
     std::fflush(stdout);
     const struct timespec nap = {0, 200000};  // 0.2 ms poll
+    std::int64_t hpc_next = t0;
     while (!g_stop) {
         const std::int64_t t = nowNs();
         if (duration_s > 0 && t - t0 > static_cast<std::int64_t>(duration_s * 1e9)) break;
         nodes.process(t, true);
+        if (hpc_on && t >= hpc_next) {  // its own 5 ms cycle, not the ACU's SYNC
+            hpc.process(t);
+            hpc_next += 5'000'000;
+            if (hpc_next < t) hpc_next = t + 5'000'000;  // a late wake-up skips whole cycles
+        }
         nanosleep(&nap, nullptr);
     }
     std::printf("hexsim nodes: stopped after %llu SYNCs\n", static_cast<unsigned long long>(nodes.syncsSeen()));
@@ -85,5 +100,5 @@ int cmdNodes(int argc, char** argv) {
 }
 
 const sim::CliRegistrar kRegNodes(sim::hexsimCommands(),
-                                  {"nodes", cmdNodes, "nodes --bus socketcan:CAN0,CAN1 [--stowed] [--duration S]: simulated CANopen nodes on SocketCAN"});
+                                  {"nodes", cmdNodes, "nodes --bus socketcan:CAN0,CAN1 [--stowed] [--duration S] [--no-hpc]: simulated CANopen nodes (and the HPC) on SocketCAN"});
 }  // namespace

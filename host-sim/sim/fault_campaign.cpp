@@ -331,6 +331,29 @@ void acuRows(std::vector<FaultSpec>& v) {
       f.inject = [](Rig& r, std::uint64_t) { r.board->setAcuFailure(SimBoard::AcuFailure::LoopStopped); }; v.push_back(f); }
     // Runaway: a servo bug after the ACU's supervisor; the ACU's RPDO carries it, its own checks see
     // what it meant to send. Window 120 s: a runaway away from every limit runs until one is near.
+    // The HPC fails: the I/O node's watchdog drops STO 20 ms after its last frame (the drives fault:
+    // torque off, brakes), and the ACU's supervisor latches Hpc when its state PDO is older than 20 ms.
+    // Then the ACU must refuse to move: a RESET is refused while the HPC is silent, a Preset refused.
+    { FaultSpec f = base("ACU side: HPC killed"); f.limit_ms = 35;
+      f.causes = causeBit(Cause::Hpc) | causeBit(Cause::DriveFault);
+      f.inject = [](Rig& r, std::uint64_t) { r.board->canopen()->hpc()->setDead(true); };
+      f.check = [](Rig& r) -> std::string {
+          fw::Controller& c = r.board->controller();
+          std::string why;
+          if (!(c.safetyOutput().latched & causeBit(Cause::Hpc))) why += "Hpc not latched; ";
+          fw::Command reset;
+          reset.kind = fw::Command::Kind::Reset;
+          (void)c.execute(reset);  // judged at the next safety task: the outcome is checked below
+          const kin::Lengths L0 = r.board->truth().length;
+          const fw::CommandResult pr = c.execute(preset(0.5, 70 * kin::kDeg, 0.0));
+          for (int k = 0; k < 200; ++k) r.step();
+          if (c.safetyOutput().latched == 0) why += "reset accepted without the HPC; ";
+          if (pr == fw::CommandResult::Ok) why += "Preset accepted; ";
+          for (int i = 0; i < 6; ++i)
+              if (std::fabs(r.board->truth().length[i] - L0[i]) > 1e-5) { why += "moved after the HPC died; "; break; }
+          return why;
+      };
+      v.push_back(f); }
     { FaultSpec f = base("ACU runaway: jack 2 full speed out"); f.hpc_causes = runaway; f.limit_ms = 120000; f.window_s = 120;
       f.inject = [](Rig& r, std::uint64_t) { r.board->setRunaway(2, RunawayDrive::Bug::Full); }; v.push_back(f); }
     { FaultSpec f = base("ACU runaway: wrong sign, every jack"); f.hpc_causes = runaway; f.limit_ms = 120000; f.window_s = 120;

@@ -52,8 +52,9 @@ SimBoard::SimBoard(const SimConfig& cfg) : m_cfg(cfg) {
     if (cfg.canopen) {
         std::array<JackPlant*, 6> plants{};
         for (int i = 0; i < 6; ++i) plants[i] = &m_plants[i];
-        m_link = std::make_unique<SimCanopenLink>(plants, m_clock, fw::canopen::NetworkParams(),
-                                                  cfg.hpc ? &m_nominal : nullptr);
+        fw::canopen::NetworkParams np;
+        np.hpc = cfg.hpc;
+        m_link = std::make_unique<SimCanopenLink>(plants, m_clock, np, cfg.hpc ? &m_nominal : nullptr);
         m_link->nodes().sensors().setSources(m_temps.get(), m_weather.get());  // the sensor node reads these
         m_link->fillDevices(dev);  // drives, main and aux encoders, limit switches, sensors over CANopen
         if (cfg.hpc)

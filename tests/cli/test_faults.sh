@@ -20,6 +20,16 @@ for cls in "drive fault" "main encoder jump" "main encoder noise" "main encoder 
   want=3; [ "$cls" = "power-up, aux 2" ] && want=1
   [ "$n" -eq "$want" ] && ok || bad "faults: '$cls' passes $n of $want rows: $(echo "$out" | grep -F "$cls" | grep -v ' PASS: ' | head -2)"
 done
+# The ACU itself failing (docs/faults.md, "ACU rows"): every class at every moment, detected by the HPC
+# (first cause "HPC ...") except the HPC's own failure, which the ACU detects (Hpc).
+for cls in "ACU frozen (SIGSTOP)" "ACU killed (SIGKILL)" "ACU heartbeat on, SYNC/PDOs stop" "ACU side: HPC killed" \
+           "ACU runaway: jack 2 full speed out" "ACU runaway: wrong sign, every jack"; do
+  n=$(echo "$out" | grep -F "$cls" | grep -c " PASS: ")
+  [ "$n" -eq 3 ] && ok || bad "faults: '$cls' passes $n of 3 rows: $(echo "$out" | grep -F "$cls" | grep -v ' PASS: ' | head -2)"
+done
+n=$(echo "$out" | grep "^ACU " | grep -v "HPC killed" | grep -c " HPC [A-Za-z]* ")
+[ "$n" -eq 15 ] && ok || bad "faults: $n of 15 ACU rows name an HPC cause: $(echo "$out" | grep '^ACU ' | head -3)"
+[ "$(echo "$out" | grep -F "ACU side: HPC killed" | grep -c " Hpc ")" -eq 3 ] && ok || bad "faults: the HPC's failure is not the ACU's Hpc at every moment"
 # The rows' first causes name the fault.
 [ "$(echo "$out" | grep -F "servo overruns" | grep -c " Watchdog ")" -eq 3 ] && ok || bad "faults: servo overruns not Watchdog at every moment"
 n=$(echo "$out" | grep -F "CAN frame loss 0.1 %" | grep -c " none .* frame deliveries lost")
