@@ -3,7 +3,10 @@
 #   - firmware/, hal/, safety/, corrections/, kinematics/ (the loop libraries) include nothing of host-sim/;
 #   - kinematics/ includes only kinematics/; corrections/ only corrections/ and kinematics/;
 #   - textio/ (the bounded text check over a buffer, below every layer) includes nothing of this tree,
-#     and every loop library may include it.
+#     and every loop library may include it;
+#   - the HPC shares no ACU code (docs/safety.md, "Independence"): safety/hpc.* include only kinematics/,
+#     textio/, safety/hpc.hpp, hal/can.hpp and hal/encoder.hpp; firmware/main_hexhpc.cpp those, hal/,
+#     firmware/alloc_trap.hpp and firmware/event_log.hpp.
 # Usage: scripts/check_includes.sh [ROOT]   (default: the repository). Prints one line per forbidden
 # include, FILE:LINE: the include and the rule it breaks; exit 1 if there is any, 0 otherwise.
 set -u
@@ -33,5 +36,25 @@ for dir in firmware hal safety corrections kinematics textio; do
       status=1
     fi
   done < <(grep -rnE '^[[:space:]]*#[[:space:]]*include[[:space:]]*"' --include='*.cpp' --include='*.hpp' --include='*.h' "$dir" 2>/dev/null)
+done
+hpc_allowed() {
+  case $1 in
+    safety/hpc.*) [[ $2 == kinematics/* || $2 == textio/* || $2 == safety/hpc.hpp || $2 == hal/can.hpp || $2 == hal/encoder.hpp ]] ;;
+    *) [[ $2 == kinematics/* || $2 == textio/* || $2 == safety/hpc.hpp || $2 == hal/* || $2 == firmware/alloc_trap.hpp ||
+          $2 == firmware/event_log.hpp ]] ;;
+  esac
+}
+for file in safety/hpc.hpp safety/hpc.cpp firmware/main_hexhpc.cpp; do
+  [ -f "$file" ] || continue
+  while IFS= read -r hit; do
+    [ -n "$hit" ] || continue
+    line=${hit%%:*}; text=${hit#*:}
+    inc=$(sed -E 's/^[[:space:]]*#[[:space:]]*include[[:space:]]*"([^"]+)".*/\1/' <<<"$text")
+    [ "${inc%%/*}" = "$inc" ] && continue
+    if ! hpc_allowed "$file" "$inc"; then
+      echo "$file:$line: the HPC may not include \"$inc\" (it shares no ACU code: docs/safety.md, Independence)"
+      status=1
+    fi
+  done < <(grep -nE '^[[:space:]]*#[[:space:]]*include[[:space:]]*"' "$file" 2>/dev/null)
 done
 exit $status

@@ -3,6 +3,7 @@
 // servo bug between the ACU's controller and its drive driver (docs/faults.md, "ACU rows").
 #pragma once
 #include <cstdint>
+#include <optional>
 #include "hal/can.hpp"
 #include "hal/jack_drive.hpp"
 #include "safety/hpc.hpp"
@@ -15,15 +16,19 @@ public:
     // Drain both endpoints into the HPC, run its cycle at now_ns, send what it says. A dead node
     // (killed) hears and says nothing.
     void process(std::int64_t now_ns);
+    // Dead: a hang (SIGSTOP) until setDead(false) resumes it with its state as it was.
     void setDead(bool d) { m_dead = d; }
     bool dead() const { return m_dead; }
-    safety::Hpc& hpc() { return m_hpc; }
-    const safety::Hpc& hpc() const { return m_hpc; }
+    // A restart of the program: the core as at power-up (Waiting, nothing latched), alive.
+    void restart();
+    safety::Hpc& hpc() { return *m_hpc; }
+    const safety::Hpc& hpc() const { return *m_hpc; }
     std::uint32_t nmtStopsSent() const { return m_nmt_stops; }
     std::int64_t firstStoDropNs() const { return m_sto_drop_ns; }  // -1: STO never dropped after a release
 
 private:
-    safety::Hpc m_hpc;
+    kin::Geometry m_g;
+    std::optional<safety::Hpc> m_hpc;  // in place: a restart constructs it again without the heap
     hal::CanBus& m_can0;
     hal::CanBus& m_can1;
     bool m_dead = false;

@@ -28,6 +28,24 @@ forbidden "kinematics into hal"         kinematics  "hal/clock.hpp"
 forbidden "corrections into firmware"   corrections "firmware/servo.hpp"
 forbidden "corrections into hal"        corrections "hal/status.hpp"
 
+# The HPC's own files: no ACU code (a supervisor, the CANopen master) even where the layer allows it.
+forbidden_file() {
+  local what=$1 file=$2 inc=$3 t
+  t=$(mktemp -d -p "$tmp")
+  mkdir -p "$t/$(dirname "$file")"
+  printf '#include <cstdint>\n#include "%s"\n' "$inc" >"$t/$file"
+  out=$(bash "$check" "$t" 2>&1); rc=$?
+  if [ "$rc" -eq 1 ] && grep -qF "$file:2: " <<<"$out"; then ok; else bad "$what: exit $rc, output: $out"; fi
+}
+forbidden_file "hpc core into the supervisor" safety/hpc.cpp "safety/supervisor.hpp"
+forbidden_file "hpc core into the HAL's devices" safety/hpc.hpp "hal/jack_drive.hpp"
+forbidden_file "hexhpc into the CANopen master" firmware/main_hexhpc.cpp "firmware/canopen/master.hpp"
+t=$(mktemp -d -p "$tmp"); mkdir -p "$t/safety" "$t/firmware"
+printf '#include "hal/can.hpp"\n#include "kinematics/fk.hpp"\n' >"$t/safety/hpc.cpp"
+printf '#include "hal/socketcan.hpp"\n#include "safety/hpc.hpp"\n#include "firmware/alloc_trap.hpp"\n' >"$t/firmware/main_hexhpc.cpp"
+out=$(bash "$check" "$t" 2>&1); rc=$?
+[ "$rc" -eq 0 ] && ok || bad "the HPC's allowed includes refused (exit $rc): $out"
+
 # Allowed includes stay allowed (the check does not fail everything).
 t=$(mktemp -d -p "$tmp"); mkdir -p "$t/corrections" "$t/firmware"
 printf '#include "kinematics/types.hpp"\n' >"$t/corrections/a.cpp"

@@ -402,14 +402,14 @@ TEST(HpcTrip, DropsStoSendsNmtStopAndStaysLatchedAfterTheCauseClears) {
     CHECK_EQUAL(bus::kNmtStop, nmt->data[0]);
     CHECK_EQUAL(0, nmt->data[1]);
     CHECK_EQUAL(0, r.sent(1, bus::kCobSto)->data[0]);
-    // Repeated every 50 ms while a drive still sends PDOs, not once they stop.
+    // Repeated every 50 ms while a drive still sends PDOs after the last one, not once they stop.
     int stops = 0;
     for (int k = 0; k < 20; ++k) stops += r.step().nmt_stop_sent ? 1 : 0;
     CHECK_EQUAL(2, stops);
     r.send_main = false;
     stops = 0;
     for (int k = 0; k < 40; ++k) stops += r.step().nmt_stop_sent ? 1 : 0;
-    CHECK_EQUAL(1, stops);  // the repeat due while the last TPDOs were still fresh
+    CHECK_EQUAL(0, stops);
     r.send_hb = true;
     r.send_main = true;
     for (int k = 0; k < 10; ++k) r.step();
