@@ -224,6 +224,18 @@ void Acu::logBusEvents() {
             m_log->post(Out::Err, "%.3f s %s", sinceStart(e.time_ns), buf);
         }
     }
+    // The HPC's state as its PDO says, on each change (docs/safety.md, "Two levels").
+    if (m_net->hpcFitted() && m_net->hpc().heard()) {
+        const safety::HpcStatePdo& h = m_net->hpc().last();
+        const std::uint8_t key = static_cast<std::uint8_t>(static_cast<unsigned>(h.state) << 5 | static_cast<unsigned>(h.first_cause));
+        if (key != m_hpc_logged) {
+            m_hpc_logged = key;
+            m_log->post(h.state == safety::HpcState::Tripped ? Out::Err : Out::Out, "%.3f s HPC %s%s%s",
+                        sinceStart(m_net->hpc().stateTimeNs()), safety::hpcStateName(h.state),
+                        h.state == safety::HpcState::Tripped ? ": " : "",
+                        h.state == safety::HpcState::Tripped ? safety::hpcCauseName(h.first_cause) : "");
+        }
+    }
 }
 
 bool runRealTime(Acu& acu, hal::Clock& clock, AcuRunStats& st, WakeObserver observe, void* observe_ctx) {

@@ -125,6 +125,7 @@ private:
     AcuExit m_exit = AcuExit::Done;
     std::int64_t m_t0 = 0, m_end_ns = 0, m_boot_done_ns = 0;
     std::int64_t m_nodes_done_ns = -1;  // every node operational (the HPC wait starts)
+    std::uint8_t m_hpc_logged = 0xFF;   // the HPC state and cause last logged
     std::uint64_t m_cycles = 0;
     std::uint32_t m_settle = 0, m_stop = 0, m_tick = 0;
     int m_step = 0;

@@ -1,4 +1,5 @@
 #include "firmware/controller.hpp"
+#include "safety/hpc.hpp"
 
 namespace fw {
 
@@ -28,6 +29,21 @@ bool Controller::hpcPermits() const {
     hal::NodeHealthSnapshot h;
     m_dev.nodes->readHealth(h);
     return h.hpc_age_ms == hal::kNodeAbsent || (h.hpc_clear && h.hpc_age_ms >= 0 && h.hpc_age_ms <= 20);
+}
+
+void Controller::hpcStatus(const char*& state, const char*& cause) const {
+    state = "none";
+    cause = "none";
+    if (!m_dev.nodes) return;
+    hal::NodeHealthSnapshot h;
+    m_dev.nodes->readHealth(h);
+    if (h.hpc_age_ms == hal::kNodeAbsent) return;
+    if (h.hpc_age_ms < 0 || h.hpc_age_ms > 20) {
+        state = "silent";
+        return;
+    }
+    state = safety::hpcStateName(static_cast<safety::HpcState>(h.hpc_state));
+    cause = safety::hpcCauseName(static_cast<safety::HpcCause>(h.hpc_cause < safety::kHpcCauseCount ? h.hpc_cause : 0));
 }
 
 void Controller::runTick(std::uint32_t tick) {

@@ -70,6 +70,8 @@ public:
 
     bool init();                         // finds the position and starts the drives (the HPC permitting)
     bool hpcPermits() const;             // no HPC fitted, or its fresh state says the envelope is clear
+    // The HPC's state and first cause as names ("none" when none is fitted, "silent" when not heard).
+    void hpcStatus(const char*& state, const char*& cause) const;
     void runTick(std::uint32_t tick);    // runs the tasks due at this tick
     bool submit(const Command& c);       // false when the queue is full
     CommandResult lastResult() const { return m_last_result; }

@@ -223,6 +223,7 @@ void ControllerBackend::status(StatusSnapshot& out) {
     out.optical = m_ctrl.servo().state().switches.mode == corr::Mode::Optical;
     out.safety = safety::stateName(m_ctrl.safetyOutput().state);
     out.cause = safety::causeName(m_ctrl.safetyOutput().first_cause);
+    m_ctrl.hpcStatus(out.hpc, out.hpc_cause);
 }
 
 }  // namespace tcs

@@ -89,13 +89,14 @@ std::size_t formatStatus(char* buf, std::size_t cap, const char* prefix, const S
     const int m = std::snprintf(
         buf + n, cap - static_cast<std::size_t>(n),
         " tgt=%.6f,%.6f,%.6f,%.6f,%.6f,%.6f spd_mm_s=%.3f,%.3f,%.3f,%.3f,%.3f,%.3f ferr_um=%.1f,%.1f,%.1f,%.1f,%.1f,%.1f"
-        " corr_arcsec=%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%.2f dl_um=%.1f,%.1f,%.1f,%.1f,%.1f,%.1f safety=%s cause=%s\r\n",
+        " corr_arcsec=%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%.2f dl_um=%.1f,%.1f,%.1f,%.1f,%.1f,%.1f safety=%s cause=%s"
+        " hpc=%s hpc_cause=%s\r\n",
         r.len_target[0], r.len_target[1], r.len_target[2], r.len_target[3], r.len_target[4], r.len_target[5],
         r.speed_cmd[0] * 1e3, r.speed_cmd[1] * 1e3, r.speed_cmd[2] * 1e3, r.speed_cmd[3] * 1e3, r.speed_cmd[4] * 1e3,
         r.speed_cmd[5] * 1e3, r.following[0] * 1e6, r.following[1] * 1e6, r.following[2] * 1e6, r.following[3] * 1e6,
         r.following[4] * 1e6, r.following[5] * 1e6, c.del_refraction * as, c.daz_ot * as, c.del_ot * as, c.daz_it * as,
         c.del_it * as, c.daz_model * as, c.del_model * as, c.dl_tot[0] * 1e6, c.dl_tot[1] * 1e6, c.dl_tot[2] * 1e6,
-        c.dl_tot[3] * 1e6, c.dl_tot[4] * 1e6, c.dl_tot[5] * 1e6, s.safety, s.cause);
+        c.dl_tot[3] * 1e6, c.dl_tot[4] * 1e6, c.dl_tot[5] * 1e6, s.safety, s.cause, s.hpc, s.hpc_cause);
     if (m < 0) return 0;
     n += m;
     return static_cast<std::size_t>(n) < cap ? static_cast<std::size_t>(n) : cap - 1;

@@ -42,6 +42,8 @@ struct StatusSnapshot {
     bool remote = true;              // filled in by the server
     const char* safety = "Normal";   // the supervisor's state (safety::stateName)
     const char* cause = "None";      // its first latched cause (safety::causeName)
+    const char* hpc = "none";        // the HPC's state (none fitted, silent, waiting, clear, tripped, recovery)
+    const char* hpc_cause = "none";  // its first cause (safety::hpcCauseName)
 };
 // "<prefix> utc=... mode=... cmd=... act=... len=... faults=...\r\n"; returns the length.
 std::size_t formatStatus(char* buf, std::size_t cap, const char* prefix, const StatusSnapshot& s);

@@ -49,6 +49,7 @@ struct Status {
     bool on_source = false;
     unsigned corr = 0;
     bool optical = false;
+    std::string hpc = "none";  // the HPC's state and first cause, "clear" or "tripped AcuSync" (docs/safety.md)
 };
 
 // The ACU's INFO reply: site, DUT1, sync and offsets, stow state.
@@ -101,6 +102,11 @@ bool parseStatus(const std::string& line, Status& s) {
     if (field(line, "onsource", v)) r.on_source = v == "1";
     if (field(line, "corr", v)) r.corr = static_cast<unsigned>(std::strtoul(v.c_str(), nullptr, 16));
     if (field(line, "corrmode", v)) r.optical = v == "optical";
+    if (field(line, "hpc", v)) {
+        r.hpc = v;
+        std::string c;
+        if (v == "tripped" && field(line, "hpc_cause", c)) r.hpc += " " + c;
+    }
     r.valid = true;
     s = r;
     return true;
@@ -197,7 +203,8 @@ public:
         IUFillNumberVector(&m_lenNP, m_len, 6, getDeviceName(), "HEXAPOD_JACKS", "Jack lengths", "Hexapod", IP_RO, 60, IPS_IDLE);
         IUFillText(&m_fault[0], "FAULTS", "Faults", "none");
         IUFillText(&m_fault[1], "MODE", "ACU mode", "unknown");
-        IUFillTextVector(&m_faultTP, m_fault, 2, getDeviceName(), "HEXAPOD_STATUS", "ACU", "Hexapod", IP_RO, 60, IPS_IDLE);
+        IUFillText(&m_fault[2], "HPC", "Safety level (HPC)", "none");
+        IUFillTextVector(&m_faultTP, m_fault, 3, getDeviceName(), "HEXAPOD_STATUS", "ACU", "Hexapod", IP_RO, 60, IPS_IDLE);
         IUFillSwitch(&m_reset[0], "RESET", "Reset faults", ISS_OFF);
         IUFillSwitchVector(&m_resetSP, m_reset, 1, getDeviceName(), "HEXAPOD_RESET", "Fault reset", "Hexapod", IP_RW, ISR_ATMOST1, 60, IPS_IDLE);
         IUFillNumber(&m_sync[0], "DAZ", "dAz cos El (arcsec)", "%9.3f", -7200, 7200, 0, 0);
@@ -864,13 +871,17 @@ private:
         char f[64];
         if (fault) std::snprintf(f, sizeof f, "0x%08x", s.faults);
         else std::snprintf(f, sizeof f, "none");
-        const bool changed = s.faults != m_fault_word_shown || std::strcmp(m_fault[1].text, s.mode.c_str());
+        const bool hpc_changed = std::strcmp(m_fault[2].text, s.hpc.c_str()) != 0;
+        const bool changed = s.faults != m_fault_word_shown || std::strcmp(m_fault[1].text, s.mode.c_str()) || hpc_changed;
         if (!changed) return;
         const bool word_changed = s.faults != m_fault_word_shown;
         const bool first = m_fault_word_shown == ~0u;
         m_fault_word_shown = s.faults;
         IUSaveText(&m_fault[0], f);
         IUSaveText(&m_fault[1], s.mode.c_str());
+        IUSaveText(&m_fault[2], s.hpc.c_str());
+        if (hpc_changed && s.hpc.compare(0, 7, "tripped") == 0)
+            LOGF_ERROR("HPC (independent safety level) %s: the drives are off; RESET once the cause is gone.", s.hpc.c_str());
         m_faultTP.s = fault ? IPS_ALERT : IPS_OK;
         if (word_changed && fault) {
             IDSetText(&m_faultTP, nullptr);
@@ -1111,7 +1122,7 @@ private:
     INumberVectorProperty m_horNP, m_polValueNP, m_polNP, m_lenNP, m_syncNP, m_checkNP, m_guideRateNP;
     ISwitch m_polMode[2], m_corr[8], m_corrMode[2], m_reset[1];
     ISwitchVectorProperty m_polModeSP, m_corrSP, m_corrModeSP, m_resetSP;
-    IText m_fault[2] = {};
+    IText m_fault[3] = {};
     ITextVectorProperty m_faultTP;
 };
 

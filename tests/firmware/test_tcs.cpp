@@ -576,6 +576,8 @@ TEST(TcsStatusLine, AppendedFieldsFollowTheOriginalLine) {
     s.rec.corrections.daz_model = 12.5 / 3600.0 * kD;
     s.safety = "Warning";
     s.cause = "LegLength";
+    s.hpc = "tripped";
+    s.hpc_cause = "AcuSync";
     char buf[kMaxReply];
     const std::size_t n = formatStatus(buf, sizeof buf, "TLM", s);
     const std::string l(buf, n);
@@ -586,7 +588,7 @@ TEST(TcsStatusLine, AppendedFieldsFollowTheOriginalLine) {
     STRCMP_EQUAL(" corrmode=radio tgt=4.500000,4.600000,4.700000,4.800000,4.900000,5.000000 "
                  "spd_mm_s=-12.500,-11.500,-10.500,-9.500,-8.500,-7.500 ferr_um=1.0,2.0,3.0,4.0,5.0,6.0 "
                  "corr_arcsec=-60.00,0.00,0.00,0.00,0.00,12.50,0.00 dl_um=-0.0,-2.0,-4.0,-6.0,-8.0,-10.0 "
-                 "safety=Warning cause=LegLength\r\n",
+                 "safety=Warning cause=LegLength hpc=tripped hpc_cause=AcuSync\r\n",
                  l.substr(tail).c_str());
     STRNCMP_EQUAL("TLM utc=1797292216.912961 t=0.000 tick=661 mode=track cmd=", l.c_str(), 58);
     CHECK(l.find(" len=4.000000,4.100000,4.200000,4.300000,4.400000,4.500000 track_err_arcsec=") != std::string::npos);
