@@ -161,6 +161,7 @@ public:
     std::uint32_t present() const { return m_present; }  // every cause seen in the last cycle
     const Trip& firstTrip() const { return m_first; }
     int tripCount() const { return m_trip_count; }
+    bool lastResetRefused() const { return m_reset_refused; }
     bool hasPose() const { return m_have_pose; }
     const kin::MountAngles& angles() const { return m_angles; }
     double ujointMax() const { return m_uj_max; }

@@ -121,12 +121,23 @@ TEST(HpcClosedLoop, TheAcusResetDoesNotClearAnHpcWhoseCausePersists) {
     for (int k = 0; k < 5; ++k) b.step();
     CHECK(b.canopen()->hpc()->hpc().state() == safety::HpcState::Tripped);
     CHECK(b.canopen()->hpc()->hpc().firstTrip().cause == safety::HpcCause::EStop);
+    CHECK_FALSE(b.canopen()->hpc()->hpc().lastResetRefused());
     for (int r = 0; r < 3; ++r) {
         (void)b.controller().execute(reset());  // refused while the e-stop is pressed: the state below says so
         for (int k = 0; k < 10; ++k) b.step();
     }
     CHECK(b.canopen()->hpc()->hpc().state() == safety::HpcState::Tripped);
+    CHECK(b.canopen()->hpc()->hpc().lastResetRefused());  // the ACU forwarded the RESETs; the HPC judged them
     CHECK(b.controller().safetyOutput().latched != 0);
+    // Released: the HPC stays tripped (latched); a RESET is refused: its NMT Stop left the drives Stopped, their PDOs stay missing until the ACU's
+    // restart boots them again (docs/safety.md, "The stop paths").
+    b.canopen()->nodes().io().setEstop(false);
+    for (int k = 0; k < 20; ++k) b.step();
+    (void)b.controller().execute(reset());  // refused by the ACU too: the HPC's state below is the point
+    for (int k = 0; k < 5; ++k) b.step();
+    CHECK(b.canopen()->hpc()->hpc().lastResetRefused());
+    CHECK(b.canopen()->hpc()->hpc().state() == safety::HpcState::Tripped);
+    CHECK(b.canopen()->hpc()->hpc().present() & safety::hpcCauseBit(safety::HpcCause::DriveStale));
 }
 
 TEST(HpcClosedLoop, AFrozenAcuIsStoppedByTheHpcAlone) {

@@ -24,6 +24,8 @@ kill $acu 2>/dev/null
 wait $acu; echo "hexacu exit $?" >> /tmp/acu.out
 sleep 0.2; kill $dump
 echo "=== acu"; cat /tmp/acu.out; echo "=== nodes"; cat /tmp/nodes.out; echo "=== uptime $(cat /proc/uptime)"; echo "=== end"
+# The HPC phase: its own processes, log and checks (tests/socketcan/hpc_phase.sh, check_hpc.py).
+sh /hpc_phase.sh
 gzip -1 /tmp/log
 stty -F /dev/ttyS1 raw -echo 2>/dev/null
 base64 /tmp/log.gz > /dev/ttyS1

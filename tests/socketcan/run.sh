@@ -19,15 +19,15 @@ file -L "$BB" 2>/dev/null | grep -q "dynamically" && skip "busybox is not the st
 
 mkdir -p "$out"
 # Static builds of the two programs in their own tree (the default build stays dynamic).
-make --no-print-directory -s build/static/hexacu build/static/hexsim >"$out/build.log" 2>&1 \
+make --no-print-directory -s build/static/hexacu build/static/hexsim build/static/hexhpc >"$out/build.log" 2>&1 \
   || { cat "$out/build.log"; echo "socketcan: 0 passed, 1 failed"; exit 1; }
 
 root=$out/root
 rm -rf "$root"; mkdir -p "$root"/{bin,lib,lib64,proc,sys,dev,tmp,mod}
 cp "$BB" "$root/bin/busybox"
-for a in sh mount insmod ip sleep cat grep kill gzip base64 stty poweroff date wc head tail seq echo ps; do ln -s busybox "$root/bin/$a"; done
-cp build/static/hexacu build/static/hexsim "$root/bin/"
-strip "$root/bin/hexacu" "$root/bin/hexsim"
+for a in sh mount insmod ip sleep cat grep kill gzip base64 stty poweroff date wc head tail seq echo ps nc timeout cut; do ln -s busybox "$root/bin/$a"; done
+cp build/static/hexacu build/static/hexsim build/static/hexhpc "$root/bin/"
+strip "$root/bin/hexacu" "$root/bin/hexsim" "$root/bin/hexhpc"
 cp "$(command -v candump)" "$root/bin/"
 for l in $(ldd "$(command -v candump)" | grep -oE '/[^ ]+'); do mkdir -p "$root$(dirname "$l")"; cp -L "$l" "$root$l"; done
 M=/lib/modules/$K/kernel
@@ -37,6 +37,7 @@ for m in net/can/can.ko net/can/can-raw.ko drivers/net/can/dev/can-dev.ko driver
   case "$f" in *.xz) xz -dc "$f" > "$root/mod/$(basename "$m")";; *.zst) zstd -dcq "$f" > "$root/mod/$(basename "$m")";; *) cp "$f" "$root/mod/";; esac
 done
 cp tests/socketcan/init.sh "$root/init"; chmod +x "$root/init"
+cp tests/socketcan/hpc_phase.sh "$root/hpc_phase.sh"
 (cd "$root" && find . | cpio -o -H newc 2>/dev/null | gzip -1) > "$out/initramfs.gz"
 
 rm -f "$out/console.txt" "$out/log.b64"
@@ -50,4 +51,12 @@ end=$(date +%s.%N)
 echo "socketcan: qemu exit $rc, wall time $(echo "$end - $start" | bc) s"
 tr -d "\r" < "$out/console.txt" | sed -n "s/.*=== acu/=== acu/; /^=== acu/,/^=== end/p"
 base64 -di "$out/log.b64" 2>/dev/null | gunzip -c > "$out/candump.log" 2>/dev/null
-/usr/bin/python3 tests/socketcan/check_log.py "$out/candump.log" "$out/console.txt"
+o1=$(/usr/bin/python3 tests/socketcan/check_log.py "$out/candump.log" "$out/console.txt"); rc1=$?
+printf '%s\n' "$o1" | grep -v '^socketcan: [0-9]* passed'
+# The HPC phase (tests/socketcan/hpc_phase.sh, docs/safety.md "Two levels"), read from the console.
+o2=$(/usr/bin/python3 tests/socketcan/check_hpc.py "$out/console.txt"); rc2=$?
+printf '%s\n' "$o2"
+count() { printf '%s\n' "$1" | sed -n "s/^$2: \([0-9]*\) passed, \([0-9]*\) failed$/\1 \2/p" | tail -n 1; }
+read -r p1 f1 <<<"$(count "$o1" socketcan)"; read -r p2 f2 <<<"$(count "$o2" socketcan-hpc)"
+echo "socketcan: $(( ${p1:-0} + ${p2:-0} )) passed, $(( ${f1:-1} + ${f2:-1} )) failed"
+[ "$rc1" -eq 0 ] && [ "$rc2" -eq 0 ]
