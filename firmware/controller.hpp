@@ -68,7 +68,10 @@ public:
     Controller(const kin::Geometry& g, const Devices& dev, const ServoConfig& scfg = ServoConfig(),
                const ModeLimits& mlim = ModeLimits());
 
-    bool init();                         // finds the position and starts the drives
+    bool init();                         // finds the position and starts the drives (the HPC permitting)
+    bool hpcPermits() const;             // no HPC fitted, or its fresh state says the envelope is clear
+    // The HPC's state and first cause as names ("none" when none is fitted, "silent" when not heard).
+    void hpcStatus(const char*& state, const char*& cause) const;
     void runTick(std::uint32_t tick);    // runs the tasks due at this tick
     // Background work outside the tick (docs/scheduler.md, "Background work"): the slow astrometry
     // a tick posted, whose result a later tick collects whole. The lifecycle calls it once a cycle,

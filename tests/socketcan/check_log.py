@@ -1,6 +1,6 @@
 #!/usr/bin/python3
 """Checks the candump log and the console of the SocketCAN test (tests/socketcan/run.sh, init.sh): the
-controllers (four SJA1000, QEMU kvaser_pci, 1 Mbit/s, restart-ms 100), frames crossing the emulated
+controllers (SJA1000s, QEMU kvaser_pci, 1 Mbit/s, restart-ms 100), frames crossing the emulated
 buses, then per hexacu run: run 1 (phase sequence) NMT/SDO boot sequence, SYNC period and jitter, PDO
 contents (commanded velocities vs reported positions), the stop after the nodes die; run 2 (phase
 busoff) can1 taken off the bus: hexacu reports it and stops, the restarted controller carries frames;

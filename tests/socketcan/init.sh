@@ -1,8 +1,8 @@
 #!/bin/sh
-# PID 1 of the SocketCAN test's initramfs (copied to /init by tests/socketcan/run.sh). Four SJA1000
-# controllers (QEMU kvaser_pci) on two emulated CAN buses: can0 and can2 on bus 0 (the drives), can1
-# and can3 on bus 1 (encoders, I/O, sensors); hexacu on can0,can1, `hexsim nodes` on can2,can3, so every
-# frame crosses QEMU's emulated wire. The test is a list of phases (PHASES, at the end): each is one
+# PID 1 of the SocketCAN test's initramfs (copied to /init by tests/socketcan/run.sh). Six SJA1000
+# controllers (QEMU kvaser_pci) on two emulated CAN buses: can0, can2, can4 on bus 0 (the drives),
+# can1, can3, can5 on bus 1 (encoders, I/O, sensors); hexacu on can0,can1, `hexsim nodes` on can2,can3
+# and, in the HPC phase, hexhpc on can4,can5, so every frame crosses QEMU's emulated wire. The test is a list of phases (PHASES, at the end): each is one
 # shell function phase_NAME; its output goes to /tmp/NAME.out and is printed between "=== NAME" and the
 # next "===" line. A new phase is one function and one word in PHASES.
 export PATH=/bin
@@ -42,7 +42,7 @@ start_nodes() {
 phase_controllers() {
   for m in can can-raw can-dev sja1000 kvaser_pci; do insmod /mod/$m.ko || echo "insmod $m failed"; done
   $IP link set lo up  # hexacu serves its TCS on 127.0.0.1:7700
-  for i in 0 1 2 3; do
+  for i in 0 1 2 3 4 5; do
     echo "can$i at $(basename "$(readlink /sys/class/net/can$i/device)") driver $(basename "$(readlink /sys/class/net/can$i/device/driver)")"
     $IP link set can$i type can bitrate 1000000 restart-ms 100 && $IP link set can$i up || echo "can$i: bring-up failed"
     can_setup can$i
@@ -111,6 +111,8 @@ for p in $PHASES; do
 done
 sleep 0.2; kill $dump
 for p in $PHASES; do cat /tmp/$p.out; done
+# The HPC phase after the main log is closed (it has a log of its own): tests/socketcan/hpc_phase.sh.
+sh /hpc_phase.sh
 echo "=== uptime $(up)"; echo "=== end"
 gzip -1 /tmp/log
 stty -F /dev/ttyS1 raw -echo 2>/dev/null
