@@ -447,7 +447,7 @@ void Hpc::push(int bus, const hal::CanFrame& f) {
 
 // The frames of this cycle: the STO output (every cycle: the I/O node's watchdog drops it when they
 // stop), the state PDO, the heartbeat every 50 ms; tripped: NMT Stop to the drives (can0 has only
-// drives as NMT slaves) at once and every 50 ms while a drive still sends PDOs.
+// drives as NMT slaves) at once and every 50 ms while a drive still sends PDOs, for nmt_window_s.
 void Hpc::emit(std::int64_t now) {
     Output& o = m_out;
     o.sto_released = m_state == HpcState::Clear || m_state == HpcState::Recovery;
@@ -460,9 +460,10 @@ void Hpc::emit(std::int64_t now) {
     if (m_state == HpcState::Tripped && m_nmt_due && now >= m_nmt_next) {
         // The first at once, then again while a drive still sends PDOs after the last one.
         bool drive_alive = m_nmt_sends == 0;
+        if (m_nmt_sends == 0) m_nmt_first = now;
         for (std::int64_t t : m_main_t)
             if (t > m_nmt_last) drive_alive = true;
-        if (drive_alive) {
+        if (drive_alive && now - m_nmt_first <= ns(m_lim.nmt_window_s)) {
             hal::CanFrame nmt;
             nmt.id = kCobNmt;
             nmt.dlc = 2;

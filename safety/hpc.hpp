@@ -95,7 +95,10 @@ struct HpcLimits {
     double rpdo_max_age_s = 0.020;
     double acu_heartbeat_timeout_s = 0.125; // 2.5 x 50 ms, as the drives' consumer
     double heartbeat_period_s = 0.050;      // the HPC's own heartbeat
-    double nmt_repeat_s = 0.050;            // NMT Stop repeated while a drive still sends PDOs
+    double nmt_repeat_s = 0.050;            // NMT Stop repeated while a drive still sends PDOs,
+    double nmt_window_s = 1.0;              // for this long after the trip; then STO alone holds the
+                                            // drives, so a restarted ACU can boot them (no torque) and
+                                            // relay the RESET that clears the trip
     // Recovery: the excess present at the reset may grow by at most this.
     double recovery_slack_m = 0.0001;
     double recovery_slack_rad = 1.0 * kin::kArcsec;
@@ -239,6 +242,7 @@ private:
     bool m_nmt_due = false;
     int m_nmt_sends = 0;  // NMT Stops sent since the trip
     std::int64_t m_nmt_last = -1;  // when the last one went out
+    std::int64_t m_nmt_first = -1;  // when the first one went out (the trip)
 };
 
 }  // namespace safety
