@@ -196,6 +196,7 @@ CommandResult Controller::executeReset(const Command& cmd) {
         return CommandResult::Ok;
     }
     m_servo.requestFaultReset();  // the servo's latch: bits whose cause is gone clear next tick
+    if (m_dev.nodes) m_dev.nodes->requestSafetyLevelReset(cmd.limit_override);  // the HPC judges its own
     const safety::ResetResult rr = m_monitor.supervisor().reset(now, cmd.limit_override);
     if (rr != safety::ResetResult::Accepted && rr != safety::ResetResult::NothingToReset)
         return CommandResult::ResetRefused;

@@ -97,7 +97,12 @@ phase_restart() {
   acu=$!
   wait_for /tmp/acu3.out "control to the TCS" $acu
   echo "tcs PING: $(tcs PING)"
-  echo "tcs RESET: $(tcs RESET)"
+  # The nodes' HPC tripped when run 2's hexacu went silent: the first RESET is relayed to it and clears
+  # it (the ACU's own fault still has its cause, the HPC not yet clear), the second clears the ACU.
+  echo "tcs RESET 1: $(tcs RESET)"
+  sleep 0.3
+  echo "tcs RESET 2: $(tcs RESET)"
+  echo "tcs STATUS: $(tcs STATUS | grep -o 'safety=[A-Za-z]* cause=[A-Za-z]* hpc=[a-z]*')"
   wait_exit $acu 100; echo "hexacu exit $rc"
   kill -9 $nodes; wait $nodes 2>/dev/null
   echo "hexacu:"; cat /tmp/acu3.out
