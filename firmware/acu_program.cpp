@@ -11,10 +11,17 @@
 
 namespace fw {
 
-kin::Geometry AcuProgram::defaultGeometry() {
+kin::Geometry AcuProgram::built(const kin::GeometryParams& p) {
     kin::Geometry g;
-    kin::buildGeometry(kin::kDefaultGeometry, g);
+    // The configuration's geometry was built when it was parsed; the default is checked by the tests.
+    if (kin::buildGeometry(p, g) != kin::GeometryError::Ok) (void)kin::buildGeometry(kin::kDefaultGeometry, g);
     return g;
+}
+
+tcs::Exec AcuBackend::execute(const tcs::Request& r, char* reply, std::size_t cap) {
+    if (r.op == tcs::Op::CorrLoad)  // read and parsed by the loader's worker thread, never in the loop
+        return m_loader.start(r.path, reply, cap) ? tcs::Exec::Background : tcs::Exec::Done;
+    return m_base.execute(r, reply, cap);
 }
 
 Devices AcuProgram::devicesOf(canopen::MountNetwork& net, hal::Clock& clock, hal::CpuTimer& cpu) {
@@ -26,19 +33,36 @@ Devices AcuProgram::devicesOf(canopen::MountNetwork& net, hal::Clock& clock, hal
 }
 
 AcuProgram::AcuProgram(hal::CanBus& can0, hal::CanBus& can1, hal::Clock& clock, hal::CpuTimer& cpu,
-                       const canopen::NetworkParams& np)
+                       const MountSetup& setup)
     : m_can0(can0),
       m_can1(can1),
       m_clock(clock),
-      m_geom(defaultGeometry()),
-      m_net(can0, can1, np),
-      m_ctrl(m_geom, devicesOf(m_net, clock, cpu), canopen::servoConfig()),
+      m_geom(built(setup.geometry)),
+      m_net(can0, can1, setup.network),
+      m_ctrl(m_geom, devicesOf(m_net, clock, cpu), canopen::servoConfig(setup.servo), setup.modes, setup.safety,
+             setup.aux_scale),
       m_backend(m_ctrl),
-      m_tcs(m_io, m_backend),
+      m_loader(m_corr, m_set_text, sizeof m_set_text),
+      m_tcs_backend(m_backend, m_loader),
+      m_tcs(m_io, m_tcs_backend),
       m_log("hexacu: "),
       m_acu(*this, &m_ctrl) {
     Devices dev = devicesOf(m_net, clock, cpu);
     m_ctrl.servo().attachSensors(dev.temperatures, dev.weather);  // thermal and refraction from the sensor node
+    m_ctrl.servo().setNominalParams(setup.geometry);
+    m_ctrl.servo().setCorrections(&m_corr);
+    m_backend.configureSite(setup.site);
+}
+
+bool AcuProgram::setupCorrections(const char* set_dir, const char* state_file, const char* boot_set, char* why,
+                                  std::size_t cap) {
+    if (!m_loader.setDirectory(set_dir, why, cap)) return false;
+    m_loader.setStateFile(state_file);
+    const int active = m_loader.loadActive(why, cap);
+    if (active < 0) return false;
+    if (active == 0 && boot_set && *boot_set && !m_loader.loadFile(boot_set, why, cap)) return false;
+    if (m_corr.swapIfPending()) m_ctrl.servo().setCorrections(&m_corr);  // in force from the first tick, its switches too
+    return true;
 }
 
 void AcuProgram::powerOn(std::int64_t now_ns) {

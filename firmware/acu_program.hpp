@@ -1,10 +1,15 @@
 // fw::AcuProgram: the board of a real-time ACU program on two CAN buses (hexacu on SocketCAN, hexsim
 // rt-check on the in-process simulated bus): the CANopen MountNetwork, the controller on its devices,
 // the TCS interface, the console log, and the run of the lifecycle (fw::Acu) on absolute 5 ms
-// deadlines with the allocation trap armed. Construct it as a static: it holds the whole controller.
+// deadlines with the allocation trap armed; the mount it runs is a fw::MountSetup (the configuration's
+// geometry, calibration, limits, node ids and site; the built-in mount by default), its correction sets
+// come through fw::CorrLoader (the boot set, CORR LOAD). Construct it as a static: it holds the whole
+// controller and the correction-set buffers (about 5 MB).
 #pragma once
 #include "firmware/acu.hpp"
+#include "firmware/corr_loader.hpp"
 #include "firmware/event_log.hpp"
+#include "firmware/mount_config.hpp"
 #include "hal/tcp_server.hpp"
 #include "kinematics/geometry.hpp"
 
@@ -25,10 +30,24 @@ struct AcuProgramOptions {
     const char* allow = nullptr;    // TCS allowlist, nullptr: loopback only
 };
 
+// The TCS backend of an ACU program: the controller's, plus CORR LOAD through the loader's worker.
+class AcuBackend final : public tcs::Backend {
+public:
+    AcuBackend(tcs::ControllerBackend& base, CorrLoader& loader) : m_base(base), m_loader(loader) {}
+    tcs::Exec execute(const tcs::Request& r, char* reply, std::size_t cap) override;
+    bool completed(char* reply, std::size_t cap) override { return m_base.completed(reply, cap); }
+    bool backgroundDone(char* reply, std::size_t cap) override { return m_loader.done(reply, cap); }
+    void status(tcs::StatusSnapshot& out) override { m_base.status(out); }
+
+private:
+    tcs::ControllerBackend& m_base;
+    CorrLoader& m_loader;
+};
+
 class AcuProgram final : public AcuBoard {
 public:
     AcuProgram(hal::CanBus& can0, hal::CanBus& can1, hal::Clock& clock, hal::CpuTimer& cpu,
-               const canopen::NetworkParams& np = canopen::NetworkParams());
+               const MountSetup& setup = MountSetup());
 
     hal::Clock& clock() override { return m_clock; }
     canopen::MountNetwork* network() override { return &m_net; }
@@ -46,12 +65,19 @@ public:
     // lines. Returns the lifecycle's exit code (2 when the clock wait failed).
     int run(const AcuProgramOptions& opt, WakeObserver observe = nullptr, void* observe_ctx = nullptr);
 
+    // Correction sets before the loop: the CORR LOAD directory, the state file keeping the active set's
+    // path, then the set the state file names or else `boot_set` (nullptr/""; none); false with the
+    // reason (FILE:LINE: ...) in why.
+    bool setupCorrections(const char* set_dir, const char* state_file, const char* boot_set, char* why, std::size_t cap);
+    CorrLoader& corrLoader() { return m_loader; }
+    corr::CorrectionBuffer& corrections() { return m_corr; }
+
     const AcuRunStats& stats() const { return m_stats; }
     canopen::MountNetwork& net() { return m_net; }
     Controller& controller() { return m_ctrl; }
 
 private:
-    static kin::Geometry defaultGeometry();
+    static kin::Geometry built(const kin::GeometryParams& p);
     static Devices devicesOf(canopen::MountNetwork& net, hal::Clock& clock, hal::CpuTimer& cpu);
     void enterRealTime();
     void report(int exit_code);
@@ -64,6 +90,10 @@ private:
     canopen::MountNetwork m_net;
     Controller m_ctrl;
     tcs::ControllerBackend m_backend;
+    corr::CorrectionBuffer m_corr;
+    char m_set_text[kTargetSetMaxBytes];
+    CorrLoader m_loader;
+    AcuBackend m_tcs_backend;
     hal::TcpServer m_io;
     tcs::TcsServer m_tcs;
     EventLog m_log;

@@ -9,11 +9,19 @@ static_assert(taskBudgetsUs(Controller::kTasks) <= static_cast<std::uint64_t>(kT
               "the controller's task budgets exceed the tick");
 
 Controller::Controller(const kin::Geometry& g, const Devices& dev, const ServoConfig& scfg, const ModeLimits& mlim)
+    : Controller(g, dev, scfg, mlim, safety::Limits(),
+                 std::array<hal::EncoderScale, kin::kJackCount>{{hal::auxEncoderScale(), hal::auxEncoderScale(),
+                                                                 hal::auxEncoderScale(), hal::auxEncoderScale(),
+                                                                 hal::auxEncoderScale(), hal::auxEncoderScale()}}) {}
+
+Controller::Controller(const kin::Geometry& g, const Devices& dev, const ServoConfig& scfg, const ModeLimits& mlim,
+                       const safety::Limits& slim, const std::array<hal::EncoderScale, kin::kJackCount>& aux_scale)
     : m_g(g),
       m_dev(dev),
       m_modes(g, mlim),
       m_servo(g, m_modes, dev.drives, dev.main, scfg),
-      m_monitor(g, safety::MonitorDevices{dev.aux, dev.limits, dev.drives, dev.weather, dev.temperatures}),
+      m_monitor(g, safety::MonitorDevices{dev.aux, dev.limits, dev.drives, dev.weather, dev.temperatures}, slim, aux_scale),
+      m_aux_scale(aux_scale),
       m_sched(*dev.cpu) {
     // Cannot fail: the table is checked at compile time above.
     if (m_sched.init(kTasks, this) != hal::Status::Ok) m_servo_task = -1;
@@ -224,7 +232,7 @@ void Controller::taskTelemetry(void* p) {
         r.len_target[i] = s.target[i];
         r.len_main[i] = s.measured[i];
         hal::EncoderReading a = c->m_dev.aux[i] ? c->m_dev.aux[i]->read() : hal::EncoderReading{};
-        r.len_aux[i] = a.valid ? hal::auxEncoderScale().toMetres(a.counts) : 0.0;
+        r.len_aux[i] = a.valid ? c->m_aux_scale[static_cast<std::size_t>(i)].toMetres(a.counts) : 0.0;
         r.speed_cmd[i] = s.command[i];
         r.following[i] = s.following[i];
     }

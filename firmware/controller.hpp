@@ -67,6 +67,9 @@ class Controller {
 public:
     Controller(const kin::Geometry& g, const Devices& dev, const ServoConfig& scfg = ServoConfig(),
                const ModeLimits& mlim = ModeLimits());
+    // With the supervisor's limits and each jack's auxiliary encoder calibration (a configured mount).
+    Controller(const kin::Geometry& g, const Devices& dev, const ServoConfig& scfg, const ModeLimits& mlim,
+               const safety::Limits& slim, const std::array<hal::EncoderScale, kin::kJackCount>& aux_scale);
 
     bool init();                         // finds the position and starts the drives
     void runTick(std::uint32_t tick);    // runs the tasks due at this tick
@@ -123,6 +126,7 @@ private:
     ModeManager m_modes;
     Servo m_servo;
     safety::SafetyMonitor m_monitor;
+    std::array<hal::EncoderScale, kin::kJackCount> m_aux_scale;  // telemetry's aux lengths
     safety::Output m_safety_out;
     bool m_pending_enable = false;  // after an accepted reset: re-enable the drives
     bool m_pending_reset = false;   // drive faults were reset: the supervisor's reset follows

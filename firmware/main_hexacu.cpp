@@ -1,25 +1,44 @@
-// The target binary: `hexacu --bus CAN0,CAN1 [--config FILE] [--sequence preset:AZ:EL:HP,stow]
-// [--duration S] [--listen ADDR:PORT|off] [--allow CIDR,...]`, serving the TCS on 127.0.0.1:7700 unless
-// told otherwise. Its board: two SocketCAN buses and the POSIX clock handed to fw::AcuProgram (the
-// CANopen network, the controller, the TCS interface, the lifecycle on absolute 5 ms deadlines with the
-// allocation trap armed; docs/architecture.md). It links the loop libraries only: the same loop against
-// simulated nodes is `hexsim rt-check` (docs/performance.md).
-// Exit: 0 done, 2 bad usage / no bus / cannot listen, 3 node lost (heartbeat), 4 boot failed.
+// The target binary: `hexacu [--config FILE] [--bus CAN0,CAN1] [--sequence preset:AZ:EL:HP,stow]
+// [--duration S] [--listen ADDR:PORT|off] [--allow CIDR,...]` or `hexacu --check-config FILE`. Its board:
+// two SocketCAN buses and the POSIX clock handed to fw::AcuProgram (the CANopen network, the controller,
+// the TCS interface, the lifecycle on absolute 5 ms deadlines with the allocation trap armed;
+// docs/architecture.md), running the mount of the configuration (docs/configuration.md: geometry,
+// encoder calibration, limits, node ids, site, the correction set, CORR LOAD's set directory) or the
+// built-in one without it. Options given on the command line override the configuration's values.
+// It links the loop libraries only: the same loop against simulated nodes is `hexsim rt-check`.
+// Exit: 0 done (or a valid configuration with --check-config), 2 bad usage / bad configuration / no
+// bus / cannot listen, 3 node lost (heartbeat), 4 boot failed.
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <new>
 
 #include "firmware/acu_program.hpp"
-#include "hal/text_file.hpp"
-#include "textio/text_check.hpp"
+#include "firmware/mount_config.hpp"
 #include "hal/posix_clock.hpp"
 #include "hal/socketcan.hpp"
+#include "hal/text_file.hpp"
 
 namespace {
 
 const char* const kUsage =
-    "usage: hexacu --bus CAN0,CAN1 [--config FILE] [--sequence preset:AZ:EL:HP,stow] [--duration S]\n"
-    "              [--listen ADDR:PORT|off (default 127.0.0.1:7700)] [--allow CIDR,...]\n"
+    "usage: hexacu [--config FILE] [--bus CAN0,CAN1] [--sequence preset:AZ:EL:HP,stow] [--duration S]\n"
+    "              [--listen ADDR:PORT|off] [--allow CIDR,...]\n"
+    "       hexacu --check-config FILE\n"
+    "       hexacu --help\n"
+    "  --config FILE        the mount configuration (docs/configuration.md): site, CAN interfaces and node\n"
+    "                       ids, geometry file, encoder calibration, soft limits, correction set and set\n"
+    "                       directory, IERS file, TCS listen address and allowlist, log directory, RT\n"
+    "  --check-config FILE  print the effective configuration (each value with its unit and file:LINE or\n"
+    "                       default), check every file it names; exit 0 valid, 2 not; no bus is opened\n"
+    "  --bus CAN0,CAN1      the two SocketCAN interfaces (default: the configuration's can0, can1;\n"
+    "                       required without --config)\n"
+    "  --sequence LIST      commands run before the TCS takes over (preset:AZ:EL:HP, stow, ...)\n"
+    "  --duration S         stop after S seconds (default: run until stopped)\n"
+    "  --listen ADDR:PORT   the TCS interface (default: the configuration's tcs_listen, else\n"
+    "                       127.0.0.1:7700); off: none\n"
+    "  --allow CIDR,...     clients allowed on the TCS (default: tcs_allow, else 127.0.0.0/8)\n"
+    "  -h, --help           this text\n"
     "The same loop against simulated nodes: hexsim rt-check (hexsim rt-check --help).\n";
 
 // Bad input: one line on stderr, exit 2 (-h / --help prints kUsage on stdout, exit 0).
@@ -30,20 +49,23 @@ int usage(const char* fmt, const char* what = "") {
     return 2;
 }
 
-// The configuration file (`sequence SPEC`, `duration S`, each at most once, '#' comments) through the
-// bounded reader: a regular file of at most 16 KiB, no NUL byte, lines under 256 bytes; errors name
-// FILE:LINE. Read once, before the loop starts.
-constexpr std::size_t kConfigMaxBytes = 16384;
-constexpr std::size_t kConfigMaxLine = 255;
-char g_config_text[kConfigMaxBytes];
+// The configuration and its geometry file are read once, before the loop, through the bounded reader.
+char g_config_text[fw::kConfigMaxBytes];
+char g_geometry_text[fw::kTargetGeometryMaxBytes];
+fw::MountConfig g_cfg;
+kin::GeometryParams g_geometry = kin::kDefaultGeometry;
+fw::MountSetup g_setup;
+corr::CorrectionSet g_check_set;  // --check-config parses the set here (the program's buffers are not built)
 
 struct Args {
     const char* bus = nullptr;
     const char* config = nullptr;
+    bool check = false;
     fw::AcuProgramOptions opt;
+    bool have_sequence = false, have_duration = false;
 };
 
-// Options; 0 or the exit code of a bad one (after its message).
+// Options; 0, -1 after --help, or the exit code of a bad one (after its message).
 int parseArgs(int argc, char** argv, Args& a) {
     for (int i = 1; i < argc; ++i) {
         const char* o = argv[i];
@@ -52,15 +74,20 @@ int parseArgs(int argc, char** argv, Args& a) {
             return -1;
         }
         bool known = false;
-        for (const char* k : {"--bus", "--config", "--sequence", "--listen", "--allow", "--duration", "--rt-check", "--start"})
+        for (const char* k : {"--bus", "--config", "--check-config", "--sequence", "--listen", "--allow", "--duration",
+                              "--rt-check", "--start"})
             known = known || !std::strcmp(o, k);
         if (!known) return usage("unknown option '%s'", o);
         if (i + 1 >= argc) return usage("option needs a value: %s", o);
         const char* v = argv[++i];
         if (!std::strcmp(o, "--bus")) a.bus = v;
-        else if (!std::strcmp(o, "--config")) a.config = v;
-        else if (!std::strcmp(o, "--sequence")) {
+        else if (!std::strcmp(o, "--config") || !std::strcmp(o, "--check-config")) {
+            if (a.config) return usage("one configuration only: '%s'", v);
+            a.config = v;
+            a.check = o[2] == 'c' && o[3] == 'h';
+        } else if (!std::strcmp(o, "--sequence")) {
             if (!a.opt.sequence.parse(v)) return usage("bad --sequence '%s'", v);
+            a.have_sequence = true;
         } else if (!std::strcmp(o, "--listen") || !std::strcmp(o, "--allow")) {
             const char*& dst = o[2] == 'l' ? a.opt.listen : a.opt.allow;
             if (dst) return usage("repeated option '%s'", o);
@@ -69,75 +96,187 @@ int parseArgs(int argc, char** argv, Args& a) {
             char* end = nullptr;
             a.opt.duration_s = std::strtod(v, &end);
             if (*end || !(a.opt.duration_s > 0)) return usage("--duration is not a positive number: '%s'", v);
+            a.have_duration = true;
         } else if (!std::strcmp(o, "--rt-check") || !std::strcmp(o, "--start")) {
             return usage("%s runs on simulated nodes: it is `hexsim rt-check` now", o);
         }
     }
-    if (!a.bus) return usage("--bus CAN0,CAN1 is required%s");
+    if (!a.bus && !a.config) return usage("--bus CAN0,CAN1 is required%s (or --config FILE naming can0, can1)");
     return 0;
 }
 
-// One error of the config file: "config FILE:LINE: reason", exit 2.
-int configError(const char* file, int line, const char* reason) {
-    char msg[400];
-    std::snprintf(msg, sizeof msg, "config %s:%d: %s", file, line, reason);
-    return usage("%s", msg);
-}
-
-// The config file: `sequence LIST` and `duration S` lines, each at most once, # comments.
+// The configuration, its geometry and set-up; the command line's values over the file's.
 int readConfig(Args& a) {
-    hal::RegularFile f;
-    char why[hal::kFileReasonBytes] = {};
-    if (!f.open(a.config, kConfigMaxBytes, why) || !f.readAll(g_config_text, why)) {
-        char msg[400];
-        std::snprintf(msg, sizeof msg, "config '%s': %s", a.config, why);
+    char why[800];
+    if (!fw::loadMount(a.config, g_config_text, g_geometry_text, sizeof g_geometry_text, g_cfg, g_geometry, g_setup, why,
+                       sizeof why)) {
+        char msg[820];
+        std::snprintf(msg, sizeof msg, "config %s", why);
         return usage("%s", msg);
     }
-    const std::size_t size = f.size();
-    f.close();
-    textio::TextError te;
-    if (!textio::checkText(g_config_text, size, kConfigMaxBytes, kConfigMaxLine, te))
-        return configError(a.config, te.line, te.reason);
-    textio::LineCursor cur(g_config_text, size);
-    const char* text = nullptr;
-    std::size_t n = 0;
-    int seen_sequence = 0, seen_duration = 0;
-    char reason[300];
-    while (cur.next(text, n)) {
-        char line[kConfigMaxLine + 1];
-        std::memcpy(line, text, n);
-        line[n] = '\0';
-        if (char* hash = std::strchr(line, '#')) *hash = '\0';
-        char key[64], val[192], extra[8];
-        const int k = std::sscanf(line, "%63s %191s %7s", key, val, extra);
-        if (k <= 0) continue;  // blank or comment
-        if (k != 2) return configError(a.config, cur.line(), "expected KEY VALUE");
-        int* seen = !std::strcmp(key, "sequence") ? &seen_sequence : !std::strcmp(key, "duration") ? &seen_duration : nullptr;
-        if (!seen) {
-            std::snprintf(reason, sizeof reason, "unknown config key '%s'", key);
-            return configError(a.config, cur.line(), reason);
-        }
-        if (*seen) {
-            std::snprintf(reason, sizeof reason, "duplicate key '%s' (first on line %d)", key, *seen);
-            return configError(a.config, cur.line(), reason);
-        }
-        *seen = cur.line();
-        if (seen == &seen_sequence) {
-            if (!a.opt.sequence.parse(val)) {
-                std::snprintf(reason, sizeof reason, "bad sequence '%s'", val);
-                return configError(a.config, cur.line(), reason);
-            }
-        } else {
-            char* end = nullptr;
-            a.opt.duration_s = std::strtod(val, &end);
-            if (*end || !(a.opt.duration_s > 0)) {
-                std::snprintf(reason, sizeof reason, "duration is not a positive number: '%s'", val);
-                return configError(a.config, cur.line(), reason);
-            }
-        }
-    }
+    if (!a.have_sequence) a.opt.sequence = g_cfg.sequence;
+    if (!a.have_duration) a.opt.duration_s = g_cfg.duration_s;
+    if (!a.opt.listen) a.opt.listen = g_cfg.tcs_listen;
+    if (!a.opt.allow && std::strcmp(a.opt.listen, "off")) a.opt.allow = g_cfg.tcs_allow;
     return 0;
 }
+
+// ---- --check-config ----------------------------------------------------------------------------
+
+const char* src(const fw::MountConfig& c, fw::ConfigKey k, char* buf, std::size_t cap) {
+    const int line = c.line[static_cast<int>(k)];
+    if (line) std::snprintf(buf, cap, "%s:%d", c.file, line);
+    else std::snprintf(buf, cap, "default");
+    return buf;
+}
+
+void showNum(const fw::MountConfig& c, fw::ConfigKey k, double v, const char* unit) {
+    char s[300];
+    std::printf("  %-22s %-16.10g %-8s %s\n", fw::configKeyName(k), v, unit, src(c, k, s, sizeof s));
+}
+
+void showText(const fw::MountConfig& c, fw::ConfigKey k, const char* v, const char* note = "") {
+    char s[300];
+    std::printf("  %-22s %-25s %s%s\n", fw::configKeyName(k), *v ? v : "(none)", src(c, k, s, sizeof s), note);
+}
+
+void showSite(const fw::MountConfig& c) {
+    std::printf("site\n");
+    showNum(c, fw::ConfigKey::SiteLat, c.site_lat_deg, "deg");
+    showNum(c, fw::ConfigKey::SiteLon, c.site_lon_deg, "deg");
+    showNum(c, fw::ConfigKey::SiteHeight, c.site_height_m, "m");
+    showNum(c, fw::ConfigKey::WeatherTemp, c.weather_temp_c, "C");
+    showNum(c, fw::ConfigKey::WeatherPressure, c.weather_pressure_hpa, "hPa");
+    showNum(c, fw::ConfigKey::WeatherHumidity, c.weather_humidity_pct, "%");
+}
+
+void showCan(const fw::MountConfig& c) {
+    char s[300];
+    std::printf("CAN\n");
+    showText(c, fw::ConfigKey::Can0, c.can0);
+    showText(c, fw::ConfigKey::Can1, c.can1);
+    std::printf("  %-22s", "drive_nodes");
+    for (std::uint8_t n : c.nodes.drive) std::printf(" 0x%02x", n);
+    std::printf("  (can0, jacks 1..6) %s\n", src(c, fw::ConfigKey::DriveNodes, s, sizeof s));
+    std::printf("  %-22s", "encoder_nodes");
+    for (std::uint8_t n : c.nodes.encoder) std::printf(" 0x%02x", n);
+    std::printf("  (can1, jacks 1..6) %s\n", src(c, fw::ConfigKey::EncoderNodes, s, sizeof s));
+    std::printf("  %-22s 0x%02x (can1) %s\n", "io_node", c.nodes.io, src(c, fw::ConfigKey::IoNode, s, sizeof s));
+    std::printf("  %-22s 0x%02x (can1) %s\n", "sensor_node", c.nodes.sensor, src(c, fw::ConfigKey::SensorNode, s, sizeof s));
+}
+
+void showGeometry(const fw::MountConfig& c) {
+    char s[300];
+    kin::Geometry g;
+    (void)kin::buildGeometry(g_geometry, g);  // built once already by loadMount: cannot fail here
+    std::printf("geometry\n");
+    showText(c, fw::ConfigKey::GeometryFile, c.geometry_file, "  (checked: parsed and built)");
+    double moved = 0;
+    for (int i = 0; i < kin::kJacks; ++i)
+        for (int k = 0; k < 3; ++k) {
+            const double d = g_geometry.base[i][k] - kin::kDefaultGeometry.base[i][k];
+            if (d * d > moved * moved) moved = d < 0 ? -d : d;
+        }
+    std::printf("    C (%.6f, %.6f, %.6f) m; travel %.4f..%.4f m; stow %.4f m; u-joint limit %.2f deg;\n"
+                "    neutral legs %.6f %.6f %.6f %.6f %.6f %.6f m; lower joints up to %.3f mm from the built-in\n",
+                g.c.x(), g.c.y(), g.c.z(), g_geometry.leg_min_m, g_geometry.leg_max_m, g_geometry.stow_length_m,
+                g_geometry.ujoint_max_deg, g.neutral_length[0], g.neutral_length[1], g.neutral_length[2],
+                g.neutral_length[3], g.neutral_length[4], g.neutral_length[5], moved * 1e3);
+    std::printf("encoder calibration (length = REF_LENGTH + DIRECTION * (count - REF_COUNT) * RESOLUTION)\n");
+    for (int aux = 0; aux < 2; ++aux)
+        for (int i = 0; i < kin::kJacks; ++i) {
+            const std::size_t k = static_cast<std::size_t>(i);
+            const fw::EncoderCalibration& e = aux ? c.aux_enc[k] : c.main_enc[k];
+            std::printf("  %-12s %d  ref %.6f m at count %lld, direction %+d, %.4f nm/count  %s:%d\n",
+                        aux ? "aux_encoder" : "main_encoder", i + 1, e.ref_length_m, static_cast<long long>(e.ref_count),
+                        e.direction, e.resolution_nm, c.file, aux ? c.aux_line[k] : c.main_line[k]);
+        }
+    std::printf("soft limits\n");
+    showNum(c, fw::ConfigKey::ElMin, c.el_min_deg, "deg");
+    showNum(c, fw::ConfigKey::HexpolMax, c.hexpol_max_deg, "deg");
+    std::printf("  %-22s %.4f..%.4f m     %s\n", "leg_range_m", g_setup.geometry.leg_min_m, g_setup.geometry.leg_max_m,
+                c.line[static_cast<int>(fw::ConfigKey::LegRange)] ? src(c, fw::ConfigKey::LegRange, s, sizeof s)
+                                                                   : "default (the geometry's travel)");
+    showNum(c, fw::ConfigKey::LegSpeed, c.leg_speed_mps, "m/s");
+    showNum(c, fw::ConfigKey::LegAccel, c.leg_accel_mps2, "m/s^2");
+    showNum(c, fw::ConfigKey::UjointMax, g_setup.geometry.ujoint_max_deg, "deg");
+}
+
+// The correction set: parsed as a boot would; 0 or 2 after its message.
+int checkSet(const fw::MountConfig& c) {
+    std::printf("corrections\n");
+    if (!c.corrections_file[0]) {
+        showText(c, fw::ConfigKey::CorrectionsFile, "", "  (none at boot: corrections off until CORR LOAD)");
+    } else {
+        std::size_t size = 0;
+        char why[400];
+        static char text[fw::kTargetSetMaxBytes];
+        if (!fw::readBoundedFile(c.corrections_file, text, sizeof text, size, why, sizeof why))
+            return usage("config corrections_file: %s", why);
+        corr::ParseError pe;
+        if (!corr::parseCorrectionSet(text, size, g_check_set, pe)) {
+            std::snprintf(why, sizeof why, "%s:%d: %s", c.corrections_file, pe.line, pe.reason);
+            return usage("config %s", why);
+        }
+        char note[200];
+        std::snprintf(note, sizeof note, "  (checked: label '%s', switches 0x%02x, %s)", g_check_set.label,
+                      g_check_set.defaults.enabled & 0xFFu, g_check_set.defaults.mode == corr::Mode::Optical ? "optical" : "radio");
+        showText(c, fw::ConfigKey::CorrectionsFile, c.corrections_file, note);
+    }
+    showText(c, fw::ConfigKey::SetDir, c.set_dir, c.set_dir[0] ? "" : "  (CORR LOAD refused)");
+    return 0;
+}
+
+int checkIers(const fw::MountConfig& c) {
+    std::printf("time\n");
+    if (!c.iers_file[0]) {
+        showText(c, fw::ConfigKey::IersFile, "", "  (none: DUT1 0, polar motion 0)");
+        return 0;
+    }
+    hal::RegularFile f;
+    char why[hal::kFileReasonBytes] = {};
+    if (!f.open(c.iers_file, fw::kIersMaxBytes, why)) {
+        char msg[500];
+        std::snprintf(msg, sizeof msg, "config iers_file %s: %s", c.iers_file, why);
+        return usage("%s", msg);
+    }
+    char note[120];
+    std::snprintf(note, sizeof note, "  (checked: a readable regular file of %zu bytes)", f.size());
+    f.close();
+    showText(c, fw::ConfigKey::IersFile, c.iers_file, note);
+    return 0;
+}
+
+void showRest(const fw::MountConfig& c) {
+    char s[300];
+    std::printf("TCS\n");
+    showText(c, fw::ConfigKey::TcsListen, c.tcs_listen);
+    showText(c, fw::ConfigKey::TcsAllow, c.tcs_allow);
+    std::printf("logs and real time\n");
+    showText(c, fw::ConfigKey::LogDir, c.log_dir, c.log_dir[0] ? "  (the active set's path: active_set in it)" : "  (the active set is not kept)");
+    std::printf("  %-22s %-16llu %-8s %s\n", "log_max_bytes", static_cast<unsigned long long>(c.log_max_bytes), "bytes",
+                src(c, fw::ConfigKey::LogMaxBytes, s, sizeof s));
+    std::printf("  %-22s %-16d %-8s %s\n", "rt_priority", c.rt_priority, "(FIFO)", src(c, fw::ConfigKey::RtPriority, s, sizeof s));
+    std::printf("  %-22s %-16d %-8s %s\n", "rt_cpu", c.rt_cpu, c.rt_cpu < 0 ? "(none)" : "(CPU)", src(c, fw::ConfigKey::RtCpu, s, sizeof s));
+    std::printf("run\n");
+    std::printf("  %-22s %-16d %-8s %s\n", "sequence", c.sequence.count, "steps", src(c, fw::ConfigKey::Sequence, s, sizeof s));
+    showNum(c, fw::ConfigKey::Duration, c.duration_s, "s");
+}
+
+int checkConfig() {
+    const fw::MountConfig& c = g_cfg;
+    std::printf("hexacu: configuration %s\n", c.file);
+    showSite(c);
+    showCan(c);
+    showGeometry(c);
+    if (const int rc = checkSet(c)) return rc;
+    if (const int rc = checkIers(c)) return rc;
+    showRest(c);
+    std::printf("hexacu: %s is valid\n", c.file);
+    return 0;
+}
+
+// ---- the run ------------------------------------------------------------------------------------
 
 // On a bus the ACU serves its TCS by default (docs/icd.md); "off" serves nothing.
 int resolveListen(fw::AcuProgramOptions& o) {
@@ -158,10 +297,27 @@ int openBuses(const char* bus, hal::SocketCan& can0, hal::SocketCan& can1) {
     return 0;
 }
 
+// The correction sets of a configured mount before the loop: the active set's state file in the log
+// directory, the set it names or else the configured one; a bad set refuses the start.
+int setupCorrections(fw::AcuProgram& acu) {
+    char state[fw::kConfigPathBytes + 16] = {};
+    if (g_cfg.log_dir[0]) std::snprintf(state, sizeof state, "%s/active_set", g_cfg.log_dir);
+    char why[fw::kCorrPathBytes + 400];
+    if (!acu.setupCorrections(g_cfg.set_dir, state, g_cfg.corrections_file, why, sizeof why)) {
+        char msg[sizeof why + 40];
+        std::snprintf(msg, sizeof msg, "correction set refused, not starting: %s", why);
+        return usage("%s", msg);
+    }
+    if (acu.corrLoader().activePath()[0])
+        std::printf("hexacu: correction set %s (generation %u)\n", acu.corrLoader().activePath(), acu.corrections().generation());
+    return 0;
+}
+
 hal::PosixClock g_clock;
 hal::MonotonicCpuTimer g_cpu;
 hal::SocketCan g_can0, g_can1;
-fw::AcuProgram g_acu(g_can0, g_can1, g_clock, g_cpu);
+// Built once the configuration is known (placement, no heap): it holds the whole controller.
+alignas(fw::AcuProgram) unsigned char g_acu_storage[sizeof(fw::AcuProgram)];
 
 }  // namespace
 
@@ -170,12 +326,18 @@ int main(int argc, char** argv) {
     int rc = parseArgs(argc, argv, a);
     if (rc < 0) return 0;  // --help
     if (rc == 0 && a.config) rc = readConfig(a);
-    if (rc == 0) rc = resolveListen(a.opt);
     if (rc != 0) return rc;
+    if (a.check) return checkConfig();
+    rc = resolveListen(a.opt);
+    if (rc != 0) return rc;
+    char bus[40];
+    if (!a.bus) std::snprintf(bus, sizeof bus, "%s,%s", g_cfg.can0, g_cfg.can1);
+    fw::AcuProgram* acu = new (g_acu_storage) fw::AcuProgram(g_can0, g_can1, g_clock, g_cpu, g_setup);
+    if (a.config && (rc = setupCorrections(*acu)) != 0) return rc;
     char why[256];
     // The port is bound before any bus is opened: clients wait in the backlog until the loop runs.
-    if (a.opt.listen && !g_acu.listen(a.opt.listen, a.opt.allow, why, sizeof why)) return usage("%s", why);
-    rc = openBuses(a.bus, g_can0, g_can1);
+    if (a.opt.listen && !acu->listen(a.opt.listen, a.opt.allow, why, sizeof why)) return usage("%s", why);
+    rc = openBuses(a.bus ? a.bus : bus, g_can0, g_can1);
     if (rc != 0) return rc;
-    return g_acu.run(a.opt);
+    return acu->run(a.opt);
 }

@@ -47,7 +47,8 @@ void Servo::prepareCorrections() {
     const corr::CorrectionSet* cs = set();
     m_prepared_generation = m_corr ? m_corr->generation() : 0;
     if (!cs) return;
-    if (!m_weather_live) m_in.weather = cs->telescope.refraction.weather;  // the set's annual means
+    if (!m_weather_live)  // the configured default weather, else the set's annual means
+        m_in.weather = m_cfg.has_default_weather ? m_cfg.default_weather : cs->telescope.refraction.weather;
     m_jack_slow = corr::jackSlow(cs->jack, m_in);
     m_tel_slow = corr::telescopeSlow(cs->telescope, m_in);
 }
@@ -100,7 +101,7 @@ bool Servo::readLengths(kin::Lengths& L) {
     for (int i = 0; i < kin::kJacks; ++i) {
         hal::EncoderReading r = m_main[i]->read();
         if (!r.valid) return false;
-        L[i] = m_cfg.main_scale.toMetres(r.counts);
+        L[i] = m_cfg.main_scale[static_cast<std::size_t>(i)].toMetres(r.counts);
     }
     return true;
 }

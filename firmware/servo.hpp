@@ -28,7 +28,14 @@ struct ServoConfig {
     // setpoint of the instant it was taken. (A setpoint acts at once on both: its RPDO goes out just
     // before the SYNC at which the drive applies it.)
     int measure_delay_ticks = 0;
-    hal::EncoderScale main_scale = hal::mainEncoderScale();
+    // Per jack (the calibration of each main encoder).
+    std::array<hal::EncoderScale, kin::kJackCount> main_scale{{hal::mainEncoderScale(), hal::mainEncoderScale(),
+                                                              hal::mainEncoderScale(), hal::mainEncoderScale(),
+                                                              hal::mainEncoderScale(), hal::mainEncoderScale()}};
+    // Weather for refraction while the weather station gives no reading (the mount configuration's);
+    // unset: the correction set's annual means.
+    bool has_default_weather = false;
+    corr::Weather default_weather;
     // Integral action and load compensation (firmware/servo_law.hpp; defaults: off).
     ServoLawParams law;
 };
@@ -90,6 +97,8 @@ public:
     // Corrections (seed Appendix B): the set in force is buffer->active(); a newly published set is
     // swapped in at the start of a tick. nullptr: no corrections (pass-through).
     void setCorrections(corr::CorrectionBuffer* buffer);
+    // True once a correction set is in force (a buffer with a published set).
+    bool hasSet() const { return set() != nullptr; }
     // Parameters of the nominal geometry (the cone correction rescales their lower joints); the
     // default geometry's unless a loaded geometry is used.
     void setNominalParams(const kin::GeometryParams& p) { m_nominal_params = p; }

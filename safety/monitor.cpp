@@ -7,6 +7,10 @@ static_assert(hal::kNodeAbsent == kNodeNotMonitored, "an absent slot is a node n
 
 SafetyMonitor::SafetyMonitor(const kin::Geometry& g, const MonitorDevices& dev, const Limits& lim,
                              const hal::EncoderScale& aux_scale)
+    : SafetyMonitor(g, dev, lim, std::array<hal::EncoderScale, kin::kJackCount>{{aux_scale, aux_scale, aux_scale, aux_scale, aux_scale, aux_scale}}) {}
+
+SafetyMonitor::SafetyMonitor(const kin::Geometry& g, const MonitorDevices& dev, const Limits& lim,
+                             const std::array<hal::EncoderScale, kin::kJackCount>& aux_scale)
     : m_dev(dev), m_sup(g, lim, aux_scale) {
     bool ok = m_dev.limits != nullptr;
     for (int i = 0; i < kin::kJacks; ++i) ok = ok && m_dev.aux[static_cast<std::size_t>(i)] && m_dev.drives[static_cast<std::size_t>(i)];

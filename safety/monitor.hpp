@@ -40,6 +40,8 @@ class SafetyMonitor {
 public:
     SafetyMonitor(const kin::Geometry& g, const MonitorDevices& dev, const Limits& lim = Limits(),
                   const hal::EncoderScale& aux_scale = hal::auxEncoderScale());
+    SafetyMonitor(const kin::Geometry& g, const MonitorDevices& dev, const Limits& lim,
+                  const std::array<hal::EncoderScale, kin::kJackCount>& aux_scale);
 
     // False when a required device is missing (then tick() vetoes everything).
     bool configured() const { return m_configured; }

@@ -126,6 +126,10 @@ kin::FkOptions supervisorFkOptions() {
 }  // namespace
 
 Supervisor::Supervisor(const kin::Geometry& g, const Limits& lim, const hal::EncoderScale& aux_scale)
+    : m_g(g), m_lim(lim), m_scale{{aux_scale, aux_scale, aux_scale, aux_scale, aux_scale, aux_scale}},
+      m_fk(m_g, supervisorFkOptions()) {}
+
+Supervisor::Supervisor(const kin::Geometry& g, const Limits& lim, const std::array<hal::EncoderScale, kin::kJackCount>& aux_scale)
     : m_g(g), m_lim(lim), m_scale(aux_scale), m_fk(m_g, supervisorFkOptions()) {}
 
 void Supervisor::raise(Cause c, int index, double value, double limit) {
@@ -202,12 +206,13 @@ bool Supervisor::readAuxLengths(const Input& in) {
         } else if (r.timestamp_ns < oldest_ok_ns) {
             raise(Cause::AuxInvalid, i, static_cast<double>(in.now_ns - r.timestamp_ns) * 1e-9, m_lim.aux_max_age_s);
             ok = false;
-        } else if (r.counts <= m_scale.min_count || r.counts >= m_scale.max_count) {
+        } else if (r.counts <= m_scale[static_cast<std::size_t>(i)].min_count ||
+                   r.counts >= m_scale[static_cast<std::size_t>(i)].max_count) {
             // At (or beyond) the end of the encoder's range the reading is saturated: out of range.
             raise(Cause::AuxInvalid, i, static_cast<double>(r.counts), 0.0);
             ok = false;
         } else {
-            m_L[static_cast<std::size_t>(i)] = m_scale.toMetres(r.counts);
+            m_L[static_cast<std::size_t>(i)] = m_scale[static_cast<std::size_t>(i)].toMetres(r.counts);
         }
     }
     if (!ok) return false;

@@ -98,6 +98,8 @@ public:
     // The geometry is copied: the supervisor owns its geometry, its FK and its state.
     explicit Supervisor(const kin::Geometry& g, const Limits& lim = Limits(),
                         const hal::EncoderScale& aux_scale = hal::auxEncoderScale());
+    // Each jack's auxiliary encoder with its own calibration.
+    Supervisor(const kin::Geometry& g, const Limits& lim, const std::array<hal::EncoderScale, kin::kJackCount>& aux_scale);
 
     // One tick. Never allocates. The returned reference stays valid until the next call.
     const Output& tick(const Input& in);
@@ -145,7 +147,7 @@ private:
 
     kin::Geometry m_g;
     Limits m_lim;
-    hal::EncoderScale m_scale;
+    std::array<hal::EncoderScale, kin::kJackCount> m_scale;
     kin::ForwardKinematics m_fk;
     Output m_out;
     FaultLog m_log;

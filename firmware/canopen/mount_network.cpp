@@ -6,13 +6,13 @@ namespace canopen {
 namespace {
 DriveParams driveParams(int i, const NetworkParams& p) {
     DriveParams d;
-    d.node = static_cast<std::uint8_t>(kDriveNodeBase + i);
+    d.node = p.nodes.drive[i];
     d.scale = p.main_scale[static_cast<std::size_t>(i)];
     return d;
 }
 EncoderParams encParams(int i, const NetworkParams& p) {
     EncoderParams e;
-    e.node = static_cast<std::uint8_t>(kEncoderNodeBase + i);
+    e.node = p.nodes.encoder[i];
     e.scale = p.aux_scale[static_cast<std::size_t>(i)];
     return e;
 }
@@ -25,23 +25,23 @@ MountNetwork::MountNetwork(hal::CanBus& can0, hal::CanBus& can1, const NetworkPa
                Cia402Drive(driveParams(3, p)), Cia402Drive(driveParams(4, p)), Cia402Drive(driveParams(5, p))}},
       m_aux{{Cia406Encoder(encParams(0, p)), Cia406Encoder(encParams(1, p)), Cia406Encoder(encParams(2, p)),
              Cia406Encoder(encParams(3, p)), Cia406Encoder(encParams(4, p)), Cia406Encoder(encParams(5, p))}},
-      m_io(kIoNode),
-      m_sensors(kSensorNode) {
+      m_io(p.nodes.io),
+      m_sensors(p.nodes.sensor) {
     NodeConfig c;
     auto slot = [this](std::size_t s, const Master& m, int node) {
         if (node >= 0) m_slots[s] = Slot{&m, static_cast<std::size_t>(node)};
     };
     for (int i = 0; i < kin::kJacks; ++i) {
-        driveNodeConfig(static_cast<std::uint8_t>(kDriveNodeBase + i), p.timing, c);
+        driveNodeConfig(p.nodes.drive[i], p.timing, c);
         slot(hal::kSlotDrive0 + static_cast<std::size_t>(i), m_m0, m_m0.addNode(c, &m_drive[static_cast<std::size_t>(i)]));
     }
     for (int i = 0; i < kin::kJacks; ++i) {
-        encoderNodeConfig(static_cast<std::uint8_t>(kEncoderNodeBase + i), p.timing, c);
+        encoderNodeConfig(p.nodes.encoder[i], p.timing, c);
         slot(hal::kSlotAux0 + static_cast<std::size_t>(i), m_m1, m_m1.addNode(c, &m_aux[static_cast<std::size_t>(i)]));
     }
-    ioNodeConfig(kIoNode, p.timing, c);
+    ioNodeConfig(p.nodes.io, p.timing, c);
     slot(hal::kSlotIo, m_m1, m_m1.addNode(c, &m_io));
-    sensorNodeConfig(kSensorNode, p.timing, c);
+    sensorNodeConfig(p.nodes.sensor, p.timing, c);
     m_m1.addNode(c, &m_sensors);
 }
 

@@ -21,6 +21,7 @@ struct NetworkParams {
     MasterConfig master;
     std::array<hal::EncoderScale, kin::kJackCount> main_scale{};  // per jack (calibration offsets)
     std::array<hal::EncoderScale, kin::kJackCount> aux_scale{};
+    NodeIds nodes;
     NetworkParams() {
         main_scale.fill(hal::mainEncoderScale());
         aux_scale.fill(hal::auxEncoderScale());

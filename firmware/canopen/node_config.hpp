@@ -13,6 +13,15 @@ constexpr std::uint8_t kDriveNodeBase = 0x01;
 constexpr std::uint8_t kEncoderNodeBase = 0x11;
 constexpr std::uint8_t kIoNode = 0x20;
 constexpr std::uint8_t kSensorNode = 0x21;
+// The node ids of one mount (the plan above unless its configuration names others).
+struct NodeIds {
+    std::uint8_t drive[6] = {kDriveNodeBase + 0, kDriveNodeBase + 1, kDriveNodeBase + 2,
+                             kDriveNodeBase + 3, kDriveNodeBase + 4, kDriveNodeBase + 5};
+    std::uint8_t encoder[6] = {kEncoderNodeBase + 0, kEncoderNodeBase + 1, kEncoderNodeBase + 2,
+                               kEncoderNodeBase + 3, kEncoderNodeBase + 4, kEncoderNodeBase + 5};
+    std::uint8_t io = kIoNode;
+    std::uint8_t sensor = kSensorNode;
+};
 
 // Identities (0x1018:01 vendor, :02 product) of the mount's nodes; the simulated nodes report these.
 constexpr std::uint32_t kVendorId = 0x00A1B1BA;

@@ -49,6 +49,11 @@ Command trackCommand(const Request& r) {
 // CORR switches and mode, DUT1, SITE: applied here at once (nothing moves), replied Done.
 Exec ControllerBackend::applySetting(const Request& r, char* reply, std::size_t cap) {
     corr::Switches sw = m_ctrl.servo().state().switches;
+    if ((r.op == Op::CorrSwitch || r.op == Op::CorrMode) && !m_ctrl.servo().hasSet()) {
+        // Switches of corrections that have no parameters would read as applied while nothing is.
+        formatError(reply, cap, ErrCode::Rejected, "CORR refused: no correction set is loaded (CORR LOAD PATH first)");
+        return Exec::Done;
+    }
     switch (r.op) {
         case Op::CorrSwitch:
             sw.enabled = r.on ? (sw.enabled | r.corr_bits) : (sw.enabled & ~r.corr_bits);

@@ -33,6 +33,11 @@ public:
 
     double dut1() const { return m_dut1_s; }
     const kin::Site& site() const { return m_site; }
+    // The configured site, before the loop (SITE over the TCS may change it later).
+    void configureSite(const kin::Site& s) {
+        m_site = s;
+        m_ctrl.modes().tracker().setSite(m_site, m_dut1_s);
+    }
     std::int64_t utcNs() const { return m_utc_ns; }
     void setUtcNs(std::int64_t utc_ns) { m_utc_ns = utc_ns; }  // the board's UTC, each tick (0: none)
     const TelemetryRecord& latest() const { return m_latest; }

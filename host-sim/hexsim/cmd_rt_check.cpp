@@ -1,4 +1,4 @@
-// hexsim rt-check SECONDS [--start stow|neutral] [--sequence ...] [--listen ADDR:PORT [--allow CIDR,...]]
+// hexsim rt-check SECONDS [--config FILE] [--start stow|neutral] [--sequence ...] [--listen ADDR:PORT [--allow CIDR,...]]
 // [--clock real|sim]: the target's loop (fw::AcuProgram, as in hexacu) against the simulated CANopen
 // nodes on the in-process bus (sim::SimCanNetwork, sim::SimMountNodes, plants stepped at each SYNC,
 // starting stowed or at neutral), printing the wake-up latency distribution and the missed deadlines
@@ -15,6 +15,7 @@
 #include "hal/posix_clock.hpp"
 #include "host-sim/sim/can_nodes.hpp"
 #include "host-sim/sim/cli.hpp"
+#include "host-sim/sim/mount_file.hpp"
 #include "kinematics/ik.hpp"
 
 namespace {
@@ -69,6 +70,7 @@ struct Args {
     bool stowed = true;
     bool sim_clock = false;
     fw::AcuProgramOptions opt;
+    std::string config;
 };
 
 int parseArgs(int argc, char** argv, Args& a) {
@@ -81,7 +83,9 @@ int parseArgs(int argc, char** argv, Args& a) {
         const std::string o = argv[i];
         if (i + 1 >= argc) return usage("option needs a value: " + o);
         const char* v = argv[++i];
-        if (o == "--sequence") {
+        if (o == "--config") {
+            a.config = v;
+        } else if (o == "--sequence") {
             if (!a.opt.sequence.parse(v)) return usage(std::string("bad --sequence '") + v + "'");
         } else if (o == "--listen" || o == "--allow") {
             const char*& dst = o == "--listen" ? a.opt.listen : a.opt.allow;
@@ -110,22 +114,30 @@ int parseArgs(int argc, char** argv, Args& a) {
 // each SYNC. On the heap before init (they would add about 0.4 MB of statics).
 class SimulatedMount final : public fw::InProcessNodes {
 public:
-    SimulatedMount(hal::CanBus& can0, hal::CanBus& can1, bool stowed) {
+    // mount: the configured one (geometry, encoders as calibrated, node ids); nullptr: the built-in.
+    SimulatedMount(hal::CanBus& can0, hal::CanBus& can1, bool stowed, const sim::MountFile* mount) {
         kin::Geometry g;
-        kin::buildGeometry(kin::kDefaultGeometry, g);
+        if (kin::buildGeometry(mount ? mount->geometry : kin::kDefaultGeometry, g) != kin::GeometryError::Ok)
+            (void)kin::buildGeometry(kin::kDefaultGeometry, g);  // a loaded geometry was built by loadMount: not reached
         kin::Pose pose;  // neutral: the identity pose (zenith, hexpol 0)
         if (stowed) pose.t = kin::Vec3(0, 0, g.stow_dz);
         kin::LegSet legs;
         kin::inverseKinematics(g, pose, legs);
         sim::JackPlantParams pp;
-        pp.min_length_m = 2.79;  // the retracted stop 10 mm beyond stow, as in the simulation's board
+        pp.min_length_m = g.leg_min - 0.01;  // the retracted stop 10 mm beyond stow, as in the simulation's board
+        pp.max_length_m = g.leg_max;
         std::array<sim::JackPlant*, kin::kJacks> ptr{};
         for (int i = 0; i < kin::kJacks; ++i) {
             const std::size_t k = static_cast<std::size_t>(i);
+            if (mount) {
+                pp.main_scale = mount->setup.servo.main_scale[k];
+                pp.aux_scale = mount->setup.aux_scale[k];
+            }
             m_plants[k] = sim::JackPlant(pp, legs.length[i]);
             ptr[k] = &m_plants[k];
         }
-        m_nodes = std::make_unique<sim::SimMountNodes>(ptr, can0, can1);
+        m_nodes = std::make_unique<sim::SimMountNodes>(ptr, can0, can1,
+                                                       mount ? mount->setup.network.nodes : fw::canopen::NodeIds());
     }
     void powerOn(std::int64_t now_ns) override { m_nodes->powerOn(now_ns); }
     void afterTransmit(std::int64_t now_ns) override { m_nodes->process(now_ns, true); }
@@ -140,12 +152,10 @@ private:
 // together, which a heartbeat timeout would report as a lost node: here it measures the host's
 // scheduling, not the nodes. 5 s both ways (the master consumes the nodes' 50 ms heartbeats, the drives
 // the master's); the target's bus keeps 125 ms.
-fw::canopen::NetworkParams rtCheckNetwork() {
-    fw::canopen::NetworkParams np;
+void rtCheckNetwork(fw::canopen::NetworkParams& np) {
     np.master.heartbeat_timeout_num = 100;
     np.master.heartbeat_timeout_den = 1;
     np.timing.master_heartbeat_timeout_ms = 5000;
-    return np;
 }
 
 void printReport(const Args& a, const fw::AcuRunStats& st, const CycleHistograms& h) {
@@ -166,14 +176,30 @@ void printReport(const Args& a, const fw::AcuRunStats& st, const CycleHistograms
 int cmdRtCheck(int argc, char** argv) {
     Args a;
     if (const int rc = parseArgs(argc, argv, a)) return rc;
+    std::unique_ptr<sim::MountFile> mount;  // the configured mount (docs/configuration.md)
+    fw::MountSetup setup;
+    if (!a.config.empty()) {
+        mount.reset(new sim::MountFile());
+        std::string err;
+        if (!sim::loadMountFile(a.config, *mount, err)) return usage(err);
+        setup = mount->setup;
+    }
+    rtCheckNetwork(setup.network);
     static hal::PosixClock real_clock;
     static sim::SimClock sim_clock;
     hal::Clock& clock = a.sim_clock ? static_cast<hal::Clock&>(sim_clock) : real_clock;
     static hal::MonotonicCpuTimer cpu;
     static sim::SimCanNetwork n0("can0", clock), n1("can1", clock);
-    static fw::AcuProgram acu(*n0.attach(), *n1.attach(), clock, cpu, rtCheckNetwork());
-    SimulatedMount mount(*n0.attach(), *n1.attach(), a.stowed);
-    acu.setNodes(&mount);
+    static fw::AcuProgram acu(*n0.attach(), *n1.attach(), clock, cpu, setup);
+    SimulatedMount nodes(*n0.attach(), *n1.attach(), a.stowed, mount.get());
+    acu.setNodes(&nodes);
+    if (mount) {
+        char state[fw::kConfigPathBytes + 16] = {};
+        if (mount->cfg.log_dir[0]) std::snprintf(state, sizeof state, "%s/active_set", mount->cfg.log_dir);
+        char why[fw::kCorrPathBytes + 400];
+        if (!acu.setupCorrections(mount->cfg.set_dir, state, mount->cfg.corrections_file, why, sizeof why))
+            return usage(std::string("correction set refused, not starting: ") + why);
+    }
     char why[256];
     if (a.opt.listen && !acu.listen(a.opt.listen, a.opt.allow, why, sizeof why)) return usage(why);
     CycleHistograms h;
@@ -189,6 +215,6 @@ int cmdRtCheck(int argc, char** argv) {
 
 const sim::CliRegistrar kRegRtCheck(sim::hexsimCommands(),
                                     {"rt-check", cmdRtCheck,
-                                     "rt-check SECONDS [--start stow|neutral] [--sequence ...] [--listen ADDR:PORT [--allow CIDR,...]] "
+                                     "rt-check SECONDS [--config FILE] [--start stow|neutral] [--sequence ...] [--listen ADDR:PORT [--allow CIDR,...]] "
                                      "[--clock real|sim]: the target's 5 ms loop against the simulated nodes (docs/performance.md)"});
 }  // namespace

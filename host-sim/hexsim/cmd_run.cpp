@@ -1,5 +1,6 @@
-// hexsim run [--scenario FILE] [--seed N] [--telemetry FILE.csv] [--realtime] [--timings] [--direct] [--corrections FILE] [--plant FILE] [--wind SPEED_MPS[,FROM_DEG]]: a scenario
-// in lock-step against the simulated mount, with a summary table (docs/sim.md).
+// hexsim run [--config FILE] [--scenario FILE] [--seed N] [--telemetry FILE.csv] [--realtime] [--timings] [--direct] [--corrections FILE] [--plant FILE] [--wind SPEED_MPS[,FROM_DEG]]: a scenario
+// in lock-step against the simulated mount (the configured one with --config: docs/configuration.md),
+// with a summary table (docs/sim.md).
 #include <unistd.h>
 
 #include <chrono>
@@ -8,11 +9,13 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <sys/stat.h>
 
 #include "host-sim/sim/cli.hpp"
+#include "host-sim/sim/mount_file.hpp"
 #include "host-sim/sim/plant_file.hpp"
 #include "host-sim/sim/run.hpp"
 #include "host-sim/sim/text_file.hpp"
@@ -27,7 +30,7 @@ int cmdRun(int argc, char** argv) {
     int a = 0;
     std::string scenario_file, csv = "build/sim/telemetry.csv";
     bool realtime = false, timings = false, direct = false;
-    std::string corrections_file, plant_file;
+    std::string corrections_file, plant_file, config_file;
     double wind_mps = -1, wind_from_deg = 0;
     unsigned long seed = 1;
     for (; a < argc; ++a) {
@@ -37,6 +40,7 @@ int cmdRun(int argc, char** argv) {
             return argv[++a];
         };
         if (o == "--scenario") scenario_file = value("--scenario");
+        else if (o == "--config") config_file = value("--config");
         else if (o == "--telemetry") csv = value("--telemetry");
         else if (o == "--seed") {
             const char* v = value("--seed");
@@ -70,6 +74,16 @@ int cmdRun(int argc, char** argv) {
             return 2;
         }
     }
+    std::unique_ptr<sim::MountFile> mount;  // the configured mount (docs/configuration.md)
+    if (!config_file.empty()) {
+        mount.reset(new sim::MountFile());
+        std::string merr;
+        if (!sim::loadMountFile(config_file, *mount, merr)) {
+            std::fprintf(stderr, "hexsim: %s\n", merr.c_str());
+            return 2;
+        }
+        if (corrections_file.empty()) corrections_file = mount->cfg.corrections_file;
+    }
     sim::Scenario sc;
     std::string err;
     if (!sim::loadScenario(scenario_file, sc, err)) {
@@ -89,12 +103,14 @@ int cmdRun(int argc, char** argv) {
         cfg.wind = plant.wind;
         if (plant.has_servo) fw::applyGains(plant.gains, cfg.servo);
     }
+    if (mount) sim::applyMount(*mount, cfg);
     cfg.wind_seed = seed;  // the gusts (realistic plant)
     if (wind_mps >= 0) {
         cfg.wind.speed_mps = wind_mps;
         cfg.wind.from_deg = wind_from_deg;
     }
     sim::SimBoard board(cfg);
+    if (mount) board.controller().modes().tracker().setSite(mount->setup.site, 0.0);
     if (!corrections_file.empty()) {  // a correction set at start-up (docs/corrections.md)
         std::string ctext, rerr;
         if (!sim::readTextFile(corrections_file, sim::kCorrectionFileLimits, ctext, rerr)) {
@@ -141,5 +157,5 @@ int cmdRun(int argc, char** argv) {
 }
 
 const sim::CliRegistrar kRegRun(sim::hexsimCommands(),
-                                {"run", cmdRun, "run [--scenario FILE] [--seed N] [--telemetry FILE.csv] [--realtime] [--timings] [--direct] [--corrections FILE] [--plant FILE] [--wind SPEED_MPS[,FROM_DEG]]: a scenario against the simulated mount"});
+                                {"run", cmdRun, "run [--config FILE] [--scenario FILE] [--seed N] [--telemetry FILE.csv] [--realtime] [--timings] [--direct] [--corrections FILE] [--plant FILE] [--wind SPEED_MPS[,FROM_DEG]]: a scenario against the simulated mount"});
 }  // namespace

@@ -1,19 +1,20 @@
 // hexsim serve [--listen ADDR:PORT] [--allow CIDR,...] [--watch CIDR,...] [--set-dir DIR] [--idle-timeout S]
 // [--start stow|neutral] [--duration S]: the controller with the simulated mount in real time (one 5 ms
 // tick per 5 ms of wall time), serving the TCS interface (docs/icd.md), with the simulator-only SIM FAULT
-// and CORR LOAD (files from --set-dir only, read by host-sim/corr_loader's worker) commands.
+// and CORR LOAD (files from --set-dir only, read by fw::CorrLoader's worker, firmware/corr_loader.*) commands.
 #include <signal.h>
 #include <time.h>
 
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <memory>
 #include <string>
 
+#include "firmware/corr_loader.hpp"
 #include "firmware/tcs/controller_backend.hpp"
 #include "hal/tcp_server.hpp"
 #include "host-sim/sim/cli.hpp"
-#include "host-sim/sim/corr_loader.hpp"
 #include "host-sim/sim/sim_board.hpp"
 #include "kinematics/sky.hpp"
 
@@ -44,12 +45,14 @@ public:
     bool backgroundDone(char* reply, std::size_t cap) override { return m_loader.done(reply, cap); }
 
     void status(fw::tcs::StatusSnapshot& out) override { m_base.status(out); }
-    sim::CorrLoader& loader() { return m_loader; }
+    fw::CorrLoader& loader() { return m_loader; }
 
 private:
     sim::SimBoard& m_board;
     fw::tcs::ControllerBackend m_base;
-    sim::CorrLoader m_loader{m_board.corrections()};
+    // The parser's own cap (corr::kMaxFileBytes); the pages are touched only as far as a file fills them.
+    std::unique_ptr<char[]> m_text{new char[corr::kMaxFileBytes]};
+    fw::CorrLoader m_loader{m_board.corrections(), m_text.get(), corr::kMaxFileBytes};
 };
 
 int usage(const char* why) {
@@ -112,8 +115,8 @@ int cmdServe(int argc, char** argv) {
     char why[fw::tcs::kMaxReason] = {};
     if (!tcs.allowlist().parse(allow.c_str(), why)) return usage(why);
     if (!watch.empty() && !tcs.watchlist().parse(watch.c_str(), why)) return usage((std::string("--watch: ") + why).c_str());
-    std::string dir_why;
-    if (!backend.loader().setDirectory(set_dir, dir_why)) return usage(dir_why.c_str());
+    char dir_why[fw::kCorrPathBytes + 100];
+    if (!backend.loader().setDirectory(set_dir.c_str(), dir_why, sizeof dir_why)) return usage(dir_why);
     if (io.listen(addr, port) != hal::Status::Ok) {
         std::fprintf(stderr, "hexsim: cannot listen on %s: %s\n", listen.c_str(), std::strerror(io.lastErrno()));
         return 1;

@@ -634,18 +634,19 @@ std::array<const JackPlant*, 6> constPlants(const std::array<JackPlant*, 6>& p) 
 }
 }  // namespace
 
-SimMountNodes::SimMountNodes(std::array<JackPlant*, 6> plants, hal::CanBus& can0, hal::CanBus& can1)
+SimMountNodes::SimMountNodes(std::array<JackPlant*, 6> plants, hal::CanBus& can0, hal::CanBus& can1,
+                             const fw::canopen::NodeIds& ids)
     : m_plants(plants),
       m_can0(can0),
       m_can1(can1),
-      m_drives{{SimDriveNode(kDriveNodeBase + 0, *plants[0]), SimDriveNode(kDriveNodeBase + 1, *plants[1]),
-                SimDriveNode(kDriveNodeBase + 2, *plants[2]), SimDriveNode(kDriveNodeBase + 3, *plants[3]),
-                SimDriveNode(kDriveNodeBase + 4, *plants[4]), SimDriveNode(kDriveNodeBase + 5, *plants[5])}},
-      m_encoders{{SimEncoderNode(kEncoderNodeBase + 0, *plants[0]), SimEncoderNode(kEncoderNodeBase + 1, *plants[1]),
-                  SimEncoderNode(kEncoderNodeBase + 2, *plants[2]), SimEncoderNode(kEncoderNodeBase + 3, *plants[3]),
-                  SimEncoderNode(kEncoderNodeBase + 4, *plants[4]), SimEncoderNode(kEncoderNodeBase + 5, *plants[5])}},
-      m_io(kIoNode, constPlants(plants)),
-      m_sensors(kSensorNode) {
+      m_drives{{SimDriveNode(ids.drive[0], *plants[0]), SimDriveNode(ids.drive[1], *plants[1]),
+                SimDriveNode(ids.drive[2], *plants[2]), SimDriveNode(ids.drive[3], *plants[3]),
+                SimDriveNode(ids.drive[4], *plants[4]), SimDriveNode(ids.drive[5], *plants[5])}},
+      m_encoders{{SimEncoderNode(ids.encoder[0], *plants[0]), SimEncoderNode(ids.encoder[1], *plants[1]),
+                  SimEncoderNode(ids.encoder[2], *plants[2]), SimEncoderNode(ids.encoder[3], *plants[3]),
+                  SimEncoderNode(ids.encoder[4], *plants[4]), SimEncoderNode(ids.encoder[5], *plants[5])}},
+      m_io(ids.io, constPlants(plants)),
+      m_sensors(ids.sensor) {
     for (auto& d : m_drives) m_route0.add(d);
     for (auto& e : m_encoders) m_route1.add(e);
     m_route1.add(m_io);
@@ -692,7 +693,7 @@ SimCanopenLink::SimCanopenLink(std::array<JackPlant*, 6> plants, const hal::Cloc
       m_slave0(m_bus0.attach()),
       m_slave1(m_bus1.attach()),
       m_net(*m_master0, *m_master1, params),
-      m_nodes(plants, *m_slave0, *m_slave1) {}
+      m_nodes(plants, *m_slave0, *m_slave1, params.nodes) {}
 
 bool SimCanopenLink::boot(SimClock& clock, int max_steps) {
     LockstepBoard board(clock, this);

@@ -284,7 +284,8 @@ private:
 // sensor node on can1.
 class SimMountNodes {
 public:
-    SimMountNodes(std::array<JackPlant*, 6> plants, hal::CanBus& can0, hal::CanBus& can1);
+    SimMountNodes(std::array<JackPlant*, 6> plants, hal::CanBus& can0, hal::CanBus& can1,
+                  const fw::canopen::NodeIds& ids = fw::canopen::NodeIds());
     void powerOn(std::int64_t now_ns);
     // Drain both buses, run every node's timers. With step_plants, each SYNC on can0 also steps the
     // plants by one dt after the PDOs are sampled (the separate-process mode: the SYNC is the clock).

@@ -30,7 +30,14 @@ SimBoard::SimBoard(const SimConfig& cfg) : m_cfg(cfg) {
         corr::Values v;
         corr::jackInverse(*cfg.plant_jack_errors, corr::Switches{}, in, legs.length, start_len, v);
     }
-    for (int i = 0; i < 6; ++i) m_plants[i] = JackPlant(cfg.plant, start_len[i]);
+    for (int i = 0; i < 6; ++i) {
+        JackPlantParams pp = cfg.plant;
+        if (cfg.plant_scales) {
+            pp.main_scale = cfg.plant_main_scale[static_cast<std::size_t>(i)];
+            pp.aux_scale = cfg.plant_aux_scale[static_cast<std::size_t>(i)];
+        }
+        m_plants[i] = JackPlant(pp, start_len[i]);
+    }
     fw::Devices dev;
     std::array<const JackPlant*, 6> pp{};
     for (int i = 0; i < 6; ++i) {
@@ -52,13 +59,17 @@ SimBoard::SimBoard(const SimConfig& cfg) : m_cfg(cfg) {
     if (cfg.canopen) {
         std::array<JackPlant*, 6> plants{};
         for (int i = 0; i < 6; ++i) plants[i] = &m_plants[i];
-        m_link = std::make_unique<SimCanopenLink>(plants, m_clock);
+        fw::canopen::NetworkParams np;
+        np.nodes = cfg.nodes;
+        np.main_scale = cfg.servo.main_scale;  // the drivers' scales: the controller's calibration
+        np.aux_scale = cfg.aux_scale;
+        m_link = std::make_unique<SimCanopenLink>(plants, m_clock, np);
         m_link->nodes().sensors().setSources(m_temps.get(), m_weather.get());  // the sensor node reads these
         m_link->fillDevices(dev);  // drives, main and aux encoders, limit switches, sensors over CANopen
     }
     dev.cpu = cfg.real_cpu_timer ? static_cast<hal::CpuTimer*>(&m_real_cpu) : &m_sim_cpu;
     m_ctrl = std::make_unique<fw::Controller>(m_nominal, dev, cfg.canopen ? fw::canopen::servoConfig(cfg.servo) : cfg.servo,
-                                              cfg.limits);
+                                              cfg.limits, cfg.safety, cfg.aux_scale);
     m_corrections = std::make_unique<corr::CorrectionBuffer>();
     m_ctrl->servo().attachSensors(dev.temperatures, dev.weather);  // over CANopen when cfg.canopen
     m_ctrl->servo().setNominalParams(cfg.controller_geometry);

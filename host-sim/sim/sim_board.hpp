@@ -30,6 +30,14 @@ struct SimConfig {
     bool canopen = false;
     fw::ServoConfig servo;
     fw::ModeLimits limits;
+    // The supervisor's limits and each aux encoder's calibration in the controller (fw::MountSetup).
+    safety::Limits safety;
+    std::array<hal::EncoderScale, 6> aux_scale{{hal::auxEncoderScale(), hal::auxEncoderScale(), hal::auxEncoderScale(),
+                                                hal::auxEncoderScale(), hal::auxEncoderScale(), hal::auxEncoderScale()}};
+    // The encoders as built, per jack (the plant's counts), and the node ids on the simulated buses.
+    bool plant_scales = false;  // false: plant.main_scale / plant.aux_scale for every jack
+    std::array<hal::EncoderScale, 6> plant_main_scale{}, plant_aux_scale{};
+    fw::canopen::NodeIds nodes;
     // Realistic plant (plant.mech.enabled): the platform's mass model for the jack loads, and the
     // wind (mean and von Karman gusts from wind_seed) on it and at the anemometer (docs/plant.md).
     kin::MassModel plant_mass;
