@@ -1,4 +1,4 @@
-// hexsim run [--config FILE] [--scenario FILE] [--seed N] [--telemetry FILE.csv] [--realtime] [--timings] [--direct] [--corrections FILE] [--plant FILE] [--wind SPEED_MPS[,FROM_DEG]]: a scenario
+// hexsim run [--config FILE] [--scenario FILE] [--seed N] [--telemetry FILE.csv] [--realtime] [--timings] [--direct] [--uncalibrated] [--corrections FILE|none] [--plant FILE] [--wind SPEED_MPS[,FROM_DEG]]: a scenario
 // in lock-step against the simulated mount (the configured one with --config: docs/configuration.md),
 // with a summary table (docs/sim.md).
 #include <unistd.h>
@@ -29,7 +29,7 @@ int usage(const char* why) {
 int cmdRun(int argc, char** argv) {
     int a = 0;
     std::string scenario_file, csv = "build/sim/telemetry.csv";
-    bool realtime = false, timings = false, direct = false;
+    bool realtime = false, timings = false, direct = false, uncalibrated = false;
     std::string corrections_file, plant_file, config_file;
     double wind_mps = -1, wind_from_deg = 0;
     unsigned long seed = 1;
@@ -50,6 +50,7 @@ int cmdRun(int argc, char** argv) {
         } else if (o == "--realtime") realtime = true;
         else if (o == "--timings") timings = true;
         else if (o == "--direct") direct = true;
+        else if (o == "--uncalibrated") uncalibrated = true;
         else if (o == "--corrections") corrections_file = value("--corrections");
         else if (o == "--plant") plant_file = value("--plant");
         else if (o == "--wind") {
@@ -83,7 +84,10 @@ int cmdRun(int argc, char** argv) {
             return 2;
         }
         if (corrections_file.empty()) corrections_file = mount->cfg.corrections_file;
+    } else if (uncalibrated) {
+        return usage("--uncalibrated is for a configured mount: give --config FILE too");
     }
+    if (corrections_file == "none") corrections_file.clear();  // no set, not even the configured one
     sim::Scenario sc;
     std::string err;
     if (!sim::loadScenario(scenario_file, sc, err)) {
@@ -103,7 +107,7 @@ int cmdRun(int argc, char** argv) {
         cfg.wind = plant.wind;
         if (plant.has_servo) fw::applyGains(plant.gains, cfg.servo);
     }
-    if (mount) sim::applyMount(*mount, cfg);
+    if (mount) sim::applyMount(*mount, cfg, uncalibrated);
     cfg.wind_seed = seed;  // the gusts (realistic plant)
     if (wind_mps >= 0) {
         cfg.wind.speed_mps = wind_mps;
@@ -157,5 +161,5 @@ int cmdRun(int argc, char** argv) {
 }
 
 const sim::CliRegistrar kRegRun(sim::hexsimCommands(),
-                                {"run", cmdRun, "run [--config FILE] [--scenario FILE] [--seed N] [--telemetry FILE.csv] [--realtime] [--timings] [--direct] [--corrections FILE] [--plant FILE] [--wind SPEED_MPS[,FROM_DEG]]: a scenario against the simulated mount"});
+                                {"run", cmdRun, "run [--config FILE] [--scenario FILE] [--seed N] [--telemetry FILE.csv] [--realtime] [--timings] [--direct] [--uncalibrated] [--corrections FILE|none] [--plant FILE] [--wind SPEED_MPS[,FROM_DEG]]: a scenario against the simulated mount"});
 }  // namespace
