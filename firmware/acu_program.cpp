@@ -62,6 +62,8 @@ bool AcuProgram::setupCorrections(const char* set_dir, const char* state_file, c
     if (active < 0) return false;
     if (active == 0 && boot_set && *boot_set && !m_loader.loadFile(boot_set, why, cap)) return false;
     if (m_corr.swapIfPending()) m_ctrl.servo().setCorrections(&m_corr);  // in force from the first tick, its switches too
+    if (m_loader.activePath()[0])
+        std::printf("hexacu: correction set %s (generation %u)\n", m_loader.activePath(), m_corr.generation());
     return true;
 }
 

@@ -308,8 +308,6 @@ int setupCorrections(fw::AcuProgram& acu) {
         std::snprintf(msg, sizeof msg, "correction set refused, not starting: %s", why);
         return usage("%s", msg);
     }
-    if (acu.corrLoader().activePath()[0])
-        std::printf("hexacu: correction set %s (generation %u)\n", acu.corrLoader().activePath(), acu.corrections().generation());
     return 0;
 }
 

@@ -71,6 +71,7 @@ struct Args {
     bool sim_clock = false;
     fw::AcuProgramOptions opt;
     std::string config;
+    bool auto_sequence = false;  // the measurement's own sequence (no TCS named on the command line)
 };
 
 int parseArgs(int argc, char** argv, Args& a) {
@@ -105,7 +106,10 @@ int parseArgs(int argc, char** argv, Args& a) {
     if (a.opt.listen && !std::strcmp(a.opt.listen, "off")) a.opt.listen = nullptr;
     if (a.opt.allow && !a.opt.listen) return usage("--allow is for the TCS interface: give --listen ADDR:PORT too");
     // A measurement with its own default sequence; with the TCS, control goes to it at once.
-    if (a.opt.sequence.count == 0 && !a.opt.listen) (void)a.opt.sequence.parse("preset:120:45:0,preset:300:75:20,stow");
+    if (a.opt.sequence.count == 0 && !a.opt.listen) {
+        (void)a.opt.sequence.parse("preset:120:45:0,preset:300:75:20,stow");
+        a.auto_sequence = true;
+    }
     a.opt.duration_s = a.seconds;
     return 0;
 }
@@ -183,6 +187,12 @@ int cmdRtCheck(int argc, char** argv) {
         std::string err;
         if (!sim::loadMountFile(a.config, *mount, err)) return usage(err);
         setup = mount->setup;
+        // The configuration's TCS address and allowlist unless the options name others.
+        if (!a.opt.listen && std::strcmp(mount->cfg.tcs_listen, "off")) {
+            a.opt.listen = mount->cfg.tcs_listen;
+            if (!a.opt.allow) a.opt.allow = mount->cfg.tcs_allow;
+            if (a.auto_sequence) a.opt.sequence = fw::AcuSequence();  // with the TCS, control goes to it at once
+        }
     }
     rtCheckNetwork(setup.network);
     static hal::PosixClock real_clock;
