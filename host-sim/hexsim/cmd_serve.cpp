@@ -1,4 +1,4 @@
-// hexsim serve [--listen ADDR:PORT] [--allow CIDR,...] [--watch CIDR,...] [--set-dir DIR] [--idle-timeout S]
+// hexsim serve [--config FILE] [--listen ADDR:PORT] [--allow CIDR,...] [--watch CIDR,...] [--set-dir DIR] [--idle-timeout S]
 // [--start stow|neutral] [--duration S]: the controller with the simulated mount in real time (one 5 ms
 // tick per 5 ms of wall time), serving the TCS interface (docs/icd.md), with the simulator-only SIM FAULT
 // and CORR LOAD (files from --set-dir only, read by fw::CorrLoader's worker, firmware/corr_loader.*) commands.
@@ -15,6 +15,7 @@
 #include "firmware/tcs/controller_backend.hpp"
 #include "hal/tcp_server.hpp"
 #include "host-sim/sim/cli.hpp"
+#include "host-sim/sim/mount_file.hpp"
 #include "host-sim/sim/sim_board.hpp"
 #include "kinematics/sky.hpp"
 
@@ -67,7 +68,7 @@ std::int64_t nowNs(clockid_t id) {
 }
 
 int cmdServe(int argc, char** argv) {
-    std::string listen = "127.0.0.1:7700", allow = "127.0.0.0/8", watch, set_dir;
+    std::string listen = "127.0.0.1:7700", allow = "127.0.0.0/8", watch, set_dir, config;
     fw::tcs::TcsConfig tcfg;
     bool stowed = true;
     double duration = 0;
@@ -89,11 +90,24 @@ int cmdServe(int argc, char** argv) {
                 return usage(("--duration is not a number of seconds >= 0: '" + v + "'").c_str());
         } else if (o == "--set-dir") set_dir = v;
         else if (o == "--watch") watch = v;
+        else if (o == "--config" && config.empty()) config = v;
         else if (o == "--idle-timeout") {
             if (!sim::parseNumber(v.c_str(), tcfg.idle_timeout_s) || !(tcfg.idle_timeout_s >= 0) ||
                 tcfg.idle_timeout_s > fw::tcs::TcsServer::kMaxIdleTimeoutS)
                 return usage(("--idle-timeout is not a number of seconds in 0..1e6: '" + v + "'").c_str());
         } else return usage(("unknown or repeated option '" + o + "'").c_str());
+    }
+    // The configured mount (docs/configuration.md): its TCS address, allowlist and set directory unless
+    // the options name others, its boot set, its geometry, calibration, limits and site.
+    std::unique_ptr<sim::MountFile> mount;
+    if (!config.empty()) {
+        mount.reset(new sim::MountFile());
+        std::string err;
+        if (!sim::loadMountFile(config, *mount, err)) return usage(err.c_str());
+        if (!seen_listen) listen = mount->cfg.tcs_listen;
+        if (!seen_allow) allow = mount->cfg.tcs_allow;
+        if (set_dir.empty()) set_dir = mount->cfg.set_dir;
+        if (listen == "off") return usage("hexsim serve serves the TCS: the configuration's tcs_listen is off (give --listen)");
     }
     std::uint32_t addr = 0;
     std::uint16_t port = 0;
@@ -104,7 +118,10 @@ int cmdServe(int argc, char** argv) {
     // The simulated controller's task times are not the target's: on a shared host a descheduled
     // tick would trip the supervisor's overrun watchdog. Deterministic timer here.
     cfg.real_cpu_timer = false;
+    cfg.canopen = mount != nullptr;  // the configured mount over its node ids and drivers' scales, as on the target
+    if (mount) sim::applyMount(*mount, cfg);
     sim::SimBoard board(cfg);
+    if (mount) board.controller().modes().tracker().setSite(mount->setup.site, 0.0);
     board.clock().setUtc(nowNs(CLOCK_REALTIME));  // the controller's astronomy runs on real UTC here
     if (!board.init()) { std::fprintf(stderr, "hexsim: the controller could not establish its position\n"); return 1; }
     hal::TcpServer io;
@@ -117,6 +134,11 @@ int cmdServe(int argc, char** argv) {
     if (!watch.empty() && !tcs.watchlist().parse(watch.c_str(), why)) return usage((std::string("--watch: ") + why).c_str());
     char dir_why[fw::kCorrPathBytes + 100];
     if (!backend.loader().setDirectory(set_dir.c_str(), dir_why, sizeof dir_why)) return usage(dir_why);
+    if (mount && mount->cfg.corrections_file[0]) {  // the configured set, in force from the first tick
+        if (!backend.loader().loadFile(mount->cfg.corrections_file, dir_why, sizeof dir_why))
+            return usage((std::string("correction set refused, not starting: ") + dir_why).c_str());
+        if (board.corrections().swapIfPending()) board.controller().servo().setCorrections(&board.corrections());
+    }
     if (io.listen(addr, port) != hal::Status::Ok) {
         std::fprintf(stderr, "hexsim: cannot listen on %s: %s\n", listen.c_str(), std::strerror(io.lastErrno()));
         return 1;
@@ -171,5 +193,5 @@ int cmdServe(int argc, char** argv) {
 }
 
 const sim::CliRegistrar kRegServe(sim::hexsimCommands(),
-                                  {"serve", cmdServe, "serve [--listen ADDR:PORT] [--allow CIDR,...] [--watch CIDR,...] [--set-dir DIR] [--idle-timeout S] [--start stow|neutral] [--duration S]: the simulated mount in real time, serving the TCS interface (docs/icd.md)"});
+                                  {"serve", cmdServe, "serve [--config FILE] [--listen ADDR:PORT] [--allow CIDR,...] [--watch CIDR,...] [--set-dir DIR] [--idle-timeout S] [--start stow|neutral] [--duration S]: the simulated mount in real time, serving the TCS interface (docs/icd.md)"});
 }  // namespace

@@ -4,7 +4,7 @@
 # on copies with one bad line in the configuration, the geometry file or the correction set (exit 2
 # naming FILE:LINE; no bus opened: the example names interfaces this machine does not have); hexacu
 # refusing to start on a bad correction set; `hexacu --help` listing every option; `hexsim run
-# --config` of the example. Then the correction sets on the target's loop (fw::AcuProgram, the
+# --config` of the example (and serve, rt-check). Then the correction sets on the target's loop (fw::AcuProgram, the
 # program hexacu runs, here on `hexsim rt-check --config` against the simulated CANopen nodes of the
 # same configured mount): the configured set loaded at boot and in force, CORR LOAD over TCP of a file
 # under the set directory changing the corrections in the telemetry, /dev/zero and /etc/passwd
@@ -94,6 +94,13 @@ grep -qE '^stow +[0-9.]+ .* ok$' <<<"$out" && ok || bad "hexsim run --config: no
 copy "$tmp/bad"; sed -i 's|^el_min_deg .*|el_min_deg abc|' "$tmp/bad/hexacu.conf"
 expect_bad_input "hexsim run --config with a bad line" "$tmp/bad/hexacu.conf:$(grep -n '^el_min_deg' "$ex" | cut -d: -f1):" \
   "$sim" run --config "$tmp/bad/hexacu.conf"
+
+expect_bad_input "hexsim serve --config with a bad line" "$tmp/bad/hexacu.conf:$(grep -n '^el_min_deg' "$ex" | cut -d: -f1):" \
+  "$sim" serve --config "$tmp/bad/hexacu.conf" --listen 127.0.0.1:0 --duration 1
+expect_bad_input "hexsim rt-check --config with a bad line" "$tmp/bad/hexacu.conf:$(grep -n '^el_min_deg' "$ex" | cut -d: -f1):" \
+  "$sim" rt-check 1 --config "$tmp/bad/hexacu.conf"
+out=$(timeout 60 "$sim" serve --config "$ex" --listen 127.0.0.1:0 --duration 2 2>"$tmp/err"); rc=$?
+[ "$rc" -eq 0 ] && grep -q "^hexsim serve: listening on 127.0.0.1:" <<<"$out" && ok || bad "hexsim serve --config $ex: exit $rc: $out $(cat "$tmp/err")"
 
 # --- correction sets on the target's loop -------------------------------------------------------------
 d=$tmp/mount
