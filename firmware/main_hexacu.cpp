@@ -55,7 +55,6 @@ char g_geometry_text[fw::kTargetGeometryMaxBytes];
 fw::MountConfig g_cfg;
 kin::GeometryParams g_geometry = kin::kDefaultGeometry;
 fw::MountSetup g_setup;
-corr::CorrectionSet g_check_set;  // --check-config parses the set here (the program's buffers are not built)
 
 struct Args {
     const char* bus = nullptr;
@@ -122,6 +121,8 @@ int readConfig(Args& a) {
 }
 
 // ---- --check-config ----------------------------------------------------------------------------
+
+char* checkScratch();  // the set's text and the parsed set while checking (below)
 
 const char* src(const fw::MountConfig& c, fw::ConfigKey k, char* buf, std::size_t cap) {
     const int line = c.line[static_cast<int>(k)];
@@ -210,17 +211,18 @@ int checkSet(const fw::MountConfig& c) {
     } else {
         std::size_t size = 0;
         char why[400];
-        static char text[fw::kTargetSetMaxBytes];
-        if (!fw::readBoundedFile(c.corrections_file, text, sizeof text, size, why, sizeof why))
+        char* text = checkScratch();
+        corr::CorrectionSet& set = *new (text + fw::kTargetSetMaxBytes) corr::CorrectionSet();
+        if (!fw::readBoundedFile(c.corrections_file, text, fw::kTargetSetMaxBytes, size, why, sizeof why))
             return usage("config corrections_file: %s", why);
         corr::ParseError pe;
-        if (!corr::parseCorrectionSet(text, size, g_check_set, pe)) {
+        if (!corr::parseCorrectionSet(text, size, set, pe)) {
             std::snprintf(why, sizeof why, "%s:%d: %s", c.corrections_file, pe.line, pe.reason);
             return usage("config %s", why);
         }
         char note[200];
-        std::snprintf(note, sizeof note, "  (checked: label '%s', switches 0x%02x, %s)", g_check_set.label,
-                      g_check_set.defaults.enabled & 0xFFu, g_check_set.defaults.mode == corr::Mode::Optical ? "optical" : "radio");
+        std::snprintf(note, sizeof note, "  (checked: label '%s', switches 0x%02x, %s)", set.label,
+                      set.defaults.enabled & 0xFFu, set.defaults.mode == corr::Mode::Optical ? "optical" : "radio");
         showText(c, fw::ConfigKey::CorrectionsFile, c.corrections_file, note);
     }
     showText(c, fw::ConfigKey::SetDir, c.set_dir, c.set_dir[0] ? "" : "  (CORR LOAD refused)");
@@ -316,6 +318,12 @@ hal::MonotonicCpuTimer g_cpu;
 hal::SocketCan g_can0, g_can1;
 // Built once the configuration is known (placement, no heap): it holds the whole controller.
 alignas(fw::AcuProgram) unsigned char g_acu_storage[sizeof(fw::AcuProgram)];
+// --check-config never builds the program: its storage holds the set being checked (text, then the
+// parsed set), instead of another 4 MB of static buffers locked in memory on every run.
+static_assert(sizeof(g_acu_storage) >= fw::kTargetSetMaxBytes + sizeof(corr::CorrectionSet) + alignof(corr::CorrectionSet),
+              "the program's storage holds a set's text and the set");
+static_assert(fw::kTargetSetMaxBytes % alignof(corr::CorrectionSet) == 0, "the set after the text is aligned");
+char* checkScratch() { return reinterpret_cast<char*>(g_acu_storage); }
 
 }  // namespace
 
