@@ -8,6 +8,7 @@
 // It links the loop libraries only: the same loop against simulated nodes is `hexsim rt-check`.
 // Exit: 0 done (or a valid configuration with --check-config), 2 bad usage / bad configuration / no
 // bus / cannot listen, 3 node lost (heartbeat), 4 boot failed.
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -172,12 +173,15 @@ void showGeometry(const fw::MountConfig& c) {
     (void)kin::buildGeometry(g_geometry, g);  // built once already by loadMount: cannot fail here
     std::printf("geometry\n");
     showText(c, fw::ConfigKey::GeometryFile, c.geometry_file, "  (checked: parsed and built)");
-    double moved = 0;
-    for (int i = 0; i < kin::kJacks; ++i)
+    double moved = 0;  // the largest distance of a lower joint from the built-in one
+    for (int i = 0; i < kin::kJacks; ++i) {
+        double d2 = 0;
         for (int k = 0; k < 3; ++k) {
             const double d = g_geometry.base[i][k] - kin::kDefaultGeometry.base[i][k];
-            if (d * d > moved * moved) moved = d < 0 ? -d : d;
+            d2 += d * d;
         }
+        if (d2 > moved * moved) moved = std::sqrt(d2);
+    }
     std::printf("    C (%.6f, %.6f, %.6f) m; travel %.4f..%.4f m; stow %.4f m; u-joint limit %.2f deg;\n"
                 "    neutral legs %.6f %.6f %.6f %.6f %.6f %.6f m; lower joints up to %.3f mm from the built-in\n",
                 g.c.x(), g.c.y(), g.c.z(), g_geometry.leg_min_m, g_geometry.leg_max_m, g_geometry.stow_length_m,
