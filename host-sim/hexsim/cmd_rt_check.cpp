@@ -72,6 +72,7 @@ struct Args {
     fw::AcuProgramOptions opt;
     std::string config;
     bool auto_sequence = false;  // the measurement's own sequence (no TCS named on the command line)
+    bool listen_given = false;   // --listen (also off) overrides the configuration's tcs_listen
 };
 
 int parseArgs(int argc, char** argv, Args& a) {
@@ -89,6 +90,7 @@ int parseArgs(int argc, char** argv, Args& a) {
         } else if (o == "--sequence") {
             if (!a.opt.sequence.parse(v)) return usage(std::string("bad --sequence '") + v + "'");
         } else if (o == "--listen" || o == "--allow") {
+            if (o == "--listen") a.listen_given = true;
             const char*& dst = o == "--listen" ? a.opt.listen : a.opt.allow;
             if (dst) return usage("repeated option '" + o + "'");
             dst = v;
@@ -188,7 +190,7 @@ int cmdRtCheck(int argc, char** argv) {
         if (!sim::loadMountFile(a.config, *mount, err)) return usage(err);
         setup = mount->setup;
         // The configuration's TCS address and allowlist unless the options name others.
-        if (!a.opt.listen && std::strcmp(mount->cfg.tcs_listen, "off")) {
+        if (!a.listen_given && std::strcmp(mount->cfg.tcs_listen, "off")) {
             a.opt.listen = mount->cfg.tcs_listen;
             if (!a.opt.allow) a.opt.allow = mount->cfg.tcs_allow;
             if (a.auto_sequence) a.opt.sequence = fw::AcuSequence();  // with the TCS, control goes to it at once

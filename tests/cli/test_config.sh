@@ -6,7 +6,7 @@
 # refusing to start on a bad correction set; `hexacu --help` listing every option; `hexsim run
 # --config` of the example (and serve, rt-check). Then the correction sets on the target's loop (fw::AcuProgram, the
 # program hexacu runs, here on `hexsim rt-check --config` against the simulated CANopen nodes of the
-# same configured mount): the configured set loaded at boot and in force, CORR LOAD over TCP of a file
+# same configured mount, on node ids other than the built-in plan): the configured set loaded at boot and in force, CORR LOAD over TCP of a file
 # under the set directory changing the corrections in the telemetry, /dev/zero and /etc/passwd
 # refused, a restart coming back with the set loaded last (the state file in the log directory), and
 # CORR ALL ON refused when no set is loaded. Every wait ends on its event with a generous deadline.
@@ -107,6 +107,8 @@ d=$tmp/mount
 copy "$d"
 mkdir -p "$d/log"
 sed -i 's|^log_dir .*|log_dir log|' "$d/hexacu.conf"
+# Node ids other than the built-in plan: the master and the simulated nodes boot only if both use them.
+sed -i 's|^drive_nodes .*|drive_nodes 0x31 0x32 0x33 0x34 0x35 0x36|; s|^encoder_nodes .*|encoder_nodes 0x41 0x42 0x43 0x44 0x45 0x46|; s|^io_node .*|io_node 0x50|; s|^sensor_node .*|sensor_node 0x51|' "$d/hexacu.conf"
 # A second set: the example with other OT tilts (the corrections in the telemetry change).
 sed 's|^hx_arcsec .*|hx_arcsec 120|; s|^label .*|label second set|' "$d/sets/example.corr" >"$d/sets/second.corr"
 
@@ -199,6 +201,8 @@ run_acu() {
   [ "$rc" -eq 0 ] && ok || bad "$name: rt-check exit $rc: $(tail -n 3 "$tmp/$name.err")"
 }
 run_acu boot 12 "$d/hexacu.conf" load
+grep -q "can0 node 54 operational" "$tmp/boot.err" && grep -q "can1 node 81 operational" "$tmp/boot.err" && ok \
+  || bad "the configured node ids (drive 0x36, sensor 0x51) not booted: $(grep operational "$tmp/boot.err" | head -n 3)"
 grep -qF "hexacu: correction set $(realpath "$d/sets/example.corr") (generation 1)" "$tmp/boot.log" && ok \
   || bad "the configured set not loaded at boot: $(head -n 3 "$tmp/boot.log")"
 [ "$(cat "$d/log/active_set" 2>/dev/null)" = "$(realpath "$d/sets/second.corr")" ] && ok \
