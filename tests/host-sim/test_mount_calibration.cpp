@@ -10,6 +10,7 @@
 #include "CppUTest/TestHarness.h"
 #include "host-sim/sim/mount_file.hpp"
 #include "host-sim/sim/run.hpp"
+#include "host-sim/sim/text_file.hpp"
 
 using namespace sim;
 
@@ -65,4 +66,29 @@ TEST(MountCalibration, TheBuiltInGeometryOnTheSameMountMissesByArcminutes) {
                 p.trk_max_rad / kin::kArcsec, p.trk_rms_rad / kin::kArcsec, p.trk_s);
     CHECK(p.trk_s >= 300);
     CHECK(p.trk_max_rad >= 60.0 * kin::kArcsec);
+}
+
+// The configuration's default weather stands in for a weather station that gives no reading (else
+// the set's annual means): refraction follows its pressure.
+TEST(MountCalibration, TheConfiguredWeatherStandsInForAMissingStation) {
+    static corr::CorrectionSet set;
+    std::string text, err;
+    CHECK_TEXT(readTextFile("docs/examples/sets/example.corr", kCorrectionFileLimits, text, err), err.c_str());
+    double refraction[2] = {};
+    for (int k = 0; k < 2; ++k) {
+        SimConfig cfg;
+        cfg.real_cpu_timer = false;
+        cfg.start_stowed = false;
+        cfg.servo.has_default_weather = k == 1;
+        cfg.servo.default_weather.pressure_hpa = 1020.0;  // the set's annual mean: 680 hPa
+        SimBoard b(cfg);
+        b.weather().setOffline(true);
+        corr::ParseError pe;
+        CHECK(b.corrections().load(text.data(), text.size(), pe));
+        CHECK(b.init());
+        for (int n = 0; n < 400; ++n) b.step();  // 2 s: the 1 Hz slow inputs taken twice
+        refraction[k] = b.controller().servo().state().corrections.del_refraction;
+    }
+    CHECK(refraction[0] != 0.0);
+    DOUBLES_EQUAL(1020.0 / 680.0, refraction[1] / refraction[0], 0.05);
 }
