@@ -225,12 +225,12 @@ bool Hpc::readAux(std::int64_t now) {
     for (int i = 0; i < kin::kJacks; ++i) {
         const std::size_t k = static_cast<std::size_t>(i);
         const std::int64_t c = m_aux_counts[k];
-        if (m_aux_bad[k] || !fresh(m_aux_t[k], now, m_lim.aux_max_age_s) || c <= m_sc.aux.min_count ||
-            c >= m_sc.aux.max_count) {
+        if (m_aux_bad[k] || !fresh(m_aux_t[k], now, m_lim.aux_max_age_s) || c <= m_sc.aux[k].min_count ||
+            c >= m_sc.aux[k].max_count) {
             raise(HpcCause::AuxStale, i, ageS(m_aux_t[k], now), m_lim.aux_max_age_s);
             ok = false;
         } else {
-            m_L[k] = m_sc.aux.toMetres(c);
+            m_L[k] = m_sc.aux[k].toMetres(c);
         }
     }
     return ok;
@@ -330,7 +330,7 @@ void Hpc::checkSpeeds(std::int64_t now) {
 void Hpc::checkMainAux() {
     for (int i = 0; i < kin::kJacks; ++i) {
         const std::size_t k = static_cast<std::size_t>(i);
-        const double d = std::fabs(m_sc.main.toMetres(m_main_counts[k]) - m_L[k]);
+        const double d = std::fabs(m_sc.main[k].toMetres(m_main_counts[k]) - m_L[k]);
         if (d > m_lim.main_aux_max_m) { raise(HpcCause::MainAux, i, d, m_lim.main_aux_max_m); break; }
     }
 }
@@ -340,7 +340,7 @@ void Hpc::checkCommands() {
     for (int i = 0; i < kin::kJacks; ++i) {
         const std::size_t k = static_cast<std::size_t>(i);
         if (m_cmd_t[k] < 0) continue;
-        const double v = std::fabs(static_cast<double>(m_cmd_counts[k]) * m_sc.main.metres_per_count);
+        const double v = std::fabs(static_cast<double>(m_cmd_counts[k]) * m_sc.main[k].metres_per_count);
         if (v > m_lim.command_speed_max_mps) { raise(HpcCause::CommandSpeed, i, v, m_lim.command_speed_max_mps); break; }
     }
 }

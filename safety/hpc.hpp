@@ -104,11 +104,15 @@ struct HpcLimits {
     double recovery_slack_rad = 1.0 * kin::kArcsec;
 };
 
-// The scales of the encoders as built (metres per count, offset); the main scale also gives the
-// commanded velocity (counts/s).
+// The scales of the encoders as built, per jack (metres per count, the calibration's offset: the
+// same calibration as the ACU's, docs/configuration.md); the main scale also gives the commanded
+// velocity (counts/s).
 struct HpcScales {
-    hal::EncoderScale aux = hal::auxEncoderScale();
-    hal::EncoderScale main = hal::mainEncoderScale();
+    std::array<hal::EncoderScale, kin::kJackCount> aux, main;
+    HpcScales() {
+        aux.fill(hal::auxEncoderScale());
+        main.fill(hal::mainEncoderScale());
+    }
 };
 
 // The state PDO (0x1B0, DLC 8), encoded and decoded here (the ACU decodes it with decodeHpcState).

@@ -23,6 +23,7 @@ struct NetworkParams {
     std::array<hal::EncoderScale, kin::kJackCount> main_scale{};  // per jack (calibration offsets)
     std::array<hal::EncoderScale, kin::kJackCount> aux_scale{};
     bool hpc = false;  // an HPC on can1: its state gates the drives (docs/safety.md, "Two levels")
+    NodeIds nodes;
     NetworkParams() {
         main_scale.fill(hal::mainEncoderScale());
         aux_scale.fill(hal::auxEncoderScale());

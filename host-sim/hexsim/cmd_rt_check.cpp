@@ -1,4 +1,4 @@
-// hexsim rt-check SECONDS [--start stow|neutral] [--sequence ...] [--listen ADDR:PORT [--allow CIDR,...]]
+// hexsim rt-check SECONDS [--config FILE] [--start stow|neutral] [--sequence ...] [--listen ADDR:PORT [--allow CIDR,...]]
 // [--clock real|sim] [--rt-priority N] [--rt-cpu N] [--counters] [--histogram FILE]: the target's loop (fw::AcuProgram, as in hexacu) against the simulated CANopen
 // nodes on the in-process bus (sim::SimCanNetwork, sim::SimMountNodes, plants stepped at each SYNC,
 // starting stowed or at neutral), printing the wake-up latency distribution and the missed deadlines
@@ -19,6 +19,7 @@
 #include "hal/posix_clock.hpp"
 #include "host-sim/sim/can_nodes.hpp"
 #include "host-sim/sim/cli.hpp"
+#include "host-sim/sim/mount_file.hpp"
 #include "kinematics/ik.hpp"
 
 namespace {
@@ -77,6 +78,9 @@ struct Args {
     bool counters = false;
     const char* histogram = nullptr;
     fw::AcuProgramOptions opt;
+    std::string config;
+    bool auto_sequence = false;  // the measurement's own sequence (no TCS named on the command line)
+    bool listen_given = false;   // --listen (also off) overrides the configuration's tcs_listen
 };
 
 int parseArgs(int argc, char** argv, Args& a) {
@@ -94,7 +98,9 @@ int parseArgs(int argc, char** argv, Args& a) {
         if (i + 1 >= argc) return usage("option needs a value: " + o);
         const char* v = argv[++i];
         char why[200];
-        if (o == "--rt-priority") {
+        if (o == "--config") {
+            a.config = v;
+        } else if (o == "--rt-priority") {
             if (!fw::parseRtPriority(v, a.opt.rt.priority, why, sizeof why)) return usage(std::string("--rt-priority: ") + why);
         } else if (o == "--rt-cpu") {
             if (!fw::parseRtCpu(v, a.opt.rt.cpu, why, sizeof why) || fw::resolveLoopCpu(a.opt.rt, why, sizeof why) < 0)
@@ -104,6 +110,7 @@ int parseArgs(int argc, char** argv, Args& a) {
         } else if (o == "--sequence") {
             if (!a.opt.sequence.parse(v)) return usage(std::string("bad --sequence '") + v + "'");
         } else if (o == "--listen" || o == "--allow") {
+            if (o == "--listen") a.listen_given = true;
             const char*& dst = o == "--listen" ? a.opt.listen : a.opt.allow;
             if (dst) return usage("repeated option '" + o + "'");
             dst = v;
@@ -121,7 +128,10 @@ int parseArgs(int argc, char** argv, Args& a) {
     if (a.opt.listen && !std::strcmp(a.opt.listen, "off")) a.opt.listen = nullptr;
     if (a.opt.allow && !a.opt.listen) return usage("--allow is for the TCS interface: give --listen ADDR:PORT too");
     // A measurement with its own default sequence; with the TCS, control goes to it at once.
-    if (a.opt.sequence.count == 0 && !a.opt.listen) (void)a.opt.sequence.parse("preset:120:45:0,preset:300:75:20,stow");
+    if (a.opt.sequence.count == 0 && !a.opt.listen) {
+        (void)a.opt.sequence.parse("preset:120:45:0,preset:300:75:20,stow");
+        a.auto_sequence = true;
+    }
     a.opt.duration_s = a.seconds;
     return 0;
 }
@@ -130,22 +140,30 @@ int parseArgs(int argc, char** argv, Args& a) {
 // each SYNC. On the heap before init (they would add about 0.4 MB of statics).
 class SimulatedMount final : public fw::InProcessNodes {
 public:
-    SimulatedMount(hal::CanBus& can0, hal::CanBus& can1, bool stowed) {
+    // mount: the configured one (geometry, encoders as calibrated, node ids); nullptr: the built-in.
+    SimulatedMount(hal::CanBus& can0, hal::CanBus& can1, bool stowed, const sim::MountFile* mount) {
         kin::Geometry g;
-        kin::buildGeometry(kin::kDefaultGeometry, g);
+        if (kin::buildGeometry(mount ? mount->geometry : kin::kDefaultGeometry, g) != kin::GeometryError::Ok)
+            (void)kin::buildGeometry(kin::kDefaultGeometry, g);  // a loaded geometry was built by loadMount: not reached
         kin::Pose pose;  // neutral: the identity pose (zenith, hexpol 0)
         if (stowed) pose.t = kin::Vec3(0, 0, g.stow_dz);
         kin::LegSet legs;
         kin::inverseKinematics(g, pose, legs);
         sim::JackPlantParams pp;
-        pp.min_length_m = 2.79;  // the retracted stop 10 mm beyond stow, as in the simulation's board
+        pp.min_length_m = g.leg_min - 0.01;  // the retracted stop 10 mm beyond stow, as in the simulation's board
+        pp.max_length_m = g.leg_max;
         std::array<sim::JackPlant*, kin::kJacks> ptr{};
         for (int i = 0; i < kin::kJacks; ++i) {
             const std::size_t k = static_cast<std::size_t>(i);
+            if (mount) {
+                pp.main_scale = mount->setup.servo.main_scale[k];
+                pp.aux_scale = mount->setup.aux_scale[k];
+            }
             m_plants[k] = sim::JackPlant(pp, legs.length[i]);
             ptr[k] = &m_plants[k];
         }
-        m_nodes = std::make_unique<sim::SimMountNodes>(ptr, can0, can1);
+        m_nodes = std::make_unique<sim::SimMountNodes>(ptr, can0, can1,
+                                                       mount ? mount->setup.network.nodes : fw::canopen::NodeIds());
     }
     void powerOn(std::int64_t now_ns) override { m_nodes->powerOn(now_ns); }
     void afterTransmit(std::int64_t now_ns) override { m_nodes->process(now_ns, true); }
@@ -160,12 +178,10 @@ private:
 // together, which a heartbeat timeout would report as a lost node: here it measures the host's
 // scheduling, not the nodes. 5 s both ways (the master consumes the nodes' 50 ms heartbeats, the drives
 // the master's); the target's bus keeps 125 ms.
-fw::canopen::NetworkParams rtCheckNetwork() {
-    fw::canopen::NetworkParams np;
+void rtCheckNetwork(fw::canopen::NetworkParams& np) {
     np.master.heartbeat_timeout_num = 100;
     np.master.heartbeat_timeout_den = 1;
     np.timing.master_heartbeat_timeout_ms = 5000;
-    return np;
 }
 
 void printReport(const Args& a, const fw::AcuRunStats& st, const CycleHistograms& h) {
@@ -214,14 +230,36 @@ bool writeHistogram(const char* path, const LatencyHistogram& lat) {
 int cmdRtCheck(int argc, char** argv) {
     Args a;
     if (const int rc = parseArgs(argc, argv, a)) return rc;
+    std::unique_ptr<sim::MountFile> mount;  // the configured mount (docs/configuration.md)
+    fw::MountSetup setup;
+    if (!a.config.empty()) {
+        mount.reset(new sim::MountFile());
+        std::string err;
+        if (!sim::loadMountFile(a.config, *mount, err)) return usage(err);
+        setup = mount->setup;
+        // The configuration's TCS address and allowlist unless the options name others.
+        if (!a.listen_given && std::strcmp(mount->cfg.tcs_listen, "off")) {
+            a.opt.listen = mount->cfg.tcs_listen;
+            if (!a.opt.allow) a.opt.allow = mount->cfg.tcs_allow;
+            if (a.auto_sequence) a.opt.sequence = fw::AcuSequence();  // with the TCS, control goes to it at once
+        }
+    }
+    rtCheckNetwork(setup.network);
     static hal::PosixClock real_clock;
     static sim::SimClock sim_clock;
     hal::Clock& clock = a.sim_clock ? static_cast<hal::Clock&>(sim_clock) : real_clock;
     static hal::MonotonicCpuTimer cpu;
     static sim::SimCanNetwork n0("can0", clock), n1("can1", clock);
-    static fw::AcuProgram acu(*n0.attach(), *n1.attach(), clock, cpu, rtCheckNetwork());
-    SimulatedMount mount(*n0.attach(), *n1.attach(), a.stowed);
-    acu.setNodes(&mount);
+    static fw::AcuProgram acu(*n0.attach(), *n1.attach(), clock, cpu, setup);
+    SimulatedMount nodes(*n0.attach(), *n1.attach(), a.stowed, mount.get());
+    acu.setNodes(&nodes);
+    if (mount) {
+        char state[fw::kConfigPathBytes + 16] = {};
+        if (mount->cfg.log_dir[0]) std::snprintf(state, sizeof state, "%s/active_set", mount->cfg.log_dir);
+        char why[fw::kCorrPathBytes + 400];
+        if (!acu.setupCorrections(mount->cfg.set_dir, state, mount->cfg.corrections_file, why, sizeof why))
+            return usage(std::string("correction set refused, not starting: ") + why);
+    }
     char why[256];
     if (a.opt.listen && !acu.listen(a.opt.listen, a.opt.allow, why, sizeof why)) return usage(why);
     CycleHistograms h;
@@ -248,6 +286,6 @@ int cmdRtCheck(int argc, char** argv) {
 
 const sim::CliRegistrar kRegRtCheck(sim::hexsimCommands(),
                                     {"rt-check", cmdRtCheck,
-                                     "rt-check SECONDS [--start stow|neutral] [--sequence ...] [--listen ADDR:PORT [--allow CIDR,...]] "
+                                     "rt-check SECONDS [--config FILE] [--start stow|neutral] [--sequence ...] [--listen ADDR:PORT [--allow CIDR,...]] "
                                      "[--clock real|sim] [--rt-priority N] [--rt-cpu N] [--counters] [--histogram FILE]: the target's 5 ms loop against the simulated nodes (docs/performance.md)"});
 }  // namespace

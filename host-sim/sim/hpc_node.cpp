@@ -2,13 +2,13 @@
 
 namespace sim {
 
-SimHpcNode::SimHpcNode(const kin::Geometry& g, hal::CanBus& can0, hal::CanBus& can1)
-    : m_g(g), m_can0(can0), m_can1(can1) {
-    m_hpc.emplace(m_g);
+SimHpcNode::SimHpcNode(const kin::Geometry& g, hal::CanBus& can0, hal::CanBus& can1, const safety::HpcScales& scales)
+    : m_g(g), m_sc(scales), m_can0(can0), m_can1(can1) {
+    m_hpc.emplace(m_g, safety::HpcLimits(), m_sc);
 }
 
 void SimHpcNode::restart() {
-    m_hpc.emplace(m_g);
+    m_hpc.emplace(m_g, safety::HpcLimits(), m_sc);
     m_dead = false;
     m_was_released = false;
 }

@@ -12,7 +12,8 @@ namespace sim {
 
 class SimHpcNode {
 public:
-    SimHpcNode(const kin::Geometry& g, hal::CanBus& can0, hal::CanBus& can1);
+    SimHpcNode(const kin::Geometry& g, hal::CanBus& can0, hal::CanBus& can1,
+               const safety::HpcScales& scales = safety::HpcScales());
     // Drain both endpoints into the HPC, run its cycle at now_ns, send what it says. A dead node
     // (killed) hears and says nothing.
     void process(std::int64_t now_ns);
@@ -28,6 +29,7 @@ public:
 
 private:
     kin::Geometry m_g;
+    safety::HpcScales m_sc;
     std::optional<safety::Hpc> m_hpc;  // in place: a restart constructs it again without the heap
     hal::CanBus& m_can0;
     hal::CanBus& m_can1;

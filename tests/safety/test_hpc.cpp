@@ -61,7 +61,7 @@ struct Rig {
         if (send_rpdo)
             for (int i = 0; i < 6; ++i) {
                 hal::CanFrame f = frame(0x201 + static_cast<std::uint32_t>(i), 7);
-                put32(f, 2, static_cast<std::uint32_t>(static_cast<std::int32_t>(std::lround(cmd[i] / sc.main.metres_per_count))));
+                put32(f, 2, static_cast<std::uint32_t>(static_cast<std::int32_t>(std::lround(cmd[i] / sc.main[i].metres_per_count))));
                 hpc.onFrame(0, f, now);
             }
         if (send_sync) {
@@ -72,13 +72,13 @@ struct Rig {
             for (int i = 0; i < 6; ++i) {
                 hal::CanFrame f = frame(0x181 + static_cast<std::uint32_t>(i), 7);
                 f.data[0] = 0x37;
-                put32(f, 2, static_cast<std::uint32_t>(sc.main.toCounts(aux[i] + main_off[i])));
+                put32(f, 2, static_cast<std::uint32_t>(sc.main[i].toCounts(aux[i] + main_off[i])));
                 hpc.onFrame(0, f, now);
             }
         if (send_aux)
             for (int i = 0; i < 6; ++i) {
                 hal::CanFrame f = frame(0x191 + static_cast<std::uint32_t>(i), 4);
-                put32(f, 0, static_cast<std::uint32_t>(sc.aux.toCounts(aux[i])));
+                put32(f, 0, static_cast<std::uint32_t>(sc.aux[i].toCounts(aux[i])));
                 hpc.onFrame(1, f, now);
             }
         if (send_io) {
