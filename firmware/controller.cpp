@@ -1,5 +1,7 @@
 #include "firmware/controller.hpp"
 
+#include <cmath>
+
 namespace fw {
 
 // Every row valid (a function, period >= 1, offset < period) and the budgets of all tasks, were they
@@ -35,7 +37,15 @@ bool Controller::submit(const Command& c) {
 
 void Controller::taskServo(void* p) {
     auto* c = static_cast<Controller*>(p);
-    if (c->m_dev.clock) c->m_modes.setUtc(c->m_dev.clock->utcNs());
+    if (c->m_dev.clock) {
+        const std::int64_t mono = c->m_dev.clock->monotonicNs(), utc = c->m_dev.clock->utcNs();
+        // The target's sky speed only when a step of CLOCK_REALTIME is being caught up (two peeks).
+        double speed = 0;
+        const Mode m = c->m_modes.mode();
+        if ((m == Mode::Track || m == Mode::Protrack) && c->m_sky.needsSpeed(mono, utc)) speed = c->m_modes.skySpeed();
+        const ModeLimits& lim = c->m_modes.limits();
+        c->m_modes.setUtc(c->m_sky.update(mono, utc, speed, SkyTime::Limits{lim.sky_rate, lim.sky_accel}, kTickS));
+    }
     c->m_servo.tick();
 }
 

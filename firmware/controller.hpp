@@ -4,6 +4,7 @@
 #include <array>
 #include "firmware/scheduler.hpp"
 #include "firmware/servo.hpp"
+#include "firmware/sky_time.hpp"
 #include "firmware/telemetry.hpp"
 #include "hal/clock.hpp"
 #include "hal/limit_switches.hpp"
@@ -91,6 +92,8 @@ public:
     std::uint32_t safetyFaults() const { return m_safety_faults; }  // servo faults | latched causes
     const safety::SafetyMonitor& safety() const { return m_monitor; }
     const safety::Output& safetyOutput() const { return m_safety_out; }
+    // The sky time (UTC of the astronomy) and its catch-up after a step of CLOCK_REALTIME.
+    const SkyTime& skyTime() const { return m_sky; }
 
 private:
     // The stages of execute: the supervisor's word, and the commands that are more than one call.
@@ -129,6 +132,7 @@ private:
     bool m_pending_override = false;
     Scheduler m_sched;
     TelemetryRing m_telemetry;
+    SkyTime m_sky;
     Ring<Command, 16> m_queue;
     CommandResult m_last_result = CommandResult::Ok;
     std::uint32_t m_rejected = 0;

@@ -196,6 +196,11 @@ Motion ModeManager::motionNow() const {
     return m;
 }
 
+double ModeManager::skySpeed() const {
+    const Motion m = motionNow();
+    return std::fmax(m.dp.norm(), std::fabs(m.dhexpol));
+}
+
 double ModeManager::coastTime(const Motion& m) const {
     const double v = std::fmax(m.dp.norm(), std::fabs(m.dhexpol));
     double T = std::fmax(kin::kPi * v / (2 * m_lim.sky_accel), kin::kPi * std::sqrt(v / (2 * m_lim.sky_jerk)));

@@ -162,6 +162,8 @@ public:
     // Time left on the path (s), 0 when holding; in tracking modes the join's.
     double remaining() const;
     const ModeLimits& limits() const { return m_lim; }
+    // The setpoint's sky speed now at the normal time rate (rad/s: the larger of pointing and hexpol rate).
+    double skySpeed() const;
     // Checks a pose target against the workspace (the same checks a Preset makes).
     CommandResult checkTarget(const Setpoint& sp) const;
 
