@@ -36,7 +36,7 @@ kin::TimeStatus Tracker::update(std::int64_t utc_ns) {
     }
     // With one epoch (the first second or two after a start) it is used as it is.
     const kin::EarthOrientation slow = m_epochs == 2 ? kin::interpolate(m_epoch[0], m_epoch[1], tt) : m_epoch[0];
-    return m_ap.assemble(utc_ns, m_dut1, m_site, slow);
+    return m_ap.assemble(utc_ns, m_dut1, m_site, slow, m_xp, m_yp);
 }
 
 bool Tracker::advance() {

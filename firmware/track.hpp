@@ -44,7 +44,23 @@ public:
     static constexpr std::int64_t kSlowPeriodNs = 60 * kin::kNsPerSecond;
 
     explicit Tracker(const kin::Site& site = kin::kMaunaLoa, double dut1_s = 0.0) : m_site(site), m_dut1(dut1_s) {}
-    void setSite(const kin::Site& site, double dut1_s) { *this = Tracker(site, dut1_s); }
+    // A new site or DUT1 starts the astrometry afresh (the polar motion in force is kept).
+    void setSite(const kin::Site& site, double dut1_s) {
+        const double xp = m_xp, yp = m_yp;
+        *this = Tracker(site, dut1_s);
+        m_xp = xp;
+        m_yp = yp;
+    }
+    // Earth orientation from the IERS (rad, s): used from the next update() on, without starting afresh
+    // (the slow parts do not depend on it).
+    void setEarthOrientation(double dut1_s, double xp_rad, double yp_rad) {
+        m_dut1 = dut1_s;
+        m_xp = xp_rad;
+        m_yp = yp_rad;
+    }
+    double dut1() const { return m_dut1; }
+    double xp() const { return m_xp; }
+    double yp() const { return m_yp; }
     const kin::Site& site() const { return m_site; }
 
     // 1 Hz: refresh the apparent place for utc_ns (about 2 us; 70 us when it must start afresh).
@@ -67,6 +83,7 @@ public:
 private:
     kin::Site m_site;
     double m_dut1;
+    double m_xp = 0, m_yp = 0;  // polar motion (rad)
     kin::ApparentPlace m_ap;
     // Slow parts at epochs m_epoch_utc[0] and [1] (= [0] + kSlowPeriodNs; m_epochs of them valid) and
     // the one being built for m_next_utc (m_next_parts of 2 done). A slot is read only when complete.
