@@ -126,9 +126,23 @@ void Acu::advanceSettle(std::int64_t now) {
 }
 
 void Acu::advanceRunning(std::int64_t now) {
+    if (m_eop && m_ctrl && m_tick % kTicksPerSecond == 0) applyEop(m_board.clock().utcNs());
+    if (m_backend) {
+        m_backend->setUtcNs(m_board.clock().utcNs());
+        m_backend->setTimeHealth(eopStateName(m_eop_state), m_rec ? m_rec->dropped() : (m_log ? m_log->dropped() : 0));
+    }
     if (m_tcs) serveTcs(now);
     if (m_ctrl) m_ctrl->runTick(m_tick++);
     if (m_backend) m_backend->afterTick();
+    if (m_rec && m_backend && m_backend->latest().tick != m_rec_tick) {  // a new 10 Hz record
+        m_rec_tick = m_backend->latest().tick;
+        tcs::StatusSnapshot s;
+        m_backend->status(s);
+        s.remote = m_tcs ? m_tcs->remote() : false;
+        m_rec->pushTelemetry(s);
+    }
+    logTimeAndModes();
+    if (m_tick % kTicksPerSecond == 0) logTiming();
     if (m_timing.stop_on_node_loss && m_net && m_net->anyLost()) {
         if (m_log) m_log->post(Out::Err, "%.3f s node lost (heartbeat): quick stop, stopping", sinceStart(now));
         m_exit = AcuExit::NodeLost;
@@ -148,7 +162,6 @@ void Acu::serveTcs(std::int64_t now) {
         remote.id = kHandoverId;
         m_handover_sent = m_backend->submitInternal(remote);
     }
-    m_backend->setUtcNs(m_board.clock().utcNs());
     m_tcs->poll(now);  // a command taken here reaches the controller in this tick
 }
 
@@ -198,7 +211,7 @@ void Acu::logFaults() {
     if (log.size() < m_faults_shown) m_faults_shown = 0;  // cleared by a reset
     for (; m_faults_shown < log.size(); ++m_faults_shown) {
         const safety::FaultEntry& e = log.at(m_faults_shown);
-        m_log->post(Out::Out, "%.3f s safety fault %s (index %d, value %g, limit %g)", sinceStart(e.time_ns),
+        m_log->postDurable(Out::Out, "%.3f s safety fault %s (index %d, value %g, limit %g)", sinceStart(e.time_ns),
                     safety::causeName(e.cause), e.index, e.value, e.limit);
     }
 }
@@ -218,6 +231,65 @@ void Acu::logBusEvents() {
     }
 }
 
+// DUT1 and polar motion from the IERS rows for now (1 Hz): the tracker uses them from its next
+// update. Without rows (no file) the DUT1 given over the TCS stays, and the state is a warning.
+void Acu::applyEop(std::int64_t utc_ns) {
+    (void)m_eop->read(m_eop_win);  // false: nothing new, the window in hand still covers today
+    EopState st = EopState::None;
+    if (m_eop_win.n > 0) {
+        const EopValues v = m_eop_win.at(utc_ns);
+        m_ctrl->modes().tracker().setEarthOrientation(v.dut1_s, v.xp_rad, v.yp_rad);
+        st = v.state;
+    }
+    if (m_log && (st != m_eop_state || !m_eop_shown)) {
+        const Tracker& t = m_ctrl->modes().tracker();
+        m_log->postDurable(eopWarning(st) ? Out::Err : Out::Out, "%searth orientation %s: DUT1 %.7f s, xp %.6f\", yp %.6f\"",
+                           eopWarning(st) ? "warning: " : "", eopStateName(st), t.dut1(), t.xp() / kin::kArcsec,
+                           t.yp() / kin::kArcsec);
+    }
+    m_eop_shown = true;
+    m_eop_state = st;
+}
+
+// Mode changes, mode events and steps of CLOCK_REALTIME: into the event log, synced.
+void Acu::logTimeAndModes() {
+    if (!m_log || !m_ctrl) return;
+    const ModeManager& mm = m_ctrl->modes();
+    if (mm.mode() != m_mode_seen) {
+        m_log->postDurable(Out::File, "mode %s -> %s", modeName(m_mode_seen), modeName(mm.mode()));
+        m_mode_seen = mm.mode();
+    }
+    if (mm.lastEvent() != m_event_seen || mm.lastEventUtc() != m_event_utc_seen) {
+        m_event_seen = mm.lastEvent();
+        m_event_utc_seen = mm.lastEventUtc();
+        if (m_event_seen != ModeEvent::None) m_log->postDurable(Out::File, "mode event: %s", modeEventText(m_event_seen));
+    }
+    const SkyTime& sk = m_ctrl->skyTime();
+    if (sk.steps() != m_steps_seen) {
+        m_steps_seen = sk.steps();
+        m_log->postDurable(Out::Err, "clock step: CLOCK_REALTIME moved %+.6f s; the sky time follows within the mount's limits",
+                           static_cast<double>(sk.lastStepNs()) * 1e-9);
+    }
+    if (m_catching_seen && !sk.catchingUp()) m_log->postDurable(Out::Err, "clock step: the sky time is on UTC again");
+    m_catching_seen = sk.catchingUp();
+}
+
+// Overruns and slips of the tasks and missed loop deadlines, once a second when there were new ones.
+void Acu::logTiming() {
+    if (!m_log || !m_ctrl) return;
+    const Scheduler& sc = m_ctrl->scheduler();
+    std::uint32_t ov = 0, sl = 0;
+    for (std::size_t i = 0; i < sc.taskCount(); ++i) {
+        ov += sc.taskStats(i).overruns;
+        sl += sc.taskStats(i).slips;
+    }
+    if (ov != m_overruns_seen || sl != m_slips_seen || m_missed != m_missed_seen)
+        m_log->post(Out::File, "timing: %u task overruns, %u slips, %u loop deadlines missed (totals)", ov, sl, m_missed);
+    m_overruns_seen = ov;
+    m_slips_seen = sl;
+    m_missed_seen = m_missed;
+}
+
 bool runRealTime(Acu& acu, hal::Clock& clock, AcuRunStats& st, WakeObserver observe, void* observe_ctx) {
     std::int64_t deadline = acu.startNs() + kTickNs;
     while (acu.phase() != Acu::Phase::Done) {
@@ -229,6 +301,7 @@ bool runRealTime(Acu& acu, hal::Clock& clock, AcuRunStats& st, WakeObserver obse
         if (late > 0) {
             st.missed += static_cast<std::uint32_t>(late);
             ++st.late_wakeups;
+            acu.noteMissed(static_cast<std::uint32_t>(late));
         }
         if (latency > st.max_wake_latency_ns) st.max_wake_latency_ns = latency;
         deadline += (late + 1) * kTickNs;

@@ -8,6 +8,8 @@
 #include "firmware/canopen/mount_network.hpp"
 #include "firmware/controller.hpp"
 #include "firmware/event_log.hpp"
+#include "firmware/iers.hpp"
+#include "firmware/log_writer.hpp"
 #include "firmware/scheduler.hpp"
 #include "firmware/tcs/controller_backend.hpp"
 #include "firmware/tcs/tcs_server.hpp"
@@ -77,6 +79,13 @@ public:
     // an operator sequence (control goes to the TCS once it is done), an end time (0: none).
     void attachTcs(tcs::ControllerBackend* backend, tcs::TcsServer* server);
     void attachLog(EventLog* log) { m_log = log; }
+    // The log files (telemetry records pushed at 10 Hz; needs the backend of attachTcs, the server
+    // may be nullptr) and the IERS rows from the thread that reads the file (applied at 1 Hz).
+    void attachRecorder(LogWriter* rec) { m_rec = rec; }
+    void attachEop(EopFeed* feed) { m_eop = feed; }
+    // The real-time run skipped deadlines (logged as a slip of the loop).
+    void noteMissed(std::uint32_t periods) { m_missed += periods; }
+    EopState eopState() const { return m_eop_state; }
     void setSequence(const AcuSequence& s) { m_seq = s; }
     void setEnd(std::int64_t end_ns) { m_end_ns = end_ns; }
 
@@ -108,6 +117,9 @@ private:
     void fail(AcuExit why, const char* what);
     void logFaults();
     void logBusEvents();
+    void applyEop(std::int64_t utc_ns);
+    void logTimeAndModes();
+    void logTiming();
     double sinceStart(std::int64_t now) const { return static_cast<double>(now - m_t0) / 1e9; }
 
     AcuBoard& m_board;
@@ -117,6 +129,18 @@ private:
     tcs::ControllerBackend* m_backend = nullptr;
     tcs::TcsServer* m_tcs = nullptr;
     EventLog* m_log = nullptr;
+    LogWriter* m_rec = nullptr;
+    EopFeed* m_eop = nullptr;
+    EopWindow m_eop_win;
+    EopState m_eop_state = EopState::None;
+    bool m_eop_shown = false;
+    Mode m_mode_seen = Mode::Idle;
+    ModeEvent m_event_seen = ModeEvent::None;
+    std::int64_t m_event_utc_seen = 0;
+    std::uint32_t m_steps_seen = 0;
+    bool m_catching_seen = false;
+    std::uint32_t m_rec_tick = 0;  // of the last record logged (0: none yet)
+    std::uint32_t m_missed = 0, m_missed_seen = 0, m_overruns_seen = 0, m_slips_seen = 0;
     AcuSequence m_seq;
     Phase m_phase = Phase::Boot;
     AcuExit m_exit = AcuExit::Done;

@@ -36,7 +36,9 @@ AcuProgram::AcuProgram(hal::CanBus& can0, hal::CanBus& can1, hal::Clock& clock, 
       m_backend(m_ctrl),
       m_tcs(m_io, m_backend),
       m_log("hexacu: "),
+      m_writer(m_log),
       m_acu(*this, &m_ctrl) {
+    m_tcs.setReplyObserver(&AcuProgram::onReply, this);
     Devices dev = devicesOf(m_net, clock, cpu);
     m_ctrl.servo().attachSensors(dev.temperatures, dev.weather);  // thermal and refraction from the sensor node
 }
@@ -71,6 +73,23 @@ bool AcuProgram::listen(const char* listen, const char* allow, char* why, std::s
     return true;
 }
 
+bool AcuProgram::openLogs(const LogSettings& s, char* why, std::size_t cap) {
+    if (!s.dir) return true;
+    if (!m_writer.open(s, why, cap)) return false;
+    std::printf("hexacu: logs in %s (events.log, telemetry.log; %llu bytes x %d files each)\n", s.dir,
+                static_cast<unsigned long long>(s.max_bytes), s.files);
+    return true;
+}
+
+// Every reply to a TCS command into the event log, synced (polls, STATUS and PING, are not logged).
+void AcuProgram::onReply(void* self, std::uint32_t peer, const char* command, const char* reply, std::size_t len) {
+    auto* p = static_cast<AcuProgram*>(self);
+    if (!std::strncmp(command, "STATUS", 6) || !std::strncmp(command, "PING", 4)) return;
+    while (len > 0 && (reply[len - 1] == '\n' || reply[len - 1] == '\r')) --len;
+    p->m_log.postDurable(EventLog::Stream::File, "tcs %u.%u.%u.%u '%s' -> %.*s", (peer >> 24) & 255u, (peer >> 16) & 255u,
+                         (peer >> 8) & 255u, peer & 255u, command, static_cast<int>(len > 120 ? 120 : len), reply);
+}
+
 void AcuProgram::enterRealTime() {
     if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
         std::fprintf(stderr, "hexacu: warning: mlockall failed (%s): pages may fault in the loop\n", std::strerror(errno));
@@ -84,19 +103,31 @@ void AcuProgram::enterRealTime() {
 
 int AcuProgram::run(const AcuProgramOptions& opt, WakeObserver observe, void* observe_ctx) {
     enterRealTime();
-    if (m_listening) m_acu.attachTcs(&m_backend, &m_tcs);
+    // The backend also without a TCS when the telemetry is logged (the records come through it).
+    if (m_listening || m_writer.isOpen()) m_acu.attachTcs(&m_backend, m_listening ? &m_tcs : nullptr);
     m_acu.attachLog(&m_log);
+    m_acu.attachEop(&m_eop_feed);
+    m_log.setClock(&m_clock);
+    const bool writer = m_writer.isOpen() || m_iers;
+    if (m_writer.isOpen()) m_acu.attachRecorder(&m_writer);
+    if (writer) {
+        m_writer.attachIers(m_iers, &m_eop_feed, &m_clock);
+        m_log.setSink(&m_writer);
+    }
     m_acu.setSequence(opt.sequence);
     std::printf("hexacu: buses %s %s%s, booting\n", m_can0.name(), m_can1.name(),
                 m_nodes ? " (simulated nodes, hexsim rt-check)" : "");
     std::fflush(stdout);
-    m_log.startThread();  // before the trap: the thread's stack and state come from the heap
+    // Before the trap: the thread's stack and state come from the heap.
+    if (writer) m_writer.start();
+    else m_log.startThread();
     const std::int64_t t0 = m_clock.monotonicNs();
     if (opt.duration_s > 0) m_acu.setEnd(t0 + static_cast<std::int64_t>(opt.duration_s * 1e9));
     m_acu.start(t0);
     alloc_trap::arm("hexacu: 5 ms loop");
     const bool ok = runRealTime(m_acu, m_clock, m_stats, observe, observe_ctx);
     alloc_trap::disarm();
+    m_writer.stop();
     m_log.stop();
     const int code = ok ? m_acu.exitCode() : 2;
     report(code);
@@ -105,6 +136,8 @@ int AcuProgram::run(const AcuProgramOptions& opt, WakeObserver observe, void* ob
 
 void AcuProgram::report(int exit_code) {
     if (m_log.dropped() > 0) std::printf("hexacu: %u console lines dropped (log ring full)\n", m_log.dropped());
+    if (m_writer.telemetryDropped() > 0)
+        std::printf("hexacu: %u telemetry records not logged (ring full)\n", m_writer.telemetryDropped());
     std::printf("hexacu: exit %d after %llu ticks, missed %u, max wake latency %.3f ms, max cycle %.3f ms\n", exit_code,
                 static_cast<unsigned long long>(m_stats.cycles), m_stats.missed,
                 static_cast<double>(m_stats.max_wake_latency_ns) / 1e6, static_cast<double>(m_stats.max_cycle_ns) / 1e6);

@@ -5,6 +5,9 @@
 #pragma once
 #include "firmware/acu.hpp"
 #include "firmware/event_log.hpp"
+#include "firmware/iers.hpp"
+#include "firmware/iers_file.hpp"
+#include "firmware/log_writer.hpp"
 #include "hal/tcp_server.hpp"
 #include "kinematics/geometry.hpp"
 
@@ -23,6 +26,7 @@ struct AcuProgramOptions {
     double duration_s = 0;          // 0: until stopped
     const char* listen = nullptr;   // TCS A.B.C.D:PORT, nullptr: none
     const char* allow = nullptr;    // TCS allowlist, nullptr: loopback only
+    LogSettings log;                // log files (--log-dir ...): none unless log.dir
 };
 
 class AcuProgram final : public AcuBoard {
@@ -41,6 +45,10 @@ public:
     // Checks the address and the allowlist and binds the port, before any bus traffic; false with
     // the reason in why (clients then wait in the listen backlog until the controller runs).
     bool listen(const char* listen, const char* allow, char* why, std::size_t cap);
+    // Before run(): the log files under s.dir (false with the reason: exit 2), and the IERS file
+    // read at boot (its thread re-reads it when it changes; nullptr: none, DUT1 0 with a warning).
+    bool openLogs(const LogSettings& s, char* why, std::size_t cap);
+    void setIers(IersFile* iers) { m_iers = iers; }
     // Real-time set-up (mlockall, SCHED_FIFO 80 when permitted: warnings otherwise), the log thread,
     // then the lifecycle until it is Done, the allocation trap armed throughout; prints the closing
     // lines. Returns the lifecycle's exit code (2 when the clock wait failed).
@@ -55,6 +63,7 @@ private:
     static Devices devicesOf(canopen::MountNetwork& net, hal::Clock& clock, hal::CpuTimer& cpu);
     void enterRealTime();
     void report(int exit_code);
+    static void onReply(void* self, std::uint32_t peer, const char* command, const char* reply, std::size_t len);
 
     hal::CanBus& m_can0;
     hal::CanBus& m_can1;
@@ -67,6 +76,9 @@ private:
     hal::TcpServer m_io;
     tcs::TcsServer m_tcs;
     EventLog m_log;
+    LogWriter m_writer;
+    EopFeed m_eop_feed;
+    IersFile* m_iers = nullptr;
     Acu m_acu;
     AcuRunStats m_stats;
     bool m_listening = false;

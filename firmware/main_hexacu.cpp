@@ -1,5 +1,6 @@
 // The target binary: `hexacu --bus CAN0,CAN1 [--config FILE] [--sequence preset:AZ:EL:HP,stow]
-// [--duration S] [--listen ADDR:PORT|off] [--allow CIDR,...]`, serving the TCS on 127.0.0.1:7700 unless
+// [--duration S] [--listen ADDR:PORT|off] [--allow CIDR,...] [--log-dir DIR [--log-max-bytes N]
+// [--log-files N]] [--iers FILE]`, serving the TCS on 127.0.0.1:7700 unless
 // told otherwise. Its board: two SocketCAN buses and the POSIX clock handed to fw::AcuProgram (the
 // CANopen network, the controller, the TCS interface, the lifecycle on absolute 5 ms deadlines with the
 // allocation trap armed; docs/architecture.md). It links the loop libraries only: the same loop against
@@ -10,6 +11,7 @@
 #include <cstring>
 
 #include "firmware/acu_program.hpp"
+#include "firmware/iers_file.hpp"
 #include "hal/text_file.hpp"
 #include "textio/text_check.hpp"
 #include "hal/posix_clock.hpp"
@@ -20,6 +22,9 @@ namespace {
 const char* const kUsage =
     "usage: hexacu --bus CAN0,CAN1 [--config FILE] [--sequence preset:AZ:EL:HP,stow] [--duration S]\n"
     "              [--listen ADDR:PORT|off (default 127.0.0.1:7700)] [--allow CIDR,...]\n"
+    "              [--log-dir DIR] [--log-max-bytes N (bytes per file, default 16777216)] [--log-files N (default 4)]\n"
+    "              [--iers FILE (IERS finals2000A: DUT1 and polar motion; none: DUT1 0, a warning)]\n"
+    "Logs, IERS and clock steps: docs/time.md.\n"
     "The same loop against simulated nodes: hexsim rt-check (hexsim rt-check --help).\n";
 
 // Bad input: one line on stderr, exit 2 (-h / --help prints kUsage on stdout, exit 0).
@@ -40,8 +45,17 @@ char g_config_text[kConfigMaxBytes];
 struct Args {
     const char* bus = nullptr;
     const char* config = nullptr;
+    const char* iers = nullptr;
     fw::AcuProgramOptions opt;
 };
+
+// A whole positive number of at most max: false otherwise.
+bool parseCount(const char* v, unsigned long long max, unsigned long long& out) {
+    char* end = nullptr;
+    if (!*v || *v == '-' || *v == '+') return false;
+    out = std::strtoull(v, &end, 10);
+    return *end == '\0' && out >= 1 && out <= max;
+}
 
 // Options; 0 or the exit code of a bad one (after its message).
 int parseArgs(int argc, char** argv, Args& a) {
@@ -52,7 +66,8 @@ int parseArgs(int argc, char** argv, Args& a) {
             return -1;
         }
         bool known = false;
-        for (const char* k : {"--bus", "--config", "--sequence", "--listen", "--allow", "--duration", "--rt-check", "--start"})
+        for (const char* k : {"--bus", "--config", "--sequence", "--listen", "--allow", "--duration", "--rt-check", "--start",
+                              "--log-dir", "--log-max-bytes", "--log-files", "--iers"})
             known = known || !std::strcmp(o, k);
         if (!known) return usage("unknown option '%s'", o);
         if (i + 1 >= argc) return usage("option needs a value: %s", o);
@@ -69,6 +84,13 @@ int parseArgs(int argc, char** argv, Args& a) {
             char* end = nullptr;
             a.opt.duration_s = std::strtod(v, &end);
             if (*end || !(a.opt.duration_s > 0)) return usage("--duration is not a positive number: '%s'", v);
+        } else if (!std::strcmp(o, "--log-dir")) a.opt.log.dir = v;
+        else if (!std::strcmp(o, "--iers")) a.iers = v;
+        else if (!std::strcmp(o, "--log-max-bytes") || !std::strcmp(o, "--log-files")) {
+            unsigned long long n = 0;
+            if (!parseCount(v, 1ull << 40, n)) return usage("%s is not a whole positive number", o);
+            if (o[6] == 'm') a.opt.log.max_bytes = n;
+            else a.opt.log.files = n > 1000 ? 1000 : static_cast<int>(n);
         } else if (!std::strcmp(o, "--rt-check") || !std::strcmp(o, "--start")) {
             return usage("%s runs on simulated nodes: it is `hexsim rt-check` now", o);
         }
@@ -158,6 +180,23 @@ int openBuses(const char* bus, hal::SocketCan& can0, hal::SocketCan& can1) {
     return 0;
 }
 
+// The IERS file, read before the loop starts (a bad one: exit 2, naming FILE:LINE; a missing one: a
+// warning, DUT1 0 until it appears), then re-read by the log thread when it changes.
+fw::IersFile g_iers;
+int readIers(const char* path) {
+    g_iers.setPath(path);
+    char msg[fw::EopTable::kErrorBytes];
+    switch (g_iers.poll(msg)) {
+        case fw::IersFile::Poll::Failed: return usage("IERS file %s", msg);
+        case fw::IersFile::Poll::Missing:
+            std::fprintf(stderr, "hexacu: warning: IERS file %s (DUT1 0, no polar motion until it appears)\n", msg);
+            return 0;
+        case fw::IersFile::Poll::Loaded: std::printf("hexacu: IERS file %s\n", msg); return 0;
+        case fw::IersFile::Poll::Unchanged: return 0;
+    }
+    return 0;
+}
+
 hal::PosixClock g_clock;
 hal::MonotonicCpuTimer g_cpu;
 hal::SocketCan g_can0, g_can1;
@@ -171,8 +210,14 @@ int main(int argc, char** argv) {
     if (rc < 0) return 0;  // --help
     if (rc == 0 && a.config) rc = readConfig(a);
     if (rc == 0) rc = resolveListen(a.opt);
+    if (rc == 0 && !a.opt.log.dir && (a.opt.log.max_bytes != fw::LogSettings().max_bytes || a.opt.log.files != fw::LogSettings().files))
+        rc = usage("--log-max-bytes and --log-files are for the log files: give --log-dir DIR too%s");
+    if (rc == 0 && a.iers) rc = readIers(a.iers);
     if (rc != 0) return rc;
     char why[256];
+    if (!g_acu.openLogs(a.opt.log, why, sizeof why)) return usage("%s", why);
+    if (a.iers) g_acu.setIers(&g_iers);
+    else std::fprintf(stderr, "hexacu: warning: no IERS file (--iers): DUT1 0 unless set over the TCS, no polar motion\n");
     // The port is bound before any bus is opened: clients wait in the backlog until the loop runs.
     if (a.opt.listen && !g_acu.listen(a.opt.listen, a.opt.allow, why, sizeof why)) return usage("%s", why);
     rc = openBuses(a.bus, g_can0, g_can1);

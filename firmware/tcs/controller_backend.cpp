@@ -223,6 +223,10 @@ void ControllerBackend::status(StatusSnapshot& out) {
     out.optical = m_ctrl.servo().state().switches.mode == corr::Mode::Optical;
     out.safety = safety::stateName(m_ctrl.safetyOutput().state);
     out.cause = safety::causeName(m_ctrl.safetyOutput().first_cause);
+    out.eop = m_eop;
+    out.log_dropped = m_log_dropped;
+    out.clock_steps = m_ctrl.skyTime().steps();
+    out.sky_behind_s = static_cast<double>(m_ctrl.skyTime().behindNs()) * 1e-9;
 }
 
 }  // namespace tcs

@@ -35,6 +35,11 @@ public:
     const kin::Site& site() const { return m_site; }
     std::int64_t utcNs() const { return m_utc_ns; }
     void setUtcNs(std::int64_t utc_ns) { m_utc_ns = utc_ns; }  // the board's UTC, each tick (0: none)
+    // The IERS state (fw::eopStateName, a string literal) and the log records dropped, for the status.
+    void setTimeHealth(const char* eop, std::uint32_t log_dropped) {
+        m_eop = eop;
+        m_log_dropped = log_dropped;
+    }
     const TelemetryRecord& latest() const { return m_latest; }
 
 private:
@@ -54,6 +59,8 @@ private:
     kin::Site m_site = kin::kMaunaLoa;
     std::int64_t m_utc_ns = 0;
     std::int64_t m_latest_utc_ns = 0;  // UTC of the tick that wrote m_latest
+    const char* m_eop = "none";
+    std::uint32_t m_log_dropped = 0;
 };
 
 }  // namespace tcs

@@ -89,13 +89,16 @@ std::size_t formatStatus(char* buf, std::size_t cap, const char* prefix, const S
     const int m = std::snprintf(
         buf + n, cap - static_cast<std::size_t>(n),
         " tgt=%.6f,%.6f,%.6f,%.6f,%.6f,%.6f spd_mm_s=%.3f,%.3f,%.3f,%.3f,%.3f,%.3f ferr_um=%.1f,%.1f,%.1f,%.1f,%.1f,%.1f"
-        " corr_arcsec=%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%.2f dl_um=%.1f,%.1f,%.1f,%.1f,%.1f,%.1f safety=%s cause=%s\r\n",
+        " corr_arcsec=%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%.2f dl_um=%.1f,%.1f,%.1f,%.1f,%.1f,%.1f safety=%s cause=%s"
+        " eop=%s log_drop=%u clock_steps=%u sky_behind_s=%.3f\r\n",
         r.len_target[0], r.len_target[1], r.len_target[2], r.len_target[3], r.len_target[4], r.len_target[5],
         r.speed_cmd[0] * 1e3, r.speed_cmd[1] * 1e3, r.speed_cmd[2] * 1e3, r.speed_cmd[3] * 1e3, r.speed_cmd[4] * 1e3,
         r.speed_cmd[5] * 1e3, r.following[0] * 1e6, r.following[1] * 1e6, r.following[2] * 1e6, r.following[3] * 1e6,
         r.following[4] * 1e6, r.following[5] * 1e6, c.del_refraction * as, c.daz_ot * as, c.del_ot * as, c.daz_it * as,
         c.del_it * as, c.daz_model * as, c.del_model * as, c.dl_tot[0] * 1e6, c.dl_tot[1] * 1e6, c.dl_tot[2] * 1e6,
-        c.dl_tot[3] * 1e6, c.dl_tot[4] * 1e6, c.dl_tot[5] * 1e6, s.safety, s.cause);
+        c.dl_tot[3] * 1e6, c.dl_tot[4] * 1e6, c.dl_tot[5] * 1e6, s.safety, s.cause, s.eop,
+        static_cast<unsigned>(s.log_dropped), static_cast<unsigned>(s.clock_steps),
+        s.sky_behind_s > 1e7 ? 1e7 : (s.sky_behind_s < -1e7 ? -1e7 : s.sky_behind_s));
     if (m < 0) return 0;
     n += m;
     return static_cast<std::size_t>(n) < cap ? static_cast<std::size_t>(n) : cap - 1;
@@ -130,7 +133,7 @@ void TcsServer::drop(int slot) {
     if (m_bg_slot == slot) m_bg_slot = -1;
 }
 
-bool TcsServer::reply(int slot, const char* text, std::size_t len) {
+bool TcsServer::reply(int slot, const char* text, std::size_t len, const char* cmd) {
     Session& s = m_s[slot];
     if (!s.open) return false;
     if (s.out_len + len > kOutBuf) {  // the client does not read its replies
@@ -140,6 +143,12 @@ bool TcsServer::reply(int slot, const char* text, std::size_t len) {
     }
     std::memcpy(s.out + s.out_len, text, len);
     s.out_len += len;
+    if (m_observer && cmd) {
+        if (cmd[0]) m_observer(m_observer_ctx, s.peer, cmd, text, len);
+    } else if (m_observer && s.cmd[0]) {
+        m_observer(m_observer_ctx, s.peer, s.cmd, text, len);
+        s.cmd[0] = '\0';
+    }
     return true;
 }
 
@@ -212,6 +221,7 @@ void TcsServer::acceptNew(std::int64_t now_ns) {
         s.reserve = reserve;
         s.discarding = s.quit = s.eof = false;
         s.peer = peer;
+        s.cmd[0] = '\0';
         s.in_len = s.out_len = 0;
         s.tokens = m_cfg.burst;
         s.last_ns = s.last_input_ns = now_ns;
@@ -287,6 +297,13 @@ TcsServer::LineResult TcsServer::handleLine(int slot, const char* line, std::siz
     std::size_t b = 0;
     while (b < len && (line[b] == ' ' || line[b] == '\t' || line[b] == '\r')) ++b;
     if (b == len) return LineResult::Handled;  // blank lines are ignored (no reply)
+    if (m_observer) {
+        std::size_t e = len;
+        while (e > b && (line[e - 1] == '\r' || line[e - 1] == ' ')) --e;
+        const std::size_t n = e - b < kCommandEcho - 1 ? e - b : kCommandEcho - 1;
+        std::memcpy(s.cmd, line + b, n);
+        s.cmd[n] = '\0';
+    }
 
     ParseError err;
     const bool parsed = parseLine(line, len, m_req, err);
@@ -399,11 +416,15 @@ TcsServer::LineResult TcsServer::toBackend(int slot) {
     if (e == Exec::Pending) {
         m_pending = true;
         m_pending_slot = slot;
+        std::memcpy(m_pending_cmd, s.cmd, sizeof m_pending_cmd);
+        s.cmd[0] = '\0';
         return LineResult::Handled;
     }
     if (e == Exec::Background) {
         m_bg = true;
         m_bg_slot = slot;
+        std::memcpy(m_bg_cmd, s.cmd, sizeof m_bg_cmd);
+        s.cmd[0] = '\0';
         return LineResult::Handled;
     }
     reply(slot, text, std::strlen(text));
@@ -452,7 +473,7 @@ void TcsServer::poll(std::int64_t now_ns) {
         text[0] = '\0';
         if (m_backend.completed(text, sizeof text)) {
             m_pending = false;
-            if (m_pending_slot >= 0) reply(m_pending_slot, text, std::strlen(text));
+            if (m_pending_slot >= 0) reply(m_pending_slot, text, std::strlen(text), m_pending_cmd);
             m_pending_slot = -1;
         }
     }
@@ -461,7 +482,7 @@ void TcsServer::poll(std::int64_t now_ns) {
         text[0] = '\0';
         if (m_backend.backgroundDone(text, sizeof text)) {
             m_bg = false;
-            if (m_bg_slot >= 0) reply(m_bg_slot, text, std::strlen(text));
+            if (m_bg_slot >= 0) reply(m_bg_slot, text, std::strlen(text), m_bg_cmd);
             m_bg_slot = -1;
         }
     }

@@ -42,6 +42,12 @@ struct StatusSnapshot {
     bool remote = true;              // filled in by the server
     const char* safety = "Normal";   // the supervisor's state (safety::stateName)
     const char* cause = "None";      // its first latched cause (safety::causeName)
+    // Time and logs (docs/time.md): the IERS state of DUT1 and polar motion (fw::eopStateName), log
+    // records dropped, clock steps seen, how far the sky time is behind CLOCK_REALTIME (s).
+    const char* eop = "none";
+    std::uint32_t log_dropped = 0;
+    std::uint32_t clock_steps = 0;
+    double sky_behind_s = 0;
 };
 // "<prefix> utc=... mode=... cmd=... act=... len=... faults=...\r\n"; returns the length.
 std::size_t formatStatus(char* buf, std::size_t cap, const char* prefix, const StatusSnapshot& s);
@@ -92,6 +98,14 @@ public:
     bool remote() const { return m_remote; }
     int clients() const;
     const TcsCounters& counters() const { return m_count; }
+    // Called (in poll) with every reply to a command line: the client's address, the line (at most
+    // kCommandEcho - 1 bytes of it), the reply; the ACU's event log. nullptr: none.
+    using ReplyObserver = void (*)(void* ctx, std::uint32_t peer, const char* command, const char* reply, std::size_t len);
+    void setReplyObserver(ReplyObserver f, void* ctx) {
+        m_observer = f;
+        m_observer_ctx = ctx;
+    }
+    static constexpr std::size_t kCommandEcho = 96;
 
     static constexpr std::size_t kInBuf = 1024;  // bytes buffered per client (a few lines)
     static constexpr std::size_t kOutBuf = 4096; // reply backlog per client; a client beyond it is dropped
@@ -118,6 +132,7 @@ private:
         std::int64_t sub_period_ns = 0, next_status_ns = 0;
         char in[kInBuf];
         char out[kOutBuf];
+        char cmd[kCommandEcho];  // the line being answered, for the reply observer ("": answered)
     };
     enum class LineResult : std::uint8_t { Handled, Retry };
 
@@ -134,7 +149,8 @@ private:
     [[nodiscard]] bool answerInServer(int slot, std::int64_t now_ns);
     [[nodiscard]] bool underRemoteControl(int slot);
     LineResult toBackend(int slot);
-    bool reply(int slot, const char* text, std::size_t len);
+    // cmd: the command answered (nullptr: the session's line being handled), for the reply observer.
+    bool reply(int slot, const char* text, std::size_t len, const char* cmd = nullptr);
     bool replyError(int slot, ErrCode code, const char* reason);
     void streamStatus(std::int64_t now_ns);
     void flush(int slot);
@@ -155,6 +171,10 @@ private:
     TcsCounters m_count;
     Request m_req;
     char m_line[kMaxReply];
+    ReplyObserver m_observer = nullptr;
+    char m_pending_cmd[kCommandEcho] = {};  // the commands in the controller and the worker
+    char m_bg_cmd[kCommandEcho] = {};
+    void* m_observer_ctx = nullptr;
 };
 
 }  // namespace tcs

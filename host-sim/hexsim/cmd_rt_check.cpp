@@ -1,5 +1,5 @@
 // hexsim rt-check SECONDS [--start stow|neutral] [--sequence ...] [--listen ADDR:PORT [--allow CIDR,...]]
-// [--clock real|sim]: the target's loop (fw::AcuProgram, as in hexacu) against the simulated CANopen
+// [--clock real|sim] [--log-dir DIR ...] [--iers FILE]: the target's loop (fw::AcuProgram, as in hexacu) against the simulated CANopen
 // nodes on the in-process bus (sim::SimCanNetwork, sim::SimMountNodes, plants stepped at each SYNC,
 // starting stowed or at neutral), printing the wake-up latency distribution and the missed deadlines
 // (docs/performance.md). --clock sim runs the same cycles on the simulated clock, as fast as the host
@@ -68,6 +68,7 @@ struct Args {
     double seconds = 0;
     bool stowed = true;
     bool sim_clock = false;
+    const char* iers = nullptr;
     fw::AcuProgramOptions opt;
 };
 
@@ -91,6 +92,16 @@ int parseArgs(int argc, char** argv, Args& a) {
             if (std::strcmp(v, "stow") && std::strcmp(v, "neutral"))
                 return usage(std::string("--start wants stow or neutral, not '") + v + "'");
             a.stowed = !std::strcmp(v, "stow");
+        } else if (o == "--log-dir") {
+            a.opt.log.dir = v;
+        } else if (o == "--log-max-bytes" || o == "--log-files") {
+            char* e = nullptr;
+            const unsigned long long n = std::strtoull(v, &e, 10);
+            if (*e || !*v || *v == '-') return usage(o + " is not a whole positive number: '" + v + "'");
+            if (o == "--log-files") a.opt.log.files = n > 1000 ? 1000 : static_cast<int>(n);
+            else a.opt.log.max_bytes = n;
+        } else if (o == "--iers") {
+            a.iers = v;
         } else if (o == "--clock") {
             if (std::strcmp(v, "real") && std::strcmp(v, "sim")) return usage(std::string("--clock wants real or sim, not '") + v + "'");
             a.sim_clock = !std::strcmp(v, "sim");
@@ -176,6 +187,16 @@ int cmdRtCheck(int argc, char** argv) {
     acu.setNodes(&mount);
     char why[256];
     if (a.opt.listen && !acu.listen(a.opt.listen, a.opt.allow, why, sizeof why)) return usage(why);
+    if (!acu.openLogs(a.opt.log, why, sizeof why)) return usage(why);
+    static fw::IersFile iers;  // as hexacu: read now (a bad file: exit 2), re-read by the log thread
+    if (a.iers) {
+        iers.setPath(a.iers);
+        char msg[fw::EopTable::kErrorBytes];
+        const fw::IersFile::Poll p = iers.poll(msg);
+        if (p == fw::IersFile::Poll::Failed) return usage(std::string("IERS file ") + msg);
+        std::printf("rt-check: IERS file %s\n", msg);
+        acu.setIers(&iers);
+    }
     CycleHistograms h;
     h.lat.bins = static_cast<std::uint32_t*>(std::calloc(kLatBins, sizeof(std::uint32_t)));
     h.cyc.bins = static_cast<std::uint32_t*>(std::calloc(kLatBins, sizeof(std::uint32_t)));
@@ -190,5 +211,5 @@ int cmdRtCheck(int argc, char** argv) {
 const sim::CliRegistrar kRegRtCheck(sim::hexsimCommands(),
                                     {"rt-check", cmdRtCheck,
                                      "rt-check SECONDS [--start stow|neutral] [--sequence ...] [--listen ADDR:PORT [--allow CIDR,...]] "
-                                     "[--clock real|sim]: the target's 5 ms loop against the simulated nodes (docs/performance.md)"});
+                                     "[--clock real|sim] [--log-dir DIR [--log-max-bytes N] [--log-files N]] [--iers FILE]: the target's 5 ms loop against the simulated nodes (docs/performance.md)"});
 }  // namespace
