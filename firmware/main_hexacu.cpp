@@ -217,10 +217,10 @@ int main(int argc, char** argv) {
     char why[256];
     if (!g_acu.openLogs(a.opt.log, why, sizeof why)) return usage("%s", why);
     if (a.iers) g_acu.setIers(&g_iers);
-    else std::fprintf(stderr, "hexacu: warning: no IERS file (--iers): DUT1 0 unless set over the TCS, no polar motion\n");
     // The port is bound before any bus is opened: clients wait in the backlog until the loop runs.
     if (a.opt.listen && !g_acu.listen(a.opt.listen, a.opt.allow, why, sizeof why)) return usage("%s", why);
     rc = openBuses(a.bus, g_can0, g_can1);
     if (rc != 0) return rc;
+    if (!a.iers) std::fprintf(stderr, "hexacu: warning: no IERS file (--iers): DUT1 0 unless set over the TCS, no polar motion\n");
     return g_acu.run(a.opt);
 }

@@ -152,6 +152,7 @@ bool commandOf(const sim::ScenarioStep& st, fw::Source src, std::int64_t utc_now
             return true;
         case K::End:
         case K::Wind:  // the caller's: the simulated weather, no command
+        case K::ClockStep:  // the caller's: the simulated clock
         case K::ProtrackRaster: return false;
     }
     return false;
@@ -224,6 +225,10 @@ bool runTicks(const sim::Scenario& sc, std::uint64_t total_ticks, const std::str
             ++next;
             if (st.kind == sim::ScenarioStep::Kind::Wind) {
                 board.setWind(st.wind_mps, st.wind_from_deg);
+                continue;
+            }
+            if (st.kind == sim::ScenarioStep::Kind::ClockStep) {
+                board.clock().setUtc(board.clock().utcNs() + std::llround(st.clock_step_s * 1e9));
                 continue;
             }
             fw::Command c;

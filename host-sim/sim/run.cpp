@@ -244,6 +244,11 @@ RunResult runScenario(SimBoard& board, const Scenario& sc, const RunOptions& opt
                 cur.result = "ok";
                 continue;
             }
+            if (st.kind == ScenarioStep::Kind::ClockStep) {  // CLOCK_REALTIME steps (NTP, PTP), not a command
+                board.clock().setUtc(board.clock().utcNs() + std::llround(st.clock_step_s * 1e9));
+                cur.result = "ok";
+                continue;
+            }
             if (st.kind == ScenarioStep::Kind::ProtrackRaster) {
                 std::vector<fw::Command> pts = rasterPoints(st, board.clock().utcNs());
                 for (auto& c : pts) c.source = source;

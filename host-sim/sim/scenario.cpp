@@ -150,6 +150,12 @@ bool parseScenario(const std::string& text, const std::string& filename, Scenari
             if (nargs != 2 && nargs != 3) return fail("offset needs DAZ_ARCSEC DEL_ARCSEC [DHEXPOL_DEG]");
             if (!number(w[3], st.daz_as) || !number(w[4], st.del_as) || (nargs == 3 && !number(w[5], st.hexpol_deg)))
                 return fail("offset: not a finite number");
+        } else if (cmd == "clock") {
+            // clock STEP_S: CLOCK_REALTIME of the simulated clock steps by STEP_S (docs/time.md)
+            st.kind = ScenarioStep::Kind::ClockStep;
+            if (nargs != 1) return fail("clock needs STEP_S (the step of UTC, s)");
+            if (!number(w[3], st.clock_step_s)) return fail("clock: not a finite number");
+            if (std::fabs(st.clock_step_s) > 86400 || st.clock_step_s == 0) return fail("clock: STEP_S must be within -86400..86400, not 0");
         } else if (cmd == "wind") {
             // wind SPEED_MPS [FROM_DEG]: the mean wind from now on (docs/plant.md)
             st.kind = ScenarioStep::Kind::Wind;

@@ -14,8 +14,9 @@ struct ScenarioStep {
     double time_s = 0;         // At: absolute simulated time; After: delay after the previous motion ends
     enum class Kind {
         Preset, Stow, Stop, End, Neutral, Track, Offset, Local, Remote,
-        ProtrackClear, ProtrackStart, ProtrackPoint, ProtrackRaster, Wind
+        ProtrackClear, ProtrackStart, ProtrackPoint, ProtrackRaster, Wind, ClockStep
     } kind = Kind::End;
+    double clock_step_s = 0;                 // ClockStep: the simulated UTC jumps by this (s)
     double wind_mps = 0, wind_from_deg = 0;  // Wind: mean speed and the direction it blows from
     double az_deg = 0, el_deg = 0, hexpol_deg = 0;  // Preset, Track azel, ProtrackPoint
     // Track: the target and the polarisation rule.

@@ -93,6 +93,18 @@ TEST(SimScenario, BadModeCommandsNameTheReason) {
     reject("at 0 protrack raster 1 2 3 4 5 1 0.5 10 0\nat 1 end\n", "ROWS <= POINTS");
     reject("at 0 protrack point 1 2 3\nat 1 end\n", "protrack point needs");
     reject("at 0 neutral now\nat 1 end\n", "neutral takes no arguments");
+    reject("at 0 clock\nat 1 end\n", "f.scn:1: clock needs STEP_S");
+    reject("at 0 clock 1h\nat 1 end\n", "f.scn:1: clock: not a finite number");
+    reject("at 0 clock 0\nat 1 end\n", "f.scn:1: clock: STEP_S must be within -86400..86400, not 0");
+}
+
+// `clock STEP_S`: a step of the simulated CLOCK_REALTIME (docs/time.md), parsed with its value.
+TEST(SimScenario, ClockStepParses) {
+    Scenario sc;
+    std::string err;
+    CHECK_TEXT(parseScenario("at 0 clock -3600\nat 1 end\n", "f.scn", sc, err), err.c_str());
+    CHECK(sc.steps[0].kind == ScenarioStep::Kind::ClockStep);
+    DOUBLES_EQUAL(-3600.0, sc.steps[0].clock_step_s, 0);
 }
 
 // The ICD's ranges, units and number grammar, one checker for both (firmware/tcs/icd.hpp).
