@@ -17,6 +17,7 @@ struct StepFigures {
     double max_accel_mps2 = 0;  // true jack acceleration (speed difference over one tick), largest
     double max_err_as = 0;      // sky error, largest after the step
     double before_err_as = 0;   // sky error, largest in the 10 s before the step
+    double before_accel_mps2 = 0;  // jack acceleration, largest in the 10 s before the step
     std::uint32_t steps = 0;    // clock steps the controller counted
     std::uint32_t faults = 0;
 };
@@ -62,7 +63,9 @@ StepFigures runStep(double step_s, double window_s) {
         if (watched) {
             for (int i = 0; i < 6; ++i) {
                 f.max_speed_mps = std::fmax(f.max_speed_mps, std::fabs(t.speed[i]));
-                f.max_accel_mps2 = std::fmax(f.max_accel_mps2, std::fabs(t.speed[i] - prev[i]) / fw::kTickS);
+                const double acc = std::fabs(t.speed[i] - prev[i]) / fw::kTickS;
+                f.max_accel_mps2 = std::fmax(f.max_accel_mps2, acc);
+                if (n < pre) f.before_accel_mps2 = std::fmax(f.before_accel_mps2, acc);
             }
         }
         prev = t.speed;
@@ -90,9 +93,9 @@ StepFigures runStep(double step_s, double window_s) {
 
 void report(const char* name, const StepFigures& f) {
     UT_PRINT(StringFromFormat("%s: settle %.2f s, catch-up %.2f s, max sky error %.1f arcsec (before %.2f), "
-                              "max jack speed %.2f mm/s, max jack accel %.2f mm/s^2",
+                              "max jack speed %.2f mm/s, max jack accel %.2f mm/s^2 (before %.2f)",
                               name, f.settle_s, f.catchup_s, f.max_err_as, f.before_err_as, f.max_speed_mps * 1e3,
-                              f.max_accel_mps2 * 1e3).asCharString());
+                              f.max_accel_mps2 * 1e3, f.before_accel_mps2 * 1e3).asCharString());
 }
 
 }  // namespace
