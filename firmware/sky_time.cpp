@@ -30,7 +30,9 @@ std::int64_t SkyTime::update(std::int64_t mono_ns, std::int64_t utc_ns, double t
         m_frac = 0;
     }
     // Time-optimal catch-up of the offset error e (s) with |rate - 1| <= vmax and its change <= amax:
-    // the rate wanted is the braking curve sqrt(2 amax |e|), approached by at most amax dt per tick.
+    // the rate wanted is the discrete braking curve (the largest v from which steps of v dt, each
+    // amax dt slower, cover |e| exactly: v^2 / (2 amax) + v dt / 2 = |e|), approached by at most
+    // amax dt per tick, so the last tick lands on UTC at a rate change of at most about amax dt.
     if (!(target_speed > 0) || !std::isfinite(target_speed)) {
         // Nothing follows the time (no track, or a fixed target): take the step at once.
         m_offset = m_raw;
@@ -42,7 +44,7 @@ std::int64_t SkyTime::update(std::int64_t mono_ns, std::int64_t utc_ns, double t
     const double vmax = std::fmin(kMaxExtraRate, std::fmax(0.0, kLimitShare * lim.sky_rate / target_speed - 1.0));
     const double amax = std::fmin(kMaxExtraRate, kLimitShare * lim.sky_accel / target_speed);
     const double e = (static_cast<double>(err) - m_frac) * 1e-9;
-    const double brake = std::sqrt(2.0 * amax * std::fabs(e));
+    const double brake = amax * (std::sqrt(0.25 * dt_s * dt_s + 2.0 * std::fabs(e) / amax) - 0.5 * dt_s);
     const double want = std::copysign(std::fmin(vmax, brake), e);
     const double dv = amax * dt_s;
     m_s = want > m_s + dv ? m_s + dv : (want < m_s - dv ? m_s - dv : want);
