@@ -2,6 +2,7 @@
 
 #include <erfa.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -122,75 +123,93 @@ EopValues eopAt(const EopRow* rows, std::size_t n, std::int64_t utc_ns) {
     return v;
 }
 
-bool EopTable::parse(const char* text, std::size_t size, const char* file, char* err) {
-    m_n = 0;
-    m_last_observed = 0;
-    textio::TextError te;
-    if (!textio::checkText(text, size, kMaxBytes, kMaxLine, te)) {
-        std::snprintf(err, kErrorBytes, "%s:%d: %s", file, te.line, te.reason);
-        return false;
-    }
-    textio::LineCursor cur(text, size);
-    const char* line = nullptr;
-    std::size_t n = 0;
-    auto fail = [&](const char* why) {
-        std::snprintf(err, kErrorBytes, "%s:%d: %s", file, cur.line(), why);
-        m_n = 0;
-        m_last_observed = 0;
-        return false;
-    };
+void EopTable::begin() {
+    m_n = m_start = m_total = 0;
+    m_last_observed = m_prev_mjd = 0;
+    m_skipped_after = false;
+}
+
+bool EopTable::fail(int lineno, const char* file, const char* why, char* err) {
+    std::snprintf(err, kErrorBytes, "%s:%d: %s", file, lineno, why);
+    begin();
+    return false;
+}
+
+bool EopTable::line(const char* line, std::size_t n, int lineno, const char* file, char* err) {
+    while (n > 0 && (line[n - 1] == '\r' || line[n - 1] == ' ')) --n;
+    if (n == 0) return true;
     char why[200];
-    std::int32_t skipped_after = 0;  // MJD of a line without values after the last row (0: none)
-    while (cur.next(line, n)) {
-        while (n > 0 && (line[n - 1] == '\r' || line[n - 1] == ' ')) --n;
-        if (n == 0) continue;
-        int yy = 0, mm = 0, dd = 0;
-        double mjd_f = 0;
-        if (n < 15 || !integer(field(line, n, 1, 2), yy) || !integer(field(line, n, 3, 4), mm) ||
-            !integer(field(line, n, 5, 6), dd) || !number(field(line, n, 8, 15), mjd_f))
-            return fail("not a finals2000A line (columns 1-6 year month day, 8-15 MJD)");
-        if (mjd_f != std::floor(mjd_f) || mjd_f < 41000 || mjd_f > 100000)
-            return fail("MJD in columns 8-15 is not a whole day between 41000 and 100000");
-        const std::int32_t mjd = static_cast<std::int32_t>(mjd_f);
-        const int year = yy + (mjd <= 51543 ? 1900 : 2000);
-        double j0 = 0, jm = 0;
-        if (eraCal2jd(year, mm, dd, &j0, &jm) != 0 || static_cast<std::int32_t>(jm) != mjd) {
-            std::snprintf(why, sizeof why, "date %02d-%02d-%02d is not MJD %d", yy, mm, dd, mjd);
-            return fail(why);
-        }
-        if (blankAfter(line, n, 15)) {  // a day the file has no values for yet
-            if (m_n > 0 && skipped_after == 0) skipped_after = mjd;
-            continue;
-        }
-        double xp = 0, yp = 0, dut1 = 0;
-        const Field fpm = field(line, n, 17, 17), fut = field(line, n, 58, 58);
-        if (n < 68 || fpm.n != 1 || (fpm.p[0] != 'I' && fpm.p[0] != 'P') || fut.n != 1 ||
-            (fut.p[0] != 'I' && fut.p[0] != 'P'))
-            return fail("flags in columns 17 and 58 must be I or P, with values up to column 68");
-        if (!number(field(line, n, 19, 27), xp) || !number(field(line, n, 38, 46), yp))
-            return fail("polar motion x (columns 19-27) or y (38-46) is not a number");
-        if (!number(field(line, n, 59, 68), dut1)) return fail("UT1-UTC (columns 59-68) is not a number");
-        if (std::fabs(xp) > 2 || std::fabs(yp) > 2) return fail("polar motion beyond 2 arcsec");
-        if (std::fabs(dut1) > 0.9) return fail("|UT1-UTC| over 0.9 s");
-        if (m_n > 0 && mjd != m_rows[m_n - 1].mjd + 1) {
-            std::snprintf(why, sizeof why, "MJD %d does not follow %d (one line a day)%s", mjd, m_rows[m_n - 1].mjd,
-                          skipped_after ? ", after lines without values" : "");
-            return fail(why);
-        }
-        if (m_n == kMaxRows) return fail("more than 32768 days");
-        EopRow& r = m_rows[m_n++];
-        r.mjd = mjd;
-        r.ut1_tai_s = dut1 - taiMinusUtc(mjd, 0.0);
-        r.xp_rad = xp * kin::kArcsec;
-        r.yp_rad = yp * kin::kArcsec;
-        r.predicted = fut.p[0] == 'P';
-        if (!r.predicted) m_last_observed = mjd;
+    int yy = 0, mm = 0, dd = 0;
+    double mjd_f = 0;
+    if (n < 15 || !integer(field(line, n, 1, 2), yy) || !integer(field(line, n, 3, 4), mm) ||
+        !integer(field(line, n, 5, 6), dd) || !number(field(line, n, 8, 15), mjd_f))
+        return fail(lineno, file, "not a finals2000A line (columns 1-6 year month day, 8-15 MJD)", err);
+    if (mjd_f != std::floor(mjd_f) || mjd_f < 41000 || mjd_f > 100000)
+        return fail(lineno, file, "MJD in columns 8-15 is not a whole day between 41000 and 100000", err);
+    const std::int32_t mjd = static_cast<std::int32_t>(mjd_f);
+    const int year = yy + (mjd <= 51543 ? 1900 : 2000);
+    double j0 = 0, jm = 0;
+    if (eraCal2jd(year, mm, dd, &j0, &jm) != 0 || static_cast<std::int32_t>(jm) != mjd) {
+        std::snprintf(why, sizeof why, "date %02d-%02d-%02d is not MJD %d", yy, mm, dd, mjd);
+        return fail(lineno, file, why, err);
     }
-    if (m_n == 0) {
-        std::snprintf(err, kErrorBytes, "%s:%d: no day with values", file, cur.line() > 0 ? cur.line() : 1);
-        return false;
+    if (blankAfter(line, n, 15)) {  // a day the file has no values for yet
+        m_skipped_after = m_skipped_after || m_total > 0;
+        return true;
+    }
+    double xp = 0, yp = 0, dut1 = 0;
+    const Field fpm = field(line, n, 17, 17), fut = field(line, n, 58, 58);
+    if (n < 68 || fpm.n != 1 || (fpm.p[0] != 'I' && fpm.p[0] != 'P') || fut.n != 1 || (fut.p[0] != 'I' && fut.p[0] != 'P'))
+        return fail(lineno, file, "flags in columns 17 and 58 must be I or P, with values up to column 68", err);
+    if (!number(field(line, n, 19, 27), xp) || !number(field(line, n, 38, 46), yp))
+        return fail(lineno, file, "polar motion x (columns 19-27) or y (38-46) is not a number", err);
+    if (!number(field(line, n, 59, 68), dut1)) return fail(lineno, file, "UT1-UTC (columns 59-68) is not a number", err);
+    if (std::fabs(xp) > 2 || std::fabs(yp) > 2) return fail(lineno, file, "polar motion beyond 2 arcsec", err);
+    if (std::fabs(dut1) > 0.9) return fail(lineno, file, "|UT1-UTC| over 0.9 s", err);
+    if (m_total > 0 && mjd != m_prev_mjd + 1) {
+        std::snprintf(why, sizeof why, "MJD %d does not follow %d (one line a day)%s", mjd, m_prev_mjd,
+                      m_skipped_after ? ", after lines without values" : "");
+        return fail(lineno, file, why, err);
+    }
+    // The ring keeps the newest kMaxRows days.
+    EopRow* rp = nullptr;
+    if (m_n < kMaxRows) {
+        rp = &m_rows[m_n++];  // filling: m_start is 0
+    } else {
+        rp = &m_rows[m_start];  // full: the oldest goes
+        m_start = (m_start + 1) % kMaxRows;
+    }
+    EopRow& r = *rp;
+    r.mjd = mjd;
+    r.ut1_tai_s = dut1 - taiMinusUtc(mjd, 0.0);
+    r.xp_rad = xp * kin::kArcsec;
+    r.yp_rad = yp * kin::kArcsec;
+    r.predicted = fut.p[0] == 'P';
+    if (!r.predicted) m_last_observed = mjd;
+    m_prev_mjd = mjd;
+    ++m_total;
+    return true;
+}
+
+bool EopTable::finish(int last_line, const char* file, char* err) {
+    if (m_total == 0) return fail(last_line > 0 ? last_line : 1, file, "no day with values", err);
+    if (m_start != 0) {  // the ring in day order
+        std::rotate(m_rows, m_rows + m_start, m_rows + kMaxRows);
+        m_start = 0;
     }
     return true;
+}
+
+bool EopTable::parse(const char* text, std::size_t size, const char* file, char* err) {
+    begin();
+    textio::TextError te;
+    if (!textio::checkText(text, size, kMaxBytes, kMaxLine, te)) return fail(te.line, file, te.reason, err);
+    textio::LineCursor cur(text, size);
+    const char* l = nullptr;
+    std::size_t n = 0;
+    while (cur.next(l, n))
+        if (!line(l, n, cur.line(), file, err)) return false;
+    return finish(cur.line(), file, err);
 }
 
 EopWindow eopWindow(const EopTable& t, std::int64_t utc_ns) {

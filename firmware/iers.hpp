@@ -4,7 +4,7 @@
 // eopAt() interpolates DUT1 (through UT1-TAI, so a leap second in between is no jump) and xp, yp
 // linearly for an instant. fw::EopFeed hands a few rows around today from the thread that reads the
 // file to the loop, whole (a sequence lock, bounded retries). Leap seconds come from ERFA (eraDat).
-// No heap; the table is large (construct it as a static).
+// No heap. A table keeps the file's last kMaxRows days (every line is checked).
 #pragma once
 #include <atomic>
 #include <cstddef>
@@ -39,7 +39,7 @@ EopValues eopAt(const EopRow* rows, std::size_t n, std::int64_t utc_ns);
 
 class EopTable {
 public:
-    static constexpr std::size_t kMaxRows = 32768;            // 89 years of days (the file starts in 1973)
+    static constexpr std::size_t kMaxRows = 1100;              // days kept: the file's last 3 years
     static constexpr std::size_t kMaxBytes = 6u * 1024 * 1024;  // finals2000A.all: 188 bytes a day, 3.7 MB in 2026
     static constexpr std::size_t kMaxLine = 255;               // its lines are 187 bytes
     static constexpr std::size_t kErrorBytes = 320;
@@ -48,17 +48,26 @@ public:
     // (kErrorBytes) on the first bad line; the table is then empty. Lines without values (the
     // file's future days) are skipped; the values must be consecutive days.
     bool parse(const char* text, std::size_t size, const char* file, char* err);
+    // The same a line at a time (lines already through the bounded check, without their '\n'):
+    // begin(), line() for each, finish() with the number of the last line.
+    void begin();
+    bool line(const char* text, std::size_t n, int lineno, const char* file, char* err);
+    bool finish(int last_line, const char* file, char* err);
+
     std::size_t size() const { return m_n; }
     const EopRow* rows() const { return m_rows; }
     std::int32_t firstMjd() const { return m_n ? m_rows[0].mjd : 0; }
     std::int32_t lastMjd() const { return m_n ? m_rows[m_n - 1].mjd : 0; }
     std::int32_t lastObservedMjd() const { return m_last_observed; }  // 0: none
+    std::size_t daysRead() const { return m_total; }                  // with values, kept or not
     EopValues at(std::int64_t utc_ns) const { return eopAt(m_rows, m_n, utc_ns); }
 
 private:
+    bool fail(int lineno, const char* file, const char* why, char* err);
     EopRow m_rows[kMaxRows];
-    std::size_t m_n = 0;
-    std::int32_t m_last_observed = 0;
+    std::size_t m_n = 0, m_start = 0, m_total = 0;  // while parsing m_rows is a ring from m_start
+    std::int32_t m_last_observed = 0, m_prev_mjd = 0;
+    bool m_skipped_after = false;  // a line without values after the last row
 };
 
 // The rows around one day, enough for eopAt() over that day and the next.

@@ -1,7 +1,7 @@
 // fw::IersFile: the configured finals2000A file read the bounded way (a regular file of at most
-// fw::EopTable::kMaxBytes) into one of two tables, at boot and again when the file changes (size,
-// modification time or inode), off the loop: a bad new file leaves the table in use as it was.
-// Holds a 6 MiB buffer and two tables: construct it as a static.
+// fw::EopTable::kMaxBytes, read in 64 KiB pieces through the bounded line check) into one of two
+// tables, at boot and again when the file changes (size, modification time or inode), off the loop:
+// a bad new file leaves the table in use as it was.
 #pragma once
 #include <cstddef>
 #include <cstdint>
@@ -12,6 +12,7 @@ namespace fw {
 class IersFile {
 public:
     enum class Poll : std::uint8_t { Unchanged, Loaded, Missing, Failed };
+    static constexpr std::size_t kChunk = 65536;
 
     // path: nullptr (no IERS file) or the file; kept by pointer.
     void setPath(const char* path) { m_path = path; }
@@ -25,10 +26,11 @@ public:
     std::uint32_t loads() const { return m_loads; }
 
 private:
+    bool read(EopTable& into, char* msg);
     const char* m_path = nullptr;
     EopTable m_tables[2];
     EopTable* m_active = &m_tables[0];
-    char m_text[EopTable::kMaxBytes];
+    char m_buf[kChunk];
     bool m_seen = false;
     std::int64_t m_size = -1, m_mtime_ns = 0;
     std::uint64_t m_ino = 0;

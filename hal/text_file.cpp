@@ -49,6 +49,28 @@ bool RegularFile::open(const char* path, std::size_t max_bytes, char* why) {
     }
     m_fd = fd;
     m_size = static_cast<std::size_t>(size);
+    m_read = 0;
+    return true;
+}
+
+bool RegularFile::readSome(char* buf, std::size_t cap, std::size_t& got, char* why) {
+    got = 0;
+    if (m_fd < 0) {
+        std::snprintf(why, kFileReasonBytes, "not open");
+        return false;
+    }
+    ssize_t n;
+    do n = ::read(m_fd, buf, cap); while (n < 0 && errno == EINTR);
+    if (n < 0) {
+        std::snprintf(why, kFileReasonBytes, "cannot read: %s", std::strerror(errno));
+        return false;
+    }
+    m_read += static_cast<std::size_t>(n);
+    if (m_read > m_size) {
+        std::snprintf(why, kFileReasonBytes, "file grew while read (over %zu bytes)", m_size);
+        return false;
+    }
+    got = static_cast<std::size_t>(n);
     return true;
 }
 

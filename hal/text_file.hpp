@@ -24,11 +24,15 @@ public:
     // Reads the whole file (size() bytes) into buf (at least size() bytes); false when it cannot be read
     // or its size changed since open().
     bool readAll(char* buf, char* why);
+    // Reads the next at most cap bytes into buf (got = 0 at the end); false when it cannot be read or
+    // the file grew past the size of open(). For readers that go through a large file in pieces.
+    bool readSome(char* buf, std::size_t cap, std::size_t& got, char* why);
     void close();
 
 private:
     int m_fd = -1;
     std::size_t m_size = 0;
+    std::size_t m_read = 0;  // by readSome
 };
 
 }  // namespace hal

@@ -6,7 +6,10 @@
 #include <sstream>
 #include <string>
 #include "CppUTest/TestHarness.h"
+#include <unistd.h>
+#include <cstdio>
 #include "firmware/iers.hpp"
+#include "firmware/iers_file.hpp"
 #include "firmware/track.hpp"
 #include "kinematics/mount.hpp"
 
@@ -193,4 +196,78 @@ TEST(FwIers, TrackerUsesThePolarMotion) {
     DOUBLES_EQUAL(xp, with.xp(), 0);
     with.setSite(kin::kMaunaLoa, 0.1);  // a new DUT1 over the TCS keeps the polar motion
     DOUBLES_EQUAL(yp, with.yp(), 0);
+}
+
+namespace {
+// A finals2000A line for MJD m with made-up but valid values (the columns of the format).
+std::string syntheticLine(int m) {
+    int y = 0, mo = 0, d = 0;
+    double f = 0;
+    CHECK(eraJd2cal(2400000.5, m, &y, &mo, &d, &f) == 0);
+    char buf[128];
+    std::snprintf(buf, sizeof buf, "%02d%2d%2d %8.2f I %9.6f%9.6f %9.6f%9.6f  I%10.7f%10.7f", y % 100, mo, d,
+                  static_cast<double>(m), 0.1 + 1e-5 * (m % 1000), 0.0, 0.3, 0.0, -0.2 + 1e-5 * (m % 1000), 0.0);
+    return std::string(buf) + "\n";
+}
+}  // namespace
+
+// A long file: every line checked, the newest kMaxRows days kept in order.
+TEST(FwIers, KeepsTheNewestDaysOfALongFile) {
+    std::string text;
+    for (int m = 57000; m < 57000 + 1500; ++m) text += syntheticLine(m);
+    auto t = table();
+    char err[EopTable::kErrorBytes] = {};
+    CHECK_TEXT(t->parse(text.data(), text.size(), "long.txt", err), err);
+    CHECK_EQUAL(EopTable::kMaxRows, t->size());
+    CHECK_EQUAL(1500u, t->daysRead());
+    CHECK_EQUAL(57000 + 1500 - static_cast<int>(EopTable::kMaxRows), t->firstMjd());
+    CHECK_EQUAL(57000 + 1499, t->lastMjd());
+    for (std::size_t k = 1; k < t->size(); ++k) CHECK_EQUAL(t->rows()[k - 1].mjd + 1, t->rows()[k].mjd);
+    DOUBLES_EQUAL((0.1 + 1e-5 * (58200 % 1000)) * kin::kArcsec, t->at(mjdNs(58200)).xp_rad, 1e-12 * kin::kArcsec);
+    CHECK(t->at(mjdNs(57100)).state == EopState::Before);  // read, but older than the days kept
+    // A bad line late in the file is still found and named.
+    std::string bad = text;
+    const std::size_t at = bad.find(syntheticLine(58400));
+    bad[at + 57] = 'Z';  // the UT1-UTC flag of line 1401
+    STRCMP_CONTAINS("f.txt:1401: flags in columns 17 and 58", parseError(bad).c_str());
+}
+
+// The file read in 64 KiB pieces: lines across the pieces' borders, line numbers counted across them,
+// an overlong line and a NUL byte named, a last line without its '\n'.
+TEST(FwIers, TheFileIsReadInPiecesWithLineNumbersAcrossThem) {
+    std::string text;
+    for (int m = 57000; m < 57000 + 1500; ++m) text += syntheticLine(m);  // 1500 x 80 bytes: two pieces
+    CHECK(text.size() > IersFile::kChunk);
+    char path[] = "/tmp/hexacu_iers_XXXXXX";
+    const int fd = mkstemp(path);
+    CHECK(fd >= 0);
+    close(fd);
+    auto write = [&](const std::string& s) {
+        std::ofstream o(path, std::ios::trunc);
+        o << s;
+    };
+    std::unique_ptr<IersFile> f(new IersFile);
+    f->setPath(path);
+    char msg[EopTable::kErrorBytes];
+    write(text.substr(0, text.size() - 1));  // no '\n' at the end
+    CHECK_TEXT(f->poll(msg) == IersFile::Poll::Loaded, msg);
+    CHECK_EQUAL(1500u, f->table().daysRead());
+    CHECK_EQUAL(58499, f->table().lastMjd());
+    std::string bad = text;
+    bad[text.find(syntheticLine(58300)) + 16] = 'X';  // the PM flag of line 1301, in the second piece
+    write(bad);
+    CHECK(f->poll(msg) == IersFile::Poll::Failed);
+    STRCMP_CONTAINS(":1301: flags in columns 17 and 58", msg);
+    CHECK_EQUAL(58499, f->table().lastMjd());  // the table in use stays
+    bad = text;
+    bad.insert(text.find(syntheticLine(57900)), std::string(300, '1'));  // line 901 overlong
+    write(bad);
+    CHECK(f->poll(msg) == IersFile::Poll::Failed);
+    STRCMP_CONTAINS(":901: line", msg);
+    bad = text;
+    bad[text.find(syntheticLine(57950)) + 3] = '\0';  // line 951
+    write(bad);
+    CHECK(f->poll(msg) == IersFile::Poll::Failed);
+    STRCMP_CONTAINS(":951: NUL byte", msg);
+    (void)std::remove(path);
 }
