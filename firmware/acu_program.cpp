@@ -43,7 +43,9 @@ AcuProgram::AcuProgram(hal::CanBus& can0, hal::CanBus& can1, hal::Clock& clock, 
       m_tcs_backend(m_backend, m_loader),
       m_tcs(m_io, m_tcs_backend),
       m_log("hexacu: "),
+      m_writer(m_log),
       m_acu(*this, &m_ctrl) {
+    m_tcs.setReplyObserver(&AcuProgram::onReply, this);
     Devices dev = devicesOf(m_net, clock, cpu);
     m_ctrl.servo().attachSensors(dev.temperatures, dev.weather);  // thermal and refraction from the sensor node
     m_ctrl.servo().setNominalParams(setup.geometry);
@@ -94,19 +96,47 @@ bool AcuProgram::listen(const char* listen, const char* allow, char* why, std::s
     return true;
 }
 
+bool AcuProgram::openLogs(const LogSettings& s, char* why, std::size_t cap) {
+    if (!s.dir) return true;
+    if (!m_writer.open(s, why, cap)) return false;
+    std::printf("hexacu: logs in %s (events.log, telemetry.log; %llu bytes x %d files each)\n", s.dir,
+                static_cast<unsigned long long>(s.max_bytes), s.files);
+    return true;
+}
+
+// Every reply to a TCS command into the event log, synced (polls, STATUS and PING, are not logged).
+void AcuProgram::onReply(void* self, std::uint32_t peer, const char* command, const char* reply, std::size_t len) {
+    auto* p = static_cast<AcuProgram*>(self);
+    if (!std::strncmp(command, "STATUS", 6) || !std::strncmp(command, "PING", 4)) return;
+    while (len > 0 && (reply[len - 1] == '\n' || reply[len - 1] == '\r')) --len;
+    p->m_log.postDurable(EventLog::Stream::File, "tcs %u.%u.%u.%u '%s' -> %.*s", (peer >> 24) & 255u, (peer >> 16) & 255u,
+                         (peer >> 8) & 255u, peer & 255u, command, static_cast<int>(len > 120 ? 120 : len), reply);
+}
+
 int AcuProgram::run(const AcuProgramOptions& opt, WakeObserver observe, void* observe_ctx) {
-    if (m_listening) m_acu.attachTcs(&m_backend, &m_tcs);
+    // The backend also without a TCS when the telemetry is logged (the records come through it).
+    if (m_listening || m_writer.isOpen()) m_acu.attachTcs(&m_backend, m_listening ? &m_tcs : nullptr);
     m_acu.attachLog(&m_log);
+    m_acu.attachEop(&m_eop_feed);
+    m_log.setClock(&m_clock);
+    const bool writer = m_writer.isOpen() || m_iers;
+    if (m_writer.isOpen()) m_acu.attachRecorder(&m_writer);
+    if (writer) {
+        m_writer.attachIers(m_iers, &m_eop_feed, &m_clock);
+        m_log.setSink(&m_writer);
+    }
     m_acu.setSequence(opt.sequence);
     std::printf("hexacu: buses %s %s%s, booting\n", m_can0.name(), m_can1.name(),
                 m_nodes ? " (simulated nodes, hexsim rt-check)" : "");
     std::fflush(stdout);
     char why[200];
-    if (resolveLoopCpu(opt.rt, why, sizeof why) < 0 || !m_log.startThread(opt.rt, why, sizeof why)) {
+    // The helpers are started first (before the trap: stacks; before SCHED_FIFO: nothing inherits it):
+    // the log writer (it drains the event log too) or the event log's own drain.
+    if (resolveLoopCpu(opt.rt, why, sizeof why) < 0 ||
+        !(writer ? m_writer.start(opt.rt, why, sizeof why) : m_log.startThread(opt.rt, why, sizeof why))) {
         std::fprintf(stderr, "hexacu: %s\n", why);
         return 2;
     }
-    // The helpers are started first (before the trap: stacks; before SCHED_FIFO: nothing inherits it).
     m_rt = enterLoopThread(opt.rt);
     printRtWarnings(m_rt, "hexacu: ");
     printRtState(m_rt, "hexacu: ");
@@ -117,6 +147,7 @@ int AcuProgram::run(const AcuProgramOptions& opt, WakeObserver observe, void* ob
     alloc_trap::arm("hexacu: 5 ms loop");
     const bool ok = runRealTime(m_acu, m_clock, m_stats, observe, observe_ctx, opt.counters);
     alloc_trap::disarm();
+    m_writer.stop();
     m_log.stop();
     const int code = ok ? m_acu.exitCode() : 2;
     report(code);
@@ -125,6 +156,8 @@ int AcuProgram::run(const AcuProgramOptions& opt, WakeObserver observe, void* ob
 
 void AcuProgram::report(int exit_code) {
     if (m_log.dropped() > 0) std::printf("hexacu: %u console lines dropped (log ring full)\n", m_log.dropped());
+    if (m_writer.telemetryDropped() > 0)
+        std::printf("hexacu: %u telemetry records not logged (ring full)\n", m_writer.telemetryDropped());
     std::printf("hexacu: exit %d after %llu ticks, missed %u, max wake latency %.3f ms, max cycle %.3f ms\n", exit_code,
                 static_cast<unsigned long long>(m_stats.cycles), m_stats.missed,
                 static_cast<double>(m_stats.max_wake_latency_ns) / 1e6, static_cast<double>(m_stats.max_cycle_ns) / 1e6);

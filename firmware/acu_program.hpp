@@ -11,6 +11,9 @@
 #include "firmware/event_log.hpp"
 #include "firmware/rt_thread.hpp"
 #include "firmware/mount_config.hpp"
+#include "firmware/iers.hpp"
+#include "firmware/iers_file.hpp"
+#include "firmware/log_writer.hpp"
 #include "hal/tcp_server.hpp"
 #include "kinematics/geometry.hpp"
 
@@ -31,6 +34,7 @@ struct AcuProgramOptions {
     const char* allow = nullptr;    // TCS allowlist, nullptr: loopback only
     RtSettings rt;                  // the loop thread's SCHED_FIFO priority and CPU
     CycleCounters* counters = nullptr;  // per-cycle getrusage of the loop thread (rt-check --counters)
+    LogSettings log;                // log files (--log-dir ...): none unless log.dir
 };
 
 // The TCS backend of an ACU program: the controller's, plus CORR LOAD through the loader's worker.
@@ -63,6 +67,10 @@ public:
     // Checks the address and the allowlist and binds the port, before any bus traffic; false with
     // the reason in why (clients then wait in the listen backlog until the controller runs).
     bool listen(const char* listen, const char* allow, char* why, std::size_t cap);
+    // Before run(): the log files under s.dir (false with the reason: exit 2), and the IERS file
+    // read at boot (its thread re-reads it when it changes; nullptr: none, DUT1 0 with a warning).
+    bool openLogs(const LogSettings& s, char* why, std::size_t cap);
+    void setIers(IersFile* iers) { m_iers = iers; }
     // The log thread (a helper: SCHED_OTHER, off the loop's CPU), then this thread becomes the loop
     // (fw::enterLoopThread: mlockall, SCHED_FIFO opt.rt.priority on CPU opt.rt.cpu, timer slack 1 ns,
     // stack pre-faulted; a refused part is a warning and a line saying so), then the lifecycle until
@@ -86,6 +94,7 @@ private:
     static kin::Geometry built(const kin::GeometryParams& p);
     static Devices devicesOf(canopen::MountNetwork& net, hal::Clock& clock, hal::CpuTimer& cpu);
     void report(int exit_code);
+    static void onReply(void* self, std::uint32_t peer, const char* command, const char* reply, std::size_t len);
 
     hal::CanBus& m_can0;
     hal::CanBus& m_can1;
@@ -102,6 +111,9 @@ private:
     hal::TcpServer m_io;
     tcs::TcsServer m_tcs;
     EventLog m_log;
+    LogWriter m_writer;
+    EopFeed m_eop_feed;
+    IersFile* m_iers = nullptr;
     Acu m_acu;
     AcuRunStats m_stats;
     RtState m_rt;

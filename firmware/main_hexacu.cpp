@@ -1,10 +1,12 @@
 // The target binary: `hexacu [--config FILE] [--bus CAN0,CAN1] [--sequence preset:AZ:EL:HP,stow]
-// [--duration S] [--listen ADDR:PORT|off] [--allow CIDR,...] [--rt-priority N] [--rt-cpu N] [--hpc on|off]`
+// [--duration S] [--listen ADDR:PORT|off] [--allow CIDR,...] [--rt-priority N] [--rt-cpu N] [--hpc on|off]
+// [--log-dir DIR [--log-max-bytes N] [--log-files N]] [--iers FILE]`
 // or `hexacu --check-config FILE`. Its board:
 // two SocketCAN buses and the POSIX clock handed to fw::AcuProgram (the CANopen network, the controller,
 // the TCS interface, the lifecycle on absolute 5 ms deadlines with the allocation trap armed;
 // docs/architecture.md), running the mount of the configuration (docs/configuration.md: geometry,
-// encoder calibration, limits, node ids, site, the correction set, CORR LOAD's set directory) or the
+// encoder calibration, limits, node ids, site, the correction set, CORR LOAD's set directory, the
+// IERS file, the log directory, the loop's priority and CPU) or the
 // built-in one without it. Options given on the command line override the configuration's values.
 // It links the loop libraries only: the same loop against simulated nodes is `hexsim rt-check`.
 // Exit: 0 done (or a valid configuration with --check-config), 2 bad usage / bad configuration / no
@@ -17,6 +19,9 @@
 
 #include "firmware/acu_program.hpp"
 #include "firmware/mount_config.hpp"
+#include "firmware/iers_file.hpp"
+#include "hal/text_file.hpp"
+#include "textio/text_check.hpp"
 #include "hal/posix_clock.hpp"
 #include "hal/socketcan.hpp"
 #include "hal/text_file.hpp"
@@ -26,6 +31,7 @@ namespace {
 const char* const kUsage =
     "usage: hexacu [--config FILE] [--bus CAN0,CAN1] [--sequence preset:AZ:EL:HP,stow] [--duration S]\n"
     "              [--listen ADDR:PORT|off] [--allow CIDR,...] [--rt-priority N] [--rt-cpu N] [--hpc on|off]\n"
+    "              [--log-dir DIR [--log-max-bytes N] [--log-files N]] [--iers FILE]\n"
     "       hexacu --check-config FILE\n"
     "       hexacu --help\n"
     "  --config FILE        the mount configuration (docs/configuration.md): site, CAN interfaces and node\n"
@@ -44,6 +50,11 @@ const char* const kUsage =
     "  --rt-cpu N           CPU of the loop thread (default: rt_cpu, else the last CPU)\n"
     "  --hpc on|off         off: no independent safety level (hexhpc) on the bus; the drives are then\n"
     "                       enabled without it (default on)\n"
+    "  --log-dir DIR        events.log and telemetry.log there, rotated (default: log_dir; none: no files)\n"
+    "  --log-max-bytes N    bytes per log file before rotation (default: log_max_bytes, else 16777216)\n"
+    "  --log-files N        files kept per log (default 4)\n"
+    "  --iers FILE          IERS finals2000A: DUT1 and polar motion (default: iers_file; none: DUT1 0,\n"
+    "                       a warning; docs/time.md)\n"
     "  -h, --help           this text\n"
     "The same loop against simulated nodes: hexsim rt-check (hexsim rt-check --help).\n";
 
@@ -67,9 +78,18 @@ struct Args {
     const char* config = nullptr;
     bool hpc = true;  // hexhpc on can1 gates the drives (docs/safety.md, "Two levels")
     bool check = false;
+    const char* iers = nullptr;
     fw::AcuProgramOptions opt;
-    bool have_sequence = false, have_duration = false, have_rt_priority = false, have_rt_cpu = false;
+    bool have_sequence = false, have_duration = false, have_rt_priority = false, have_rt_cpu = false, have_log_max = false;
 };
+
+// A whole positive number of at most max: false otherwise.
+bool parseCount(const char* v, unsigned long long max, unsigned long long& out) {
+    char* end = nullptr;
+    if (!*v || *v == '-' || *v == '+') return false;
+    out = std::strtoull(v, &end, 10);
+    return *end == '\0' && out >= 1 && out <= max;
+}
 
 // Options; 0, -1 after --help, or the exit code of a bad one (after its message).
 int parseArgs(int argc, char** argv, Args& a) {
@@ -81,7 +101,8 @@ int parseArgs(int argc, char** argv, Args& a) {
         }
         bool known = false;
         for (const char* k : {"--bus", "--config", "--check-config", "--sequence", "--listen", "--allow", "--duration",
-                              "--rt-check", "--start", "--rt-priority", "--rt-cpu", "--hpc"})
+                              "--rt-check", "--start", "--rt-priority", "--rt-cpu", "--hpc", "--log-dir", "--log-max-bytes",
+                              "--log-files", "--iers"})
             known = known || !std::strcmp(o, k);
         if (!known) return usage("unknown option '%s'", o);
         if (i + 1 >= argc) return usage("option needs a value: %s", o);
@@ -116,6 +137,16 @@ int parseArgs(int argc, char** argv, Args& a) {
             std::snprintf(msg, sizeof msg, "%s: %s", o, why);
             if (!ok) return usage("%s", msg);
             (o[5] == 'p' ? a.have_rt_priority : a.have_rt_cpu) = true;
+        } else if (!std::strcmp(o, "--log-dir")) a.opt.log.dir = v;
+        else if (!std::strcmp(o, "--iers")) a.iers = v;
+        else if (!std::strcmp(o, "--log-max-bytes") || !std::strcmp(o, "--log-files")) {
+            unsigned long long n = 0;
+            if (!parseCount(v, 1ull << 40, n)) return usage("%s is not a whole positive number", o);
+            if (o[6] == 'm') {
+                a.opt.log.max_bytes = n;
+                a.have_log_max = true;
+            }
+            else a.opt.log.files = n > 1000 ? 1000 : static_cast<int>(n);
         } else if (!std::strcmp(o, "--rt-check") || !std::strcmp(o, "--start")) {
             return usage("%s runs on simulated nodes: it is `hexsim rt-check` now", o);
         }
@@ -135,6 +166,9 @@ int readConfig(Args& a) {
     }
     if (!a.have_sequence) a.opt.sequence = g_cfg.sequence;
     if (!a.have_duration) a.opt.duration_s = g_cfg.duration_s;
+    if (!a.opt.log.dir && g_cfg.log_dir[0]) a.opt.log.dir = g_cfg.log_dir;
+    if (!a.have_log_max && g_cfg.line[static_cast<int>(fw::ConfigKey::LogMaxBytes)]) a.opt.log.max_bytes = g_cfg.log_max_bytes;
+    if (!a.iers && g_cfg.iers_file[0]) a.iers = g_cfg.iers_file;
     if (!a.have_rt_priority) a.opt.rt.priority = g_cfg.rt_priority;
     if (!a.have_rt_cpu && g_cfg.rt_cpu >= 0) {
         a.opt.rt.cpu = g_cfg.rt_cpu;
@@ -148,6 +182,8 @@ int readConfig(Args& a) {
     if (!a.opt.allow && std::strcmp(a.opt.listen, "off")) a.opt.allow = g_cfg.tcs_allow;
     return 0;
 }
+
+fw::IersFile g_iers;  // the IERS file: read at boot, then by the log thread when it changes
 
 // ---- --check-config ----------------------------------------------------------------------------
 
@@ -267,16 +303,18 @@ int checkIers(const fw::MountConfig& c) {
         showText(c, fw::ConfigKey::IersFile, "", "  (none: DUT1 0, polar motion 0)");
         return 0;
     }
-    hal::RegularFile f;
-    char why[hal::kFileReasonBytes] = {};
-    if (!f.open(c.iers_file, fw::kIersMaxBytes, why)) {
-        char msg[500];
-        std::snprintf(msg, sizeof msg, "config iers_file %s: %s", c.iers_file, why);
-        return usage("%s", msg);
+    // Parsed as the program reads it at boot (finals2000A, FILE:LINE errors); a file the configuration
+    // names but that is not there is an error here (at run time: a warning, DUT1 0 until it appears).
+    g_iers.setPath(c.iers_file);
+    char msg[fw::EopTable::kErrorBytes + 40];
+    const fw::IersFile::Poll p = g_iers.poll(msg);
+    if (p != fw::IersFile::Poll::Loaded) {
+        char line[sizeof msg + 40];
+        std::snprintf(line, sizeof line, "config iers_file %s", msg);
+        return usage("%s", line);
     }
-    char note[120];
-    std::snprintf(note, sizeof note, "  (checked: a readable regular file of %zu bytes)", f.size());
-    f.close();
+    char note[sizeof msg + 40];
+    std::snprintf(note, sizeof note, "  (checked: %s)", msg);
     showText(c, fw::ConfigKey::IersFile, c.iers_file, note);
     return 0;
 }
@@ -345,6 +383,22 @@ int setupCorrections(fw::AcuProgram& acu) {
     return 0;
 }
 
+// The IERS file, read before the loop starts (a bad one: exit 2, naming FILE:LINE; a missing one: a
+// warning, DUT1 0 until it appears), then re-read by the log thread when it changes.
+int readIers(const char* path) {
+    g_iers.setPath(path);
+    char msg[fw::EopTable::kErrorBytes];
+    switch (g_iers.poll(msg)) {
+        case fw::IersFile::Poll::Failed: return usage("IERS file %s", msg);
+        case fw::IersFile::Poll::Missing:
+            std::fprintf(stderr, "hexacu: warning: IERS file %s (DUT1 0, no polar motion until it appears)\n", msg);
+            return 0;
+        case fw::IersFile::Poll::Loaded: std::printf("hexacu: IERS file %s\n", msg); return 0;
+        case fw::IersFile::Poll::Unchanged: return 0;
+    }
+    return 0;
+}
+
 hal::PosixClock g_clock;
 hal::MonotonicCpuTimer g_cpu;
 hal::SocketCan g_can0, g_can1;
@@ -364,8 +418,11 @@ int main(int argc, char** argv) {
     int rc = parseArgs(argc, argv, a);
     if (rc < 0) return 0;  // --help
     if (rc == 0 && a.config) rc = readConfig(a);
+    if (rc == 0 && !a.opt.log.dir && (a.opt.log.max_bytes != fw::LogSettings().max_bytes || a.opt.log.files != fw::LogSettings().files))
+        rc = usage("--log-max-bytes and --log-files are for the log files: give --log-dir DIR too%s");
     if (rc != 0) return rc;
     if (a.check) return checkConfig();
+    if (a.iers && (rc = readIers(a.iers)) != 0) return rc;
     rc = resolveListen(a.opt);
     if (rc != 0) return rc;
     char bus[40];
@@ -373,10 +430,13 @@ int main(int argc, char** argv) {
     fw::AcuProgram* acu = new (g_acu_storage) fw::AcuProgram(g_can0, g_can1, g_clock, g_cpu, g_setup);
     if (a.config && (rc = setupCorrections(*acu)) != 0) return rc;
     char why[256];
+    if (!acu->openLogs(a.opt.log, why, sizeof why)) return usage("%s", why);
+    if (a.iers) acu->setIers(&g_iers);
     // The port is bound before any bus is opened: clients wait in the backlog until the loop runs.
     if (a.opt.listen && !acu->listen(a.opt.listen, a.opt.allow, why, sizeof why)) return usage("%s", why);
     rc = openBuses(a.bus ? a.bus : bus, g_can0, g_can1);
     if (rc != 0) return rc;
+    if (!a.iers) std::fprintf(stderr, "hexacu: warning: no IERS file (--iers): DUT1 0 unless set over the TCS, no polar motion\n");
     acu->net().setHpcFitted(a.hpc);
     return acu->run(a.opt);
 }
