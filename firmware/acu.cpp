@@ -15,8 +15,11 @@ using Out = EventLog::Stream;
 bool AcuSequence::parse(const char* text) {
     char buf[256];
     std::snprintf(buf, sizeof buf, "%s", text);
-    char* save = nullptr;
-    for (char* tok = strtok_r(buf, ",", &save); tok; tok = strtok_r(nullptr, ",", &save)) {
+    // Comma-separated steps, empty ones skipped (as strtok would), split in place: no POSIX strtok_r.
+    for (char *tok = buf, *next = nullptr; tok; tok = next) {
+        next = std::strchr(tok, ',');
+        if (next) *next++ = '\0';
+        if (*tok == '\0') continue;
         if (count == kMaxSteps) return false;
         Command c;
         double az, el, hp;

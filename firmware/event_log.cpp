@@ -1,7 +1,5 @@
 #include "firmware/event_log.hpp"
 
-#include <time.h>
-
 #include <cstdarg>
 
 namespace fw {
@@ -33,25 +31,6 @@ void EventLog::drain() {
         m_tail.store(tail + 1, std::memory_order_release);
     }
     if (out) (void)std::fflush(stdout);
-}
-
-void EventLog::drainLoop() {
-    const timespec pause{0, 20'000'000};  // 20 ms: a line shows within a few cycles
-    while (m_run.load(std::memory_order_acquire)) {
-        drain();
-        (void)nanosleep(&pause, nullptr);  // woken early by a signal: drains sooner, harmless
-    }
-    drain();
-}
-
-void EventLog::startThread() {
-    if (m_run.exchange(true)) return;
-    m_thread = std::thread([this] { drainLoop(); });
-}
-
-void EventLog::stop() {
-    if (m_run.exchange(false)) m_thread.join();
-    drain();
 }
 
 }  // namespace fw

@@ -32,3 +32,5 @@ if [ ${#missing[@]} -gt 0 ]; then
   $SUDO apt-get -o DPkg::Lock::Timeout=600 update -qq
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get -o DPkg::Lock::Timeout=600 install -y -qq "${missing[@]}" >/dev/null
 fi
+# ERFA's C sources for the bare-metal build (make mcu): Debian's source package of the installed liberfa-dev.
+bash "$(dirname "$0")/mcu_erfa.sh" fetch

@@ -1,5 +1,6 @@
 #include "firmware/canopen/master.hpp"
 
+#include <cinttypes>
 #include <cstdio>
 
 namespace fw {
@@ -53,21 +54,21 @@ std::size_t formatEvent(const Event& e, const char* bus, char* buf, std::size_t 
     switch (e.kind) {
         case EventKind::BootFailed:
             if (e.failure == BootFailure::SdoAbort || e.failure == BootFailure::SdoTimeout)
-                n = std::snprintf(buf, size, "%s node %u boot failed: %s at 0x%04X:%02X abort 0x%08X (%s)", bus, e.node,
+                n = std::snprintf(buf, size, "%s node %u boot failed: %s at 0x%04X:%02X abort 0x%08" PRIX32 " (%s)", bus, e.node,
                                   bootFailureName(e.failure), e.index, e.sub, e.code, sdoAbortText(e.code));
             else if (e.failure == BootFailure::IdentityMismatch)
-                n = std::snprintf(buf, size, "%s node %u boot failed: identity 0x%04X:%02X reads 0x%08X", bus, e.node,
+                n = std::snprintf(buf, size, "%s node %u boot failed: identity 0x%04X:%02X reads 0x%08" PRIX32, bus, e.node,
                                   e.index, e.sub, e.code);
             else
                 n = std::snprintf(buf, size, "%s node %u boot failed: %s", bus, e.node, bootFailureName(e.failure));
             break;
         case EventKind::SdoAbort:
         case EventKind::SdoTimeout:
-            n = std::snprintf(buf, size, "%s node %u %s 0x%04X:%02X abort 0x%08X (%s)", bus, e.node, eventKindName(e.kind),
+            n = std::snprintf(buf, size, "%s node %u %s 0x%04X:%02X abort 0x%08" PRIX32 " (%s)", bus, e.node, eventKindName(e.kind),
                               e.index, e.sub, e.code, sdoAbortText(e.code));
             break;
         case EventKind::Emergency:
-            n = std::snprintf(buf, size, "%s node %u EMCY 0x%04X (%s) register 0x%02X", bus, e.node, e.index,
+            n = std::snprintf(buf, size, "%s node %u EMCY 0x%04X (%s) register 0x%02" PRIX32, bus, e.node, e.index,
                               emcyCodeText(e.index), e.code);
             break;
         case EventKind::StateChange:

@@ -1,5 +1,6 @@
 #include "firmware/tcs/tcs_server.hpp"
 
+#include <cinttypes>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -171,7 +172,7 @@ void TcsServer::acceptNew(std::int64_t now_ns) {
         const bool allowed = m_allow.allows(peer);
         char why[kMaxReason];
         if (!allowed && !m_watch.allows(peer)) {
-            std::snprintf(why, sizeof why, "client %u.%u.%u.%u is outside the allowlist: connection refused",
+            std::snprintf(why, sizeof why, "client %" PRIu32 ".%" PRIu32 ".%" PRIu32 ".%" PRIu32 " is outside the allowlist: connection refused",
                           (peer >> 24) & 255u, (peer >> 16) & 255u, (peer >> 8) & 255u, peer & 255u);
             refuse(slot, ErrCode::NotAllowed, why);
             ++m_count.outside_refused;
@@ -329,7 +330,7 @@ bool TcsServer::admitted(int slot) {
     const Session& s = m_s[slot];
     if (!opChangesState(m_req.op) || s.allowed) return true;
     char why[kMaxReason];
-    std::snprintf(why, sizeof why, "%s: client %u.%u.%u.%u is outside the allowlist (status only)", opName(m_req.op),
+    std::snprintf(why, sizeof why, "%s: client %" PRIu32 ".%" PRIu32 ".%" PRIu32 ".%" PRIu32 " is outside the allowlist (status only)", opName(m_req.op),
                   (s.peer >> 24) & 255u, (s.peer >> 16) & 255u, (s.peer >> 8) & 255u, s.peer & 255u);
     replyError(slot, ErrCode::NotAllowed, why);
     return false;

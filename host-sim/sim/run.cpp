@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cinttypes>
 #include <chrono>
 #include <cmath>
 #include <thread>
@@ -63,7 +64,7 @@ void writeRecord(std::FILE* f, const fw::TelemetryRecord& r, bool timings) {
     for (double v : r.len_aux) l.num(v, 9);
     for (double v : r.speed_cmd) l.num(v * 1e3, 6);
     for (double v : r.following) l.num(v * 1e6, 3);
-    std::snprintf(small, sizeof small, ",%u", r.faults);
+    std::snprintf(small, sizeof small, ",%" PRIu32, r.faults);
     l.text(small);
     l.num(r.time_scale, 6);
     l.num(r.saturation, 6);
@@ -384,7 +385,7 @@ void printSummary(std::FILE* f, const RunResult& r) {
             std::snprintf(trk[1], sizeof trk[1], "%.4f", p.trk_max_rad / kin::kArcsec);
             std::snprintf(trk[2], sizeof trk[2], "%.4f", p.skypol_rms_rad / kin::kArcsec);
         }
-        std::fprintf(f, "%-30s %9.2f %9.3f %10.3f %10.3f %10.3f %10.3f %7u %8x %9s %9s %9s  %s\n", p.name.c_str(),
+        std::fprintf(f, "%-30s %9.2f %9.3f %10.3f %10.3f %10.3f %10.3f %7" PRIu32 " %8" PRIx32 " %9s %9s %9s  %s\n", p.name.c_str(),
                      p.duration_s, p.max_speed_mps * 1e3, p.max_following_m * 1e6, p.rms_following_m * 1e6,
                      p.max_sky_rad / kin::kArcsec, p.rms_sky_rad / kin::kArcsec, p.limit_ticks, p.faults, trk[0], trk[1],
                      trk[2], p.result.empty() ? "-" : p.result.c_str());
@@ -396,7 +397,7 @@ void printSummary(std::FILE* f, const RunResult& r) {
                          e.predicted_limit_s);
         std::fprintf(f, "\n");
     }
-    if (r.points_sent) std::fprintf(f, "protrack: %u points streamed, %u rejected\n", r.points_sent, r.points_rejected);
+    if (r.points_sent) std::fprintf(f, "protrack: %" PRIu32 " points streamed, %" PRIu32 " rejected\n", r.points_sent, r.points_rejected);
 }
 
 void printPlantSummary(std::FILE* f, const RunResult& r) {
@@ -419,7 +420,7 @@ void printPlantSummary(std::FILE* f, const RunResult& r) {
             if (p.n_m) std::snprintf(c[k], sizeof c[k], "%.3f", v[k]);
             else std::snprintf(c[k], sizeof c[k], "-");
         }
-        std::fprintf(f, "%-30s %9.2f %9.2f %9s %9s %9s %9s %9s %9s %9s %9s %8s %8.2f %9.2f %9u\n", p.name.c_str(),
+        std::fprintf(f, "%-30s %9.2f %9.2f %9s %9s %9s %9s %9s %9s %9s %9s %8s %8.2f %9.2f %9" PRIu32 "\n", p.name.c_str(),
                      p.wind_mean_mps, p.wind_max_mps, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], p.torque_max_nm,
                      p.torque_limit_nm, p.saturated_ticks);
     }

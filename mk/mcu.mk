@@ -1,0 +1,73 @@
+# The bare-metal Cortex-M7 image (docs/mcu.md): the loop libraries, ERFA (Debian's source package,
+# scripts/mcu_erfa.sh), the simulation library's nodes and plant, and the mps2-an500 board (mcu/board/),
+# built with Debian's arm-none-eabi GCC and newlib, run processor-in-the-loop under qemu-system-arm.
+# Packages: mk/mcu.deps.
+.PHONY: mcu mcu-image mcu-full mcu-test
+MCU_BUILD := build/mcu
+MCU_CXX := arm-none-eabi-g++
+MCU_CC := arm-none-eabi-gcc
+MCU_ARCH := -mcpu=cortex-m7 -mfpu=fpv5-d16 -mfloat-abi=hard -mthumb
+# The loop's rules hold here too: no exceptions, no RTTI, no contraction of a*b+c (the M7's VFMA would
+# round differently from x86-64's separate multiply and add).
+MCU_COMMON := $(MCU_ARCH) -O2 -g -ffp-contract=off -ffunction-sections -fdata-sections
+MCU_CXXFLAGS := -std=c++17 $(MCU_COMMON) -Wall -Wextra -Werror -fno-exceptions -fno-rtti
+MCU_CPPFLAGS := -I. -isystem /usr/include/eigen3 -isystem $(MCU_BUILD)/erfa/src -MMD -MP
+# MCU_MAP: the memory map the image links into (mcu/ld/NAME.ld): mps2_an500 (runs under QEMU) or
+# stm32h7 (links only: the banks of an STM32H7-class part, with the small-RAM settings, docs/mcu.md).
+MCU_MAP ?= mps2_an500
+ifeq ($(MCU_MAP),stm32h7)
+MCU_CPPFLAGS += -DHEX_SMALL_RAM=1
+MCU_OUT := $(MCU_BUILD)/stm32h7
+else
+MCU_OUT := $(MCU_BUILD)
+endif
+
+# The POSIX board files of the Linux target stay out; the rest of the loop libraries go in.
+MCU_POSIX := hal/socketcan.cpp hal/posix_clock.cpp hal/tcp_server.cpp hal/text_file.cpp \
+        firmware/acu_program.cpp firmware/alloc_trap.cpp firmware/event_log_posix.cpp
+MCU_LOOP_SRC := $(filter-out $(MCU_POSIX),$(foreach d,$(LIB_DIRS),$($(d)_SRC)))
+# The closed loop's part of the simulation library: the lock-step board, CANopen nodes, bus, plant, wind,
+# the scenario parser and the run with its summary.
+MCU_SIM_SRC := $(addprefix host-sim/sim/,sim_board.cpp can_nodes.cpp sim_can_bus.cpp sim_clock.cpp sim_hal.cpp \
+        jack_plant.cpp jack_mechanics.cpp wind.cpp scenario.cpp run.cpp)
+MCU_BOARD_SRC := $(wildcard mcu/board/*.cpp) $(wildcard mcu/pil/*.cpp)
+MCU_ASM_SRC := $(wildcard mcu/pil/*.S)
+MCU_ERFA_SRC := $(filter-out %/t_erfa_c.c %/t_erfa_c_extra.c %/erfaversion.c,$(wildcard $(MCU_BUILD)/erfa/src/*.c))
+MCU_OBJ := $(patsubst %.cpp,$(MCU_OUT)/obj/%.o,$(MCU_LOOP_SRC) $(MCU_SIM_SRC) $(MCU_BOARD_SRC)) \
+        $(patsubst %.S,$(MCU_OUT)/obj/%.o,$(MCU_ASM_SRC))
+MCU_ERFA_OBJ := $(patsubst $(MCU_BUILD)/erfa/src/%.c,$(MCU_BUILD)/erfa-obj/%.o,$(MCU_ERFA_SRC))
+# The heap trap (mcu/board/heap_trap.cpp) and the per-tick counters (mcu/pil/main.cpp) by --wrap.
+MCU_WRAP := -Wl,--wrap=_malloc_r,--wrap=_free_r,--wrap=_realloc_r,--wrap=_calloc_r,--wrap=_sbrk_r \
+        -Wl,--wrap=_ZN2fw10Controller7runTickEm,--wrap=_ZN3sim8SimBoard4stepEv
+MCU_LDFLAGS := $(MCU_ARCH) -nostartfiles --specs=rdimon.specs -Wl,--gc-sections -Wl,-L,mcu/ld \
+        -Wl,-T,mcu/ld/$(MCU_MAP).ld -Wl,-Map,$(MCU_OUT)/mcu.map $(MCU_WRAP)
+MCU_ELF := $(MCU_OUT)/mcu.elf
+
+$(MCU_OUT)/obj/%.o: %.cpp
+	@mkdir -p $(@D)
+	$(MCU_CXX) $(MCU_CPPFLAGS) $(MCU_CXXFLAGS) -c -o $@ $<
+$(MCU_OUT)/obj/%.o: %.S
+	@mkdir -p $(@D)
+	$(MCU_CC) $(MCU_ARCH) -I. -c -o $@ $<
+$(MCU_BUILD)/erfa-obj/%.o: $(MCU_BUILD)/erfa/src/%.c
+	@mkdir -p $(@D)
+	$(MCU_CC) $(MCU_COMMON) -c -o $@ $<
+$(MCU_BUILD)/liberfa.a: $(MCU_ERFA_OBJ)
+	@rm -f $@
+	arm-none-eabi-ar rcs $@ $^
+$(MCU_ELF): $(MCU_OBJ) $(MCU_BUILD)/liberfa.a $(wildcard mcu/ld/*.ld) host-sim/scenarios/track30.scn
+	$(MCU_CXX) $(MCU_LDFLAGS) -o $@ $(MCU_OBJ) $(MCU_BUILD)/liberfa.a -lm
+	arm-none-eabi-size $@
+
+# MCU_ARGS: the image's command line (mcu/pil/main.cpp); the run writes telemetry into $(MCU_OUT)/run/.
+MCU_ARGS ?=
+mcu-image: $(MCU_ELF)
+mcu: deps
+	@$(MAKE) --no-print-directory mcu-image
+	bash scripts/mcu_run.sh $(MCU_ELF) --out $(MCU_BUILD)/run $(MCU_ARGS)
+# Both scenarios in full, compared with x86-64's hexsim run at every record (scripts/mcu_compare.py).
+mcu-full: deps
+	@$(MAKE) --no-print-directory mcu-image $(BUILD)/hexsim
+	bash tests/cli/test_mcu.sh $(BUILD) --full
+
+-include $(shell find $(MCU_BUILD)/obj -name '*.d' 2>/dev/null)
