@@ -41,7 +41,14 @@ struct OtTilt {
 // within the file's range (+-3600") is rounded by at most 2^-24 of 3600" = 2.1e-4" (1.0e-9 rad),
 // and trilinear weights are convex, so an interpolated value is within 2.1e-4" of the double
 // table's (test CorrIt.FloatNodesWithinAMilliArcsec). Halves a set: 235 kB instead of 471 kB.
+// HEX_SMALL_RAM (the STM32H7-class build, docs/mcu.md): a table of up to 37 x 16 x 7 nodes (10 deg in
+// Az, 6 deg in El, 30 deg in hexpol over the whole sky), 33 kB a set instead of 235 kB; a finer file is
+// refused by the parser ("axis 'az_deg' needs 1..37 values").
+#if defined(HEX_SMALL_RAM) && HEX_SMALL_RAM
+constexpr int kItMaxAz = 37, kItMaxEl = 16, kItMaxPol = 7;
+#else
 constexpr int kItMaxAz = 73, kItMaxEl = 31, kItMaxPol = 13;
+#endif
 constexpr int kItMaxNodes = kItMaxAz * kItMaxEl * kItMaxPol;
 using ItValue = float;
 struct InterpolationTable {

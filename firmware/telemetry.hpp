@@ -58,6 +58,12 @@ private:
     std::uint64_t m_dropped = 0;
 };
 
+// 256 records (25.6 s at 10 Hz) before the oldest is overwritten; HEX_SMALL_RAM (the STM32H7-class
+// build, docs/mcu.md) keeps 64 (6.4 s), 126 kB less on the Cortex-M7.
+#if defined(HEX_SMALL_RAM) && HEX_SMALL_RAM
+using TelemetryRing = Ring<TelemetryRecord, 64>;
+#else
 using TelemetryRing = Ring<TelemetryRecord, 256>;
+#endif
 
 }  // namespace fw

@@ -2,7 +2,7 @@
 # scripts/mcu_erfa.sh), the simulation library's nodes and plant, and the mps2-an500 board (mcu/board/),
 # built with Debian's arm-none-eabi GCC and newlib, run processor-in-the-loop under qemu-system-arm.
 # Packages: mk/mcu.deps.
-.PHONY: mcu mcu-image mcu-full mcu-test
+.PHONY: mcu mcu-image mcu-full
 MCU_BUILD := build/mcu
 MCU_CXX := arm-none-eabi-g++
 MCU_CC := arm-none-eabi-gcc
@@ -13,14 +13,17 @@ MCU_COMMON := $(MCU_ARCH) -O2 -g -ffp-contract=off -ffunction-sections -fdata-se
 MCU_CXXFLAGS := -std=c++17 $(MCU_COMMON) -Wall -Wextra -Werror -fno-exceptions -fno-rtti
 MCU_CPPFLAGS := -I. -isystem /usr/include/eigen3 -isystem $(MCU_BUILD)/erfa/src -MMD -MP
 # MCU_MAP: the memory map the image links into (mcu/ld/NAME.ld): mps2_an500 (runs under QEMU) or
-# stm32h7 (links only: the banks of an STM32H7-class part, with the small-RAM settings, docs/mcu.md).
+# stm32h7 (an STM32H7-class part's banks: links, is not run). MCU_SMALL_RAM=1 (the default with stm32h7)
+# builds with HEX_SMALL_RAM: telemetry ring 64 records, IT up to 37 x 16 x 7 nodes, simulated CAN
+# receive queues of 64 frames (docs/mcu.md); `make mcu MCU_SMALL_RAM=1` runs that build under QEMU.
 MCU_MAP ?= mps2_an500
-ifeq ($(MCU_MAP),stm32h7)
+MCU_SMALL_RAM ?= $(if $(filter stm32h7,$(MCU_MAP)),1,0)
+ifeq ($(MCU_SMALL_RAM),1)
 MCU_CPPFLAGS += -DHEX_SMALL_RAM=1
-MCU_OUT := $(MCU_BUILD)/stm32h7
-else
-MCU_OUT := $(MCU_BUILD)
 endif
+# Objects per setting (build/mcu/obj, build/mcu/small/obj), the image per map beside them.
+MCU_VAR := $(MCU_BUILD)$(if $(filter 1,$(MCU_SMALL_RAM)),/small)
+MCU_OUT := $(MCU_VAR)$(if $(filter-out mps2_an500,$(MCU_MAP)),/$(MCU_MAP))
 
 # The POSIX board files of the Linux target stay out; the rest of the loop libraries go in.
 MCU_POSIX := hal/socketcan.cpp hal/posix_clock.cpp hal/tcp_server.cpp hal/text_file.cpp \
@@ -33,8 +36,8 @@ MCU_SIM_SRC := $(addprefix host-sim/sim/,sim_board.cpp can_nodes.cpp sim_can_bus
 MCU_BOARD_SRC := $(wildcard mcu/board/*.cpp) $(wildcard mcu/pil/*.cpp)
 MCU_ASM_SRC := $(wildcard mcu/pil/*.S)
 MCU_ERFA_SRC := $(filter-out %/t_erfa_c.c %/t_erfa_c_extra.c %/erfaversion.c,$(wildcard $(MCU_BUILD)/erfa/src/*.c))
-MCU_OBJ := $(patsubst %.cpp,$(MCU_OUT)/obj/%.o,$(MCU_LOOP_SRC) $(MCU_SIM_SRC) $(MCU_BOARD_SRC)) \
-        $(patsubst %.S,$(MCU_OUT)/obj/%.o,$(MCU_ASM_SRC))
+MCU_OBJ := $(patsubst %.cpp,$(MCU_VAR)/obj/%.o,$(MCU_LOOP_SRC) $(MCU_SIM_SRC) $(MCU_BOARD_SRC)) \
+        $(patsubst %.S,$(MCU_VAR)/obj/%.o,$(MCU_ASM_SRC))
 MCU_ERFA_OBJ := $(patsubst $(MCU_BUILD)/erfa/src/%.c,$(MCU_BUILD)/erfa-obj/%.o,$(MCU_ERFA_SRC))
 # The heap trap (mcu/board/heap_trap.cpp) and the per-tick counters (mcu/pil/main.cpp) by --wrap.
 MCU_WRAP := -Wl,--wrap=_malloc_r,--wrap=_free_r,--wrap=_realloc_r,--wrap=_calloc_r,--wrap=_sbrk_r \
@@ -43,10 +46,10 @@ MCU_LDFLAGS := $(MCU_ARCH) -nostartfiles --specs=rdimon.specs -Wl,--gc-sections 
         -Wl,-T,mcu/ld/$(MCU_MAP).ld -Wl,-Map,$(MCU_OUT)/mcu.map $(MCU_WRAP)
 MCU_ELF := $(MCU_OUT)/mcu.elf
 
-$(MCU_OUT)/obj/%.o: %.cpp
+$(MCU_VAR)/obj/%.o: %.cpp
 	@mkdir -p $(@D)
 	$(MCU_CXX) $(MCU_CPPFLAGS) $(MCU_CXXFLAGS) -c -o $@ $<
-$(MCU_OUT)/obj/%.o: %.S
+$(MCU_VAR)/obj/%.o: %.S
 	@mkdir -p $(@D)
 	$(MCU_CC) $(MCU_ARCH) -I. -c -o $@ $<
 $(MCU_BUILD)/erfa-obj/%.o: $(MCU_BUILD)/erfa/src/%.c
@@ -56,18 +59,20 @@ $(MCU_BUILD)/liberfa.a: $(MCU_ERFA_OBJ)
 	@rm -f $@
 	arm-none-eabi-ar rcs $@ $^
 $(MCU_ELF): $(MCU_OBJ) $(MCU_BUILD)/liberfa.a $(wildcard mcu/ld/*.ld) host-sim/scenarios/track30.scn
+	@mkdir -p $(@D)
 	$(MCU_CXX) $(MCU_LDFLAGS) -o $@ $(MCU_OBJ) $(MCU_BUILD)/liberfa.a -lm
 	arm-none-eabi-size $@
 
-# MCU_ARGS: the image's command line (mcu/pil/main.cpp); the run writes telemetry into $(MCU_OUT)/run/.
+# MCU_ARGS: the image's command line (mcu/pil/main.cpp); the run writes telemetry into $(MCU_OUT)/run/
+# (build/mcu/run/ by default).
 MCU_ARGS ?=
 mcu-image: $(MCU_ELF)
 mcu: deps
 	@$(MAKE) --no-print-directory mcu-image
-	bash scripts/mcu_run.sh $(MCU_ELF) --out $(MCU_BUILD)/run $(MCU_ARGS)
+	bash scripts/mcu_run.sh $(MCU_ELF) --out $(MCU_OUT)/run $(MCU_ARGS)
 # Both scenarios in full, compared with x86-64's hexsim run at every record (scripts/mcu_compare.py).
 mcu-full: deps
 	@$(MAKE) --no-print-directory mcu-image $(BUILD)/hexsim
 	bash tests/cli/test_mcu.sh $(BUILD) --full
 
--include $(shell find $(MCU_BUILD)/obj -name '*.d' 2>/dev/null)
+-include $(shell find $(MCU_BUILD) -path '*/obj/*' -name '*.d' 2>/dev/null)

@@ -32,7 +32,11 @@ class SimCanNetwork;
 
 class SimCanBus final : public CanBus {
 public:
+#if defined(HEX_SMALL_RAM) && HEX_SMALL_RAM
+    static constexpr std::size_t kRxCapacity = 64;  // the STM32H7-class image (docs/mcu.md): 16 x 64 frames
+#else
     static constexpr std::size_t kRxCapacity = 512;
+#endif
 
     CanTx send(const CanFrame& f) override;
     bool receive(CanRxFrame& out) override;

@@ -3,6 +3,7 @@
 // is counted in the window the program has set. Also operator delete: the loop's polymorphic types
 // (hal contracts, fw::AcuBoard) have virtual destructors, whose deleting variants reference it; inside
 // the loop window a call is a fault (message, exit 3), elsewhere it frees.
+#include <cerrno>
 #include <cstddef>
 #include <cstdio>
 #include <cstdlib>
@@ -10,6 +11,8 @@
 #include <reent.h>
 
 #include "mcu/board/board.hpp"
+
+extern "C" char __heap_start[], __heap_end[];  // the map's heap region (mcu/ld/*.ld)
 
 namespace {
 mcu::HeapWindow g_window = mcu::HeapWindow::Init;
@@ -24,6 +27,19 @@ void __real__free_r(_reent*, void*);
 void* __real__realloc_r(_reent*, void*, std::size_t);
 void* __real__calloc_r(_reent*, std::size_t, std::size_t);
 void* __real__sbrk_r(_reent*, std::ptrdiff_t);
+
+// newlib's sbrk, the board's: the heap is the map's own region (on the STM32H7 map another bank than
+// the stack), bounded; librdimon's weak _sbrk would compare against the stack pointer instead.
+void* _sbrk(std::ptrdiff_t incr) {
+    static char* brk = __heap_start;
+    if (incr < 0 ? brk + incr < __heap_start : incr > __heap_end - brk) {
+        errno = ENOMEM;
+        return reinterpret_cast<void*>(-1);
+    }
+    char* prev = brk;
+    brk += incr;
+    return prev;
+}
 
 void* __wrap__malloc_r(_reent* r, std::size_t n) {
     count();

@@ -1,6 +1,7 @@
 /* The image's sections, shared by the memory maps (mcu/ld/mps2_an500.ld, mcu/ld/stm32h7.ld). A map
-   defines the regions FLASH (code, constants, .data's load image), RAM (.data, .bss, the heap) and
-   STACK, and may route named objects to other banks before including this file. */
+   defines the regions FLASH (code, constants, .data's load image), RAM (.data, .bss), HEAP (newlib's
+   sbrk, mcu/board/heap_trap.cpp) and STACK, and STACK_SIZE; it may place input files' sections in
+   other banks by listing them before including this file (the first match places a section). */
 ENTRY(Reset_Handler)
 
 SECTIONS
@@ -36,11 +37,15 @@ SECTIONS
         . = ALIGN(4);
         _ebss = .;
     } > RAM
-    /* The heap (newlib's _sbrk) grows from `end` to the end of RAM (init only: docs/mcu.md). */
-    . = ALIGN(8);
-    PROVIDE(end = .);
-    PROVIDE(_end = .);
-    __heap_end = ORIGIN(RAM) + LENGTH(RAM);
+
+    /* A map without a DTCM bank of its own places no .dtcm_bss: an empty range. */
+    PROVIDE(_sdtcm_bss = _ebss);
+    PROVIDE(_edtcm_bss = _ebss);
+
+    /* The heap: from the end of what the map put in HEAP to its end. */
+    .heap (NOLOAD) : ALIGN(8) { __heap_start = .; } > HEAP
+    __heap_end = ORIGIN(HEAP) + LENGTH(HEAP);
+    PROVIDE(end = __heap_start);  /* librdimon's weak _sbrk names it; the board's own _sbrk is used */
 
     .stack (NOLOAD) : ALIGN(8)
     {

@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <memory>
 #include <string>
 
 #include "host-sim/sim/run.hpp"
@@ -128,8 +129,9 @@ int runOne(const char* name, const char* text, const char* out_dir, double end_s
     }
     sim::SimConfig cfg;
     cfg.canopen = true;  // as `hexsim run`: the firmware's CANopen path
-    // The board lives for the rest of the image's run: built on the heap at init, never deleted.
-    sim::SimBoard* board = new sim::SimBoard(cfg);
+    // The board (controller, correction sets, nodes, plant) is built on the heap before the loop and
+    // freed after it, outside the loop window, so the next scenario reuses the memory.
+    std::unique_ptr<sim::SimBoard> board(new sim::SimBoard(cfg));
     if (!board->init()) {
         std::fprintf(stderr, "mcu-pil: %s: the controller could not establish its position\n", name);
         return 1;

@@ -1,0 +1,75 @@
+#!/usr/bin/env bash
+# The MCU check (docs/mcu.md): the Cortex-M7 image built (make mcu-image), run processor-in-the-loop
+# under qemu-system-arm (mps2-an500) with a time bound, its telemetry compared with x86-64's hexsim run
+# of the same scenario at every record (scripts/mcu_compare.py: one encoder count, 0.1 arcsec).
+# make test runs a bounded part (the default scenario to 240 s: the first Preset's planning, the slew and
+# the arrival; track30 to 60 s: the star's join and tracking with the 1 Hz astrometry); --full (make
+# mcu-full) runs both scenarios whole. Packages: mk/mcu.deps.
+set -u
+build=${1:-build}
+full=${2:-}
+source "$(dirname "$0")/lib.bash"
+elf=build/mcu/mcu.elf
+out=build/mcu/test
+export MCU_TIMEOUT=${MCU_TIMEOUT:-900}  # s of wall time for one image run (bounded)
+mkdir -p "$out"
+
+# Build (the loop libraries, ERFA, the simulation's closed loop and the board, -Werror).
+if make --no-print-directory mcu-image >"$out/build.log" 2>&1; then ok; else bad "make mcu-image: $(grep -m3 -E 'error|undefined' "$out/build.log")"; fi
+[ -f "$elf" ] || { bad "no $elf"; finish test_mcu; exit 1; }
+arm-none-eabi-size "$elf" | tail -n 1 | awk '{ printf "test_mcu: text %d data %d bss %d bytes\n", $1, $2, $3 }'
+# operator delete is the board's trap (mcu/board/heap_trap.cpp), not libstdc++'s plain one.
+def=$(grep -E '^ \.text\._Zd[la]Pv' build/mcu/mcu.map | awk '{ print $NF }' | sort -u | tr '\n' ' ')
+[ "$def" = "build/mcu/obj/mcu/board/heap_trap.o " ] && ok || bad "operator delete comes from '$def', not the board's trap"
+# The image's section sizes against the mps2-an500 map: code under 4 MB.
+text=$(arm-none-eabi-size "$elf" | awk 'NR == 2 { print $1 }')
+[ "$text" -lt 4194304 ] && ok || bad "text $text bytes does not fit mps2-an500's 4 MB code RAM"
+
+# Bad input: one line naming it, exit 2.
+err=$(bash scripts/mcu_run.sh "$elf" --bogus 2>&1 >/dev/null); rc=$?
+[ "$rc" -eq 2 ] && grep -qF "unknown argument '--bogus'" <<<"$err" && ok || bad "image --bogus: exit $rc, stderr: $err"
+
+# x86-64's telemetry of the same scenarios (whole runs; the MCU's bounded run is a prefix of them).
+"$build/hexsim" run --telemetry "$out/x86_default.csv" >/dev/null 2>&1 && ok || bad "hexsim run (default) failed"
+"$build/hexsim" run --scenario host-sim/scenarios/track30.scn --telemetry "$out/x86_track30.csv" >/dev/null 2>&1 && ok || bad "hexsim run track30 failed"
+
+run_mcu() {  # NAME END_S ("" = whole): run the image on one scenario, check its report, compare
+  local name=$1 end=$2 args=() log="$out/mcu_$1.txt"
+  [ -n "$end" ] && args=(--end "$end")
+  local t0 t1; t0=$(date +%s)
+  bash scripts/mcu_run.sh "$elf" --out "$out" "${args[@]}" "$name" >"$log" 2>&1; local rc=$?
+  t1=$(date +%s)
+  echo "test_mcu: $name${end:+ to $end s}: exit $rc in $((t1 - t0)) s wall"
+  grep -E '^(heap calls|controller tick|stack|simulated)' "$log" | sed 's/^/test_mcu:   /'
+  [ "$rc" -eq 0 ] && ok || bad "$name: image exit $rc (124: the $MCU_TIMEOUT s bound): $(tail -3 "$log")"
+  grep -qE '^heap calls: [0-9]+ up to init \(total\), 0 in the loop' "$log" && ok || bad "$name: heap calls in the loop: $(grep '^heap' "$log")"
+  grep -qE '^stack: [0-9]+ of [0-9]+ bytes used' "$log" && ok || bad "$name: no stack high-water mark"
+  grep -qE '^controller tick .* n [1-9][0-9]* ' "$log" && ok || bad "$name: no tick distribution"
+  grep -qE '^phase +dur_s' "$log" && ok || bad "$name: no summary table"
+  if [ -n "$end" ]; then
+    grep -qE "^simulated ${end}\.0 s" "$log" && ok || bad "$name: the run did not reach --end $end: $(grep '^simulated' "$log")"
+  fi
+  python3 scripts/mcu_compare.py "$out/x86_$name.csv" "$out/telemetry_$name.csv" ${end:+--prefix} | sed 's/^/test_mcu:   /'
+  [ "${PIPESTATUS[0]}" -eq 0 ] && ok || bad "$name: the MCU's telemetry is outside the bounds of x86-64's"
+}
+if [ "$full" = --full ]; then
+  run_mcu default ""
+  run_mcu track30 ""
+else
+  run_mcu default 240
+  run_mcu track30 60
+fi
+
+# The comparison fails on a record two main encoder counts off (a copy of the MCU file, one length moved).
+if [ -f "$out/telemetry_track30.csv" ]; then
+  python3 - "$out/telemetry_track30.csv" "$out/broken.csv" <<'PY'
+import csv, sys
+rows = list(csv.reader(open(sys.argv[1])))
+c = rows[0].index("len_main_m_3"); r = rows[len(rows) // 2]
+r[c] = f"{float(r[c]) + 2 * 0.020 / 10.67 / 8192:.9f}"
+csv.writer(open(sys.argv[2], "w", newline=""), lineterminator="\n").writerows(rows)
+PY
+  python3 scripts/mcu_compare.py "$out/x86_track30.csv" "$out/broken.csv" --prefix >/dev/null; rc=$?
+  [ "$rc" -eq 1 ] && ok || bad "mcu_compare accepted a length two counts off (exit $rc)"
+fi
+finish test_mcu
