@@ -17,7 +17,12 @@ struct ProtrackPoint {
 
 class ProtrackStack {
 public:
+    // 2000 points (56 B each, 112 kB); HEX_SMALL_RAM (the STM32H7-class build, docs/mcu.md) holds 500.
+#if defined(HEX_SMALL_RAM) && HEX_SMALL_RAM
+    static constexpr int kCapacity = 500;
+#else
     static constexpr int kCapacity = 2000;
+#endif
 
     void clear();
     int size() const { return m_size; }

@@ -3,7 +3,8 @@
 #   - firmware/, hal/, safety/, corrections/, kinematics/ (the loop libraries) include nothing of host-sim/;
 #   - kinematics/ includes only kinematics/; corrections/ only corrections/ and kinematics/;
 #   - textio/ (the bounded text check over a buffer, below every layer) includes nothing of this tree,
-#     and every loop library may include it.
+#     and every loop library may include it;
+#   - mcu/board/ (the Cortex-M7 board support) includes the loop libraries and itself, not host-sim/.
 # Usage: scripts/check_includes.sh [ROOT]   (default: the repository). Prints one line per forbidden
 # include, FILE:LINE: the include and the rule it breaks; exit 1 if there is any, 0 otherwise.
 set -u
@@ -17,9 +18,10 @@ allowed() {
     kinematics) echo "kinematics textio" ;;
     corrections) echo "corrections kinematics textio" ;;
     safety|hal|firmware) echo "firmware hal safety corrections kinematics textio" ;;
+    mcu/board) echo "mcu firmware hal safety corrections kinematics textio" ;;
   esac
 }
-for dir in firmware hal safety corrections kinematics textio; do
+for dir in firmware hal safety corrections kinematics textio mcu/board; do
   [ -d "$dir" ] || continue
   ok_dirs=$(allowed "$dir")
   while IFS= read -r hit; do

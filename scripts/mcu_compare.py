@@ -11,6 +11,7 @@ of the x86-64 one with --prefix: a run bounded by the image's --end). Bounds, at
 Prints the largest differences (and how many records are identical byte for byte); exit 1 on any
 record outside a bound (each named with its time), 2 on bad input.
 """
+import argparse
 import csv
 import math
 import sys
@@ -43,25 +44,15 @@ def sky_as(az1, el1, az2, el2):
 
 
 def main(argv):
-    args = [a for a in argv if not a.startswith("--")]
-    opts = argv[:]
-    counts, arcsec, prefix = 1.0, 0.1, "--prefix" in opts
-    for name in ("--counts", "--arcsec"):
-        if name in opts:
-            i = opts.index(name)
-            if i + 1 >= len(opts):
-                fail_input(f"{name} needs a value")
-            try:
-                v = float(opts[i + 1])
-            except ValueError:
-                fail_input(f"{name} is not a number: '{opts[i + 1]}'")
-            args.remove(opts[i + 1]) if opts[i + 1] in args else None
-            if name == "--counts":
-                counts = v
-            else:
-                arcsec = v
-    if len(args) != 2:
-        fail_input("usage: mcu_compare.py X86.csv MCU.csv [--counts N] [--arcsec A] [--prefix]")
+    ap = argparse.ArgumentParser(prog="mcu_compare.py", description="MCU telemetry against x86-64's, record by record")
+    ap.add_argument("x86")
+    ap.add_argument("mcu")
+    ap.add_argument("--counts", type=float, default=1.0, help="encoder counts allowed (default 1)")
+    ap.add_argument("--arcsec", type=float, default=0.1, help="arcsec on the sky allowed (default 0.1)")
+    ap.add_argument("--prefix", action="store_true", help="the MCU file may be a prefix (a run bounded by --end)")
+    o = ap.parse_args(argv)
+    counts, arcsec, prefix = o.counts, o.arcsec, o.prefix
+    args = [o.x86, o.mcu]
     hx, rx = read(args[0])
     hm, rm = read(args[1])
     if hx != hm:

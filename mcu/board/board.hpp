@@ -27,7 +27,7 @@ enum class HeapWindow : std::uint8_t { Init, Loop, Harness, kCount };
 void setHeapWindow(HeapWindow w);
 HeapWindow heapWindow();
 std::uint32_t heapCalls(HeapWindow w);
-std::size_t heapPeakBytes();   // the largest sbrk extent newlib took (bytes)
+std::size_t heapPeakBytes();   // the most newlib held from sbrk at once (bytes)
 
 // The stack, painted at reset from its lowest word up to the reset frame: bytes ever used.
 std::size_t stackUsedBytes();

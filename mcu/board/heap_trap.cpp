@@ -17,7 +17,7 @@ extern "C" char __heap_start[], __heap_end[];  // the map's heap region (mcu/ld/
 namespace {
 mcu::HeapWindow g_window = mcu::HeapWindow::Init;
 std::uint32_t g_calls[static_cast<int>(mcu::HeapWindow::kCount)] = {};
-std::size_t g_sbrk_bytes = 0;
+std::ptrdiff_t g_sbrk_now = 0, g_sbrk_peak = 0;  // bytes newlib holds from sbrk (it gives some back)
 void count() { ++g_calls[static_cast<int>(g_window)]; }
 }  // namespace
 
@@ -59,7 +59,10 @@ void* __wrap__calloc_r(_reent* r, std::size_t n, std::size_t s) {
 }
 void* __wrap__sbrk_r(_reent* r, std::ptrdiff_t incr) {
     void* p = __real__sbrk_r(r, incr);
-    if (p != reinterpret_cast<void*>(-1)) g_sbrk_bytes += static_cast<std::size_t>(incr);
+    if (p != reinterpret_cast<void*>(-1)) {
+        g_sbrk_now += incr;
+        if (g_sbrk_now > g_sbrk_peak) g_sbrk_peak = g_sbrk_now;
+    }
     return p;
 }
 }
@@ -84,5 +87,5 @@ namespace mcu {
 void setHeapWindow(HeapWindow w) { g_window = w; }
 HeapWindow heapWindow() { return g_window; }
 std::uint32_t heapCalls(HeapWindow w) { return g_calls[static_cast<int>(w)]; }
-std::size_t heapPeakBytes() { return g_sbrk_bytes; }
+std::size_t heapPeakBytes() { return static_cast<std::size_t>(g_sbrk_peak); }
 }  // namespace mcu

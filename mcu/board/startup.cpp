@@ -10,7 +10,7 @@
 
 extern "C" {
 // Linker script symbols (mcu/ld/*.ld).
-extern std::uint32_t _sidata, _sdata, _edata, _sbss, _ebss, _sdtcm_bss, _edtcm_bss, _estack, __stack_bottom;
+extern std::uint32_t _sidata, _sdata, _edata, _sbss, _ebss, _estack, __stack_bottom;
 extern void (*__preinit_array_start[])(), (*__preinit_array_end[])();
 extern void (*__init_array_start[])(), (*__init_array_end[])();
 int main();
@@ -54,7 +54,6 @@ extern "C" __attribute__((noreturn)) void Reset_Handler() {
     std::uint32_t* s = &_sidata;
     for (std::uint32_t* d = &_sdata; d < &_edata;) *d++ = *s++;
     for (std::uint32_t* d = &_sbss; d < &_ebss;) *d++ = 0;
-    for (std::uint32_t* d = &_sdtcm_bss; d < &_edtcm_bss;) *d++ = 0;  // the loop's .bss on a map with DTCM
     // Paint the stack below this frame (a 64-byte margin) so stackUsedBytes() finds the deepest word.
     std::uint32_t* sp;
     __asm volatile("mov %0, sp" : "=r"(sp));

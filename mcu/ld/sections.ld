@@ -38,10 +38,6 @@ SECTIONS
         _ebss = .;
     } > RAM
 
-    /* A map without a DTCM bank of its own places no .dtcm_bss: an empty range. */
-    PROVIDE(_sdtcm_bss = _ebss);
-    PROVIDE(_edtcm_bss = _ebss);
-
     /* The heap: from the end of what the map put in HEAP to its end. */
     .heap (NOLOAD) : ALIGN(8) { __heap_start = .; } > HEAP
     __heap_end = ORIGIN(HEAP) + LENGTH(HEAP);

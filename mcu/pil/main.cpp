@@ -219,7 +219,7 @@ int main() {
         std::printf("\n");
     }
     // newlib's printf has no %zu: sizes as unsigned long.
-    std::printf("stack: %lu of %lu bytes used (high-water mark); heap: %lu bytes taken from sbrk\n",
+    std::printf("stack: %lu of %lu bytes used (high-water mark); heap: %lu bytes at most taken from sbrk\n",
                 static_cast<unsigned long>(mcu::stackUsedBytes()), static_cast<unsigned long>(mcu::stackSizeBytes()),
                 static_cast<unsigned long>(mcu::heapPeakBytes()));
     std::printf("mcu-pil: exit %d\n", status);

@@ -60,6 +60,23 @@ else
   run_mcu track30 60
 fi
 
+# The STM32H7-class build (HEX_SMALL_RAM): links into mcu/ld/stm32h7.ld (the link fails on a bank
+# overflow), and the same objects on mps2-an500 run the default scenario to 240 s with a heap (AXI SRAM
+# there) of at most 512 kB and a stack (DTCM) of at most 32 kB, compared with x86-64 as above.
+if make --no-print-directory mcu-image MCU_MAP=stm32h7 >"$out/build_h7.log" 2>&1 &&
+   make --no-print-directory mcu-image MCU_SMALL_RAM=1 >>"$out/build_h7.log" 2>&1; then ok
+else bad "make mcu-image MCU_MAP=stm32h7: $(grep -m3 -E 'error|overflow|undefined' "$out/build_h7.log")"; fi
+arm-none-eabi-size build/mcu/small/stm32h7/mcu.elf 2>/dev/null | tail -n 1 | awk '{ printf "test_mcu: stm32h7: text %d data %d bss %d bytes\n", $1, $2, $3 }'
+log="$out/mcu_small.txt"
+bash scripts/mcu_run.sh build/mcu/small/mcu.elf --out "$out/small" --end 240 default >"$log" 2>&1; rc=$?
+grep -E '^(heap calls|stack)' "$log" | sed 's/^/test_mcu:   small RAM: /'
+[ "$rc" -eq 0 ] && ok || bad "small-RAM image: exit $rc: $(tail -3 "$log")"
+heap=$(sed -nE 's/.*heap: ([0-9]+) bytes at most taken from sbrk.*/\1/p' "$log"); stack=$(sed -nE 's/^stack: ([0-9]+) of.*/\1/p' "$log")
+[ -n "$heap" ] && [ "$heap" -le 524288 ] && ok || bad "small-RAM image: heap '$heap' bytes does not fit the STM32H7's 512 kB AXI SRAM"
+[ -n "$stack" ] && [ "$stack" -le 32768 ] && ok || bad "small-RAM image: stack '$stack' bytes does not fit its 32 kB in DTCM"
+python3 scripts/mcu_compare.py "$out/x86_default.csv" "$out/small/telemetry_default.csv" --prefix | sed 's/^/test_mcu:   small RAM: /'
+[ "${PIPESTATUS[0]}" -eq 0 ] && ok || bad "small-RAM image: telemetry outside the bounds of x86-64's"
+
 # The comparison fails on a record two main encoder counts off (a copy of the MCU file, one length moved).
 if [ -f "$out/telemetry_track30.csv" ]; then
   python3 - "$out/telemetry_track30.csv" "$out/broken.csv" <<'PY'
