@@ -2,7 +2,7 @@
 # scripts/mcu_erfa.sh), the simulation library's nodes and plant, and the mps2-an500 board (mcu/board/),
 # built with Debian's arm-none-eabi GCC and newlib, run processor-in-the-loop under qemu-system-arm.
 # Packages: mk/mcu.deps.
-.PHONY: mcu mcu-image mcu-full
+.PHONY: mcu mcu-image mcu-full mcu-erfa-check
 MCU_BUILD := build/mcu
 MCU_CXX := arm-none-eabi-g++
 MCU_CC := arm-none-eabi-gcc
@@ -62,6 +62,17 @@ $(MCU_ELF): $(MCU_OBJ) $(MCU_BUILD)/liberfa.a $(wildcard mcu/ld/*.ld) host-sim/s
 	@mkdir -p $(@D)
 	$(MCU_CXX) $(MCU_LDFLAGS) -o $@ $(MCU_OBJ) $(MCU_BUILD)/liberfa.a -lm
 	arm-none-eabi-size $@
+
+# ERFA's own validation (its t_erfa_c.c, every function against reference values) on the M7, with the
+# board (tests/cli/test_mcu.sh runs it).
+MCU_ERFA_CHECK := $(MCU_BUILD)/erfa_check.elf
+MCU_BOARD_OBJ := $(patsubst %.cpp,$(MCU_VAR)/obj/%.o,$(wildcard mcu/board/*.cpp))
+$(MCU_BUILD)/erfa-test/t_erfa_c.o: $(MCU_BUILD)/erfa/src/t_erfa_c.c
+	@mkdir -p $(@D)
+	$(MCU_CC) $(MCU_COMMON) -I$(MCU_BUILD)/erfa/src -c -o $@ $<
+$(MCU_ERFA_CHECK): $(MCU_BUILD)/erfa-test/t_erfa_c.o $(MCU_BOARD_OBJ) $(MCU_BUILD)/liberfa.a
+	$(MCU_CXX) $(subst $(MCU_OUT)/mcu.map,$(MCU_BUILD)/erfa_check.map,$(MCU_LDFLAGS)) -o $@ $^ -lm
+mcu-erfa-check: $(MCU_ERFA_CHECK)
 
 # MCU_ARGS: the image's command line (mcu/pil/main.cpp); the run writes telemetry into $(MCU_OUT)/run/
 # (build/mcu/run/ by default).

@@ -1,6 +1,7 @@
 // Reset and fault entry of the Cortex-M7 image: the vector table (first word the initial stack
 // pointer, then the handlers), .data copied from its load address, .bss zeroed, the FPU enabled, the
-// stack painted for its high-water mark, the static constructors, main, and its status to the host.
+// stack painted for its high-water mark, the semihosting console, the static constructors, main, and
+// its status to the host.
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -13,7 +14,8 @@ extern "C" {
 extern std::uint32_t _sidata, _sdata, _edata, _sbss, _ebss, _estack, __stack_bottom;
 extern void (*__preinit_array_start[])(), (*__preinit_array_end[])();
 extern void (*__init_array_start[])(), (*__init_array_end[])();
-int main();
+int main(int argc, char** argv);  // the program's (the PIL's takes none: argc 0 is ignored there)
+void initialise_monitor_handles();  // librdimon: stdin, stdout, stderr on the host's console
 void Reset_Handler();
 void Default_Handler();
 void HardFault_Handler();
@@ -58,9 +60,10 @@ extern "C" __attribute__((noreturn)) void Reset_Handler() {
     std::uint32_t* sp;
     __asm volatile("mov %0, sp" : "=r"(sp));
     for (volatile std::uint32_t* p = &__stack_bottom; p < sp - 16;) *p++ = kPaint;
+    initialise_monitor_handles();
     for (auto f = __preinit_array_start; f < __preinit_array_end; ++f) (*f)();
     for (auto f = __init_array_start; f < __init_array_end; ++f) (*f)();
-    mcu::exitWith(main());
+    mcu::exitWith(main(0, nullptr));
 }
 
 extern "C" void Default_Handler() {

@@ -19,7 +19,6 @@
 #include "mcu/board/board.hpp"
 
 extern "C" const char g_scn_track30[];
-extern "C" void initialise_monitor_handles();
 
 namespace {
 
@@ -174,7 +173,6 @@ int runOne(const char* name, const char* text, const char* out_dir, double end_s
 }  // namespace
 
 int main() {
-    initialise_monitor_handles();
     mcu::sysTickStart();
     static char line[512];
     if (!mcu::commandLine(line, sizeof line)) line[0] = '\0';

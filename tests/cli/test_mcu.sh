@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The MCU check (docs/mcu.md): the Cortex-M7 image built (make mcu-image), run processor-in-the-loop
 # under qemu-system-arm (mps2-an500) with a time bound, its telemetry compared with x86-64's hexsim run
-# of the same scenario at every record (scripts/mcu_compare.py: one encoder count, 0.1 arcsec).
+# of the same scenario at every record (scripts/mcu_compare.py: one encoder count, 0.1 arcsec); ERFA's
+# own validation on the M7; the STM32H7-class link and its small-RAM build.
 # make test runs a bounded part (the default scenario to 240 s: the first Preset's planning, the slew and
 # the arrival; track30 to 60 s: the star's join and tracking with the 1 Hz astrometry); --full (make
 # mcu-full) runs both scenarios whole. Packages: mk/mcu.deps.
@@ -24,6 +25,12 @@ def=$(grep -E '^ \.text\._Zd[la]Pv' build/mcu/mcu.map | awk '{ print $NF }' | so
 # The image's section sizes against the mps2-an500 map: code under 4 MB.
 text=$(arm-none-eabi-size "$elf" | awk 'NR == 2 { print $1 }')
 [ "$text" -lt 4194304 ] && ok || bad "text $text bytes does not fit mps2-an500's 4 MB code RAM"
+
+# ERFA's own validation (t_erfa_c, every function against its reference values) built with the M7 flags.
+if make --no-print-directory mcu-erfa-check >>"$out/build.log" 2>&1; then
+  eout=$(bash scripts/mcu_run.sh build/mcu/erfa_check.elf 2>&1); rc=$?
+  [ "$rc" -eq 0 ] && grep -qx 't_erfa_c validation successful' <<<"$eout" && ok || bad "ERFA's validation on the M7: exit $rc: $(tail -3 <<<"$eout")"
+else bad "make mcu-erfa-check: $(grep -m3 -E 'error|undefined' "$out/build.log")"; fi
 
 # Bad input: one line naming it, exit 2.
 err=$(bash scripts/mcu_run.sh "$elf" --bogus 2>&1 >/dev/null); rc=$?
