@@ -16,7 +16,7 @@ export MCU_TIMEOUT=${MCU_TIMEOUT:-900}  # s of wall time for one image run (boun
 mkdir -p "$out"
 
 # Build (the loop libraries, ERFA, the simulation's closed loop and the board, -Werror).
-if make --no-print-directory mcu-image >"$out/build.log" 2>&1; then ok; else bad "make mcu-image: $(grep -m3 -E 'error|undefined' "$out/build.log")"; fi
+if make -j2 --no-print-directory mcu-image >"$out/build.log" 2>&1; then ok; else bad "make mcu-image: $(grep -m3 -E 'error|undefined' "$out/build.log")"; fi
 [ -f "$elf" ] || { bad "no $elf"; finish test_mcu; exit 1; }
 arm-none-eabi-size "$elf" | tail -n 1 | awk '{ printf "test_mcu: text %d data %d bss %d bytes\n", $1, $2, $3 }'
 # operator delete is the board's trap (mcu/board/heap_trap.cpp), not libstdc++'s plain one.
@@ -27,7 +27,7 @@ text=$(arm-none-eabi-size "$elf" | awk 'NR == 2 { print $1 }')
 [ "$text" -lt 4194304 ] && ok || bad "text $text bytes does not fit mps2-an500's 4 MB code RAM"
 
 # ERFA's own validation (t_erfa_c, every function against its reference values) built with the M7 flags.
-if make --no-print-directory mcu-erfa-check >>"$out/build.log" 2>&1; then
+if make -j2 --no-print-directory mcu-erfa-check >>"$out/build.log" 2>&1; then
   eout=$(bash scripts/mcu_run.sh build/mcu/erfa_check.elf 2>&1); rc=$?
   [ "$rc" -eq 0 ] && grep -qx 't_erfa_c validation successful' <<<"$eout" && ok || bad "ERFA's validation on the M7: exit $rc: $(tail -3 <<<"$eout")"
 else bad "make mcu-erfa-check: $(grep -m3 -E 'error|undefined' "$out/build.log")"; fi
@@ -70,8 +70,8 @@ fi
 # The STM32H7-class build (HEX_SMALL_RAM): links into mcu/ld/stm32h7.ld (the link fails on a bank
 # overflow), and the same objects on mps2-an500 run the default scenario to 240 s with a heap (AXI SRAM
 # there) of at most 512 kB and a stack (DTCM) of at most 32 kB, compared with x86-64 as above.
-if make --no-print-directory mcu-image MCU_MAP=stm32h7 >"$out/build_h7.log" 2>&1 &&
-   make --no-print-directory mcu-image MCU_SMALL_RAM=1 >>"$out/build_h7.log" 2>&1; then ok
+if make -j2 --no-print-directory mcu-image MCU_MAP=stm32h7 >"$out/build_h7.log" 2>&1 &&
+   make -j2 --no-print-directory mcu-image MCU_SMALL_RAM=1 >>"$out/build_h7.log" 2>&1; then ok
 else bad "make mcu-image MCU_MAP=stm32h7: $(grep -m3 -E 'error|overflow|undefined' "$out/build_h7.log")"; fi
 arm-none-eabi-size build/mcu/small/stm32h7/mcu.elf 2>/dev/null | tail -n 1 | awk '{ printf "test_mcu: stm32h7: text %d data %d bss %d bytes\n", $1, $2, $3 }'
 log="$out/mcu_small.txt"
