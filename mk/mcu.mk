@@ -56,6 +56,7 @@ $(MCU_BUILD)/erfa-obj/%.o: $(MCU_BUILD)/erfa/src/%.c
 	@mkdir -p $(@D)
 	$(MCU_CC) $(MCU_COMMON) -c -o $@ $<
 $(MCU_BUILD)/liberfa.a: $(MCU_ERFA_OBJ)
+	@[ -n "$^" ] || { echo "mcu: no ERFA sources in $(MCU_BUILD)/erfa/src (make deps fetches them: scripts/mcu_erfa.sh fetch)" >&2; exit 1; }
 	@rm -f $@
 	arm-none-eabi-ar rcs $@ $^
 $(MCU_ELF): $(MCU_OBJ) $(MCU_BUILD)/liberfa.a $(wildcard mcu/ld/*.ld) host-sim/scenarios/track30.scn
