@@ -15,8 +15,11 @@ using Out = EventLog::Stream;
 bool AcuSequence::parse(const char* text) {
     char buf[256];
     std::snprintf(buf, sizeof buf, "%s", text);
-    char* save = nullptr;
-    for (char* tok = strtok_r(buf, ",", &save); tok; tok = strtok_r(nullptr, ",", &save)) {
+    // Comma-separated steps, empty ones skipped (as strtok would), split in place: no POSIX strtok_r.
+    for (char *tok = buf, *next = nullptr; tok; tok = next) {
+        next = std::strchr(tok, ',');
+        if (next) *next++ = '\0';
+        if (*tok == '\0') continue;
         if (count == kMaxSteps) return false;
         Command c;
         double az, el, hp;
@@ -305,7 +308,8 @@ void Acu::logTiming() {
         sl += sc.taskStats(i).slips;
     }
     if (ov != m_overruns_seen || sl != m_slips_seen || m_missed != m_missed_seen)
-        m_log->post(Out::File, "timing: %u task overruns, %u slips, %u loop deadlines missed (totals)", ov, sl, m_missed);
+        m_log->post(Out::File, "timing: %lu task overruns, %lu slips, %lu loop deadlines missed (totals)", static_cast<unsigned long>(ov),
+                    static_cast<unsigned long>(sl), static_cast<unsigned long>(m_missed));
     m_overruns_seen = ov;
     m_slips_seen = sl;
     m_missed_seen = m_missed;

@@ -1,6 +1,6 @@
 #include "firmware/event_log.hpp"
 
-#include <time.h>
+#include <cstdarg>
 
 namespace fw {
 
@@ -47,32 +47,6 @@ void EventLog::drain() {
         m_tail.store(tail + 1, std::memory_order_release);
     }
     if (out) (void)std::fflush(stdout);
-}
-
-void EventLog::drainLoop() {
-    const timespec pause{0, 20'000'000};  // 20 ms: a line shows within a few cycles
-    while (m_run.load(std::memory_order_acquire)) {
-        drain();
-        (void)nanosleep(&pause, nullptr);  // woken early by a signal: drains sooner, harmless
-    }
-    drain();
-}
-
-void* EventLog::drainMain(void* self) {
-    static_cast<EventLog*>(self)->drainLoop();
-    return nullptr;
-}
-
-bool EventLog::startThread(const RtSettings& rt, char* why, std::size_t cap) {
-    if (m_run.exchange(true)) return true;
-    if (startHelperThread(m_thread, &EventLog::drainMain, this, rt, "hexacu-log", why, cap)) return true;
-    m_run.store(false);
-    return false;
-}
-
-void EventLog::stop() {
-    if (m_run.exchange(false)) (void)pthread_join(m_thread, nullptr);  // joinable: started by startThread
-    drain();
 }
 
 }  // namespace fw

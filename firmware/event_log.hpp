@@ -10,8 +10,6 @@
 #include <cstdint>
 #include <cstdarg>
 #include <cstdio>
-#include <pthread.h>
-
 #include "firmware/rt_thread.hpp"
 #include <cstdarg>
 #include "hal/clock.hpp"
@@ -74,7 +72,7 @@ private:
     std::atomic<std::size_t> m_tail{0};  // next to print (drain)
     std::atomic<std::uint32_t> m_dropped{0};
     std::atomic<bool> m_run{false};
-    pthread_t m_thread{};
+    ThreadHandle m_thread{};
 };
 
 }  // namespace fw

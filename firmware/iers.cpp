@@ -150,7 +150,7 @@ bool EopTable::line(const char* line, std::size_t n, int lineno, const char* fil
     const int year = yy + (mjd <= 51543 ? 1900 : 2000);
     double j0 = 0, jm = 0;
     if (eraCal2jd(year, mm, dd, &j0, &jm) != 0 || static_cast<std::int32_t>(jm) != mjd) {
-        std::snprintf(why, sizeof why, "date %02d-%02d-%02d is not MJD %d", yy, mm, dd, mjd);
+        std::snprintf(why, sizeof why, "date %02d-%02d-%02d is not MJD %ld", yy, mm, dd, static_cast<long>(mjd));
         return fail(lineno, file, why, err);
     }
     if (blankAfter(line, n, 15)) {  // a day the file has no values for yet
@@ -167,7 +167,7 @@ bool EopTable::line(const char* line, std::size_t n, int lineno, const char* fil
     if (std::fabs(xp) > 2 || std::fabs(yp) > 2) return fail(lineno, file, "polar motion beyond 2 arcsec", err);
     if (std::fabs(dut1) > 0.9) return fail(lineno, file, "|UT1-UTC| over 0.9 s", err);
     if (m_total > 0 && mjd != m_prev_mjd + 1) {
-        std::snprintf(why, sizeof why, "MJD %d does not follow %d (one line a day)%s", mjd, m_prev_mjd,
+        std::snprintf(why, sizeof why, "MJD %ld does not follow %ld (one line a day)%s", static_cast<long>(mjd), static_cast<long>(m_prev_mjd),
                       m_skipped_after ? ", after lines without values" : "");
         return fail(lineno, file, why, err);
     }

@@ -145,16 +145,6 @@ void LogWriter::attachIers(IersFile* file, EopFeed* feed, const hal::Clock* cloc
     }
 }
 
-void LogWriter::pushTelemetry(const tcs::StatusSnapshot& s) {
-    const std::size_t head = m_head.load(std::memory_order_relaxed);
-    if (head - m_tail.load(std::memory_order_acquire) >= kTelemetry) {
-        m_tlm_dropped.fetch_add(1, std::memory_order_relaxed);
-        return;
-    }
-    m_ring[head % kTelemetry] = s;
-    m_head.store(head + 1, std::memory_order_release);
-}
-
 void LogWriter::writeEvent(std::int64_t utc_ns, const char* text, bool sync) {
     if (!m_open) return;
     char buf[EventLog::kLineChars + 48];

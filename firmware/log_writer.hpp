@@ -10,8 +10,6 @@
 #include <atomic>
 #include <cstddef>
 #include <cstdint>
-#include <pthread.h>
-
 #include "firmware/rt_thread.hpp"
 #include "firmware/event_log.hpp"
 #include "firmware/iers.hpp"
@@ -106,10 +104,23 @@ private:
     std::int64_t m_published_day = -1;
     std::atomic<bool> m_run{false};
     static void* threadMain(void* self);
-    pthread_t m_thread{};
+    ThreadHandle m_thread{};
 };
 
 // "2026-12-22T00:40:01.123456Z" for UTC ns (buf of at least 32 bytes).
 void formatUtc(std::int64_t utc_ns, char* buf, std::size_t cap);
+
+// The loop's side (no file, no wait): a full ring counts the record as dropped. Inline: a board
+// without the writer thread (the MCU) links it too.
+inline void LogWriter::pushTelemetry(const tcs::StatusSnapshot& s) {
+    const std::size_t head = m_head.load(std::memory_order_relaxed);
+    if (head - m_tail.load(std::memory_order_acquire) >= kTelemetry) {
+        m_tlm_dropped.fetch_add(1, std::memory_order_relaxed);
+        return;
+    }
+    m_ring[head % kTelemetry] = s;
+    m_head.store(head + 1, std::memory_order_release);
+}
+
 
 }  // namespace fw

@@ -158,7 +158,7 @@ void printRtState(const RtState& st, const char* prefix) {
                 st.dma_latency_zero ? "0 us" : "NOT held", st.stack_prefaulted / 1024);
 }
 
-bool startHelperThread(pthread_t& thread, void* (*body)(void*), void* arg, const RtSettings& s, const char* name,
+bool startHelperThread(ThreadHandle& thread, void* (*body)(void*), void* arg, const RtSettings& s, const char* name,
                        char* why, std::size_t cap) {
     pthread_attr_t attr;
     int rc = pthread_attr_init(&attr);

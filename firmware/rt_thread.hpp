@@ -3,12 +3,22 @@
 // slack at 1 ns; every helper thread (console-log drain) at SCHED_OTHER on the other CPUs; and the
 // loop thread's own counters (getrusage RUSAGE_THREAD) between a wake-up and the next sleep.
 #pragma once
+#if defined(__linux__)
 #include <pthread.h>
+#endif
 
 #include <cstddef>
 #include <cstdint>
 
 namespace fw {
+
+// A helper thread's handle: pthread_t on Linux; a board without threads (the MCU) never starts one,
+// and its objects only carry the field.
+#if defined(__linux__)
+using ThreadHandle = pthread_t;
+#else
+using ThreadHandle = unsigned long;
+#endif
 
 // What hexacu --rt-priority / --rt-cpu and hexsim rt-check set (config keys rt_priority, rt_cpu).
 struct RtSettings {
@@ -57,7 +67,7 @@ void printRtState(const RtState& st, const char* prefix);
 // Starts a helper thread: SCHED_OTHER (explicit, not inherited), kHelperStack bytes of stack, on
 // every allowed CPU but the loop's when there are two or more, named `name` (at most 15 chars).
 // False with errno's reason in why when the thread cannot be created.
-bool startHelperThread(pthread_t& thread, void* (*body)(void*), void* arg, const RtSettings& s, const char* name,
+bool startHelperThread(ThreadHandle& thread, void* (*body)(void*), void* arg, const RtSettings& s, const char* name,
                        char* why, std::size_t cap);
 
 // The calling thread's own counters (getrusage RUSAGE_THREAD).

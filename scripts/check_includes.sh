@@ -7,6 +7,7 @@
 #   - the HPC shares no ACU code (docs/safety.md, "Independence"): safety/hpc.* include only kinematics/,
 #     textio/, safety/hpc.hpp, hal/can.hpp and hal/encoder.hpp; firmware/main_hexhpc.cpp those, hal/,
 #     firmware/alloc_trap.hpp and firmware/event_log.hpp.
+#   - mcu/board/ (the Cortex-M7 board support) includes the loop libraries and itself, not host-sim/.
 # Usage: scripts/check_includes.sh [ROOT]   (default: the repository). Prints one line per forbidden
 # include, FILE:LINE: the include and the rule it breaks; exit 1 if there is any, 0 otherwise.
 set -u
@@ -20,9 +21,10 @@ allowed() {
     kinematics) echo "kinematics textio" ;;
     corrections) echo "corrections kinematics textio" ;;
     safety|hal|firmware) echo "firmware hal safety corrections kinematics textio" ;;
+    mcu/board) echo "mcu firmware hal safety corrections kinematics textio" ;;
   esac
 }
-for dir in firmware hal safety corrections kinematics textio; do
+for dir in firmware hal safety corrections kinematics textio mcu/board; do
   [ -d "$dir" ] || continue
   ok_dirs=$(allowed "$dir")
   while IFS= read -r hit; do
