@@ -27,7 +27,9 @@ kin::TimeStatus Tracker::update(std::int64_t utc_ns, bool defer_fresh) {
     // outside, start afresh.
     const std::int64_t reach = m_epochs == 2 ? 2 * kSlowPeriodNs : kSlowPeriodNs;
     if (m_epochs == 0 || utc_ns < m_epoch_utc[0] || utc_ns > m_epoch_utc[0] + reach) {
-        if (defer_fresh) {  // the background job computes it; collect() takes it and assembles
+        // Only the very first start is deferred (nothing to use meanwhile): after a clock jump the
+        // apparent place in use would be for the old UTC until the collect, so it is computed here.
+        if (defer_fresh && m_epochs == 0) {  // the background job computes it; collect() assembles
             if (m_job != Job::Fresh) {
                 m_job = Job::Fresh;
                 m_job_done = false;

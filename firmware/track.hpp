@@ -48,8 +48,9 @@ public:
     const kin::Site& site() const { return m_site; }
 
     // 1 Hz: refresh the apparent place for utc_ns (about 2 us; 70 us when it must start afresh).
-    // With defer_fresh, a fresh start is not computed here: it is posted as a background job (below)
-    // and the apparent place becomes ready when collect() takes its result.
+    // With defer_fresh, the first start (no epoch yet) is not computed here: it is posted as a
+    // background job (below) and the apparent place becomes ready when collect() takes its result; a
+    // start afresh after a clock jump is computed at once as without it.
     kin::TimeStatus update(std::int64_t utc_ns, bool defer_fresh = false);
     // One slow part for the next epoch, when one is due (about 35 us); false when nothing was due.
     bool advance();
