@@ -12,7 +12,9 @@ DATADIR    := $(PREFIX)/share/hexacu
 DOCDIR     := $(PREFIX)/share/doc/hexacu
 # Every file of docs/examples/ (the mount configuration and the files it names beside it) goes to
 # SYSCONFDIR/hexacu/, so a configuration's relative paths hold after the install too.
-EXAMPLES   ?= $(wildcard docs/examples/*)
+# The example configuration and the files it names (relative to its folder: sets/ stays sets/).
+EXAMPLES_DIR ?= docs/examples
+EXAMPLES   ?= $(shell find $(EXAMPLES_DIR) -type f 2>/dev/null | sort)
 INSTALL_DOCS := docs/hexacu.md docs/install.md
 
 # The default geometry as a file (the text `hextool geometry` writes, docs/geometry.md section 6):
@@ -33,7 +35,7 @@ install: $(INSTALL_HEXACU) build/pkg/default.geometry
 	install -m 0644 packaging/sysusers-hexacu.conf $(DESTDIR)$(PREFIX)/lib/sysusers.d/hexacu.conf
 	install -m 0644 build/pkg/default.geometry $(DESTDIR)$(DATADIR)/default.geometry
 	install -m 0644 $(INSTALL_DOCS) $(DESTDIR)$(DOCDIR)/
-	$(if $(strip $(EXAMPLES)),install -m 0644 $(EXAMPLES) $(DESTDIR)$(SYSCONFDIR)/hexacu/)
+	$(foreach f,$(EXAMPLES),install -D -m 0644 $(f) $(DESTDIR)$(SYSCONFDIR)/hexacu/$(patsubst $(EXAMPLES_DIR)/%,%,$(f)) &&) true
 
 # Both packages: the native build (amd64 on these machines), then the arm64 cross build (scripts/aarch64.sh
 # deps installs its compiler and the arm64 libraries), then the package checks on both.

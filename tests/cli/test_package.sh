@@ -15,13 +15,17 @@ tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 native=$(dpkg --print-architecture)
 
 # check_installed_config ROOT ARCH: the installed example configuration, checked by the installed hexacu.
-# LEAD: after the merge of branch cfg, run `hexacu --check-config ROOT/etc/hexacu/hexacu.conf` here
-# (exit 0, geometry/corrections/site/IERS shown) and require the file.
+# The installed example configuration, checked by the installed hexacu (its files are named relative
+# to the configuration's folder, so the copy in /etc/hexacu names the installed geometry, set and IERS
+# file): exit 0, and the geometry, corrections, site and IERS file shown as checked.
 check_installed_config() {
-  local root=$1
-  if [ -f docs/examples/hexacu.conf ]; then
-    [ -f "$root/etc/hexacu/hexacu.conf" ] && ok || bad "docs/examples/hexacu.conf not installed as /etc/hexacu/hexacu.conf"
-  fi
+  local root=$1 out
+  [ -f "$root/etc/hexacu/hexacu.conf" ] || { bad "docs/examples/hexacu.conf not installed as /etc/hexacu/hexacu.conf"; return; }
+  ok
+  out=$("$root/usr/bin/hexacu" --check-config "$root/etc/hexacu/hexacu.conf" 2>&1) && ok || bad "installed hexacu --check-config on the installed example: $out"
+  for part in "^geometry" "^  geometry_file .*checked: parsed and built" "^corrections" "^  corrections_file .*checked: label" "^site" "^  iers_file .*checked: .* days"; do
+    grep -qE "$part" <<<"$out" && ok || bad "installed --check-config shows no line '$part'"
+  done
 }
 
 # run_installed ARCH BIN ARGS...: the installed binary, natively or under qemu-aarch64-static.
@@ -62,7 +66,7 @@ check_deb() {
   local machine; machine=$(readelf -h "$root/usr/bin/hexacu" | sed -n 's/^ *Machine: *//p')
   case "$arch:$machine" in amd64:*X86-64*|arm64:*AArch64*) ok;; *) bad "$deb: hexacu is '$machine' in the $arch package";; esac
   local help; help=$(run_installed "$arch" "$root/usr/bin/hexacu" --help 2>&1); local rc=$?
-  [ "$rc" -eq 0 ] && [[ "$help" == "usage: hexacu --bus"* ]] && ok || bad "$deb: installed hexacu --help: exit $rc, '${help:0:80}'"
+  [ "$rc" -eq 0 ] && [[ "$help" == "usage: hexacu "* ]] && grep -q -- "--check-config FILE" <<<"$help" && ok || bad "$deb: installed hexacu --help: exit $rc, '${help:0:80}'"
   check_installed_config "$root" "$arch"
   check_unit "$root" "$root/usr/lib/systemd/system/hexacu.service" /usr/bin/hexacu "$deb"
   # The installed default geometry is a geometry file hextool reads back to the same text.
@@ -101,11 +105,11 @@ fi
 build=${1:-build}
 # make install alone, with PREFIX=/usr/local (not the package's /usr) and a stand-in examples folder: the paths follow PREFIX, every
 # file of the examples folder lands in /etc/hexacu, the unit names the installed binary.
-mkdir -p "$tmp/ex" && printf '# example\n' > "$tmp/ex/a.conf" && printf 'x\n' > "$tmp/ex/b.set"
-if make --no-print-directory -s install DESTDIR="$tmp/dest" PREFIX=/usr/local EXAMPLES="$tmp/ex/a.conf $tmp/ex/b.set" >"$tmp/install.log" 2>&1; then ok
+mkdir -p "$tmp/ex/sets" && printf '# example\n' > "$tmp/ex/a.conf" && printf 'x\n' > "$tmp/ex/b.set" && printf 'y\n' > "$tmp/ex/sets/c.corr"
+if make --no-print-directory -s install DESTDIR="$tmp/dest" PREFIX=/usr/local EXAMPLES_DIR="$tmp/ex" >"$tmp/install.log" 2>&1; then ok
 else bad "make install DESTDIR PREFIX failed: $(tail -n 5 "$tmp/install.log")"; fi
 [ -x "$tmp/dest/usr/local/bin/hexacu" ] && ok || bad "make install: no /usr/local/bin/hexacu"
-cmp -s "$tmp/ex/a.conf" "$tmp/dest/etc/hexacu/a.conf" && cmp -s "$tmp/ex/b.set" "$tmp/dest/etc/hexacu/b.set" && ok \
+cmp -s "$tmp/ex/a.conf" "$tmp/dest/etc/hexacu/a.conf" && cmp -s "$tmp/ex/b.set" "$tmp/dest/etc/hexacu/b.set" && cmp -s "$tmp/ex/sets/c.corr" "$tmp/dest/etc/hexacu/sets/c.corr" && ok \
   || bad "make install: the examples are not in /etc/hexacu"
 check_unit "$tmp/dest" "$tmp/dest/usr/local/lib/systemd/system/hexacu.service" /usr/local/bin/hexacu "make install PREFIX=/usr/local"
 
