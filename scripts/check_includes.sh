@@ -6,7 +6,7 @@
 #     and every loop library may include it;
 #   - the HPC shares no ACU code (docs/safety.md, "Independence"): safety/hpc.* include only kinematics/,
 #     textio/, safety/hpc.hpp, hal/can.hpp and hal/encoder.hpp; firmware/main_hexhpc.cpp those, hal/,
-#     firmware/alloc_trap.hpp and firmware/event_log.hpp.
+#     firmware/alloc_trap.hpp, firmware/event_log.hpp and firmware/rt_thread.hpp (thread placement).
 #   - mcu/board/ (the Cortex-M7 board support) includes the loop libraries and itself, not host-sim/.
 # Usage: scripts/check_includes.sh [ROOT]   (default: the repository). Prints one line per forbidden
 # include, FILE:LINE: the include and the rule it breaks; exit 1 if there is any, 0 otherwise.
@@ -43,7 +43,7 @@ hpc_allowed() {
   case $1 in
     safety/hpc.*) [[ $2 == kinematics/* || $2 == textio/* || $2 == safety/hpc.hpp || $2 == hal/can.hpp || $2 == hal/encoder.hpp ]] ;;
     *) [[ $2 == kinematics/* || $2 == textio/* || $2 == safety/hpc.hpp || $2 == hal/* || $2 == firmware/alloc_trap.hpp ||
-          $2 == firmware/event_log.hpp ]] ;;
+          $2 == firmware/event_log.hpp || $2 == firmware/rt_thread.hpp ]] ;;
   esac
 }
 for file in safety/hpc.hpp safety/hpc.cpp firmware/main_hexhpc.cpp; do
