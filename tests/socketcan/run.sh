@@ -23,14 +23,14 @@ file -L "$BB" 2>/dev/null | grep -q "dynamically" && skip "busybox is not the st
 
 mkdir -p "$out"
 # Static builds of the two programs in their own tree (the default build stays dynamic).
-make --no-print-directory -s build/static/hexacu build/static/hexsim >"$out/build.log" 2>&1 \
+make --no-print-directory -s build/static/hexacu build/static/hexsim build/static/hexhpc >"$out/build.log" 2>&1 \
   || { cat "$out/build.log"; echo "socketcan: 0 passed, 1 failed"; exit 1; }
 
 root=$out/root
 rm -rf "$root"; mkdir -p "$root"/{bin,lib,lib64,proc,sys,dev,tmp,mod}
 cp "$BB" "$root/bin/busybox"
 for a in sh mount insmod sleep cat grep kill gzip base64 stty poweroff date wc head tail seq echo ps cut basename readlink nc timeout printf; do ln -s busybox "$root/bin/$a"; done
-cp build/static/hexacu build/static/hexsim build/static/hexhpc "$root/bin/"
+cp build/static/hexacu build/static/hexsim build/static/hexhpc "$root/bin/" || { echo "FAIL: socketcan: the static programs are missing"; echo "socketcan: 0 passed, 1 failed"; exit 1; }
 strip "$root/bin/hexacu" "$root/bin/hexsim" "$root/bin/hexhpc"
 # candump, and iproute2's ip (busybox's cannot set a CAN bitrate), with their shared libraries.
 IP=$(command -v ip || echo /usr/sbin/ip)
