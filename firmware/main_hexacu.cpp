@@ -358,17 +358,6 @@ int resolveListen(fw::AcuProgramOptions& o) {
     return 0;
 }
 
-int openBuses(const char* bus, hal::SocketCan& can0, hal::SocketCan& can1) {
-    char names[64];
-    std::snprintf(names, sizeof names, "%s", bus);
-    char* comma = std::strchr(names, ',');
-    if (!comma) return usage("--bus needs two interfaces, CAN0,CAN1: '%s'", bus);
-    *comma = '\0';
-    if (can0.open(names) != hal::Status::Ok) return usage("%s", can0.errorText());
-    if (can1.open(comma + 1) != hal::Status::Ok) return usage("%s", can1.errorText());
-    return 0;
-}
-
 // The correction sets of a configured mount before the loop: the active set's state file in the log
 // directory, the set it names or else the configured one; a bad set refuses the start.
 int setupCorrections(fw::AcuProgram& acu) {
@@ -434,8 +423,7 @@ int main(int argc, char** argv) {
     if (a.iers) acu->setIers(&g_iers);
     // The port is bound before any bus is opened: clients wait in the backlog until the loop runs.
     if (a.opt.listen && !acu->listen(a.opt.listen, a.opt.allow, why, sizeof why)) return usage("%s", why);
-    rc = openBuses(a.bus ? a.bus : bus, g_can0, g_can1);
-    if (rc != 0) return rc;
+    if (!hal::openBusPair(a.bus ? a.bus : bus, g_can0, g_can1, why, sizeof why)) return usage("%s", why);
     if (!a.iers) std::fprintf(stderr, "hexacu: warning: no IERS file (--iers): DUT1 0 unless set over the TCS, no polar motion\n");
     acu->net().setHpcFitted(a.hpc);
     return acu->run(a.opt);

@@ -175,17 +175,6 @@ int runBench(long n) {
     return g_hpc.state() == safety::HpcState::Clear ? 0 : 1;
 }
 
-int openBuses(const char* bus) {
-    char names[64];
-    std::snprintf(names, sizeof names, "%s", bus);
-    char* comma = std::strchr(names, ',');
-    if (!comma) return usage("--bus needs two interfaces, CAN0,CAN1: '%s'", bus);
-    *comma = '\0';
-    if (g_can0.open(names) != hal::Status::Ok) return usage("%s", g_can0.errorText());
-    if (g_can1.open(comma + 1) != hal::Status::Ok) return usage("%s", g_can1.errorText());
-    return 0;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -215,7 +204,7 @@ int main(int argc, char** argv) {
     }
     if (bench > 0) return runBench(bench);
     if (!bus) return usage("--bus CAN0,CAN1 is required%s", "");
-    const int rc = openBuses(bus);
-    if (rc != 0) return rc;
+    char why[256];
+    if (!hal::openBusPair(bus, g_can0, g_can1, why, sizeof why)) return usage("%s", why);
     return runBus(duration_s);
 }

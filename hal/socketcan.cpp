@@ -165,4 +165,24 @@ bool SocketCan::receive(CanRxFrame& out) {
     return false;
 }
 
+bool openBusPair(const char* spec, SocketCan& can0, SocketCan& can1, char* why, std::size_t cap) {
+    char names[64];
+    std::snprintf(names, sizeof names, "%s", spec);
+    char* comma = std::strchr(names, ',');
+    if (!comma) {
+        std::snprintf(why, cap, "--bus needs two interfaces, CAN0,CAN1: '%s'", spec);
+        return false;
+    }
+    *comma = '\0';
+    if (can0.open(names) != Status::Ok) {
+        std::snprintf(why, cap, "%s", can0.errorText());
+        return false;
+    }
+    if (can1.open(comma + 1) != Status::Ok) {
+        std::snprintf(why, cap, "%s", can1.errorText());
+        return false;
+    }
+    return true;
+}
+
 }  // namespace hal

@@ -40,4 +40,8 @@ private:
     std::uint32_t m_last_drops = 0;
 };
 
+// Opens "CAN0,CAN1" (a --bus value) as the two buses: false with the reason in why (the value without
+// a comma, or the socket's own error) and nothing else changed.
+bool openBusPair(const char* spec, SocketCan& can0, SocketCan& can1, char* why, std::size_t cap);
+
 }  // namespace hal
