@@ -1,4 +1,5 @@
-#include "firmware/mount_config.hpp"
+// The shared parser of the mount configuration (firmware/mount_keys.hpp): no ACU code here.
+#include "firmware/mount_keys.hpp"
 
 #include <cerrno>
 #include <cmath>
@@ -6,7 +7,6 @@
 #include <cstdlib>
 #include <cstring>
 
-#include "firmware/tcs/tcs_server.hpp"
 #include "hal/tcp_server.hpp"
 #include "hal/text_file.hpp"
 #include "textio/text_check.hpp"
@@ -52,6 +52,7 @@ struct Line {
     int n;
     char* words[8];
     int count;
+    KeyCheck* check;  // the caller's check of the values it alone judges; nullptr: none
 };
 
 bool wantCount(const Line& l, int n, const char* form, ConfigError& e) {
@@ -117,7 +118,7 @@ bool nodeId(const Line& l, int i, std::uint8_t& out, ConfigError& e) {
 }
 
 // main_encoder / aux_encoder JACK REF_LENGTH_M REF_COUNT DIRECTION RESOLUTION_NM
-bool encoder(const Line& l, bool main, MountConfig& c, ConfigError& e) {
+bool encoder(const Line& l, bool main, MountKeys& c, ConfigError& e) {
     if (!wantCount(l, 5, "JACK REF_LENGTH_M REF_COUNT DIRECTION RESOLUTION_NM", e)) return false;
     long long jack = 0, count = 0, dir = 0;
     const long long max_count = main ? hal::kMainCountsPerTurn * hal::kMainTurns - 1 : hal::kAuxCountsPerTurn * hal::kAuxTurns - 1;
@@ -150,7 +151,7 @@ bool nodeList(const Line& l, std::uint8_t (&out)[kin::kJackCount], ConfigError& 
 }
 
 // One KEY VALUE... line.
-bool apply(const Line& l, ConfigKey k, MountConfig& c, ConfigError& e) {
+bool apply(const Line& l, ConfigKey k, MountKeys& c, ConfigError& e) {
     double lo = 0, hi = 0;
     long long v = 0;
     switch (k) {
@@ -195,9 +196,8 @@ bool apply(const Line& l, ConfigKey k, MountConfig& c, ConfigError& e) {
         }
         case ConfigKey::TcsAllow: {
             if (!wantCount(l, 1, "CIDR,CIDR,...", e)) return false;
-            tcs::Allowlist al;
-            char why[tcs::kMaxReason] = {};
-            if (!al.parse(l.words[1], why)) return fail(e, l.n, "tcs_allow: %s", why);
+            char why[160] = {};
+            if (l.check && !l.check->check(k, l.words[1], why, sizeof why)) return fail(e, l.n, "tcs_allow: %s", why);
             if (std::strlen(l.words[1]) >= sizeof c.tcs_allow) return fail(e, l.n, "tcs_allow: '%s' is too long", l.words[1]);
             std::snprintf(c.tcs_allow, sizeof c.tcs_allow, "%s", l.words[1]);
             return true;
@@ -217,7 +217,8 @@ bool apply(const Line& l, ConfigKey k, MountConfig& c, ConfigError& e) {
             return true;
         case ConfigKey::Sequence:
             if (!wantCount(l, 1, "SPEC", e)) return false;
-            if (!c.sequence.parse(l.words[1])) return fail(e, l.n, "bad sequence '%s'", l.words[1]);
+            if (l.check && !l.check->check(k, l.words[1], nullptr, 0)) return fail(e, l.n, "bad sequence '%s'", l.words[1]);
+            std::snprintf(c.sequence_text, sizeof c.sequence_text, "%s", l.words[1]);
             return true;
         case ConfigKey::Duration:
             if (!wantCount(l, 1, "S", e)) return false;
@@ -228,7 +229,7 @@ bool apply(const Line& l, ConfigKey k, MountConfig& c, ConfigError& e) {
     }
 }
 
-bool distinctNodes(const MountConfig& c, int last, ConfigError& e) {
+bool distinctNodes(const MountKeys& c, int last, ConfigError& e) {
     // can0: the drives; can1: the encoders, the I/O node and the sensor node.
     std::uint8_t bus1[kin::kJackCount + 2];
     for (int i = 0; i < kin::kJacks; ++i) bus1[i] = c.nodes.encoder[i];
@@ -248,7 +249,7 @@ bool distinctNodes(const MountConfig& c, int last, ConfigError& e) {
     return true;
 }
 
-bool required(const MountConfig& c, int last, ConfigError& e) {
+bool required(const MountKeys& c, int last, ConfigError& e) {
     for (ConfigKey k : {ConfigKey::SiteLat, ConfigKey::SiteLon, ConfigKey::SiteHeight, ConfigKey::GeometryFile})
         if (!c.line[static_cast<int>(k)]) return fail(e, last, "missing required key '%s'", configKeyName(k));
     for (int i = 0; i < kin::kJacks; ++i) {
@@ -267,11 +268,11 @@ const char* configKeyName(ConfigKey k) {
     return i >= 0 && i < kConfigKeys ? kKeyNames[i] : "?";
 }
 
-bool parseMountConfig(const char* file, const char* text, std::size_t size, MountConfig& out, ConfigError& err) {
+bool parseMountKeys(const char* file, const char* text, std::size_t size, MountKeys& out, ConfigError& err, KeyCheck* check) {
     err = ConfigError();
     textio::TextError te;
     if (!textio::checkText(text, size, kConfigMaxBytes, kConfigMaxLine, te)) return fail(err, te.line, "%s", te.reason);
-    MountConfig c;  // defaults; out is replaced only when the whole file is good
+    MountKeys c;  // defaults; out is replaced only when the whole file is good
     std::snprintf(c.file, sizeof c.file, "%s", file);
     textio::LineCursor cur(text, size);
     const char* t = nullptr;
@@ -281,7 +282,7 @@ bool parseMountConfig(const char* file, const char* text, std::size_t size, Moun
         std::memcpy(buf, t, n);
         buf[n] = '\0';
         if (char* hash = std::strchr(buf, '#')) *hash = '\0';
-        Line l{c.file, cur.line(), {}, 0};
+        Line l{c.file, cur.line(), {}, 0, check};
         for (char* w = std::strtok(buf, " \t\r"); w; w = std::strtok(nullptr, " \t\r")) {
             if (l.count == 8) return fail(err, l.n, "too many values on one line");
             l.words[l.count++] = w;
@@ -318,7 +319,7 @@ bool readBoundedFile(const char* path, char* buf, std::size_t cap, std::size_t& 
     return true;
 }
 
-bool readMountConfig(const char* path, char* buf, std::size_t cap, MountConfig& cfg, ConfigError& err) {
+bool readMountKeys(const char* path, char* buf, std::size_t cap, MountKeys& cfg, ConfigError& err, KeyCheck* check) {
     err = ConfigError();
     std::size_t size = 0;
     char why[sizeof err.reason];
@@ -327,7 +328,7 @@ bool readMountConfig(const char* path, char* buf, std::size_t cap, MountConfig& 
         std::snprintf(err.reason, sizeof err.reason, "%s", why);
         return false;
     }
-    return parseMountConfig(path, buf, size, cfg, err);
+    return parseMountKeys(path, buf, size, cfg, err, check);
 }
 
 hal::EncoderScale encoderScale(const EncoderCalibration& c, std::int64_t max_count) {
@@ -335,10 +336,12 @@ hal::EncoderScale encoderScale(const EncoderCalibration& c, std::int64_t max_cou
     return hal::EncoderScale{mpc, c.ref_length_m - static_cast<double>(c.ref_count) * mpc, 0, max_count};
 }
 
-bool mountSetup(const MountConfig& c, const kin::GeometryParams& g, MountSetup& out, ConfigError& err) {
+bool mountLimits(const MountKeys& c, const kin::GeometryParams& g, MountLimits& out, ConfigError& err) {
     const auto lineOf = [&](ConfigKey k) { return c.line[static_cast<int>(k)]; };
-    MountSetup s;
-    s.geometry = g;
+    MountLimits s;
+    s.leg_min_m = g.leg_min_m;
+    s.leg_max_m = g.leg_max_m;
+    s.ujoint_max_deg = g.ujoint_max_deg;
     char a[48], b[48];
     if (lineOf(ConfigKey::LegRange)) {
         if (c.leg_min_m < g.leg_min_m || c.leg_max_m > g.leg_max_m) {
@@ -351,8 +354,8 @@ bool mountSetup(const MountConfig& c, const kin::GeometryParams& g, MountSetup& 
             std::snprintf(b, sizeof b, "%.4f", g.stow_length_m);
             return fail(err, lineOf(ConfigKey::LegRange), "leg_range_m: MIN %s m is above the stow length %s m (stow unreachable)", a, b);
         }
-        s.geometry.leg_min_m = c.leg_min_m;
-        s.geometry.leg_max_m = c.leg_max_m;
+        s.leg_min_m = c.leg_min_m;
+        s.leg_max_m = c.leg_max_m;
     }
     if (lineOf(ConfigKey::UjointMax)) {
         if (c.ujoint_max_deg > g.ujoint_max_deg) {
@@ -360,19 +363,17 @@ bool mountSetup(const MountConfig& c, const kin::GeometryParams& g, MountSetup& 
             std::snprintf(b, sizeof b, "%g", g.ujoint_max_deg);
             return fail(err, lineOf(ConfigKey::UjointMax), "ujoint_max_deg %s is beyond the geometry's u-joint limit %s deg", a, b);
         }
-        s.geometry.ujoint_max_deg = c.ujoint_max_deg;
+        s.ujoint_max_deg = c.ujoint_max_deg;
     }
-    const std::int64_t main_max = hal::kMainCountsPerTurn * hal::kMainTurns - 1;
-    const std::int64_t aux_max = hal::kAuxCountsPerTurn * hal::kAuxTurns - 1;
+    const std::int64_t main_max = kMainMaxCount;
+    const std::int64_t aux_max = kAuxMaxCount;
     for (int i = 0; i < kin::kJacks; ++i) {
         const std::size_t k = static_cast<std::size_t>(i);
-        s.network.main_scale[k] = encoderScale(c.main_enc[k], main_max);
-        s.network.aux_scale[k] = encoderScale(c.aux_enc[k], aux_max);
-        s.aux_scale[k] = s.network.aux_scale[k];
-        s.servo.main_scale[k] = s.network.main_scale[k];
+        s.main[k] = encoderScale(c.main_enc[k], main_max);
+        s.aux[k] = encoderScale(c.aux_enc[k], aux_max);
         // The whole travel (with 1 mm beyond each end) must lie inside each encoder's count range.
         for (int aux = 0; aux < 2; ++aux) {
-            const hal::EncoderScale& sc = aux ? s.aux_scale[k] : s.servo.main_scale[k];
+            const hal::EncoderScale& sc = aux ? s.aux[k] : s.main[k];
             if (sc.saturates(g.leg_min_m - 0.001) || sc.saturates(g.leg_max_m + 0.001)) {
                 std::snprintf(a, sizeof a, "%d", i + 1);
                 std::snprintf(b, sizeof b, "%.3f..%.3f", g.leg_min_m, g.leg_max_m);
@@ -381,51 +382,7 @@ bool mountSetup(const MountConfig& c, const kin::GeometryParams& g, MountSetup& 
             }
         }
     }
-    s.network.nodes = c.nodes;
-    s.servo.has_default_weather = lineOf(ConfigKey::WeatherTemp) || lineOf(ConfigKey::WeatherPressure) || lineOf(ConfigKey::WeatherHumidity);
-    s.servo.default_weather.temp_c = c.weather_temp_c;
-    s.servo.default_weather.pressure_hpa = c.weather_pressure_hpa;
-    s.servo.default_weather.humidity_pct = c.weather_humidity_pct;
-    s.modes.el_min = c.el_min_deg * kin::kDeg;
-    s.modes.hexpol_max = c.hexpol_max_deg * kin::kDeg;
-    s.modes.leg_speed_mps = c.leg_speed_mps;
-    s.modes.leg_accel_mps2 = c.leg_accel_mps2;
-    s.safety.el_min_rad = c.el_min_deg * kin::kDeg;
-    s.safety.el_soft_rad = (c.el_min_deg + 0.5) * kin::kDeg;
-    s.safety.hexpol_max_rad = c.hexpol_max_deg * kin::kDeg;
-    s.safety.hexpol_soft_rad = (c.hexpol_max_deg > 0.5 ? c.hexpol_max_deg - 0.5 : 0.0) * kin::kDeg;
-    s.safety.ujoint_max_rad = s.geometry.ujoint_max_deg * kin::kDeg;
-    s.safety.ujoint_soft_rad = (s.geometry.ujoint_max_deg > 2.0 ? s.geometry.ujoint_max_deg - 2.0 : 0.0) * kin::kDeg;
-    s.safety.leg_min_m = s.geometry.leg_min_m;
-    s.safety.leg_max_m = s.geometry.leg_max_m;
-    s.site = kin::Site{c.site_lat_deg * kin::kDeg, c.site_lon_deg * kin::kDeg, c.site_height_m};
     out = s;
-    return true;
-}
-
-bool loadMount(const char* path, char* cfg_buf, char* geom_buf, std::size_t geom_cap, MountConfig& cfg,
-               kin::GeometryParams& geometry, MountSetup& setup, char* why, std::size_t why_cap) {
-    ConfigError e;
-    if (!readMountConfig(path, cfg_buf, kConfigMaxBytes, cfg, e)) {
-        if (e.line == 0) std::snprintf(why, why_cap, "%s", e.reason);
-        else std::snprintf(why, why_cap, "%s:%d: %s", path, e.line, e.reason);
-        return false;
-    }
-    std::size_t size = 0;
-    char r[sizeof e.reason + kConfigPathBytes];
-    if (!readBoundedFile(cfg.geometry_file, geom_buf, geom_cap, size, r, sizeof r)) {
-        std::snprintf(why, why_cap, "geometry_file (%s:%d): %s", path, cfg.line[static_cast<int>(ConfigKey::GeometryFile)], r);
-        return false;
-    }
-    kin::ParseError ge;
-    if (!kin::parseGeometry(geom_buf, size, geometry, ge)) {
-        std::snprintf(why, why_cap, "%s:%d: %s", cfg.geometry_file, ge.line, ge.reason);
-        return false;
-    }
-    if (!mountSetup(cfg, geometry, setup, e)) {
-        std::snprintf(why, why_cap, "%s:%d: %s", path, e.line, e.reason);
-        return false;
-    }
     return true;
 }
 

@@ -1,7 +1,7 @@
-// fw::MountConfig: the one configuration of a mount (docs/configuration.md): site, CAN interfaces and
-// node ids, geometry file, per-jack encoder calibration, soft limits, correction set and set directory,
-// IERS file, TCS listen address and allowlist, log directory, real-time settings; its parser (every
-// value range-checked, errors FILE:LINE) and the controller set-up derived from it (fw::MountSetup).
+// fw::MountConfig: the ACU's view of the one configuration of a mount (docs/configuration.md): the
+// shared keys and parser (fw::MountKeys, firmware/mount_keys.hpp) with the values only the ACU checks
+// (the operator sequence, the TCS allowlist), and the controller set-up derived from it
+// (fw::MountSetup: geometry, CANopen network, servo, modes, supervisor limits).
 // No heap: fixed-size fields, the caller's text buffer.
 #pragma once
 #include <array>
@@ -10,6 +10,7 @@
 #include "firmware/acu.hpp"
 #include "firmware/canopen/mount_network.hpp"
 #include "firmware/modes.hpp"
+#include "firmware/mount_keys.hpp"
 #include "firmware/servo.hpp"
 #include "kinematics/geometry.hpp"
 #include "kinematics/sky.hpp"
@@ -17,10 +18,6 @@
 
 namespace fw {
 
-// The bounded reader's limits for a configuration file.
-constexpr std::size_t kConfigMaxBytes = 65536;
-constexpr std::size_t kConfigMaxLine = 255;
-constexpr std::size_t kConfigPathBytes = 256;
 // Geometry files and correction sets read by the target (below the parsers' own caps: the buffers are
 // static and locked in memory with the rest of the program).
 constexpr std::size_t kTargetGeometryMaxBytes = 65536;
@@ -28,78 +25,16 @@ constexpr std::size_t kTargetSetMaxBytes = 4u << 20;  // 4 MiB: the full-size IT
 // IERS files (finals2000A.all is about 3.5 MB).
 constexpr std::size_t kIersMaxBytes = 16u << 20;
 
-// One encoder's calibration: length = ref_length_m + direction * (count - ref_count) * resolution.
-struct EncoderCalibration {
-    double ref_length_m = 0;
-    std::int64_t ref_count = 0;
-    int direction = 1;           // +1: counts grow with length, -1: they fall
-    double resolution_nm = 0;    // jack length per count (nm)
-};
-
-// Every key of the file (the order of docs/configuration.md and of --check-config).
-enum class ConfigKey : int {
-    SiteLat, SiteLon, SiteHeight, WeatherTemp, WeatherPressure, WeatherHumidity,
-    Can0, Can1, DriveNodes, EncoderNodes, IoNode, SensorNode,
-    GeometryFile, MainEncoder, AuxEncoder,
-    ElMin, HexpolMax, LegRange, LegSpeed, LegAccel, UjointMax,
-    CorrectionsFile, SetDir, IersFile,
-    TcsListen, TcsAllow, LogDir, LogMaxBytes, RtPriority, RtCpu,
-    Sequence, Duration,
-    Count
-};
-constexpr int kConfigKeys = static_cast<int>(ConfigKey::Count);
-const char* configKeyName(ConfigKey k);
-
-struct MountConfig {
-    char file[kConfigPathBytes] = {};  // the configuration's own path (files it names are relative to its folder)
-    // Site: geodetic latitude and longitude (east positive), height above the WGS84 ellipsoid.
-    double site_lat_deg = 0, site_lon_deg = 0, site_height_m = 0;
-    // Weather used for refraction while the weather node gives no reading.
-    double weather_temp_c = 5.0, weather_pressure_hpa = 680.0, weather_humidity_pct = 40.0;
-    char can0[16] = "can0", can1[16] = "can1";
-    canopen::NodeIds nodes;
-    char geometry_file[kConfigPathBytes] = {};
-    std::array<EncoderCalibration, kin::kJackCount> main_enc{}, aux_enc{};
-    // Soft limits.
-    double el_min_deg = 30.0, hexpol_max_deg = 30.0;
-    double leg_min_m = 2.8, leg_max_m = 6.2;
-    double leg_speed_mps = 0.018, leg_accel_mps2 = 0.040;
-    double ujoint_max_deg = 52.0;
-    char corrections_file[kConfigPathBytes] = {};  // empty: none at boot
-    char set_dir[kConfigPathBytes] = {};           // CORR LOAD's directory; empty: CORR LOAD refused
-    char iers_file[kConfigPathBytes] = {};         // empty: none (DUT1 0)
-    char tcs_listen[32] = "127.0.0.1:7700";        // A.B.C.D:PORT or "off"
-    char tcs_allow[200] = "127.0.0.0/8";
-    char log_dir[kConfigPathBytes] = {};           // also the state (the active set's path); empty: none
-    std::uint64_t log_max_bytes = 100000000;       // bytes, per log file before rotation
-    int rt_priority = 80;                          // SCHED_FIFO priority of the loop
-    int rt_cpu = -1;                               // CPU the loop is pinned to; -1: not pinned
+// The shared keys and the sequence the ACU runs before the TCS takes over (from sequence_text).
+struct MountConfig : MountKeys {
     AcuSequence sequence;
-    double duration_s = 0;                         // 0: until stopped
-    // Where each key came from: its line in the file, 0 = default. Per-jack keys: the line of jack 1's.
-    int line[kConfigKeys] = {};
-    std::array<int, kin::kJackCount> main_line{}, aux_line{};
 };
 
-struct ConfigError {
-    int line = 0;  // 0: the file itself (cannot be read); whole-file errors (a missing key) name the last line
-    char reason[200] = {};
-};
-
-// Parses `size` bytes of `file`'s text into cfg (defaults for keys not given); false with the line and
-// the reason: unknown or duplicate keys, wrong field counts, non-numbers, NaN, values out of range,
-// missing required keys (site, geometry_file, both encoders of every jack). Paths named in the file
-// are made relative to the file's folder.
+// parseMountKeys (firmware/mount_keys.hpp) with the ACU's checks, in file order: `sequence` must parse
+// as an AcuSequence ("bad sequence 'SPEC'"), `tcs_allow` as the TCS allowlist ("tcs_allow: reason").
 bool parseMountConfig(const char* file, const char* text, std::size_t size, MountConfig& cfg, ConfigError& err);
-// Reads `path` with the bounded reader (regular file, at most kConfigMaxBytes) into buf (at least
-// kConfigMaxBytes) and parses it.
+// readMountKeys with the same checks.
 bool readMountConfig(const char* path, char* buf, std::size_t cap, MountConfig& cfg, ConfigError& err);
-
-// A named file read through the bounded reader into buf (cap bytes); false with "PATH: reason".
-bool readBoundedFile(const char* path, char* buf, std::size_t cap, std::size_t& size, char* why, std::size_t why_cap);
-
-// The encoder scale of a calibration over a device range [0, max_count].
-hal::EncoderScale encoderScale(const EncoderCalibration& c, std::int64_t max_count);
 
 // What the configuration hands the controller.
 struct MountSetup {

@@ -17,6 +17,12 @@ std::int64_t ns(double s) { return static_cast<std::int64_t>(s * 1e9 + 0.5); }
 // Fresh: heard, and no older than max_age (s).
 bool fresh(std::int64_t t, std::int64_t now, double max_age_s) { return t >= 0 && now - t <= ns(max_age_s); }
 double ageS(std::int64_t t, std::int64_t now) { return t < 0 ? -1.0 : static_cast<double>(now - t) * 1e-9; }
+// The jack whose node id `base + node[i]` is cob, or -1.
+int jackOf(std::uint32_t cob, std::uint32_t base, const std::array<std::uint8_t, kin::kJackCount>& node) {
+    for (std::size_t i = 0; i < kin::kJackCount; ++i)
+        if (cob == base + node[i]) return static_cast<int>(i);
+    return -1;
+}
 
 kin::FkOptions hpcFkOptions() {
     kin::FkOptions o;
@@ -114,8 +120,8 @@ hal::CanFrame hpcResetRequest(bool limit_override) {
     return f;
 }
 
-Hpc::Hpc(const kin::Geometry& g, const HpcLimits& lim, const HpcScales& sc)
-    : m_g(g), m_lim(lim), m_sc(sc), m_fk(m_g, hpcFkOptions()) {
+Hpc::Hpc(const kin::Geometry& g, const HpcLimits& lim, const HpcScales& sc, const HpcNodes& nodes)
+    : m_g(g), m_lim(lim), m_sc(sc), m_nodes(nodes), m_fk(m_g, hpcFkOptions()) {
     m_aux_t.fill(-1);
     m_main_t.fill(-1);
     m_cmd_t.fill(-1);
@@ -141,14 +147,14 @@ void Hpc::onFrame(int bus, const hal::CanFrame& f, std::int64_t now_ns) {
         return;
     }
     if (bus == kBusSafety) {
-        if (cob >= 0x180u + kAuxNode0 && cob < 0x180u + kAuxNode0 + kin::kJacks) {
-            const std::size_t i = cob - (0x180u + kAuxNode0);
+        if (const int j = jackOf(cob, 0x180u, m_nodes.aux); j >= 0) {
+            const std::size_t i = static_cast<std::size_t>(j);
             m_aux_bad[i] = f.dlc != 4;
             if (f.dlc == 4) {
                 m_aux_counts[i] = u32(f.data.data());
                 m_aux_t[i] = now_ns;
             }
-        } else if (cob == 0x180u + kIoNode) {
+        } else if (cob == 0x180u + m_nodes.io) {
             m_io_bad = f.dlc != 4;
             if (f.dlc == 4) {
                 for (std::size_t b = 0; b < 4; ++b) m_io[b] = f.data[b];
@@ -156,12 +162,14 @@ void Hpc::onFrame(int bus, const hal::CanFrame& f, std::int64_t now_ns) {
             }
         }
     } else if (bus == kBusDrives) {
-        if (cob >= 0x180u + kDriveNode0 && cob < 0x180u + kDriveNode0 + kin::kJacks && f.dlc == 7) {
-            const std::size_t i = cob - (0x180u + kDriveNode0);
+        const int tx = f.dlc == 7 ? jackOf(cob, 0x180u, m_nodes.drive) : -1;
+        const int rx = f.dlc == 7 && tx < 0 ? jackOf(cob, 0x200u, m_nodes.drive) : -1;
+        if (tx >= 0) {
+            const std::size_t i = static_cast<std::size_t>(tx);
             m_main_counts[i] = static_cast<std::int32_t>(u32(&f.data[2]));
             m_main_t[i] = now_ns;
-        } else if (cob >= 0x200u + kDriveNode0 && cob < 0x200u + kDriveNode0 + kin::kJacks && f.dlc == 7) {
-            const std::size_t i = cob - (0x200u + kDriveNode0);
+        } else if (rx >= 0) {
+            const std::size_t i = static_cast<std::size_t>(rx);
             m_cmd_counts[i] = static_cast<std::int32_t>(u32(&f.data[2]));
             m_cmd_t[i] = now_ns;
         }
@@ -452,7 +460,7 @@ void Hpc::emit(std::int64_t now) {
     Output& o = m_out;
     o.sto_released = m_state == HpcState::Clear || m_state == HpcState::Recovery;
     hal::CanFrame sto;
-    sto.id = kCobSto;
+    sto.id = 0x200u + m_nodes.io;
     sto.dlc = 1;
     sto.data[0] = o.sto_released ? kStoRelease : 0;
     push(kBusSafety, sto);

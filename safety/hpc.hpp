@@ -115,6 +115,22 @@ struct HpcScales {
     }
 };
 
+// The node ids the HPC hears and writes: the configuration's drive_nodes, encoder_nodes and io_node
+// (docs/configuration.md); the default is the bus plan above. Each 1..127, distinct on their bus (the
+// configuration's parser checks both). Jack i's drive TPDO is 0x180 + drive[i], the ACU's RPDO to it
+// 0x200 + drive[i]; its aux encoder's TPDO 0x180 + aux[i]; the I/O node's TPDO 0x180 + io, the STO
+// output 0x200 + io.
+struct HpcNodes {
+    std::array<std::uint8_t, kin::kJackCount> drive{}, aux{};
+    std::uint8_t io = hpc_bus::kIoNode;
+    HpcNodes() {
+        for (std::size_t i = 0; i < kin::kJackCount; ++i) {
+            drive[i] = static_cast<std::uint8_t>(hpc_bus::kDriveNode0 + i);
+            aux[i] = static_cast<std::uint8_t>(hpc_bus::kAuxNode0 + i);
+        }
+    }
+};
+
 // The state PDO (0x1B0, DLC 8), encoded and decoded here (the ACU decodes it with decodeHpcState).
 struct HpcStatePdo {
     HpcState state = HpcState::Waiting;
@@ -155,7 +171,8 @@ public:
         double value = 0.0, limit = 0.0;
     };
 
-    explicit Hpc(const kin::Geometry& g, const HpcLimits& lim = HpcLimits(), const HpcScales& sc = HpcScales());
+    explicit Hpc(const kin::Geometry& g, const HpcLimits& lim = HpcLimits(), const HpcScales& sc = HpcScales(),
+                 const HpcNodes& nodes = HpcNodes());
 
     // A received frame of bus 0 (can0) or 1 (can1), at the HPC's clock. Never allocates.
     void onFrame(int bus, const hal::CanFrame& f, std::int64_t now_ns);
@@ -176,6 +193,8 @@ public:
     double platformSpeedRadS() const { return m_platform_speed; }
     double jackSpeedMaxMps() const { return m_jack_speed_max; }
     const HpcLimits& limits() const { return m_lim; }
+    const HpcScales& scales() const { return m_sc; }
+    const HpcNodes& nodes() const { return m_nodes; }
 
 private:
     struct Excess {
@@ -201,6 +220,7 @@ private:
     kin::Geometry m_g;
     HpcLimits m_lim;
     HpcScales m_sc;
+    HpcNodes m_nodes;
     kin::ForwardKinematics m_fk;
     Output m_out;
     HpcState m_state = HpcState::Waiting;
