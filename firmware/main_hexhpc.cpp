@@ -310,6 +310,13 @@ int runBench(long n) {
     if (f.cause != safety::HpcCause::None)
         std::printf("hexhpc bench: first cause %s index %d value %.6g limit %.6g\n", safety::hpcCauseName(f.cause), f.index,
                     f.value, f.limit);
+    if (hpc().present() != 0) {  // in Waiting a cause holds STO low without latching: name what is present
+        std::printf("hexhpc bench: present at the end:");
+        for (int c = 1; c < safety::kHpcCauseCount; ++c)
+            if (hpc().present() & safety::hpcCauseBit(static_cast<safety::HpcCause>(c)))
+                std::printf(" %s", safety::hpcCauseName(static_cast<safety::HpcCause>(c)));
+        std::printf("\n");
+    }
     if (hpc().hasPose())
         std::printf("hexhpc bench: the HPC's El at the end %.6f deg, the synthetic mount's %.6f deg\n",
                     hpc().angles().el / kin::kDeg, el);

@@ -6,7 +6,9 @@
 #     and every loop library may include it;
 #   - the HPC shares no ACU code (docs/safety.md, "Independence"): safety/hpc.* include only kinematics/,
 #     textio/, safety/hpc.hpp, hal/can.hpp and hal/encoder.hpp; firmware/main_hexhpc.cpp those, hal/,
-#     firmware/alloc_trap.hpp, firmware/event_log.hpp and firmware/rt_thread.hpp (thread placement).
+#     firmware/alloc_trap.hpp, firmware/event_log.hpp, firmware/rt_thread.hpp (thread placement) and
+#     firmware/mount_keys.hpp (the configuration parser it shares with hexacu); that parser
+#     (firmware/mount_keys.hpp, firmware/mount_config.cpp) only kinematics/, textio/, hal/ and itself.
 #   - mcu/board/ (the Cortex-M7 board support) includes the loop libraries and itself, not host-sim/.
 # Usage: scripts/check_includes.sh [ROOT]   (default: the repository). Prints one line per forbidden
 # include, FILE:LINE: the include and the rule it breaks; exit 1 if there is any, 0 otherwise.
@@ -42,11 +44,12 @@ done
 hpc_allowed() {
   case $1 in
     safety/hpc.*) [[ $2 == kinematics/* || $2 == textio/* || $2 == safety/hpc.hpp || $2 == hal/can.hpp || $2 == hal/encoder.hpp ]] ;;
+    firmware/mount_keys.hpp|firmware/mount_config.cpp) [[ $2 == kinematics/* || $2 == textio/* || $2 == hal/* || $2 == firmware/mount_keys.hpp ]] ;;
     *) [[ $2 == kinematics/* || $2 == textio/* || $2 == safety/hpc.hpp || $2 == hal/* || $2 == firmware/alloc_trap.hpp ||
-          $2 == firmware/event_log.hpp || $2 == firmware/rt_thread.hpp ]] ;;
+          $2 == firmware/event_log.hpp || $2 == firmware/rt_thread.hpp || $2 == firmware/mount_keys.hpp ]] ;;
   esac
 }
-for file in safety/hpc.hpp safety/hpc.cpp firmware/main_hexhpc.cpp; do
+for file in safety/hpc.hpp safety/hpc.cpp firmware/main_hexhpc.cpp firmware/mount_keys.hpp firmware/mount_config.cpp; do
   [ -f "$file" ] || continue
   while IFS= read -r hit; do
     [ -n "$hit" ] || continue

@@ -41,9 +41,13 @@ forbidden_file() {
 forbidden_file "hpc core into the supervisor" safety/hpc.cpp "safety/supervisor.hpp"
 forbidden_file "hpc core into the HAL's devices" safety/hpc.hpp "hal/jack_drive.hpp"
 forbidden_file "hexhpc into the CANopen master" firmware/main_hexhpc.cpp "firmware/canopen/master.hpp"
+forbidden_file "hexhpc into the ACU's configuration" firmware/main_hexhpc.cpp "firmware/mount_config.hpp"
+forbidden_file "the shared parser into the ACU" firmware/mount_config.cpp "firmware/acu.hpp"
+forbidden_file "the shared parser into the TCS" firmware/mount_keys.hpp "firmware/tcs/tcs_server.hpp"
 t=$(mktemp -d -p "$tmp"); mkdir -p "$t/safety" "$t/firmware"
 printf '#include "hal/can.hpp"\n#include "kinematics/fk.hpp"\n' >"$t/safety/hpc.cpp"
-printf '#include "hal/socketcan.hpp"\n#include "safety/hpc.hpp"\n#include "firmware/alloc_trap.hpp"\n' >"$t/firmware/main_hexhpc.cpp"
+printf '#include "hal/socketcan.hpp"\n#include "safety/hpc.hpp"\n#include "firmware/alloc_trap.hpp"\n#include "firmware/mount_keys.hpp"\n' >"$t/firmware/main_hexhpc.cpp"
+printf '#include "firmware/mount_keys.hpp"\n#include "hal/text_file.hpp"\n#include "textio/text_check.hpp"\n' >"$t/firmware/mount_config.cpp"
 out=$(bash "$check" "$t" 2>&1); rc=$?
 [ "$rc" -eq 0 ] && ok || bad "the HPC's allowed includes refused (exit $rc): $out"
 
