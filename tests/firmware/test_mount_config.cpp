@@ -186,3 +186,50 @@ TEST(MountConfig, TheSetUpChecksTheLimitsAgainstTheGeometry) {
     LONGS_EQUAL(6, e.line);
     STRCMP_EQUAL("main_encoder 2: the travel 2.800..6.200 m falls outside the encoder's count range", e.reason);
 }
+
+// The shared parser (fw::parseMountKeys, firmware/mount_keys.hpp) is what hexhpc reads the file with:
+// the same keys, ranges and lines; the values only the ACU judges (sequence, tcs_allow) are checked by
+// the ACU's KeyCheck and kept as text without one.
+TEST(MountConfig, TheSharedParserLeavesTheAcusOwnValuesToItsCheck) {
+    static MountKeys k;
+    const std::string m = minimal();
+    const std::string acu_only = m + "sequence preset:1\ntcs_allow 10.0.0.0/33\n";
+    CHECK_TEXT(parseMountKeys("mount.conf", acu_only.data(), acu_only.size(), k, e), e.reason);
+    STRCMP_EQUAL("preset:1", k.sequence_text);
+    STRCMP_EQUAL("10.0.0.0/33", k.tcs_allow);
+    STRCMP_EQUAL("17: bad sequence 'preset:1'", errorOf(acu_only).c_str());  // the ACU refuses the first
+    // Everything else is the same parser: a bad number of a key only the ACU uses is still refused.
+    const std::string bad = m + "leg_accel_mps2 x\n";
+    CHECK_FALSE(parseMountKeys("mount.conf", bad.data(), bad.size(), k, e));
+    LONGS_EQUAL(17, e.line);
+    STRCMP_EQUAL("leg_accel_mps2: 'x' is not a number", e.reason);
+    // The ACU's configuration parses the stored sequence.
+    CHECK_TEXT(parse(m + "sequence preset:120:45:0,stow\n", c, e), e.reason);
+    LONGS_EQUAL(2, c.sequence.count);
+}
+
+TEST(MountConfig, TheLimitsOfBothLevelsComeFromTheKeysOnTheGeometry) {
+    static MountKeys k;
+    MountLimits l;
+    const std::string m = minimal();
+    CHECK_TEXT(parseMountKeys("mount.conf", m.data(), m.size(), k, e), e.reason);
+    kin::GeometryParams g = kin::kDefaultGeometry;
+    g.leg_max_m = 6.1;
+    g.ujoint_max_deg = 50;
+    CHECK_TEXT(mountLimits(k, g, l, e), e.reason);
+    DOUBLES_EQUAL(2.8, l.leg_min_m, 0);  // without the keys: the geometry's
+    DOUBLES_EQUAL(6.1, l.leg_max_m, 0);
+    DOUBLES_EQUAL(50, l.ujoint_max_deg, 0);
+    DOUBLES_EQUAL(2.8, l.aux[5].toMetres(327776), 1e-12);
+    DOUBLES_EQUAL(2.8 + 1000 * 228.810333e-9, l.main[0].toMetres(437030 + 1000), 1e-12);
+    const std::string narrow = m + "leg_range_m 2.8 6.0\nujoint_max_deg 45\n";
+    CHECK_TEXT(parseMountKeys("mount.conf", narrow.data(), narrow.size(), k, e), e.reason);
+    CHECK_TEXT(mountLimits(k, g, l, e), e.reason);
+    DOUBLES_EQUAL(6.0, l.leg_max_m, 0);
+    DOUBLES_EQUAL(45, l.ujoint_max_deg, 0);
+    const std::string wide = m + "leg_range_m 2.8 6.2\n";
+    CHECK_TEXT(parseMountKeys("mount.conf", wide.data(), wide.size(), k, e), e.reason);
+    CHECK_FALSE(mountLimits(k, g, l, e));
+    LONGS_EQUAL(17, e.line);
+    STRCMP_EQUAL("leg_range_m 2.8000..6.2000 m is outside the geometry's travel 2.8000..6.1000 m", e.reason);
+}

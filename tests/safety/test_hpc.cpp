@@ -37,7 +37,8 @@ void put32(hal::CanFrame& f, int at, std::uint32_t v) {
 // The bus around the HPC: every input it reads, sent each cycle unless switched off.
 struct Rig {
     safety::HpcLimits lim;
-    safety::HpcScales sc;
+    safety::HpcScales sc;      // the encoders as built: the frames' counts
+    safety::HpcNodes nodes;    // the node ids the frames come from
     Hpc hpc;
     std::int64_t now = 1'000'000'000;
     kin::Lengths aux{};           // m, what the aux encoders say
@@ -48,6 +49,11 @@ struct Rig {
     const Hpc::Output* out = nullptr;
 
     explicit Rig(const safety::HpcLimits& l = safety::HpcLimits()) : lim(l), hpc(geom(), l) { setMount(0, 60, 0); }
+    // The HPC configured with its own scales and node ids; the frames from `frame_nodes`.
+    Rig(const safety::HpcScales& hpc_sc, const safety::HpcNodes& hpc_nodes, const safety::HpcNodes& frame_nodes)
+        : nodes(frame_nodes), hpc(geom(), safety::HpcLimits(), hpc_sc, hpc_nodes) {
+        setMount(0, 60, 0);
+    }
     void setMount(double az_deg, double el_deg, double hp_deg) {
         setPose(kin::poseFromMount(geom(), kin::MountAngles{az_deg * kin::kDeg, el_deg * kin::kDeg, hp_deg * kin::kDeg}));
     }
@@ -60,7 +66,7 @@ struct Rig {
         if (send_hb) hpc.onFrame(1, [] { hal::CanFrame f = frame(0x77F, 1); f.data[0] = 5; return f; }(), now);
         if (send_rpdo)
             for (int i = 0; i < 6; ++i) {
-                hal::CanFrame f = frame(0x201 + static_cast<std::uint32_t>(i), 7);
+                hal::CanFrame f = frame(0x200u + nodes.drive[static_cast<std::size_t>(i)], 7);
                 put32(f, 2, static_cast<std::uint32_t>(static_cast<std::int32_t>(std::lround(cmd[i] / sc.main[i].metres_per_count))));
                 hpc.onFrame(0, f, now);
             }
@@ -70,19 +76,19 @@ struct Rig {
         }
         if (send_main)
             for (int i = 0; i < 6; ++i) {
-                hal::CanFrame f = frame(0x181 + static_cast<std::uint32_t>(i), 7);
+                hal::CanFrame f = frame(0x180u + nodes.drive[static_cast<std::size_t>(i)], 7);
                 f.data[0] = 0x37;
                 put32(f, 2, static_cast<std::uint32_t>(sc.main[i].toCounts(aux[i] + main_off[i])));
                 hpc.onFrame(0, f, now);
             }
         if (send_aux)
             for (int i = 0; i < 6; ++i) {
-                hal::CanFrame f = frame(0x191 + static_cast<std::uint32_t>(i), 4);
+                hal::CanFrame f = frame(0x180u + nodes.aux[static_cast<std::size_t>(i)], 4);
                 put32(f, 0, static_cast<std::uint32_t>(sc.aux[i].toCounts(aux[i])));
                 hpc.onFrame(1, f, now);
             }
         if (send_io) {
-            hal::CanFrame f = frame(0x1A0, 4);
+            hal::CanFrame f = frame(0x180u + nodes.io, 4);
             for (int b = 0; b < 4; ++b) f.data[static_cast<std::size_t>(b)] = io[b];
             hpc.onFrame(1, f, now);
         }
@@ -540,4 +546,67 @@ TEST(HpcAlloc, NoAllocationPerCycle) {
     }
     CHECK_EQUAL(0u, scope.count());
     CHECK(r.hpc.state() == HpcState::Clear);  // tripped at 1025, reset at 1200
+}
+
+// The configuration's node ids (docs/configuration.md: drive_nodes, encoder_nodes, io_node) are the
+// ones the HPC hears and writes; the bus plan's are then someone else's frames.
+TEST_GROUP(HpcConfigured) {};
+
+namespace {
+safety::HpcNodes otherNodes() {
+    safety::HpcNodes n;
+    for (std::size_t i = 0; i < 6; ++i) {
+        n.drive[i] = static_cast<std::uint8_t>(0x0F - i);  // not in jack order: each jack by its own id
+        n.aux[i] = static_cast<std::uint8_t>(0x41 + i);
+    }
+    n.io = 0x50;
+    return n;
+}
+}  // namespace
+
+TEST(HpcConfigured, TheConfiguredNodeIdsAreHeardAndTheStoGoesToTheConfiguredIoNode) {
+    Rig r(safety::HpcScales(), otherNodes(), otherNodes());
+    r.settle();
+    CHECK(r.hpc.state() == HpcState::Clear);
+    const hal::CanFrame* sto = r.sent(1, 0x250);
+    CHECK(sto != nullptr);
+    CHECK_EQUAL(bus::kStoRelease, sto->data[0]);
+    CHECK(r.sent(1, bus::kCobSto) == nullptr);
+    // Jack 4's drive (node 0x0C) reports 3 mm more than its aux encoder: named as jack 4.
+    r.main_off[3] = 0.003;
+    r.step();
+    CHECK(r.hpc.state() == HpcState::Tripped);
+    CHECK(r.hpc.firstTrip().cause == HpcCause::MainAux);
+    LONGS_EQUAL(3, r.hpc.firstTrip().index);
+}
+
+TEST(HpcConfigured, FramesFromTheBusPlansIdsAreNotTheConfiguredNodes) {
+    Rig r(safety::HpcScales(), otherNodes(), safety::HpcNodes());
+    r.settle();
+    CHECK(r.hpc.state() == HpcState::Waiting);
+    CHECK(r.present(HpcCause::AuxStale));
+    CHECK(r.present(HpcCause::IoStale));
+    CHECK(r.present(HpcCause::DriveStale));
+}
+
+TEST(HpcConfigured, EachJacksAuxCalibrationIsTheConfiguredOne) {
+    safety::HpcScales built;  // the encoders as built: jack 3's aux offset 1.5 mm from the nominal
+    built.aux[2] = hal::auxEncoderScale(hal::kAuxNominalOffset_m + 0.0015);
+    Rig calibrated(built, safety::HpcNodes(), safety::HpcNodes());
+    calibrated.sc = built;
+    calibrated.settle();
+    CHECK(calibrated.hpc.state() == HpcState::Clear);
+    // The same frames through the nominal calibration: jack 3 reads 1.5 mm short, the main/aux
+    // check (2 mm) still passes, the HPC's pose differs by the 1.5 mm; at 2.5 mm it trips.
+    Rig nominal(safety::HpcScales(), safety::HpcNodes(), safety::HpcNodes());
+    nominal.sc = built;
+    nominal.settle();
+    CHECK(nominal.hpc.state() == HpcState::Clear);
+    CHECK(std::fabs(nominal.hpc.angles().el - calibrated.hpc.angles().el) > 1.0 * kin::kArcsec);
+    built.aux[2] = hal::auxEncoderScale(hal::kAuxNominalOffset_m + 0.0025);
+    Rig off(safety::HpcScales(), safety::HpcNodes(), safety::HpcNodes());
+    off.sc = built;
+    off.settle();
+    CHECK(off.present(HpcCause::MainAux));
+    CHECK(off.hpc.state() != HpcState::Clear);
 }
