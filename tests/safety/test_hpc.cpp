@@ -592,19 +592,19 @@ TEST(HpcConfigured, FramesFromTheBusPlansIdsAreNotTheConfiguredNodes) {
 TEST(HpcConfigured, EachJacksAuxCalibrationIsTheConfiguredOne) {
     safety::HpcScales built;  // the encoders as built: jack 3's aux offset 1.5 mm from the nominal
     built.aux[2] = hal::auxEncoderScale(hal::kAuxNominalOffset_m + 0.0015);
-    Rig calibrated(built, safety::HpcNodes(), safety::HpcNodes());
+    Rig calibrated{built, safety::HpcNodes(), safety::HpcNodes()};
     calibrated.sc = built;
     calibrated.settle();
     CHECK(calibrated.hpc.state() == HpcState::Clear);
     // The same frames through the nominal calibration: jack 3 reads 1.5 mm short, the main/aux
     // check (2 mm) still passes, the HPC's pose differs by the 1.5 mm; at 2.5 mm it trips.
-    Rig nominal(safety::HpcScales(), safety::HpcNodes(), safety::HpcNodes());
+    Rig nominal{safety::HpcScales(), safety::HpcNodes(), safety::HpcNodes()};
     nominal.sc = built;
     nominal.settle();
     CHECK(nominal.hpc.state() == HpcState::Clear);
     CHECK(std::fabs(nominal.hpc.angles().el - calibrated.hpc.angles().el) > 1.0 * kin::kArcsec);
     built.aux[2] = hal::auxEncoderScale(hal::kAuxNominalOffset_m + 0.0025);
-    Rig off(safety::HpcScales(), safety::HpcNodes(), safety::HpcNodes());
+    Rig off{safety::HpcScales(), safety::HpcNodes(), safety::HpcNodes()};
     off.sc = built;
     off.settle();
     CHECK(off.present(HpcCause::MainAux));
