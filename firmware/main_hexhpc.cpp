@@ -258,7 +258,7 @@ void put32(hal::CanFrame& f, int at, std::uint32_t v) {
 int runBench(long n) {
     const kin::Geometry g = builtinGeometry();
     const hal::EncoderScale aux = hal::auxEncoderScale(), main = hal::mainEncoderScale();
-    const safety::HpcNodes& nodes = g_setup.nodes;
+    const fw::MountNodes& nodes = g_setup.keys.nodes;  // the file's ids (the core has its own copy)
     (void)hpc();
     static std::int64_t cost[200000];
     if (n > 200000) n = 200000;
@@ -287,7 +287,7 @@ int runBench(long n) {
             put32(f, 2, static_cast<std::uint32_t>(main.toCounts(legs.length[static_cast<std::size_t>(i)])));
             hpc().onFrame(0, f, now);
             f = hal::CanFrame();
-            f.id = 0x180u + nodes.aux[j]; f.dlc = 4;
+            f.id = 0x180u + nodes.encoder[j]; f.dlc = 4;
             put32(f, 0, static_cast<std::uint32_t>(aux.toCounts(legs.length[static_cast<std::size_t>(i)])));
             hpc().onFrame(1, f, now);
         }

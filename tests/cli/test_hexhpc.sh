@@ -107,6 +107,16 @@ out=$("$hpc" --config "$ex" --bench 2000 2>&1); rc=$?
 el_ex=$(bench_el "$out")
 [ -n "$el_ex" ] && awk -v a="$el_ex" -v b="$el_nom" 'BEGIN { d = a - b; exit !(d > 0.01 || d < -0.01) }' && ok \
   || bad "bench under the example's calibration: El $el_ex deg, the same as the nominal $el_nom deg: $out"
+sed -E 's/^geometry_file .*/geometry_file mount.geometry/' "$tmp/nominal.conf" >"$tmp/geom.conf"
+out=$("$hpc" --config "$tmp/geom.conf" --bench 2000 2>&1); rc=$?
+el_geom=$(bench_el "$out")
+[ -n "$el_geom" ] && awk -v a="$el_geom" -v b="$el_nom" 'BEGIN { d = a - b; exit !(d > 0.01 || d < -0.01) }' && ok \
+  || bad "bench under the example's measured geometry: El $el_geom deg, the same as the built-in's $el_nom deg: $out"
+# The configured elevation limit is the HPC's: the bench slews 40..80 deg, el_min_deg 50 trips it.
+sed -E 's/^el_min_deg .*/el_min_deg 50/' "$tmp/nominal.conf" >"$tmp/el50.conf"
+out=$("$hpc" --config "$tmp/el50.conf" --bench 2000 2>&1); rc=$?
+[ "$rc" -eq 1 ] && grep -q "state tripped$" <<<"$out" && grep -q "^hexhpc bench: first cause Elevation index -1 value 0.698[0-9]* limit 0.872665" <<<"$out" && ok \
+  || bad "bench with el_min_deg 50: exit $rc: $out"
 sed -E 's/^aux_encoder 3 .*/aux_encoder 3 2.6525 0 1 457.620665/' "$tmp/nominal.conf" >"$tmp/aux3.conf"
 out=$("$hpc" --config "$tmp/aux3.conf" --bench 2000 2>&1); rc=$?
 [ "$rc" -eq 1 ] && grep -q "^hexhpc bench: 2000 cycles, 0 clear;.* state waiting" <<<"$out" &&
