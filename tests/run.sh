@@ -5,18 +5,27 @@
 # cross build does not run. Each skip is also named on a line "skipped: GROUP (N)" and in
 # BUILD/skipped.txt ("GROUP N" a line). A skip that tests/expected-skips does not declare for this
 # machine (TEST_MACHINE: uname -m, or e.g. aarch64-on-x86_64 for a cross build) counts as one failure.
+# Each group's wall time goes to a line "time: GROUP S s" after it, to the table "group wall times"
+# before the closing line (longest first) and to BUILD/group-times.txt ("GROUP S" a line).
 set -u
 build=${1:-build}
 pass=0; fail=0; skip=0
 skipped=()  # "GROUP N" for every group with skips
-mkdir -p "$build"; : >"$build/skipped.txt"
+times=()    # "S GROUP" for every group run
+now_ds() { local t=${EPOCHREALTIME/[.,]/}; echo $(( t / 100000 )); }  # tenths of a second, any locale
+fmt_ds() { echo "$(( $1 / 10 )).$(( $1 % 10 ))"; }
+t_all=$(now_ds)
+mkdir -p "$build"; : >"$build/skipped.txt"; : >"$build/group-times.txt"
 run_group() {  # name, command...: the group's last "X: N passed, M failed[, K skipped]" line is summed
   local name=$1; shift
   # The group's output beside the build, not in /tmp: a long group (the unit tests under qemu) outlives
   # whatever cleans /tmp meanwhile.
   local out="$build/group-$name.out"
+  local t0; t0=$(now_ds)
   "$@" 2>&1 | tee "$out"
   local rc=${PIPESTATUS[0]}
+  local dt; dt=$(fmt_ds $(( $(now_ds) - t0 )))
+  echo "time: $name $dt s"; times+=("$dt $name"); echo "$name $dt" >>"$build/group-times.txt"
   local line; line=$(grep -E '^[A-Za-z0-9_-]+: [0-9]+ passed, [0-9]+ failed' "$out" | tail -n 1)
   rm -f "$out"
   if [ -z "$line" ]; then echo "$name: no summary line (exit $rc), counted as one failure"; fail=$((fail+1)); return; fi
@@ -46,6 +55,8 @@ else
   done
 fi
 echo
+echo "group wall times (s), longest first; all groups $(fmt_ds $(( $(now_ds) - t_all ))) s:"
+printf '%s\n' "${times[@]}" | sort -rn | awk '{ printf "  %-24s %8.1f\n", $2, $1 }'
 machine=${TEST_MACHINE:-$(uname -m)}
 for g in "${skipped[@]}"; do
   echo "skipped: ${g% *} (${g##* })"; echo "$g" >>"$build/skipped.txt"

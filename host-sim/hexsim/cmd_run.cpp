@@ -101,8 +101,12 @@ int cmdRun(int argc, char** argv) {
 
     sim::SimConfig cfg;
     cfg.canopen = !direct;  // the firmware's CANopen path unless --direct
-    // Under the instruction counter (HEXSIM_ICOUNT, make icount-report) ticks take ~50 times their wall
-    // time: the deterministic CPU timer keeps the overrun watchdog from seeing it (the same run as natively).
+    // The task times the scheduler measures feed the supervisor's overrun watchdog (3 servo runs over
+    // 1 ms in a row trip it): from the host's clock, a loaded or slow host (or the instruction counter,
+    // HEXSIM_ICOUNT) would change the run. So the simulated CPU timer (every task 0 ns), the same
+    // telemetry on every host; --timings asks for the real times (CSV columns, the summary line) and
+    // accepts that the host's speed then enters the run, as on the target.
+    cfg.real_cpu_timer = timings;
     if (const char* ic = std::getenv("HEXSIM_ICOUNT"); ic && *ic) cfg.real_cpu_timer = false;
     if (!plant_file.empty()) {
         cfg.plant.mech = plant.mech;
@@ -151,10 +155,14 @@ int cmdRun(int argc, char** argv) {
     std::printf("\nsimulated %.1f s in %.3f s wall: %.0fx real time; %llu telemetry records -> %s\n", r.sim_time_s, wall,
                 r.sim_time_s / wall, static_cast<unsigned long long>(r.telemetry_records), csv.c_str());
     fw::Scheduler& s = board.controller().scheduler();
-    std::printf("task max execution time (us):");
-    for (std::size_t i = 0; i < s.taskCount(); ++i)
-        std::printf(" %s %.1f", s.task(i).name, s.taskStats(i).max_ns / 1e3);
-    std::printf("\n");
+    if (cfg.real_cpu_timer) {
+        std::printf("task max execution time (us):");
+        for (std::size_t i = 0; i < s.taskCount(); ++i)
+            std::printf(" %s %.1f", s.task(i).name, s.taskStats(i).max_ns / 1e3);
+        std::printf("\n");
+    } else {
+        std::printf("task max execution time: not measured (the simulated CPU timer; --timings measures them)\n");
+    }
     if (r.timed_out) { std::fprintf(stderr, "hexsim: scenario did not end within %.0f s\n", opt.max_time_s); return 1; }
     for (const sim::RunRefusal& x : r.refusals)
         std::fprintf(stderr, "hexsim: %s:%d: '%s' refused: %s\n", scenario_file.empty() ? "default" : scenario_file.c_str(), x.line,

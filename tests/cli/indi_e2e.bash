@@ -2,7 +2,8 @@
 # End-to-end: hexsim serve (the simulated mount, TCS interface) and indiserver running build/indi_hexapod,
 # inside a loopback-only network namespace (indiserver binds every interface); Debian's indi_setprop,
 # indi_getprop and indi_eval connect. Every state the driver shows is checked against the ACU's own
-# reply (a second TCS client: STATUS, INFO): site, UTC, corrections, goto (Slewing, then Tracking on
+# reply (a second TCS client: STATUS, INFO): site, UTC, corrections (docs/examples/sets/example.corr
+# loaded by CORR LOAD: every switch on, then switched by another client and by the driver), goto (Slewing, then Tracking on
 # source, position to 1 arcsec), a second goto (Slewing again), an out-of-range HORIZONTAL_COORD (the
 # ACU's mode unchanged), a client's site (the ACU's kept, not saved), SYNC, a guide pulse, manual
 # motion, abort, Tracking ON after the abort, a fault and its RESET, park (Parked only once stowed) and
@@ -35,11 +36,12 @@ rec_pid=
 cleanup() { kill $srv_pid $indi_pid $rec_pid 2>/dev/null; wait 2>/dev/null; rm -rf "$tmp"; }
 trap cleanup EXIT
 start_acu() {  # start_acu stow|neutral
-  "$build/hexsim" serve --listen 127.0.0.1:7700 --start "$1" --duration 160 >>"$tmp/serve.log" 2>&1 &
+  "$build/hexsim" serve --listen 127.0.0.1:7700 --set-dir "$sets" --start "$1" --duration 160 >>"$tmp/serve.log" 2>&1 &
   srv_pid=$!
   for i in $(seq 50); do acu PING >/dev/null 2>&1 && return 0; sleep 0.1; done
   return 1
 }
+sets=$(cd "$(dirname "$0")/../../docs/examples/sets" && pwd)
 PY=/usr/bin/python3
 get() { indi_getprop -1 -t 3 "$D.$1" 2>/dev/null; }
 # wait_for EXPR SECONDS: indi_eval -w until the expression holds
@@ -52,6 +54,9 @@ ra,dec,a,d=(float(v) for v in '$1 $2 $3 $4'.split())
 print('%.3f' % math.hypot((a-ra)*15*3600*math.cos(math.radians(dec)), (d-dec)*3600))"; }
 
 start_acu neutral || bad "hexsim serve did not start"
+# The example set (enable all): the CORR switches below have a set to act on (without one the ACU
+# refuses them, and the driver's switches would match its zero bits without anything having changed).
+r=$(acu "CORR LOAD example.corr"); [ "$r" = "OK CORR LOAD example.corr" ] && ok || bad "CORR LOAD example.corr: '$r'"
 indiserver -p 7624 "$build/indi_hexapod" >"$tmp/indi.log" 2>&1 &
 indi_pid=$!
 for i in $(seq 50); do get CONNECTION.CONNECT >/dev/null && break; sleep 0.1; done
@@ -90,15 +95,21 @@ check_corr() {  # the eight switches against the ACU's corr bits
     i=$((i+1))
   done
 }
+corr_is() { [ $(( $(field "$(acu STATUS)" corr) )) -eq $(( $1 )) ]; }
+# until_true SECONDS CMD...: CMD every 0.2 s until it succeeds (a STATUS just after a reply can show the
+# tick before it; the driver follows the ACU's records at 10 Hz)
+until_true() { local end=$(( $(date +%s) + $1 )); shift; while [ "$(date +%s)" -lt "$end" ]; do "$@" >/dev/null && return 0; sleep 0.2; done; "$@"; }
+corr_is 0xff && ok || bad "the example set's 'enable all': the ACU's corr=$(field "$(acu STATUS)" corr), wanted 0xff"
 check_corr && ok || bad "corrections at connect"
-acu "CORR PITCH ON" "CORR MODEL ON" >/dev/null   # another client changes them: the driver follows
-sleep 1
-check_corr && ok || bad "corrections after another client's CORR"
+# Another client switches them (all off, then PITCH and MODEL on): the ACU takes it, the driver follows.
+r=$(acu "CORR ALL OFF" "CORR PITCH ON" "CORR MODEL ON" | tr '\n' ' ')
+[ "$r" = "OK CORR 0x00 OK CORR 0x01 OK CORR 0x81 " ] && ok || bad "another client's CORR: '$r'"
+until_true 3 corr_is 0x81 && ok || bad "another client's CORR: the ACU's corr=$(field "$(acu STATUS)" corr), wanted 0x81"
+until_true 3 check_corr && ok || bad "corrections after another client's CORR"
 indi_setprop -t 3 "$D.HEXAPOD_CORRECTIONS.MODEL=Off"
-sleep 1
-check_corr && ok || bad "corrections after the driver's CORR MODEL OFF"
-[ $(( $(field "$(acu STATUS)" corr) & 0x80 )) -eq 0 ] && ok || bad "CORR MODEL OFF did not reach the ACU"
-acu "CORR ALL OFF" >/dev/null
+until_true 3 corr_is 0x01 && ok || bad "the driver's CORR MODEL OFF: the ACU's corr=$(field "$(acu STATUS)" corr), wanted 0x01"
+until_true 3 check_corr && ok || bad "corrections after the driver's CORR MODEL OFF"
+r=$(acu "CORR ALL OFF"); [ "$r" = "OK CORR 0x00" ] && ok || bad "CORR ALL OFF: '$r'"
 
 # ---- a client's site: the ACU's kept, not saved ---------------------------------------------------
 indi_setprop -t 3 "$D.GEOGRAPHIC_COORD.LAT;LONG;ELEV=51.4769;0;46"

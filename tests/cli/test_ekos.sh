@@ -6,7 +6,8 @@
 # over D-Bus and driven through /KStars/Ekos/Mount (slew, abort, park, unpark) and KStars' INDI
 # interface /KStars/INDI (sync, a guide pulse, RESET); every state Ekos shows is checked against the
 # ACU's own reply (a TCS client: STATUS, INFO). Screenshots of the Ekos window go to build/ekos/.
-# About 8 minutes: the stow takes 160 s and the rise back to neutral about as long.
+# The mount is tests/data/ekos/hexacu.conf: the example mount with a stow 130 mm below neutral, so the
+# park (zenith, lift, the 40 mm crawl) takes about 27 s and the unpark about 11 s, not 160 s and 150 s.
 set -u
 build=${1:-build}
 source "$(dirname "$0")/lib.bash"
@@ -20,7 +21,7 @@ if [ -z "${EKOS_IN_NETNS:-}" ]; then
   done
   [ -x "$build/hexsim" ] && [ -x "$build/indi_hexapod" ] || { bad "$build/hexsim or $build/indi_hexapod not built"; summary; exit; }
   mkdir -p "$build/ekos"
-  netns_rerun ekos EKOS_IN_NETNS 900 "$0" "$build"
+  netns_rerun ekos EKOS_IN_NETNS 600 "$0" "$build"
   exit
 fi
 
@@ -77,7 +78,8 @@ shot() {  # shot NAME: the Ekos window to build/ekos/NAME.png (setup tab: the mo
   import -window root -crop 1100x950+0+0 "$build/ekos/$1-mount.png" 2>/dev/null
 }
 
-"$build/hexsim" serve --listen 127.0.0.1:7700 --start neutral --duration 880 >"$tmp/serve.log" 2>&1 &
+conf=$(cd "$(dirname "$0")/../data/ekos" && pwd)/hexacu.conf
+"$build/hexsim" serve --config "$conf" --listen 127.0.0.1:7700 --start neutral --duration 580 >"$tmp/serve.log" 2>&1 &
 pids+=($!)
 until_true 5 acu PING >/dev/null || bad "hexsim serve did not start"
 site0=$(field "$(acu INFO)" site)
@@ -214,7 +216,7 @@ af=$(field "$(acu STATUS)" faults); [ "$af" = 0x00000000 ] && ok || bad "RESET f
 [ "$(q /KStars/Ekos/Mount park)" = true ] && ok || bad "Ekos: park refused"
 if until_true 5 park_is 2; then ok; else bad "park: Ekos parkStatus $(mount parkStatus), wanted parking"; fi
 early=0; t0=$(date +%s)
-while [ $(( $(date +%s) - t0 )) -lt 240 ]; do
+while [ $(( $(date +%s) - t0 )) -lt 120 ]; do
   p=$(mount parkStatus); stowed=$(field "$(acu INFO)" stowed)
   if [ "$p" = 1 ]; then [ "$stowed" = 1 ] || early=1; break; fi
   sleep 1
@@ -225,7 +227,7 @@ shot parked
 [ "$(q /KStars/Ekos/Mount unpark)" = true ] && ok || bad "Ekos: unpark refused"
 if until_true 5 park_is 3; then ok; else bad "unpark: Ekos parkStatus $(mount parkStatus), wanted unparking"; fi
 early=0; t0=$(date +%s)
-while [ $(( $(date +%s) - t0 )) -lt 300 ]; do
+while [ $(( $(date +%s) - t0 )) -lt 120 ]; do
   p=$(mount parkStatus); m=$(field "$(acu STATUS)" mode)
   if [ "$p" = 4 ]; then [ "$m" = hold ] || early=1; break; fi
   # While Ekos shows unparking the ACU moves to neutral, or has just arrived (the driver's next poll
