@@ -45,14 +45,21 @@ q() { timeout 20 qdbus org.kde.kstars "$@" 2>/dev/null; }
 q_ok() { q "$@" >/dev/null; }
 # indi_set PROPERTY SWITCH|NUMBER NAME VALUE ...: KStars' INDI interface sets the elements and sends
 # the property, all in one D-Bus connection (qdbus calls one by one leave room for a driver update to
-# overwrite KStars' copy of the property in between).
+# overwrite KStars' copy of the property in between). KStars applies the driver's updates between any
+# two D-Bus calls, so a number property the driver keeps updating (EQUATORIAL_EOD_COORD while the
+# mount tracks) is sent only once KStars' copy reads back every value set (at most 20 tries); what the
+# ACU then received is checked by the caller.
 indi_set() { $PY - "$@" <<'EOF'
 import sys, dbus
 o = dbus.Interface(dbus.SessionBus().get_object("org.kde.kstars", "/KStars/INDI"), "org.kde.kstars.INDI")
 prop, kind, args = sys.argv[1], sys.argv[2], sys.argv[3:]
-for name, value in zip(args[0::2], args[1::2]):
-    if kind == "SWITCH": o.setSwitch("Hexapod", prop, name, value)
-    else: o.setNumber("Hexapod", prop, name, float(value))
+pairs = list(zip(args[0::2], args[1::2]))
+for attempt in range(20):
+    for name, value in pairs:
+        if kind == "SWITCH": o.setSwitch("Hexapod", prop, name, value)
+        else: o.setNumber("Hexapod", prop, name, float(value))
+    if kind == "SWITCH" or all(abs(float(o.getNumber("Hexapod", prop, n)) - float(v)) <= 1e-9 * max(1.0, abs(float(v))) for n, v in pairs):
+        break
 print(o.sendProperty("Hexapod", prop))
 EOF
 }
@@ -64,7 +71,9 @@ until_true() { local end=$(( $(date +%s) + $1 )); shift; while [ "$(date +%s)" -
 status_is() { [ "$(mount status)" = "$1" ]; }
 can_park() { [ "$(mount canPark)" = true ]; }
 hexstatus_is() { [ "$(indi_state HEXAPOD_STATUS)" = "$1" ]; }
-train_made() { [ -n "$(sqlite3 "$db" "SELECT id FROM opticaltrains WHERE profile = (SELECT id FROM profile WHERE name = 'Hexapod')")" ]; }
+# sql STATEMENT: KStars' user database, waiting up to 10 s for KStars' lock on it ("database is locked")
+sql() { sqlite3 -cmd ".timeout 10000" "$db" "$@"; }
+train_made() { [ -n "$(sql "SELECT id FROM opticaltrains WHERE profile = (SELECT id FROM profile WHERE name = 'Hexapod')")" ]; }
 park_is() { [ "$(mount parkStatus)" = "$1" ]; }
 # Ekos enums (KStars 3.6 ISD::Mount): status 0 idle, 2 slewing, 3 tracking, 4 parking, 5 parked, 6 error;
 # parkStatus 1 parked, 2 parking, 3 unparking, 4 unparked.
@@ -117,7 +126,7 @@ db="$HOME/.local/share/kstars/userdb.sqlite"
 until_true 30 test -s "$db" || bad "KStars made no user database"
 sleep 3
 stop_kstars
-sqlite3 "$db" <<'EOF'
+sql <<'EOF' || bad "the Hexapod profile did not go into KStars' database"
 INSERT INTO customdrivers (Name, Label, Manufacturer, Family, Exec, Version) VALUES ('Hexapod', 'Hexapod', 'Hexapod', 'Telescopes', 'indi_hexapod', '1.1');
 INSERT INTO profile (name, autoconnect, portselector) VALUES ('Hexapod', 1, 0);
 INSERT INTO driver (label, role, profile) VALUES ('Hexapod', 'Mount', (SELECT id FROM profile WHERE name = 'Hexapod')),
@@ -132,7 +141,7 @@ q /KStars/Ekos start >/dev/null
 # after the camera; the train gets the mount, and Ekos starts again.
 until_true 60 train_made || bad "Ekos made no optical train"
 sleep 5
-sqlite3 "$db" "UPDATE opticaltrains SET mount = 'Hexapod' WHERE profile = (SELECT id FROM profile WHERE name = 'Hexapod')"
+sql "UPDATE opticaltrains SET mount = 'Hexapod' WHERE profile = (SELECT id FROM profile WHERE name = 'Hexapod')" || bad "the optical train's mount did not go into KStars' database"
 if ! until_true 10 can_park; then
   q_ok /KStars/Ekos stop
   sleep 5
@@ -243,6 +252,6 @@ shot unparked
 
 if [ "$cli_fail" -gt 0 ]; then
   echo "--- hexsim serve:"; tail -n 10 "$tmp/serve.log"
-  echo "--- kstars (Hexapod):"; grep -a "Hexapod" "$tmp/kstars.log" | grep -av "one\|Dispatch" | tail -n 30
+  echo "--- kstars (Hexapod, indiserver):"; grep -aiE "Hexapod|indiserver|driver" "$tmp/kstars.log" | grep -av "one\|Dispatch\|Could not find property" | tail -n 40
 fi
 summary
