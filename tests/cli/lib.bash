@@ -24,11 +24,14 @@ field() { sed -nE "s/.* $2=([^ ]*).*/\1/p" <<<"$1"; }
 # netns_rerun GROUP VAR SECONDS SCRIPT BUILD: runs SCRIPT BUILD again with VAR=1 in a new loopback-only
 # network namespace, at most SECONDS; prints its output but its summary line, then that line (none: a
 # failure named). Status: the run's. Needs skip and summary defined by the group.
+# Also in a PID namespace of its own (the script is its process 1; all it started ends with it): Ekos,
+# starting in local mode, looks for a running indiserver by name (ps -C) and shuts it down with pkill
+# (KStars 3.6), which would reach the indiserver of another INDI or Ekos run on the same host.
 netns_rerun() {
   local group=$1 var=$2 secs=$3 script=$4 build=$5 ns="hexapod_$1_$$" out rc line
   if ! ip netns add "$ns" 2>/dev/null; then skip "cannot create a network namespace (not root?)"; summary; return; fi
   ip netns exec "$ns" ip link set lo up
-  out=$(env "$var=1" timeout -k 5 "$secs" ip netns exec "$ns" bash "$script" "$build" 2>&1); rc=$?
+  out=$(env "$var=1" timeout -k 5 "$secs" ip netns exec "$ns" unshare --pid --kill-child --mount-proc bash "$script" "$build" 2>&1); rc=$?
   ip netns del "$ns"
   printf '%s\n' "$out" | grep -v -E "^$group: [0-9]+ passed"
   line=$(printf '%s\n' "$out" | grep -E "^$group: [0-9]+ passed" | tail -n 1)
