@@ -57,7 +57,10 @@ start_acu neutral || bad "hexsim serve did not start"
 # The example set (enable all): the CORR switches below have a set to act on (without one the ACU
 # refuses them, and the driver's switches would match its zero bits without anything having changed).
 r=$(acu "CORR LOAD example.corr"); [ "$r" = "OK CORR LOAD example.corr" ] && ok || bad "CORR LOAD example.corr: '$r'"
-indiserver -p 7624 "$build/indi_hexapod" >"$tmp/indi.log" 2>&1 &
+# indiserver under a name of its own: an Ekos starting elsewhere on the host (another run's, a user's
+# KStars) shuts down every process it sees named indiserver (pkill; tests/cli/lib.bash).
+ln -s "$(command -v indiserver)" "$tmp/hexapod_indisrv"
+"$tmp/hexapod_indisrv" -p 7624 "$build/indi_hexapod" >"$tmp/indi.log" 2>&1 &
 indi_pid=$!
 for i in $(seq 50); do get CONNECTION.CONNECT >/dev/null && break; sleep 0.1; done
 $PY "$(dirname "$0")/indi_messages.py" 7624 "$tmp/messages.log" &   # every message the driver sends
