@@ -1,5 +1,5 @@
 # Install and package (issue 17): `make install DESTDIR=... PREFIX=...`, `make package` (Debian packages
-# for amd64 and arm64 under build/pkg/). Files: packaging/, scripts/package.sh; docs/install.md.
+# for amd64 and arm64 under build/pkg/: hexacu and hexhpc, one package, two units). Files: packaging/, scripts/package.sh; docs/install.md.
 .PHONY: install package package-native
 
 PREFIX     ?= /usr/local
@@ -15,7 +15,7 @@ DOCDIR     := $(PREFIX)/share/doc/hexacu
 # The example configuration and the files it names (relative to its folder: sets/ stays sets/).
 EXAMPLES_DIR ?= docs/examples
 EXAMPLES   ?= $(shell find $(EXAMPLES_DIR) -type f 2>/dev/null | sort)
-INSTALL_DOCS := docs/hexacu.md docs/install.md
+INSTALL_DOCS := docs/hexacu.md docs/hexhpc.md docs/install.md
 
 # The default geometry as a file (the text `hextool geometry` writes, docs/geometry.md section 6):
 # the starting point for the measured one. Text, the same for every architecture.
@@ -25,7 +25,9 @@ build/pkg/default.geometry: build/hextool
 
 # INSTALL_HEXACU: the binary to install (the native build's by default; scripts/package.sh passes the cross one).
 INSTALL_HEXACU ?= $(BUILD)/hexacu
-install: $(INSTALL_HEXACU) build/pkg/default.geometry
+# INSTALL_HEXHPC: the independent safety level (docs/hexhpc.md), its own unit, its own user.
+INSTALL_HEXHPC ?= $(BUILD)/hexhpc
+install: $(INSTALL_HEXACU) $(INSTALL_HEXHPC) build/pkg/default.geometry
 	install -d $(DESTDIR)$(BINDIR) $(DESTDIR)$(UNITDIR) $(DESTDIR)$(DATADIR) $(DESTDIR)$(DOCDIR) \
 	  $(DESTDIR)$(SYSCONFDIR)/hexacu $(DESTDIR)$(PREFIX)/lib/sysusers.d
 	install -m 0755 $(INSTALL_HEXACU) $(DESTDIR)$(BINDIR)/hexacu
@@ -33,6 +35,11 @@ install: $(INSTALL_HEXACU) build/pkg/default.geometry
 	  packaging/hexacu.service.in > $(DESTDIR)$(UNITDIR)/hexacu.service
 	chmod 0644 $(DESTDIR)$(UNITDIR)/hexacu.service
 	install -m 0644 packaging/sysusers-hexacu.conf $(DESTDIR)$(PREFIX)/lib/sysusers.d/hexacu.conf
+	install -m 0755 $(INSTALL_HEXHPC) $(DESTDIR)$(BINDIR)/hexhpc
+	sed -e 's|@BINDIR@|$(BINDIR)|g' -e 's|@SYSCONFDIR@|$(SYSCONFDIR)|g' -e 's|@DOCDIR@|$(DOCDIR)|g' \
+	  packaging/hexhpc.service.in > $(DESTDIR)$(UNITDIR)/hexhpc.service
+	chmod 0644 $(DESTDIR)$(UNITDIR)/hexhpc.service
+	install -m 0644 packaging/sysusers-hexhpc.conf $(DESTDIR)$(PREFIX)/lib/sysusers.d/hexhpc.conf
 	install -m 0644 build/pkg/default.geometry $(DESTDIR)$(DATADIR)/default.geometry
 	install -m 0644 $(INSTALL_DOCS) $(DESTDIR)$(DOCDIR)/
 	$(foreach f,$(EXAMPLES),install -D -m 0644 $(f) $(DESTDIR)$(SYSCONFDIR)/hexacu/$(patsubst $(EXAMPLES_DIR)/%,%,$(f)) &&) true
@@ -42,11 +49,11 @@ install: $(INSTALL_HEXACU) build/pkg/default.geometry
 package: deps
 	@ARCH=aarch64 bash scripts/aarch64.sh deps
 	@$(MAKE) --no-print-directory package-native
-	@$(MAKE) --no-print-directory ARCH=aarch64 build/aarch64/hexacu
+	@$(MAKE) --no-print-directory ARCH=aarch64 build/aarch64/hexacu build/aarch64/hexhpc
 	@bash scripts/package.sh arm64 build/aarch64/hexacu
 	@bash tests/cli/test_package.sh --check build/pkg/hexacu_*_$$(dpkg --print-architecture).deb build/pkg/hexacu_*_arm64.deb
 
 # The native package alone (make test's package group).
 package-native:
-	@$(MAKE) --no-print-directory build/hexacu build/hextool
+	@$(MAKE) --no-print-directory build/hexacu build/hexhpc build/hextool
 	@bash scripts/package.sh $$(dpkg --print-architecture) build/hexacu
