@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The Debian package of hexacu (mk/pkg.mk, scripts/package.sh, docs/install.md).
+# The Debian package of hexacu and hexhpc (mk/pkg.mk, scripts/package.sh, docs/install.md, docs/hexhpc.md).
 #   tests/cli/test_package.sh BUILD        (make test) builds the native package (make package-native),
 #                                          checks it, and checks `make install DESTDIR PREFIX` alone
 #   tests/cli/test_package.sh --check DEB...  (make package) checks the given packages (amd64, arm64)
@@ -7,7 +7,9 @@
 # geometry, docs, every docs/examples/ file under /etc/hexacu/ and declared a conffile), dpkg -x into a
 # throwaway root: the binary's ELF machine, md5sums, the installed hexacu --help (an arm64 one under
 # qemu-aarch64-static), the unit's settings and `systemd-analyze verify`, the installed geometry read back
-# by hextool. Ends "package: N passed, M failed".
+# by hextool; the same for hexhpc (binary, --help, --check-config of the installed example, its unit
+# verified, and its independence: the unit names hexacu only in Before=/After=, hexacu's unit names no
+# hexhpc). Ends "package: N passed, M failed".
 set -u
 cd "$(dirname "$0")/../.." || exit 1
 source tests/cli/lib.bash
@@ -25,6 +27,16 @@ check_installed_config() {
   out=$("$root/usr/bin/hexacu" --check-config "$root/etc/hexacu/hexacu.conf" 2>&1) && ok || bad "installed hexacu --check-config on the installed example: $out"
   for part in "^geometry" "^  geometry_file .*checked: parsed and built" "^corrections" "^  corrections_file .*checked: label" "^site" "^  iers_file .*checked: .* days"; do
     grep -qE "$part" <<<"$out" && ok || bad "installed --check-config shows no line '$part'"
+  done
+}
+
+# check_installed_hpc_config ROOT ARCH: the installed hexhpc (natively or under qemu) checks the installed
+# example: exit 0, the installed geometry parsed and built, the closing "valid for the HPC" line.
+check_installed_hpc_config() {
+  local root=$1 arch=$2 out
+  out=$(run_installed "$arch" "$root/usr/bin/hexhpc" --check-config "$root/etc/hexacu/hexacu.conf" 2>&1) && ok || bad "installed hexhpc --check-config on the installed example: ${out:0:400}"
+  for part in "^  geometry_file +$root/etc/hexacu/.*checked: parsed and built" "^  rt_priority " "^hexhpc: $root/etc/hexacu/hexacu.conf is valid for the HPC$"; do
+    grep -qE "$part" <<<"$out" && ok || bad "installed hexhpc --check-config shows no line '$part'"
   done
 }
 
@@ -50,7 +62,9 @@ check_deb() {
   local want
   for want in "-rwxr-xr-x ./usr/bin/hexacu" "-rw-r--r-- ./usr/lib/systemd/system/hexacu.service" \
               "-rw-r--r-- ./usr/lib/sysusers.d/hexacu.conf" "-rw-r--r-- ./usr/share/hexacu/default.geometry" \
-              "-rw-r--r-- ./usr/share/doc/hexacu/hexacu.md" "-rw-r--r-- ./usr/share/doc/hexacu/install.md"; do
+              "-rw-r--r-- ./usr/share/doc/hexacu/hexacu.md" "-rw-r--r-- ./usr/share/doc/hexacu/install.md" \
+              "-rwxr-xr-x ./usr/bin/hexhpc" "-rw-r--r-- ./usr/lib/systemd/system/hexhpc.service" \
+              "-rw-r--r-- ./usr/lib/sysusers.d/hexhpc.conf" "-rw-r--r-- ./usr/share/doc/hexacu/hexhpc.md"; do
     grep -qxF -- "$want" <<<"$list" && ok || bad "$deb: no '$want' in dpkg-deb -c"
   done
   local root=$tmp/root-$arch ctl=$tmp/ctl-$arch
@@ -63,12 +77,20 @@ check_deb() {
     cmp -s "$f" "$root/etc/hexacu/$(basename "$f")" && ok || bad "$deb: $f not installed as /etc/hexacu/$(basename "$f")"
     grep -qxF "/etc/hexacu/$(basename "$f")" "$ctl/conffiles" 2>/dev/null && ok || bad "$deb: /etc/hexacu/$(basename "$f") is not a conffile"
   done
-  local machine; machine=$(readelf -h "$root/usr/bin/hexacu" | sed -n 's/^ *Machine: *//p')
-  case "$arch:$machine" in amd64:*X86-64*|arm64:*AArch64*) ok;; *) bad "$deb: hexacu is '$machine' in the $arch package";; esac
+  local machine b
+  for b in hexacu hexhpc; do
+    machine=$(readelf -h "$root/usr/bin/$b" | sed -n 's/^ *Machine: *//p')
+    case "$arch:$machine" in amd64:*X86-64*|arm64:*AArch64*) ok;; *) bad "$deb: $b is '$machine' in the $arch package";; esac
+  done
   local help; help=$(run_installed "$arch" "$root/usr/bin/hexacu" --help 2>&1); local rc=$?
   [ "$rc" -eq 0 ] && [[ "$help" == "usage: hexacu "* ]] && grep -q -- "--check-config FILE" <<<"$help" && ok || bad "$deb: installed hexacu --help: exit $rc, '${help:0:80}'"
   check_installed_config "$root" "$arch"
   check_unit "$root" "$root/usr/lib/systemd/system/hexacu.service" /usr/bin/hexacu "$deb"
+  help=$(run_installed "$arch" "$root/usr/bin/hexhpc" --help 2>&1); rc=$?
+  [ "$rc" -eq 0 ] && [[ "$help" == "usage: hexhpc "* ]] && grep -q -- "--check-config FILE" <<<"$help" && ok || bad "$deb: installed hexhpc --help: exit $rc, '${help:0:80}'"
+  check_installed_hpc_config "$root" "$arch"
+  check_hpc_unit "$root" "$root/usr/lib/systemd/system/hexhpc.service" /usr/bin/hexhpc "$deb"
+  grep -qE '^u hexhpc ' "$root/usr/lib/sysusers.d/hexhpc.conf" && ok || bad "$deb: sysusers.d/hexhpc.conf creates no user hexhpc"
   # The installed default geometry is a geometry file hextool reads back to the same text.
   if build/hextool geometry --geometry "$root/usr/share/hexacu/default.geometry" > "$tmp/geom.txt" 2>"$tmp/geom.err" &&
      cmp -s "$tmp/geom.txt" "$root/usr/share/hexacu/default.geometry"; then ok
@@ -85,6 +107,33 @@ check_unit() {
               "WantedBy=multi-user.target"; do
     grep -qxF -- "$want" "$unit" && ok || bad "$what: the unit lacks '$want'"
   done
+  verify_unit "$root" "$unit" "$what"
+}
+
+# check_hpc_unit ROOT UNIT BINARY WHAT: hexhpc's service: its settings, systemd-analyze verify, and its
+# independence from hexacu. Its unit may name hexacu.service only in an ordering (Before=/After=): no
+# Requires=, Requisite=, BindsTo=, PartOf=, Upholds=, Wants= or Conflicts= (a failed or stopped hexacu
+# must leave it running); hexacu.service beside it names no hexhpc (no PropagatesStopTo=, Conflicts=...).
+check_hpc_unit() {
+  local root=$1 unit=$2 bin=$3 what=$4
+  local want
+  for want in "ExecStart=$bin --config /etc/hexacu/hexacu.conf" "User=hexhpc" "LimitRTPRIO=98" \
+              "LimitMEMLOCK=infinity" "Restart=always" "StartLimitIntervalSec=0" "Before=hexacu.service" \
+              "WantedBy=multi-user.target"; do
+    grep -qxF -- "$want" "$unit" && ok || bad "$what: hexhpc.service lacks '$want'"
+  done
+  local deps
+  deps=$(grep -vE '^[[:space:]]*[#;]' "$unit" | grep -E '^[[:space:]]*[A-Za-z]+=' | grep -E '(=|[[:space:]])hexacu(\.service)?([[:space:]]|$)' | grep -vE '^[[:space:]]*(Before|After)=')
+  [ -z "$deps" ] && ok || bad "$what: hexhpc.service depends on hexacu: $deps"
+  deps=$(grep -vE '^[[:space:]]*[#;]' "$(dirname "$unit")/hexacu.service" | grep -E '^[[:space:]]*[A-Za-z]+=.*hexhpc')
+  [ -z "$deps" ] && ok || bad "$what: hexacu.service names hexhpc: $deps"
+  verify_unit "$root" "$unit" "$what"
+}
+
+# verify_unit ROOT UNIT WHAT: systemd-analyze verify with ROOT as the root (the unit's ExecStart binary
+# and paths resolved inside it); any warning fails it too.
+verify_unit() {
+  local root=$1 unit=$2 what=$3
   if ! command -v systemd-analyze >/dev/null; then bad "systemd-analyze missing (make deps installs systemd: mk/pkg.deps)"; return; fi
   # The root gets systemd's own targets (sysinit.target, multi-user.target...), as a system with systemd has.
   mkdir -p "$root/usr/lib/systemd/system" && cp -n /lib/systemd/system/*.target "$root/usr/lib/systemd/system/"
@@ -109,9 +158,11 @@ mkdir -p "$tmp/ex/sets" && printf '# example\n' > "$tmp/ex/a.conf" && printf 'x\
 if make --no-print-directory -s install DESTDIR="$tmp/dest" PREFIX=/usr/local EXAMPLES_DIR="$tmp/ex" >"$tmp/install.log" 2>&1; then ok
 else bad "make install DESTDIR PREFIX failed: $(tail -n 5 "$tmp/install.log")"; fi
 [ -x "$tmp/dest/usr/local/bin/hexacu" ] && ok || bad "make install: no /usr/local/bin/hexacu"
+[ -x "$tmp/dest/usr/local/bin/hexhpc" ] && ok || bad "make install: no /usr/local/bin/hexhpc"
 cmp -s "$tmp/ex/a.conf" "$tmp/dest/etc/hexacu/a.conf" && cmp -s "$tmp/ex/b.set" "$tmp/dest/etc/hexacu/b.set" && cmp -s "$tmp/ex/sets/c.corr" "$tmp/dest/etc/hexacu/sets/c.corr" && ok \
   || bad "make install: the examples are not in /etc/hexacu"
 check_unit "$tmp/dest" "$tmp/dest/usr/local/lib/systemd/system/hexacu.service" /usr/local/bin/hexacu "make install PREFIX=/usr/local"
+check_hpc_unit "$tmp/dest" "$tmp/dest/usr/local/lib/systemd/system/hexhpc.service" /usr/local/bin/hexhpc "make install PREFIX=/usr/local"
 
 # The native package, as make package builds it.
 rm -f build/pkg/hexacu_*_"$native".deb
