@@ -16,15 +16,15 @@ source tests/cli/lib.bash
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 native=$(dpkg --print-architecture)
 
-# check_installed_config ROOT ARCH: the installed example configuration, checked by the installed hexacu.
-# The installed example configuration, checked by the installed hexacu (its files are named relative
+# check_installed_config ROOT ARCH: the installed example configuration, checked by the installed hexacu
+# (natively or under qemu-aarch64-static: run_installed; its files are named relative
 # to the configuration's folder, so the copy in /etc/hexacu names the installed geometry, set and IERS
 # file): exit 0, and the geometry, corrections, site and IERS file shown as checked.
 check_installed_config() {
-  local root=$1 out
+  local root=$1 arch=$2 out
   [ -f "$root/etc/hexacu/hexacu.conf" ] || { bad "docs/examples/hexacu.conf not installed as /etc/hexacu/hexacu.conf"; return; }
   ok
-  out=$("$root/usr/bin/hexacu" --check-config "$root/etc/hexacu/hexacu.conf" 2>&1) && ok || bad "installed hexacu --check-config on the installed example: $out"
+  out=$(run_installed "$arch" "$root/usr/bin/hexacu" --check-config "$root/etc/hexacu/hexacu.conf" 2>&1) && ok || bad "installed hexacu --check-config on the installed example: $out"
   for part in "^geometry" "^  geometry_file .*checked: parsed and built" "^corrections" "^  corrections_file .*checked: label" "^site" "^  iers_file .*checked: .* days"; do
     grep -qE "$part" <<<"$out" && ok || bad "installed --check-config shows no line '$part'"
   done
