@@ -8,6 +8,7 @@
 #include <cstring>
 
 #include "textio/text_check.hpp"
+#include "textio/number.hpp"
 
 namespace corr {
 
@@ -55,7 +56,7 @@ public:
 private:
     bool fail(const char* fmt, const char* a = "", const char* b = "") {
         m_err.line = m_line;
-        std::snprintf(m_err.reason, sizeof m_err.reason, fmt, a, b);
+        textio::format(m_err.reason, sizeof m_err.reason, fmt, a, b);
         return false;
     }
     bool number(const char* w, double lo, double hi, double& v);
@@ -105,13 +106,10 @@ private:
 };
 
 bool Parser::number(const char* w, double lo, double hi, double& v) {
-    char* end = nullptr;
-    errno = 0;
-    v = std::strtod(w, &end);
-    if (end == w || *end != '\0' || errno == ERANGE || !std::isfinite(v)) return fail("not a finite number: '%.40s'", w);
+    if (!textio::parseDouble(w, v)) return fail("not a finite number: '%.40s'", w);
     if (v < lo || v > hi) {
         char range[64];
-        std::snprintf(range, sizeof range, "[%g, %g]", lo, hi);
+        textio::format(range, sizeof range, "[%g, %g]", lo, hi);
         return fail("value '%.40s' out of range %s", w, range);
     }
     return true;
@@ -572,7 +570,7 @@ std::size_t formatCorrectionSet(const CorrectionSet& s, char* buf, std::size_t s
     bool full = size == 0;
     auto put = [&](const char* fmt, auto... args) {
         if (full) return;
-        int n = std::snprintf(buf + used, size - used, fmt, args...);
+        int n = textio::format(buf + used, size - used, fmt, args...);
         if (n < 0 || static_cast<std::size_t>(n) >= size - used) { full = true; return; }
         used += static_cast<std::size_t>(n);
     };

@@ -4,12 +4,29 @@
 #include <cstring>
 
 #include "kinematics/types.hpp"
+#include "textio/number.hpp"
 
 namespace fw {
 
 namespace {
 constexpr std::uint32_t kHandoverId = 0xFFFFu;  // command id of the hand-over to the TCS (steps are 1..16)
 using Out = EventLog::Stream;
+
+// "preset:AZ:EL:HEXPOL" (degrees), each a whole finite number: false for anything else.
+bool presetStep(const char* tok, double& az, double& el, double& hp) {
+    static const char kHead[] = "preset:";
+    if (std::strncmp(tok, kHead, sizeof kHead - 1) != 0) return false;
+    const char* p = tok + sizeof kHead - 1;
+    double* const out[3] = {&az, &el, &hp};
+    for (int k = 0; k < 3; ++k) {
+        const char* end = std::strchr(p, ':');
+        if ((k < 2) != (end != nullptr)) return false;
+        if (!end) end = p + std::strlen(p);
+        if (!textio::parseDouble(p, end, *out[k])) return false;
+        p = end + 1;
+    }
+    return true;
+}
 }  // namespace
 
 bool AcuSequence::parse(const char* text) {
@@ -25,7 +42,7 @@ bool AcuSequence::parse(const char* text) {
         double az, el, hp;
         if (std::strcmp(tok, "stow") == 0) c.kind = Command::Kind::Stow;
         else if (std::strcmp(tok, "stop") == 0) c.kind = Command::Kind::Stop;
-        else if (std::sscanf(tok, "preset:%lf:%lf:%lf", &az, &el, &hp) == 3) {
+        else if (presetStep(tok, az, el, hp)) {
             c.kind = Command::Kind::Preset;
             c.az = az * kin::kDeg;
             c.el = el * kin::kDeg;

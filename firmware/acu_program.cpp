@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "firmware/alloc_trap.hpp"
+#include "textio/number.hpp"
 
 namespace fw {
 
@@ -158,7 +159,7 @@ void AcuProgram::report(int exit_code) {
     if (m_log.dropped() > 0) std::printf("hexacu: %u console lines dropped (log ring full)\n", m_log.dropped());
     if (m_writer.telemetryDropped() > 0)
         std::printf("hexacu: %u telemetry records not logged (ring full)\n", m_writer.telemetryDropped());
-    std::printf("hexacu: exit %d after %llu ticks, missed %u, max wake latency %.3f ms, max cycle %.3f ms\n", exit_code,
+    textio::print("hexacu: exit %d after %llu ticks, missed %u, max wake latency %.3f ms, max cycle %.3f ms\n", exit_code,
                 static_cast<unsigned long long>(m_stats.cycles), m_stats.missed,
                 static_cast<double>(m_stats.max_wake_latency_ns) / 1e6, static_cast<double>(m_stats.max_cycle_ns) / 1e6);
     const canopen::MasterStats& m0 = m_net.master0().stats();

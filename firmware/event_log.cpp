@@ -1,6 +1,7 @@
 #include "firmware/event_log.hpp"
 
 #include <cstdarg>
+#include "textio/number.hpp"
 
 namespace fw {
 
@@ -14,7 +15,7 @@ void EventLog::postv(Stream s, bool durable, const char* fmt, va_list ap) {
     l.stream = s;
     l.durable = durable;
     l.utc_ns = m_clock ? m_clock->utcNs() : 0;
-    (void)std::vsnprintf(l.text, sizeof l.text, fmt, ap);  // truncated to kLineChars: still one line
+    (void)textio::vformat(l.text, sizeof l.text, fmt, ap);  // truncated to kLineChars: still one line
     m_head.store(head + 1, std::memory_order_release);
 }
 

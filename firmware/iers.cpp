@@ -9,6 +9,7 @@
 
 #include "kinematics/types.hpp"
 #include "textio/text_check.hpp"
+#include "textio/number.hpp"
 
 namespace fw {
 
@@ -57,9 +58,7 @@ bool number(const Field& f, double& v) {
         else return false;
     }
     if (digits == 0) return false;
-    char* end = nullptr;
-    v = std::strtod(buf, &end);
-    return end == buf + f.n && std::isfinite(v);
+    return textio::parseDouble(buf, f.n, v);
 }
 
 bool integer(const Field& f, int& v) {

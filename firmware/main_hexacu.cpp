@@ -22,6 +22,7 @@
 #include "firmware/iers_file.hpp"
 #include "hal/text_file.hpp"
 #include "textio/text_check.hpp"
+#include "textio/number.hpp"
 #include "hal/posix_clock.hpp"
 #include "hal/socketcan.hpp"
 #include "hal/text_file.hpp"
@@ -61,7 +62,7 @@ const char* const kUsage =
 // Bad input: one line on stderr, exit 2 (-h / --help prints kUsage on stdout, exit 0).
 int usage(const char* fmt, const char* what = "") {
     std::fprintf(stderr, "hexacu: ");
-    std::fprintf(stderr, fmt, what);
+    textio::print(stderr, fmt, what);
     std::fprintf(stderr, " (usage: hexacu --help)\n");
     return 2;
 }
@@ -124,9 +125,7 @@ int parseArgs(int argc, char** argv, Args& a) {
             if (dst) return usage("repeated option '%s'", o);
             dst = v;
         } else if (!std::strcmp(o, "--duration")) {
-            char* end = nullptr;
-            a.opt.duration_s = std::strtod(v, &end);
-            if (*end || !(a.opt.duration_s > 0)) return usage("--duration is not a positive number: '%s'", v);
+            if (!textio::parseDouble(v, a.opt.duration_s) || !(a.opt.duration_s > 0)) return usage("--duration is not a positive number: '%s'", v);
             a.have_duration = true;
         } else if (!std::strcmp(o, "--rt-priority") || !std::strcmp(o, "--rt-cpu")) {
             char why[200], msg[240];
@@ -198,7 +197,7 @@ const char* src(const fw::MountConfig& c, fw::ConfigKey k, char* buf, std::size_
 
 void showNum(const fw::MountConfig& c, fw::ConfigKey k, double v, const char* unit) {
     char s[300];
-    std::printf("  %-22s %-16.10g %-8s %s\n", fw::configKeyName(k), v, unit, src(c, k, s, sizeof s));
+    textio::print("  %-22s %-16.10g %-8s %s\n", fw::configKeyName(k), v, unit, src(c, k, s, sizeof s));
 }
 
 void showText(const fw::MountConfig& c, fw::ConfigKey k, const char* v, const char* note = "") {
@@ -246,7 +245,7 @@ void showGeometry(const fw::MountConfig& c) {
         }
         if (d2 > moved * moved) moved = std::sqrt(d2);
     }
-    std::printf("    C (%.6f, %.6f, %.6f) m; travel %.4f..%.4f m; stow %.4f m; u-joint limit %.2f deg;\n"
+    textio::print("    C (%.6f, %.6f, %.6f) m; travel %.4f..%.4f m; stow %.4f m; u-joint limit %.2f deg;\n"
                 "    neutral legs %.6f %.6f %.6f %.6f %.6f %.6f m; lower joints up to %.3f mm from the built-in\n",
                 g.c.x(), g.c.y(), g.c.z(), g_geometry.leg_min_m, g_geometry.leg_max_m, g_geometry.stow_length_m,
                 g_geometry.ujoint_max_deg, g.neutral_length[0], g.neutral_length[1], g.neutral_length[2],
@@ -256,14 +255,14 @@ void showGeometry(const fw::MountConfig& c) {
         for (int i = 0; i < kin::kJacks; ++i) {
             const std::size_t k = static_cast<std::size_t>(i);
             const fw::EncoderCalibration& e = aux ? c.aux_enc[k] : c.main_enc[k];
-            std::printf("  %-12s %d  ref %.6f m at count %lld, direction %+d, %.4f nm/count  %s:%d\n",
+            textio::print("  %-12s %d  ref %.6f m at count %lld, direction %+d, %.4f nm/count  %s:%d\n",
                         aux ? "aux_encoder" : "main_encoder", i + 1, e.ref_length_m, static_cast<long long>(e.ref_count),
                         e.direction, e.resolution_nm, c.file, aux ? c.aux_line[k] : c.main_line[k]);
         }
     std::printf("soft limits\n");
     showNum(c, fw::ConfigKey::ElMin, c.el_min_deg, "deg");
     showNum(c, fw::ConfigKey::HexpolMax, c.hexpol_max_deg, "deg");
-    std::printf("  %-22s %.4f..%.4f m     %s\n", "leg_range_m", g_setup.geometry.leg_min_m, g_setup.geometry.leg_max_m,
+    textio::print("  %-22s %.4f..%.4f m     %s\n", "leg_range_m", g_setup.geometry.leg_min_m, g_setup.geometry.leg_max_m,
                 c.line[static_cast<int>(fw::ConfigKey::LegRange)] ? src(c, fw::ConfigKey::LegRange, s, sizeof s)
                                                                    : "default (the geometry's travel)");
     showNum(c, fw::ConfigKey::LegSpeed, c.leg_speed_mps, "m/s");

@@ -19,6 +19,7 @@
 #include "hal/socketcan.hpp"
 #include "kinematics/mount.hpp"
 #include "safety/hpc.hpp"
+#include "textio/number.hpp"
 
 namespace {
 
@@ -34,7 +35,7 @@ void onSignal(int) { g_stop = 1; }
 
 int usage(const char* fmt, const char* v) {
     std::fputs("hexhpc: ", stderr);
-    std::fprintf(stderr, fmt, v);
+    textio::print(stderr, fmt, v);
     std::fprintf(stderr, " (usage: hexhpc --help)\n");
     return 2;
 }
@@ -195,8 +196,7 @@ int main(int argc, char** argv) {
         if (!std::strcmp(o, "--bus")) {
             bus = v;
         } else if (!std::strcmp(o, "--duration")) {
-            duration_s = std::strtod(v, &end);
-            if (*end || !(duration_s > 0)) return usage("--duration is not a positive number: '%s'", v);
+            if (!textio::parseDouble(v, duration_s) || !(duration_s > 0)) return usage("--duration is not a positive number: '%s'", v);
         } else {
             bench = std::strtol(v, &end, 10);
             if (*end || bench < 1 || bench > 200000) return usage("--bench needs a cycle count 1..200000, got '%s'", v);

@@ -10,6 +10,7 @@
 #include "hal/tcp_server.hpp"
 #include "hal/text_file.hpp"
 #include "textio/text_check.hpp"
+#include "textio/number.hpp"
 
 namespace fw {
 namespace {
@@ -26,16 +27,13 @@ const char* const kKeyNames[kConfigKeys] = {
 
 bool fail(ConfigError& e, int line, const char* fmt, const char* a = "", const char* b = "", const char* c = "") {
     e.line = line;
-    std::snprintf(e.reason, sizeof e.reason, fmt, a, b, c);
+    textio::format(e.reason, sizeof e.reason, fmt, a, b, c);
     return false;
 }
 
 // A whole word as a finite decimal number (nothing left over, no NaN or inf, no overflow).
 bool toDouble(const char* w, double& v) {
-    char* end = nullptr;
-    errno = 0;
-    v = std::strtod(w, &end);
-    return end != w && *end == '\0' && errno != ERANGE && std::isfinite(v);
+    return textio::parseDouble(w, v);
 }
 
 // A whole word as an integer: decimal, or hexadecimal with 0x (CAN node ids are often written so).
@@ -66,7 +64,7 @@ bool number(const Line& l, int i, double lo, double hi, const char* unit, double
     if (!toDouble(l.words[i], v)) return fail(e, l.n, "%s: '%s' is not a number", l.words[0], l.words[i]);
     if (!(v >= lo && v <= hi)) {
         char range[96];
-        std::snprintf(range, sizeof range, "%g..%g %s", lo, hi, unit);
+        textio::format(range, sizeof range, "%g..%g %s", lo, hi, unit);
         return fail(e, l.n, "%s: %s is outside %s", l.words[0], l.words[i], range);
     }
     out = v;
@@ -342,13 +340,13 @@ bool mountSetup(const MountConfig& c, const kin::GeometryParams& g, MountSetup& 
     char a[48], b[48];
     if (lineOf(ConfigKey::LegRange)) {
         if (c.leg_min_m < g.leg_min_m || c.leg_max_m > g.leg_max_m) {
-            std::snprintf(a, sizeof a, "%.4f..%.4f", c.leg_min_m, c.leg_max_m);
-            std::snprintf(b, sizeof b, "%.4f..%.4f", g.leg_min_m, g.leg_max_m);
+            textio::format(a, sizeof a, "%.4f..%.4f", c.leg_min_m, c.leg_max_m);
+            textio::format(b, sizeof b, "%.4f..%.4f", g.leg_min_m, g.leg_max_m);
             return fail(err, lineOf(ConfigKey::LegRange), "leg_range_m %s m is outside the geometry's travel %s m", a, b);
         }
         if (c.leg_min_m > g.stow_length_m + 1e-9) {
-            std::snprintf(a, sizeof a, "%.4f", c.leg_min_m);
-            std::snprintf(b, sizeof b, "%.4f", g.stow_length_m);
+            textio::format(a, sizeof a, "%.4f", c.leg_min_m);
+            textio::format(b, sizeof b, "%.4f", g.stow_length_m);
             return fail(err, lineOf(ConfigKey::LegRange), "leg_range_m: MIN %s m is above the stow length %s m (stow unreachable)", a, b);
         }
         s.geometry.leg_min_m = c.leg_min_m;
@@ -356,8 +354,8 @@ bool mountSetup(const MountConfig& c, const kin::GeometryParams& g, MountSetup& 
     }
     if (lineOf(ConfigKey::UjointMax)) {
         if (c.ujoint_max_deg > g.ujoint_max_deg) {
-            std::snprintf(a, sizeof a, "%g", c.ujoint_max_deg);
-            std::snprintf(b, sizeof b, "%g", g.ujoint_max_deg);
+            textio::format(a, sizeof a, "%g", c.ujoint_max_deg);
+            textio::format(b, sizeof b, "%g", g.ujoint_max_deg);
             return fail(err, lineOf(ConfigKey::UjointMax), "ujoint_max_deg %s is beyond the geometry's u-joint limit %s deg", a, b);
         }
         s.geometry.ujoint_max_deg = c.ujoint_max_deg;
@@ -375,7 +373,7 @@ bool mountSetup(const MountConfig& c, const kin::GeometryParams& g, MountSetup& 
             const hal::EncoderScale& sc = aux ? s.aux_scale[k] : s.servo.main_scale[k];
             if (sc.saturates(g.leg_min_m - 0.001) || sc.saturates(g.leg_max_m + 0.001)) {
                 std::snprintf(a, sizeof a, "%d", i + 1);
-                std::snprintf(b, sizeof b, "%.3f..%.3f", g.leg_min_m, g.leg_max_m);
+                textio::format(b, sizeof b, "%.3f..%.3f", g.leg_min_m, g.leg_max_m);
                 return fail(err, aux ? c.aux_line[k] : c.main_line[k], "%s %s: the travel %s m falls outside the encoder's count range",
                             aux ? "aux_encoder" : "main_encoder", a, b);
             }

@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <cstring>
 #include "firmware/servo.hpp"
+#include "textio/number.hpp"
 
 namespace fw {
 
@@ -68,10 +69,11 @@ void ServoLaw::updateUnseen(const kin::Geometry& g, const kin::Pose& pose, doubl
 namespace {
 // Numbers of one line: up to n finite doubles after the key; false if count or syntax differ.
 bool numbers(const char* s, double* v, int n) {
+    const char* const last = s + std::strlen(s);
     for (int k = 0; k < n; ++k) {
-        char* end = nullptr;
-        v[k] = std::strtod(s, &end);
-        if (end == s || !std::isfinite(v[k])) return false;
+        while (*s == ' ' || *s == '\t' || *s == '\r' || *s == '\n' || *s == '\v' || *s == '\f') ++s;  // as strtod skips
+        const char* end = textio::parseDoublePrefix(s, last, v[k]);
+        if (!end) return false;
         s = end;
     }
     while (*s == ' ' || *s == '\t' || *s == '\r') ++s;

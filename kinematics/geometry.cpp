@@ -7,6 +7,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "textio/text_check.hpp"
+#include "textio/number.hpp"
 
 namespace kin {
 
@@ -158,10 +159,7 @@ int splitWords(char* line, char** words, int cap) {
 }
 
 bool toNumber(const char* w, double& v) {
-    char* end = nullptr;
-    errno = 0;
-    v = std::strtod(w, &end);
-    return end != w && *end == '\0' && errno == 0 && std::isfinite(v);
+    return textio::parseDouble(w, v);
 }
 
 }  // namespace
@@ -299,7 +297,7 @@ std::size_t formatGeometry(const GeometryParams& p, const Geometry& g, char* buf
     std::size_t used = 0;
     auto put = [&](const char* fmt, auto... args) {
         if (used >= size) return;
-        int n = std::snprintf(buf + used, size - used, fmt, args...);
+        int n = textio::format(buf + used, size - used, fmt, args...);
         used = (n < 0) ? size : used + static_cast<std::size_t>(n);
     };
     put("rotation_point %.9f %.9f %.9f\n", p.rotation_point[0], p.rotation_point[1], p.rotation_point[2]);

@@ -18,7 +18,7 @@ namespace textio {
 // The bytes [first, last) exactly one finite decimal number: an optional '+' or '-', digits with an
 // optional '.' and fraction, an optional exponent (from_chars's general format). False, `out`
 // unchanged, for an empty token, anything left over (spaces included), hex, inf, nan, and a value out
-// of double's range (overflow, or underflow of a non-zero number to 0 or a subnormal).
+// of double's range (overflow, or a non-zero number that underflows to 0; subnormals are values).
 inline bool parseDouble(const char* first, const char* last, double& out) {
     if (!first || first >= last) return false;
     if (*first == '+') {

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include "textio/number.hpp"
 
 namespace fw {
 namespace tcs {
@@ -68,7 +69,7 @@ Exec ControllerBackend::applySetting(const Request& r, char* reply, std::size_t 
         case Op::Dut1:
             m_dut1_s = r.dut1_s;
             m_ctrl.modes().tracker().setSite(m_site, m_dut1_s);
-            std::snprintf(reply, cap, "OK DUT1 %.6f\r\n", m_dut1_s);
+            textio::format(reply, cap, "OK DUT1 %.6f\r\n", m_dut1_s);
             break;
         default:  // Op::Site
             // The site comes from the mount's configuration: changing it under a moving mount would
@@ -80,7 +81,7 @@ Exec ControllerBackend::applySetting(const Request& r, char* reply, std::size_t 
             }
             m_site = kin::Site{r.lat, r.lon, r.height_m};
             m_ctrl.modes().tracker().setSite(m_site, m_dut1_s);
-            std::snprintf(reply, cap, "OK SITE %.6f %.6f %.1f\r\n", r.lat * kRadToDeg, r.lon * kRadToDeg, r.height_m);
+            textio::format(reply, cap, "OK SITE %.6f %.6f %.1f\r\n", r.lat * kRadToDeg, r.lon * kRadToDeg, r.height_m);
             break;
     }
     return Exec::Done;
@@ -96,7 +97,7 @@ Exec ControllerBackend::info(char* reply, std::size_t cap) {
     const Setpoint sp = m_ctrl.modes().current();
     const bool stowed = m_ctrl.modes().initialised() && !m_ctrl.modes().moving() &&
                         std::fabs(sp.lift_m - m_ctrl.servo().geometry().stow_dz) < 1e-3;
-    std::snprintf(reply, cap,
+    textio::format(reply, cap,
                   "OK INFO site=%.7f,%.7f,%.1f dut1=%.6f sync_arcsec=%.3f,%.3f offset_arcsec=%.3f,%.3f stowed=%d "
                   "lift_m=%.4f tick=%u\r\n",
                   m_site.lat_rad * kRadToDeg, m_site.lon_rad * kRadToDeg, m_site.height_m, m_dut1_s, saz * as, sel * as,
@@ -196,14 +197,14 @@ bool ControllerBackend::completed(char* reply, std::size_t cap) {
         const double as = kRadToDeg * 3600.0;
         double daz = 0, del = 0;
         if (m_req.op == Op::Preset)
-            std::snprintf(reply, cap, "OK PRESET %.7f %.7f %.7f\r\n", m_req.az * kRadToDeg, m_req.el * kRadToDeg,
+            textio::format(reply, cap, "OK PRESET %.7f %.7f %.7f\r\n", m_req.az * kRadToDeg, m_req.el * kRadToDeg,
                           m_req.hexpol * kRadToDeg);
         else if (m_req.op == Op::Sync) {
             m_ctrl.modes().syncOffset(daz, del);
-            std::snprintf(reply, cap, "OK SYNC sync_arcsec=%.3f,%.3f\r\n", daz * as, del * as);
+            textio::format(reply, cap, "OK SYNC sync_arcsec=%.3f,%.3f\r\n", daz * as, del * as);
         } else if (m_req.op == Op::Guide) {
             m_ctrl.modes().offsetTarget(daz, del);
-            std::snprintf(reply, cap, "OK GUIDE offset_arcsec=%.3f,%.3f\r\n", daz * as, del * as);
+            textio::format(reply, cap, "OK GUIDE offset_arcsec=%.3f,%.3f\r\n", daz * as, del * as);
         }
         else
             std::snprintf(reply, cap, "OK %s\r\n", name);

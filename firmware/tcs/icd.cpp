@@ -6,6 +6,7 @@
 #include <cstring>
 
 #include "corrections/types.hpp"
+#include "textio/number.hpp"
 
 namespace fw {
 namespace tcs {
@@ -35,7 +36,7 @@ bool ieq(const char* a, const char* b) {
 
 bool fail(ParseError& err, ErrCode code, const char* fmt, const char* a = "", const char* b = "", const char* c = "") {
     err.code = code;
-    std::snprintf(err.reason, sizeof err.reason, fmt, a, b, c);
+    textio::format(err.reason, sizeof err.reason, fmt, a, b, c);
     return false;
 }
 
@@ -63,9 +64,7 @@ bool decimal(const char* s, double& v) {
         if (ed == 0) return false;
     }
     if (s[i] != '\0') return false;
-    char* end = nullptr;
-    v = std::strtod(s, &end);
-    return end == s + len && std::isfinite(v);
+    return textio::parseDouble(s, len, v);
 }
 
 // A number argument in [lo, hi] (inclusive), scaled by `unit` into `out`.
@@ -79,7 +78,7 @@ bool number(const char* verb, const char* what, const char* tok, double lo, doub
     }
     if (!(v >= lo && v <= hi)) {
         err.code = ErrCode::OutOfRange;
-        std::snprintf(err.reason, sizeof err.reason, "%s %s %.40s %s is outside %g..%g %s", verb, what, tok, unit_name, lo,
+        textio::format(err.reason, sizeof err.reason, "%s %s %.40s %s is outside %g..%g %s", verb, what, tok, unit_name, lo,
                       hi, unit_name);
         return false;
     }

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include "textio/number.hpp"
 
 namespace fw {
 namespace tcs {
@@ -72,7 +73,7 @@ std::size_t formatStatus(char* buf, std::size_t cap, const char* prefix, const S
     const double d = kRadToDeg;
     const long long utc_s = static_cast<long long>(s.utc_ns / 1000000000);
     const long utc_us = static_cast<long>((s.utc_ns % 1000000000) / 1000);
-    int n = std::snprintf(
+    int n = textio::format(
         buf, cap,
         "%s utc=%lld.%06ld t=%.3f tick=%u mode=%s cmd=%.7f,%.7f,%.7f act=%.7f,%.7f,%.7f skypol=%.7f,%.7f "
         "len=%.6f,%.6f,%.6f,%.6f,%.6f,%.6f track_err_arcsec=%.3f ttl_s=%.1f faults=0x%08x control=%s track=%s "
@@ -87,7 +88,7 @@ std::size_t formatStatus(char* buf, std::size_t cap, const char* prefix, const S
     // Appended fields (docs/icd.md): readers of the fields above see the same line up to here.
     const corr::Values& c = r.corrections;
     const double as = d * 3600.0;
-    const int m = std::snprintf(
+    const int m = textio::format(
         buf + n, cap - static_cast<std::size_t>(n),
         " tgt=%.6f,%.6f,%.6f,%.6f,%.6f,%.6f spd_mm_s=%.3f,%.3f,%.3f,%.3f,%.3f,%.3f ferr_um=%.1f,%.1f,%.1f,%.1f,%.1f,%.1f"
         " corr_arcsec=%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%.2f dl_um=%.1f,%.1f,%.1f,%.1f,%.1f,%.1f safety=%s cause=%s"
@@ -333,7 +334,7 @@ bool TcsServer::chargeRateLimit(int slot, std::int64_t now_ns) {
     if (s.tokens < 1.0) {
         ++m_count.rate_limited;
         char why[96];
-        std::snprintf(why, sizeof why, "rate limit: at most %.0f commands per second (burst %.0f); line dropped",
+        textio::format(why, sizeof why, "rate limit: at most %.0f commands per second (burst %.0f); line dropped",
                       m_cfg.rate_per_s, m_cfg.burst);
         replyError(slot, ErrCode::RateLimited, why);
         return false;
@@ -374,7 +375,7 @@ bool TcsServer::answerInServer(int slot, std::int64_t now_ns) {
         case Op::Subscribe: {
             s.sub_period_ns = m_req.rate_hz > 0 ? static_cast<std::int64_t>(1e9 / m_req.rate_hz + 0.5) : 0;
             s.next_status_ns = now_ns;
-            const int n = std::snprintf(text, sizeof text, "OK SUBSCRIBE %g\r\n", m_req.rate_hz);
+            const int n = textio::format(text, sizeof text, "OK SUBSCRIBE %g\r\n", m_req.rate_hz);
             reply(slot, text, static_cast<std::size_t>(n));
             return true;
         }

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <thread>
+#include "textio/number.hpp"
 
 namespace sim {
 
@@ -370,7 +371,7 @@ RunResult runScenario(SimBoard& board, const Scenario& sc, const RunOptions& opt
             if (opt.telemetry_csv) writeRecord(opt.telemetry_csv, rec, opt.csv_timings);
         }
         if (opt.progress && board.tick() % 2000 == 0)
-            std::fprintf(stderr, "\r  t = %7.1f s  %-28s", board.timeS(), cur.name.c_str());
+            textio::print(stderr, "\r  t = %7.1f s  %-28s", board.timeS(), cur.name.c_str());
     }
     if (opt.progress) std::fprintf(stderr, "\r%60s\r", "");
     res.sim_time_s = board.timeS();
@@ -386,19 +387,19 @@ void printSummary(std::FILE* f, const RunResult& r) {
         if (p.name == "start" && p.duration_s == 0) continue;
         char trk[3][16] = {"-", "-", "-"};
         if (p.n_t) {
-            std::snprintf(trk[0], sizeof trk[0], "%.4f", p.trk_rms_rad / kin::kArcsec);
-            std::snprintf(trk[1], sizeof trk[1], "%.4f", p.trk_max_rad / kin::kArcsec);
-            std::snprintf(trk[2], sizeof trk[2], "%.4f", p.skypol_rms_rad / kin::kArcsec);
+            textio::format(trk[0], sizeof trk[0], "%.4f", p.trk_rms_rad / kin::kArcsec);
+            textio::format(trk[1], sizeof trk[1], "%.4f", p.trk_max_rad / kin::kArcsec);
+            textio::format(trk[2], sizeof trk[2], "%.4f", p.skypol_rms_rad / kin::kArcsec);
         }
-        std::fprintf(f, "%-30s %9.2f %9.3f %10.3f %10.3f %10.3f %10.3f %7" PRIu32 " %8" PRIx32 " %9s %9s %9s  %s\n", p.name.c_str(),
+        textio::print(f, "%-30s %9.2f %9.3f %10.3f %10.3f %10.3f %10.3f %7" PRIu32 " %8" PRIx32 " %9s %9s %9s  %s\n", p.name.c_str(),
                      p.duration_s, p.max_speed_mps * 1e3, p.max_following_m * 1e6, p.rms_following_m * 1e6,
                      p.max_sky_rad / kin::kArcsec, p.rms_sky_rad / kin::kArcsec, p.limit_ticks, p.faults, trk[0], trk[1],
                      trk[2], p.result.empty() ? "-" : p.result.c_str());
     }
     for (const auto& e : r.events) {
-        std::fprintf(f, "event at %.3f s: %s", e.t_s, e.text.c_str());
+        textio::print(f, "event at %.3f s: %s", e.t_s, e.text.c_str());
         if (e.actual_limit_s >= 0)
-            std::fprintf(f, " (limit crossing of the track at %.3f s; predicted at the start: %.3f s)", e.actual_limit_s,
+            textio::print(f, " (limit crossing of the track at %.3f s; predicted at the start: %.3f s)", e.actual_limit_s,
                          e.predicted_limit_s);
         std::fprintf(f, "\n");
     }
@@ -422,10 +423,10 @@ void printPlantSummary(std::FILE* f, const RunResult& r) {
                              p.mt_seen_max_rad / kin::kArcsec, p.mt_unseen_rms_rad / kin::kArcsec,
                              p.mt_unseen_max_rad / kin::kArcsec, p.mt_unseen_len_rms_m * 1e6, p.mt_unseen_len_max_m * 1e6, p.mt_torque_max_nm};
         for (int k = 0; k < 9; ++k) {
-            if (p.n_m) std::snprintf(c[k], sizeof c[k], "%.3f", v[k]);
+            if (p.n_m) textio::format(c[k], sizeof c[k], "%.3f", v[k]);
             else std::snprintf(c[k], sizeof c[k], "-");
         }
-        std::fprintf(f, "%-30s %9.2f %9.2f %9s %9s %9s %9s %9s %9s %9s %9s %8s %8.2f %9.2f %9" PRIu32 "\n", p.name.c_str(),
+        textio::print(f, "%-30s %9.2f %9.2f %9s %9s %9s %9s %9s %9s %9s %9s %8s %8.2f %9.2f %9" PRIu32 "\n", p.name.c_str(),
                      p.wind_mean_mps, p.wind_max_mps, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], p.torque_max_nm,
                      p.torque_limit_nm, p.saturated_ticks);
     }

@@ -7,6 +7,7 @@
 #include "firmware/tcs/icd.hpp"
 #include "host-sim/sim/text_file.hpp"
 #include "textio/text_check.hpp"
+#include "textio/number.hpp"
 
 namespace sim {
 
@@ -36,7 +37,7 @@ std::string joined(const std::string& verb, const std::vector<std::string>& w, s
 }
 std::string icdNumber(double v) {
     char b[40];
-    std::snprintf(b, sizeof b, "%.9f", v);
+    textio::format(b, sizeof b, "%.9f", v);
     return b;
 }
 

@@ -17,6 +17,7 @@
 
 #include "host-sim/sim/run.hpp"
 #include "mcu/board/board.hpp"
+#include "textio/number.hpp"
 
 extern "C" const char g_scn_track30[];
 
@@ -150,7 +151,7 @@ int runOne(const char* name, const char* text, const char* out_dir, double end_s
     std::printf("== %s%s\n", name, end_s > 0 ? " (bounded by --end)" : "");
     sim::printSummary(stdout, r);
     const std::uint32_t loop_calls = mcu::heapCalls(mcu::HeapWindow::Loop) - loop0;
-    std::printf("\nsimulated %.1f s in %llu instructions; %llu telemetry records%s%s\n", r.sim_time_s, ull(i1 - i0),
+    textio::print("\nsimulated %.1f s in %llu instructions; %llu telemetry records%s%s\n", r.sim_time_s, ull(i1 - i0),
                 ull(r.telemetry_records), csv ? " -> " : "", csv ? path.c_str() : "");
     std::printf("heap calls: %" PRIu32 " up to init (total), %" PRIu32 " in the loop (controller tick, nodes, plant), %" PRIu32
                 " in the scenario harness\n",
@@ -161,7 +162,7 @@ int runOne(const char* name, const char* text, const char* out_dir, double end_s
                 TickStats::kFineBin, ull(t.n), ull(t.n ? t.min : 0), ull(t.n ? t.sum / t.n : 0), ull(t.quantile(0.5)),
                 ull(t.quantile(0.99)), ull(t.quantile(0.999)), ull(t.max), t.max_tick, t.above_60k);
     int status = 0;
-    if (r.timed_out) { std::fprintf(stderr, "mcu-pil: %s: scenario did not end within %.0f s\n", name, opt.max_time_s); status = 1; }
+    if (r.timed_out) { textio::print(stderr, "mcu-pil: %s: scenario did not end within %.0f s\n", name, opt.max_time_s); status = 1; }
     for (const sim::RunRefusal& x : r.refusals) {
         std::fprintf(stderr, "mcu-pil: %s:%d: '%s' refused: %s\n", name, x.line, x.command.c_str(), x.reason.c_str());
         status = 1;
@@ -197,9 +198,7 @@ int main() {
             if (!out_dir) return usage("--out needs a folder");
         } else if (std::strcmp(w, "--end") == 0) {
             const char* v = next();
-            char* e = nullptr;
-            end_s = v ? std::strtod(v, &e) : 0;
-            if (!v || *e || !(end_s > 0)) return usage("--end needs a positive number of seconds");
+            if (!v || !textio::parseDouble(v, end_s) || !(end_s > 0)) return usage("--end needs a positive number of seconds");
         } else if (std::strcmp(w, "default") == 0 || std::strcmp(w, "track30") == 0) {
             if (n == 4) return usage("too many scenarios");
             names[n++] = w;
