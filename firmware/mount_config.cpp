@@ -76,7 +76,7 @@ bool integer(const Line& l, int i, long long lo, long long hi, const char* unit,
     if (!toInt(l.words[i], v)) return fail(e, l.n, "%s: '%s' is not a whole number", l.words[0], l.words[i]);
     if (v < lo || v > hi) {
         char range[96];
-        std::snprintf(range, sizeof range, "%lld..%lld %s", lo, hi, unit);
+        textio::format(range, sizeof range, "%lld..%lld %s", lo, hi, unit);
         return fail(e, l.n, "%s: %s is outside %s", l.words[0], l.words[i], range);
     }
     out = v;

@@ -9,7 +9,10 @@ MCU_CC := arm-none-eabi-gcc
 MCU_ARCH := -mcpu=cortex-m7 -mfpu=fpv5-d16 -mfloat-abi=hard -mthumb
 # The loop's rules hold here too: no exceptions, no RTTI, no contraction of a*b+c (the M7's VFMA would
 # round differently from x86-64's separate multiply and add).
-MCU_COMMON := $(MCU_ARCH) -O2 -g -ffp-contract=off -ffunction-sections -fdata-sections
+# newlib-nano: its printf has no floating conversions unless linked in (-u _printf_float, not done: the
+# loop's float text is textio/number.hpp's, which allocates nothing), so no _dtoa_r/_Balloc is linked.
+MCU_LIBC := --specs=nano.specs
+MCU_COMMON := $(MCU_ARCH) $(MCU_LIBC) -O2 -g -ffp-contract=off -ffunction-sections -fdata-sections
 MCU_CXXFLAGS := -std=c++17 $(MCU_COMMON) -Wall -Wextra -Werror -fno-exceptions -fno-rtti
 MCU_CPPFLAGS := -I. -isystem /usr/include/eigen3 -isystem $(MCU_BUILD)/erfa/src -MMD -MP
 # MCU_MAP: the memory map the image links into (mcu/ld/NAME.ld): mps2_an500 (runs under QEMU) or
@@ -43,7 +46,7 @@ MCU_ERFA_OBJ := $(patsubst $(MCU_BUILD)/erfa/src/%.c,$(MCU_BUILD)/erfa-obj/%.o,$
 # The heap trap (mcu/board/heap_trap.cpp) and the per-tick counters (mcu/pil/main.cpp) by --wrap.
 MCU_WRAP := -Wl,--wrap=_malloc_r,--wrap=_free_r,--wrap=_realloc_r,--wrap=_calloc_r,--wrap=_sbrk_r \
         -Wl,--wrap=_ZN2fw10Controller7runTickEm,--wrap=_ZN3sim8SimBoard4stepEv
-MCU_LDFLAGS := $(MCU_ARCH) -nostartfiles --specs=rdimon.specs -Wl,--gc-sections -Wl,-L,mcu/ld \
+MCU_LDFLAGS := $(MCU_ARCH) $(MCU_LIBC) -nostartfiles --specs=rdimon.specs -Wl,--gc-sections -Wl,-L,mcu/ld \
         -Wl,-T,mcu/ld/$(MCU_MAP).ld -Wl,-Map,$(MCU_OUT)/mcu.map $(MCU_WRAP)
 MCU_ELF := $(MCU_OUT)/mcu.elf
 

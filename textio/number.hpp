@@ -2,8 +2,9 @@
 // formatting whose floating conversions (%f %e %g, any flags, width and precision) go through
 // std::to_chars. C++17 specifies both "as if by strtod/printf in the C locale", so the text is the
 // printf text byte for byte; libstdc++ implements them for double without the heap (Ryu and fast_float),
-// where newlib's strtod, sscanf and float printf allocate (_Balloc). Integer, character, string and
-// pointer conversions are handed to the C library one at a time: they allocate nowhere.
+// where newlib's strtod, sscanf and float printf allocate (_Balloc). The integer, character and string
+// conversions are done here too (to_chars for integers), so no C library printf is called at all:
+// newlib-nano's has neither floats nor long long.
 #pragma once
 #include <charconv>
 #include <cmath>
@@ -157,46 +158,71 @@ inline void putString(Sink& out, const Spec& s, const char* str) {
     if (s.left) out.pad(' ', fill);
 }
 
-// The spec rebuilt as text with '*' resolved, for one integer/char/pointer conversion by snprintf.
-inline int specText(const Spec& s, char* t, std::size_t cap) {
-    return std::snprintf(t, cap, "%%%s%s%s%s%s%.0d%s%.0d%s%c", s.left ? "-" : "", s.plus ? "+" : "", s.space ? " " : "",
-                         s.zero ? "0" : "", s.alt ? "#" : "", s.width > 0 ? s.width : 0, s.precision >= 0 ? "." : "",
-                         s.precision > 0 ? s.precision : 0, s.length, s.conv);
+// A sign or prefix, zeros and digits laid out in the width as printf lays them out.
+inline void putField(Sink& out, const Spec& s, const char* prefix, std::size_t zeros, const char* digits, std::size_t n,
+                     bool zero_fill) {
+    const std::size_t np = std::strlen(prefix);
+    const std::size_t len = np + zeros + n;
+    const std::size_t width = s.width > 0 ? static_cast<std::size_t>(s.width) : 0;
+    const std::size_t fill = width > len ? width - len : 0;
+    if (!s.left && !zero_fill) out.pad(' ', fill);
+    out.put(prefix, np);
+    if (!s.left && zero_fill) out.pad('0', fill);
+    out.pad('0', zeros);
+    out.put(digits, n);
+    if (s.left) out.pad(' ', fill);
 }
 
-template <class T>
-inline bool putC(Sink& out, const Spec& s, T v) {
-    char spec[40];
-    const int k = specText(s, spec, sizeof spec);
-    if (k < 0 || static_cast<std::size_t>(k) >= sizeof spec) return false;
-    char text[160];  // an integer of 64 bits is 22 bytes: a width or precision over 150 fails
-    if (s.width > 150 || s.precision > 150) return false;
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wformat-nonliteral"
-    const int n = std::snprintf(text, sizeof text, spec, v);
-#pragma GCC diagnostic pop
-    if (n < 0 || static_cast<std::size_t>(n) >= sizeof text) return false;
-    out.put(text, static_cast<std::size_t>(n));
+// One integer conversion (d i u x X o) of the value's magnitude and sign, by std::to_chars: newlib-nano's
+// printf has no %lld, so the C library is not asked.
+inline bool putInteger(Sink& out, const Spec& s, unsigned long long magnitude, bool negative) {
+    if (s.width > 9999 || s.precision > 9999) return false;
+    const char c = s.conv;
+    const int base = (c == 'x' || c == 'X') ? 16 : c == 'o' ? 8 : 10;
+    char digits[24];  // 22 octal digits at most
+    std::size_t n = 0;
+    if (!(magnitude == 0 && s.precision == 0)) {
+        const std::to_chars_result r = std::to_chars(digits, digits + sizeof digits, magnitude, base);
+        if (r.ec != std::errc()) return false;
+        n = static_cast<std::size_t>(r.ptr - digits);
+    }
+    if (c == 'X')
+        for (std::size_t i = 0; i < n; ++i)
+            if (digits[i] >= 'a' && digits[i] <= 'f') digits[i] = static_cast<char>(digits[i] - 'a' + 'A');
+    std::size_t zeros = s.precision > 0 && static_cast<std::size_t>(s.precision) > n ? static_cast<std::size_t>(s.precision) - n : 0;
+    const char* prefix = "";
+    if (c == 'd' || c == 'i') prefix = negative ? "-" : s.plus ? "+" : s.space ? " " : "";
+    else if (s.alt && c == 'x' && magnitude != 0) prefix = "0x";
+    else if (s.alt && c == 'X' && magnitude != 0) prefix = "0X";
+    else if (s.alt && c == 'o' && zeros == 0 && (n == 0 || digits[0] != '0')) zeros = 1;
+    putField(out, s, prefix, zeros, digits, n, s.zero && !s.left && s.precision < 0);
     return true;
 }
 
 inline bool putSigned(Sink& out, const Spec& s, std::va_list& ap) {
     const char* l = s.length;
-    if (!std::strcmp(l, "l")) return putC(out, s, va_arg(ap, long));
-    if (!std::strcmp(l, "ll")) return putC(out, s, va_arg(ap, long long));
-    if (!std::strcmp(l, "z")) return putC(out, s, va_arg(ap, std::ptrdiff_t));  // the signed size_t
-    if (!std::strcmp(l, "j")) return putC(out, s, va_arg(ap, long long));
-    if (!std::strcmp(l, "t")) return putC(out, s, va_arg(ap, std::ptrdiff_t));
-    return putC(out, s, va_arg(ap, int));  // "", "h", "hh": promoted to int
+    long long v;
+    if (!std::strcmp(l, "l")) v = va_arg(ap, long);
+    else if (!std::strcmp(l, "ll") || !std::strcmp(l, "j")) v = va_arg(ap, long long);
+    else if (!std::strcmp(l, "z") || !std::strcmp(l, "t")) v = va_arg(ap, std::ptrdiff_t);  // the signed size_t
+    else if (!std::strcmp(l, "hh")) v = static_cast<signed char>(va_arg(ap, int));
+    else if (!std::strcmp(l, "h")) v = static_cast<short>(va_arg(ap, int));
+    else if (!l[0]) v = va_arg(ap, int);
+    else return false;
+    const unsigned long long m = v < 0 ? 0ull - static_cast<unsigned long long>(v) : static_cast<unsigned long long>(v);
+    return putInteger(out, s, m, v < 0);
 }
 inline bool putUnsigned(Sink& out, const Spec& s, std::va_list& ap) {
     const char* l = s.length;
-    if (!std::strcmp(l, "l")) return putC(out, s, va_arg(ap, unsigned long));
-    if (!std::strcmp(l, "ll")) return putC(out, s, va_arg(ap, unsigned long long));
-    if (!std::strcmp(l, "z")) return putC(out, s, va_arg(ap, std::size_t));
-    if (!std::strcmp(l, "j")) return putC(out, s, va_arg(ap, unsigned long long));
-    if (!std::strcmp(l, "t")) return putC(out, s, va_arg(ap, std::size_t));
-    return putC(out, s, va_arg(ap, unsigned));
+    unsigned long long v;
+    if (!std::strcmp(l, "l")) v = va_arg(ap, unsigned long);
+    else if (!std::strcmp(l, "ll") || !std::strcmp(l, "j")) v = va_arg(ap, unsigned long long);
+    else if (!std::strcmp(l, "z") || !std::strcmp(l, "t")) v = va_arg(ap, std::size_t);
+    else if (!std::strcmp(l, "hh")) v = static_cast<unsigned char>(va_arg(ap, unsigned));
+    else if (!std::strcmp(l, "h")) v = static_cast<unsigned short>(va_arg(ap, unsigned));
+    else if (!l[0]) v = va_arg(ap, unsigned);
+    else return false;
+    return putInteger(out, s, v, false);
 }
 
 // The format walked once: literal text copied, each conversion written by the functions above. False
@@ -262,19 +288,17 @@ inline bool run(Sink& out, const char* fmt, std::va_list& ap) {
             break;
         case 'd': case 'i': ok = putSigned(out, s, ap); break;
         case 'u': case 'x': case 'X': case 'o': ok = putUnsigned(out, s, ap); break;
-        case 'c':
+        case 'c': {
             if (s.length[0]) return false;
-            ok = putC(out, s, va_arg(ap, int));
+            const char ch = static_cast<char>(va_arg(ap, int));
+            putField(out, s, "", 0, &ch, 1, false);
             break;
+        }
         case 's':
             if (s.length[0]) return false;
             putString(out, s, va_arg(ap, const char*));
             break;
-        case 'p':
-            if (s.length[0]) return false;
-            ok = putC(out, s, va_arg(ap, void*));
-            break;
-        default: return false;  // %a %A %n and unknown ones
+        default: return false;  // %a %A %p %n and unknown ones
         }
         if (!ok) return false;
     }

@@ -7,6 +7,8 @@
 #include <cstddef>
 #include <cstdio>
 
+#include "textio/number.hpp"
+
 namespace textio {
 
 constexpr std::size_t kReasonBytes = 160;
@@ -35,7 +37,7 @@ inline int wholeFileLine(const char* data, std::size_t size) {
 inline bool checkText(const char* data, std::size_t size, std::size_t max_size, std::size_t max_line, TextError& err) {
     if (size > max_size) {
         err.line = 1;
-        std::snprintf(err.reason, sizeof err.reason, "file of %zu bytes is over the %zu-byte limit", size, max_size);
+        textio::format(err.reason, sizeof err.reason, "file of %zu bytes is over the %zu-byte limit", size, max_size);
         return false;
     }
     int line = 1;
@@ -44,14 +46,14 @@ inline bool checkText(const char* data, std::size_t size, std::size_t max_size, 
         if (i == size || data[i] == '\n') {
             if (i - start > max_line) {
                 err.line = line;
-                std::snprintf(err.reason, sizeof err.reason, "line of %zu bytes is longer than %zu", i - start, max_line);
+                textio::format(err.reason, sizeof err.reason, "line of %zu bytes is longer than %zu", i - start, max_line);
                 return false;
             }
             ++line;
             start = i + 1;
         } else if (data[i] == '\0') {
             err.line = line;
-            std::snprintf(err.reason, sizeof err.reason, "NUL byte at column %zu", i - start + 1);
+            textio::format(err.reason, sizeof err.reason, "NUL byte at column %zu", i - start + 1);
             return false;
         }
     }

@@ -122,7 +122,7 @@ bool argCount(const char* verb, const Tokens& tk, std::size_t first, std::size_t
     const std::size_t n = tk.n - first;
     if (n >= lo && n <= hi) return true;
     err.code = ErrCode::Syntax;
-    std::snprintf(err.reason, sizeof err.reason, "%s takes %s (got %zu argument%s)", verb, usage, n, n == 1 ? "" : "s");
+    textio::format(err.reason, sizeof err.reason, "%s takes %s (got %zu argument%s)", verb, usage, n, n == 1 ? "" : "s");
     return false;
 }
 
@@ -419,7 +419,7 @@ bool parseLine(const char* line, std::size_t len, Request& out, ParseError& err)
         const unsigned char c = static_cast<unsigned char>(line[i]);
         if ((c < 0x20 && c != '\t') || c >= 0x7f) {
             err.code = ErrCode::BadChar;
-            std::snprintf(err.reason, sizeof err.reason, "byte 0x%02x at column %zu is not printable ASCII", c, i + 1);
+            textio::format(err.reason, sizeof err.reason, "byte 0x%02x at column %zu is not printable ASCII", c, i + 1);
             return false;
         }
         tk.buf[i] = (c == '\t') ? ' ' : static_cast<char>(c);

@@ -55,7 +55,7 @@ bool Allowlist::parse(const char* text, char* why) {
         ++item;
         if (!ok || !next.add(addr, prefix)) {
             if (why)
-                std::snprintf(why, kMaxReason, ok ? "allowlist: more than %zu networks" : "allowlist item %zu '%.*s' is not A.B.C.D[/0..32]",
+                textio::format(why, kMaxReason, ok ? "allowlist: more than %zu networks" : "allowlist item %zu '%.*s' is not A.B.C.D[/0..32]",
                               ok ? kCapacity : item, static_cast<int>(len > 40 ? 40 : len), p);
             return false;
         }

@@ -6,6 +6,7 @@
 #include "firmware/canopen/cia402_drive.hpp"
 #include "firmware/canopen/node_config.hpp"
 #include "firmware/canopen/pdo.hpp"
+#include "textio/number.hpp"
 
 #include <limits>
 
@@ -47,7 +48,7 @@ SimCanopenNode::SimCanopenNode(std::uint8_t id, std::uint32_t device_type, std::
 
 void SimCanopenNode::add(std::uint16_t index, std::uint8_t sub, std::uint8_t size, bool writable, std::uint32_t value) {
     if (m_od.size() >= m_od_slot.size() / 2) {  // a programming error in a node's construction
-        std::fprintf(stderr, "SimCanopenNode %u: object dictionary over %zu entries\n", m_id, m_od_slot.size() / 2);
+        textio::print(stderr, "SimCanopenNode %u: object dictionary over %zu entries\n", m_id, m_od_slot.size() / 2);
         std::abort();
     }
     m_od.push_back(OdEntry{index, sub, size, writable, value});
@@ -625,7 +626,7 @@ void SimSensorNode::onSync(hal::CanBus&, std::int64_t) {
 
 void CobRouter::add(SimCanopenNode& n) {
     if (m_count == m_nodes.size()) {  // a programming error in a bus's construction
-        std::fprintf(stderr, "CobRouter: more than %zu nodes on one endpoint\n", m_nodes.size());
+        textio::print(stderr, "CobRouter: more than %zu nodes on one endpoint\n", m_nodes.size());
         std::abort();
     }
     m_nodes[m_count++] = &n;

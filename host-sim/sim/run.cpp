@@ -83,7 +83,7 @@ void writeRecord(std::FILE* f, const fw::TelemetryRecord& r, bool timings) {
     for (const auto* v : {&c.dl_pitch, &c.dl_thermal, &c.dl_rotation, &c.dl_tot})
         for (double x : *v) l.num(x * 1e6, 4);
     if (timings) {
-        std::snprintf(small, sizeof small, ",%lld,%lld", static_cast<long long>(r.servo_last_ns),
+        textio::format(small, sizeof small, ",%lld,%lld", static_cast<long long>(r.servo_last_ns),
                       static_cast<long long>(r.servo_max_ns));
         l.text(small);
     }

@@ -2,7 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
-#include <sstream>
+#include <algorithm>
 
 #include "firmware/tcs/icd.hpp"
 #include "host-sim/sim/text_file.hpp"
@@ -21,6 +21,21 @@ const char* const kDefaultScenario =
 namespace {
 // The ICD's number grammar (docs/icd.md): ".5" and "120." are refused here as on the TCS link.
 bool number(const std::string& s, double& v) { return fw::tcs::parseDecimal(s.c_str(), v); }
+
+// The words of a line, split at C-locale white space as `istream >> string` splits them (no iostream:
+// the MCU image links none, docs/mcu.md).
+std::vector<std::string> words(const std::string& line) {
+    std::vector<std::string> w;
+    auto space = [](char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\v' || c == '\f' || c == '\r'; };
+    for (std::size_t i = 0; i < line.size();) {
+        while (i < line.size() && space(line[i])) ++i;
+        std::size_t j = i;
+        while (j < line.size() && !space(line[j])) ++j;
+        if (j > i) w.emplace_back(line, i, j - i);
+        i = j;
+    }
+    return w;
+}
 
 // The ICD checker on a command written as a TCS would send it: the same ranges and units as
 // `hexsim serve` and `hexacu` apply. Empty on success, else the ICD's reason.
@@ -65,8 +80,9 @@ std::vector<std::string> icdLinesOf(const std::vector<std::string>& w) {
 
 bool parseScenario(const std::string& text, const std::string& filename, Scenario& out, std::string& error) {
     Scenario sc;
-    std::istringstream in(text);
-    std::string raw;
+    textio::LineCursor in(text.data(), text.size());
+    const char* raw = nullptr;
+    std::size_t raw_len = 0;
     int lineno = 0;
     double last_at = 0;
     bool ended = false;
@@ -82,12 +98,11 @@ bool parseScenario(const std::string& text, const std::string& filename, Scenari
         }
     }
     const int last_line = textio::wholeFileLine(text.data(), text.size());
-    while (std::getline(in, raw)) {
+    while (in.next(raw, raw_len)) {
         ++lineno;
-        std::string line = raw.substr(0, raw.find('#'));
-        std::istringstream ws(line);
-        std::vector<std::string> w;
-        for (std::string x; ws >> x;) w.push_back(x);
+        std::string line(raw, raw_len);
+        line.resize(std::min(line.size(), line.find('#')));
+        const std::vector<std::string> w = words(line);
         if (w.empty()) continue;
         if (ended) return fail("command after 'end'");
         ScenarioStep st;

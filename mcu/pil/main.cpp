@@ -157,7 +157,7 @@ int runOne(const char* name, const char* text, const char* out_dir, double end_s
                 " in the scenario harness\n",
                 init_calls, loop_calls, mcu::heapCalls(mcu::HeapWindow::Harness) - harness0);
     const TickStats& t = g_ticks;
-    std::printf("controller tick (instructions, %" PRIu32 "-instruction bins): n %llu min %llu mean %llu p50 %llu p99 %llu"
+    textio::print("controller tick (instructions, %" PRIu32 "-instruction bins): n %llu min %llu mean %llu p50 %llu p99 %llu"
                 " p99.9 %llu max %llu (tick %" PRIu32 "), above 60000: %" PRIu32 "\n",
                 TickStats::kFineBin, ull(t.n), ull(t.n ? t.min : 0), ull(t.n ? t.sum / t.n : 0), ull(t.quantile(0.5)),
                 ull(t.quantile(0.99)), ull(t.quantile(0.999)), ull(t.max), t.max_tick, t.above_60k);

@@ -2,6 +2,7 @@
 // rule and its rejects, round trips at %.17g, and format/print giving exactly the C library's snprintf
 // text for every format the loop code uses, over a few thousand values each.
 #include <cfloat>
+#include <climits>
 #include <cinttypes>
 #include <cmath>
 #include <cstdint>
@@ -87,6 +88,52 @@ TEST(TextNumber, FormatsLikeSnprintfForEveryFloatFormatOfTheLoop) {
     LONGS_EQUAL(34 * (4000 + 25), checked);
 }
 
+TEST(TextNumber, FormatsIntegersLikeSnprintf) {
+    // Done by textio too (newlib-nano's printf has no long long): every flag, width and precision.
+    const char* const ifmts[] = {"%d", "%5d", "%-5d|", "%05d", "%+d", "% d", "%.3d", "%8.3d", "%-+8.3d|", "%.0d", "%+.0d",
+                                 "%x", "%X", "%#x", "%#X", "%08x", "%#010x", "%.4x", "%o", "%#o", "%#.0o", "%.0o", "%u",
+                                 "%3u", "%-03d|", "%0+6d", "% 06d", "%#5.0x"};
+    Values gen;
+    char want[64], got[64];
+    int checked = 0;
+    for (const char* f : ifmts) {
+        const bool is_signed = std::strpbrk(f, "di") != nullptr;
+        for (int i = 0; i < 3000; ++i) {
+            const std::uint64_t r = gen.next();
+            const int v = i < 5 ? (i == 0 ? 0 : i == 1 ? -1 : i == 2 ? INT32_MIN : i == 3 ? INT32_MAX : 1)
+                                : static_cast<int>(r >> (r % 60));
+            if (is_signed) {
+                std::snprintf(want, sizeof want, f, v);
+                textio::format(got, sizeof got, f, v);
+            } else {
+                std::snprintf(want, sizeof want, f, static_cast<unsigned>(v));
+                textio::format(got, sizeof got, f, static_cast<unsigned>(v));
+            }
+            if (std::strcmp(want, got)) FAIL((std::string(f) + ": snprintf '" + want + "', textio '" + got + "'").c_str());
+            ++checked;
+        }
+    }
+    LONGS_EQUAL(28 * 3000, checked);
+    // The length modifiers at their limits.
+    const long long ll[] = {0, -1, LLONG_MIN, LLONG_MAX, 1234567890123LL};
+    for (long long v : ll) {
+        std::snprintf(want, sizeof want, "%lld|%20lld|%llu|%llx|%-22llX|", v, v, static_cast<unsigned long long>(v),
+                      static_cast<unsigned long long>(v), static_cast<unsigned long long>(v));
+        textio::format(got, sizeof got, "%lld|%20lld|%llu|%llx|%-22llX|", v, v, static_cast<unsigned long long>(v),
+                       static_cast<unsigned long long>(v), static_cast<unsigned long long>(v));
+        STRCMP_EQUAL(want, got);
+        std::snprintf(want, sizeof want, "%ld|%lu|%zu|%zd|%hhd|%hu|%hhx|%jd|%c|%3c|%-3c|", static_cast<long>(v),
+                      static_cast<unsigned long>(v), static_cast<std::size_t>(v), static_cast<std::ptrdiff_t>(v),
+                      static_cast<signed char>(v), static_cast<unsigned short>(v), static_cast<unsigned char>(v),
+                      static_cast<std::intmax_t>(v), 'a' + static_cast<int>(v & 7), 'q', 'r');
+        textio::format(got, sizeof got, "%ld|%lu|%zu|%zd|%hhd|%hu|%hhx|%jd|%c|%3c|%-3c|", static_cast<long>(v),
+                       static_cast<unsigned long>(v), static_cast<std::size_t>(v), static_cast<std::ptrdiff_t>(v),
+                       static_cast<signed char>(v), static_cast<unsigned short>(v), static_cast<unsigned char>(v),
+                       static_cast<std::intmax_t>(v), 'a' + static_cast<int>(v & 7), 'q', 'r');
+        STRCMP_EQUAL(want, got);
+    }
+}
+
 TEST(TextNumber, MixedFormatsMatchSnprintf) {
     char want[400], got[400];
     const long long tick = 123456789012LL;
@@ -118,6 +165,7 @@ TEST(TextNumber, RefusesConversionsItDoesNotProvide) {
     char b[32];
     double d = 1.0;
     LONGS_EQUAL(-1, textio::format(b, sizeof b, "x %a", d));
+    LONGS_EQUAL(-1, textio::format(b, sizeof b, "x %p", static_cast<void*>(b)));
     LONGS_EQUAL(-1, textio::format(b, sizeof b, "x %#.3g", d));
     LONGS_EQUAL(-1, textio::format(b, sizeof b, "x %.9999f", d));  // over the 400-byte digit buffer
     STRCMP_EQUAL("x ", b);  // what came before the refused conversion
