@@ -46,8 +46,9 @@ constexpr AcuTiming lockstepTiming(bool has_bus) {
 
 // What a board hands the lifecycle. `network` nullptr: devices wired directly (boot is done at once).
 class AcuBoard {
+protected:
+    ~AcuBoard() = default;  // not deleted through a AcuBoard*: no deleting destructor, no operator delete
 public:
-    virtual ~AcuBoard() = default;
     virtual hal::Clock& clock() = 0;
     virtual canopen::MountNetwork* network() = 0;
     virtual AcuTiming timing() const = 0;

@@ -21,8 +21,9 @@ namespace fw {
 
 // Nodes that run in the same process (hexsim rt-check's simulated mount), stepped by the board.
 class InProcessNodes {
+protected:
+    ~InProcessNodes() = default;  // not deleted through a InProcessNodes*: no deleting destructor, no operator delete
 public:
-    virtual ~InProcessNodes() = default;
     virtual void powerOn(std::int64_t now_ns) = 0;
     virtual void afterTransmit(std::int64_t now_ns) = 0;  // the nodes answer the SYNC just sent
 };

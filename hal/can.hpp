@@ -85,8 +85,9 @@ struct CanFilter {
 };
 
 class CanBus {
+protected:
+    ~CanBus() = default;  // not deleted through a CanBus*: no deleting destructor, no operator delete
 public:
-    virtual ~CanBus() = default;
     // Non-blocking send of one data frame.
     virtual CanTx send(const CanFrame& f) = 0;
     // Non-blocking: the next received frame into out, true; false when none is waiting. Error frames are

@@ -13,8 +13,9 @@ constexpr std::uint32_t kTicksPerSecond = static_cast<std::uint32_t>(1'000'000'0
 static_assert(kTickS == 0.005 && kTicksPerSecond == 200, "the 5 ms tick");
 
 class Clock {
+protected:
+    ~Clock() = default;  // not deleted through a Clock*: no deleting destructor, no operator delete
 public:
-    virtual ~Clock() = default;
     // Monotonic time since an arbitrary epoch; never jumps. The loop's deadlines use it.
     virtual std::int64_t monotonicNs() const = 0;
     // UTC as ns since 1970-01-01T00:00:00 (POSIX, leap seconds not counted).
@@ -25,8 +26,9 @@ public:
 };
 
 class CpuTimer {
+protected:
+    ~CpuTimer() = default;  // not deleted through a CpuTimer*: no deleting destructor, no operator delete
 public:
-    virtual ~CpuTimer() = default;
     // A monotonic ns counter used only for differences (execution time of a task).
     virtual std::int64_t nowNs() = 0;
 };

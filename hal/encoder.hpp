@@ -13,8 +13,9 @@ struct EncoderReading {
 
 // A main encoder (drive PDO) or an auxiliary encoder (CiA 406 on the safety bus).
 class AbsoluteEncoder {
+protected:
+    ~AbsoluteEncoder() = default;  // not deleted through a AbsoluteEncoder*: no deleting destructor, no operator delete
 public:
-    virtual ~AbsoluteEncoder() = default;
     // Latest sample; never blocks. valid=false when there is none.
     virtual EncoderReading read() = 0;
 };

@@ -46,8 +46,9 @@ constexpr std::uint16_t kSafeTorqueOff = 0xFF20;  // the STO input went low whil
 
 // Requests are asynchronous: Ok means accepted; watch state() for the transition.
 class JackDrive {
+protected:
+    ~JackDrive() = default;  // not deleted through a JackDrive*: no deleting destructor, no operator delete
 public:
-    virtual ~JackDrive() = default;
     // Walk the state machine to OperationEnabled (takes a few bus cycles).
     // Ok accepted; Fault if in Fault (faultReset first); NotReady while a quick stop is still running.
     virtual Status enable() = 0;

@@ -39,8 +39,9 @@ constexpr std::uint16_t kUJointAllMask = (1u << kUJointCount) - 1u;
 constexpr std::uint8_t kJackAllMask = (1u << kJackCount) - 1u;
 
 class LimitSwitches {
+protected:
+    ~LimitSwitches() = default;  // not deleted through a LimitSwitches*: no deleting destructor, no operator delete
 public:
-    virtual ~LimitSwitches() = default;
     // Latest snapshot into out (always written; out.valid says whether it is fresh).
     // Ok, or Timeout when the I/O node is lost (out.valid = false).
     virtual Status read(LimitSnapshot& out) = 0;

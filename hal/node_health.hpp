@@ -38,8 +38,9 @@ struct NodeHealthSnapshot {
 };
 
 class NodeHealth {
+protected:
+    ~NodeHealth() = default;  // not deleted through a NodeHealth*: no deleting destructor, no operator delete
 public:
-    virtual ~NodeHealth() = default;
     // Every slot of out (absent slots kNodeAbsent). Ages are taken at the last bus poll (the start of
     // this tick). No allocation, no bus traffic.
     virtual void readHealth(NodeHealthSnapshot& out) const = 0;

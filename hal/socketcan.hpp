@@ -10,7 +10,7 @@ namespace hal {
 class SocketCan final : public CanBus {
 public:
     SocketCan() = default;
-    ~SocketCan() override;
+    ~SocketCan();
     SocketCan(const SocketCan&) = delete;
     SocketCan& operator=(const SocketCan&) = delete;
 

@@ -14,8 +14,9 @@ constexpr int kMaxStreamSlots = 10;
 
 // Polled every tick; no call blocks. Slots are 0..kMaxStreamSlots-1.
 class StreamServer {
+protected:
+    ~StreamServer() = default;  // not deleted through a StreamServer*: no deleting destructor, no operator delete
 public:
-    virtual ~StreamServer() = default;
     // A newly accepted connection: its slot, and the peer's IPv4 address (host byte order); -1 when none.
     virtual int accept(std::uint32_t& peer_ipv4) = 0;
     // Up to n bytes into buf: > 0 bytes read, 0 nothing available now, -1 end of input (the peer shut
@@ -34,7 +35,7 @@ bool parseIpv4(const char* text, std::size_t len, std::uint32_t& addr);
 class TcpServer final : public StreamServer {
 public:
     TcpServer();
-    ~TcpServer() override;
+    ~TcpServer();
     TcpServer(const TcpServer&) = delete;
     TcpServer& operator=(const TcpServer&) = delete;
 

@@ -35,8 +35,9 @@ struct TemperatureSnapshot {
 };
 
 class TemperatureSensors {
+protected:
+    ~TemperatureSensors() = default;  // not deleted through a TemperatureSensors*: no deleting destructor, no operator delete
 public:
-    virtual ~TemperatureSensors() = default;
     // Latest values into out (always written). Ok, or Timeout when the sensor node is lost
     // (then every reading is invalid).
     virtual Status read(TemperatureSnapshot& out) = 0;

@@ -16,8 +16,9 @@ struct WeatherReading {
 };
 
 class WeatherStation {
+protected:
+    ~WeatherStation() = default;  // not deleted through a WeatherStation*: no deleting destructor, no operator delete
 public:
-    virtual ~WeatherStation() = default;
     // Latest values into out (always written). Ok, or Timeout when the station is lost
     // (out.valid = false; callers fall back to standard conditions and raise a warning).
     virtual Status read(WeatherReading& out) = 0;

@@ -55,8 +55,9 @@ enum class NodeLoss : std::uint8_t { HeartbeatTimeout, UnexpectedState, BusOff }
 
 // A device driver attached to one node (CiA 402 drive, 406 encoder, 401 I/O).
 class NodeListener {
+protected:
+    ~NodeListener() = default;  // not deleted through a NodeListener*: no deleting destructor, no operator delete
 public:
-    virtual ~NodeListener() = default;
     // A TPDO of this node (COB-ID 0x180..0x4FF + id). Return false for a frame the driver rejects
     // (bad DLC, value out of range): the master counts it.
     virtual bool onPdo(const hal::CanRxFrame& f, std::int64_t now_ns) = 0;
@@ -73,8 +74,9 @@ public:
 // Frames of a node the master does not manage (the HPC's heartbeat and state PDO): offered here
 // before they are counted as unknown. True: taken.
 class ForeignFrameListener {
+protected:
+    ~ForeignFrameListener() = default;  // not deleted through a ForeignFrameListener*: no deleting destructor, no operator delete
 public:
-    virtual ~ForeignFrameListener() = default;
     virtual bool onForeignFrame(const hal::CanRxFrame& f, std::int64_t now_ns) = 0;
 };
 

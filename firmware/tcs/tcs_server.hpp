@@ -64,8 +64,9 @@ enum class [[nodiscard]] Exec : std::uint8_t {
 // The controller side of the ICD. execute() gets only parsed, allowed, rate-checked, state-changing
 // requests other than CONTROL (the server owns local/remote).
 class Backend {
+protected:
+    ~Backend() = default;  // not deleted through a Backend*: no deleting destructor, no operator delete
 public:
-    virtual ~Backend() = default;
     virtual Exec execute(const Request& r, char* reply, std::size_t cap) = 0;
     // After Pending: true once the controller has taken the command, with the reply filled.
     virtual bool completed(char* reply, std::size_t cap) = 0;
