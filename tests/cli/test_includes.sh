@@ -54,4 +54,29 @@ printf '#include "hal/clock.hpp"\n#include "safety/monitor.hpp"\n' >"$t/firmware
 out=$(bash "$check" "$t" 2>&1); rc=$?
 [ "$rc" -eq 0 ] && ok || bad "allowed includes refused (exit $rc): $out"
 
+# Number text (scripts/check_number_text.py, docs/mcu.md): the loop libraries pass; each planted call
+# fails, naming FILE:LINE; --nano (the MCU image's sources) also refuses lengths newlib-nano lacks.
+out=$(python3 scripts/check_number_text.py kinematics corrections safety hal firmware textio 2>&1); rc=$?
+[ "$rc" -eq 0 ] && [ -z "$out" ] && ok || bad "the loop's number text (exit $rc): $out"
+planted() {  # WHAT LINE [--nano]: a file with LINE as its line 3 fails, naming probe.cpp:3
+  local what=$1 line=$2 t
+  t=$(mktemp -d -p "$tmp")
+  printf '#include <cstdio>\n// strtod(s, nullptr) and "%%f" in a comment are not calls\n%s\n' "$line" >"$t/probe.cpp"
+  out=$(python3 scripts/check_number_text.py ${3:-} "$t" 2>&1); rc=$?
+  if [ "$rc" -eq 1 ] && grep -qF "$t/probe.cpp:3: " <<<"$out"; then ok; else bad "$what: exit $rc, output: $out"; fi
+}
+planted "strtod"               'double v = std::strtod(s, &end);'
+planted "sscanf"               'int n = sscanf(s, "%d", &i);'
+planted "float snprintf"       'std::snprintf(b, sizeof b, "x=%-+8.3f", x);'
+planted "float printf"         'printf("%s %g\n", name, x);'
+planted "%e on the next line"  'std::fprintf(stderr,'$'\n''  "t=%.3e s", t);'
+planted "vsnprintf"            '(void)std::vsnprintf(l.text, sizeof l.text, fmt, ap);'
+planted "a format not seen"    'std::snprintf(b, n, fmt, a);'
+planted "%llu with --nano"     'std::printf("%llu ticks", n);' --nano
+planted "PRIu64 with --nano"   'std::snprintf(b, n, "%" PRIu64, v);' --nano
+t=$(mktemp -d -p "$tmp")
+printf '%s\n' 'textio::format(b, n, "%.3f %llu", x, k);' 'std::snprintf(b, n, "%d %s %5.2s %%f", i, s, s);' 'std::printf("%llu", n);' >"$t/ok.cpp"
+out=$(python3 scripts/check_number_text.py "$t" 2>&1); rc=$?
+[ "$rc" -eq 0 ] && ok || bad "number text: allowed calls refused (exit $rc): $out"
+
 finish includes

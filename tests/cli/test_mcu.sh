@@ -22,6 +22,22 @@ arm-none-eabi-size "$elf" | tail -n 1 | awk '{ printf "test_mcu: text %d data %d
 # operator delete is the board's trap (mcu/board/heap_trap.cpp), not libstdc++'s plain one.
 def=$(grep -E '^ \.text\._Zd[la]Pv' build/mcu/mcu.map | awk '{ print $NF }' | sort -u | tr '\n' ' ')
 [ "$def" = "build/mcu/obj/mcu/board/heap_trap.o " ] && ok || bad "operator delete comes from '$def', not the board's trap"
+# Number text that never allocates (docs/mcu.md, "Number text"): none of newlib's allocating number
+# routines is linked (strtod, the scanf family, dtoa and its Bigint _Balloc, nano's float printf), and the
+# sources compiled into the image (the linked objects and the headers their .d files list) pass
+# scripts/check_number_text.py --nano.
+num=$(arm-none-eabi-nm "$elf" | awk '$3 ~ /^(_Balloc|_dtoa_r|_strtod_r|_strtod_l|strtod|strtof|strtold|atof|sscanf|_sscanf_r|__ssvfscanf_r|_svfscanf_r|_printf_float|__cvt)$/ { print $3 }' | tr '\n' ' ')
+[ -z "$num" ] && ok || bad "the image links allocating number routines: $num"
+objs=$(grep -oE 'build/mcu/obj/[^ ()]+\.o' build/mcu/mcu.map | sort -u)
+srcs=$( { sed 's|^build/mcu/obj/||; s|\.o$|.cpp|' <<<"$objs"; sed 's|\.o$|.d|' <<<"$objs" | xargs cat 2>/dev/null | tr ' \\' '\n\n' | grep -E '\.(hpp|h)$'; } | sort -u | while read -r f; do [ -f "$f" ] && echo "$f"; done)
+[ "$(wc -l <<<"$srcs")" -gt 100 ] && ok || bad "the image's source list is short: $(wc -l <<<"$srcs") files"
+out=$(python3 scripts/check_number_text.py --nano $srcs 2>&1) && ok || bad "number text in the image's sources: $out"
+# The loop's objects (and the board's) reference no operator delete: their interfaces have protected
+# non-virtual destructors. The simulation and the harness (host-sim, mcu/pil) still free what their
+# std::vector and std::string took at init: that operator delete is the board's trap (checked above).
+dl=$(for o in $(grep -E '^build/mcu/obj/(kinematics|corrections|safety|hal|firmware|mcu/board)/' <<<"$objs"); do
+  arm-none-eabi-nm -u "$o" | grep -qE ' _Zd[la]Pv' && echo "$o"; done | tr '\n' ' ')
+[ -z "$dl" ] && ok || bad "loop objects reference operator delete: $dl"
 # The image's section sizes against the mps2-an500 map: code under 4 MB.
 text=$(arm-none-eabi-size "$elf" | awk 'NR == 2 { print $1 }')
 [ "$text" -lt 4194304 ] && ok || bad "text $text bytes does not fit mps2-an500's 4 MB code RAM"
