@@ -31,7 +31,7 @@ num=$(arm-none-eabi-nm "$elf" | awk '$3 ~ /^(_Balloc|_dtoa_r|_strtod_r|_strtod_l
 objs=$(grep -oE 'build/mcu/obj/[^ ()]+\.o' build/mcu/mcu.map | sort -u)
 srcs=$( { sed 's|^build/mcu/obj/||; s|\.o$|.cpp|' <<<"$objs"; sed 's|\.o$|.d|' <<<"$objs" | xargs cat 2>/dev/null | tr ' \\' '\n\n' | grep -E '\.(hpp|h)$'; } | sort -u | while read -r f; do [ -f "$f" ] && echo "$f"; done)
 [ "$(wc -l <<<"$srcs")" -gt 100 ] && ok || bad "the image's source list is short: $(wc -l <<<"$srcs") files"
-out=$(python3 scripts/check_number_text.py --nano $srcs 2>&1) && ok || bad "number text in the image's sources: $out"
+msg=$(python3 scripts/check_number_text.py --nano $srcs 2>&1) && ok || bad "number text in the image's sources: $msg"
 # The loop's objects (and the board's) reference no operator delete: their interfaces have protected
 # non-virtual destructors. The simulation and the harness (host-sim, mcu/pil) still free what their
 # std::vector and std::string took at init: that operator delete is the board's trap (checked above).
