@@ -24,6 +24,7 @@
 #include "kinematics/geometry.hpp"
 #include "kinematics/mount.hpp"
 #include "safety/hpc.hpp"
+#include "textio/number.hpp"
 
 namespace {
 
@@ -58,7 +59,7 @@ void onSignal(int) { g_stop = 1; }
 
 int usage(const char* fmt, const char* v) {
     std::fputs("hexhpc: ", stderr);
-    std::fprintf(stderr, fmt, v);
+    textio::print(stderr, fmt, v);
     std::fprintf(stderr, " (usage: hexhpc --help)\n");
     return 2;
 }
@@ -303,22 +304,22 @@ int runBench(long n) {
     }
     fw::alloc_trap::disarm();
     std::sort(cost, cost + n);
-    std::printf("hexhpc bench: %ld cycles, %ld clear; cycle ns: median %lld, p99 %lld, max %lld; state %s\n", n, cleared,
+    textio::print("hexhpc bench: %ld cycles, %ld clear; cycle ns: median %lld, p99 %lld, max %lld; state %s\n", n, cleared,
                 static_cast<long long>(cost[n / 2]), static_cast<long long>(cost[(n * 99) / 100]),
                 static_cast<long long>(cost[n - 1]), safety::hpcStateName(hpc().state()));
     const safety::Hpc::Trip& f = hpc().firstTrip();
     if (f.cause != safety::HpcCause::None)
-        std::printf("hexhpc bench: first cause %s index %d value %.6g limit %.6g\n", safety::hpcCauseName(f.cause), f.index,
+        textio::print("hexhpc bench: first cause %s index %d value %.6g limit %.6g\n", safety::hpcCauseName(f.cause), f.index,
                     f.value, f.limit);
     if (hpc().present() != 0) {  // in Waiting a cause holds STO low without latching: name what is present
-        std::printf("hexhpc bench: present at the end:");
+        textio::print("hexhpc bench: present at the end:");
         for (int c = 1; c < safety::kHpcCauseCount; ++c)
             if (hpc().present() & safety::hpcCauseBit(static_cast<safety::HpcCause>(c)))
-                std::printf(" %s", safety::hpcCauseName(static_cast<safety::HpcCause>(c)));
-        std::printf("\n");
+                textio::print(" %s", safety::hpcCauseName(static_cast<safety::HpcCause>(c)));
+        textio::print("\n");
     }
     if (hpc().hasPose())
-        std::printf("hexhpc bench: the HPC's El at the end %.6f deg, the synthetic mount's %.6f deg\n",
+        textio::print("hexhpc bench: the HPC's El at the end %.6f deg, the synthetic mount's %.6f deg\n",
                     hpc().angles().el / kin::kDeg, el);
     return hpc().state() == safety::HpcState::Clear ? 0 : 1;
 }
@@ -327,74 +328,74 @@ int runBench(long n) {
 
 const char* src(const fw::MountKeys& c, fw::ConfigKey k, char* buf, std::size_t cap) {
     const int line = c.line[static_cast<int>(k)];
-    if (line) std::snprintf(buf, cap, "%s:%d", c.file, line);
-    else std::snprintf(buf, cap, "default");
+    if (line) textio::format(buf, cap, "%s:%d", c.file, line);
+    else textio::format(buf, cap, "default");
     return buf;
 }
 
 void showNum(const fw::MountKeys& c, fw::ConfigKey k, double v, const char* unit, const char* note = "") {
     char s[300];
-    std::printf("  %-22s %-16.10g %-8s %s%s\n", fw::configKeyName(k), v, unit, src(c, k, s, sizeof s), note);
+    textio::print("  %-22s %-16.10g %-8s %s%s\n", fw::configKeyName(k), v, unit, src(c, k, s, sizeof s), note);
 }
 
 void showNodes(const fw::MountKeys& c, fw::ConfigKey k, const std::uint8_t* ids, int n, const char* note) {
     char s[300];
-    std::printf("  %-22s", fw::configKeyName(k));
-    for (int i = 0; i < n; ++i) std::printf(" 0x%02x", static_cast<unsigned>(ids[i]));
-    std::printf("  %s %s\n", note, src(c, k, s, sizeof s));
+    textio::print("  %-22s", fw::configKeyName(k));
+    for (int i = 0; i < n; ++i) textio::print(" 0x%02x", static_cast<unsigned>(ids[i]));
+    textio::print("  %s %s\n", note, src(c, k, s, sizeof s));
 }
 
 int checkConfig(const char* path) {
     char why[600];
     if (!loadHpcConfig(path, g_setup, why, sizeof why)) {
-        std::fprintf(stderr, "hexhpc: %s\n", why);
+        textio::print(stderr, "hexhpc: %s\n", why);
         return 2;
     }
     const HpcSetup& h = g_setup;
     const fw::MountKeys& c = h.keys;
     const safety::HpcLimits& l = h.limits;
     char s[300];
-    std::printf("hexhpc: configuration %s (what the HPC takes from it)\n", path);
-    std::printf("CAN\n");
-    std::printf("  %-22s %-25s %s  (drives: their TPDOs, the ACU's RPDOs and SYNC; NMT Stop)\n", "can0", c.can0,
+    textio::print("hexhpc: configuration %s (what the HPC takes from it)\n", path);
+    textio::print("CAN\n");
+    textio::print("  %-22s %-25s %s  (drives: their TPDOs, the ACU's RPDOs and SYNC; NMT Stop)\n", "can0", c.can0,
                 src(c, fw::ConfigKey::Can0, s, sizeof s));
-    std::printf("  %-22s %-25s %s  (aux encoders, I/O node; STO output, state PDO, heartbeat)\n", "can1", c.can1,
+    textio::print("  %-22s %-25s %s  (aux encoders, I/O node; STO output, state PDO, heartbeat)\n", "can1", c.can1,
                 src(c, fw::ConfigKey::Can1, s, sizeof s));
     showNodes(c, fw::ConfigKey::DriveNodes, h.nodes.drive.data(), kin::kJacks, "(can0, jacks 1..6: TPDO 0x180+id, RPDO 0x200+id)");
     showNodes(c, fw::ConfigKey::EncoderNodes, h.nodes.aux.data(), kin::kJacks, "(can1, aux encoders: TPDO 0x180+id)");
-    std::printf("  %-22s 0x%02x (can1: inputs TPDO 0x%03x, STO output 0x%03x) %s\n", "io_node", static_cast<unsigned>(h.nodes.io),
+    textio::print("  %-22s 0x%02x (can1: inputs TPDO 0x%03x, STO output 0x%03x) %s\n", "io_node", static_cast<unsigned>(h.nodes.io),
                 0x180u + h.nodes.io, 0x200u + h.nodes.io, src(c, fw::ConfigKey::IoNode, s, sizeof s));
-    std::printf("geometry\n");
-    std::printf("  %-22s %-25s %s  (checked: parsed and built)\n", "geometry_file", c.geometry_file,
+    textio::print("geometry\n");
+    textio::print("  %-22s %-25s %s  (checked: parsed and built)\n", "geometry_file", c.geometry_file,
                 src(c, fw::ConfigKey::GeometryFile, s, sizeof s));
     const kin::Geometry& g = h.built;
-    std::printf("    C (%.6f, %.6f, %.6f) m; stow %.4f m; neutral legs %.6f %.6f %.6f %.6f %.6f %.6f m\n", g.c.x(), g.c.y(),
+    textio::print("    C (%.6f, %.6f, %.6f) m; stow %.4f m; neutral legs %.6f %.6f %.6f %.6f %.6f %.6f m\n", g.c.x(), g.c.y(),
                 g.c.z(), h.geometry.stow_length_m, g.neutral_length[0], g.neutral_length[1], g.neutral_length[2],
                 g.neutral_length[3], g.neutral_length[4], g.neutral_length[5]);
-    std::printf("encoder calibration (length = REF_LENGTH + DIRECTION * (count - REF_COUNT) * RESOLUTION)\n");
+    textio::print("encoder calibration (length = REF_LENGTH + DIRECTION * (count - REF_COUNT) * RESOLUTION)\n");
     for (int aux = 1; aux >= 0; --aux)
         for (int i = 0; i < kin::kJacks; ++i) {
             const std::size_t k = static_cast<std::size_t>(i);
             const fw::EncoderCalibration& e = aux ? c.aux_enc[k] : c.main_enc[k];
             const hal::EncoderScale& sc = aux ? h.scales.aux[k] : h.scales.main[k];
-            std::printf("  %-12s %d  ref %.6f m at count %lld, direction %+d, %.4f nm/count; count 0 = %.6f m  %s:%d\n",
+            textio::print("  %-12s %d  ref %.6f m at count %lld, direction %+d, %.4f nm/count; count 0 = %.6f m  %s:%d\n",
                         aux ? "aux_encoder" : "main_encoder", i + 1, e.ref_length_m, static_cast<long long>(e.ref_count),
                         e.direction, e.resolution_nm, sc.toMetres(0), c.file, aux ? c.aux_line[k] : c.main_line[k]);
         }
-    std::printf("  (aux: the HPC's own pose, leg lengths and speeds; main: the main/aux check and the commanded speed)\n");
-    std::printf("the hard envelope the HPC trips beyond (the ACU's supervisor enforces the same keys)\n");
+    textio::print("  (aux: the HPC's own pose, leg lengths and speeds; main: the main/aux check and the commanded speed)\n");
+    textio::print("the hard envelope the HPC trips beyond (the ACU's supervisor enforces the same keys)\n");
     char range[64];
-    std::snprintf(range, sizeof range, "%.4f..%.4f", l.leg_min_m, l.leg_max_m);
-    std::printf("  %-22s %-16s %-8s %s  (+-%.1f mm; without the key: the geometry's travel)\n", "leg_range_m", range, "m",
+    textio::format(range, sizeof range, "%.4f..%.4f", l.leg_min_m, l.leg_max_m);
+    textio::print("  %-22s %-16s %-8s %s  (+-%.1f mm; without the key: the geometry's travel)\n", "leg_range_m", range, "m",
                 src(c, fw::ConfigKey::LegRange, s, sizeof s), l.leg_tolerance_m * 1e3);
     showNum(c, fw::ConfigKey::ElMin, l.el_min_rad / kin::kDeg, "deg", "  (-5 arcsec)");
     showNum(c, fw::ConfigKey::HexpolMax, l.hexpol_max_rad / kin::kDeg, "deg", "  (+5 arcsec)");
     showNum(c, fw::ConfigKey::UjointMax, l.ujoint_max_rad / kin::kDeg, "deg", "  (+5 arcsec; without the key: the geometry's)");
-    std::printf("  fixed (the drive limit 0.020 m/s, not a key): jack speed %.3f m/s, commanded speed %.3f m/s, platform rate\n"
+    textio::print("  fixed (the drive limit 0.020 m/s, not a key): jack speed %.3f m/s, commanded speed %.3f m/s, platform rate\n"
                 "  %.2f deg/s, lateral %.0f mm, main/aux %.0f mm; freshness %.0f ms, ACU heartbeat %.0f ms\n",
                 l.jack_speed_max_mps, l.command_speed_max_mps, l.platform_speed_max_rad_s / kin::kDeg, l.lateral_max_m * 1e3,
                 l.main_aux_max_m * 1e3, l.aux_max_age_s * 1e3, l.acu_heartbeat_timeout_s * 1e3);
-    std::printf("real time\n");
+    textio::print("real time\n");
     showNum(c, fw::ConfigKey::RtPriority, h.rt.priority, "", "  (SCHED_FIFO of the 5 ms cycle)");
     showNum(c, fw::ConfigKey::RtCpu, h.rt.cpu, "", h.rt.cpu < 0 ? "  (the last CPU)" : "");
     std::printf("not used by the HPC (the ACU's):");
@@ -448,8 +449,7 @@ int main(int argc, char** argv) {
         } else if (!std::strcmp(o, "--bus")) {
             bus = v;
         } else if (!std::strcmp(o, "--duration")) {
-            duration_s = std::strtod(v, &end);
-            if (*end || !(duration_s > 0)) return usage("--duration is not a positive number: '%s'", v);
+            if (!textio::parseDouble(v, duration_s) || !(duration_s > 0)) return usage("--duration is not a positive number: '%s'", v);
         } else if (!std::strcmp(o, "--rt-priority")) {
             if (!fw::parseRtPriority(v, priority, why, sizeof why)) return usage("--rt-priority: %s", why);
             have_priority = true;
