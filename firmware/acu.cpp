@@ -41,7 +41,7 @@ bool AcuSequence::parse(const char* text) {
 Acu::Acu(AcuBoard& board, Controller* ctrl)
     : m_board(board), m_ctrl(ctrl), m_net(board.network()), m_timing(board.timing()) {}
 
-void Acu::attachTcs(tcs::ControllerBackend* backend, tcs::TcsServer* server) {
+void Acu::attachTcs(tcs::ControllerBackend* backend, tcs::LoopPort* server) {
     m_backend = backend;
     m_tcs = server;
 }

@@ -79,9 +79,10 @@ public:
     Acu(const Acu&) = delete;
     Acu& operator=(const Acu&) = delete;
 
-    // Optional parts, before start(): the TCS (its backend must be the one of ctrl), a console log,
+    // Optional parts, before start(): the TCS (the server, or the loop's end of the bridge to the server's
+    // thread; its backend must be the one of ctrl), a console log,
     // an operator sequence (control goes to the TCS once it is done), an end time (0: none).
-    void attachTcs(tcs::ControllerBackend* backend, tcs::TcsServer* server);
+    void attachTcs(tcs::ControllerBackend* backend, tcs::LoopPort* server);
     void attachLog(EventLog* log) { m_log = log; }
     // The log files (telemetry records pushed at 10 Hz; needs the backend of attachTcs, the server
     // may be nullptr) and the IERS rows from the thread that reads the file (applied at 1 Hz).
@@ -131,7 +132,7 @@ private:
     canopen::MountNetwork* m_net;
     AcuTiming m_timing;
     tcs::ControllerBackend* m_backend = nullptr;
-    tcs::TcsServer* m_tcs = nullptr;
+    tcs::LoopPort* m_tcs = nullptr;
     EventLog* m_log = nullptr;
     LogWriter* m_rec = nullptr;
     EopFeed* m_eop = nullptr;

@@ -1,5 +1,7 @@
 #include "firmware/acu_program.hpp"
 
+#include <time.h>
+
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -16,7 +18,7 @@ kin::Geometry AcuProgram::built(const kin::GeometryParams& p) {
 }
 
 tcs::Exec AcuBackend::execute(const tcs::Request& r, char* reply, std::size_t cap) {
-    if (r.op == tcs::Op::CorrLoad)  // read and parsed by the loader's worker thread, never in the loop
+    if (r.op == tcs::Op::CorrLoad)  // read and parsed by the loader's worker thread; the servo swaps the set in
         return m_loader.start(r.path, reply, cap) ? tcs::Exec::Background : tcs::Exec::Done;
     return m_base.execute(r, reply, cap);
 }
@@ -40,8 +42,10 @@ AcuProgram::AcuProgram(hal::CanBus& can0, hal::CanBus& can1, hal::Clock& clock, 
              setup.aux_scale),
       m_backend(m_ctrl),
       m_loader(m_corr, m_set_text, sizeof m_set_text),
-      m_tcs_backend(m_backend, m_loader),
+      m_bridge_backend(m_bridge),
+      m_tcs_backend(m_bridge_backend, m_loader),
       m_tcs(m_io, m_tcs_backend),
+      m_pump(m_bridge, m_backend),
       m_log("hexacu: "),
       m_writer(m_log),
       m_acu(*this, &m_ctrl) {
@@ -104,18 +108,56 @@ bool AcuProgram::openLogs(const LogSettings& s, char* why, std::size_t cap) {
     return true;
 }
 
-// Every reply to a TCS command into the event log, synced (polls, STATUS and PING, are not logged).
+// Every reply to a TCS command into the event log, synced (polls, STATUS and PING, are not logged): from
+// the TCS thread through the bridge, posted by the loop (the event log's one writer).
 void AcuProgram::onReply(void* self, std::uint32_t peer, const char* command, const char* reply, std::size_t len) {
     auto* p = static_cast<AcuProgram*>(self);
     if (!std::strncmp(command, "STATUS", 6) || !std::strncmp(command, "PING", 4)) return;
-    while (len > 0 && (reply[len - 1] == '\n' || reply[len - 1] == '\r')) --len;
-    p->m_log.postDurable(EventLog::Stream::File, "tcs %u.%u.%u.%u '%s' -> %.*s", (peer >> 24) & 255u, (peer >> 16) & 255u,
-                         (peer >> 8) & 255u, peer & 255u, command, static_cast<int>(len > 120 ? 120 : len), reply);
+    (void)p->m_bridge_backend.postReply(peer, command, reply, len);
+}
+
+void* AcuProgram::tcsMain(void* self) {
+    static_cast<AcuProgram*>(self)->tcsLoop();
+    return nullptr;
+}
+
+namespace {
+std::int64_t monotonicNs() {
+    timespec ts;
+    (void)clock_gettime(CLOCK_MONOTONIC, &ts);  // cannot fail for CLOCK_MONOTONIC
+    return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+}
+void sleepUntil(std::int64_t t_ns) {
+    timespec ts;
+    ts.tv_sec = static_cast<time_t>(t_ns / 1000000000);
+    ts.tv_nsec = static_cast<long>(t_ns % 1000000000);
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    }
+}
+}  // namespace
+
+// The TCS thread: from the loop's first running tick (clients wait in the listen backlog until then,
+// as when the loop polled the server) the server every kTcsPollNs, on its own clock (CLOCK_MONOTONIC:
+// rate limits, idle timeouts and subscriptions in real time, also under rt-check --clock sim).
+void AcuProgram::tcsLoop() {
+    while (m_tcs_run.load(std::memory_order_acquire) && !m_bridge.serving.load(std::memory_order_acquire))
+        sleepUntil(monotonicNs() + kTcsPollNs);
+    std::int64_t next = monotonicNs();
+    while (m_tcs_run.load(std::memory_order_acquire)) {
+        const std::int64_t now = monotonicNs();
+        m_bridge_backend.setNow(now);
+        m_tcs.poll(now);
+        m_bridge.remote.store(m_tcs.remote(), std::memory_order_relaxed);
+        next += kTcsPollNs;
+        if (next <= now) next = now + kTcsPollNs;  // fell behind: no burst of polls
+        sleepUntil(next);
+    }
 }
 
 int AcuProgram::run(const AcuProgramOptions& opt, WakeObserver observe, void* observe_ctx) {
     // The backend also without a TCS when the telemetry is logged (the records come through it).
-    if (m_listening || m_writer.isOpen()) m_acu.attachTcs(&m_backend, m_listening ? &m_tcs : nullptr);
+    if (m_listening || m_writer.isOpen()) m_acu.attachTcs(&m_backend, m_listening ? &m_pump : nullptr);
+    m_pump.setLog(&m_log);
     m_acu.attachLog(&m_log);
     m_acu.attachEop(&m_eop_feed);
     m_log.setClock(&m_clock);
@@ -137,6 +179,18 @@ int AcuProgram::run(const AcuProgramOptions& opt, WakeObserver observe, void* ob
         std::fprintf(stderr, "hexacu: %s\n", why);
         return 2;
     }
+    // The TCS server's thread: the loop only pumps the bridge (no socket call in the cycle).
+    if (m_listening) {
+        m_tcs_run.store(true, std::memory_order_release);
+        if (!startHelperThread(m_tcs_thread, &AcuProgram::tcsMain, this, opt.rt, "hexacu-tcs", why, sizeof why)) {
+            m_tcs_run.store(false);
+            m_writer.stop();
+            m_log.stop();
+            std::fprintf(stderr, "hexacu: %s\n", why);
+            return 2;
+        }
+        m_tcs_started = true;
+    }
     m_rt = enterLoopThread(opt.rt);
     printRtWarnings(m_rt, "hexacu: ");
     printRtState(m_rt, "hexacu: ");
@@ -147,6 +201,11 @@ int AcuProgram::run(const AcuProgramOptions& opt, WakeObserver observe, void* ob
     alloc_trap::arm("hexacu: 5 ms loop");
     const bool ok = runRealTime(m_acu, m_clock, m_stats, observe, observe_ctx, opt.counters);
     alloc_trap::disarm();
+    if (m_tcs_started) {
+        m_tcs_run.store(false, std::memory_order_release);
+        (void)pthread_join(m_tcs_thread, nullptr);  // within one kTcsPollNs
+        m_tcs_started = false;
+    }
     m_writer.stop();
     m_log.stop();
     const int code = ok ? m_acu.exitCode() : 2;
@@ -161,6 +220,14 @@ void AcuProgram::report(int exit_code) {
     std::printf("hexacu: exit %d after %llu ticks, missed %u, max wake latency %.3f ms, max cycle %.3f ms\n", exit_code,
                 static_cast<unsigned long long>(m_stats.cycles), m_stats.missed,
                 static_cast<double>(m_stats.max_wake_latency_ns) / 1e6, static_cast<double>(m_stats.max_cycle_ns) / 1e6);
+    if (m_listening) {
+        const tcs::BridgeCounters& b = m_pump.counters();
+        std::printf("hexacu: TCS thread: %llu commands through the bridge, forwarded to executed max %.3f ms mean %.3f ms, "
+                    "busy retries %u, log lines dropped %u\n",
+                    static_cast<unsigned long long>(b.requests), static_cast<double>(b.max_request_age_ns) / 1e6,
+                    b.requests ? static_cast<double>(b.sum_request_age_ns) / 1e6 / static_cast<double>(b.requests) : 0.0,
+                    b.busy_retries, b.log_dropped);
+    }
     const canopen::MasterStats& m0 = m_net.master0().stats();
     std::printf("hexacu: can0 sync %llu rx %llu bad %u unknown %u queue-full %u\n",
                 static_cast<unsigned long long>(m0.sync_sent), static_cast<unsigned long long>(m0.rx_frames),

@@ -14,8 +14,11 @@
 #include "firmware/iers.hpp"
 #include "firmware/iers_file.hpp"
 #include "firmware/log_writer.hpp"
+#include "firmware/tcs/loop_bridge.hpp"
 #include "hal/tcp_server.hpp"
 #include "kinematics/geometry.hpp"
+
+#include <atomic>
 
 namespace fw {
 
@@ -37,19 +40,25 @@ struct AcuProgramOptions {
     LogSettings log;                // log files (--log-dir ...): none unless log.dir
 };
 
-// The TCS backend of an ACU program: the controller's, plus CORR LOAD through the loader's worker.
+// The TCS backend of an ACU program, on the TCS thread: CORR LOAD through the loader's worker (started
+// and collected here, never in the loop), everything else forwarded to the loop (tcs::BridgeBackend).
 class AcuBackend final : public tcs::Backend {
 public:
-    AcuBackend(tcs::ControllerBackend& base, CorrLoader& loader) : m_base(base), m_loader(loader) {}
+    AcuBackend(tcs::BridgeBackend& base, CorrLoader& loader) : m_base(base), m_loader(loader) {}
     tcs::Exec execute(const tcs::Request& r, char* reply, std::size_t cap) override;
+    tcs::Exec forwarded(char* reply, std::size_t cap) override { return m_base.forwarded(reply, cap); }
     bool completed(char* reply, std::size_t cap) override { return m_base.completed(reply, cap); }
     bool backgroundDone(char* reply, std::size_t cap) override { return m_loader.done(reply, cap); }
     void status(tcs::StatusSnapshot& out) override { m_base.status(out); }
 
 private:
-    tcs::ControllerBackend& m_base;
+    tcs::BridgeBackend& m_base;
     CorrLoader& m_loader;
 };
+
+// The TCS thread's period: a command waits at most this long (plus the thread's wake-up) before it is
+// forwarded, then at most one 5 ms tick until the loop executes it; a reply, this long to be sent.
+constexpr std::int64_t kTcsPollNs = 1'000'000;
 
 class AcuProgram final : public AcuBoard {
 public:
@@ -71,11 +80,12 @@ public:
     // read at boot (its thread re-reads it when it changes; nullptr: none, DUT1 0 with a warning).
     bool openLogs(const LogSettings& s, char* why, std::size_t cap);
     void setIers(IersFile* iers) { m_iers = iers; }
-    // The log thread (a helper: SCHED_OTHER, off the loop's CPU), then this thread becomes the loop
+    // The log thread and, with listen(), the TCS thread (helpers: SCHED_OTHER, off the loop's CPU; the
+    // TCS server runs there and talks to the loop through tcs::LoopBridge), then this thread becomes the loop
     // (fw::enterLoopThread: mlockall, SCHED_FIFO opt.rt.priority on CPU opt.rt.cpu, timer slack 1 ns,
     // stack pre-faulted; a refused part is a warning and a line saying so), then the lifecycle until
     // it is Done, the allocation trap armed throughout; prints the closing lines. Returns the
-    // lifecycle's exit code (2 when the clock wait failed or the log thread could not start).
+    // lifecycle's exit code (2 when the clock wait failed or a helper thread could not start).
     int run(const AcuProgramOptions& opt, WakeObserver observe = nullptr, void* observe_ctx = nullptr);
 
     // Correction sets before the loop: the CORR LOAD directory, the state file keeping the active set's
@@ -87,6 +97,7 @@ public:
 
     const AcuRunStats& stats() const { return m_stats; }
     const RtState& rtState() const { return m_rt; }
+    const tcs::BridgeCounters& bridgeCounters() const { return m_pump.counters(); }
     canopen::MountNetwork& net() { return m_net; }
     Controller& controller() { return m_ctrl; }
 
@@ -95,6 +106,8 @@ private:
     static Devices devicesOf(canopen::MountNetwork& net, hal::Clock& clock, hal::CpuTimer& cpu);
     void report(int exit_code);
     static void onReply(void* self, std::uint32_t peer, const char* command, const char* reply, std::size_t len);
+    static void* tcsMain(void* self);
+    void tcsLoop();
 
     hal::CanBus& m_can0;
     hal::CanBus& m_can1;
@@ -107,9 +120,15 @@ private:
     corr::CorrectionBuffer m_corr;
     char m_set_text[kTargetSetMaxBytes];
     CorrLoader m_loader;
+    tcs::LoopBridge m_bridge;
+    tcs::BridgeBackend m_bridge_backend;  // TCS thread: the server's end of the bridge
     AcuBackend m_tcs_backend;
     hal::TcpServer m_io;
-    tcs::TcsServer m_tcs;
+    tcs::TcsServer m_tcs;                 // TCS thread only
+    tcs::LoopPump m_pump;                 // loop only: the loop's end of the bridge
+    ThreadHandle m_tcs_thread{};
+    std::atomic<bool> m_tcs_run{false};
+    bool m_tcs_started = false;
     EventLog m_log;
     LogWriter m_writer;
     EopFeed m_eop_feed;

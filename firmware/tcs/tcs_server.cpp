@@ -132,6 +132,7 @@ void TcsServer::drop(int slot) {
     s.in_len = s.out_len = 0;  // a partial line dies with the connection: nothing is executed
     if (m_pending_slot == slot) m_pending_slot = -1;  // its reply has nowhere to go
     if (m_bg_slot == slot) m_bg_slot = -1;
+    if (m_fwd_slot == slot) m_fwd_slot = -1;
 }
 
 bool TcsServer::reply(int slot, const char* text, std::size_t len, const char* cmd) {
@@ -203,7 +204,7 @@ void TcsServer::acceptNew(std::int64_t now_ns) {
         }
         if (ordinary >= m_cfg.max_clients) {
             const bool yields = holder >= 0 && now_ns - m_s[holder].last_input_ns >= kReserveYieldNs &&
-                                m_pending_slot != holder && m_bg_slot != holder && m_s[holder].in_len == 0;
+                                !holds(holder) && m_s[holder].in_len == 0;
             if (!allowed || (holder >= 0 && !yields)) {
                 std::snprintf(why, sizeof why, "too many clients (at most %d, and the reserved slot is in use)", m_cfg.max_clients);
                 refuse(slot, ErrCode::Busy, why);
@@ -239,7 +240,7 @@ void TcsServer::closeIdle(std::int64_t now_ns) {
     if (limit <= 0) return;
     for (int i = 0; i < hal::kMaxStreamSlots; ++i) {
         Session& s = m_s[i];
-        if (!s.open || s.sub_period_ns > 0 || m_pending_slot == i || m_bg_slot == i) continue;
+        if (!s.open || s.sub_period_ns > 0 || holds(i)) continue;
         if (now_ns - s.last_input_ns < limit) continue;
         ++m_count.idle_closed;
         flush(i);
@@ -272,6 +273,7 @@ void TcsServer::readInput(int slot) {
 void TcsServer::handleLines(int slot, std::int64_t now_ns) {
     Session& s = m_s[slot];
     for (int k = 0; k < m_cfg.lines_per_poll && s.open && !s.quit; ++k) {
+        if (m_fwd && m_fwd_slot == slot) return;  // its lines wait for the forwarded one's disposition
         std::size_t nl = 0;
         while (nl < s.in_len && s.in[nl] != '\n') ++nl;
         if (nl == s.in_len) {  // no complete line
@@ -310,7 +312,7 @@ TcsServer::LineResult TcsServer::handleLine(int slot, const char* line, std::siz
     const bool parsed = parseLine(line, len, m_req, err);
     const bool needs_backend = parsed && opChangesState(m_req.op) && m_req.op != Op::Control &&
                                s.allowed && (m_remote || m_req.op == Op::Stop);
-    if (needs_backend && m_pending) return LineResult::Retry;  // one command in the controller at a time
+    if (needs_backend && (m_pending || m_fwd)) return LineResult::Retry;  // one command in the controller at a time
     if (!chargeRateLimit(slot, now_ns)) return LineResult::Handled;
     if (!parsed) {
         replyError(slot, err.code, err.reason);
@@ -428,6 +430,13 @@ TcsServer::LineResult TcsServer::toBackend(int slot) {
         s.cmd[0] = '\0';
         return LineResult::Handled;
     }
+    if (e == Exec::Forwarded) {
+        m_fwd = true;
+        m_fwd_slot = slot;
+        std::memcpy(m_fwd_cmd, s.cmd, sizeof m_fwd_cmd);
+        s.cmd[0] = '\0';
+        return LineResult::Handled;
+    }
     reply(slot, text, std::strlen(text));
     return LineResult::Handled;
 }
@@ -465,10 +474,33 @@ void TcsServer::flush(int slot) {
         s.out_len -= w;
     }
     if (s.quit && s.out_len == 0) drop(slot);
-    else if (s.eof && s.in_len == 0 && s.out_len == 0 && m_pending_slot != slot && m_bg_slot != slot) drop(slot);
+    else if (s.eof && s.in_len == 0 && s.out_len == 0 && !holds(slot)) drop(slot);
+}
+
+// The disposition of the forwarded command: its reply now (Done), or later as Pending / Background.
+void TcsServer::collectForwarded() {
+    char text[kMaxReply];
+    text[0] = '\0';
+    const Exec e = m_backend.forwarded(text, sizeof text);
+    if (e == Exec::Forwarded || e == Exec::Busy) return;  // not decided yet (Busy: the loop retries it)
+    m_fwd = false;
+    const int slot = m_fwd_slot;
+    m_fwd_slot = -1;
+    if (e == Exec::Pending) {
+        m_pending = true;
+        m_pending_slot = slot;
+        std::memcpy(m_pending_cmd, m_fwd_cmd, sizeof m_pending_cmd);
+    } else if (e == Exec::Background) {
+        m_bg = true;
+        m_bg_slot = slot;
+        std::memcpy(m_bg_cmd, m_fwd_cmd, sizeof m_bg_cmd);
+    } else if (slot >= 0) {
+        reply(slot, text, std::strlen(text), m_fwd_cmd);
+    }
 }
 
 void TcsServer::poll(std::int64_t now_ns) {
+    if (m_fwd) collectForwarded();
     if (m_pending) {
         char text[kMaxReply];
         text[0] = '\0';

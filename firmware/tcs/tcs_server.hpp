@@ -59,6 +59,10 @@ enum class [[nodiscard]] Exec : std::uint8_t {
     Pending,  // handed to the controller's queue; the reply comes from completed()
     Background,  // handed to a lower-priority worker (a file to read); the reply comes from backgroundDone()
     Busy,     // cannot take it now (queue full); the server keeps the line and retries next poll
+    // Handed to the loop's thread (fw::tcs::LoopBridge): the disposition (Done with the reply, Pending,
+    // Background) comes from forwarded() in a later poll; the session's next lines wait for it, so that
+    // a Done reply keeps its place among them.
+    Forwarded,
 };
 
 // The controller side of the ICD. execute() gets only parsed, allowed, rate-checked, state-changing
@@ -72,7 +76,21 @@ public:
     // After Background: true once the worker has finished, with the reply filled. One at a time: a
     // backend with a job running answers the next one itself (Done, ERR 31).
     virtual bool backgroundDone(char* /*reply*/, std::size_t /*cap*/) { return false; }
+    // After Forwarded: Forwarded while undecided, then once Done (reply filled), Pending or Background.
+    virtual Exec forwarded(char* /*reply*/, std::size_t /*cap*/) { return Exec::Forwarded; }
     virtual void status(StatusSnapshot& out) = 0;
+};
+
+// What the 5 ms loop polls each running tick (fw::Acu): the server itself where it runs in the loop
+// (hexsim serve, the lock-step simulation), or the loop's end of the bridge to the server's thread
+// (hexacu, hexsim rt-check: fw::tcs::LoopPump).
+class LoopPort {
+public:
+    virtual void poll(std::int64_t now_ns) = 0;
+    virtual bool remote() const = 0;  // CONTROL REMOTE (true) or LOCAL
+
+protected:
+    ~LoopPort() = default;
 };
 
 struct TcsConfig {
@@ -90,14 +108,14 @@ struct TcsCounters {
     std::uint32_t idle_closed = 0, outside_refused = 0, reserve_replaced = 0;
 };
 
-class TcsServer {
+class TcsServer final : public LoopPort {
 public:
     TcsServer(hal::StreamServer& io, Backend& backend, const TcsConfig& cfg = TcsConfig());
     Allowlist& allowlist() { return m_allow; }
     Allowlist& watchlist() { return m_watch; }  // empty unless configured: outside the allowlist is refused
     // Accepts, reads, handles complete lines, streams status, writes. Non-blocking, bounded.
-    void poll(std::int64_t now_ns);
-    bool remote() const { return m_remote; }
+    void poll(std::int64_t now_ns) override;
+    bool remote() const override { return m_remote; }
     int clients() const;
     const TcsCounters& counters() const { return m_count; }
     // Called (in poll) with every reply to a command line: the client's address, the line (at most
@@ -151,6 +169,9 @@ private:
     [[nodiscard]] bool answerInServer(int slot, std::int64_t now_ns);
     [[nodiscard]] bool underRemoteControl(int slot);
     LineResult toBackend(int slot);
+    void collectForwarded();
+    // A session whose command the controller or the worker holds: not idle, not closed at end of input.
+    bool holds(int slot) const { return m_pending_slot == slot || m_bg_slot == slot || m_fwd_slot == slot; }
     // cmd: the command answered (nullptr: the session's line being handled), for the reply observer.
     bool reply(int slot, const char* text, std::size_t len, const char* cmd = nullptr);
     bool replyError(int slot, ErrCode code, const char* reason);
@@ -168,6 +189,8 @@ private:
     bool m_pending = false;
     int m_bg_slot = -1;       // the session whose file the backend's worker reads (-1: none)
     bool m_bg = false;
+    int m_fwd_slot = -1;      // the session whose command is forwarded, its disposition not yet back
+    bool m_fwd = false;
     std::int64_t m_now_ns = 0;  // of the current poll
     bool m_remote = true;
     TcsCounters m_count;
@@ -176,6 +199,7 @@ private:
     ReplyObserver m_observer = nullptr;
     char m_pending_cmd[kCommandEcho] = {};  // the commands in the controller and the worker
     char m_bg_cmd[kCommandEcho] = {};
+    char m_fwd_cmd[kCommandEcho] = {};
     void* m_observer_ctx = nullptr;
 };
 
