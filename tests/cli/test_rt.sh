@@ -2,19 +2,21 @@
 # The real-time structure of the target's loop (fw::AcuProgram, fw::enterLoopThread; docs/performance.md)
 # on `hexsim rt-check`, checked by counts, never by timing:
 # - the loop thread runs at the SCHED_FIFO priority and on the CPU it is given (--rt-priority 71
-#   --rt-cpu C), read back from /proc/PID/task/TID/stat and status while it runs; the log-drain
-#   helper runs at SCHED_OTHER and, with two or more CPUs, not on the loop's CPU;
+#   --rt-cpu C), read back from /proc/PID/task/TID/stat and status while it runs; the log-drain and
+#   TCS-server helpers (hexacu-log, hexacu-tcs) run at SCHED_OTHER and, with two or more CPUs, not on
+#   the loop's CPU;
 # - inside every cycle after warm-up (wake-up to the next sleep, getrusage RUSAGE_THREAD, --counters):
 #   zero page faults, zero voluntary context switches, zero heap calls (the allocation trap); and
 #   /dev/cpu_dma_latency held at 0 us where this user may write it;
 # - the loop thread's system calls between its first and last absolute-deadline sleep (strace -f):
 #   nothing but clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME) (the simulated bus is in-process, so
-#   no bus I/O); with the TCS interface on, its accept4 each cycle is seen (the counter counts);
+#   no bus I/O), and the same with the TCS interface on and a client commanding (the server's
+#   accept4 / recvfrom / sendto are seen on its own thread, hexacu-tcs: the counter counts);
 # - without the privilege for SCHED_FIFO and mlockall (setpriv drops CAP_SYS_NICE and CAP_IPC_LOCK,
 #   or the test already runs unprivileged) it falls back to SCHED_OTHER and says so on stdout and
 #   stderr, and the counts above still hold;
 # - bad --rt-priority / --rt-cpu values exit 2 naming the value (hexsim rt-check and hexacu).
-# About 12 s wall (three 2-3 s runs, one under strace). Packages: strace, util-linux (setpriv), mk/perf.deps.
+# About 16 s wall (four 2-5 s runs, two under strace). Packages: strace, util-linux (setpriv), mk/perf.deps.
 # Arg: build dir.
 set -u
 build=${1:-build}
@@ -49,32 +51,37 @@ thread_field() {
 # check_run LABEL EXPECT_FIFO(1|0) [PREFIX...]: runs rt-check 3 --counters under PREFIX, checks it all.
 check_run() {
   local label=$1 fifo=$2; shift 2
-  "$@" "$sim" rt-check 3 --counters --rt-priority $prio --rt-cpu $loop_cpu >"$tmp/out" 2>"$tmp/err" & local pid=$!
-  local main="" helper="" i
+  "$@" "$sim" rt-check 3 --counters --rt-priority $prio --rt-cpu $loop_cpu --listen 127.0.0.1:0 >"$tmp/out" 2>"$tmp/err" & local pid=$!
+  local main="" helper="" tcs="" i
   for i in $(seq 1 100); do  # the log thread exists once the program prints its placement line
     grep -q "loop thread" "$tmp/out" 2>/dev/null && break; sleep 0.05
   done
   sleep 0.5
   for t in /proc/$pid/task/*; do
     local tid=${t##*/} comm; comm=$(cat "$t/comm" 2>/dev/null)
-    if [ "$tid" = "$pid" ]; then main=$(thread_field "$pid" "$tid"); elif [ "$comm" = hexacu-log ]; then helper=$(thread_field "$pid" "$tid"); fi
+    if [ "$tid" = "$pid" ]; then main=$(thread_field "$pid" "$tid"); elif [ "$comm" = hexacu-log ]; then helper=$(thread_field "$pid" "$tid")
+    elif [ "$comm" = hexacu-tcs ]; then tcs=$(thread_field "$pid" "$tid"); fi
   done
   wait "$pid"; local rc=$?
   [ "$rc" -eq 0 ] && ok || bad "$label: rt-check exit $rc: $(tail -3 "$tmp/err")"
   local want_main want_helper="0 0"
   if [ "$fifo" = 1 ]; then want_main="1 $prio $loop_cpu"; else want_main="0 0 $loop_cpu"; fi
   [ "$main" = "$want_main" ] && ok || bad "$label: loop thread policy/rtprio/CPUs '$main', wanted '$want_main'"
-  if [ "${helper% *}" = "$want_helper" ]; then ok; else bad "$label: log thread policy/rtprio '$helper', wanted SCHED_OTHER '$want_helper'"; fi
-  if [ "$ncpu" -ge 2 ]; then
-    # its CPU list must not contain the loop's CPU
-    local cpus=${helper##* } on=0 part
-    IFS=, read -ra parts <<<"$cpus"
-    for part in "${parts[@]}"; do
-      local lo=${part%-*} hi=${part#*-}
-      [ "$loop_cpu" -ge "$lo" ] && [ "$loop_cpu" -le "$hi" ] && on=1
-    done
-    [ -n "$cpus" ] && [ "$on" = 0 ] && ok || bad "$label: log thread on CPUs '$cpus', which include the loop's CPU $loop_cpu"
-  fi
+  local name fields
+  for name in log tcs; do
+    [ "$name" = log ] && fields=$helper || fields=$tcs
+    if [ -n "$fields" ] && [ "${fields% *}" = "$want_helper" ]; then ok; else bad "$label: $name thread policy/rtprio '$fields', wanted SCHED_OTHER '$want_helper'"; fi
+    if [ "$ncpu" -ge 2 ]; then
+      # its CPU list must not contain the loop's CPU
+      local cpus=${fields##* } on=0 part
+      IFS=, read -ra parts <<<"$cpus"
+      for part in "${parts[@]}"; do
+        local lo=${part%-*} hi=${part#*-}
+        [ "$loop_cpu" -ge "$lo" ] && [ "$loop_cpu" -le "$hi" ] && on=1
+      done
+      [ -n "$cpus" ] && [ "$on" = 0 ] && ok || bad "$label: $name thread on CPUs '$cpus', which include the loop's CPU $loop_cpu"
+    fi
+  done
   local line; line=$(grep '^rt-check: loop thread inside the cycle' "$tmp/out")
   echo "$label: $(grep 'hexacu: loop thread' "$tmp/out")"
   echo "$label: $line"
@@ -131,10 +138,35 @@ else
   echo "strace: loop thread, $sleeps absolute-deadline sleeps, $other other system calls between them${names:+:$names}"
   [ "${sleeps:-0}" -ge 100 ] && ok || bad "strace saw ${sleeps:-0} absolute-deadline sleeps of the loop thread (wanted >= 100)"
   [ "${other:-1}" -eq 0 ] && ok || bad "the loop thread made $other system calls inside its cycles:$names"
-  # Positive control: the TCS interface's poll accepts (accept4, non-blocking) once a cycle.
-  strace -f -qq -o "$tmp/trace2" "$sim" rt-check 1 --listen 127.0.0.1:0 >"$tmp/s2.out" 2>&1
+  # With the TCS interface on and a client connected and commanding: the server runs on its own thread
+  # (hexacu-tcs), so its accept4 / recvfrom / sendto are in the trace, but none in the loop thread's
+  # cycles; the loop pumps the bridge (fw::tcs::LoopBridge) without a system call.
+  strace -f -qq -o "$tmp/trace2" "$sim" rt-check 5 --listen 127.0.0.1:0 >"$tmp/s2.out" 2>&1 & spid=$!
+  port=""
+  for i in $(seq 1 200); do
+    port=$(sed -nE 's/^hexacu: TCS interface on 127\.0\.0\.1:([0-9]+) .*/\1/p' "$tmp/s2.out" 2>/dev/null)
+    [ -n "$port" ] && break; sleep 0.05
+  done
+  if [ -z "$port" ]; then bad "rt-check --listen under strace printed no TCS port: $(tail -3 "$tmp/s2.out")"; kill "$spid" 2>/dev/null
+  else
+    /usr/bin/python3 scripts/icd_client.py --port "$port" --timeout 4 'SUBSCRIBE 10' PING STATUS INFO 'PRESET 120 45 0' \
+      'DUT1 0.05' INFO STATUS 'CORR MODE OPTICAL' STOP >"$tmp/client.out" 2>&1
+    crc=$?
+  fi
+  wait "$spid"; rc=$?
+  [ "$rc" -eq 0 ] && ok || bad "strace rt-check --listen exit $rc: $(tail -3 "$tmp/s2.out")"
+  # every command answered (ERR allowed: e.g. CORR without a set), through the bridge
+  nrep=$(grep -cE '^(OK|ERR) ' "$tmp/client.out")
+  [ "${crc:-2}" -le 1 ] && [ "$nrep" -eq 10 ] && ok || bad "the client got $nrep of 10 replies (exit ${crc:-none}): $(tail -3 "$tmp/client.out")"
+  grep -q '^OK PRESET 120' "$tmp/client.out" && grep -q '^OK DUT1 0.05' "$tmp/client.out" && ok ||
+    bad "PRESET and DUT1 not answered OK: $(cat "$tmp/client.out")"
   read -r sleeps other names < <(loop_syscalls "$tmp/trace2")
-  echo "strace: with --listen, $sleeps sleeps, $other other system calls between them:$names"
-  [ "${other:-0}" -gt 0 ] && grep -q accept4 <<<"$names" && ok || bad "with the TCS on, the count saw no accept4 ($other:$names)"
+  tcs_calls=$(grep -cE '^[0-9]+ +(accept4|recvfrom|read|sendto|write)\(' "$tmp/trace2")
+  echo "strace: with --listen and a client commanding, loop thread $sleeps sleeps, $other other system calls between them${names:+:$names}; the TCS thread's socket calls: $tcs_calls"
+  [ "${sleeps:-0}" -ge 300 ] && ok || bad "strace saw ${sleeps:-0} absolute-deadline sleeps of the loop thread with --listen (wanted >= 300)"
+  [ "${other:-1}" -eq 0 ] && ok || bad "with the TCS on, the loop thread made $other system calls inside its cycles:$names"
+  # positive control: the server's socket calls are in the trace (on its own thread)
+  accepts=$(awk -v p="$(awk 'NR == 1 { print $1 }' "$tmp/trace2")" '$1 != p && $2 ~ /^accept4\(/' "$tmp/trace2" | wc -l)
+  [ "$accepts" -gt 100 ] && ok || bad "strace saw $accepts accept4 calls off the loop thread (the TCS thread polls every 1 ms)"
 fi
 finish rt
