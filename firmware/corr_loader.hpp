@@ -55,6 +55,8 @@ public:
     int loadActive(char* why, std::size_t cap);
     // The resolved path of the set accepted last ("" before any).
     const char* activePath() const { return m_active; }
+    // The worker thread, for its placement off the loop's CPU (fw::placeHelperThread).
+    std::thread::native_handle_type workerHandle() { return m_thread.native_handle(); }
 
 private:
     void run();

@@ -54,6 +54,17 @@ int holdZeroDmaLatency() {
     return 0;
 }
 
+// The helpers' CPUs: every allowed one but the loop's when there are two or more; false when the
+// mask is the whole allowed set (one CPU: the helpers share it, below the loop).
+bool helperCpus(const RtSettings& s, cpu_set_t& set) {
+    CPU_ZERO(&set);
+    if (sched_getaffinity(0, sizeof set, &set) != 0 || countCpus(set) < 2) return false;
+    char ignored[120];
+    const int loop_cpu = resolveLoopCpu(s, ignored, sizeof ignored);
+    if (loop_cpu >= 0) CPU_CLR(loop_cpu, &set);
+    return true;
+}
+
 }  // namespace
 
 bool parseRtPriority(const char* text, int& priority, char* why, std::size_t cap) {
@@ -173,17 +184,30 @@ bool startHelperThread(ThreadHandle& thread, void* (*body)(void*), void* arg, co
     if (rc == 0) rc = pthread_attr_setschedparam(&attr, &sp);
     if (rc == 0) rc = pthread_attr_setstacksize(&attr, kHelperStack);
     cpu_set_t set;
-    CPU_ZERO(&set);
-    if (rc == 0 && sched_getaffinity(0, sizeof set, &set) == 0 && countCpus(set) >= 2) {
-        char ignored[120];
-        const int loop_cpu = resolveLoopCpu(s, ignored, sizeof ignored);
-        if (loop_cpu >= 0) CPU_CLR(loop_cpu, &set);
-        rc = pthread_attr_setaffinity_np(&attr, sizeof set, &set);
-    }
+    if (rc == 0 && helperCpus(s, set)) rc = pthread_attr_setaffinity_np(&attr, sizeof set, &set);
     if (rc == 0) rc = pthread_create(&thread, &attr, body, arg);
     (void)pthread_attr_destroy(&attr);  // cannot fail on an initialised attr (glibc)
     if (rc != 0) {
         std::snprintf(why, cap, "cannot start the %s thread: %s", name, std::strerror(rc));
+        return false;
+    }
+    (void)pthread_setname_np(thread, name);  // a name is for ps and perf only
+    return true;
+}
+
+bool placeHelperThread(ThreadHandle thread, const RtSettings& s, const char* name, char* why, std::size_t cap) {
+    int policy = 0;
+    sched_param sp;
+    std::memset(&sp, 0, sizeof sp);
+    int rc = pthread_getschedparam(thread, &policy, &sp);
+    if (rc == 0 && policy != SCHED_OTHER) {
+        std::memset(&sp, 0, sizeof sp);
+        rc = pthread_setschedparam(thread, SCHED_OTHER, &sp);
+    }
+    cpu_set_t set;
+    if (rc == 0 && helperCpus(s, set)) rc = pthread_setaffinity_np(thread, sizeof set, &set);
+    if (rc != 0) {
+        std::snprintf(why, cap, "cannot place the %s thread: %s", name, std::strerror(rc));
         return false;
     }
     (void)pthread_setname_np(thread, name);  // a name is for ps and perf only

@@ -2,9 +2,9 @@
 # The real-time structure of the target's loop (fw::AcuProgram, fw::enterLoopThread; docs/performance.md)
 # on `hexsim rt-check`, checked by counts, never by timing:
 # - the loop thread runs at the SCHED_FIFO priority and on the CPU it is given (--rt-priority 71
-#   --rt-cpu C), read back from /proc/PID/task/TID/stat and status while it runs; the log-drain and
-#   TCS-server helpers (hexacu-log, hexacu-tcs) run at SCHED_OTHER and, with two or more CPUs, not on
-#   the loop's CPU;
+#   --rt-cpu C), read back from /proc/PID/task/TID/stat and status while it runs; the helpers (the
+#   log drain hexacu-log, the TCS server hexacu-tcs, the correction loader's worker hexacu-corr) run at
+#   SCHED_OTHER and, with two or more CPUs, not on the loop's CPU;
 # - inside every cycle after warm-up (wake-up to the next sleep, getrusage RUSAGE_THREAD, --counters):
 #   zero page faults, zero voluntary context switches, zero heap calls (the allocation trap); and
 #   /dev/cpu_dma_latency held at 0 us where this user may write it;
@@ -52,7 +52,7 @@ thread_field() {
 check_run() {
   local label=$1 fifo=$2; shift 2
   "$@" "$sim" rt-check 3 --counters --rt-priority $prio --rt-cpu $loop_cpu --listen 127.0.0.1:0 >"$tmp/out" 2>"$tmp/err" & local pid=$!
-  local main="" helper="" tcs="" i
+  local main="" helper="" tcs="" corr="" i
   for i in $(seq 1 100); do  # the log thread exists once the program prints its placement line
     grep -q "loop thread" "$tmp/out" 2>/dev/null && break; sleep 0.05
   done
@@ -60,7 +60,8 @@ check_run() {
   for t in /proc/$pid/task/*; do
     local tid=${t##*/} comm; comm=$(cat "$t/comm" 2>/dev/null)
     if [ "$tid" = "$pid" ]; then main=$(thread_field "$pid" "$tid"); elif [ "$comm" = hexacu-log ]; then helper=$(thread_field "$pid" "$tid")
-    elif [ "$comm" = hexacu-tcs ]; then tcs=$(thread_field "$pid" "$tid"); fi
+    elif [ "$comm" = hexacu-tcs ]; then tcs=$(thread_field "$pid" "$tid")
+    elif [ "$comm" = hexacu-corr ]; then corr=$(thread_field "$pid" "$tid"); fi
   done
   wait "$pid"; local rc=$?
   [ "$rc" -eq 0 ] && ok || bad "$label: rt-check exit $rc: $(tail -3 "$tmp/err")"
@@ -68,8 +69,8 @@ check_run() {
   if [ "$fifo" = 1 ]; then want_main="1 $prio $loop_cpu"; else want_main="0 0 $loop_cpu"; fi
   [ "$main" = "$want_main" ] && ok || bad "$label: loop thread policy/rtprio/CPUs '$main', wanted '$want_main'"
   local name fields
-  for name in log tcs; do
-    [ "$name" = log ] && fields=$helper || fields=$tcs
+  for name in log tcs corr; do
+    case $name in log) fields=$helper ;; tcs) fields=$tcs ;; corr) fields=$corr ;; esac
     if [ -n "$fields" ] && [ "${fields% *}" = "$want_helper" ]; then ok; else bad "$label: $name thread policy/rtprio '$fields', wanted SCHED_OTHER '$want_helper'"; fi
     if [ "$ncpu" -ge 2 ]; then
       # its CPU list must not contain the loop's CPU
