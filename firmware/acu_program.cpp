@@ -131,8 +131,8 @@ void sleepUntil(std::int64_t t_ns) {
     timespec ts;
     ts.tv_sec = static_cast<time_t>(t_ns / 1000000000);
     ts.tv_nsec = static_cast<long>(t_ns % 1000000000);
-    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-    }
+    for (int attempt = 0; attempt < 100 && clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR; ++attempt) {
+    }  // a signal interrupts the sleep; the absolute time makes resuming exact
 }
 }  // namespace
 

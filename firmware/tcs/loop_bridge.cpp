@@ -137,7 +137,7 @@ void LoopPump::poll(std::int64_t now_ns) {
     }
     for (int k = 0; k < kLogLinesPerTick && m_b.log_lines.pop(m_line); ++k) {
         if (!m_log) continue;
-        const std::uint32_t p = m_line.peer;
+        const unsigned p = static_cast<unsigned>(m_line.peer);  // uint32_t is unsigned long on some targets
         std::size_t len = std::strlen(m_line.reply);
         while (len > 0 && (m_line.reply[len - 1] == '\n' || m_line.reply[len - 1] == '\r')) --len;
         m_log->postDurable(EventLog::Stream::File, "tcs %u.%u.%u.%u '%s' -> %.*s", (p >> 24) & 255u, (p >> 16) & 255u,
