@@ -227,7 +227,7 @@ void AcuProgram::report(int exit_code) {
                 static_cast<double>(m_stats.max_wake_latency_ns) / 1e6, static_cast<double>(m_stats.max_cycle_ns) / 1e6);
     if (m_listening) {
         const tcs::BridgeCounters& b = m_pump.counters();
-        std::printf("hexacu: TCS thread: %llu commands through the bridge, forwarded to executed max %.3f ms mean %.3f ms, "
+        textio::print("hexacu: TCS thread: %llu commands through the bridge, forwarded to executed max %.3f ms mean %.3f ms, "
                     "busy retries %u, log lines dropped %u\n",
                     static_cast<unsigned long long>(b.requests), static_cast<double>(b.max_request_age_ns) / 1e6,
                     b.requests ? static_cast<double>(b.sum_request_age_ns) / 1e6 / static_cast<double>(b.requests) : 0.0,
