@@ -75,8 +75,10 @@ void ModeManager::initFrom(const Setpoint& actual) {
     m_t = 0;
     m_elapsed = 0;
     m_overlay_on = false;
+    m_overlay_lead = 0;
     m_mode = Mode::Idle;
     m_init = true;
+    ++m_motion_gen;
 }
 
 void ModeManager::event(ModeEvent e) {
@@ -173,10 +175,11 @@ Setpoint ModeManager::peek(double dt) const {
         sp = m_hold;
     }
     if (m_mode == Mode::Track || m_mode == Mode::Protrack) applyOffsets(sp.angles, m_off_t + dt);
-    if (m_overlay_on && tp < m_overlay.duration()) {
+    const double to = tp + m_overlay_lead;  // the overlay may have begun while the plan was made
+    if (m_overlay_on && to < m_overlay.duration()) {
         kin::Vec3 dp;
         double dh = 0, dl = 0;
-        m_overlay.remaining(tp, dp, dh, dl);
+        m_overlay.remaining(to, dp, dh, dl);
         const double az = sp.angles.az;
         anglesFromPointing((pointingOf(sp.angles) + dp).normalized(), az, sp.angles);
         sp.angles.hexpol += dh;
@@ -212,7 +215,7 @@ void ModeManager::advance(double dt) {
     if (!m_init) return;
     m_elapsed += dt;
     m_off_t += dt;
-    if (m_overlay_on && m_elapsed >= m_overlay.duration()) m_overlay_on = false;
+    if (m_overlay_on && m_elapsed + m_overlay_lead >= m_overlay.duration()) m_overlay_on = false;
     if (m_count > 0) {
         m_t += dt;
         while (m_count > 0 && m_t >= m_seg[m_index].duration()) {
@@ -265,7 +268,7 @@ double ModeManager::remaining() const {
         r = m_seg[m_index].duration() - m_t;
         for (int k = 1; k < m_count; ++k) r += m_seg[m_index + k].duration();
     }
-    if (m_overlay_on) r = std::fmax(r, m_overlay.duration() - m_elapsed);
+    if (m_overlay_on) r = std::fmax(r, m_overlay.duration() - m_elapsed - m_overlay_lead);
     return r;
 }
 
@@ -314,72 +317,91 @@ CommandResult ModeManager::checkAngles(const kin::MountAngles& m) const {
     return checkTarget(sp);
 }
 
-CommandResult ModeManager::checkPath(const Segment& s) const {
-    for (int k = 0; k <= m_lim.path_samples; ++k) {
-        Setpoint sp = s.at(s.duration() * k / m_lim.path_samples);
-        CommandResult r = checkTarget(sp);
-        if (r != CommandResult::Ok) return r;
-        if (s.kind() == SegmentKind::Slew) {
-            if (sp.angles.el < m_lim.el_min - 1e-9 || mountBelowLimit(sp.angles, 1e-9))
-                return CommandResult::BelowElevationLimit;
-            if (std::fabs(sp.angles.hexpol) > m_lim.hexpol_max + 1e-9) return CommandResult::HexpolOutOfRange;
-        }
-    }
-    return CommandResult::Ok;
-}
-
-namespace {
-// Largest leg rate (m/s) and acceleration (m/s^2) along a planned segment, from central differences
-// of the inverse kinematics over 20 ms at path_samples + 1 instants.
-void legExtremes(const kin::Geometry& g, const Segment& s, int samples, double& vmax, double& amax) {
-    vmax = amax = 0;
-    const double T = s.duration(), h = 0.02;
-    if (!(T > 0)) return;
-    kin::LegSet a, b, c;
-    for (int k = 0; k <= samples; ++k) {
-        const double t = T * k / samples;
-        kin::inverseKinematics(g, setpointPose(g, s.at(t - h)), a);
-        kin::inverseKinematics(g, setpointPose(g, s.at(t)), b);
-        kin::inverseKinematics(g, setpointPose(g, s.at(t + h)), c);
-        for (int i = 0; i < kin::kJacks; ++i) {
-            vmax = std::fmax(vmax, std::fabs(c.length[i] - a.length[i]) / (2 * h));
-            amax = std::fmax(amax, std::fabs(c.length[i] - 2 * b.length[i] + a.length[i]) / (h * h));
-        }
-    }
-}
-}  // namespace
-
-CommandResult ModeManager::planTo(const Setpoint& from, const kin::MountAngles& b, Segments& seg,
-                                  int& n) const {
-    n = 0;
-    kin::MountAngles a = from.angles;
+void ModeManager::planBegin(const Setpoint& from, const kin::MountAngles& b, PlanWork& w) const {
+    w = PlanWork();
+    w.a = from.angles;
+    w.b = b;
     if (from.lift_m < -1e-9) {  // below neutral (stowed or on the way): lift first, at hexpol 0
-        seg[n++].lift(from.lift_m, 0.0, m_lim.leg_speed_mps, m_lim.lift_accel_mps2, m_lim.lift_accel_mps2);
-        a = kin::MountAngles{b.az, kin::kPi / 2, 0.0};
+        w.seg[w.n++].lift(from.lift_m, 0.0, m_lim.leg_speed_mps, m_lim.lift_accel_mps2, m_lim.lift_accel_mps2);
+        w.a = kin::MountAngles{b.az, kin::kPi / 2, 0.0};
     }
-    Segment slew;
-    double rate = m_lim.sky_rate, acc = m_lim.sky_accel, jerk = m_lim.sky_jerk;
-    slew.slew(a, b, rate, acc, jerk);
-    // Slow the whole profile down where a jack would exceed its planned speed or acceleration: leg
-    // rates scale with k and accelerations with k^2 when the profile's rate, accel, jerk scale by
-    // k, k^2, k^3.
-    for (int it = 0; it < 4; ++it) {
-        double lv = 0, la = 0;
-        legExtremes(m_g, slew, m_lim.path_samples, lv, la);
-        double k = 1.0;
-        if (lv > m_lim.leg_speed_mps) k = std::fmin(k, m_lim.leg_speed_mps / lv);
-        if (la > m_lim.leg_accel_mps2) k = std::fmin(k, std::sqrt(m_lim.leg_accel_mps2 / la));
-        if (k >= 0.999) break;
-        k *= 0.99;
-        rate *= k;
-        acc *= k * k;
-        jerk *= k * k * k;
-        slew.slew(a, b, rate, acc, jerk);
+    w.rate = m_lim.sky_rate;
+    w.acc = m_lim.sky_accel;
+    w.jerk = m_lim.sky_jerk;
+    w.slew.slew(w.a, b, w.rate, w.acc, w.jerk);
+    w.stage = PlanWork::Stage::Extremes;
+}
+
+// Extremes: the largest leg rate (m/s) and acceleration (m/s^2) along the slew, from central
+// differences of the inverse kinematics over 20 ms at path_samples + 1 instants; after each pass
+// the whole profile is slowed down where a jack would exceed its planned speed or acceleration (leg
+// rates scale with k and accelerations with k^2 when the profile's rate, accel, jerk scale by k,
+// k^2, k^3), at most 4 passes. Check: the slew against the workspace at path_samples + 1 instants.
+bool ModeManager::planStep(PlanWork& w, int& units) const {
+    const int samples = m_lim.path_samples;
+    while (units > 0 && w.stage != PlanWork::Stage::Done) {
+        const double T = w.slew.duration();
+        if (w.stage == PlanWork::Stage::Extremes) {
+            bool pass_done = !(T > 0);
+            if (!pass_done) {
+                const double h = 0.02, t = T * w.k / samples;
+                kin::LegSet la, lb, lc;
+                kin::inverseKinematics(m_g, setpointPose(m_g, w.slew.at(t - h)), la);
+                kin::inverseKinematics(m_g, setpointPose(m_g, w.slew.at(t)), lb);
+                kin::inverseKinematics(m_g, setpointPose(m_g, w.slew.at(t + h)), lc);
+                for (int i = 0; i < kin::kJacks; ++i) {
+                    w.lv = std::fmax(w.lv, std::fabs(lc.length[i] - la.length[i]) / (2 * h));
+                    w.la = std::fmax(w.la, std::fabs(lc.length[i] - 2 * lb.length[i] + la.length[i]) / (h * h));
+                }
+                units -= PlanCost::kExtremesSample;
+                pass_done = ++w.k > samples;
+            }
+            if (!pass_done) continue;
+            double k = 1.0;
+            if (w.lv > m_lim.leg_speed_mps) k = std::fmin(k, m_lim.leg_speed_mps / w.lv);
+            if (w.la > m_lim.leg_accel_mps2) k = std::fmin(k, std::sqrt(m_lim.leg_accel_mps2 / w.la));
+            w.k = 0;
+            w.lv = w.la = 0;
+            if (k >= 0.999) {
+                w.stage = PlanWork::Stage::Check;
+                continue;
+            }
+            k *= 0.99;
+            w.rate *= k;
+            w.acc *= k * k;
+            w.jerk *= k * k * k;
+            w.slew.slew(w.a, w.b, w.rate, w.acc, w.jerk);
+            if (++w.pass == 4) w.stage = PlanWork::Stage::Check;
+            continue;
+        }
+        // Check: one sample of the path.
+        const Setpoint sp = w.slew.at(T * w.k / samples);
+        units -= PlanCost::kCheckSample;
+        CommandResult r = checkTarget(sp);
+        if (r == CommandResult::Ok && w.slew.kind() == SegmentKind::Slew) {
+            if (sp.angles.el < m_lim.el_min - 1e-9 || mountBelowLimit(sp.angles, 1e-9)) r = CommandResult::BelowElevationLimit;
+            else if (std::fabs(sp.angles.hexpol) > m_lim.hexpol_max + 1e-9) r = CommandResult::HexpolOutOfRange;
+        }
+        if (r != CommandResult::Ok) {
+            w.result = r;
+            w.stage = PlanWork::Stage::Done;
+        } else if (++w.k > samples) {
+            w.seg[w.n++] = w.slew;
+            w.result = CommandResult::Ok;
+            w.stage = PlanWork::Stage::Done;
+        }
     }
-    CommandResult r = checkPath(slew);
-    if (r != CommandResult::Ok) return r;
-    seg[n++] = slew;
-    return CommandResult::Ok;
+    return w.stage == PlanWork::Stage::Done;
+}
+
+CommandResult ModeManager::planTo(const Setpoint& from, const kin::MountAngles& b, Segments& seg, int& n) const {
+    PlanWork w;
+    planBegin(from, b, w);
+    int units = kUnbounded;
+    (void)planStep(w, units);
+    seg = w.seg;
+    n = w.n;
+    return w.result;
 }
 
 Setpoint ModeManager::beginFromMotion() {
@@ -393,10 +415,15 @@ Setpoint ModeManager::beginFromMotion() {
     c.start(mo, coastTime(mo));
     m_overlay = c;
     m_overlay_on = true;
+    m_overlay_lead = 0;
+    m_elapsed = 0;  // the overlay's time starts now (install keeps it at 0)
     return c.end();
 }
 
 void ModeManager::install(Mode m, const Segments& seg, int n) {
+    // An overlay begun while the plan was made goes on from where it is.
+    m_overlay_lead = m_overlay_on ? m_overlay_lead + m_elapsed : 0.0;
+    ++m_motion_gen;
     m_seg = seg;
     m_count = n;
     m_index = 0;
@@ -419,31 +446,167 @@ Setpoint blendEnd(const ModeManager& mm, const Motion& mo, double T, bool moving
 }  // namespace
 
 CommandResult ModeManager::preset(const kin::MountAngles& target) {
-    if (!m_init) return CommandResult::NotReady;
-    kin::MountAngles b{kin::wrap2pi(target.az), target.el, target.hexpol};
-    CommandResult r = checkAngles(b);
-    if (r != CommandResult::Ok) return r;
-    const Motion mo = motionNow();
-    const Setpoint from = blendEnd(*this, mo, coastTime(mo), moving());
-    Segments seg;
-    int n = 0;
-    r = planTo(from, b, seg, n);
-    if (r != CommandResult::Ok) return r;
-    beginFromMotion();
-    install(Mode::Preset, seg, n);
-    return CommandResult::Ok;
+    int units = kUnbounded;
+    return startPreset(target, units);
 }
 
 CommandResult ModeManager::neutral() {
+    int units = kUnbounded;
+    return startNeutral(units);
+}
+
+CommandResult ModeManager::startPreset(const kin::MountAngles& target, int& units) {
     if (!m_init) return CommandResult::NotReady;
-    const Motion mo = motionNow();
-    const Setpoint from = blendEnd(*this, mo, coastTime(mo), moving());
-    Segments seg;
-    int n = 0;
-    CommandResult r = planTo(from, kin::MountAngles{from.angles.az, kin::kPi / 2, 0.0}, seg, n);
+    kin::MountAngles b{kin::wrap2pi(target.az), target.el, target.hexpol};
+    units -= PlanCost::kStart;
+    CommandResult r = checkAngles(b);
     if (r != CommandResult::Ok) return r;
-    beginFromMotion();
-    install(Mode::Neutral, seg, n);
+    m_plan = CommandPlan();
+    m_plan.kind = PlanKind::Preset;
+    m_plan.target = b;
+    restartPlan();
+    return runPlan(units);
+}
+
+CommandResult ModeManager::startNeutral(int& units) {
+    if (!m_init) return CommandResult::NotReady;
+    m_plan = CommandPlan();
+    m_plan.kind = PlanKind::Neutral;
+    restartPlan();
+    return runPlan(units);
+}
+
+// ---- planning over ticks ------------------------------------------------------------------------
+
+// From the motion now: where the plan starts (the blend's end), and the plan's first step.
+void ModeManager::restartPlan() {
+    CommandPlan& p = m_plan;
+    const Motion mo = motionNow();
+    p.from = blendEnd(*this, mo, coastTime(mo), moving());
+    p.coasting = false;
+    p.gen = m_motion_gen;
+    switch (p.kind) {
+        case PlanKind::Preset: planBegin(p.from, p.target, p.work); break;
+        case PlanKind::Neutral: planBegin(p.from, kin::MountAngles{p.from.angles.az, kin::kPi / 2, 0.0}, p.work); break;
+        case PlanKind::ProtrackStart: {
+            const ProtrackPoint& p0 = m_stack.point(0);
+            planBegin(p.from, kin::MountAngles{kin::wrap2pi(p0.az), p0.el, p0.hexpol}, p.work);
+            break;
+        }
+        case PlanKind::Track:
+            if (p.iter >= 0) {  // the time to limit is the target's, not the motion's: kept
+                p.iter = 0;
+                p.T = 0;
+                p.arrive = p.now;
+                p.work = PlanWork();
+            }
+            break;
+        case PlanKind::None: break;
+    }
+}
+
+// Star-track: the next arrival iteration, where the target will be after the last one's duration.
+CommandResult ModeManager::beginArrival() {
+    CommandPlan& p = m_plan;
+    if (!m_tracker.place(p.track, p.utc0 + ns(p.T), p.arrive)) return CommandResult::NotReady;
+    const CommandResult r = checkAngles(p.arrive.angles);
+    if (r != CommandResult::Ok) return r;
+    planBegin(p.from, p.arrive.angles, p.work);
+    return CommandResult::Ok;
+}
+
+bool ModeManager::stepPlan(int& units, CommandResult& result) {
+    result = CommandResult::Ok;
+    if (!planning()) return true;
+    if (m_plan.gen != m_motion_gen) restartPlan();  // the motion changed under the plan
+    result = runPlan(units);
+    return !planning();
+}
+
+CommandResult ModeManager::runPlan(int& units) {
+    CommandPlan& p = m_plan;
+    const int before = units;
+    bool done = false;
+    CommandResult r = CommandResult::Ok;
+    if (p.kind == PlanKind::Track) {
+        while (!done && units > 0) {
+            if (p.iter < 0) {  // the time-to-limit search at the command's UTC
+                const int evals = p.ttl_search.evaluations();
+                const int n = units / PlanCost::kLimitEval > 0 ? units / PlanCost::kLimitEval : 1;
+                const bool found = p.ttl_search.run(m_tracker, n);
+                units -= (p.ttl_search.evaluations() - evals) * PlanCost::kLimitEval;
+                if (!found) continue;
+                p.ttl = p.ttl_search.result();
+                if (p.ttl >= 0 && p.ttl < m_lim.min_track_s) {
+                    r = CommandResult::LimitTooSoon;
+                    done = true;
+                    break;
+                }
+                p.iter = 0;
+                p.T = 0;
+                p.arrive = p.now;
+                units -= PlanCost::kStart;
+                r = beginArrival();
+                done = r != CommandResult::Ok;
+                continue;
+            }
+            if (!planStep(p.work, units)) continue;
+            r = p.work.result;
+            if (r != CommandResult::Ok) {
+                done = true;
+                break;
+            }
+            p.T = 0;
+            for (int k = 0; k < p.work.n; ++k) p.T += p.work.seg[k].duration();
+            if (++p.iter == 3) {
+                done = true;
+                break;
+            }
+            units -= PlanCost::kStart;
+            r = beginArrival();
+            done = r != CommandResult::Ok;
+        }
+    } else if (planStep(p.work, units)) {
+        done = true;
+        r = p.work.result;
+    }
+    m_plan_units += static_cast<std::uint64_t>(before - units);
+    if (!done) {
+        // Not done in this call: a moving mount blends to a stop at the point the plan starts from.
+        if (!p.coasting && moving()) {
+            coastStop(ModeEvent::None);
+            p.coasting = true;
+            p.gen = m_motion_gen;
+        }
+        return CommandResult::Ok;
+    }
+    const PlanKind kind = p.kind;
+    p.kind = PlanKind::None;
+    if (r != CommandResult::Ok) return r;  // a blend begun for the plan ends holding where it ends
+    double T = 0;
+    for (int k = 0; k < p.work.n; ++k) T += p.work.seg[k].duration();
+    if (kind == PlanKind::ProtrackStart && m_utc + ns(T) > m_stack.point(0).utc_ns) return CommandResult::FirstPointTooSoon;
+    if (!p.coasting) beginFromMotion();
+    switch (kind) {
+        case PlanKind::Preset: install(Mode::Preset, p.work.seg, p.work.n); break;
+        case PlanKind::Neutral: install(Mode::Neutral, p.work.seg, p.work.n); break;
+        case PlanKind::ProtrackStart: install(Mode::Protrack, p.work.seg, p.work.n); break;
+        case PlanKind::Track:
+            install(Mode::Track, p.work.seg, p.work.n);
+            m_target = p.track;
+            m_ttl_search = LimitSearch();  // a search for the previous target is void
+            m_path_utc0 = m_utc;           // the join starts now (the blend takes up the target's motion meanwhile)
+            m_arrive_utc = m_utc + ns(p.T);
+            m_arrive_place = p.arrive;
+            m_slew_start = p.work.n == 2 ? p.work.seg[0].duration() : 0.0;
+            m_ttl = p.ttl;
+            m_ttl_utc = p.utc0;
+            m_ttl_at_start = p.ttl;
+            m_track_start_utc = p.utc0;
+            m_limit_cross_utc = 0;
+            break;
+        case PlanKind::None: break;
+    }
     return CommandResult::Ok;
 }
 
@@ -474,13 +637,15 @@ void ModeManager::coastStop(ModeEvent why) {
     c.start(mo, coastTime(mo));
     m_overlay = c;
     m_overlay_on = true;
+    m_overlay_lead = 0;
     m_hold = c.end();
     m_count = 0;
     m_index = 0;
     m_t = 0;
     m_elapsed = 0;
     m_mode = Mode::Stop;
-    event(why);
+    ++m_motion_gen;
+    if (why != ModeEvent::None) event(why);  // None: the blend while a new plan is made
 }
 
 CommandResult ModeManager::stop() {
@@ -490,6 +655,7 @@ CommandResult ModeManager::stop() {
         m_seg[m_index].stopAt(m_t);  // along the path itself
         m_count = 1;                 // drop what follows
         m_mode = Mode::Stop;
+        ++m_motion_gen;
         event(ModeEvent::Stopped);
     } else if (moving()) {
         coastStop(ModeEvent::Stopped);
@@ -550,6 +716,11 @@ bool ModeManager::targetNow(TargetPlace& out) const {
 }
 
 CommandResult ModeManager::track(const TrackTarget& t) {
+    int units = kUnbounded;
+    return startTrack(t, units);
+}
+
+CommandResult ModeManager::startTrack(const TrackTarget& t, int& units) {
     if (!m_init || !m_have_utc) return CommandResult::NotReady;
     if (!std::isfinite(t.pol_value)) return CommandResult::NotANumber;
     switch (t.kind) {
@@ -571,41 +742,20 @@ CommandResult ModeManager::track(const TrackTarget& t) {
         if (m_tracker.update(m_utc) == kin::TimeStatus::BadDate) return CommandResult::NotReady;
     TargetPlace now;
     if (!m_tracker.place(t, m_utc, now)) return CommandResult::NotReady;
-    CommandResult r = checkAngles(now.angles);
+    units -= PlanCost::kStart;
+    const CommandResult r = checkAngles(now.angles);
     if (r != CommandResult::Ok) return r;
-    const double ttl = m_tracker.timeToLimit(t, m_utc, m_lim.el_min + mountElOffset(now.angles), m_lim.hexpol_max, 0.0,
-                                             m_lim.limit_horizon_s);
-    if (ttl >= 0 && ttl < m_lim.min_track_s) return CommandResult::LimitTooSoon;
-    // Slew to where the target will be on arrival: a few fixed-point iterations on the duration.
-    const Motion mo = motionNow();
-    const Setpoint from = blendEnd(*this, mo, coastTime(mo), moving());
-    Segments seg;
-    int n = 0;
-    double T = 0;
-    TargetPlace arrive = now;
-    for (int it = 0; it < 3; ++it) {
-        if (!m_tracker.place(t, m_utc + ns(T), arrive)) return CommandResult::NotReady;
-        r = checkAngles(arrive.angles);
-        if (r != CommandResult::Ok) return r;
-        r = planTo(from, arrive.angles, seg, n);
-        if (r != CommandResult::Ok) return r;
-        T = 0;
-        for (int k = 0; k < n; ++k) T += seg[k].duration();
-    }
-    beginFromMotion();
-    install(Mode::Track, seg, n);
-    m_target = t;
-    m_ttl_search = LimitSearch();  // a search for the previous target is void
-    m_path_utc0 = m_utc;
-    m_arrive_utc = m_utc + ns(T);
-    m_arrive_place = arrive;
-    m_slew_start = n == 2 ? seg[0].duration() : 0.0;
-    m_ttl = ttl;
-    m_ttl_utc = m_utc;
-    m_ttl_at_start = ttl;
-    m_track_start_utc = m_utc;
-    m_limit_cross_utc = 0;
-    return CommandResult::Ok;
+    // The time to limit first (LimitTooSoon), then the slew to where the target will be on arrival:
+    // three fixed-point iterations on the duration.
+    m_plan = CommandPlan();
+    m_plan.kind = PlanKind::Track;
+    m_plan.track = t;
+    m_plan.utc0 = m_utc;
+    m_plan.now = now;
+    m_plan.iter = -1;
+    m_plan.ttl_search.start(t, m_utc, m_lim.el_min + mountElOffset(now.angles), m_lim.hexpol_max, 0.0, m_lim.limit_horizon_s);
+    restartPlan();
+    return runPlan(units);
 }
 
 CommandResult ModeManager::setOffsets(double daz_sky, double del, double dhexpol) {
@@ -708,21 +858,17 @@ CommandResult ModeManager::protrackAppend(const ProtrackPoint& p) {
 }
 
 CommandResult ModeManager::protrackStart() {
+    int units = kUnbounded;
+    return startProtrackStart(units);
+}
+
+CommandResult ModeManager::startProtrackStart(int& units) {
     if (!m_init || !m_have_utc) return CommandResult::NotReady;
     if (m_stack.size() < 2) return CommandResult::NotEnoughPoints;
-    const ProtrackPoint& p0 = m_stack.point(0);
-    const Motion mo = motionNow();
-    const Setpoint from = blendEnd(*this, mo, coastTime(mo), moving());
-    Segments seg;
-    int n = 0;
-    CommandResult r = planTo(from, kin::MountAngles{kin::wrap2pi(p0.az), p0.el, p0.hexpol}, seg, n);
-    if (r != CommandResult::Ok) return r;
-    double T = 0;
-    for (int k = 0; k < n; ++k) T += seg[k].duration();
-    if (m_utc + ns(T) > p0.utc_ns) return CommandResult::FirstPointTooSoon;
-    beginFromMotion();
-    install(Mode::Protrack, seg, n);
-    return CommandResult::Ok;
+    m_plan = CommandPlan();
+    m_plan.kind = PlanKind::ProtrackStart;
+    restartPlan();
+    return runPlan(units);
 }
 
 // ---- local / remote -----------------------------------------------------------------------------

@@ -82,6 +82,33 @@ protected:
 // A motion is at most three segments: lift, slew, and the final stow approach.
 using Segments = std::array<Segment, 3>;
 
+// ModeManager's planning of a path (lift if below neutral, then the jack-limited slew, checked) as a
+// job that can be resumed: the same arithmetic in the same order whatever the steps, so a plan made
+// over many ticks is bit-identical to the one made at once. Work is counted in units (one inverse
+// kinematics and its checks: kinematics/ik.hpp), never in time, so it is the same on every target.
+struct PlanWork {
+    enum class Stage : std::uint8_t { Extremes, Check, Done };
+    Stage stage = Stage::Done;
+    kin::MountAngles a, b;        // slew from a to b
+    Segments seg;
+    int n = 0;                    // segments planned (the lift, then the slew once checked)
+    Segment slew;
+    double rate = 0, acc = 0, jerk = 0;
+    int pass = 0;                 // of the at most 4 passes of the jack-limit scaling
+    int k = 0;                    // the next sample of the pass or of the check
+    double lv = 0, la = 0;        // largest leg rate and acceleration of the pass so far
+    CommandResult result = CommandResult::Ok;
+    bool done() const { return stage == Stage::Done; }
+};
+
+// Work units of the planner (PlanWork, the Star-track's time-to-limit search): what one step costs.
+struct PlanCost {
+    static constexpr int kExtremesSample = 3;  // three inverse kinematics (central differences)
+    static constexpr int kCheckSample = 2;     // inverse kinematics, u-joints and the mount frame
+    static constexpr int kLimitEval = 2;       // one time-to-limit evaluation (one or two places)
+    static constexpr int kStart = 2;           // a command's own checks at the target
+};
+
 class ModeManager {
 public:
     ModeManager(const kin::Geometry& g, const ModeLimits& lim = ModeLimits());
@@ -91,7 +118,10 @@ public:
     // While holding (not moving), hold at `actual` instead: the servo calls it when a new correction
     // set or switch moves where the same encoder readings put the mount. The mode is kept.
     void rehold(const Setpoint& actual) {
-        if (m_init && !moving()) m_hold = actual;
+        if (m_init && !moving()) {
+            m_hold = actual;
+            ++m_motion_gen;  // a plan from the old hold point starts over
+        }
     }
     bool initialised() const { return m_init; }
     // The servo's correction path (nullptr: none, the true and the mount frame are the same).
@@ -125,6 +155,26 @@ public:
     CommandResult neutral();
     CommandResult stop();
     CommandResult track(const TrackTarget& target);
+
+    // The same commands planned over ticks (docs/modes.md, "Planning over ticks"): start*() makes
+    // the checks at the target and returns their refusal at once, or begins the plan and works on
+    // it until `units` (PlanCost, decremented) is spent: Ok with planning() true while it goes on,
+    // Ok with it installed, or the plan's refusal. stepPlan() goes on with another budget and
+    // returns true when the plan is done (`result`: Ok installed, or the refusal). The one-shot
+    // calls above are start*() with kUnbounded units: the same plan, the same CommandResult. While a plan is made, a moving mount blends
+    // to a stop at the point the plan starts from (the blend a new plan begins with anyway); a
+    // change of the motion meanwhile (the supervisor's stow, a new hold point) starts the plan over
+    // from the new motion.
+    CommandResult startPreset(const kin::MountAngles& target, int& units);
+    CommandResult startNeutral(int& units);
+    CommandResult startTrack(const TrackTarget& target, int& units);
+    CommandResult startProtrackStart(int& units);
+    bool planning() const { return m_plan.kind != PlanKind::None; }
+    bool stepPlan(int& units, CommandResult& result);
+    void cancelPlan() { m_plan.kind = PlanKind::None; }
+    static constexpr int kUnbounded = 1 << 30;
+    // Work units done by the plans so far (a test's count of the bound per step).
+    std::uint64_t planUnitsDone() const { return m_plan_units; }
     // Offsets on the sky (rad): dAz * cos(El) and dEl, and hexpol (rad); ramped in smoothly.
     CommandResult setOffsets(double daz_sky, double del, double dhexpol);
     // Adds to the offsets in force (rad on the sky; the new total at most kMaxOffsetTotal): guide
@@ -188,8 +238,33 @@ public:
     // Offsets in force now (rad).
     void offsets(double& daz_sky, double& del, double& dhexpol) const;
 
+    // planTo as a resumable job: planBegin() sets it up, planStep() works until `units` is spent or
+    // the job is done (returns true; w.result, w.seg, w.n).
+    void planBegin(const Setpoint& from, const kin::MountAngles& b, PlanWork& w) const;
+    bool planStep(PlanWork& w, int& units) const;
+
 private:
-    CommandResult checkPath(const Segment& s) const;
+    enum class PlanKind : std::uint8_t { None, Preset, Neutral, Track, ProtrackStart };
+    // The command being planned over ticks.
+    struct CommandPlan {
+        PlanKind kind = PlanKind::None;
+        std::uint32_t gen = 0;     // m_motion_gen it was planned against
+        kin::MountAngles target;   // Preset
+        Setpoint from;             // where the plan starts
+        bool coasting = false;     // the mount blends to `from` while the plan is made
+        PlanWork work;
+        // Star-track: the target, its place now, the time-to-limit search, the arrival iterations.
+        TrackTarget track;
+        std::int64_t utc0 = 0;     // UTC of the command (the place and the time to limit are for it)
+        TargetPlace now, arrive;
+        double ttl = -1;
+        LimitSearch ttl_search;
+        int iter = 0;              // arrival iteration (3), -1 while the time to limit is searched
+        double T = 0;              // path duration of the last iteration (s)
+    };
+    void restartPlan();
+    CommandResult runPlan(int& units);
+    CommandResult beginArrival();
     CommandResult checkAngles(const kin::MountAngles& m) const;
     // Where a new plan starts: the end of a blend from the current motion, which is kept as overlay.
     Setpoint beginFromMotion();
@@ -228,6 +303,10 @@ private:
     // Blend from the motion in progress when the plan started (its remaining displacement).
     Coast m_overlay;
     bool m_overlay_on = false;
+    double m_overlay_lead = 0;      // overlay time at the plan's start (s): it began while planning
+    std::uint32_t m_motion_gen = 0; // changes whenever the motion is replaced (a plan's check)
+    CommandPlan m_plan;
+    std::uint64_t m_plan_units = 0;
 
     // Time and astrometry.
     std::int64_t m_utc = 0;
