@@ -131,47 +131,114 @@ CommandClass classOf(Command::Kind k) {
 }
 }  // namespace
 
-// A command passes the mode manager's permission and the supervisor's word, then goes to the
-// mode manager (motion), the reset sequence or the correction switches.
-CommandResult Controller::execute(const Command& cmd) {
+CommandResult Controller::admit(const Command& cmd) const {
     const CommandResult r = m_modes.permit(cmd.source, classOf(cmd.kind));
     if (r != CommandResult::Ok) return r;
-    if (!safetyPermits(cmd)) return CommandResult::SafetyRefused;
+    return safetyPermits(cmd) ? CommandResult::Ok : CommandResult::SafetyRefused;
+}
+
+CommandResult Controller::execute(const Command& cmd) {
+    int units = ModeManager::kUnbounded;
+    (void)stepPlanned(units);  // the command before it first, as in the queue
+    const CommandResult r = start(cmd, units);
+    if (m_modes.planning()) {  // cannot be: the budget is unbounded
+        m_modes.cancelPlan();
+        return CommandResult::NotReady;
+    }
+    return r;
+}
+
+// A command passes the mode manager's permission and the supervisor's word, then goes to the
+// mode manager (motion: planned within `units`), the reset sequence or the correction switches.
+CommandResult Controller::start(const Command& cmd, int& units) {
+    const CommandResult r = admit(cmd);
+    units -= 1;  // a command's own bookkeeping; the plans count theirs (PlanCost)
+    if (r != CommandResult::Ok) return r;
     TrackTarget t;
     t.pol = cmd.pol;
     t.pol_value = cmd.pol_value;
     switch (cmd.kind) {
-        case Command::Kind::Preset: return m_modes.preset(kin::MountAngles{cmd.az, cmd.el, cmd.hexpol});
+        case Command::Kind::Preset: return m_modes.startPreset(kin::MountAngles{cmd.az, cmd.el, cmd.hexpol}, units);
         case Command::Kind::Stow: return m_modes.stow();
         case Command::Kind::Stop: return m_modes.stop();
-        case Command::Kind::Neutral: return m_modes.neutral();
+        case Command::Kind::Neutral: return m_modes.startNeutral(units);
         case Command::Kind::TrackRaDec:
             t.kind = TargetKind::RaDec;
             t.star = kin::Star{cmd.ra, cmd.dec, cmd.pmra_masyr, cmd.pmdec_masyr, cmd.parallax_mas, cmd.rv_kms};
-            return m_modes.track(t);
+            return m_modes.startTrack(t, units);
         case Command::Kind::TrackHaDec:
             t.kind = TargetKind::HaDec;
             t.ha = cmd.ha;
             t.dec = cmd.dec;
-            return m_modes.track(t);
+            return m_modes.startTrack(t, units);
         case Command::Kind::TrackAzEl:
             t.kind = TargetKind::AzEl;
             t.az = cmd.az;
             t.el = cmd.el;
-            return m_modes.track(t);
+            return m_modes.startTrack(t, units);
         case Command::Kind::Offsets: return m_modes.setOffsets(cmd.az, cmd.el, cmd.hexpol);
         case Command::Kind::OffsetsAdd: return m_modes.addOffsets(cmd.az, cmd.el);
         case Command::Kind::Sync: return executeSync(cmd, t);
         case Command::Kind::ProtrackClear: return m_modes.protrackClear();
         case Command::Kind::ProtrackAppend:
+            units -= PlanCost::kStart;  // two inverse kinematics
             return m_modes.protrackAppend(ProtrackPoint{cmd.utc_ns, cmd.az, cmd.el, cmd.hexpol});
-        case Command::Kind::ProtrackStart: return m_modes.protrackStart();
+        case Command::Kind::ProtrackStart: return m_modes.startProtrackStart(units);
         case Command::Kind::SetLocal: return m_modes.setControl(cmd.source, Source::Local);
         case Command::Kind::SetRemote: return m_modes.setControl(cmd.source, Source::Remote);
         case Command::Kind::Reset: return executeReset(cmd);
         case Command::Kind::Corrections: return executeCorrections(cmd);
     }
     return CommandResult::BadArgument;
+}
+
+void Controller::complete(const Command& cmd, CommandResult r) {
+    m_last_result = r;
+    m_last_id = cmd.id;
+    ++m_taken;
+    if (r != CommandResult::Ok) ++m_rejected;
+    m_done[m_done_next] = Done{cmd.id, r};
+    m_done_next = (m_done_next + 1) % kResults;
+    if (m_done_count < kResults) ++m_done_count;
+}
+
+bool Controller::resultFor(std::uint32_t id, CommandResult& r) const {
+    for (std::size_t k = 1; k <= m_done_count; ++k) {  // newest first
+        const Done& d = m_done[(m_done_next + kResults - k) % kResults];
+        if (d.id == id) {
+            r = d.result;
+            return true;
+        }
+    }
+    return false;
+}
+
+bool Controller::stepPlanned(int& units) {
+    if (!m_modes.planning()) return true;
+    // The permission and the supervisor's word as of this tick: either may have changed.
+    CommandResult r = admit(m_planned);
+    if (r != CommandResult::Ok) {
+        m_modes.cancelPlan();
+        complete(m_planned, r);
+        return true;
+    }
+    if (!m_modes.stepPlan(units, r)) return false;
+    complete(m_planned, r);
+    return true;
+}
+
+void Controller::takeCommands(int units) {
+    if (!stepPlanned(units)) return;  // still planning: the queue waits
+    CommandResult r = CommandResult::Ok;
+    Command cmd;
+    while (units > 0 && m_queue.pop(cmd)) {
+        r = start(cmd, units);
+        if (m_modes.planning()) {
+            m_planned = cmd;
+            return;
+        }
+        complete(cmd, r);
+    }
 }
 
 // The supervisor's word on motion: stow/stop always (but in e-stop), others not during a hold.
@@ -240,14 +307,8 @@ void Controller::taskComms(void* p) {
     if (phase == 57 || phase == 157) c->m_modes.pumpAstrometry();
     if (phase == 107) c->m_modes.updateTimeToLimit();
     else c->m_modes.stepTimeToLimit();
-    Command cmd;
-    while (c->m_queue.pop(cmd)) {
-        const CommandResult r = c->execute(cmd);
-        c->m_last_result = r;
-        c->m_last_id = cmd.id;
-        ++c->m_taken;
-        if (r != CommandResult::Ok) ++c->m_rejected;
-    }
+    const bool busy = phase == 7 || phase == 57 || phase == 107 || phase == 157;
+    c->takeCommands(busy ? kCommandUnitsBusyTick : kCommandUnitsPerTick);
 }
 
 void Controller::taskSlow(void* p) { static_cast<Controller*>(p)->m_servo.slowUpdate(); }

@@ -82,13 +82,25 @@ public:
     // after the setpoints left (fw::Acu::transmit); without it the collecting tick computes it.
     void runBackground() { m_modes.runBackground(); }
     bool submit(const Command& c);       // false when the queue is full
+    // A command is done when its plan is installed or refused (docs/modes.md, "Planning over
+    // ticks"): lastResult, lastResultId, commandsTaken and resultFor change then, not when it leaves
+    // the queue. A queued command waits while the one before it is planned.
     CommandResult lastResult() const { return m_last_result; }
     std::uint32_t lastResultId() const { return m_last_id; }
     std::uint32_t commandsRejected() const { return m_rejected; }
     std::uint32_t commandsTaken() const { return m_taken; }
+    // The result of the command with this id among the last kResults done (false: not done yet).
+    bool resultFor(std::uint32_t id, CommandResult& r) const;
+    static constexpr std::size_t kResults = 16;
+    // A command waits in the queue or is being planned.
+    bool commandPending() const { return m_queue.size() > 0 || m_modes.planning(); }
+    // Work units (PlanCost) the comms task spends on commands in one tick, and in the ticks that
+    // also run the 1 Hz astrometry (phases 7, 57, 107, 157 of the second: docs/scheduler.md).
+    static constexpr int kCommandUnitsPerTick = 12;
+    static constexpr int kCommandUnitsBusyTick = 0;
     // Replaces Devices::clock (UTC for Star-track and Protrack); nullptr: none.
     void setClock(hal::Clock* clock) { m_dev.clock = clock; }
-    // Applies one command now (what the comms task does with each queued command).
+    // Applies one command now, its plan made at once (a plan in progress is finished first).
     CommandResult execute(const Command& c);
 
     const Servo& servo() const { return m_servo; }
@@ -108,6 +120,15 @@ public:
 private:
     // The stages of execute: the supervisor's word, and the commands that are more than one call.
     [[nodiscard]] bool safetyPermits(const Command& cmd) const;
+    // The permission and the supervisor's word (Ok, or the refusal).
+    CommandResult admit(const Command& cmd) const;
+    // execute() within a budget of work units: the result, or Ok with the plan going on (planning()).
+    CommandResult start(const Command& cmd, int& units);
+    // The comms task's share: the plan in progress, then queued commands, within `units`.
+    void takeCommands(int units);
+    // The plan in progress within `units`: true when there is none (any more).
+    bool stepPlanned(int& units);
+    void complete(const Command& cmd, CommandResult r);
     CommandResult executeSync(const Command& cmd, TrackTarget& t);
     CommandResult executeReset(const Command& cmd);
     CommandResult executeCorrections(const Command& cmd);
@@ -145,6 +166,14 @@ private:
     TelemetryRing m_telemetry;
     SkyTime m_sky;
     Ring<Command, 16> m_queue;
+    Command m_planned;  // the command being planned (ModeManager::planning())
+    struct Done {
+        std::uint32_t id;
+        CommandResult result;
+    };
+    std::array<Done, kResults> m_done{};
+    std::size_t m_done_next = 0;
+    std::size_t m_done_count = 0;
     CommandResult m_last_result = CommandResult::Ok;
     std::uint32_t m_rejected = 0;
     std::uint32_t m_taken = 0;

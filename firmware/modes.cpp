@@ -530,6 +530,12 @@ CommandResult ModeManager::runPlan(int& units) {
     CommandResult r = CommandResult::Ok;
     if (p.kind == PlanKind::Track) {
         while (!done && units > 0) {
+            if (p.iter == -2) {  // waiting for the first apparent place (no work meanwhile)
+                if (!m_tracker.ready()) break;
+                r = beginTrack(units);
+                done = r != CommandResult::Ok;
+                continue;
+            }
             if (p.iter < 0) {  // the time-to-limit search at the command's UTC
                 const int evals = p.ttl_search.evaluations();
                 const int n = units / PlanCost::kLimitEval > 0 ? units / PlanCost::kLimitEval : 1;
@@ -738,24 +744,39 @@ CommandResult ModeManager::startTrack(const TrackTarget& t, int& units) {
             if (!std::isfinite(t.az) || !std::isfinite(t.el)) return CommandResult::NotANumber;
             break;
     }
+    // No apparent place yet: planned over ticks, the first one is the background's job (its
+    // collect at phase 57 or 157 of the second); at once, it is computed here.
+    const bool over_ticks = units < kUnbounded / 2;
     if (!m_tracker.ready() || std::llabs(m_utc - m_tracker.updateUtcNs()) > 2 * kin::kNsPerSecond)
-        if (m_tracker.update(m_utc) == kin::TimeStatus::BadDate) return CommandResult::NotReady;
-    TargetPlace now;
-    if (!m_tracker.place(t, m_utc, now)) return CommandResult::NotReady;
-    units -= PlanCost::kStart;
-    const CommandResult r = checkAngles(now.angles);
-    if (r != CommandResult::Ok) return r;
-    // The time to limit first (LimitTooSoon), then the slew to where the target will be on arrival:
-    // three fixed-point iterations on the duration.
+        if (m_tracker.update(m_utc, over_ticks) == kin::TimeStatus::BadDate) return CommandResult::NotReady;
     m_plan = CommandPlan();
     m_plan.kind = PlanKind::Track;
     m_plan.track = t;
-    m_plan.utc0 = m_utc;
-    m_plan.now = now;
-    m_plan.iter = -1;
-    m_plan.ttl_search.start(t, m_utc, m_lim.el_min + mountElOffset(now.angles), m_lim.hexpol_max, 0.0, m_lim.limit_horizon_s);
+    m_plan.iter = -2;
+    if (m_tracker.ready()) {
+        const CommandResult r = beginTrack(units);
+        if (r != CommandResult::Ok) {
+            m_plan.kind = PlanKind::None;
+            return r;
+        }
+    }
     restartPlan();
     return runPlan(units);
+}
+
+// The target's place now and its checks, then the time to limit first (LimitTooSoon), then the slew
+// to where the target will be on arrival: three fixed-point iterations on the duration.
+CommandResult ModeManager::beginTrack(int& units) {
+    CommandPlan& p = m_plan;
+    if (!m_tracker.place(p.track, m_utc, p.now)) return CommandResult::NotReady;
+    units -= PlanCost::kStart;
+    const CommandResult r = checkAngles(p.now.angles);
+    if (r != CommandResult::Ok) return r;
+    p.utc0 = m_utc;
+    p.iter = -1;
+    p.ttl_search.start(p.track, m_utc, m_lim.el_min + mountElOffset(p.now.angles), m_lim.hexpol_max, 0.0,
+                       m_lim.limit_horizon_s);
+    return CommandResult::Ok;
 }
 
 CommandResult ModeManager::setOffsets(double daz_sky, double del, double dhexpol) {

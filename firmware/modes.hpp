@@ -105,8 +105,10 @@ struct PlanWork {
 struct PlanCost {
     static constexpr int kExtremesSample = 3;  // three inverse kinematics (central differences)
     static constexpr int kCheckSample = 2;     // inverse kinematics, u-joints and the mount frame
-    static constexpr int kLimitEval = 2;       // one time-to-limit evaluation (one or two places)
+    static constexpr int kLimitEval = 4;       // one time-to-limit evaluation (one or two apparent places)
     static constexpr int kStart = 2;           // a command's own checks at the target
+    // A path's plan at most (4 passes and the check, `samples` + 1 instants each).
+    static constexpr int pathMax(int samples) { return (samples + 1) * (4 * kExtremesSample + kCheckSample); }
 };
 
 class ModeManager {
@@ -259,12 +261,13 @@ private:
         TargetPlace now, arrive;
         double ttl = -1;
         LimitSearch ttl_search;
-        int iter = 0;              // arrival iteration (3), -1 while the time to limit is searched
+        int iter = 0;              // arrival iteration (3); -1: the time to limit; -2: waiting for the apparent place
         double T = 0;              // path duration of the last iteration (s)
     };
     void restartPlan();
     CommandResult runPlan(int& units);
     CommandResult beginArrival();
+    CommandResult beginTrack(int& units);
     CommandResult checkAngles(const kin::MountAngles& m) const;
     // Where a new plan starts: the end of a blend from the current motion, which is kept as overlay.
     Setpoint beginFromMotion();

@@ -16,9 +16,17 @@ std::size_t put(char* buf, std::size_t cap, const char* text) {
 }
 }  // namespace
 
+std::uint32_t ControllerBackend::nextId() {
+    m_seq = (m_seq + 1) & 0x7FFFFFFFu;
+    return kIdBase | m_seq;
+}
+
 bool ControllerBackend::submit(const Command& c, Inflight who) {
     if (m_inflight != Inflight::None) return false;
-    if (!m_ctrl.submit(c)) return false;
+    Command cmd = c;
+    cmd.id = nextId();
+    if (!m_ctrl.submit(cmd)) return false;
+    m_id = cmd.id;
     m_inflight = who;
     m_taken = false;
     return true;
@@ -128,6 +136,7 @@ Exec ControllerBackend::execute(const Request& r, char* reply, std::size_t cap) 
             Command clear;
             clear.kind = Command::Kind::ProtrackClear;
             clear.source = Source::Remote;
+            clear.id = nextId();
             if (m_inflight != Inflight::None || !m_ctrl.submit(clear)) return Exec::Busy;
         }
             [[fallthrough]];
@@ -170,13 +179,14 @@ Exec ControllerBackend::execute(const Request& r, char* reply, std::size_t cap) 
 }
 
 void ControllerBackend::afterTick() {
-    if (m_inflight != Inflight::None && !m_taken) {
-        // One command in the queue and the comms task runs every tick: it has been taken now.
+    CommandResult r = CommandResult::Ok;
+    if (m_inflight != Inflight::None && !m_taken && m_ctrl.resultFor(m_id, r)) {
+        // Done: its plan installed or refused (a motion command may take several ticks).
         if (m_inflight == Inflight::Internal) {
-            m_internal_result = m_ctrl.lastResult();
+            m_internal_result = r;
             m_inflight = Inflight::None;
         } else {
-            m_result = m_ctrl.lastResult();
+            m_result = r;
             m_taken = true;
         }
     }

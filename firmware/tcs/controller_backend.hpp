@@ -1,5 +1,6 @@
 // The ICD backend on fw::Controller: maps requests onto fw::Command (one in the controller's queue at
-// a time, its CommandResult becomes the reply), settings (corrections, DUT1, site) and the status.
+// a time; its CommandResult, once the controller has planned it, becomes the reply), settings
+// (corrections, DUT1, site) and the status.
 #pragma once
 #include <cstdint>
 #include "firmware/controller.hpp"
@@ -21,8 +22,9 @@ public:
     // The newest record; track = controller in Track / Protrack, onsource within 1 arcsec once joined.
     void status(StatusSnapshot& out) override;
 
-    // Call after every controller tick: takes the result of the command in flight (the comms task
-    // ran in that tick) and keeps the newest telemetry record (drains the controller's ring).
+    // Call after every controller tick: takes the result of the command in flight once the controller
+    // has done it (Controller::resultFor: a motion command's plan takes ticks, docs/icd.md) and keeps
+    // the newest telemetry record (drains the controller's ring).
     void afterTick();
     // A command from the ACU itself (hexsim serve's emulated tracking): false while another is in flight.
     bool submitInternal(const Command& c);
@@ -51,11 +53,16 @@ private:
     Controller& m_ctrl;
     enum class Inflight : std::uint8_t { None, Client, Internal };
     bool submit(const Command& c, Inflight who);
+    // Ids of the backend's commands: the top bit set (the ACU's own are small numbers).
+    static constexpr std::uint32_t kIdBase = 0x80000000u;
+    std::uint32_t nextId();
     Exec applySetting(const Request& r, char* reply, std::size_t cap);
     Exec info(char* reply, std::size_t cap);
 
     Inflight m_inflight = Inflight::None;
     bool m_taken = false;
+    std::uint32_t m_id = 0;     // of the command in flight
+    std::uint32_t m_seq = 0;
     Request m_req;              // the client's command in flight (for the reply)
     CommandResult m_result = CommandResult::Ok;
     CommandResult m_internal_result = CommandResult::Ok;

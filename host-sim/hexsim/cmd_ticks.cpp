@@ -220,7 +220,7 @@ bool runTicks(const sim::Scenario& sc, std::uint64_t total_ticks, const std::str
             const sim::ScenarioStep& st = sc.steps[next];
             const bool due = st.timing == sim::ScenarioStep::Timing::At
                                  ? now + 1e-9 >= rep_start_s + st.time_s
-                                 : (!ctrl.modes().moving() && now + 1e-9 >= motion_end_s + st.time_s);
+                                 : (!ctrl.modes().moving() && !ctrl.commandPending() && now + 1e-9 >= motion_end_s + st.time_s);
             if (!due) break;
             ++next;
             if (st.kind == sim::ScenarioStep::Kind::Wind) {
@@ -264,7 +264,7 @@ bool runTicks(const sim::Scenario& sc, std::uint64_t total_ticks, const std::str
                 astro = true;
             }
         if (!astro) r.rest.add(exec_ns);
-        if (was_moving && !ctrl.modes().moving()) {
+        if (was_moving && !ctrl.modes().moving() && !ctrl.commandPending()) {
             motion_end_s = board.timeS();
             was_moving = false;
         }

@@ -232,7 +232,7 @@ RunResult runScenario(SimBoard& board, const Scenario& sc, const RunOptions& opt
         while (next < sc.steps.size()) {
             const ScenarioStep& st = sc.steps[next];
             bool due = st.timing == ScenarioStep::Timing::At ? now + 1e-9 >= st.time_s
-                                                             : (!ctrl.modes().moving() && now + 1e-9 >= motion_end_s + st.time_s);
+                                                             : (!ctrl.modes().moving() && !ctrl.commandPending() && now + 1e-9 >= motion_end_s + st.time_s);
             if (!due) break;
             closePhase(now);
             cur = PhaseStats();
@@ -295,7 +295,7 @@ RunResult runScenario(SimBoard& board, const Scenario& sc, const RunOptions& opt
         }
         const fw::ServoState& s = ctrl.servo().state();
         // Motion end: the mode manager has no path left.
-        if (was_moving && !ctrl.modes().moving()) { motion_end_s = board.timeS(); was_moving = false; }
+        if (was_moving && !ctrl.modes().moving() && !ctrl.commandPending()) { motion_end_s = board.timeS(); was_moving = false; }
         const Truth& t = board.truth();
         for (int i = 0; i < 6; ++i) {
             cur.max_speed_mps = std::fmax(cur.max_speed_mps, std::fabs(t.speed[i]));

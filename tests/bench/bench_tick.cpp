@@ -52,13 +52,13 @@ void tickBench(benchmark::State& state, TickCase what) {
         for (int k = 0; k < 200 * 200 && !(ctrl.modes().mode() == fw::Mode::Track && !ctrl.modes().joining()); ++k) b.step();
     } else {
         ctrl.submit(presetCmd(30, 80, 0));
-        for (int k = 0; k < 200 * 200 && ctrl.modes().moving(); ++k) b.step();
+        for (int k = 0; k < 200 * 200 && (ctrl.modes().moving() || ctrl.commandPending()); ++k) b.step();
     }
     fw::TelemetryRecord rec;
     std::uint32_t tick = b.tick();
     double worst = 0;
     for (auto _ : state) {
-        if (what == TickCase::Slew && !ctrl.modes().moving()) ctrl.submit(targets[next++ % 2]);
+        if (what == TickCase::Slew && !(ctrl.modes().moving() || ctrl.commandPending())) ctrl.submit(targets[next++ % 2]);
         ctrl.runTick(tick++);
         const double ns = static_cast<double>(ctrl.scheduler().stats().last_tick_exec_ns);
         for (auto& p : b.plants()) p.step();

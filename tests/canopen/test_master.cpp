@@ -434,7 +434,7 @@ TEST(CanopenClosedLoop, PresetAndStowOverCanopenMatchTheDirectPath) {
     b.step();
     testsupport::AllocationScope scope;
     double vmax = 0;
-    for (int n = 0; b.ctrl->modes().moving() && n < 300 * 200; ++n) {
+    for (int n = 0; (b.ctrl->modes().moving() || b.ctrl->commandPending()) && n < 300 * 200; ++n) {
         b.step();
         for (auto& p : b.plants.p) vmax = std::fmax(vmax, std::fabs(p.velocityMps()));
     }
@@ -454,7 +454,7 @@ TEST(CanopenClosedLoop, PresetAndStowOverCanopenMatchTheDirectPath) {
     CHECK(direct.init());
     CHECK(direct.controller().submit(preset(200, 50, 10)));
     direct.step();
-    for (int n = 0; direct.controller().modes().moving() && n < 300 * 200; ++n) direct.step();
+    for (int n = 0; (direct.controller().modes().moving() || direct.controller().commandPending()) && n < 300 * 200; ++n) direct.step();
     for (int n = 0; n < 400; ++n) direct.step();
     for (int i = 0; i < 6; ++i)
         DOUBLES_EQUAL(direct.plants()[static_cast<std::size_t>(i)].lengthM(), b.plants.p[static_cast<std::size_t>(i)].lengthM(), 2e-6);
@@ -463,7 +463,7 @@ TEST(CanopenClosedLoop, PresetAndStowOverCanopenMatchTheDirectPath) {
     stow.kind = fw::Command::Kind::Stow;
     CHECK(b.ctrl->submit(stow));
     b.step();
-    for (int n = 0; b.ctrl->modes().moving() && n < 400 * 200; ++n) b.step();
+    for (int n = 0; (b.ctrl->modes().moving() || b.ctrl->commandPending()) && n < 400 * 200; ++n) b.step();
     for (int n = 0; n < 200; ++n) b.step();
     for (auto& p : b.plants.p) DOUBLES_EQUAL(2.8, p.lengthM(), 1e-3);
 }

@@ -15,7 +15,7 @@ void presetToEl60(sim::SimBoard& b, double az_deg, int settle_ticks) {
     c.el = 60 * kin::kDeg;
     b.controller().submit(c);
     b.step();
-    for (int n = 0; b.controller().modes().moving() && n < 200 * 200; ++n) b.step();
+    for (int n = 0; (b.controller().modes().moving() || b.controller().commandPending()) && n < 200 * 200; ++n) b.step();
     for (int k = 0; k < settle_ticks; ++k) b.step();
 }
 }  // namespace
@@ -140,7 +140,7 @@ TEST(CorrServoCache, WindupTermFollowsTheCommandedRates) {
     CHECK(b.controller().modes().moving());
     // daz_model = xi sec El with xi = WA cos El: WA on the sky's Az axis.
     DOUBLES_EQUAL(20.0, servo.state().corrections.daz_model / kin::kArcsec, 0.1);
-    for (int n = 0; b.controller().modes().moving() && n < 200 * 200; ++n) b.step();
+    for (int n = 0; (b.controller().modes().moving() || b.controller().commandPending()) && n < 200 * 200; ++n) b.step();
     for (int k = 0; k < 100; ++k) b.step();
     DOUBLES_EQUAL(0.0, servo.state().corrections.daz_model / kin::kArcsec, 1e-6);
 }

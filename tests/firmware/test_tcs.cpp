@@ -451,9 +451,10 @@ TEST(TcsServer, SubscriptionStreamsAtItsRate) {
 
 TEST_GROUP(TcsController) {};
 
-// A PRESET arriving before tick k is taken by tick k's comms task and moves the setpoints in tick k+1:
-// one tick (5 ms) from the poll that read it. The reply carries the controller's result.
-TEST(TcsController, PresetReachesTheSetpointsWithinOneTick) {
+// A PRESET is planned over ticks (docs/icd.md, "Reply latency"): the reply, with the controller's
+// result, comes when the plan is installed, and the setpoints move in the next tick; all within the
+// plan's bound of work units at the comms task's units a tick.
+TEST(TcsController, PresetIsRepliedWhenItsPlanIsInstalledAndMovesTheNextTick) {
     sim::SimConfig cfg;
     cfg.start_stowed = false;
     cfg.real_cpu_timer = false;
@@ -472,18 +473,26 @@ TEST(TcsController, PresetReachesTheSetpointsWithinOneTick) {
     io.c[s].in = "PRESET 90 80 0\n";
     const std::uint32_t arrival = board.tick();
     tcs.poll(static_cast<std::int64_t>(board.tick()) * fw::kTickNs);
-    std::uint32_t changed = 0;
-    for (int k = 0; k < 5 && !changed; ++k) {
+    // The plan's work at most: 4 passes and the check of 49 samples, the target's checks; at the
+    // comms task's units a tick, and the ticks of the 1 Hz astrometry that plan nothing.
+    const int units = fw::PlanCost::pathMax(fw::ModeLimits().path_samples) + fw::PlanCost::kStart + 1;
+    const int max_ticks = (units + fw::Controller::kCommandUnitsPerTick - 1) / fw::Controller::kCommandUnitsPerTick + 2;
+    std::uint32_t changed = 0, replied = 0;
+    for (int k = 0; k < max_ticks + 2 && !changed; ++k) {
         board.step();
         be.afterTick();
         const fw::ServoState& st = board.controller().servo().state();
-        bool moved = false;
-        for (int i = 0; i < 6; ++i) moved |= std::fabs(st.command[i] - before.command[i]) > 1e-9;
+        // The setpoint (the servo's velocity command also follows the settling loop at rest).
+        const bool moved = std::fabs(st.commanded.az - before.commanded.az) + std::fabs(st.commanded.el - before.commanded.el) > 1e-12;
         if (moved) changed = board.tick();
+        tcs.poll(static_cast<std::int64_t>(board.tick()) * fw::kTickNs);
+        if (!replied && io.c[s].out.find("\r\n") != std::string::npos) replied = board.tick();
     }
+    CHECK(replied > 0);
     CHECK(changed > 0);
-    CHECK(changed - arrival <= 2);  // step() counts the tick after it ran: tick k+1 ran -> tick() = k+2
-    tcs.poll(static_cast<std::int64_t>(board.tick()) * fw::kTickNs);
+    CHECK(replied - arrival > 2);                 // the plan took ticks, the reply waited for it
+    CHECK(changed - arrival <= static_cast<std::uint32_t>(max_ticks) + 1);
+    CHECK(changed == replied + 1);                // installed in the reply's tick, the setpoints move in the next
     auto l = io.lines(s);
     LONGS_EQUAL(1, l.size());
     STRCMP_EQUAL("OK PRESET 90.0000000 80.0000000 0.0000000", l[0].c_str());
@@ -538,10 +547,18 @@ TEST(TcsController, StatusSaysWhatTracksAndWhenOnSource) {
     CHECK(parse("TRACK AZEL 100 80", r, e));
     char reply[kMaxReply];
     CHECK(be.execute(r, reply, sizeof reply) == Exec::Pending);
-    board.step();
-    be.afterTick();
-    CHECK(be.completed(reply, sizeof reply));
+    bool done = false;
+    for (int k = 0; k < 400 && !done; ++k) {  // the plan takes ticks (2 s at most here)
+        board.step();
+        be.afterTick();
+        done = be.completed(reply, sizeof reply);
+    }
+    CHECK(done);
     STRCMP_EQUAL("OK TRACK\r\n", reply);
+    for (int k = 0; k < 20; ++k) {  // the next telemetry record (10 Hz), which the status reads
+        board.step();
+        be.afterTick();
+    }
     be.status(st);
     STRCMP_EQUAL("controller", st.track);
     CHECK_FALSE(st.on_source);  // still joining the track
@@ -667,7 +684,7 @@ std::string icd(RemoteBoard& rb, ControllerBackend& be, const char* line) {
     if (!parse(line, r, e)) return std::string("parse: ") + e.reason;
     char reply[kMaxReply] = {};
     Exec x = be.execute(r, reply, sizeof reply);
-    for (int k = 0; k < 5 && x == Exec::Pending; ++k) {
+    for (int k = 0; k < 400 && x == Exec::Pending; ++k) {  // a plan takes ticks: 2 s at most
         rb.board->step();
         be.afterTick();
         if (be.completed(reply, sizeof reply)) x = Exec::Done;
@@ -742,7 +759,7 @@ TEST(TcsController, InfoAndSiteRefusedWhileMoving) {
     STRNCMP_EQUAL("ERR 50 SITE refused: the mount is moving", icd(rb, be, "SITE 51.47 0 39.1").c_str(), 40);
     STRNCMP_EQUAL("OK INFO site=19.5360000,-155.5760000,3396.0", icd(rb, be, "INFO").c_str(), 43);
     STRCMP_EQUAL("OK STOP", icd(rb, be, "STOP").c_str());
-    for (int k = 0; k < 4000 && rb.board->controller().modes().moving(); ++k) {
+    for (int k = 0; k < 4000 && (rb.board->controller().modes().moving() || rb.board->controller().commandPending()); ++k) {
         rb.board->step();
         be.afterTick();
     }

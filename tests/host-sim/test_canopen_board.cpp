@@ -81,7 +81,7 @@ TEST(SimCanopenBoard, TrackingOverTheBusIsCompensatedForItsDelays) {
     c.dec = 10 * kin::kDeg;
     CHECK(b.controller().submit(c));
     int k = 0;
-    for (b.step(); b.controller().modes().joining() && k < 200 * 300; ++k) b.step();
+    for (b.step(); (b.controller().modes().joining() || b.controller().commandPending()) && k < 200 * 300; ++k) b.step();
     for (k = 0; k < 200; ++k) b.step();  // 1 s after the join, as the scenario summaries score
     CHECK(b.controller().modes().mode() == fw::Mode::Track);
     CHECK_FALSE(b.controller().modes().joining());

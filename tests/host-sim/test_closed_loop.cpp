@@ -21,7 +21,7 @@ fw::Command preset(double az_deg, double el_deg, double hp_deg) {
 double runUntilArrived(SimBoard& b, double cap_s) {
     double vmax = 0;
     b.step();  // the command is taken by the comms task
-    for (int n = 0; b.controller().modes().moving() && n < cap_s * 200; ++n) {
+    for (int n = 0; (b.controller().modes().moving() || b.controller().commandPending()) && n < cap_s * 200; ++n) {
         b.step();
         for (double v : b.truth().speed) vmax = std::fmax(vmax, std::fabs(v));
     }
@@ -103,7 +103,7 @@ TEST(SimClosedLoop, CoordinatedSaturationKeepsThePointingOnItsPath) {
     int saturated = 0;
     double worst = 0, vmax = 0;
     b.step();
-    for (int k = 0; b.controller().modes().moving() && k < 200 * 300; ++k) {
+    for (int k = 0; (b.controller().modes().moving() || b.controller().commandPending()) && k < 200 * 300; ++k) {
         b.step();
         const fw::ServoState& s = b.controller().servo().state();
         for (double v : b.truth().speed) vmax = std::fmax(vmax, std::fabs(v));

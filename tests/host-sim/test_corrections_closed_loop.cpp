@@ -46,7 +46,7 @@ kin::Vec3 presetAndSettle(SimBoard& b, int max_s = 200) {
     c.hexpol = 10 * kin::kDeg;
     b.controller().submit(c);
     b.step();
-    for (int n = 0; b.controller().modes().moving() && n < 200 * max_s; ++n) b.step();
+    for (int n = 0; (b.controller().modes().moving() || b.controller().commandPending()) && n < 200 * max_s; ++n) b.step();
     for (int n = 0; n < 400; ++n) b.step();
     return kin::directionFromAzEl(b.truth().angles.az, b.truth().angles.el);
 }

@@ -119,7 +119,7 @@ TEST(SimModesClosedLoop, SixtyDegreePresetArrivesAndSettles) {
     b.step();
     double vmax = 0, skymax = 0;
     kin::Vec3 prev = kin::directionFromAzEl(b.truth().angles.az, b.truth().angles.el);
-    for (int k = 0; k < 200 * 400 && b.controller().modes().moving(); ++k) {
+    for (int k = 0; k < 200 * 400 && (b.controller().modes().moving() || b.controller().commandPending()); ++k) {
         b.step();
         for (double v : b.truth().speed) vmax = std::fmax(vmax, std::fabs(v));
         const kin::Vec3 p = kin::directionFromAzEl(b.truth().angles.az, b.truth().angles.el);

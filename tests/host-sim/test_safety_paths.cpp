@@ -22,7 +22,7 @@ fw::CommandResult command(SimBoard& b, fw::Command c) {
     static std::uint32_t id = 100;
     c.id = ++id;
     CHECK(b.controller().submit(c));
-    for (int k = 0; k < 3 && b.controller().lastResultId() != c.id; ++k) b.step();
+    for (int k = 0; k < 400 && b.controller().lastResultId() != c.id; ++k) b.step();  // a plan takes ticks
     CHECK_EQUAL(c.id, b.controller().lastResultId());
     return b.controller().lastResult();
 }
@@ -119,7 +119,7 @@ TEST(SafetyPaths, OpticalModeTargetWhoseMountElIsBelowThirtyIsRefusedAtCommandTi
     // A true El whose mount El is 0.05 deg above the limit: accepted, reached, no fault on the way.
     const kin::MountAngles ok = deg(180, 30.05 + del / kin::kDeg + 0.05, 0);
     CHECK(command(b, preset(ok)) == fw::CommandResult::Ok);
-    for (int k = 0; k < 200 * 400 && b.controller().modes().moving(); ++k) b.step();
+    for (int k = 0; k < 200 * 400 && (b.controller().modes().moving() || b.controller().commandPending()); ++k) b.step();
     steps(b, 2.0);
     CHECK_FALSE(b.controller().modes().moving());
     CHECK_EQUAL(0u, b.controller().safetyOutput().latched);
