@@ -129,6 +129,11 @@ CommandClass classOf(Command::Kind k) {
         default: return CommandClass::Motion;
     }
 }
+// The commands whose plan is made over ticks (ModeManager::start*).
+bool isPlanned(Command::Kind k) {
+    return k == Command::Kind::Preset || k == Command::Kind::Neutral || k == Command::Kind::TrackRaDec ||
+           k == Command::Kind::TrackHaDec || k == Command::Kind::TrackAzEl || k == Command::Kind::ProtrackStart;
+}
 }  // namespace
 
 CommandResult Controller::admit(const Command& cmd) const {
@@ -232,7 +237,11 @@ void Controller::takeCommands(int units) {
     CommandResult r = CommandResult::Ok;
     Command cmd;
     while (units > 0 && m_queue.pop(cmd)) {
-        r = start(cmd, units);
+        // A motion command's tick makes its checks at the target; its plan's steps begin in the next.
+        const bool plans = isPlanned(cmd.kind);
+        int u = plans ? 0 : units;
+        r = start(cmd, u);
+        units = plans ? units - (1 + PlanCost::kStart) : u;
         if (m_modes.planning()) {
             m_planned = cmd;
             return;

@@ -52,6 +52,10 @@ run_mcu() {  # NAME END_S ("" = whole): run the image on one scenario, check its
   grep -qE '^heap calls: [0-9]+ up to init \(total\), 0 in the loop' "$log" && ok || bad "$name: heap calls in the loop: $(grep '^heap' "$log")"
   grep -qE '^stack: [0-9]+ of [0-9]+ bytes used' "$log" && ok || bad "$name: no stack high-water mark"
   grep -qE '^controller tick .* n [1-9][0-9]* ' "$log" && ok || bad "$name: no tick distribution"
+  # Every tick within 60 000 instructions on the M7 too, the commands' ticks included (docs/modes.md,
+  # "Planning over ticks"; the bounded runs hold every command of their scenario).
+  local tmax; tmax=$(sed -n 's/^controller tick .* max \([0-9]*\) .*/\1/p' "$log")
+  [ -n "$tmax" ] && [ "$tmax" -le 60000 ] && ok || bad "$name: a controller tick ran ${tmax:-?} instructions on the M7, above 60 000: $(grep '^controller tick' "$log")"
   grep -qE '^phase +dur_s' "$log" && ok || bad "$name: no summary table"
   if [ -n "$end" ]; then
     grep -qE "^simulated ${end}\.0 s" "$log" && ok || bad "$name: the run did not reach --end $end: $(grep '^simulated' "$log")"
