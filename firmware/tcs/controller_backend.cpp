@@ -24,7 +24,7 @@ std::uint32_t ControllerBackend::nextId() {
 bool ControllerBackend::submit(const Command& c, Inflight who) {
     if (m_inflight != Inflight::None) return false;
     Command cmd = c;
-    cmd.id = nextId();
+    if (cmd.id == 0) cmd.id = nextId();  // the ACU's own commands keep theirs (its log reports by id)
     if (!m_ctrl.submit(cmd)) return false;
     m_id = cmd.id;
     m_inflight = who;

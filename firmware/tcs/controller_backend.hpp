@@ -53,7 +53,7 @@ private:
     Controller& m_ctrl;
     enum class Inflight : std::uint8_t { None, Client, Internal };
     bool submit(const Command& c, Inflight who);
-    // Ids of the backend's commands: the top bit set (the ACU's own are small numbers).
+    // Ids of the backend's commands without one: the top bit set (the ACU's own are small numbers).
     static constexpr std::uint32_t kIdBase = 0x80000000u;
     std::uint32_t nextId();
     Exec applySetting(const Request& r, char* reply, std::size_t cap);
