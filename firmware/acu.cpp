@@ -150,16 +150,15 @@ void Acu::advanceRunning(std::int64_t now) {
         m_rec_tick = m_backend->latest().tick;
         tcs::StatusSnapshot s;
         m_backend->status(s);
+        if (m_net) {
+            s.can0 = m_net->busStateName(0);
+            s.can1 = m_net->busStateName(1);
+        }
         s.remote = m_tcs ? m_tcs->remote() : false;
         m_rec->pushTelemetry(s);
     }
     logTimeAndModes();
     if (m_tick % kTicksPerSecond == 0) logTiming();
-    if (m_timing.stop_on_node_loss && m_net && m_net->anyLost()) {
-        if (m_log) m_log->post(Out::Err, "%.3f s node lost (heartbeat): quick stop, stopping", sinceStart(now));
-        m_exit = AcuExit::NodeLost;
-        return requestStop();
-    }
     stepSequence(now);
     if (m_end_ns && now >= m_end_ns) requestStop();
 }

@@ -27,7 +27,6 @@ struct AcuTiming {
     std::uint32_t init_cycle = 0;         // controller init in this cycle after the boot-done one (0: that one)
     std::uint32_t run_cycle = 2;          // first controller tick in the cycle after this one (>= init_cycle)
     std::uint32_t stop_cycles = 4;        // quick-stop cycles before the NMT stop of every node
-    bool stop_on_node_loss = true;        // a lost node (heartbeat) stops the application (exit 3)
     // With an HPC fitted the boot waits this long after the nodes for its state to say clear; then the
     // init goes on without enabling the drives (the supervisor latches Hpc until an operator RESET).
     std::int64_t hpc_wait_ns = 1'000'000'000;
@@ -40,7 +39,6 @@ constexpr AcuTiming lockstepTiming(bool has_bus) {
     t.boot_timeout_ns = 0;
     t.init_cycle = has_bus ? 3 : 0;
     t.run_cycle = t.init_cycle;
-    t.stop_on_node_loss = false;  // the simulation studies the supervisor's reaction to a loss
     return t;
 }
 
@@ -68,8 +66,9 @@ struct AcuSequence {
     bool parse(const char* text);
 };
 
-// Exit codes of the application (hexacu's).
-enum class AcuExit : int { Done = 0, NodeLost = 3, BootFailed = 4 };
+// Exit codes of the application (hexacu's). A node lost while running ends nothing: the supervisor
+// latches it (the mount stops) and the operator's RESET boots the node again (docs/can.md, "Ride-through").
+enum class AcuExit : int { Done = 0, BootFailed = 4 };
 
 class Acu {
 public:

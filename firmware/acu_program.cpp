@@ -21,6 +21,22 @@ tcs::Exec AcuBackend::execute(const tcs::Request& r, char* reply, std::size_t ca
     return m_base.execute(r, reply, cap);
 }
 
+bool AcuBackend::completed(char* reply, std::size_t cap) {
+    if (!m_base.completed(reply, cap)) return false;
+    const CommandResult r = m_ctrl.lastResult();
+    const std::size_t n = std::strlen(reply);
+    if ((r == CommandResult::BusDown || r == CommandResult::NodeSilent) && n >= 2 && !std::strncmp(reply, "ERR", 3) &&
+        m_net.recoveryRefusal()[0])
+        std::snprintf(reply + n - 2, cap - (n - 2), ": %s\r\n", m_net.recoveryRefusal());
+    return true;
+}
+
+void AcuBackend::status(tcs::StatusSnapshot& out) {
+    m_base.status(out);
+    out.can0 = m_net.busStateName(0);
+    out.can1 = m_net.busStateName(1);
+}
+
 Devices AcuProgram::devicesOf(canopen::MountNetwork& net, hal::Clock& clock, hal::CpuTimer& cpu) {
     Devices dev;
     net.fillDevices(dev);
@@ -40,7 +56,7 @@ AcuProgram::AcuProgram(hal::CanBus& can0, hal::CanBus& can1, hal::Clock& clock, 
              setup.aux_scale),
       m_backend(m_ctrl),
       m_loader(m_corr, m_set_text, sizeof m_set_text),
-      m_tcs_backend(m_backend, m_loader),
+      m_tcs_backend(m_backend, m_loader, m_ctrl, m_net),
       m_tcs(m_io, m_tcs_backend),
       m_log("hexacu: "),
       m_writer(m_log),

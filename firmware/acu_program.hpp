@@ -40,15 +40,20 @@ struct AcuProgramOptions {
 // The TCS backend of an ACU program: the controller's, plus CORR LOAD through the loader's worker.
 class AcuBackend final : public tcs::Backend {
 public:
-    AcuBackend(tcs::ControllerBackend& base, CorrLoader& loader) : m_base(base), m_loader(loader) {}
+    AcuBackend(tcs::ControllerBackend& base, CorrLoader& loader, const Controller& ctrl, const canopen::MountNetwork& net)
+        : m_base(base), m_loader(loader), m_ctrl(ctrl), m_net(net) {}
     tcs::Exec execute(const tcs::Request& r, char* reply, std::size_t cap) override;
-    bool completed(char* reply, std::size_t cap) override { return m_base.completed(reply, cap); }
+    // The controller's reply; a RESET refused for the buses names the bus or node ("... : can1 bus off").
+    bool completed(char* reply, std::size_t cap) override;
     bool backgroundDone(char* reply, std::size_t cap) override { return m_loader.done(reply, cap); }
-    void status(tcs::StatusSnapshot& out) override { m_base.status(out); }
+    // The controller's status and the buses' states (can=).
+    void status(tcs::StatusSnapshot& out) override;
 
 private:
     tcs::ControllerBackend& m_base;
     CorrLoader& m_loader;
+    const Controller& m_ctrl;
+    const canopen::MountNetwork& m_net;
 };
 
 class AcuProgram final : public AcuBoard {

@@ -102,6 +102,10 @@ void Controller::taskSafety(void* p) {
     if (o.veto) c->m_servo.hold();
     else if (o.restricted) c->m_servo.override(o.allowed_mps);
     if (o.stow_request && c->m_modes.mode() != Mode::Stow) (void)c->m_modes.stow();  // refused (no position yet): the request repeats while it holds
+    if (c->m_pending_boot && !c->m_dev.nodes->nodesBooting()) {  // the re-booted nodes operational (or failed)
+        c->m_pending_boot = false;
+        c->m_last_result = c->resetLatches(c->m_pending_override, s.now_ns);
+    }
     if (c->m_pending_reset) {
         c->m_pending_reset = false;
         c->m_servo.requestFaultReset();  // the drives have had a tick to leave Fault
@@ -200,6 +204,24 @@ CommandResult Controller::executeSync(const Command& cmd, TrackTarget& t) {
 
 CommandResult Controller::executeReset(const Command& cmd) {
     const std::int64_t now = m_dev.clock ? m_dev.clock->monotonicNs() : static_cast<std::int64_t>(m_tick) * kTickNs;
+    // Nodes the bus lost first: booted again, the latches reset once they are operational (taskSafety);
+    // refused, with nothing started, while their bus is down or one of them is silent.
+    if (m_dev.nodes) {
+        const hal::NodeRecovery nr = m_dev.nodes->recoverNodes();
+        if (nr == hal::NodeRecovery::BusDown) return CommandResult::BusDown;
+        if (nr == hal::NodeRecovery::NodeSilent) return CommandResult::NodeSilent;
+        if (nr == hal::NodeRecovery::Started) {
+            m_dev.nodes->requestSafetyLevelReset(cmd.limit_override);  // the HPC clears meanwhile
+            m_pending_boot = true;
+            m_pending_override = cmd.limit_override;
+            return CommandResult::Ok;
+        }
+    }
+    return resetLatches(cmd.limit_override, now);
+}
+
+// The reset of the drives' faults, the servo's latch, the HPC and the supervisor (no node to re-boot).
+CommandResult Controller::resetLatches(bool limit_override, std::int64_t now) {
     // Drive faults first (a drive still in Fault would keep the supervisor's cause alive);
     // the supervisor then judges the reset on this tick's conditions.
     bool drive_fault = false;
@@ -210,12 +232,12 @@ CommandResult Controller::executeReset(const Command& cmd) {
         }
     if (drive_fault) {
         m_pending_reset = true;  // the supervisor's reset follows in the next safety task
-        m_pending_override = cmd.limit_override;
+        m_pending_override = limit_override;
         return CommandResult::Ok;
     }
     m_servo.requestFaultReset();  // the servo's latch: bits whose cause is gone clear next tick
-    if (m_dev.nodes) m_dev.nodes->requestSafetyLevelReset(cmd.limit_override);  // the HPC judges its own
-    const safety::ResetResult rr = m_monitor.supervisor().reset(now, cmd.limit_override);
+    if (m_dev.nodes) m_dev.nodes->requestSafetyLevelReset(limit_override);  // the HPC judges its own
+    const safety::ResetResult rr = m_monitor.supervisor().reset(now, limit_override);
     if (rr != safety::ResetResult::Accepted && rr != safety::ResetResult::NothingToReset)
         return CommandResult::ResetRefused;
     m_pending_enable = true;

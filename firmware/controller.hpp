@@ -110,6 +110,7 @@ private:
     [[nodiscard]] bool safetyPermits(const Command& cmd) const;
     CommandResult executeSync(const Command& cmd, TrackTarget& t);
     CommandResult executeReset(const Command& cmd);
+    CommandResult resetLatches(bool limit_override, std::int64_t now_ns);
     CommandResult executeCorrections(const Command& cmd);
     static void taskServo(void* self);
     static void taskSafety(void* self);
@@ -141,6 +142,7 @@ private:
     bool m_pending_enable = false;  // after an accepted reset: re-enable the drives
     bool m_pending_reset = false;   // drive faults were reset: the supervisor's reset follows
     bool m_pending_override = false;
+    bool m_pending_boot = false;    // a reset re-booted lost bus nodes: the latches are reset once they run
     Scheduler m_sched;
     TelemetryRing m_telemetry;
     SkyTime m_sky;

@@ -43,6 +43,8 @@ const char* commandResultText(CommandResult r) {
         case CommandResult::SafetyRefused: return "refused by the safety supervisor";
         case CommandResult::ResetRefused: return "fault reset refused: a cause persists";
         case CommandResult::SyncWhileSlewing: return "sync refused while the mount slews or joins a track";
+        case CommandResult::BusDown: return "fault reset refused: a CAN bus with lost nodes is off or down";
+        case CommandResult::NodeSilent: return "fault reset refused: a lost CAN node is silent (no heartbeat)";
     }
     return "?";
 }

@@ -36,7 +36,9 @@ enum class [[nodiscard]] CommandResult : std::uint8_t {
     BadArgument,          // a value outside its range (e.g. Dec beyond +-90 deg)
     SafetyRefused,        // the supervisor refuses it (target outside its limits, stow hold, e-stop)
     ResetRefused,         // fault reset refused: a cause persists (see the supervisor's refusal cause)
-    SyncWhileSlewing      // sync refused: the mount is slewing or joining a track
+    SyncWhileSlewing,     // sync refused: the mount is slewing or joining a track
+    BusDown,              // fault reset refused: a CAN bus with lost nodes is off or down
+    NodeSilent            // fault reset refused: a lost CAN node has not been heard since
 };
 const char* commandResultText(CommandResult r);
 

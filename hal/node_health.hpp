@@ -37,6 +37,14 @@ struct NodeHealthSnapshot {
     }
 };
 
+// What the operator's reset did on the field bus (NodeHealth::recoverNodes).
+enum class NodeRecovery : std::uint8_t {
+    NothingLost,  // no node lost and none booting: nothing to do
+    Started,      // the lost nodes' boot started (or is running): their health reads lost until operational
+    BusDown,      // a bus with lost nodes is off or down (bus-off, interface down, sends failing): nothing started
+    NodeSilent,   // a lost node has not been heard for its heartbeat timeout: nothing started
+};
+
 class NodeHealth {
 public:
     virtual ~NodeHealth() = default;
@@ -45,6 +53,11 @@ public:
     virtual void readHealth(NodeHealthSnapshot& out) const = 0;
     // The operator's reset, forwarded to the independent safety level (none fitted: nothing to do).
     virtual void requestSafetyLevelReset(bool limit_override) { (void)limit_override; }
+    // The operator's reset, for the nodes the bus lost: their boot again (none on a board without a bus),
+    // judged and timed at the last bus poll (the start of this tick).
+    virtual NodeRecovery recoverNodes() { return NodeRecovery::NothingLost; }
+    // A boot of nodes is running (started by recoverNodes).
+    virtual bool nodesBooting() const { return false; }
 };
 
 }  // namespace hal

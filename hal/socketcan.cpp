@@ -112,6 +112,10 @@ CanTx SocketCan::send(const CanFrame& f) {
     const ssize_t n = ::write(m_fd, &cf, sizeof cf);
     if (n == static_cast<ssize_t>(sizeof cf)) {
         ++m_stats.tx_frames;
+        if (m_link_down) {  // the interface is up again: the kernel started the controller error active
+            m_link_down = false;
+            m_state = CanBusState::ErrorActive;
+        }
         return CanTx::Sent;
     }
     if (n < 0 && (errno == ENOBUFS || errno == EAGAIN || errno == EWOULDBLOCK)) {
@@ -119,8 +123,16 @@ CanTx SocketCan::send(const CanFrame& f) {
         return CanTx::QueueFull;
     }
     ++m_stats.tx_errors;
-    if (n < 0 && errno == ENETDOWN) m_state = CanBusState::BusOff;
+    if (n < 0 && errno == ENETDOWN) linkDown();
     return CanTx::Error;
+}
+
+// The interface is administratively down (the controller in reset: it neither sends nor receives). A
+// write gets ENETDOWN while it stays down; the socket stays bound and works again once it is up.
+void SocketCan::linkDown() {
+    if (m_state != CanBusState::BusOff) ++m_stats.bus_off_events;
+    m_state = CanBusState::BusOff;
+    m_link_down = true;
 }
 
 bool SocketCan::receive(CanRxFrame& out) {
@@ -138,7 +150,10 @@ bool SocketCan::receive(CanRxFrame& out) {
     msg.msg_controllen = sizeof ctrl;
     for (int attempt = 0; attempt < 4; ++attempt) {  // bounded: skips frames too short to be CAN frames
         const ssize_t n = ::recvmsg(m_fd, &msg, MSG_DONTWAIT);
-        if (n < 0) return false;  // EAGAIN: nothing waiting (other errors: same to the caller)
+        if (n < 0) {  // EAGAIN: nothing waiting; ENETDOWN (once, when the interface went down)
+            if (errno == ENETDOWN) linkDown();
+            return false;
+        }
         if (n != static_cast<ssize_t>(sizeof cf) || cf.can_dlc > 8) continue;
         std::int64_t ts = 0;
         for (struct cmsghdr* c = CMSG_FIRSTHDR(&msg); c; c = CMSG_NXTHDR(&msg, c)) {

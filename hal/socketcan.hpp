@@ -1,5 +1,6 @@
 // hal::SocketCan: hal::CanBus on a Linux SocketCAN raw socket (non-blocking, receive filters, error
-// frames -> bus-off / error-passive, ENOBUFS -> QueueFull, kernel receive timestamps SO_TIMESTAMPNS).
+// frames -> bus-off / error-passive / restarted, ENOBUFS -> QueueFull, the interface down (ENETDOWN on
+// a send or a receive) -> BusOff until a send goes out again, kernel receive timestamps SO_TIMESTAMPNS).
 #pragma once
 #include <cstddef>
 #include "hal/can.hpp"
@@ -38,6 +39,8 @@ private:
     CanBusState m_state = CanBusState::ErrorActive;
     CanBusStats m_stats{};
     std::uint32_t m_last_drops = 0;
+    bool m_link_down = false;  // ENETDOWN seen (ip link set down): BusOff until a write succeeds
+    void linkDown();
 };
 
 // Opens "CAN0,CAN1" (a --bus value) as the two buses: false with the reason in why (the value without

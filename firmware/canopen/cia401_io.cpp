@@ -32,5 +32,12 @@ void Cia401Io::onCycle(std::int64_t) {
 
 void Cia401Io::onNodeLost(NodeLoss) { m_lost = true; }
 
+void Cia401Io::onBootStart() {
+    m_have = false;  // invalid (everything tripped) until its first TPDO after the re-boot
+    m_lost = false;
+    m_this_cycle = 0;
+    m_missed = 0;
+}
+
 }  // namespace canopen
 }  // namespace fw

@@ -17,6 +17,7 @@ public:
     bool onPdo(const hal::CanRxFrame& f, std::int64_t now_ns) override;
     void onCycle(std::int64_t now_ns) override;
     void onNodeLost(NodeLoss why) override;
+    void onBootStart() override;
     std::uint32_t badFrames() const { return m_bad; }
 
 private:

@@ -74,5 +74,13 @@ void Cia401Sensors::onNodeLost(NodeLoss) {
     m_temps_dirty = true;
 }
 
+void Cia401Sensors::onBootStart() {
+    m_have.fill(false);  // every channel invalid until its TPDO arrives after the re-boot
+    m_missed.fill(0);
+    m_any = false;
+    m_lost = false;
+    m_temps_dirty = true;
+}
+
 }  // namespace canopen
 }  // namespace fw

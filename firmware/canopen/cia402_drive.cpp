@@ -159,6 +159,24 @@ void Cia402Drive::onNodeLost(NodeLoss) {
     m_target = 0;
 }
 
+// As at power-up: no status (NotReady) until the first TPDO, disabled, no fault of this driver's own.
+void Cia402Drive::onBootStart() {
+    m_lost = false;
+    m_request = Request::Disabled;
+    m_reset_pending = false;
+    m_reset_edge_sent = false;
+    m_have_status = false;
+    m_state = hal::DriveState::NotReady;
+    m_target = 0;
+    m_position_ok = false;
+    m_pdo_this_cycle = 0;
+    m_missed_cycles = 0;
+    m_bad_in_row = 0;
+    m_local_fault = 0;
+    m_emcy_code = 0;
+    m_mode_cmd = kModeCsv;
+}
+
 // The controlword for the next SYNC from the request and the last reported state.
 std::uint16_t Cia402Drive::nextControlword(std::int32_t& target, std::int8_t& mode) {
     target = 0;

@@ -112,6 +112,7 @@ public:
     void onCycle(std::int64_t now_ns) override;
     void onEmcy(const Emcy& e, std::int64_t now_ns) override;
     void onNodeLost(NodeLoss why) override;
+    void onBootStart() override;
 
     const DriveCounters& counters() const { return m_counters; }
     std::uint16_t lastStatusword() const { return m_status; }

@@ -39,5 +39,12 @@ void Cia406Encoder::onCycle(std::int64_t) {
 
 void Cia406Encoder::onNodeLost(NodeLoss) { m_lost = true; }
 
+void Cia406Encoder::onBootStart() {
+    m_have = false;  // invalid until its first TPDO after the re-boot
+    m_lost = false;
+    m_this_cycle = 0;
+    m_missed = 0;
+}
+
 }  // namespace canopen
 }  // namespace fw

@@ -45,6 +45,9 @@ const char* eventKindName(EventKind k) {
         case EventKind::ErrorPassive: return "error passive";
         case EventKind::SdoAbort: return "SDO abort";
         case EventKind::SdoTimeout: return "SDO timeout";
+        case EventKind::BusRestored: return "bus back";
+        case EventKind::TxFailing: return "sends failing";
+        case EventKind::Reboot: return "re-boot";
     }
     return "?";
 }
@@ -76,8 +79,15 @@ std::size_t formatEvent(const Event& e, const char* bus, char* buf, std::size_t 
             n = std::snprintf(buf, size, "%s node %u %s: %s", bus, e.node, eventKindName(e.kind),
                               nmtStateName(static_cast<NmtState>(e.code)));
             break;
+        case EventKind::Reboot:
+            n = std::snprintf(buf, size, "%s re-boot of %" PRIu32 " node%s (NMT reset communication)", bus, e.code,
+                              e.code == 1 ? "" : "s");
+            break;
         default:
-            n = std::snprintf(buf, size, "%s node %u %s", bus, e.node, eventKindName(e.kind));
+            if (e.node == 0)  // an event of the bus itself
+                n = std::snprintf(buf, size, "%s %s", bus, eventKindName(e.kind));
+            else
+                n = std::snprintf(buf, size, "%s node %u %s", bus, e.node, eventKindName(e.kind));
             break;
     }
     return n < 0 ? 0 : (static_cast<std::size_t>(n) < size ? static_cast<std::size_t>(n) : size - 1);
@@ -321,7 +331,11 @@ void Master::poll(std::int64_t now_ns) {
         m_bus_off_reported = true;
         pushEvent(Event{now_ns, EventKind::BusOff, 0, 0, 0, 0});
         for (std::size_t i = 0; i < m_count; ++i) markLost(m_nodes[i], NodeLoss::BusOff, now_ns);
-    } else if (bs == hal::CanBusState::ErrorPassive && !m_passive_reported) {
+    } else if (bs != hal::CanBusState::BusOff && m_bus_off_reported) {
+        m_bus_off_reported = false;  // restarted (error frame) or the interface up again: the nodes stay lost
+        pushEvent(Event{now_ns, EventKind::BusRestored, 0, 0, 0, static_cast<std::uint32_t>(bs)});
+    }
+    if (bs == hal::CanBusState::ErrorPassive && !m_passive_reported) {
         m_passive_reported = true;
         pushEvent(Event{now_ns, EventKind::ErrorPassive, 0, 0, 0, 0});
     } else if (bs == hal::CanBusState::ErrorActive) {
@@ -351,6 +365,57 @@ void Master::startBoot(std::int64_t now_ns) {
     }
     sendNmt(NmtCommand::ResetCommunication, 0);
     m_next_heartbeat_ns = now_ns;
+}
+
+int Master::rebootLost() {
+    if (busDown()) return 0;
+    const std::int64_t now_ns = m_last_poll_ns;
+    std::size_t k = 0;
+    for (std::size_t i = 0; i < m_count; ++i)
+        if (m_nodes[i].status.lost || m_nodes[i].status.phase == BootPhase::Failed) ++k;
+    if (k == 0) return 0;
+    for (std::size_t i = 0; i < m_count; ++i) {
+        Node& n = m_nodes[i];
+        if (!n.status.lost && n.status.phase != BootPhase::Failed) continue;
+        NodeStatus& st = n.status;
+        const std::int64_t heard = st.last_heartbeat_ns;
+        const std::uint32_t heartbeats = st.heartbeats, pdos = st.pdos, emcys = st.emcy_count;
+        st = NodeStatus{};
+        st.last_heartbeat_ns = heard;  // silentLostNode() judges from it until the node is started again
+        st.heartbeats = heartbeats;
+        st.pdos = pdos;
+        st.emcy_count = emcys;
+        st.phase = BootPhase::WaitBootUp;
+        st.rebooting = true;
+        n.phase_deadline_ns = now_ns + m_cfg.bootup_timeout_ns;
+        n.sdo = Sdo{};
+        n.write_pos = 0;
+        n.sdo_issued = false;
+        if (n.listener) n.listener->onBootStart();
+        if (k < m_count) sendNmt(NmtCommand::ResetCommunication, n.cfg.id);
+    }
+    if (k == m_count) sendNmt(NmtCommand::ResetCommunication, 0);
+    m_booting = true;
+    pushEvent(Event{now_ns, EventKind::Reboot, 0, 0, 0, static_cast<std::uint32_t>(k)});
+    return static_cast<int>(k);
+}
+
+std::uint8_t Master::silentLostNode() const {
+    for (std::size_t i = 0; i < m_count; ++i) {
+        const Node& n = m_nodes[i];
+        if (!n.status.lost && n.status.phase != BootPhase::Failed) continue;
+        if (n.cfg.heartbeat_ms > 0 && m_last_poll_ns - n.status.last_heartbeat_ns > n.heartbeat_timeout_ns) return n.cfg.id;
+    }
+    return 0;
+}
+
+const char* Master::stateName() const {
+    if (busDown()) return "off";
+    if (m_booting) return "booting";
+    if (bootFailed()) return "failed";
+    if (anyLost()) return "lost";
+    if (m_bus.state() == hal::CanBusState::ErrorPassive) return "passive";
+    return "ok";
 }
 
 bool Master::bootDone() const {
@@ -442,6 +507,7 @@ void Master::bootStep(Node& n, std::int64_t now_ns) {
         case BootPhase::Starting:
             if (n.status.nmt == NmtState::Operational) {
                 n.status.phase = BootPhase::Done;
+                n.status.rebooting = false;
                 n.status.last_heartbeat_ns = now_ns;
                 n.status.last_pdo_ns = now_ns;
                 pushEvent(Event{now_ns, EventKind::BootDone, n.cfg.id, 0, 0, 0});
@@ -461,7 +527,21 @@ void Master::cycle(std::int64_t now_ns) {
         hal::CanFrame f;
         if (n.status.phase == BootPhase::Done && !n.status.lost && n.listener && n.listener->buildRpdo(f)) sendFrame(f);
     }
-    if (sendFrame(syncFrame())) ++m_stats.sync_sent;
+    if (sendFrame(syncFrame())) {
+        ++m_stats.sync_sent;
+        m_sync_fail_cycles = 0;
+        if (m_tx_down_reported) {
+            m_tx_down_reported = false;
+            pushEvent(Event{now_ns, EventKind::BusRestored, 0, 0, 0, static_cast<std::uint32_t>(m_bus.state())});
+        }
+    } else if (m_sync_fail_cycles < m_cfg.tx_down_cycles && ++m_sync_fail_cycles == m_cfg.tx_down_cycles &&
+               m_bus.state() != hal::CanBusState::BusOff) {
+        // No SYNC, no master heartbeat for as long as the nodes' own consumer waits: they have stopped,
+        // in a state this master cannot know. Lost, to be re-booted once the bus takes frames again.
+        m_tx_down_reported = true;
+        pushEvent(Event{now_ns, EventKind::TxFailing, 0, 0, 0, m_sync_fail_cycles});
+        for (std::size_t i = 0; i < m_count; ++i) markLost(m_nodes[i], NodeLoss::BusOff, now_ns);
+    }
     if (m_cfg.master_heartbeat_ms > 0 && now_ns >= m_next_heartbeat_ns) {
         // A master in the boot phase reports PreOperational, then Operational.
         sendFrame(heartbeatFrame(m_cfg.master_id, bootDone() ? NmtState::Operational : NmtState::PreOperational));

@@ -48,6 +48,9 @@ struct MasterConfig {
     // Heartbeat consumer timeout = factor x the node's producer time (2.5 x: one lost heartbeat is
     // tolerated, the loss is reported within three periods).
     std::uint32_t heartbeat_timeout_num = 5, heartbeat_timeout_den = 2;
+    // Consecutive cycles whose SYNC the bus refused (queue full: ENOBUFS; error) before the bus counts as
+    // down and its nodes as lost: 25 x 5 ms = 125 ms, the nodes' own master-heartbeat timeout.
+    std::uint32_t tx_down_cycles = 25;
 };
 
 // How a node was lost (NodeListener::onNodeLost).
@@ -68,6 +71,9 @@ public:
     virtual void onNodeLost(NodeLoss why) { (void)why; }
     // Boot finished for this node (operational, PDOs configured).
     virtual void onOperational() {}
+    // A re-boot of this node starts (Master::rebootLost): the driver forgets the node's state (lost,
+    // faults, readings) and waits for its first PDOs as at power-up.
+    virtual void onBootStart() {}
 };
 
 // Frames of a node the master does not manage (the HPC's heartbeat and state PDO): offered here
@@ -94,6 +100,9 @@ struct SdoResult {
 
 enum class EventKind : std::uint8_t {
     BootUp, BootDone, BootFailed, HeartbeatLost, StateChange, Emergency, BusOff, ErrorPassive, SdoAbort, SdoTimeout,
+    BusRestored,  // the bus usable again (error active after a restart, the interface up, sends going out)
+    TxFailing,    // every SYNC of MasterConfig::tx_down_cycles cycles refused by the bus: the bus counts as down
+    Reboot,       // rebootLost(): code = nodes re-booted
 };
 struct Event {
     std::int64_t time_ns = 0;
@@ -131,6 +140,7 @@ struct NodeStatus {
     std::uint8_t fail_sub = 0;
     std::uint32_t fail_code = 0;
     bool lost = false;
+    bool rebooting = false;         // in a boot started by rebootLost(): health reads lost until Done
     std::int64_t stop_sent_ns = 0;  // lost: the last NMT Stop sent to it (repeated while it reports Operational)
     std::int64_t last_heartbeat_ns = 0;
     std::uint32_t heartbeats = 0;
@@ -166,6 +176,26 @@ public:
     bool bootDone() const;
     bool bootFailed() const;
     bool anyLost() const;
+    // A boot (startBoot or rebootLost) still running on some node.
+    bool booting() const { return m_booting; }
+
+    // The bus cannot carry frames: bus-off (error frame), the interface down (ENETDOWN), or the last
+    // tx_down_cycles SYNCs refused. Its nodes are lost until it is back and rebootLost() boots them.
+    bool busDown() const {
+        return m_bus.state() == hal::CanBusState::BusOff || m_sync_fail_cycles >= m_cfg.tx_down_cycles;
+    }
+    // A node lost or whose boot failed that has sent no heartbeat for its consumer timeout at the last
+    // poll: its id, else 0.
+    std::uint8_t silentLostNode() const;
+    // Re-boots every node lost or whose boot failed, with the boot of startBoot() for those nodes only
+    // (NMT reset communication to all when every node of the bus is concerned, else to each; boot-up,
+    // identity, configuration, NMT start); the others keep running. Their health reads lost until they
+    // are operational again. Timed from the last poll. Returns how many; 0 (nothing sent) when none, or
+    // the bus is down.
+    int rebootLost();
+    // One word for the operator (STATUS): "off" (busDown), "booting", "failed" (a boot failed), "lost"
+    // (a node lost), "passive" (error passive), else "ok".
+    const char* stateName() const;
 
     bool sendNmt(NmtCommand cmd, std::uint8_t node);
     // Expedited SDO; false when a request to that node is already in flight or the node is unknown.
@@ -188,7 +218,7 @@ public:
         if (i >= m_count) return h;
         const NodeStatus& st = m_nodes[i].status;
         h.emcy_code = st.last_emcy.code;
-        if (st.lost || st.phase == BootPhase::Failed) {
+        if (st.lost || st.phase == BootPhase::Failed || (st.rebooting && st.phase != BootPhase::Done)) {
             h.heartbeat_age_ms = hal::kNodeLostAgeMs;
             h.pdo_age_ms = hal::kNodeLostAgeMs;
         } else if (st.phase != BootPhase::Done) {
@@ -260,6 +290,8 @@ private:
     std::int64_t m_last_poll_ns = 0;
     bool m_booting = false;
     bool m_bus_off_reported = false;
+    bool m_tx_down_reported = false;
+    std::uint32_t m_sync_fail_cycles = 0;  // consecutive cycles whose SYNC the bus refused
     bool m_passive_reported = false;
 };
 

@@ -1,5 +1,7 @@
 #include "firmware/canopen/mount_network.hpp"
 
+#include <cstdio>
+
 namespace fw {
 namespace canopen {
 
@@ -62,6 +64,29 @@ void MountNetwork::cycle(std::int64_t now_ns) {
     m_m0.cycle(now_ns);
     m_m1.cycle(now_ns);
     if (m_hpc_fitted) m_hpc.transmit(m_can1);
+}
+
+hal::NodeRecovery MountNetwork::recoverNodes() {
+    m_refusal[0] = '\0';
+    Master* const m[2] = {&m_m0, &m_m1};
+    bool lost = false;
+    // All or nothing: every bus with lost nodes must be up and each lost node heard, before either starts.
+    for (int b = 0; b < 2; ++b) {
+        const bool any = m[b]->anyLost() || m[b]->bootFailed();
+        lost = lost || any;
+        if (!any) continue;
+        if (m[b]->busDown()) {
+            std::snprintf(m_refusal, sizeof m_refusal, "%s bus %s", m[b]->bus().name(), m[b]->stateName());
+            return hal::NodeRecovery::BusDown;
+        }
+        if (const std::uint8_t id = m[b]->silentLostNode()) {
+            std::snprintf(m_refusal, sizeof m_refusal, "%s node %u silent", m[b]->bus().name(), id);
+            return hal::NodeRecovery::NodeSilent;
+        }
+    }
+    if (!lost) return nodesBooting() ? hal::NodeRecovery::Started : hal::NodeRecovery::NothingLost;
+    for (int b = 0; b < 2; ++b) (void)m[b]->rebootLost();  // 0 on a bus without lost nodes
+    return hal::NodeRecovery::Started;
 }
 
 void MountNetwork::quickStopAll() {

@@ -67,6 +67,14 @@ public:
     void requestSafetyLevelReset(bool limit_override) override {
         if (m_hpc_fitted) m_hpc.requestReset(limit_override);
     }
+    // The operator's reset on the buses: every lost node of both re-booted (Master::rebootLost), or
+    // nothing when a bus with lost nodes is down or one of them silent (the bus and the node in why()).
+    hal::NodeRecovery recoverNodes() override;
+    bool nodesBooting() const override { return m_m0.booting() || m_m1.booting(); }
+    // The last refusal of recoverNodes ("can1 bus off", "can1 node 0x11 silent"; "" none).
+    const char* recoveryRefusal() const { return m_refusal; }
+    // Master::stateName() of bus 0 or 1 (STATUS can=).
+    const char* busStateName(int bus) const { return bus == 0 ? m_m0.stateName() : m_m1.stateName(); }
     // No HPC fitted, or it says the envelope is clear (the boot waits for it before the init).
     bool hpcReady() const { return !m_hpc_fitted || m_hpc.clear(m_m1.lastPollNs()); }
     bool hpcFitted() const { return m_hpc_fitted; }
@@ -99,6 +107,7 @@ private:
         std::size_t node = 0;
     };
     std::array<Slot, hal::kNodeSlots> m_slots{};
+    char m_refusal[48] = {};
 };
 
 }  // namespace canopen

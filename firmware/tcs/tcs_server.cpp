@@ -91,7 +91,7 @@ std::size_t formatStatus(char* buf, std::size_t cap, const char* prefix, const S
         buf + n, cap - static_cast<std::size_t>(n),
         " tgt=%.6f,%.6f,%.6f,%.6f,%.6f,%.6f spd_mm_s=%.3f,%.3f,%.3f,%.3f,%.3f,%.3f ferr_um=%.1f,%.1f,%.1f,%.1f,%.1f,%.1f"
         " corr_arcsec=%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%.2f dl_um=%.1f,%.1f,%.1f,%.1f,%.1f,%.1f safety=%s cause=%s"
-        " hpc=%s hpc_cause=%s eop=%s log_drop=%u clock_steps=%u sky_behind_s=%.3f\r\n",
+        " hpc=%s hpc_cause=%s eop=%s log_drop=%u clock_steps=%u sky_behind_s=%.3f can=%s,%s\r\n",
         r.len_target[0], r.len_target[1], r.len_target[2], r.len_target[3], r.len_target[4], r.len_target[5],
         r.speed_cmd[0] * 1e3, r.speed_cmd[1] * 1e3, r.speed_cmd[2] * 1e3, r.speed_cmd[3] * 1e3, r.speed_cmd[4] * 1e3,
         r.speed_cmd[5] * 1e3, r.following[0] * 1e6, r.following[1] * 1e6, r.following[2] * 1e6, r.following[3] * 1e6,
@@ -99,7 +99,7 @@ std::size_t formatStatus(char* buf, std::size_t cap, const char* prefix, const S
         c.del_it * as, c.daz_model * as, c.del_model * as, c.dl_tot[0] * 1e6, c.dl_tot[1] * 1e6, c.dl_tot[2] * 1e6,
         c.dl_tot[3] * 1e6, c.dl_tot[4] * 1e6, c.dl_tot[5] * 1e6, s.safety, s.cause, s.hpc, s.hpc_cause, s.eop,
         static_cast<unsigned>(s.log_dropped), static_cast<unsigned>(s.clock_steps),
-        s.sky_behind_s > 1e7 ? 1e7 : (s.sky_behind_s < -1e7 ? -1e7 : s.sky_behind_s));
+        s.sky_behind_s > 1e7 ? 1e7 : (s.sky_behind_s < -1e7 ? -1e7 : s.sky_behind_s), s.can0, s.can1);
     if (m < 0) return 0;
     n += m;
     return static_cast<std::size_t>(n) < cap ? static_cast<std::size_t>(n) : cap - 1;

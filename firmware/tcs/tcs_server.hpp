@@ -50,6 +50,9 @@ struct StatusSnapshot {
     std::uint32_t log_dropped = 0;
     std::uint32_t clock_steps = 0;
     double sky_behind_s = 0;
+    // The two CAN buses (fw::canopen::Master::stateName: ok, passive, off, lost, booting, failed; none: no bus).
+    const char* can0 = "none";
+    const char* can1 = "none";
 };
 // "<prefix> utc=... mode=... cmd=... act=... len=... faults=...\r\n"; returns the length.
 std::size_t formatStatus(char* buf, std::size_t cap, const char* prefix, const StatusSnapshot& s);

@@ -121,7 +121,7 @@ STATUS_RE = re.compile(r"^OK STATUS utc=\d+\.\d{6} t=\d+\.\d{3} tick=\d+ mode=[a
                        r"onsource=[01] corr=0x[0-9a-f]{2} corrmode=(radio|optical) "
                        r"tgt=(\d+\.\d{6},){5}\d+\.\d{6} spd_mm_s=(-?\d+\.\d{3},){5}-?\d+\.\d{3} ferr_um=(-?\d+\.\d,){5}-?\d+\.\d "
                        r"corr_arcsec=(-?\d+\.\d{2},){6}-?\d+\.\d{2} dl_um=(-?\d+\.\d,){5}-?\d+\.\d safety=[A-Za-z]+ cause=[A-Za-z]+ "
-                       r"hpc=[a-z]+ hpc_cause=[A-Za-z]+ eop=[a-z]+ log_drop=\d+ clock_steps=\d+ sky_behind_s=-?\d+\.\d{3}$")
+                       r"hpc=[a-z]+ hpc_cause=[A-Za-z]+ eop=[a-z]+ log_drop=\d+ clock_steps=\d+ sky_behind_s=-?\d+\.\d{3} can=[a-z]+,[a-z]+$")
 
 def first_record(c):
     """STATUS until the controller's first record is in (tick > 0): the loop runs, telemetry flows."""

@@ -74,7 +74,7 @@ else
   out=$(ask "$port" "PRESET 120 60 5" "STATUS")
   grep -q '^OK PRESET 120.0000000 60.0000000 5.0000000$' <<<"$out" && ok || bad "PRESET not accepted: $out"
   st=$(grep '^OK STATUS' <<<"$out")
-  grep -q ' eop=stale log_drop=0 clock_steps=0 sky_behind_s=0.000$' <<<"$st" && ok || bad "STATUS time fields: $st"
+  grep -q ' eop=stale log_drop=0 clock_steps=0 sky_behind_s=0.000 can=ok,ok$' <<<"$st" && ok || bad "STATUS time fields: $st"
   # The reply and the mode change are on disk within a second, long before any exit.
   stamp='^20[0-9]{2}-[0-9]{2}-[0-9]{2}T[0-9]{2}:[0-9]{2}:[0-9]{2}\.[0-9]{6}Z '
   wait_for "$logs/events.log" "${stamp}tcs 127\.0\.0\.1 'PRESET 120 60 5' -> OK PRESET 120\.0000000 60\.0000000 5\.0000000$" && ok \

@@ -578,6 +578,7 @@ TEST(TcsStatusLine, AppendedFieldsFollowTheOriginalLine) {
     s.cause = "LegLength";
     s.hpc = "tripped";
     s.hpc_cause = "AcuSync";
+    s.can1 = "booting";
     char buf[kMaxReply];
     const std::size_t n = formatStatus(buf, sizeof buf, "TLM", s);
     const std::string l(buf, n);
@@ -588,7 +589,7 @@ TEST(TcsStatusLine, AppendedFieldsFollowTheOriginalLine) {
     STRCMP_EQUAL(" corrmode=radio tgt=4.500000,4.600000,4.700000,4.800000,4.900000,5.000000 "
                  "spd_mm_s=-12.500,-11.500,-10.500,-9.500,-8.500,-7.500 ferr_um=1.0,2.0,3.0,4.0,5.0,6.0 "
                  "corr_arcsec=-60.00,0.00,0.00,0.00,0.00,12.50,0.00 dl_um=-0.0,-2.0,-4.0,-6.0,-8.0,-10.0 "
-                 "safety=Warning cause=LegLength hpc=tripped hpc_cause=AcuSync eop=none log_drop=0 clock_steps=0 sky_behind_s=0.000\r\n",
+                 "safety=Warning cause=LegLength hpc=tripped hpc_cause=AcuSync eop=none log_drop=0 clock_steps=0 sky_behind_s=0.000 can=none,booting\r\n",
                  l.substr(tail).c_str());
     STRNCMP_EQUAL("TLM utc=1797292216.912961 t=0.000 tick=661 mode=track cmd=", l.c_str(), 58);
     CHECK(l.find(" len=4.000000,4.100000,4.200000,4.300000,4.400000,4.500000 track_err_arcsec=") != std::string::npos);
@@ -623,6 +624,7 @@ TEST(TcsStatusLine, WidestLineFits) {
     s.eop = "predicted";
     s.log_dropped = s.clock_steps = 4294967295u;
     s.sky_behind_s = -1e12;  // printed as -10000000.000 at most
+    s.can0 = s.can1 = "passive";  // the longest bus state
     char buf[kMaxReply];
     const std::size_t n = formatStatus(buf, sizeof buf, "OK STATUS", s);
     CHECK(n < kMaxReply - 1);
