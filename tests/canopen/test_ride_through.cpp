@@ -82,6 +82,11 @@ struct Rig {
         return v;
     }
     std::uint32_t latched() const { return ctrl->safetyOutput().latched; }
+    // The heartbeat age of node id in h (slots of hal/node_health.hpp, the default node ids).
+    static std::int32_t health(const hal::NodeHealthSnapshot& h, std::uint8_t id) {
+        const std::size_t slot = id <= 6 ? hal::kSlotDrive0 + id - 1 : id <= 0x16 ? hal::kSlotAux0 + id - 0x11 : hal::kSlotIo;
+        return h.heartbeat_age_ms[slot];
+    }
     fw::CommandResult reset() {
         fw::Command c;
         c.kind = fw::Command::Kind::Reset;
@@ -125,6 +130,16 @@ struct Rig {
             const bool booting = link->network().nodesBooting();
             if (!booting) return n;
             if (latched() == 0) return -2;  // cleared before every node was operational
+            // A node in its boot reads lost to the supervisor (not the 0 ages of the first boot).
+            hal::NodeHealthSnapshot h;
+            link->network().readHealth(h);
+            for (std::size_t k = 0; k < 2; ++k) {
+                const Master& m = k == 0 ? link->network().master0() : link->network().master1();
+                for (std::size_t i = 0; i < m.nodeCount(); ++i)
+                    if (m.node(i).phase != BootPhase::Done && m.nodeConfig(i).id != 0x21 &&
+                        health(h, m.nodeConfig(i).id) != hal::kNodeLostAgeMs)
+                        return -3;
+            }
             step();
         }
         return -1;
