@@ -102,7 +102,9 @@ void Controller::taskSafety(void* p) {
     if (o.veto) c->m_servo.hold();
     else if (o.restricted) c->m_servo.override(o.allowed_mps);
     if (o.stow_request && c->m_modes.mode() != Mode::Stow) (void)c->m_modes.stow();  // refused (no position yet): the request repeats while it holds
-    if (c->m_pending_boot && !c->m_dev.nodes->nodesBooting()) {  // the re-booted nodes operational (or failed)
+    // The re-booted nodes operational (or failed), and the HPC, reset with them, clear (1 s at most:
+    // then the supervisor judges, and says which cause persists).
+    if (c->m_pending_boot && !c->m_dev.nodes->nodesBooting() && (c->hpcPermits() || ++c->m_pending_boot_ticks > 200)) {
         c->m_pending_boot = false;
         c->m_last_result = c->resetLatches(c->m_pending_override, s.now_ns);
     }
@@ -213,6 +215,7 @@ CommandResult Controller::executeReset(const Command& cmd) {
         if (nr == hal::NodeRecovery::Started) {
             m_dev.nodes->requestSafetyLevelReset(cmd.limit_override);  // the HPC clears meanwhile
             m_pending_boot = true;
+            m_pending_boot_ticks = 0;
             m_pending_override = cmd.limit_override;
             return CommandResult::Ok;
         }

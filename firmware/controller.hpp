@@ -143,6 +143,7 @@ private:
     bool m_pending_reset = false;   // drive faults were reset: the supervisor's reset follows
     bool m_pending_override = false;
     bool m_pending_boot = false;    // a reset re-booted lost bus nodes: the latches are reset once they run
+    std::uint32_t m_pending_boot_ticks = 0;  // ticks since that boot ended, waiting for the HPC
     Scheduler m_sched;
     TelemetryRing m_telemetry;
     SkyTime m_sky;

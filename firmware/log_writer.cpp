@@ -128,6 +128,10 @@ bool RotatingFile::write(const char* text, std::size_t n, bool sync) {
 
 bool LogWriter::open(const LogSettings& s, char* why, std::size_t cap) {
     if (!s.valid(why, cap)) return false;
+    // glibc's first time conversion (gmtime_r too) reads TZ and keeps its name on the heap: done here,
+    // before the loop's allocation trap is armed (without it the writer's first stamp aborts the loop).
+    char stamp[40];
+    formatUtc(0, stamp, sizeof stamp);
     if (!m_ev.open(s.dir, "events.log", s.max_bytes, s.files, why, cap)) return false;
     if (!m_tlm.open(s.dir, "telemetry.log", s.max_bytes, s.files, why, cap)) return false;
     m_open = true;

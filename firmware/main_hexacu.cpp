@@ -10,7 +10,7 @@
 // built-in one without it. Options given on the command line override the configuration's values.
 // It links the loop libraries only: the same loop against simulated nodes is `hexsim rt-check`.
 // Exit: 0 done (or a valid configuration with --check-config), 2 bad usage / bad configuration / no
-// bus / cannot listen, 3 node lost (heartbeat), 4 boot failed.
+// bus / cannot listen, 4 boot failed (a node lost while running ends nothing: docs/can.md, "Ride-through").
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>

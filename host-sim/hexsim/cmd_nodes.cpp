@@ -1,9 +1,10 @@
-// hexsim nodes --bus socketcan:CAN0,CAN1 [--stowed] [--duration S] [--no-hpc]: the simulated CANopen
+// hexsim nodes --bus socketcan:CAN0,CAN1 [--config FILE] [--stowed] [--duration S] [--no-hpc]: the simulated CANopen
 // nodes (six CiA 402 drives, six CiA 406 encoders, the CiA 401 I/O node) on real SocketCAN, as a
 // separate process, and the HPC (safety::Hpc, the code of hexhpc) on sockets of its own, cycling every
 // 5 ms on the wall clock; --no-hpc when a real hexhpc runs. The drives honour the I/O node's STO
 // output either way. The plants step one 5 ms dt per SYNC received on CAN0: the master's SYNC is the
-// simulation's clock.
+// simulation's clock. --config: the configured mount (docs/configuration.md: the geometry file's
+// joints, the encoders as calibrated, the node ids), as hexsim run and rt-check simulate it.
 #include <csignal>
 #include <cstdio>
 #include <cstring>
@@ -13,6 +14,7 @@
 #include "hal/socketcan.hpp"
 #include "host-sim/sim/can_nodes.hpp"
 #include "host-sim/sim/cli.hpp"
+#include "host-sim/sim/mount_file.hpp"
 #include "kinematics/geometry.hpp"
 #include "kinematics/ik.hpp"
 
@@ -32,7 +34,7 @@ std::int64_t nowNs() {
 }
 
 int cmdNodes(int argc, char** argv) {
-    std::string bus;
+    std::string bus, config;
     bool stowed = false, hpc_on = true;
     double duration_s = 0;
     for (int a = 0; a < argc; ++a) {
@@ -42,6 +44,7 @@ int cmdNodes(int argc, char** argv) {
         if (a + 1 >= argc) return usage(o + " needs a value");
         std::string v = argv[++a];
         if (o == "--bus") bus = v;
+        else if (o == "--config") config = v;
         else if (o == "--duration") {
             char* end = nullptr;
             duration_s = std::strtod(v.c_str(), &end);
@@ -59,8 +62,15 @@ int cmdNodes(int argc, char** argv) {
     if (hpc_on && hpc0.open(names.substr(0, comma).c_str()) != hal::Status::Ok) return usage(hpc0.errorText());
     if (hpc_on && hpc1.open(names.substr(comma + 1).c_str()) != hal::Status::Ok) return usage(hpc1.errorText());
 
+    std::unique_ptr<sim::MountFile> mount;
+    if (!config.empty()) {
+        mount.reset(new sim::MountFile());
+        std::string err;
+        if (!sim::loadMountFile(config, *mount, err)) return usage(err);
+    }
     kin::Geometry g;
-    kin::buildGeometry(kin::kDefaultGeometry, g);
+    if (kin::buildGeometry(mount ? mount->geometry : kin::kDefaultGeometry, g) != kin::GeometryError::Ok)
+        (void)kin::buildGeometry(kin::kDefaultGeometry, g);  // a loaded geometry was built by loadMountFile
     kin::Pose start;
     if (stowed) start.t = kin::Vec3(0, 0, g.stow_dz);
     kin::LegSet legs;
@@ -68,12 +78,20 @@ int cmdNodes(int argc, char** argv) {
     sim::JackPlantParams pp;
     pp.min_length_m = 2.79;
     std::array<sim::JackPlant, 6> plants;
-    for (int i = 0; i < 6; ++i) plants[static_cast<std::size_t>(i)] = sim::JackPlant(pp, legs.length[i]);
+    safety::HpcScales sc;  // the HPC reads the encoders with the mount's calibration, as the ACU does
+    for (int i = 0; i < 6; ++i) {
+        const std::size_t k = static_cast<std::size_t>(i);
+        if (mount) {
+            pp.main_scale = sc.main[k] = mount->setup.servo.main_scale[k];
+            pp.aux_scale = sc.aux[k] = mount->setup.aux_scale[k];
+        }
+        plants[k] = sim::JackPlant(pp, legs.length[i]);
+    }
     std::array<sim::JackPlant*, 6> ptr{};
     for (int i = 0; i < 6; ++i) ptr[static_cast<std::size_t>(i)] = &plants[static_cast<std::size_t>(i)];
-    sim::SimMountNodes nodes(ptr, can0, can1);
+    sim::SimMountNodes nodes(ptr, can0, can1, mount ? mount->setup.network.nodes : fw::canopen::NodeIds());
     nodes.wireSto(true);
-    sim::SimHpcNode hpc(g, hpc0, hpc1);
+    sim::SimHpcNode hpc(g, hpc0, hpc1, sc);
 
     std::signal(SIGTERM, onSignal);
     std::signal(SIGINT, onSignal);
@@ -100,5 +118,5 @@ int cmdNodes(int argc, char** argv) {
 }
 
 const sim::CliRegistrar kRegNodes(sim::hexsimCommands(),
-                                  {"nodes", cmdNodes, "nodes --bus socketcan:CAN0,CAN1 [--stowed] [--duration S] [--no-hpc]: simulated CANopen nodes (and the HPC) on SocketCAN"});
+                                  {"nodes", cmdNodes, "nodes --bus socketcan:CAN0,CAN1 [--config FILE] [--stowed] [--duration S] [--no-hpc]: simulated CANopen nodes (and the HPC) on SocketCAN"});
 }  // namespace

@@ -1,10 +1,12 @@
 #!/usr/bin/python3
-"""Checks the candump log and the console of the SocketCAN test (tests/socketcan/run.sh, init.sh): the
+"""Checks the candump logs and the console of the SocketCAN test (tests/socketcan/run.sh, init.sh): the
 controllers (SJA1000s, QEMU kvaser_pci, 1 Mbit/s, restart-ms 100), frames crossing the emulated
-buses, then per hexacu run: run 1 (phase sequence) NMT/SDO boot sequence, SYNC period and jitter, PDO
-contents (commanded velocities vs reported positions), the stop after the nodes die; run 2 (phase
-busoff) can1 taken off the bus: hexacu reports it and stops, the restarted controller carries frames;
-run 3 (phase restart) hexacu boots again and serves the TCS. Prints figures and the summary line
+buses, then per phase (each has its own candump, after a line "=== log NAME"): sequence (hexacu --bus)
+NMT/SDO boot sequence, SYNC period and jitter, PDO contents (commanded velocities vs reported
+positions), the stop after the nodes die and hexacu running on; ridethrough (hexacu --config of the
+example configuration) the correction set and CORR LOAD in STATUS, can1 taken off the bus: the fault
+latched, the mount stopped, RESET refused, then back, RESET: the lost nodes booted again (NMT, SDOs,
+start), the latch cleared, a Preset completed. Prints figures and the summary line
 "socketcan: N passed, M failed"."""
 import re, statistics, sys
 
@@ -16,19 +18,29 @@ def check(ok, what):
     else: failed += 1; print("FAIL:", what)
 
 all_frames = []  # (t, iface, id, bytes)
+seg = {}  # phase -> its frames
+name = None
 for line in open(log, errors="replace"):
+    if line.startswith("=== log "):
+        name = line.split()[2]; seg[name] = []; continue
     m = re.match(r"\((\d+\.\d{6})\) (\S+) ([0-9A-F]{3}|[0-9A-F]{8})#([0-9A-F]*)$", line.strip())
-    if m: all_frames.append((float(m.group(1)), m.group(2), int(m.group(3), 16), bytes.fromhex(m.group(4))))
+    if m:
+        f = (float(m.group(1)), m.group(2), int(m.group(3), 16), bytes.fromhex(m.group(4)))
+        all_frames.append(f)
+        if name: seg[name].append(f)
 all_frames.sort(key=lambda f: f[0])
+for v in seg.values(): v.sort(key=lambda f: f[0])
 check(len(all_frames) > 1000, "log has frames (%d)" % len(all_frames))
 con = open(console, errors="replace").read().replace("\r", "")
 # The console's phases: "=== NAME at UPTIME" up to the next "===" line.
 phase = {}
 for m in re.finditer(r"=== (\w+) at [0-9.]+\n(.*?)(?=^===)", con, re.S | re.M):  # the first may follow kernel text
     phase[m.group(1)] = m.group(2)
-for name in ("controllers", "sequence", "busoff", "restart"):
+for name in ("controllers", "sequence", "ridethrough"):
     check(name in phase, "phase %s ran (its output on the console)" % name)
-if not all_frames or len(phase) < 4:
+for name in ("sequence", "ridethrough"):
+    check(len(seg.get(name, [])) > 1000, "phase %s has its candump (%d frames)" % (name, len(seg.get(name, []))))
+if not all_frames or len(phase) < 3 or len(seg) < 2:
     print("socketcan: %d passed, %d failed" % (passed, failed + 1)); sys.exit(1)
 
 # 0. The controllers: slot order gives can0..can3, each an SJA1000 behind kvaser_pci, brought up at
@@ -45,19 +57,8 @@ for a, b in (("can0", "can2"), ("can1", "can3")):
     print("socketcan: SYNC sent on %s %d, received on %s %d" % (a, na, b, nb))
     check(na > 1000 and na == nb, "every SYNC of %s crossed the emulated bus to %s (%d, %d)" % (a, b, na, nb))
 
-# The hexacu runs: each starts with its NMT reset communication on can0.
-starts = [f[0] - 0.001 for f in all_frames if f[1] == "can0" and f[2] == 0 and f[3] == b"\x82\x00"]
-check(len(starts) == 3, "three hexacu runs on the bus (%d NMT resets)" % len(starts))
-if len(starts) != 3:
-    print("socketcan: %d passed, %d failed" % (passed, failed)); sys.exit(1)
-# Run 1 ends with its NMT stop all (the nodes are dead; what follows is run 2's nodes starting), run 2
-# runs until run 3's reset (its controller's restart comes after hexacu's exit).
-stop1 = [f[0] for f in all_frames if f[1] == "can0" and f[2] == 0 and f[3] == b"\x02\x00" and starts[0] < f[0] < starts[1]]
-bounds = [all_frames[0][0], (stop1[0] if stop1 else starts[1]) + 0.001, starts[2], all_frames[-1][0] + 1]
-runs = [[f for f in all_frames if bounds[k] <= f[0] < bounds[k + 1]] for k in range(3)]
-
-# Run 1 (phase sequence).
-frames = runs[0]
+# Phase sequence.
+frames = seg["sequence"]
 con = phase["sequence"]
 t0 = frames[0][0]
 can0 = [f for f in frames if f[1] == "can0"]
@@ -101,60 +102,96 @@ if moving:
     check(abs(moved) > 1000 and abs(moved - cmd) < 0.05 * abs(cmd) + 500, "reported positions follow the commanded velocities")
     check(max(abs(r[2]) for r in rp) * mpc <= 0.0201, "velocities within 20 mm/s")
 
-# 4. After the nodes die: hexacu reports the loss and stops within three heartbeat periods (150 ms).
+# 4. After the nodes die: hexacu reports the loss, stops every lost node (NMT stop) within three
+# heartbeat periods (150 ms), and keeps running with the fault latched (ride-through).
 last_node = max(f[0] for f in frames if 0x181 <= f[2] <= 0x1A0 or 0x701 <= f[2] <= 0x720)
-stop = [f[0] for f in can0 if f[2] == 0 and f[3] == b"\x02\x00" and f[0] > last_node]
+stop = [f[0] for f in can0 if f[2] == 0 and len(f[3]) == 2 and f[3][0] == 0x02 and f[0] > last_node]
 qs = [f[0] for f in can0 if f[2] == 0x201 and f[0] > last_node and int.from_bytes(f[3][0:2], "little") == 0x0002]
-check("heartbeat lost" in con and "hexacu exit 3" in con, "hexacu reported the heartbeat loss and exited 3")
+check("heartbeat lost" in con, "hexacu reported the heartbeat loss")
+check("hexacu running 1 s after the nodes died" in con and "hexacu: exit" not in con, "hexacu kept running after the nodes died")
+check(re.search(r"^status: .* safety=Fault cause=[A-Za-z]+ .*can=lost,lost", con, re.M), "STATUS: the fault latched, both buses' nodes lost")
 check("hexacu: TCS interface on 127.0.0.1:7700" in con, "hexacu served its TCS on 127.0.0.1:7700 by default")
+syncs_after = [f[0] for f in can0 if f[2] == 0x80 and f[0] > last_node + 0.5]
+check(len(syncs_after) > 100, "hexacu kept cycling on can0 after the loss (%d SYNCs)" % len(syncs_after))
 if stop:
     lat = (stop[0] - last_node) * 1e3
-    print("socketcan: last node frame -> NMT stop all: %.1f ms (quick stop RPDO at %.1f ms)" % (lat, ((qs[0] - last_node) * 1e3) if qs else -1))
-    check(lat <= 150 + 25, "stopped within three heartbeat periods (%.1f ms)" % lat)
+    print("socketcan: last node frame -> first NMT stop: %.1f ms (quick stop RPDO at %.1f ms)" % (lat, ((qs[0] - last_node) * 1e3) if qs else -1))
+    check(lat <= 150 + 25, "lost nodes stopped within three heartbeat periods (%.1f ms)" % lat)
 else:
     check(False, "NMT stop after the nodes died")
 m = re.search(r"boot done in ([0-9.]+) s", con)
 if m: print("socketcan: CANopen boot (reset to all operational) %s s" % m.group(1))
 
-# Run 2 (phase busoff): hexacu's can1 controller taken off the bus (ip link set can1 down) while hexacu
-# runs under TCS control. QEMU's SJA1000 cannot go bus-off (docs/can.md, "Bus-off under QEMU"): this is
-# the nearest state the emulation gives, a controller that neither sends nor receives.
-frames = runs[1]
-con = phase["busoff"]
-# hexacu's NMT stop all on can0 marks its reaction; can1's last frame before it is the moment can1
-# left the bus, its first frame after it the restarted controller's.
-stop = [f[0] for f in frames if f[1] == "can0" and f[2] == 0 and f[3] == b"\x02\x00"]
-check(len(stop) > 0, "hexacu sent NMT stop all on can0 after can1 left the bus")
-t_stop = stop[0] if stop else frames[-1][0]
-before = [f[0] for f in frames if f[1] == "can1" and f[0] < t_stop]
-after = [f for f in frames if f[1] == "can1" and f[0] > t_stop]
-t_down = before[-1] if before else t_stop
-if stop:
-    lat = (t_stop - t_down) * 1e3
-    print("socketcan: can1 off the bus -> NMT stop all on can0: %.1f ms" % lat)
-    check(lat <= 60, "NMT stop on can0 within 60 ms of can1 leaving the bus (%.1f ms)" % lat)
-check(re.search(r"^hexacu: .* can1 node 17 bus off$", con, re.M) and re.search(r"^hexacu: .* can1 node 33 bus off$", con, re.M),
-      "hexacu reported every can1 node lost by bus-off")
-check("hexacu exit 3" in con, "hexacu stopped with exit 3 (node lost)")
-check(re.search(r"^tcs before: OK STATUS ", con, re.M), "hexacu answered STATUS over the TCS before can1 left the bus")
-gap = (after[0][0] - t_down) if after else 0
+# Phase ridethrough: hexacu from the example configuration (a copy: loop CPU 0, logs in /tmp), its set
+# loaded at boot, CORR LOAD of a second set; then can1 off the bus during a slew and the ride-through.
+frames = seg["ridethrough"]
+con = phase["ridethrough"]
+def field(line, key):
+    m = re.search(r"^%s: .*? %s=(\S+)" % (line, key), con, re.M)
+    return m.group(1) if m else None
+check(re.search(r"^hexacu: correction set /tmp/cfg/sets/example.corr \(generation \d+\)$", con, re.M),
+      "hexacu loaded the configuration's correction set at boot")
+corr = field("status configured", "corr")
+check(corr not in (None, "0x00"), "STATUS: the set's corrections switched on (corr=%s)" % corr)
+check(re.search(r"^corr load: OK CORR LOAD /tmp/cfg/sets/shifted.corr", con, re.M), "CORR LOAD over the TCS accepted")
+ca, cb = field("status configured", "corr_arcsec"), field("status loaded", "corr_arcsec")
+if ca and cb:
+    a = [float(x) for x in ca.split(",")]; b = [float(x) for x in cb.split(",")]
+    print("socketcan: corr_arcsec (refraction dEl, OT dAz, OT dEl, IT dAz, IT dEl, model dAz, model dEl) before CORR LOAD %s, after %s" % (ca, cb))
+    check(abs(b[6] - a[6]) > 20, "CORR LOAD changed the model dEl in STATUS (the second set's IE 30 arcsec larger: %.2f -> %.2f)" % (a[6], b[6]))
+else:
+    check(False, "corr_arcsec in STATUS before and after CORR LOAD")
+check(re.search(r"^restart of a running controller: RTNETLINK answers: (Invalid argument|Device or resource busy)$", con, re.M),
+      "ip link set can1 type can restart refused (the kernel restarts by hand only a bus-off controller without restart-ms)")
+check(re.search(r"^preset 1: OK PRESET", con, re.M), "PRESET accepted before the fault")
+can0 = [f for f in frames if f[1] == "can0"]
+can1 = [f for f in frames if f[1] == "can1"]
+# can1 off the bus: the longest silence of hexacu's can1 (it sends a SYNC every 5 ms while up).
+t1 = [f[0] for f in can1]
+gaps = sorted(((b - a, a, b) for a, b in zip(t1, t1[1:])), reverse=True)
+gap, t_down, t_up = gaps[0] if gaps else (0, 0, 0)
 print("socketcan: can1 off the bus for %.1f ms" % (gap * 1e3))
-check(gap > 0.05, "can1 silent while off the bus (%.1f ms)" % (gap * 1e3))
-check(any(0x711 <= f[2] <= 0x721 for f in after), "the restarted can1 receives the nodes' frames again")
-check(re.search(r"^can3 alone on bus 1: state ERROR-ACTIVE \(berr-counter tx 0 rx 0\) restarts 0 bus-errors 0 bus-off 0$", con, re.M),
-      "can3, alone on its bus and unacknowledged, stays error active with zero error counters (no emulated ACK)")
-check(re.search(r"^can1 restarted: state ERROR-ACTIVE .* bus-off 0$", con, re.M), "can1 after the restart: error active, no bus-off counted")
-
-# Run 3 (phase restart): hexacu started again, as the service's Restart=on-failure does.
-frames = runs[2]
-con = phase["restart"]
+check(gap > 0.5, "can1 silent while off the bus (%.1f ms)" % (gap * 1e3))
+check(re.search(r"^hexacu: .* can1 node 17 bus off$", con, re.M) and re.search(r"^hexacu: .* can1 node 33 bus off$", con, re.M),
+      "hexacu reported every can1 node lost by the bus going down")
+check(re.search(r"^status off: .* safety=Fault .*can=[a-z]+,off", con, re.M), "STATUS with can1 down: the fault latched, can1 off")
+check(re.search(r"^reset off: ERR \d+ RESET refused by the controller: fault reset refused: a CAN bus with lost nodes is off or down: can1 bus off", con, re.M),
+      "RESET refused while can1 is down, naming the bus")
+check("hexacu running with can1 down" in con and "hexacu running at the end" in con and "hexacu: exit" not in con,
+      "hexacu kept running through the fault and the recovery")
+# The mount stopped: every drive's reported position (TPDO 0x181-0x186) constant from some time on.
+def last_move(t_from, t_to):
+    last = t_from
+    for n in range(1, 7):
+        p = [(f[0], f[3][2:6]) for f in can0 if f[2] == 0x180 + n and t_from <= f[0] <= t_to and len(f[3]) == 7]
+        for (ta, a), (tb, b) in zip(p, p[1:]):
+            if a != b: last = max(last, tb)
+    return last
+moving_before = any(f[2] == 0x201 and f[0] < t_down and int.from_bytes(f[3][2:6], "little", signed=True) != 0 for f in can0)
+check(moving_before, "drive 1 commanded a velocity before the fault (the mount slewing)")
+t_still = last_move(t_down, t_up)
+print("socketcan: can1 off the bus -> the mount stopped (last drive position change on can0): %.1f ms" % ((t_still - t_down) * 1e3))
+check(t_up > t_still and t_still - t_down < 1.0, "the mount stopped within 1 s of can1 leaving the bus (%.1f ms)" % ((t_still - t_down) * 1e3))
+check(re.search(r"^status back: .*can=[a-z]+,lost", con, re.M), "STATUS with can1 back: its nodes still lost")
+check(re.search(r"^reset back: OK RESET", con, re.M), "RESET accepted once can1 is back")
+after = [f for f in can1 if f[0] > t_up]
+rst = [f[0] for f in after if f[2] == 0 and f[3] == b"\x82\x00"]
+check(len(rst) == 1, "the RESET's NMT reset communication to all on can1 (%d)" % len(rst))
+t_rst = rst[0] if rst else t_up
 for n in list(range(0x11, 0x17)) + [0x20, 0x21]:
-    check(any(f[1] == "can1" and f[2] == 0 and f[3] == bytes([1, n]) for f in frames), "run 3: NMT start node 0x%02X on the restarted can1" % n)
-check(any(f[1] == "can1" and f[2] == 0x711 for f in frames), "run 3: heartbeats of node 0x11 on can1")
-check("control to the TCS: ok" in con, "run 3: control to the TCS")
-check(re.search(r"^tcs PING: OK PONG", con, re.M), "run 3: PING over the TCS")
-check(re.search(r"^tcs RESET 2: OK RESET", con, re.M), "run 3: RESET over the TCS (the second: the first clears the HPC tripped by run 2)")
-check(re.search(r"^tcs STATUS: safety=Normal cause=None hpc=clear$", con, re.M), "run 3: after the RESETs both levels are clear")
-check("hexacu exit 0" in con, "run 3: hexacu exit 0 at the end of --duration")
+    check(any(f[2] == 0x600 + n for f in after if f[0] > t_rst), "boot SDOs to node 0x%02X on can1 after the RESET" % n)
+    check(any(f[2] == 0 and f[3] == bytes([1, n]) for f in after if f[0] > t_rst), "NMT start node 0x%02X on can1 after the RESET" % n)
+starts = [f[0] for f in after if f[2] == 0 and len(f[3]) == 2 and f[3][0] == 1 and f[0] > t_rst]
+en = [f[0] for f in can0 if f[2] == 0x201 and f[0] > t_rst and int.from_bytes(f[3][0:2], "little") & 0x0F == 0x0F]
+if starts:
+    print("socketcan: RESET (NMT reset communication on can1) -> every can1 node started: %.1f ms; -> drive 1 enabled again: %s" %
+          ((max(starts) - t_rst) * 1e3, ("%.1f ms" % ((en[0] - t_rst) * 1e3)) if en else "never"))
+check(re.search(r"^status reset: .* safety=Normal .*can=ok,ok", con, re.M), "STATUS after the RESET: latch cleared, both buses ok")
+check(re.search(r"^preset 2: OK PRESET", con, re.M), "PRESET accepted after the recovery")
+act = field("status preset 2", "act")
+el = float(act.split(",")[1]) if act else 0
+check(re.search(r"^status preset 2: mode=hold ", con, re.M) and abs(el - 85) < 0.01, "the Preset completed (mode hold, El %.4f deg)" % el)
+check(en and any(f[2] == 0x201 and f[0] > en[0] and int.from_bytes(f[3][2:6], "little", signed=True) != 0 for f in can0),
+      "drive 1 commanded a velocity again after the recovery")
 print("socketcan: %d passed, %d failed" % (passed, failed))
 sys.exit(1 if failed else 0)

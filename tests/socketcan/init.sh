@@ -47,12 +47,11 @@ phase_controllers() {
     $IP link set can$i type can bitrate 1000000 restart-ms 100 && $IP link set can$i up || echo "can$i: bring-up failed"
     can_setup can$i
   done
-  candump -D -L can0 can1 can2,080:7FF,000:7FF can3,080:7FF,000:7FF > /tmp/log &
-  dump=$!
 }
 
 # hexsim nodes, then hexacu through boot, enable, a Preset and a Stow; 2 s into the Stow the nodes
-# are killed: hexacu must report the heartbeat loss and stop (exit 3).
+# are killed: hexacu must report the heartbeat loss, stop the mount and keep running (ride-through),
+# its STATUS showing the fault and the buses.
 phase_sequence() {
   start_nodes
   hexacu --bus can0,can1 --sequence preset:30:88:0,stow > /tmp/acu.out 2>&1 &
@@ -61,61 +60,83 @@ phase_sequence() {
   sleep 2
   echo "killing nodes at $(up)" >> /tmp/acu.out
   kill -9 $nodes; wait $nodes 2>/dev/null
-  wait_exit $acu 50; echo "hexacu exit $rc" >> /tmp/acu.out
+  sleep 1
+  kill -0 $acu 2>/dev/null && echo "hexacu running 1 s after the nodes died"
+  echo "status: $(status)"
+  wait_exit $acu 0; echo "hexacu stopped"
   cat /tmp/acu.out
 }
 
-# The nearest real thing to a bus-off that QEMU's SJA1000 can produce (docs/can.md, "Bus-off under
-# QEMU"): hexacu's can1 controller taken off the bus (ip link set can1 down: the driver puts the chip
-# in reset mode, it neither sends nor receives). hexacu must see it (sends fail ENETDOWN, the bus state
-# goes BusOff, every node of can1 lost), quick-stop and exit 3. The controller restarted
-# (ip link set can1 up: the driver's start, as a restart-ms restart) must carry the nodes' frames again.
-phase_busoff() {
-  start_nodes
-  hexacu --bus can0,can1 > /tmp/acu2.out 2>&1 &
-  acu=$!
-  wait_for /tmp/acu2.out "control to the TCS" $acu
-  echo "tcs before: $(tcs STATUS | cut -c1-60)"
-  echo "can1 down at $(up)"
-  $IP link set can1 down
-  wait_exit $acu 50; echo "hexacu exit $rc"
-  # The nodes' can3 is now alone on bus 1: on a real bus its frames go unacknowledged (ACK errors,
-  # error passive); QEMU's bus needs no ACK.
-  sleep 0.3
-  echo "can3 alone on bus 1: $(can_state can3)"
-  echo "can1 up at $(up)"
-  $IP link set can1 type can bitrate 1000000 restart-ms 100 && $IP link set can1 up
-  sleep 0.5
-  echo "can1 restarted: $(can_state can1)"
-  echo "hexacu:"; cat /tmp/acu2.out
+# status: the STATUS fields of the fault, the buses and the corrections.
+status() {
+  tcs STATUS | grep -o ' mode=[a-z]*\| act=[^ ]*\| corr=[^ ]*\| corr_arcsec=[^ ]*\| safety=[A-Za-z]*\| cause=[A-Za-z]*\| hpc=[a-z]*\| can=[a-z,]*' | tr -d '\n' | sed 's/^ //'
+}
+# wait_status TEXT TENTHS: until STATUS contains TEXT (TENTHS x 0.1 s of guest time at most).
+wait_status() {
+  n=0; while ! status | grep -q -- "$1" && [ $n -lt "$2" ]; do sleep 0.1; n=$((n+1)); done
 }
 
-# hexacu started again on the restarted controller (what the service's Restart=on-failure does): it
-# boots every node again and takes TCS commands.
-phase_restart() {
-  hexacu --bus can0,can1 --duration 4 > /tmp/acu3.out 2>&1 &
+# hexacu from the example configuration (docs/examples/hexacu.conf in a copy whose loop CPU and log
+# directory fit this one-CPU guest) against hexsim nodes simulating the same mount; its correction set
+# loaded and switched on, then CORR LOAD of a second set over the TCS. Then the ride-through: a Preset,
+# and in its slew hexacu's can1 controller taken off the bus (ip link set can1 down: QEMU's SJA1000
+# cannot go bus-off, docs/can.md "Bus-off under QEMU"): the fault latched, hexacu running, RESET refused
+# while can1 is down; can1 up (the driver's start, as a restart-ms restart), RESET over the TCS boots the
+# lost nodes again, the latch clears once they are operational, and a Preset completes.
+phase_ridethrough() {
+  mkdir -p /tmp/cfg /tmp/hexacu-log && cp -r /examples/* /tmp/cfg/
+  sed -e 's/^rt_cpu .*/rt_cpu 0/' -e 's#^log_dir .*#log_dir /tmp/hexacu-log#' /examples/hexacu.conf > /tmp/cfg/hexacu.conf
+  sed 's/^ie_arcsec .*/ie_arcsec -34.7/' /examples/sets/example.corr > /tmp/cfg/sets/shifted.corr
+  hexsim nodes --bus socketcan:can2,can3 --config /tmp/cfg/hexacu.conf > /tmp/nodes.out 2>&1 &
+  nodes=$!
+  wait_for /tmp/nodes.out "hexsim nodes: up" $nodes
+  hexacu --config /tmp/cfg/hexacu.conf > /tmp/acu2.out 2>&1 &
   acu=$!
-  wait_for /tmp/acu3.out "control to the TCS" $acu
-  echo "tcs PING: $(tcs PING)"
-  # The nodes' HPC tripped when run 2's hexacu went silent: the first RESET is relayed to it and clears
-  # it (the ACU's own fault still has its cause, the HPC not yet clear), the second clears the ACU.
-  echo "tcs RESET 1: $(tcs RESET)"
+  wait_for /tmp/acu2.out "control to the TCS" $acu
+  echo "status configured: $(status)"
+  echo "corr load: $(tcs 'CORR LOAD /tmp/cfg/sets/shifted.corr')"
   sleep 0.3
-  echo "tcs RESET 2: $(tcs RESET)"
-  echo "tcs STATUS: $(tcs STATUS | grep -o 'safety=[A-Za-z]* cause=[A-Za-z]* hpc=[a-z]*')"
-  wait_exit $acu 100; echo "hexacu exit $rc"
-  kill -9 $nodes; wait $nodes 2>/dev/null
-  echo "hexacu:"; cat /tmp/acu3.out
+  echo "status loaded: $(status)"
+  echo "restart of a running controller: $($IP link set can1 type can restart 2>&1)"
+  echo "preset 1: $(tcs 'PRESET 0 85 0')"
+  sleep 1
+  echo "can1 down at $(up)"
+  $IP link set can1 down
+  sleep 0.5
+  echo "status off: $(status)"
+  echo "reset off: $(tcs RESET)"
+  kill -0 $acu 2>/dev/null && echo "hexacu running with can1 down"
+  echo "can3 alone on bus 1: $(can_state can3)"
+  echo "can1 up at $(up)"
+  $IP link set can1 up
+  sleep 0.5
+  echo "status back: $(status)"
+  echo "reset back: $(tcs RESET)"
+  wait_status "safety=Normal" 50
+  echo "status reset: $(status)"
+  echo "can1 restarted: $(can_state can1)"
+  echo "preset 2: $(tcs 'PRESET 0 85 0')"
+  sleep 0.5
+  wait_status "mode=hold" 200
+  echo "status preset 2: $(status)"
+  kill -0 $acu 2>/dev/null && echo "hexacu running at the end"
+  wait_exit $acu 0; kill -9 $nodes; wait $nodes 2>/dev/null
+  echo "hexacu:"; cat /tmp/acu2.out
   echo "nodes:"; cat /tmp/nodes.out
 }
 
-PHASES="controllers sequence busoff restart"
+# The candump of one phase: hexacu's can0 and can1 and the SYNC/NMT frames of the nodes' can2, can3.
+dump_start() { candump -D -L can0 can1 can2,080:7FF,000:7FF can3,080:7FF,000:7FF > /tmp/$1.log & dump=$!; }
+dump_stop() { sleep 0.2; kill $dump; wait $dump 2>/dev/null; }
+
+PHASES="controllers sequence ridethrough"
 for p in $PHASES; do
   echo "=== $p at $(up)" > /tmp/$p.out
+  [ $p = controllers ] || dump_start $p
   phase_$p >> /tmp/$p.out 2>&1
+  [ $p = controllers ] || dump_stop
 done
-sleep 0.2; kill $dump
-for p in $PHASES; do cat /tmp/$p.out; done
+for p in $PHASES; do cat /tmp/$p.out; [ $p = controllers ] || { echo "=== log $p"; cat /tmp/$p.log; } >> /tmp/log; done
 # The HPC phase after the main log is closed (it has a log of its own): tests/socketcan/hpc_phase.sh.
 sh /hpc_phase.sh
 echo "=== uptime $(up)"; echo "=== end"

@@ -29,7 +29,7 @@ make --no-print-directory -s build/static/hexacu build/static/hexsim build/stati
 root=$out/root
 rm -rf "$root"; mkdir -p "$root"/{bin,lib,lib64,proc,sys,dev,tmp,mod}
 cp "$BB" "$root/bin/busybox"
-for a in sh mount insmod sleep cat grep kill gzip base64 stty poweroff date wc head tail seq echo ps cut basename readlink nc timeout printf; do ln -s busybox "$root/bin/$a"; done
+for a in sh mount insmod sleep cat grep kill gzip base64 stty poweroff date wc head tail seq echo ps cut basename readlink nc timeout printf tr sed mkdir cp; do ln -s busybox "$root/bin/$a"; done
 cp build/static/hexacu build/static/hexsim build/static/hexhpc "$root/bin/" || { echo "FAIL: socketcan: the static programs are missing"; echo "socketcan: 0 passed, 1 failed"; exit 1; }
 strip "$root/bin/hexacu" "$root/bin/hexsim" "$root/bin/hexhpc"
 # candump, and iproute2's ip (busybox's cannot set a CAN bitrate), with their shared libraries.
@@ -47,6 +47,7 @@ for m in net/can/can.ko net/can/can-raw.ko drivers/net/can/dev/can-dev.ko driver
 done
 cp tests/socketcan/init.sh "$root/init"; chmod +x "$root/init"
 cp tests/socketcan/hpc_phase.sh "$root/hpc_phase.sh"
+cp -r docs/examples "$root/examples"  # the example configuration and the files it names
 (cd "$root" && find . | cpio -o -H newc 2>/dev/null | gzip -1) > "$out/initramfs.gz"
 
 rm -f "$out/console.txt" "$out/log.b64"
