@@ -102,11 +102,15 @@ void Controller::taskSafety(void* p) {
     if (o.veto) c->m_servo.hold();
     else if (o.restricted) c->m_servo.override(o.allowed_mps);
     if (o.stow_request && c->m_modes.mode() != Mode::Stow) (void)c->m_modes.stow();  // refused (no position yet): the request repeats while it holds
-    // The re-booted nodes operational (or failed), and the HPC, reset with them, clear (1 s at most:
-    // then the supervisor judges, and says which cause persists).
-    if (c->m_pending_boot && !c->m_dev.nodes->nodesBooting() && (c->hpcPermits() || ++c->m_pending_boot_ticks > 200)) {
-        c->m_pending_boot = false;
-        c->m_last_result = c->resetLatches(c->m_pending_override, s.now_ns);
+    // The re-booted nodes operational (or failed): the HPC's reset again (it judges its inputs, those
+    // nodes among them), then, once it is clear (1 s at most), the latches (the supervisor judges and
+    // says which cause persists).
+    if (c->m_pending_boot && !c->m_dev.nodes->nodesBooting()) {
+        if (c->m_pending_boot_ticks++ == 0) c->m_dev.nodes->requestSafetyLevelReset(c->m_pending_override);
+        if (c->hpcPermits() || c->m_pending_boot_ticks > 200) {
+            c->m_pending_boot = false;
+            c->m_last_result = c->resetLatches(c->m_pending_override, s.now_ns);
+        }
     }
     if (c->m_pending_reset) {
         c->m_pending_reset = false;

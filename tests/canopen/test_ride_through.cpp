@@ -11,6 +11,7 @@
 #include "firmware/canopen/mount_network.hpp"
 #include "host-sim/sim/can_nodes.hpp"
 #include "host-sim/sim/run.hpp"
+#include "host-sim/sim/sim_board.hpp"
 #include "kinematics/ik.hpp"
 
 using namespace fw::canopen;
@@ -286,4 +287,45 @@ TEST(CanopenRideThrough, TheLifecycleKeepsRunningThroughABusOff) {
     CHECK(r.latched() != 0);
     CHECK(acu.phase() == fw::Acu::Phase::Running);
     LONGS_EQUAL(0, acu.exitCode());
+}
+
+// With the HPC on the bus (it trips when the ACU's SYNC stops on can1): the RESET after the bus is back
+// boots the nodes and resets the HPC with them; the ACU's latch is reset once both are done, so one
+// RESET clears both levels and the mount moves again.
+TEST(CanopenRideThrough, WithTheHpcOneResetAfterTheBusIsBackClearsBothLevels) {
+    sim::SimConfig cfg;
+    cfg.real_cpu_timer = false;
+    cfg.canopen = true;
+    cfg.hpc = true;
+    cfg.start_stowed = false;
+    sim::SimBoard b(cfg);
+    CHECK(b.init());
+    for (int k = 0; k < 20; ++k) b.step();
+    b.canopen()->masterEndpoint(1).injectBusOff();
+    for (int k = 0; k < 200; ++k) b.step();
+    CHECK(b.canopen()->hpc()->hpc().state() == safety::HpcState::Tripped);
+    CHECK(b.controller().safetyOutput().latched != 0);
+    b.canopen()->masterEndpoint(1).restartBus();
+    for (int k = 0; k < 40; ++k) b.step();
+    fw::Command reset;
+    reset.kind = fw::Command::Kind::Reset;
+    CHECK(b.controller().execute(reset) == fw::CommandResult::Ok);
+    int n = 0;
+    while (b.controller().safetyOutput().latched != 0 && n < 600) {
+        b.step();
+        ++n;
+    }
+    UNSIGNED_LONGS_EQUAL(0, b.controller().safetyOutput().latched);
+    CHECK(b.canopen()->hpc()->hpc().state() == safety::HpcState::Clear);
+    fw::Command p;
+    p.kind = fw::Command::Kind::Preset;
+    p.az = 0.3;
+    p.el = 70 * kin::kDeg;
+    CHECK(b.controller().execute(p) == fw::CommandResult::Ok);
+    double v = 0;
+    for (int k = 0; k < 600; ++k) {
+        b.step();
+        for (double s : b.truth().speed) v = std::fmax(v, std::fabs(s));
+    }
+    CHECK(v > 0.003);
 }
