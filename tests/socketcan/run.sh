@@ -3,7 +3,8 @@
 # six emulated SJA1000 CAN controllers (QEMU kvaser_pci) on two emulated CAN buses (QEMU can-bus), the
 # can/can-raw/can-dev/sja1000/kvaser_pci modules, iproute2's ip, static hexacu, hexhpc, hexsim, candump;
 # runs the phases of tests/socketcan/init.sh (hexsim nodes on can2/can3 and hexacu on can0/can1 through
-# boot, a Preset, a Stow and the nodes' death; can1 off the bus and restarted; hexacu booted again) and
+# boot, a Preset, a Stow and the nodes' death, hexacu running on; then both from the example
+# configuration, CORR LOAD, can1 off the bus during a slew and back, the RESETs, a Preset) and
 # checks the candump log and the console (tests/socketcan/check_log.py); then the HPC phase (hexhpc on
 # can4/can5 as a third process, tests/socketcan/hpc_phase.sh, checked by check_hpc.py). Ends with "socketcan: N passed,
 # M failed". make deps installs every part (mk/can.deps); a missing one fails the test, naming it,
