@@ -57,6 +57,24 @@ private:
     CorrLoader& m_loader;
 };
 
+// The loop's end of the TCS (what tcs::LoopPump calls, in the loop): the controller's backend plus the
+// CAN buses' states, read only here, in the loop that owns the network.
+class NetBackend final : public tcs::Backend {
+public:
+    NetBackend(tcs::ControllerBackend& base, const Controller& ctrl, const canopen::MountNetwork& net)
+        : m_base(base), m_ctrl(ctrl), m_net(net) {}
+    tcs::Exec execute(const tcs::Request& r, char* reply, std::size_t cap) override { return m_base.execute(r, reply, cap); }
+    // The controller's reply; a RESET refused for the buses names the bus or node ("... : can1 bus off").
+    bool completed(char* reply, std::size_t cap) override;
+    // The controller's status and the buses' states (can=).
+    void status(tcs::StatusSnapshot& out) override;
+
+private:
+    tcs::ControllerBackend& m_base;
+    const Controller& m_ctrl;
+    const canopen::MountNetwork& m_net;
+};
+
 // The TCS thread's period: a command waits at most this long (plus the thread's wake-up) before it is
 // forwarded, then at most one 5 ms tick until the loop executes it; a reply, this long to be sent.
 constexpr std::int64_t kTcsPollNs = 1'000'000;
@@ -118,6 +136,7 @@ private:
     canopen::MountNetwork m_net;
     Controller m_ctrl;
     tcs::ControllerBackend m_backend;
+    NetBackend m_net_backend;             // loop only: what the pump calls
     corr::CorrectionBuffer m_corr;
     char m_set_text[kTargetSetMaxBytes];
     CorrLoader m_loader;

@@ -131,6 +131,7 @@ private:
     void complete(const Command& cmd, CommandResult r);
     CommandResult executeSync(const Command& cmd, TrackTarget& t);
     CommandResult executeReset(const Command& cmd);
+    CommandResult resetLatches(bool limit_override, std::int64_t now_ns);
     CommandResult executeCorrections(const Command& cmd);
     static void taskServo(void* self);
     static void taskSafety(void* self);
@@ -162,6 +163,8 @@ private:
     bool m_pending_enable = false;  // after an accepted reset: re-enable the drives
     bool m_pending_reset = false;   // drive faults were reset: the supervisor's reset follows
     bool m_pending_override = false;
+    bool m_pending_boot = false;    // a reset re-booted lost bus nodes: the latches are reset once they run
+    std::uint32_t m_pending_boot_ticks = 0;  // ticks since that boot ended, waiting for the HPC
     Scheduler m_sched;
     TelemetryRing m_telemetry;
     SkyTime m_sky;

@@ -3,7 +3,8 @@
 # six emulated SJA1000 CAN controllers (QEMU kvaser_pci) on two emulated CAN buses (QEMU can-bus), the
 # can/can-raw/can-dev/sja1000/kvaser_pci modules, iproute2's ip, static hexacu, hexhpc, hexsim, candump;
 # runs the phases of tests/socketcan/init.sh (hexsim nodes on can2/can3 and hexacu on can0/can1 through
-# boot, a Preset, a Stow and the nodes' death; can1 off the bus and restarted; hexacu booted again) and
+# boot, a Preset, a Stow and the nodes' death, hexacu running on; then both from the example
+# configuration, CORR LOAD, can1 off the bus during a slew and back, the RESETs, a Preset) and
 # checks the candump log and the console (tests/socketcan/check_log.py); then the HPC phase (hexhpc on
 # can4/can5 as a third process, tests/socketcan/hpc_phase.sh, checked by check_hpc.py). Ends with "socketcan: N passed,
 # M failed". make deps installs every part (mk/can.deps); a missing one fails the test, naming it,
@@ -29,7 +30,7 @@ make --no-print-directory -s build/static/hexacu build/static/hexsim build/stati
 root=$out/root
 rm -rf "$root"; mkdir -p "$root"/{bin,lib,lib64,proc,sys,dev,tmp,mod}
 cp "$BB" "$root/bin/busybox"
-for a in sh mount insmod sleep cat grep kill gzip base64 stty poweroff date wc head tail seq echo ps cut basename readlink nc timeout printf; do ln -s busybox "$root/bin/$a"; done
+for a in sh mount insmod sleep cat grep kill gzip base64 stty poweroff date wc head tail seq echo ps cut basename readlink nc timeout printf tr sed mkdir cp; do ln -s busybox "$root/bin/$a"; done
 cp build/static/hexacu build/static/hexsim build/static/hexhpc "$root/bin/" || { echo "FAIL: socketcan: the static programs are missing"; echo "socketcan: 0 passed, 1 failed"; exit 1; }
 strip "$root/bin/hexacu" "$root/bin/hexsim" "$root/bin/hexhpc"
 # candump, and iproute2's ip (busybox's cannot set a CAN bitrate), with their shared libraries.
@@ -47,6 +48,7 @@ for m in net/can/can.ko net/can/can-raw.ko drivers/net/can/dev/can-dev.ko driver
 done
 cp tests/socketcan/init.sh "$root/init"; chmod +x "$root/init"
 cp tests/socketcan/hpc_phase.sh "$root/hpc_phase.sh"
+cp -r docs/examples "$root/examples"  # the example configuration and the files it names
 (cd "$root" && find . | cpio -o -H newc 2>/dev/null | gzip -1) > "$out/initramfs.gz"
 
 rm -f "$out/console.txt" "$out/log.b64"
