@@ -5,6 +5,13 @@
 
 namespace fw {
 
+namespace {
+// The drives' fault reset after a RESET: the supervisor's judgement waits for them at most 100 ticks
+// (500 ms, well beyond a drive's few cycles to acknowledge), the edge repeated every 10 ticks (50 ms).
+constexpr std::uint32_t kFaultResetDeadlineTicks = 100;
+constexpr std::uint32_t kFaultResetEdgeTicks = 10;
+}  // namespace
+
 // Every row valid (a function, period >= 1, offset < period) and the budgets of all tasks, were they
 // all due in one tick, inside the 5 ms tick.
 static_assert(taskTableValid(Controller::kTasks), "a row of the controller's task table is invalid");
@@ -112,13 +119,34 @@ void Controller::taskSafety(void* p) {
             c->m_last_result = c->resetLatches(c->m_pending_override, s.now_ns);
         }
     }
+    // The drives' fault reset (CiA 402: the controlword's edge, then the statusword leaving Fault) takes
+    // cycles, and a drive ignores the edge while its STO input is still off: the supervisor judges the
+    // reset once, when every drive has left Fault and the HPC is clear, or the reset is refused at the
+    // deadline naming what is still faulted. An edge the drive ignored (STO not yet released) is sent
+    // again while the HPC is clear.
     if (c->m_pending_reset) {
-        c->m_pending_reset = false;
-        c->m_servo.requestFaultReset();  // the drives have had a tick to leave Fault
-        if (c->m_dev.nodes) c->m_dev.nodes->requestSafetyLevelReset(c->m_pending_override);  // the HPC judges its own
-        const safety::ResetResult rr = c->m_monitor.supervisor().reset(s.now_ns, c->m_pending_override);
-        if (rr == safety::ResetResult::Accepted || rr == safety::ResetResult::NothingToReset) c->m_pending_enable = true;
-        else c->m_last_result = CommandResult::ResetRefused;
+        const bool hpc = c->hpcPermits();
+        bool drive_fault = false;
+        for (auto* d : c->m_dev.drives)
+            if (d->state() == hal::DriveState::Fault) {
+                drive_fault = true;
+                if (hpc && c->m_pending_reset_ticks % kFaultResetEdgeTicks == 0) (void)d->faultReset();
+            }
+        ++c->m_pending_reset_ticks;
+        if ((!drive_fault && hpc) || c->m_pending_reset_ticks >= kFaultResetDeadlineTicks) {
+            c->m_pending_reset = false;
+            if (drive_fault) {
+                c->m_last_result = CommandResult::DriveStillInFault;
+            } else if (!hpc) {
+                c->m_last_result = CommandResult::HpcNotClear;
+            } else {
+                c->m_servo.requestFaultReset();
+                if (c->m_dev.nodes) c->m_dev.nodes->requestSafetyLevelReset(c->m_pending_override);  // the HPC judges its own
+                const safety::ResetResult rr = c->m_monitor.supervisor().reset(s.now_ns, c->m_pending_override);
+                if (rr == safety::ResetResult::Accepted || rr == safety::ResetResult::NothingToReset) c->m_pending_enable = true;
+                else c->m_last_result = CommandResult::ResetRefused;
+            }
+        }
     }
     if (c->m_pending_enable && !o.quick_stop && c->hpcPermits()) {
         for (auto* d : c->m_dev.drives) (void)d->enable();  // refused: the drive stays disabled, which the servo's state shows
@@ -314,7 +342,8 @@ CommandResult Controller::resetLatches(bool limit_override, std::int64_t now) {
             drive_fault = true;
         }
     if (drive_fault) {
-        m_pending_reset = true;  // the supervisor's reset follows in the next safety task
+        m_pending_reset = true;  // the supervisor's reset follows once the drives have left Fault
+        m_pending_reset_ticks = 1;  // the edge has just been requested
         m_pending_override = limit_override;
         return CommandResult::Ok;
     }

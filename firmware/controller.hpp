@@ -162,6 +162,7 @@ private:
     safety::Output m_safety_out;
     bool m_pending_enable = false;  // after an accepted reset: re-enable the drives
     bool m_pending_reset = false;   // drive faults were reset: the supervisor's reset follows
+    std::uint32_t m_pending_reset_ticks = 0;  // ticks since that fault reset (deadline kFaultResetDeadlineTicks)
     bool m_pending_override = false;
     bool m_pending_boot = false;    // a reset re-booted lost bus nodes: the latches are reset once they run
     std::uint32_t m_pending_boot_ticks = 0;  // ticks since that boot ended, waiting for the HPC

@@ -45,6 +45,8 @@ const char* commandResultText(CommandResult r) {
         case CommandResult::SyncWhileSlewing: return "sync refused while the mount slews or joins a track";
         case CommandResult::BusDown: return "fault reset refused: a CAN bus with lost nodes is off or down";
         case CommandResult::NodeSilent: return "fault reset refused: a lost CAN node is silent (no heartbeat)";
+        case CommandResult::DriveStillInFault: return "fault reset refused: a drive is still in Fault 500 ms after its fault reset";
+        case CommandResult::HpcNotClear: return "fault reset refused: the HPC is not clear 500 ms after its reset";
     }
     return "?";
 }

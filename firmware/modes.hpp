@@ -38,7 +38,9 @@ enum class [[nodiscard]] CommandResult : std::uint8_t {
     ResetRefused,         // fault reset refused: a cause persists (see the supervisor's refusal cause)
     SyncWhileSlewing,     // sync refused: the mount is slewing or joining a track
     BusDown,              // fault reset refused: a CAN bus with lost nodes is off or down
-    NodeSilent            // fault reset refused: a lost CAN node has not been heard since
+    NodeSilent,           // fault reset refused: a lost CAN node has not been heard since
+    DriveStillInFault,    // fault reset refused: a drive still in Fault at the fault reset's deadline
+    HpcNotClear           // fault reset refused: the HPC not clear at the fault reset's deadline
 };
 const char* commandResultText(CommandResult r);
 

@@ -329,3 +329,57 @@ TEST(CanopenRideThrough, WithTheHpcOneResetAfterTheBusIsBackClearsBothLevels) {
     }
     CHECK(v > 0.003);
 }
+
+namespace {
+// can0's drives dropped into Fault by their STO while can1 is off (what the HPC does when the SYNC of
+// can1 stops); the bus restarted and the RESET's boot of can1 under way, ended with the latch held.
+void driveFaultThenRebootCan1(Rig& r) {
+    CHECK(r.init());
+    r.startMoving();
+    r.link->masterEndpoint(1).injectBusOff();
+    for (int i = 0; i < 6; ++i) r.link->nodes().drive(i).setSafeTorqueOff(r.link->nodeEndpoint(0), true);
+    for (int n = 0; n < 40; ++n) r.step();
+    for (int i = 0; i < 6; ++i) CHECK(r.link->nodes().drive(i).state() == hal::DriveState::Fault);
+    r.link->masterEndpoint(1).restartBus();
+    for (int n = 0; n < 20; ++n) r.step();
+    CHECK(r.latched() != 0);
+    CHECK(r.reset() == fw::CommandResult::Ok);
+    CHECK(r.bootWithLatchHeld() > 0);
+}
+}  // namespace
+
+// The drives still in Fault when can1's nodes are operational again, their STO released only 30 ticks
+// (150 ms) later, as the HPC's output follows its reset: their fault reset takes that long, and the
+// supervisor judges the one RESET only once they have left Fault, which clears the latch.
+TEST(CanopenRideThrough, OneResetSufficesWhenTheDrivesLeaveFaultSeveralCyclesAfterTheBoot) {
+    Rig r;
+    driveFaultThenRebootCan1(r);
+    for (int n = 0; n < 30; ++n) {
+        r.step();
+        CHECK(r.latched() != 0);  // a drive in Fault: the latch holds
+    }
+    for (int i = 0; i < 6; ++i) r.link->nodes().drive(i).setSafeTorqueOff(r.link->nodeEndpoint(0), false);
+    int n = 0;
+    while (r.latched() != 0 && n < 100) {
+        r.step();
+        ++n;
+    }
+    UNSIGNED_LONGS_EQUAL(0, r.latched());
+    CHECK(r.ctrl->lastResult() == fw::CommandResult::Ok);
+    for (int i = 0; i < 6; ++i) CHECK(r.link->nodes().drive(i).state() != hal::DriveState::Fault);
+    CHECK(r.presetCompletes(30, 70));
+}
+
+// The drives' STO never released: at the deadline (100 ticks, 500 ms) the RESET is refused naming the
+// drive still in Fault, and the latch holds.
+TEST(CanopenRideThrough, ResetAfterTheBootRefusedAtTheDeadlineWhileADriveStaysInFault) {
+    Rig r;
+    driveFaultThenRebootCan1(r);
+    for (int n = 0; n < 110; ++n) r.step();
+    CHECK(r.ctrl->lastResult() == fw::CommandResult::DriveStillInFault);
+    STRCMP_EQUAL("fault reset refused: a drive is still in Fault 500 ms after its fault reset",
+                 fw::commandResultText(r.ctrl->lastResult()));
+    for (int n = 0; n < 100; ++n) r.step();
+    CHECK(r.latched() != 0);
+    CHECK(r.link->nodes().drive(0).state() == hal::DriveState::Fault);
+}
