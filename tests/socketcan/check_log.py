@@ -186,9 +186,8 @@ en = [f[0] for f in can0 if f[2] == 0x201 and f[0] > t_rst and int.from_bytes(f[
 if starts:
     print("socketcan: RESET (NMT reset communication on can1) -> every can1 node started: %.1f ms; -> drive 1 enabled again: %s" %
           ((max(starts) - t_rst) * 1e3, ("%.1f ms" % ((en[0] - t_rst) * 1e3)) if en else "never"))
-check(re.search(r"^status reset: .*can=ok,ok", con, re.M), "STATUS after the RESET: both buses ok (the lost nodes operational)")
-check(re.search(r"^status reset( 2)?: .* safety=Normal .*can=ok,ok", con, re.M),
-      "STATUS after the RESET (a second when the drives were in Fault): latch cleared, both buses ok")
+check(re.search(r"^status reset: .* safety=Normal .*can=ok,ok", con, re.M),
+      "STATUS after the one RESET: latch cleared (the drives out of Fault), both buses ok")
 check(re.search(r"^preset 2: OK PRESET", con, re.M), "PRESET accepted after the recovery")
 act = field("status preset 2", "act")
 el = float(act.split(",")[1]) if act else 0

@@ -114,9 +114,7 @@ phase_ridethrough() {
   echo "reset back: $(tcs RESET)"
   wait_status "safety=Normal" 50
   echo "status reset: $(status)"
-  # The HPC dropped STO while can1 was down: the drives are in Fault, and the first RESET's fault reset
-  # of the drives is still under way when the supervisor judges it (docs/safety.md: a second RESET).
-  status | grep -q "safety=Normal" || { echo "reset 2: $(tcs RESET)"; wait_status "safety=Normal" 50; echo "status reset 2: $(status)"; }
+  # One RESET: the drives the HPC's STO left in Fault are judged once their fault reset is acknowledged.
   echo "can1 restarted: $(can_state can1)"
   echo "preset 2: $(tcs 'PRESET 0 85 0')"
   sleep 0.5
