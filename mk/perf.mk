@@ -9,11 +9,11 @@ hexsim_LDLIBS += $(PERF_WRAP)
 
 .PHONY: rt-compare rt-trace size-report stack-report ticks-report determinism-aarch64 perf-report
 
-# RT_PAIRS pairs (default 5) of hexsim rt-check (the target's loop against the simulated nodes) and
+# RT_PAIRS pairs (default 6: an even number, so the loop and cyclictest each get each CPU equally often) of hexsim rt-check (the target's loop against the simulated nodes) and
 # cyclictest -i 5000 at the same time, RT_SECONDS each (default 30), SCHED_FIFO RT_PRIORITY (80);
 # table and PNG in $(BUILD)/perf/rt_compare/.
 RT_SECONDS ?= 30
-RT_PAIRS ?= 5
+RT_PAIRS ?= 6
 RT_PRIORITY ?= 80
 rt-compare: $(BUILD)/hexsim
 	@bash scripts/perf_rt_compare.sh $(BUILD) $(RT_SECONDS) $(RT_PAIRS) $(RT_PRIORITY)

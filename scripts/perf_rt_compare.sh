@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# make rt-compare: RT_PAIRS pairs (default 5) of hexsim rt-check SECONDS (the target's loop, fw::AcuProgram)
+# make rt-compare: RT_PAIRS pairs (default 6) of hexsim rt-check SECONDS (the target's loop, fw::AcuProgram)
 # and cyclictest (Debian rt-tests) running at the same time, both at the same 5000 us interval,
 # SCHED_FIFO PRIORITY and mlockall, each pinned to its own CPU (with two or more CPUs the loop and
 # cyclictest swap CPUs from one pair to the next, so neither keeps the CPU that takes the interrupts).
@@ -12,7 +12,7 @@
 set -euo pipefail
 build=${1:-build}
 secs=${2:-30}
-pairs=${3:-5}
+pairs=${3:-6}
 prio=${4:-80}
 out=${RT_OUT:-$build/perf/rt_compare}
 loops=$(awk -v s="$secs" 'BEGIN { printf "%d", s * 200 }')
