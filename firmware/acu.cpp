@@ -332,9 +332,10 @@ void Acu::logTiming() {
 }
 
 bool runRealTime(Acu& acu, hal::Clock& clock, AcuRunStats& st, WakeObserver observe, void* observe_ctx,
-                 CycleCounters* counters) {
+                 CycleCounters* counters, const volatile std::sig_atomic_t* stop) {
     std::int64_t deadline = acu.startNs() + kTickNs;
     while (acu.phase() != Acu::Phase::Done) {
+        if (stop && *stop) acu.requestStop();  // drives quick-stopped, then the stop cycles
         if (clock.waitUntil(deadline) != hal::Status::Ok) return false;
         const std::int64_t woke = clock.monotonicNs();
         if (counters) counters->atWake();

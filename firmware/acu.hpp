@@ -4,6 +4,7 @@
 // (host-sim/sim/sim_board.cpp, over host-sim/sim/can_nodes.hpp's SimCanopenLink) all run it; they
 // differ only in the board they hand it (fw::AcuBoard: devices, bus, clock, timing, hooks).
 #pragma once
+#include <csignal>
 #include <cstdint>
 #include "firmware/canopen/mount_network.hpp"
 #include "firmware/controller.hpp"
@@ -173,8 +174,10 @@ struct AcuRunStats {
 // Called after every cycle with its wake-up latency (the rt-check histogram); may be nullptr.
 using WakeObserver = void (*)(void* ctx, std::int64_t latency_ns, std::int64_t cycle_ns);
 // Runs until the lifecycle is Done (or the wait fails: false). counters (may be nullptr): the loop
-// thread's getrusage at each wake-up and each cycle's end.
+// thread's getrusage at each wake-up and each cycle's end. stop (may be nullptr): set by a signal
+// handler (SIGTERM, SIGINT); read once a cycle, it stops the ACU as the end of --duration does.
 bool runRealTime(Acu& acu, hal::Clock& clock, AcuRunStats& stats, WakeObserver observe = nullptr,
-                 void* observe_ctx = nullptr, CycleCounters* counters = nullptr);
+                 void* observe_ctx = nullptr, CycleCounters* counters = nullptr,
+                 const volatile std::sig_atomic_t* stop = nullptr);
 
 }  // namespace fw

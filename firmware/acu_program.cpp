@@ -1,5 +1,6 @@
 #include "firmware/acu_program.hpp"
 
+#include <signal.h>
 #include <time.h>
 
 #include <cerrno>
@@ -140,6 +141,10 @@ void* AcuProgram::tcsMain(void* self) {
 }
 
 namespace {
+// SIGTERM (systemctl stop) or SIGINT: the signal's number, read by the loop once a cycle.
+volatile std::sig_atomic_t g_stop_signal = 0;
+void onStopSignal(int sig) { g_stop_signal = sig; }
+
 std::int64_t monotonicNs() {
     timespec ts;
     (void)clock_gettime(CLOCK_MONOTONIC, &ts);  // cannot fail for CLOCK_MONOTONIC
@@ -219,10 +224,19 @@ int AcuProgram::run(const AcuProgramOptions& opt, WakeObserver observe, void* ob
     std::fflush(stdout);
     const std::int64_t t0 = m_clock.monotonicNs();
     if (opt.duration_s > 0) m_acu.setEnd(t0 + static_cast<std::int64_t>(opt.duration_s * 1e9));
+    // An orderly stop on SIGTERM or SIGINT: the drives quick-stopped and the logs closed, as at the
+    // end of --duration (exit 0), instead of dying with the drives enabled.
+    struct sigaction sa {};
+    sa.sa_handler = onStopSignal;
+    sa.sa_flags = SA_RESTART;  // the helper threads' reads and writes resume; sleeps return EINTR and retry
+    sigemptyset(&sa.sa_mask);
+    (void)sigaction(SIGTERM, &sa, nullptr);  // cannot fail for these signals and a valid handler
+    (void)sigaction(SIGINT, &sa, nullptr);
     m_acu.start(t0);
     alloc_trap::arm("hexacu: 5 ms loop");
-    const bool ok = runRealTime(m_acu, m_clock, m_stats, observe, observe_ctx, opt.counters);
+    const bool ok = runRealTime(m_acu, m_clock, m_stats, observe, observe_ctx, opt.counters, &g_stop_signal);
     alloc_trap::disarm();
+    if (g_stop_signal) std::printf("hexacu: %s: drives stopped\n", g_stop_signal == SIGTERM ? "SIGTERM" : "SIGINT");
     if (m_tcs_started) {
         m_tcs_run.store(false, std::memory_order_release);
         (void)pthread_join(m_tcs_thread, nullptr);  // within one kTcsPollNs

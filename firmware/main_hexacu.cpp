@@ -43,7 +43,7 @@ const char* const kUsage =
     "  --bus CAN0,CAN1      the two SocketCAN interfaces (default: the configuration's can0, can1;\n"
     "                       required without --config)\n"
     "  --sequence LIST      commands run before the TCS takes over (preset:AZ:EL:HP, stow, ...)\n"
-    "  --duration S         stop after S seconds (default: run until stopped)\n"
+    "  --duration S         stop after S seconds (default: until SIGTERM or SIGINT)\n"
     "  --listen ADDR:PORT   the TCS interface (default: the configuration's tcs_listen, else\n"
     "                       127.0.0.1:7700); off: none\n"
     "  --allow CIDR,...     clients allowed on the TCS (default: tcs_allow, else 127.0.0.0/8)\n"

@@ -200,7 +200,8 @@ void printReport(const Args& a, const fw::AcuRunStats& st, const CycleHistograms
     std::printf("rt-check: %.1f s, %llu cycles of %lld us: wake-up latency (us) p50 %.1f p99 %.1f p99.9 %.1f max %.1f "
                 "mean %.1f; missed deadlines %u (late wake-ups %u, cycles ending after the next deadline %llu); "
                 "max cycle %.1f us\n",
-                a.seconds, static_cast<unsigned long long>(lat.n), static_cast<long long>(fw::kTickNs / 1000),
+                static_cast<double>(lat.n + st.missed) * static_cast<double>(fw::kTickNs) / 1e9,  // run time (a signal may end it early)
+                static_cast<unsigned long long>(lat.n), static_cast<long long>(fw::kTickNs / 1000),
                 lat.quantileUs(0.5), lat.quantileUs(0.99), lat.quantileUs(0.999), static_cast<double>(lat.max_ns) / 1e3,
                 lat.n ? lat.sum_ns / static_cast<double>(lat.n) / 1e3 : 0.0, st.missed, st.late_wakeups,
                 static_cast<unsigned long long>(st.overdue), static_cast<double>(st.max_cycle_ns) / 1e3);

@@ -422,7 +422,15 @@ public:
                 return true;
             }
         }
-        return INDI::Telescope::ISNewSwitch(dev, name, states, names, n);
+        const bool track_switch = dev && !std::strcmp(dev, getDeviceName()) && !std::strcmp(name, TrackStateSP.name);
+        const bool r = INDI::Telescope::ISNewSwitch(dev, name, states, names, n);
+        // libindi marks the mount Tracking as soon as SetTrackEnabled(true) returns; a track the ACU has
+        // not yet reported on source (Goto from rest) is still Slewing, as after any other Goto.
+        if (track_switch && TrackState == SCOPE_TRACKING && !m_arrived) {
+            TrackState = SCOPE_SLEWING;
+            showPosition(false);
+        }
+        return r;
     }
 
     bool ReadScopeStatus() override {

@@ -209,7 +209,8 @@ m=$(field "$(acu STATUS)" mode)
 hra=$(get EQUATORIAL_EOD_COORD.RA); hdec=$(get EQUATORIAL_EOD_COORD.DEC)
 indi_setprop -t 3 "$D.TELESCOPE_TRACK_STATE.TRACK_ON=On"
 if wait_for "\"$D.EQUATORIAL_EOD_COORD._STATE\"==1" 20; then ok; else bad "Tracking ON after abort: not on source within 20 s"; fi
-st=$(acu STATUS); [ "$(field "$st" mode)" = track ] && ok || bad "Tracking ON: ACU mode $(field "$st" mode)"
+st=$(acu STATUS); [ "$(field "$st" mode)" = track ] && [ "$(field "$st" onsource)" = 1 ] && ok \
+  || bad "Tracking ON: the driver says on source, the ACU's mode is $(field "$st" mode), onsource $(field "$st" onsource)"
 tra=$(get EQUATORIAL_EOD_COORD.RA); tdec=$(get EQUATORIAL_EOD_COORD.DEC)
 sep=$(sep_arcsec "$hra" "$hdec" "$tra" "$tdec")
 near "$sep" 0 60 && ok || bad "Tracking ON tracks $sep arcsec from where the mount was (wanted the current position)"
@@ -266,15 +267,16 @@ done
 [ "$busy" = 1 ] && ok || bad "unpark: ACU mode '$m', TELESCOPE_PARK $ps (wanted neutral and Busy throughout)"
 n=$(grep -c "Lost the ACU" "$tmp/messages.log"); b=$(grep -c "The ACU is back" "$tmp/messages.log")
 [ "$n" -eq 1 ] && [ "$b" -eq 1 ] && ok || bad "the link loss / return messaged $n / $b times (wanted once each)"
-# "On source" at most once per goto that reached its target (goto 1, goto 2, Tracking ON): a stale
-# line (the previous track's onsource=1 after a new TRACK) would add one.
+# "On source" once per goto that reached its target (goto 1, goto 2, Tracking ON): a stale line (the
+# previous track's onsource=1 after a new TRACK) would add one, a Tracking shown before the ACU's
+# onsource=1 would leave one out.
 n=$(grep -c "On source, tracking" "$tmp/messages.log")
-[ "$n" -ge 1 ] && [ "$n" -le 3 ] && ok || bad "'On source' messaged $n times for 3 arrivals"
+[ "$n" -eq 3 ] && ok || bad "'On source' messaged $n times for 3 arrivals"
 # One message per change of the fault word: SIM FAULT sets the drive's bit, then the supervisor's a
 # tick later (one or two words, as the 10 Hz records catch them), never the same word twice in a row.
 words=$(grep -o "ACU faults 0x[0-9a-f]*" "$tmp/messages.log")
 n=$(printf '%s\n' "$words" | grep -c .); rep=$(printf '%s\n' "$words" | uniq -d | grep -c .)
 [ "$n" -ge 1 ] && [ "$n" -le 3 ] && [ "$rep" -eq 0 ] && ok || bad "fault messages: $(echo $words) (one per change wanted)"
 
-if [ "$cli_fail" -gt 0 ]; then echo "--- hexsim serve:"; tail -n 20 "$tmp/serve.log"; echo "--- indiserver:"; tail -n 40 "$tmp/indi.log"; fi
+if [ "$cli_fail" -gt 0 ]; then echo "--- hexsim serve:"; tail -n 20 "$tmp/serve.log"; echo "--- indiserver:"; tail -n 40 "$tmp/indi.log"; echo "--- driver messages:"; tail -n 30 "$tmp/messages.log"; fi
 summary

@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
-# The ACU serving the TCS interface (docs/icd.md) on the target's real 5 ms loop: `hexsim rt-check 60 --start
-# neutral --listen 127.0.0.1:0` (the lifecycle of hexacu, fw::AcuProgram; port 0: the kernel picks a free
-# port, the program prints it) against the simulated nodes
-# (at neutral: a Preset from stow rises at 12.5 mm/s and would take minutes), driven
-# by a small socket client (/usr/bin/python3): PING and STATUS replies, a bad command refused with
-# ERR <code> <reason> and nothing changed, a Preset accepted and the reported position converging to it,
-# a status subscription at 10 Hz, STOP, QUIT; a second hexacu whose allowlist excludes loopback refuses the
-# client at connect; bad options exit 2 naming what was wrong; rt-check exits 0 at its end with the
-# allocation trap armed throughout (it aborts on any heap call in the loop). About 60 s wall; one run, no
+# The ACU serving the TCS interface (docs/icd.md) on the target's real 5 ms loop: `hexsim rt-check 120
+# --start neutral --listen 127.0.0.1:0`, ended by SIGTERM once the clients are done (the lifecycle of
+# hexacu, fw::AcuProgram; port 0: the kernel picks a free port, the program prints it) against the
+# simulated nodes (at neutral: a Preset from stow rises at 12.5 mm/s and would take minutes), driven by a
+# small socket client (/usr/bin/python3): PING and STATUS replies, a bad command refused with ERR <code>
+# <reason> and nothing changed, a Preset accepted and the reported position converging to it, a status
+# subscription at 10 Hz, STOP, QUIT; a second hexacu whose allowlist excludes loopback refuses the client
+# at connect; bad options exit 2 naming what was wrong. rt-check exits 0 on SIGTERM (the orderly stop
+# systemctl asks for: drives quick-stopped, logs closed) and at the end of its duration, with the
+# allocation trap armed throughout (it aborts on any heap call in the loop). About 25 s wall; one run, no
 # second attempt: every wait ends on its event and has a generous wall-clock deadline (a loaded 2-core
 # machine), no wall-clock timing is asserted (the 10 Hz stream is checked on the records' own clock).
 # Arg: build dir. HEXACU=path tests another binary (e.g. build/static/hexacu, whose trap also sees libc).
@@ -236,8 +237,9 @@ say(c.line(5.0) is None, "QUIT: the server closes the connection")
 PYEOF
 
 # --- the runs ---------------------------------------------------------------------------------------
-# The run: the main ACU (60 s of hexsim rt-check at neutral, TCS on a free port) with the full client
-# session, and a second one (6 s) whose allowlist excludes loopback with the status-only client. Every
+# The run: the main ACU (hexsim rt-check at neutral, TCS on a free port, stopped by SIGTERM after the
+# clients; 120 s bounds it) with the full client session, and a second one (6 s, to its end) whose
+# allowlist excludes loopback with the status-only client. Every
 # check prints "ok WHAT" or "FAIL: WHAT ..."; counted at the end.
 # wait_port LOG PID: the port from "hexacu: TCS interface on 127.0.0.1:PORT" (up to 20 s), or empty.
 wait_port() {
@@ -249,12 +251,12 @@ wait_port() {
     sleep 0.1
   done
 }
-# wait_exit PID LOG ERR WHAT: bounded wait (90 s); exit 0, the exit line, no trap message, no fault.
+# wait_exit PID LOG ERR WHAT: bounded wait (130 s); exit 0, the exit line, no trap message, no fault.
 # The trap aborts the program (SIGABRT, exit 134) with "alloc trap: heap call after init: ...".
 wait_exit() {
   local pid=$1 log=$2 err=$3 what=$4 k rc
-  for k in $(seq 1 900); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
-  if kill -0 "$pid" 2>/dev/null; then fail "$what still running 90 s later"; kill "$pid"; fi
+  for k in $(seq 1 1300); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+  if kill -0 "$pid" 2>/dev/null; then fail "$what still running 130 s later"; kill -9 "$pid"; fi
   wait "$pid"; rc=$?
   [ "$rc" -eq 0 ] && pass "$what exit 0" || fail "$what: exit $rc, wanted 0: $(tail -n 3 "$err")"
   grep -qE '^hexacu: exit 0 after [0-9]+ ticks' "$log" && pass "$what exit line" \
@@ -265,7 +267,7 @@ wait_exit() {
 attempt() {
   local d=$1 acu acu2 port port2 rc
   mkdir -p "$d"
-  "$sim" rt-check 60 --start neutral --listen 127.0.0.1:0 >"$d/acu.log" 2>"$d/acu.err" &
+  "$sim" rt-check 120 --start neutral --listen 127.0.0.1:0 >"$d/acu.log" 2>"$d/acu.err" &
   acu=$!; pids+=("$acu")
   port=$(wait_port "$d/acu.log" "$acu")
   if [ -z "$port" ]; then fail "hexacu did not print its TCS port: $(cat "$d/acu.log" "$d/acu.err")"; return; fi
@@ -288,7 +290,11 @@ attempt() {
   else
     fail "second hexacu did not print its TCS port: $(cat "$d/acu2.log" "$d/acu2.err")"
   fi
-  wait_exit "$acu" "$d/acu.log" "$d/acu.err" "hexsim rt-check 60 --listen"
+  kill -0 "$acu" 2>/dev/null && pass "running until stopped" || fail "hexsim rt-check 120 ended before SIGTERM"
+  kill -TERM "$acu" 2>/dev/null
+  wait_exit "$acu" "$d/acu.log" "$d/acu.err" "hexsim rt-check 120 --listen, SIGTERM"
+  grep -qx 'hexacu: SIGTERM: drives stopped' "$d/acu.log" && pass "SIGTERM stop line" \
+    || fail "no 'hexacu: SIGTERM: drives stopped' line: $(grep -E '^hexacu: (SIG|exit)' "$d/acu.log")"
   grep -qE '^hexacu: [0-9.]+ s control to the TCS: ok$' "$d/acu.log" && pass "hand-over" \
     || fail "no 'control to the TCS: ok' line: $(grep -i control "$d/acu.log")"
   ! grep -q 'command 0 submitted' "$d/acu.log" && pass "no default sequence" || fail "--listen without --sequence ran the default sequence"
