@@ -2,7 +2,7 @@
 # scripts/mcu_erfa.sh), the simulation library's nodes and plant, and the mps2-an500 board (mcu/board/),
 # built with Debian's arm-none-eabi GCC and newlib, run processor-in-the-loop under qemu-system-arm.
 # Packages: mk/mcu.deps.
-.PHONY: mcu mcu-image mcu-full mcu-erfa-check
+.PHONY: mcu mcu-image mcu-full mcu-erfa-check mcu-normal-objects mcu-erfa-lib
 MCU_BUILD := build/mcu
 MCU_CXX := arm-none-eabi-g++
 MCU_CC := arm-none-eabi-gcc
@@ -21,9 +21,6 @@ MCU_CPPFLAGS := -I. -isystem /usr/include/eigen3 -isystem $(MCU_BUILD)/erfa/src 
 # receive queues of 64 frames (docs/mcu.md); `make mcu MCU_SMALL_RAM=1` runs that build under QEMU.
 MCU_MAP ?= mps2_an500
 MCU_SMALL_RAM ?= $(if $(filter stm32h7,$(MCU_MAP)),1,0)
-ifeq ($(MCU_SMALL_RAM),1)
-MCU_CPPFLAGS += -DHEX_SMALL_RAM=1
-endif
 # Objects per setting (build/mcu/obj, build/mcu/small/obj), the image per map beside them.
 MCU_VAR := $(MCU_BUILD)$(if $(filter 1,$(MCU_SMALL_RAM)),/small)
 MCU_OUT := $(MCU_VAR)$(if $(filter-out mps2_an500,$(MCU_MAP)),/$(MCU_MAP))
@@ -40,8 +37,19 @@ MCU_SIM_SRC := $(addprefix host-sim/sim/,sim_board.cpp can_nodes.cpp hpc_node.cp
 MCU_BOARD_SRC := $(wildcard mcu/board/*.cpp) $(wildcard mcu/pil/*.cpp)
 MCU_ASM_SRC := $(wildcard mcu/pil/*.S)
 MCU_ERFA_SRC := $(filter-out %/t_erfa_c.c %/t_erfa_c_extra.c %/erfaversion.c,$(wildcard $(MCU_BUILD)/erfa/src/*.c))
-MCU_OBJ := $(patsubst %.cpp,$(MCU_VAR)/obj/%.o,$(MCU_LOOP_SRC) $(MCU_SIM_SRC) $(MCU_BOARD_SRC)) \
-        $(patsubst %.S,$(MCU_VAR)/obj/%.o,$(MCU_ASM_SRC))
+MCU_CXX_SRC := $(MCU_LOOP_SRC) $(MCU_SIM_SRC) $(MCU_BOARD_SRC)
+MCU_NORMAL_OBJ := $(patsubst %.cpp,$(MCU_BUILD)/obj/%.o,$(MCU_CXX_SRC))
+ifeq ($(MCU_SMALL_RAM),1)
+# The small-RAM build compiles again only what HEX_SMALL_RAM changes: an object whose source and headers
+# (the dependency file of its normal build, brought up to date first by mcu-image) never mention
+# HEX_SMALL_RAM is the same object in both builds, and the small image links the normal one.
+MCU_SIZED := $(shell grep -rlF HEX_SMALL_RAM --include='*.cpp' --include='*.hpp' --include='*.h' $(LIB_DIRS) host-sim mcu textio 2>/dev/null)
+MCU_SAME := $(if $(MCU_SIZED),$(shell cd $(MCU_BUILD)/obj 2>/dev/null && grep -rLF $(addprefix -e ,$(MCU_SIZED)) --include='*.d' . | sed 's|^\./||; s|\.d$$|.cpp|'))
+MCU_OBJ := $(foreach f,$(MCU_CXX_SRC),$(if $(filter $(f),$(MCU_SAME)),$(MCU_BUILD)/obj,$(MCU_VAR)/obj)/$(f:.cpp=.o))
+else
+MCU_OBJ := $(MCU_NORMAL_OBJ)
+endif
+MCU_OBJ += $(patsubst %.S,$(MCU_VAR)/obj/%.o,$(MCU_ASM_SRC))
 MCU_ERFA_OBJ := $(patsubst $(MCU_BUILD)/erfa/src/%.c,$(MCU_BUILD)/erfa-obj/%.o,$(MCU_ERFA_SRC))
 # The heap trap (mcu/board/heap_trap.cpp) and the per-tick counters (mcu/pil/main.cpp) by --wrap.
 MCU_WRAP := -Wl,--wrap=_malloc_r,--wrap=_free_r,--wrap=_realloc_r,--wrap=_calloc_r,--wrap=_sbrk_r \
@@ -50,15 +58,20 @@ MCU_LDFLAGS := $(MCU_ARCH) $(MCU_LIBC) -nostartfiles --specs=rdimon.specs -Wl,--
         -Wl,-T,mcu/ld/$(MCU_MAP).ld -Wl,-Map,$(MCU_OUT)/mcu.map $(MCU_WRAP)
 MCU_ELF := $(MCU_OUT)/mcu.elf
 
-$(MCU_VAR)/obj/%.o: %.cpp
+$(MCU_BUILD)/obj/%.o: %.cpp
 	@mkdir -p $(@D)
 	$(MCU_CXX) $(MCU_CPPFLAGS) $(MCU_CXXFLAGS) -c -o $@ $<
+$(MCU_BUILD)/small/obj/%.o: %.cpp
+	@mkdir -p $(@D)
+	$(MCU_CXX) $(MCU_CPPFLAGS) -DHEX_SMALL_RAM=1 $(MCU_CXXFLAGS) -c -o $@ $<
 $(MCU_VAR)/obj/%.o: %.S
 	@mkdir -p $(@D)
 	$(MCU_CC) $(MCU_ARCH) -I. -c -o $@ $<
 $(MCU_BUILD)/erfa-obj/%.o: $(MCU_BUILD)/erfa/src/%.c
 	@mkdir -p $(@D)
 	$(MCU_CC) $(MCU_COMMON) -c -o $@ $<
+# make deps builds it (scripts/deps.sh): the third-party library the image links, as liberfa-dev is the host's.
+mcu-erfa-lib: $(MCU_BUILD)/liberfa.a
 $(MCU_BUILD)/liberfa.a: $(MCU_ERFA_OBJ)
 	@[ -n "$^" ] || { echo "mcu: no ERFA sources in $(MCU_BUILD)/erfa/src (make deps fetches them: scripts/mcu_erfa.sh fetch)" >&2; exit 1; }
 	@rm -f $@
@@ -82,7 +95,19 @@ mcu-erfa-check: $(MCU_ERFA_CHECK)
 # MCU_ARGS: the image's command line (mcu/pil/main.cpp); the run writes telemetry into $(MCU_OUT)/run/
 # (build/mcu/run/ by default).
 MCU_ARGS ?=
+ifeq ($(MCU_SMALL_RAM),1)
+ifneq ($(MCU_NORMAL_DONE),1)
+# The normal objects first (their dependency files decide what the small build shares), then the image.
+mcu-image:
+	@$(MAKE) --no-print-directory MCU_SMALL_RAM=0 MCU_MAP=mps2_an500 mcu-normal-objects
+	@$(MAKE) --no-print-directory MCU_NORMAL_DONE=1 mcu-image
+else
 mcu-image: $(MCU_ELF)
+endif
+else
+mcu-image: $(MCU_ELF)
+endif
+mcu-normal-objects: $(MCU_NORMAL_OBJ)
 mcu: deps
 	@$(MAKE) --no-print-directory mcu-image
 	bash scripts/mcu_run.sh $(MCU_ELF) --out $(MCU_OUT)/run $(MCU_ARGS)

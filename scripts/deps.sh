@@ -34,3 +34,7 @@ if [ ${#missing[@]} -gt 0 ]; then
 fi
 # ERFA's C sources for the bare-metal build (make mcu): Debian's source package of the installed liberfa-dev.
 bash "$(dirname "$0")/mcu_erfa.sh" fetch
+# ...built for the Cortex-M7 once (build/mcu/liberfa.a, the M7's twin of liberfa-dev; a no-op when current).
+cd "$(dirname "$0")/.."
+env -u MAKEFLAGS -u MFLAGS make -j2 --no-print-directory mcu-erfa-lib >build/mcu/erfa-build.log 2>&1 \
+  || { tail -n 20 build/mcu/erfa-build.log; echo "deps: building ERFA for the M7 failed (build/mcu/erfa-build.log)" >&2; exit 1; }
