@@ -9,8 +9,9 @@
 // IERS file, the log directory, the loop's priority and CPU) or the
 // built-in one without it. Options given on the command line override the configuration's values.
 // It links the loop libraries only: the same loop against simulated nodes is `hexsim rt-check`.
-// Exit: 0 done (or a valid configuration with --check-config), 2 bad usage / bad configuration / no
-// bus / cannot listen, 4 boot failed (a node lost while running ends nothing: docs/can.md, "Ride-through").
+// Exit: 0 done (or a valid configuration with --check-config), 2 bad usage / bad configuration / cannot
+// listen, 4 boot failed (a node lost while running ends nothing: docs/can.md, "Ride-through"), 5 a CAN
+// interface of that name does not exist (yet).
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -422,7 +423,12 @@ int main(int argc, char** argv) {
     if (a.iers) acu->setIers(&g_iers);
     // The port is bound before any bus is opened: clients wait in the backlog until the loop runs.
     if (a.opt.listen && !acu->listen(a.opt.listen, a.opt.allow, why, sizeof why)) return usage("%s", why);
-    if (!hal::openBusPair(a.bus ? a.bus : bus, g_can0, g_can1, why, sizeof why)) return usage("%s", why);
+    const hal::Status bs = hal::openBusPair(a.bus ? a.bus : bus, g_can0, g_can1, why, sizeof why);
+    if (bs == hal::Status::NotReady) {  // not a usage error: the interface may come up later
+        std::fprintf(stderr, "hexacu: %s (exit 5)\n", why);
+        return 5;
+    }
+    if (bs != hal::Status::Ok) return usage("%s", why);
     if (!a.iers) std::fprintf(stderr, "hexacu: warning: no IERS file (--iers): DUT1 0 unless set over the TCS, no polar motion\n");
     acu->net().setHpcFitted(a.hpc);
     return acu->run(a.opt);

@@ -476,6 +476,11 @@ int main(int argc, char** argv) {
     fw::RtSettings rt = g_setup.rt;
     if (have_priority) rt.priority = priority;
     if (have_cpu) rt.cpu = cpu;
-    if (!hal::openBusPair(bus, g_can0, g_can1, why, sizeof why)) return usage("%s", why);
+    const hal::Status bs = hal::openBusPair(bus, g_can0, g_can1, why, sizeof why);
+    if (bs == hal::Status::NotReady) {  // not a usage error: the interface may come up later
+        std::fprintf(stderr, "hexhpc: %s (exit 5)\n", why);
+        return 5;
+    }
+    if (bs != hal::Status::Ok) return usage("%s", why);
     return runBus(duration_s, rt);
 }

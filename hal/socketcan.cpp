@@ -55,9 +55,10 @@ Status SocketCan::open(const char* ifname) {
     std::memset(&ifr, 0, sizeof ifr);
     std::memcpy(ifr.ifr_name, ifname, std::strlen(ifname));
     if (::ioctl(fd, SIOCGIFINDEX, &ifr) < 0) {
-        setError("no such CAN interface", errno);
+        const int e = errno;
+        setError("no such CAN interface", e);
         ::close(fd);
-        return Status::Invalid;
+        return e == ENODEV ? Status::NotReady : Status::Invalid;  // NotReady: may appear later (USB, module)
     }
     const can_err_mask_t err_mask = CAN_ERR_TX_TIMEOUT | CAN_ERR_CRTL | CAN_ERR_BUSOFF | CAN_ERR_RESTARTED |
                                     CAN_ERR_BUSERROR | CAN_ERR_ACK | CAN_ERR_PROT;
@@ -180,24 +181,26 @@ bool SocketCan::receive(CanRxFrame& out) {
     return false;
 }
 
-bool openBusPair(const char* spec, SocketCan& can0, SocketCan& can1, char* why, std::size_t cap) {
+Status openBusPair(const char* spec, SocketCan& can0, SocketCan& can1, char* why, std::size_t cap) {
     char names[64];
     std::snprintf(names, sizeof names, "%s", spec);
     char* comma = std::strchr(names, ',');
     if (!comma) {
         std::snprintf(why, cap, "--bus needs two interfaces, CAN0,CAN1: '%s'", spec);
-        return false;
+        return Status::Invalid;
     }
     *comma = '\0';
-    if (can0.open(names) != Status::Ok) {
+    Status s = can0.open(names);
+    if (s != Status::Ok) {
         std::snprintf(why, cap, "%s", can0.errorText());
-        return false;
+        return s;
     }
-    if (can1.open(comma + 1) != Status::Ok) {
+    s = can1.open(comma + 1);
+    if (s != Status::Ok) {
         std::snprintf(why, cap, "%s", can1.errorText());
-        return false;
+        can0.close();
     }
-    return true;
+    return s;
 }
 
 }  // namespace hal

@@ -43,8 +43,9 @@ private:
     void linkDown();
 };
 
-// Opens "CAN0,CAN1" (a --bus value) as the two buses: false with the reason in why (the value without
-// a comma, or the socket's own error) and nothing else changed.
-bool openBusPair(const char* spec, SocketCan& can0, SocketCan& can1, char* why, std::size_t cap);
+// Opens "CAN0,CAN1" (a --bus value) as the two buses: Ok, or the failure with the reason in why (the
+// value without a comma, or the socket's own error) and neither bus left open. NotReady: an interface
+// of that name does not exist (yet: a USB adapter or a driver module that comes up later).
+Status openBusPair(const char* spec, SocketCan& can0, SocketCan& can1, char* why, std::size_t cap);
 
 }  // namespace hal

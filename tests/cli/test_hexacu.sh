@@ -59,6 +59,14 @@ bad_opt "hexacu --rt-check moved"      "hexsim rt-check"  "$bin" --rt-check 1
 bad_opt "hexacu --listen host name"    "localhost:7700"   "$bin" --bus vcan0,vcan1 --listen localhost:7700
 } >"$tmp/opts.out"
 count "$tmp/opts.out"
+# A CAN interface that does not exist (yet): exit 5 (hexacu.service retries it), not a usage error's 2;
+# a kernel without CAN (this host may be one): exit 2, naming the socket call. tests/socketcan has CAN.
+if "$PY" -c 'import socket; socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)' 2>/dev/null; then
+  expect_refusal 5 "hexacu: no such interface" "no such CAN interface nosuchcan0: No such device (exit 5)" \
+    "$bin" --bus nosuchcan0,nosuchcan1 --listen off
+else
+  expect_bad_input "hexacu: no CAN in the kernel" "socket(PF_CAN) for nosuchcan0" "$bin" --bus nosuchcan0,nosuchcan1 --listen off
+fi
 
 
 # The client: prints "ok WHAT" or "FAIL: WHAT ..." per check.

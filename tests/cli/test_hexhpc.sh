@@ -28,7 +28,13 @@ expect_bad_input "no --bus" "--bus CAN0,CAN1 is required" "$hpc"
 expect_bad_input "one interface" "--bus needs two interfaces" "$hpc" --bus vcan0
 expect_bad_input "bench count" "--bench needs a cycle count 1..200000, got 'x'" "$hpc" --bench x
 expect_bad_input "duration" "--duration is not a positive number: '-1'" "$hpc" --bus a,b --duration -1
-expect_bad_input "no such interface" "nosuchcan0" "$hpc" --bus nosuchcan0,nosuchcan1
+# An interface that does not exist (yet): exit 5, not a usage error (the service comes back for it);
+# a kernel without CAN (this host may be one): exit 2, naming the socket call. tests/socketcan has CAN.
+if /usr/bin/python3 -c 'import socket; socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)' 2>/dev/null; then
+  expect_refusal 5 "no such interface" "no such CAN interface nosuchcan0: No such device (exit 5)" "$hpc" --bus nosuchcan0,nosuchcan1
+else
+  expect_bad_input "no CAN in the kernel" "socket(PF_CAN) for nosuchcan0" "$hpc" --bus nosuchcan0,nosuchcan1
+fi
 
 # The core on a mount slewing 40..80 deg at 0.5 deg/s: clear every cycle, no heap (the trap aborts).
 out=$("$hpc" --bench 4000 2>&1); rc=$?

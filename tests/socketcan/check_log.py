@@ -51,6 +51,10 @@ for i in range(4):
     check(re.search(r"^can%d at 0000:00:1%d\.0 driver kvaser_pci$" % (i, i), ctl, re.M), "can%d is the kvaser_pci in slot 0x1%d" % (i, i))
     check(re.search(r"^can%d: bitrate 1000000 restart-ms 100 state ERROR-ACTIVE$" % i, ctl, re.M), "can%d up at 1 Mbit/s, restart-ms 100, error active" % i)
 check("bring-up failed" not in ctl and "insmod" not in ctl, "modules loaded and controllers up")
+for prog in ("hexacu", "hexhpc"):
+    check(re.search(r"^%s: no such CAN interface nosuch0: No such device \(exit 5\)$" % prog, ctl, re.M) and
+          re.search(r"^%s without its interface: exit 5$" % prog, ctl, re.M),
+          "%s without its CAN interface: one line naming it, exit 5 (the service retries)" % prog)
 for a, b in (("can0", "can2"), ("can1", "can3")):
     na = sum(1 for f in all_frames if f[1] == a and f[2] == 0x80)
     nb = sum(1 for f in all_frames if f[1] == b and f[2] == 0x80)
@@ -157,7 +161,9 @@ check(re.search(r"^hexacu: .* can1 node 17 bus off$", con, re.M) and re.search(r
 check(re.search(r"^status off: .* safety=Fault .*can=[a-z]+,off", con, re.M), "STATUS with can1 down: the fault latched, can1 off")
 check(re.search(r"^reset off: ERR \d+ RESET refused by the controller: fault reset refused: a CAN bus with lost nodes is off or down: can1 bus off", con, re.M),
       "RESET refused while can1 is down, naming the bus")
-check("hexacu running with can1 down" in con and "hexacu running at the end" in con and "hexacu: exit" not in con,
+# Its one exit is the SIGTERM's at the end (below), not the fault's.
+check("hexacu running with can1 down" in con and "hexacu running at the end" in con and
+      re.findall(r"^hexacu: (SIGTERM: drives stopped|exit \d+)", con, re.M) == ["SIGTERM: drives stopped", "exit 0"],
       "hexacu kept running through the fault and the recovery")
 # The mount stopped: every drive's reported position (TPDO 0x181-0x186) constant from some time on.
 def last_move(t_from, t_to):
@@ -194,5 +200,13 @@ el = float(act.split(",")[1]) if act else 0
 check(re.search(r"^status preset 2: mode=hold ", con, re.M) and abs(el - 85) < 0.01, "the Preset completed (mode hold, El %.4f deg)" % el)
 check(en and any(f[2] == 0x201 and f[0] > en[0] and int.from_bytes(f[3][2:6], "little", signed=True) != 0 for f in can0),
       "drive 1 commanded a velocity again after the recovery")
+# systemctl stop (SIGTERM): exit 0 after the drives' quick stop and the NMT stop of every node, the
+# last frames hexacu sends on can0.
+check(re.search(r"^hexacu after SIGTERM: exit 0$", con, re.M) and re.search(r"^hexacu: SIGTERM: drives stopped$", con, re.M),
+      "SIGTERM: hexacu stopped the drives and exited 0")
+nmt = [f for f in can0 if f[2] == 0]
+qs_end = [f[0] for f in can0 if f[2] == 0x201 and int.from_bytes(f[3][0:2], "little") == 0x0002]
+check(nmt and nmt[-1][3] == b"\x02\x00" and qs_end and qs_end[-1] < nmt[-1][0],
+      "SIGTERM: a quick stop to drive 1, then the NMT stop of every node, hexacu's last NMT frame on can0")
 print("socketcan: %d passed, %d failed" % (passed, failed))
 sys.exit(1 if failed else 0)

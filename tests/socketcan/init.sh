@@ -47,6 +47,10 @@ phase_controllers() {
     $IP link set can$i type can bitrate 1000000 restart-ms 100 && $IP link set can$i up || echo "can$i: bring-up failed"
     can_setup can$i
   done
+  # An interface that does not exist (a USB adapter not yet enumerated): exit 5, which the services
+  # retry, not a usage error's 2.
+  hexacu --bus nosuch0,nosuch1 --listen off; echo "hexacu without its interface: exit $?"
+  hexhpc --bus nosuch0,nosuch1; echo "hexhpc without its interface: exit $?"
 }
 
 # hexsim nodes, then hexacu through boot, enable, a Preset and a Stow; 2 s into the Stow the nodes
@@ -121,7 +125,9 @@ phase_ridethrough() {
   wait_status "mode=hold" 200
   echo "status preset 2: $(status)"
   kill -0 $acu 2>/dev/null && echo "hexacu running at the end"
-  wait_exit $acu 0; kill -9 $nodes; wait $nodes 2>/dev/null
+  # systemctl stop: SIGTERM, the drives quick-stopped, every node stopped, exit 0 (5 s bound).
+  kill -TERM $acu; wait_exit $acu 50; echo "hexacu after SIGTERM: exit $rc"
+  kill -9 $nodes; wait $nodes 2>/dev/null
   echo "hexacu:"; cat /tmp/acu2.out
   echo "nodes:"; cat /tmp/nodes.out
 }
