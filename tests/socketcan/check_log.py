@@ -200,13 +200,15 @@ el = float(act.split(",")[1]) if act else 0
 check(re.search(r"^status preset 2: mode=hold ", con, re.M) and abs(el - 85) < 0.01, "the Preset completed (mode hold, El %.4f deg)" % el)
 check(en and any(f[2] == 0x201 and f[0] > en[0] and int.from_bytes(f[3][2:6], "little", signed=True) != 0 for f in can0),
       "drive 1 commanded a velocity again after the recovery")
-# systemctl stop (SIGTERM): exit 0 after the drives' quick stop and the NMT stop of every node, the
-# last frames hexacu sends on can0.
+# systemctl stop (SIGTERM): exit 0 after the drives' quick stop and the NMT stop of every node on both
+# buses (hexacu's: can0 and can1 in one cycle; the simulated HPC's own NMT stop of the drives, when it
+# then misses the ACU, comes on can0 alone).
 check(re.search(r"^hexacu after SIGTERM: exit 0$", con, re.M) and re.search(r"^hexacu: SIGTERM: drives stopped$", con, re.M),
       "SIGTERM: hexacu stopped the drives and exited 0")
-nmt = [f for f in can0 if f[2] == 0]
 qs_end = [f[0] for f in can0 if f[2] == 0x201 and int.from_bytes(f[3][0:2], "little") == 0x0002]
-check(nmt and nmt[-1][3] == b"\x02\x00" and qs_end and qs_end[-1] < nmt[-1][0],
-      "SIGTERM: a quick stop to drive 1, then the NMT stop of every node, hexacu's last NMT frame on can0")
+stop0 = [f[0] for f in can0 if f[2] == 0 and f[3] == b"\x02\x00" and qs_end and f[0] > qs_end[-1]]
+stop1 = [f[0] for f in can1 if f[2] == 0 and f[3] == b"\x02\x00" and qs_end and f[0] > qs_end[-1]]
+check(any(abs(a - b) < 0.002 for a in stop0 for b in stop1),
+      "SIGTERM: a quick stop to drive 1, then the NMT stop of every node on can0 and can1")
 print("socketcan: %d passed, %d failed" % (passed, failed))
 sys.exit(1 if failed else 0)
