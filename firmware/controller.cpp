@@ -369,12 +369,15 @@ void Controller::taskComms(void* p) {
     // 1 Hz astrometry in ticks of its own (docs/scheduler.md): the apparent place at phase 7, the
     // time to limit at 107; the slow part of the next epoch's apparent place (and a fresh start's) is
     // background work (runBackground), posted and collected at 57 and 157.
+    // A fresh start posted in an earlier tick while an apparent place is in use (a clock jump out of
+    // the epochs' window) is collected in the next tick, whatever its phase.
     const std::uint32_t phase = c->m_tick % kTicksPerSecond;
+    const bool restart = c->m_modes.astrometryRestartPending();
     if (phase == 7) c->m_modes.updateAstrometry(true);
-    if (phase == 57 || phase == 157) c->m_modes.pumpAstrometry();
+    if (phase == 57 || phase == 157 || restart) c->m_modes.pumpAstrometry();
     if (phase == 107) c->m_modes.updateTimeToLimit();
     else c->m_modes.stepTimeToLimit();
-    const bool busy = phase == 7 || phase == 57 || phase == 107 || phase == 157;
+    const bool busy = phase == 7 || phase == 57 || phase == 107 || phase == 157 || restart;
     c->takeCommands(busy ? kCommandUnitsBusyTick : kCommandUnitsPerTick);
 }
 

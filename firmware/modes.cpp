@@ -534,8 +534,8 @@ CommandResult ModeManager::runPlan(int& units) {
     CommandResult r = CommandResult::Ok;
     if (p.kind == PlanKind::Track) {
         while (!done && units > 0) {
-            if (p.iter == -2) {  // waiting for the first apparent place (no work meanwhile)
-                if (!m_tracker.ready()) break;
+            if (p.iter == -2) {  // waiting for the first apparent place or a restart's (no work meanwhile)
+                if (!m_tracker.current()) break;
                 r = beginTrack(units);
                 done = r != CommandResult::Ok;
                 continue;
@@ -749,15 +749,16 @@ CommandResult ModeManager::startTrack(const TrackTarget& t, int& units) {
             break;
     }
     // No apparent place yet: planned over ticks, the first one is the background's job (its
-    // collect at phase 57 or 157 of the second); at once, it is computed here.
+    // collect at phase 57 or 157 of the second; a restart's after a clock jump, the next tick's); at
+    // once, it is computed here.
     const bool over_ticks = units < kUnbounded / 2;
-    if (!m_tracker.ready() || std::llabs(m_utc - m_tracker.updateUtcNs()) > 2 * kin::kNsPerSecond)
+    if (!m_tracker.current() || std::llabs(m_utc - m_tracker.updateUtcNs()) > 2 * kin::kNsPerSecond)
         if (m_tracker.update(m_utc, over_ticks) == kin::TimeStatus::BadDate) return CommandResult::NotReady;
     m_plan = CommandPlan();
     m_plan.kind = PlanKind::Track;
     m_plan.track = t;
     m_plan.iter = -2;
-    if (m_tracker.ready()) {
+    if (m_tracker.current()) {
         const CommandResult r = beginTrack(units);
         if (r != CommandResult::Ok) {
             m_plan.kind = PlanKind::None;
@@ -816,7 +817,7 @@ CommandResult ModeManager::sync(const TrackTarget& t) {
     if (std::fabs(t.star.dec_rad) > kin::kPi / 2) return CommandResult::BadArgument;
     const bool tracking = m_mode == Mode::Track;
     if (joining() || (moving() && !tracking)) return CommandResult::SyncWhileSlewing;
-    if (!m_tracker.ready() || std::llabs(m_utc - m_tracker.updateUtcNs()) > 2 * kin::kNsPerSecond)
+    if (!m_tracker.current() || std::llabs(m_utc - m_tracker.updateUtcNs()) > 2 * kin::kNsPerSecond)
         if (m_tracker.update(m_utc) == kin::TimeStatus::BadDate) return CommandResult::NotReady;
     TargetPlace p;
     if (!m_tracker.place(t, m_utc, p)) return CommandResult::NotReady;

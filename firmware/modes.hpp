@@ -148,12 +148,15 @@ public:
     // computing it (the apparent place is ready from the pump's next collect).
     void pumpAstrometry();
     void runBackground() { m_tracker.runBackground(); }
+    // A fresh start posted after a clock jump, to be collected in the next tick (Tracker::restartPending).
+    bool astrometryRestartPending() const { return m_tracker.restartPending(); }
     // The time to limit: updateTimeToLimit() (1 Hz) starts a search, stepTimeToLimit() (every tick)
-    // continues it, kLimitStepsPerTick steps at a time (a few us; 2 keeps a tracking tick under 60 000
-    // instructions, docs/scheduler.md), and takes its result when done.
+    // continues it, kLimitStepsPerTick steps at a time (a few us; 1 keeps a tracking tick under 60 000
+    // instructions on the Cortex-M7 too, the telemetry's tick and a clock step's catch-up included,
+    // docs/scheduler.md), and takes its result when done.
     void updateTimeToLimit();
     void stepTimeToLimit();
-    static constexpr int kLimitStepsPerTick = 2;
+    static constexpr int kLimitStepsPerTick = 1;
     Tracker& tracker() { return m_tracker; }
 
     CommandResult preset(const kin::MountAngles& target);

@@ -10,8 +10,8 @@ double parallacticAngleAzEl(double az, double el, double lat) {
     return kin::parallacticAngle(ha, dec, lat);
 }
 
-kin::TimeStatus Tracker::update(std::int64_t utc_ns, bool defer_fresh) {
-    // Past the later epoch with the next one complete: move the window on.
+// Past the later epoch with the next one complete: move the window on.
+void Tracker::moveWindow(std::int64_t utc_ns) {
     if (m_epochs == 2 && m_next_parts == 2 && utc_ns >= m_epoch_utc[1]) {
         m_epoch[0] = m_epoch[1];
         m_epoch_utc[0] = m_epoch_utc[1];
@@ -20,31 +20,42 @@ kin::TimeStatus Tracker::update(std::int64_t utc_ns, bool defer_fresh) {
         m_next_utc += kSlowPeriodNs;
         m_next_parts = 0;
     }
+}
+
+kin::TimeStatus Tracker::update(std::int64_t utc_ns, bool defer_fresh) {
+    moveWindow(utc_ns);
     kin::TwoPartJd ut1{}, tt{};
     if (kin::ut1AndTt(utc_ns, m_dut1, &ut1, &tt) == kin::TimeStatus::BadDate) return kin::TimeStatus::BadDate;
-    // Interpolate within [epoch 0, epoch 1] and extrapolate at most one period beyond; one epoch alone
-    // is held for at most one period (advance() normally completes the second within a second or two);
-    // outside, start afresh.
-    const std::int64_t reach = m_epochs == 2 ? 2 * kSlowPeriodNs : kSlowPeriodNs;
-    if (m_epochs == 0 || utc_ns < m_epoch_utc[0] || utc_ns > m_epoch_utc[0] + reach) {
-        // Only the very first start is deferred (nothing to use meanwhile): after a clock jump the
-        // apparent place in use would be for the old UTC until the collect, so it is computed here.
-        if (defer_fresh && m_epochs == 0) {  // the background job computes it; collect() assembles
+    // Interpolate within [epoch 0, epoch 1] and extrapolate at most one period beyond either end; one
+    // epoch alone is held for at most one period either side (advance() normally completes the second
+    // within a second or two; a sky time running backwards, a negative clock step being caught up,
+    // docs/time.md, moves away from the epochs ahead); outside, start afresh.
+    const std::int64_t lo = m_epoch_utc[0] - kSlowPeriodNs;
+    const std::int64_t hi = m_epoch_utc[m_epochs == 2 ? 1 : 0] + kSlowPeriodNs;
+    if (m_epochs == 0 || utc_ns < lo || utc_ns > hi) {
+        if (defer_fresh) {  // the background job computes it; collect() takes it whole
+            // It replaces a pending job (for the state this replaces). After a clock jump, until the
+            // collect (restartPending()), the apparent place is assembled from the epochs held,
+            // extrapolated to the new UTC: a slow part off by about 0.02 arcsec an hour.
             if (m_job != Job::Fresh) {
                 m_job = Job::Fresh;
                 m_job_done = false;
                 m_job_utc = utc_ns;
                 m_job_tt = tt;
             }
-            return kin::TimeStatus::Ok;
+            if (m_epochs == 0) return kin::TimeStatus::Ok;  // nothing to assemble from: not ready()
+        } else {
+            m_job = Job::None;  // a pending job was for the state this replaces
+            kin::earthMotion(tt, &m_epoch[0]);
+            kin::cipAndCio(tt, &m_epoch[0]);
+            m_epoch_utc[0] = utc_ns;
+            m_epochs = 1;
+            m_next_utc = utc_ns + kSlowPeriodNs;
+            m_next_parts = 0;
+            ++m_fresh_starts;
         }
-        m_job = Job::None;  // a pending job was for the state this replaces
-        kin::earthMotion(tt, &m_epoch[0]);
-        kin::cipAndCio(tt, &m_epoch[0]);
-        m_epoch_utc[0] = utc_ns;
-        m_epochs = 1;
-        m_next_utc = utc_ns + kSlowPeriodNs;
-        m_next_parts = 0;
+    } else if (m_job == Job::Fresh) {
+        m_job = Job::None;  // back inside the window: a restart pending is void
     }
     // With one epoch (the first second or two after a start) it is used as it is.
     const kin::EarthOrientation slow = m_epochs == 2 ? kin::interpolate(m_epoch[0], m_epoch[1], tt) : m_epoch[0];
@@ -104,6 +115,10 @@ void Tracker::collect(std::int64_t utc_ns) {
     m_job = Job::None;
     if (job == Job::Next) {
         if (m_job_utc == m_next_utc && m_next_parts < 2) installNext(m_job_out);
+        // A sky time running fast (a clock step being caught up, docs/time.md) may be past the later
+        // epoch already: the window moves on here too, so that the next post() is for the epoch after
+        // (two epochs a second, 120 s of sky time, instead of one). At the normal rate it never is.
+        moveWindow(utc_ns);
         return;
     }
     m_epoch[0] = m_job_out;
@@ -111,7 +126,10 @@ void Tracker::collect(std::int64_t utc_ns) {
     m_epochs = 1;
     m_next_utc = m_job_utc + kSlowPeriodNs;
     m_next_parts = 0;
-    (void)update(utc_ns);  // within one period of the new epoch: assembles from it (about 2 us)
+    ++m_fresh_starts;
+    // Within one period of the new epoch: assembles from it (about 2 us). Beyond (the sky time ran on
+    // more than a period since the post) too, and a new fresh start is posted, never computed here.
+    (void)update(utc_ns, true);
 }
 
 bool Tracker::place(const TrackTarget& t, std::int64_t utc_ns, TargetPlace& out) const {

@@ -38,7 +38,8 @@ double parallacticAngleAzEl(double az, double el, double lat);
 // is computed ahead of time for epochs kSlowPeriodNs apart, one part per advance(); update() assembles
 // the apparent place for now from the slow parts interpolated between the two epochs around it (about
 // 2 us). The first update(), or one after the UTC left the epochs' window (a clock jump, advance() not
-// called), computes the slow part at that instant at once (about 70 us, as one eraApco13).
+// called), computes the slow part at that instant at once (about 70 us, as one eraApco13), or, with
+// defer_fresh, posts it as a background job (post/collect below).
 class Tracker {
 public:
     static constexpr std::int64_t kSlowPeriodNs = 60 * kin::kNsPerSecond;
@@ -64,9 +65,11 @@ public:
     const kin::Site& site() const { return m_site; }
 
     // 1 Hz: refresh the apparent place for utc_ns (about 2 us; 70 us when it must start afresh).
-    // With defer_fresh, the first start (no epoch yet) is not computed here: it is posted as a
-    // background job (below) and the apparent place becomes ready when collect() takes its result; a
-    // start afresh after a clock jump is computed at once as without it.
+    // With defer_fresh, a start afresh is not computed here: it is posted as a background job (below)
+    // and collect() takes its result and assembles the apparent place. The first start is ready()
+    // from that collect on; a restart after a clock jump assembles the apparent place from the
+    // epochs held, extrapolated (about 0.02 arcsec off an hour away), and is restartPending() until
+    // the collect. The epochs' window: one period before the first epoch to one after the last.
     kin::TimeStatus update(std::int64_t utc_ns, bool defer_fresh = false);
     // One slow part for the next epoch, when one is due (about 35 us); false when nothing was due.
     bool advance();
@@ -84,6 +87,12 @@ public:
     void collect(std::int64_t utc_ns);
     bool jobPending() const { return m_job != Job::None; }
     bool ready() const { return m_ap.valid(); }
+    // A fresh start posted while an apparent place is in use (a clock jump out of the window): the
+    // controller collects it in the next tick; a new Star-track waits for it (current()).
+    bool restartPending() const { return m_job == Job::Fresh && m_ap.valid(); }
+    bool current() const { return m_ap.valid() && m_job != Job::Fresh; }
+    // Fresh starts of the slow part so far (in update() or taken by collect()).
+    std::uint32_t freshStarts() const { return m_fresh_starts; }
     std::int64_t updateUtcNs() const { return m_ap.updateUtcNs(); }
 
     // The target at utc_ns; false when the apparent place is not ready (RaDec only).
@@ -116,7 +125,9 @@ private:
     std::int64_t m_job_utc = 0;
     kin::TwoPartJd m_job_tt{0.0, 0.0};
     kin::EarthOrientation m_job_out;
+    std::uint32_t m_fresh_starts = 0;
     void installNext(const kin::EarthOrientation& e);
+    void moveWindow(std::int64_t utc_ns);
 };
 
 // Tracker::timeToLimit as a search that can be spread over ticks: start(), then run() with at most

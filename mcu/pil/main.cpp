@@ -31,8 +31,14 @@ struct TickStats {
     std::uint32_t fine[kFineBins] = {}, coarse[kCoarseBins] = {}, over = 0;
     std::uint64_t n = 0, sum = 0, max = 0, min = ~0ull;
     std::uint32_t max_tick = 0, above_60k = 0;
+    // Per tick % 200 (the place in the second, docs/scheduler.md): the largest tick and the ticks above 60 000.
+    static constexpr std::uint32_t kPhases = 200;
+    std::uint32_t phase_max[kPhases] = {}, phase_above[kPhases] = {};
     void add(std::uint64_t v, std::uint32_t tick) {
         ++n;
+        const std::uint32_t ph = tick % kPhases;
+        if (v > phase_max[ph]) phase_max[ph] = static_cast<std::uint32_t>(v > 0xffffffffu ? 0xffffffffu : v);
+        if (v > 60000) ++phase_above[ph];
         sum += v;
         if (v > max) { max = v; max_tick = tick; }
         if (v < min) min = v;
@@ -41,6 +47,11 @@ struct TickStats {
         else if (v < kFineBin * kFineBins + std::uint64_t{kCoarseBin} * kCoarseBins)
             ++coarse[(v - kFineBin * kFineBins) / kCoarseBin];
         else ++over;
+    }
+    // Zeroed in place (a temporary of this size would land on the stack the run measures).
+    void reset() {
+        std::memset(this, 0, sizeof *this);
+        min = ~0ull;
     }
     // Upper edge of the bin holding the q-quantile (instructions; the bins' width is the resolution).
     std::uint64_t quantile(double q) const {
@@ -136,7 +147,7 @@ int runOne(const char* name, const char* text, const char* out_dir, double end_s
         std::fprintf(stderr, "mcu-pil: %s: the controller could not establish its position\n", name);
         return 1;
     }
-    g_ticks = TickStats();
+    g_ticks.reset();
     g_in_tick = 1;
     sim::RunOptions opt;
     opt.telemetry_csv = csv;
@@ -161,6 +172,17 @@ int runOne(const char* name, const char* text, const char* out_dir, double end_s
                 " p99.9 %llu max %llu (tick %" PRIu32 "), above 60000: %" PRIu32 "\n",
                 TickStats::kFineBin, ull(t.n), ull(t.n ? t.min : 0), ull(t.n ? t.sum / t.n : 0), ull(t.quantile(0.5)),
                 ull(t.quantile(0.99)), ull(t.quantile(0.999)), ull(t.max), t.max_tick, t.above_60k);
+    // The five heaviest places in the second (tick % 200: the largest tick there, the ticks above 60 000).
+    std::printf("controller tick by tick %% 200 (the heaviest five, phase:largest:ticks above 60000):");
+    bool used[TickStats::kPhases] = {};
+    for (int k = 0; k < 5; ++k) {
+        std::uint32_t best = 0, at = 0;
+        for (std::uint32_t ph = 0; ph < TickStats::kPhases; ++ph)
+            if (!used[ph] && t.phase_max[ph] >= best) { best = t.phase_max[ph]; at = ph; }
+        used[at] = true;
+        std::printf(" %" PRIu32 ":%" PRIu32 ":%" PRIu32, at, best, t.phase_above[at]);
+    }
+    std::printf("\n");
     int status = 0;
     if (r.timed_out) { textio::print(stderr, "mcu-pil: %s: scenario did not end within %.0f s\n", name, opt.max_time_s); status = 1; }
     for (const sim::RunRefusal& x : r.refusals) {

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The per-tick instruction count (issue 25, docs/scheduler.md "Background work", docs/modes.md
 # "Planning over ticks"): hexsim's default scenario, limits (Star-track with its time-to-limit
-# searches), track30 and the fault campaign (`hexsim faults --seed 1`: the flood of 16 Presets among
+# searches), track30, track30_clockstep (UTC steps of +-1 s and +-1 h caught up while tracking, the
+# apparent place's restarts as background jobs) and the fault campaign (`hexsim faults --seed 1`: the flood of 16 Presets among
 # its rows) under valgrind --tool=icount (host-sim/icount/, mk/icount.mk; valgrind from mk/perf.deps).
 # Every tick, the ones that take a command included, stays within 60 000 instructions (the 1 Hz
 # astrometry is background work, the time-to-limit search is spread, commands are planned over
@@ -15,11 +16,11 @@ budget=60000
 
 make --no-print-directory -s BUILD="$build" "$build/icount/icount-amd64-linux" >/dev/null 2>&1 && ok ||
   bad "icount: cannot build $build/icount/icount-amd64-linux (make $build/icount/icount-amd64-linux)"
-out=$(bash scripts/icount_ticks.sh "$build" --only default --only limits --only track30 --only faults 2>&1); rc=$?
+out=$(bash scripts/icount_ticks.sh "$build" --only default --only limits --only track30 --only track30_clockstep --only faults 2>&1); rc=$?
 [ "$rc" -eq 0 ] && ok || bad "icount: scripts/icount_ticks.sh exit $rc: $out"
-# The run's ticks: 645.2 s (default), 766.7 s (limits) and 2 227.5 s (track30) simulated at 200 a
-# second (hexsim run's summary); the campaign's 76 rows, 864 731 ticks.
-for run in default:129036 limits:153331 track30:445497 faults:864731; do
+# The run's ticks: 645.2 s (default), 766.7 s (limits), 2 227.5 s (track30) and 1 133.3 s
+# (track30_clockstep) simulated at 200 a second (hexsim run's summary); the campaign's 76 rows, 864 731 ticks.
+for run in default:129036 limits:153331 track30:445497 track30_clockstep:226656 faults:864731; do
   name=${run%%:*} want=${run##*:}
   f=$build/icount/$name.txt
   val() { awk -v k="$1" '$1 == k { print $2; exit }' "$f" 2>/dev/null; }

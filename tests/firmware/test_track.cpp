@@ -185,6 +185,115 @@ TEST(FwTrackerPipeline, AFreshStartDropsAPendingJob) {
     CHECK(!tr.jobPending());
 }
 
+// The controller's pattern over a sky time given per tick (sky(k), ns): update(.., true) at phase 7,
+// collect and post at 57 and 157 and in the tick after a restart was posted, the background after
+// every tick. Keeps the largest sky error against a full eraApco13 update at the same instant
+// (every 7th tick from `from` on) and counts the restarts posted.
+struct Pattern {
+    Tracker tr{kin::kMaunaLoa, 0.0};
+    int restarts = 0;          // restarts posted (restartPending() after a phase-7 update)
+    int computed_in_tick = 0;  // fresh starts an update() made itself
+    double worst = 0;          // rad
+    template <class Sky>
+    void run(int ticks, Sky sky, int from) {
+        for (int k = 0; k < ticks; ++k) {
+            const std::int64_t t = sky(k);
+            const int phase = k % 200;
+            const bool restart = tr.restartPending();
+            if (phase == 7) {
+                const std::uint32_t before = tr.freshStarts();
+                CHECK(tr.update(t, true) != kin::TimeStatus::BadDate);
+                computed_in_tick += static_cast<int>(tr.freshStarts() - before);
+                restarts += tr.restartPending() ? 1 : 0;
+            }
+            if (phase == 57 || phase == 157 || restart) {
+                tr.collect(t);
+                (void)tr.post();
+            }
+            tr.runBackground();
+            if (k < from || k % 7) continue;
+            TargetPlace p;
+            CHECK(tr.place(crab(), t, p));
+            kin::ApparentPlace full;
+            CHECK(full.update(t, 0.0, kin::kMaunaLoa) != kin::TimeStatus::BadDate);
+            kin::Observed r{};
+            CHECK(full.observe(crab().star, t, &r));
+            worst = std::max(worst, eraSeps(p.angles.az, p.angles.el, r.az_rad, r.el_rad));
+        }
+    }
+};
+
+// A jump of the UTC out of the epochs' window (a clock step with nothing tracked): the phase-7 update
+// posts the fresh start instead of computing it, assembles meanwhile from the epochs held
+// (extrapolated: within 0.1 arcsec an hour away), and the next tick's collect gives exactly the state
+// of the fresh start computed in the tick (the same place, bit for bit, from then on).
+TEST(FwTrackerPipeline, RestartAfterAClockJumpIsABackgroundJobCollectedInTheNextTick) {
+    const std::int64_t t0 = calNs(2026, 12, 14, 8, 0, 0), jump = 3600 * kin::kNsPerSecond;
+    Tracker ref(kin::kMaunaLoa, 0.0), bg(kin::kMaunaLoa, 0.0);
+    for (int k = 0; k < 30 * 200; ++k) {
+        const std::int64_t t = t0 + k * kTick + (k >= 20 * 200 + 100 ? jump : 0);
+        const int phase = k % 200;
+        const bool restart = bg.restartPending();
+        if (phase == 7) {
+            const std::uint32_t fresh = bg.freshStarts();
+            CHECK(ref.update(t) != kin::TimeStatus::BadDate);
+            CHECK(bg.update(t, true) != kin::TimeStatus::BadDate);
+            if (k == 20 * 200 + 7 + 200) {  // the first update after the jump
+                CHECK(bg.restartPending());
+                CHECK_FALSE(bg.current());
+                CHECK_EQUAL(fresh, bg.freshStarts());  // not computed in the tick
+                CHECK(bg.ready());
+                TargetPlace a, b;
+                CHECK(ref.place(crab(), t, a));
+                CHECK(bg.place(crab(), t, b));
+                CHECK(eraSeps(a.angles.az, a.angles.el, b.angles.az, b.angles.el) < 0.1 * kin::kArcsec);
+            } else {
+                CHECK_FALSE(bg.restartPending());
+            }
+        }
+        if (phase == 57 || phase == 157) (void)ref.advance();
+        if (phase == 57 || phase == 157 || restart) {
+            bg.collect(t);
+            (void)bg.post();
+        }
+        if (k == 20 * 200 + 7 + 200) (void)ref.update(t0 + (k + 1) * kTick + jump);  // where bg's collect assembles
+        bg.runBackground();
+        if (k > 20 * 200 + 7 + 200) {
+            CHECK(bg.current());
+            TargetPlace a, b;
+            CHECK(ref.place(crab(), t, a));
+            CHECK(bg.place(crab(), t, b));
+            DOUBLES_EQUAL(a.angles.az, b.angles.az, 0.0);
+            DOUBLES_EQUAL(a.angles.el, b.angles.el, 0.0);
+        }
+    }
+    CHECK_EQUAL(2u, bg.freshStarts());  // the first start and the restart
+}
+
+// A clock step being caught up (fw::SkyTime, docs/time.md): the sky time runs 80 s a second forward,
+// then backward. Forward the window keeps up (it moves on at the collects too: no restart); backward
+// it restarts at most once a second, every restart a background job. The place stays within 5 mas
+// of a full update (measured 1.2 and 1.5 mas: the 1 Hz apparent place carried over 80 s of sky time).
+TEST(FwTrackerPipeline, SkyTimeRunningFastKeepsTheWindowOrRestartsInTheBackground) {
+    const std::int64_t t0 = calNs(2026, 12, 14, 8, 0, 0);
+    Pattern fwd;
+    fwd.run(
+        60 * 200, [t0](int k) { return t0 + (k < 10 * 200 ? k * kTick : 10 * 200 * kTick + (k - 10 * 200) * 80 * kTick); },
+        60);
+    CHECK_EQUAL(0, fwd.restarts);
+    CHECK_EQUAL(0, fwd.computed_in_tick);
+    CHECK_EQUAL(1u, fwd.tr.freshStarts());  // the first start only
+    CHECK(fwd.worst < 5000 * kUas);
+    Pattern back;
+    back.run(
+        60 * 200, [t0](int k) { return t0 + (k < 10 * 200 ? k * kTick : 10 * 200 * kTick - (k - 10 * 200) * 79 * kTick); },
+        60);
+    CHECK(back.restarts > 0);
+    CHECK(back.tr.freshStarts() <= 1 + 50);  // 50 s backward: at most one restart a second
+    CHECK_EQUAL(0, back.computed_in_tick);
+    CHECK(back.worst < 5000 * kUas);
+}
+
 TEST(FwTrackerPipeline, BackgroundJobDoesNotAllocate) {
     Tracker tr;
     const std::int64_t t0 = calNs(2026, 7, 1, 0, 0, 0);
