@@ -370,11 +370,13 @@ void Controller::taskComms(void* p) {
     // time to limit at 107; the slow part of the next epoch's apparent place (and a fresh start's) is
     // background work (runBackground), posted and collected at 57 and 157.
     // A fresh start posted in an earlier tick while an apparent place is in use (a clock jump out of
-    // the epochs' window) is collected in the next tick, whatever its phase.
+    // the epochs' window) is collected in the next tick, whatever its phase, without a post (its
+    // second epoch is posted at the next 57 or 157; the tick stays about 3 000 instructions lighter).
     const std::uint32_t phase = c->m_tick % kTicksPerSecond;
     const bool restart = c->m_modes.astrometryRestartPending();
     if (phase == 7) c->m_modes.updateAstrometry(true);
-    if (phase == 57 || phase == 157 || restart) c->m_modes.pumpAstrometry();
+    if (phase == 57 || phase == 157) c->m_modes.pumpAstrometry();
+    else if (restart) c->m_modes.pumpAstrometry(false);
     if (phase == 107) c->m_modes.updateTimeToLimit();
     else c->m_modes.stepTimeToLimit();
     const bool busy = phase == 7 || phase == 57 || phase == 107 || phase == 157 || restart;

@@ -681,10 +681,10 @@ void ModeManager::updateAstrometry(bool defer_fresh) {
     if (m_have_utc) m_tracker.update(m_utc, defer_fresh);
 }
 
-void ModeManager::pumpAstrometry() {
+void ModeManager::pumpAstrometry(bool post) {
     if (!m_have_utc) return;
     m_tracker.collect(m_utc);
-    (void)m_tracker.post();  // false: nothing due
+    if (post) (void)m_tracker.post();  // false: nothing due
 }
 
 void ModeManager::advanceAstrometry() {

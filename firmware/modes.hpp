@@ -146,7 +146,8 @@ public:
     // takes a finished job's result and posts the next one due; runBackground() computes it outside
     // the tick (the idle part of the cycle). updateAstrometry(true) posts a fresh start instead of
     // computing it (the apparent place is ready from the pump's next collect).
-    void pumpAstrometry();
+    // post false: collect only (a restart's tick; the next epoch is posted at 57 or 157).
+    void pumpAstrometry(bool post = true);
     void runBackground() { m_tracker.runBackground(); }
     // A fresh start posted after a clock jump, to be collected in the next tick (Tracker::restartPending).
     bool astrometryRestartPending() const { return m_tracker.restartPending(); }
