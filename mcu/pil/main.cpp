@@ -29,7 +29,7 @@ struct TickStats {
     static constexpr std::uint32_t kFineBin = 1000, kFineBins = 200;      // 0..200 k in 1 k
     static constexpr std::uint32_t kCoarseBin = 50000, kCoarseBins = 60;  // 200 k..3.2 M in 50 k
     std::uint32_t fine[kFineBins] = {}, coarse[kCoarseBins] = {}, over = 0;
-    std::uint64_t n = 0, sum = 0, max = 0, min = ~0ull;
+    std::uint64_t n = 0, sum = 0, max = 0, min = 0;  // all zero: in .bss, not .data
     std::uint32_t max_tick = 0, above_60k = 0;
     // Per tick % 200 (the place in the second, docs/scheduler.md): the largest tick and the ticks above 60 000.
     static constexpr std::uint32_t kPhases = 200;
@@ -41,7 +41,7 @@ struct TickStats {
         if (v > 60000) ++phase_above[ph];
         sum += v;
         if (v > max) { max = v; max_tick = tick; }
-        if (v < min) min = v;
+        if (n == 1 || v < min) min = v;
         if (v > 60000) ++above_60k;
         if (v < kFineBin * kFineBins) ++fine[v / kFineBin];
         else if (v < kFineBin * kFineBins + std::uint64_t{kCoarseBin} * kCoarseBins)
@@ -49,10 +49,7 @@ struct TickStats {
         else ++over;
     }
     // Zeroed in place (a temporary of this size would land on the stack the run measures).
-    void reset() {
-        std::memset(this, 0, sizeof *this);
-        min = ~0ull;
-    }
+    void reset() { std::memset(this, 0, sizeof *this); }
     // Upper edge of the bin holding the q-quantile (instructions; the bins' width is the resolution).
     std::uint64_t quantile(double q) const {
         const std::uint64_t want = static_cast<std::uint64_t>(std::ceil(q * static_cast<double>(n)));
