@@ -245,3 +245,41 @@ TEST(FwModesPlanner, StarTrackOverTicksIsTheOneShotTrack) {
     CHECK(a.mm->predictedTimeToLimit() > 60);
     CHECK(samePath(*a.mm, *b.mm));
 }
+
+// A Star-track right after a clock jump out of the epochs' window: the 1 Hz update has posted the
+// apparent place's restart (a background job); the plan waits for its collect without doing any work,
+// then is the one-shot track made with the fresh start computed at once (bit for bit).
+TEST(FwModesPlanner, StarTrackAfterAClockJumpWaitsForTheRestartAndIsTheOneShotTrack) {
+    Manager a, b;
+    TrackTarget t;
+    t.kind = TargetKind::RaDec;
+    t.star.ra_rad = 145 * kin::kDeg;  // near the meridian an hour after the start time
+    t.star.dec_rad = 20 * kin::kDeg;
+    for (Manager* m : {&a, &b}) {
+        CHECK(m->mm->tracker().update(m->utc) == kin::TimeStatus::Ok);
+        m->utc += 3600 * kin::kNsPerSecond;  // CLOCK_REALTIME stepped, nothing tracked: taken at once
+        m->mm->setUtc(m->utc);
+    }
+    b.mm->updateAstrometry(true);
+    CHECK(b.mm->astrometryRestartPending());
+    CHECK(b.mm->tracker().ready());  // assembled from the epoch held meanwhile
+    const CommandResult ra = a.mm->track(t);  // at once: the fresh start computed here
+    int units = 12;
+    const std::uint64_t u0 = b.mm->planUnitsDone();
+    CHECK(b.mm->startTrack(t, units) == CommandResult::Ok);
+    CHECK(b.mm->planning());
+    for (int k = 0; k < 3; ++k) {
+        int u = 12;
+        CommandResult r = CommandResult::Ok;
+        CHECK_FALSE(b.mm->stepPlan(u, r));
+    }
+    CHECK_EQUAL(u0, b.mm->planUnitsDone());  // no work while the restart is pending
+    b.mm->runBackground();
+    b.mm->pumpAstrometry(false);  // the next tick's collect
+    CHECK_FALSE(b.mm->astrometryRestartPending());
+    const Stepped s = stepUntilDone(*b.mm, CommandResult::Ok, u0, 12);
+    CHECK_TEXT(ra == CommandResult::Ok, commandResultText(ra));
+    CHECK_TEXT(s.result == CommandResult::Ok, commandResultText(s.result));
+    CHECK(a.mm->predictedTimeToLimit() == b.mm->predictedTimeToLimit());
+    CHECK(samePath(*a.mm, *b.mm));
+}
