@@ -817,6 +817,9 @@ CommandResult ModeManager::sync(const TrackTarget& t) {
     if (std::fabs(t.star.dec_rad) > kin::kPi / 2) return CommandResult::BadArgument;
     const bool tracking = m_mode == Mode::Track;
     if (joining() || (moving() && !tracking)) return CommandResult::SyncWhileSlewing;
+    // A clock jump's restart is the background's job, collected in the next tick: computing it here
+    // would be a tick of ~740 000 instructions. Refused for that tick (the client sends it again).
+    if (m_tracker.restartPending()) return CommandResult::NotReady;
     if (!m_tracker.current() || std::llabs(m_utc - m_tracker.updateUtcNs()) > 2 * kin::kNsPerSecond)
         if (m_tracker.update(m_utc) == kin::TimeStatus::BadDate) return CommandResult::NotReady;
     TargetPlace p;

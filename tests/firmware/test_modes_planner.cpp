@@ -249,6 +249,27 @@ TEST(FwModesPlanner, StarTrackOverTicksIsTheOneShotTrack) {
 // A Star-track right after a clock jump out of the epochs' window: the 1 Hz update has posted the
 // apparent place's restart (a background job); the plan waits for its collect without doing any work,
 // then is the one-shot track made with the fresh start computed at once (bit for bit).
+TEST(FwModesPlanner, SyncRightAfterAClockJumpIsRefusedUntilTheRestartIsCollected) {
+    Manager m;
+    TrackTarget t;
+    t.kind = TargetKind::RaDec;
+    t.star.ra_rad = 145 * kin::kDeg;
+    t.star.dec_rad = 20 * kin::kDeg;
+    CHECK(m.mm->tracker().update(m.utc) == kin::TimeStatus::Ok);
+    m.utc += 3600 * kin::kNsPerSecond;
+    m.mm->setUtc(m.utc);
+    m.mm->updateAstrometry(true);
+    CHECK(m.mm->astrometryRestartPending());
+    const CommandResult r0 = m.mm->sync(t);
+    CHECK_TEXT(r0 == CommandResult::NotReady, commandResultText(r0));
+    CHECK(m.mm->astrometryRestartPending());  // not computed in the command's tick
+    m.mm->runBackground();
+    m.mm->pumpAstrometry(false);  // the next tick's collect
+    CHECK_FALSE(m.mm->astrometryRestartPending());
+    const CommandResult r1 = m.mm->sync(t);  // past the astrometry now (this far off: the offset cap)
+    CHECK_TEXT(r1 == CommandResult::Ok || r1 == CommandResult::BadArgument, commandResultText(r1));
+}
+
 TEST(FwModesPlanner, StarTrackAfterAClockJumpWaitsForTheRestartAndIsTheOneShotTrack) {
     Manager a, b;
     TrackTarget t;
