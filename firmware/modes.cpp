@@ -817,10 +817,14 @@ CommandResult ModeManager::sync(const TrackTarget& t) {
     if (std::fabs(t.star.dec_rad) > kin::kPi / 2) return CommandResult::BadArgument;
     const bool tracking = m_mode == Mode::Track;
     if (joining() || (moving() && !tracking)) return CommandResult::SyncWhileSlewing;
-    // A clock jump's restart is the background's job, collected in the next tick: computing it here
-    // would be a tick of ~740 000 instructions. Refused for that tick (the client sends it again).
-    if (m_tracker.restartPending()) return CommandResult::NotReady;
-    if (!m_tracker.current() || std::llabs(m_utc - m_tracker.updateUtcNs()) > 2 * kin::kNsPerSecond)
+    // The first apparent place and a clock jump's restart are the background's job (collected within
+    // half a second, a restart in the next tick): computing one here would make this a tick of about
+    // 740 000 instructions. Refused meanwhile (NotReady: the client sends it again).
+    if (!m_tracker.current()) {
+        if (!m_tracker.jobPending()) (void)m_tracker.update(m_utc, true);  // posts it; BadDate: nothing posted
+        return CommandResult::NotReady;
+    }
+    if (std::llabs(m_utc - m_tracker.updateUtcNs()) > 2 * kin::kNsPerSecond)
         if (m_tracker.update(m_utc) == kin::TimeStatus::BadDate) return CommandResult::NotReady;
     TargetPlace p;
     if (!m_tracker.place(t, m_utc, p)) return CommandResult::NotReady;

@@ -249,12 +249,18 @@ TEST(FwModesPlanner, StarTrackOverTicksIsTheOneShotTrack) {
 // A Star-track right after a clock jump out of the epochs' window: the 1 Hz update has posted the
 // apparent place's restart (a background job); the plan waits for its collect without doing any work,
 // then is the one-shot track made with the fresh start computed at once (bit for bit).
-TEST(FwModesPlanner, SyncRightAfterAClockJumpIsRefusedUntilTheRestartIsCollected) {
+TEST(FwModesPlanner, SyncBeforeTheFirstPlaceOrRightAfterAClockJumpIsRefusedUntilTheBackgroundsIsCollected) {
     Manager m;
     TrackTarget t;
     t.kind = TargetKind::RaDec;
     t.star.ra_rad = 145 * kin::kDeg;
     t.star.dec_rad = 20 * kin::kDeg;
+    // No apparent place yet: refused, the first one posted as the background's job (not computed here).
+    CHECK_FALSE(m.mm->tracker().ready());
+    const CommandResult rf = m.mm->sync(t);
+    CHECK_TEXT(rf == CommandResult::NotReady, commandResultText(rf));
+    CHECK(m.mm->tracker().jobPending());
+    CHECK_FALSE(m.mm->tracker().ready());
     CHECK(m.mm->tracker().update(m.utc) == kin::TimeStatus::Ok);
     m.utc += 3600 * kin::kNsPerSecond;
     m.mm->setUtc(m.utc);
