@@ -189,12 +189,7 @@ fw::IersFile g_iers;  // the IERS file: read at boot, then by the log thread whe
 
 char* checkScratch();  // the set's text and the parsed set while checking (below)
 
-const char* src(const fw::MountConfig& c, fw::ConfigKey k, char* buf, std::size_t cap) {
-    const int line = c.line[static_cast<int>(k)];
-    if (line) std::snprintf(buf, cap, "%s:%d", c.file, line);
-    else std::snprintf(buf, cap, "default");
-    return buf;
-}
+const char* src(const fw::MountConfig& c, fw::ConfigKey k, char* buf, std::size_t cap) { return fw::keySource(c, k, buf, cap); }
 
 void showNum(const fw::MountConfig& c, fw::ConfigKey k, double v, const char* unit) {
     char s[300];

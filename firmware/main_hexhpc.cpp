@@ -120,22 +120,11 @@ bool loadHpcConfig(const char* path, HpcSetup& out, char* why, std::size_t cap) 
     HpcSetup s;
     fw::ConfigError e;
     if (!fw::readMountKeys(path, g_cfg_text, sizeof g_cfg_text, s.keys, e)) {
-        if (e.line == 0) std::snprintf(why, cap, "%s", e.reason);
-        else std::snprintf(why, cap, "%s:%d: %s", path, e.line, e.reason);
+        fw::configErrorText(path, e, why, cap);
         return false;
     }
     const fw::MountKeys& k = s.keys;
-    std::size_t size = 0;
-    char r[sizeof e.reason + fw::kConfigPathBytes];
-    if (!fw::readBoundedFile(k.geometry_file, g_geom_text, sizeof g_geom_text, size, r, sizeof r)) {
-        std::snprintf(why, cap, "geometry_file (%s:%d): %s", path, k.line[static_cast<int>(fw::ConfigKey::GeometryFile)], r);
-        return false;
-    }
-    kin::ParseError ge;
-    if (!kin::parseGeometry(g_geom_text, size, s.geometry, ge)) {
-        std::snprintf(why, cap, "%s:%d: %s", k.geometry_file, ge.line, ge.reason);
-        return false;
-    }
+    if (!fw::readKeysGeometry(k, g_geom_text, sizeof g_geom_text, s.geometry, why, cap)) return false;
     fw::MountLimits m;
     if (!fw::mountLimits(k, s.geometry, m, e)) {
         std::snprintf(why, cap, "%s:%d: %s", path, e.line, e.reason);
@@ -326,12 +315,7 @@ int runBench(long n) {
 
 // ---- --check-config ----------------------------------------------------------------------------
 
-const char* src(const fw::MountKeys& c, fw::ConfigKey k, char* buf, std::size_t cap) {
-    const int line = c.line[static_cast<int>(k)];
-    if (line) textio::format(buf, cap, "%s:%d", c.file, line);
-    else textio::format(buf, cap, "default");
-    return buf;
-}
+const char* src(const fw::MountKeys& c, fw::ConfigKey k, char* buf, std::size_t cap) { return fw::keySource(c, k, buf, cap); }
 
 void showNum(const fw::MountKeys& c, fw::ConfigKey k, double v, const char* unit, const char* note = "") {
     char s[300];

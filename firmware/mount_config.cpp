@@ -317,6 +317,34 @@ bool readBoundedFile(const char* path, char* buf, std::size_t cap, std::size_t& 
     return true;
 }
 
+void configErrorText(const char* path, const ConfigError& e, char* why, std::size_t why_cap) {
+    if (e.line == 0) std::snprintf(why, why_cap, "%s", e.reason);
+    else std::snprintf(why, why_cap, "%s:%d: %s", path, e.line, e.reason);
+}
+
+bool readKeysGeometry(const MountKeys& keys, char* buf, std::size_t cap, kin::GeometryParams& g, char* why,
+                      std::size_t why_cap) {
+    std::size_t size = 0;
+    char r[sizeof ConfigError::reason + kConfigPathBytes];
+    if (!readBoundedFile(keys.geometry_file, buf, cap, size, r, sizeof r)) {
+        std::snprintf(why, why_cap, "geometry_file (%s:%d): %s", keys.file, keys.line[static_cast<int>(ConfigKey::GeometryFile)], r);
+        return false;
+    }
+    kin::ParseError ge;
+    if (!kin::parseGeometry(buf, size, g, ge)) {
+        std::snprintf(why, why_cap, "%s:%d: %s", keys.geometry_file, ge.line, ge.reason);
+        return false;
+    }
+    return true;
+}
+
+const char* keySource(const MountKeys& keys, ConfigKey k, char* buf, std::size_t cap) {
+    const int line = keys.line[static_cast<int>(k)];
+    if (line) std::snprintf(buf, cap, "%s:%d", keys.file, line);
+    else std::snprintf(buf, cap, "default");
+    return buf;
+}
+
 bool readMountKeys(const char* path, char* buf, std::size_t cap, MountKeys& cfg, ConfigError& err, KeyCheck* check) {
     err = ConfigError();
     std::size_t size = 0;

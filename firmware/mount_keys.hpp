@@ -108,6 +108,16 @@ bool readMountKeys(const char* path, char* buf, std::size_t cap, MountKeys& keys
 // A named file read through the bounded reader into buf (cap bytes); false with "PATH: reason".
 bool readBoundedFile(const char* path, char* buf, std::size_t cap, std::size_t& size, char* why, std::size_t why_cap);
 
+// A configuration error as one line: "PATH:LINE: reason", the reason alone for line 0 (the file itself).
+void configErrorText(const char* path, const ConfigError& e, char* why, std::size_t why_cap);
+// The geometry file the keys name, read through the bounded reader into buf (cap bytes) and parsed
+// into g; false with "GEOMETRY_FILE:LINE: reason", or "geometry_file (CONFIG:LINE): reason" when it
+// cannot be read.
+bool readKeysGeometry(const MountKeys& keys, char* buf, std::size_t cap, kin::GeometryParams& g, char* why,
+                      std::size_t why_cap);
+// Where key k's value came from: "FILE:LINE", or "default" (--check-config); buf, returned.
+const char* keySource(const MountKeys& keys, ConfigKey k, char* buf, std::size_t cap);
+
 // The encoder scale of a calibration over a device range [0, max_count].
 hal::EncoderScale encoderScale(const EncoderCalibration& c, std::int64_t max_count);
 // The count ranges of the main (25 bit) and aux (24 bit) encoders.

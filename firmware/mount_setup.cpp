@@ -95,21 +95,10 @@ bool loadMount(const char* path, char* cfg_buf, char* geom_buf, std::size_t geom
                kin::GeometryParams& geometry, MountSetup& setup, char* why, std::size_t why_cap) {
     ConfigError e;
     if (!readMountConfig(path, cfg_buf, kConfigMaxBytes, cfg, e)) {
-        if (e.line == 0) std::snprintf(why, why_cap, "%s", e.reason);
-        else std::snprintf(why, why_cap, "%s:%d: %s", path, e.line, e.reason);
+        configErrorText(path, e, why, why_cap);
         return false;
     }
-    std::size_t size = 0;
-    char r[sizeof e.reason + kConfigPathBytes];
-    if (!readBoundedFile(cfg.geometry_file, geom_buf, geom_cap, size, r, sizeof r)) {
-        std::snprintf(why, why_cap, "geometry_file (%s:%d): %s", path, cfg.line[static_cast<int>(ConfigKey::GeometryFile)], r);
-        return false;
-    }
-    kin::ParseError ge;
-    if (!kin::parseGeometry(geom_buf, size, geometry, ge)) {
-        std::snprintf(why, why_cap, "%s:%d: %s", cfg.geometry_file, ge.line, ge.reason);
-        return false;
-    }
+    if (!readKeysGeometry(cfg, geom_buf, geom_cap, geometry, why, why_cap)) return false;
     if (!mountSetup(cfg, geometry, setup, e)) {
         std::snprintf(why, why_cap, "%s:%d: %s", path, e.line, e.reason);
         return false;
