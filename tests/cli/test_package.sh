@@ -97,16 +97,18 @@ check_deb() {
   else bad "$deb: the installed default.geometry does not read back through hextool geometry --geometry ($(head -c 200 "$tmp/geom.err"))"; fi
 }
 
+# unit_has UNIT WHAT LINE...: each LINE is a line of UNIT.
+unit_has() {
+  local unit=$1 what=$2 want; shift 2
+  for want in "$@"; do grep -qxF -- "$want" "$unit" && ok || bad "$what: $(basename "$unit") lacks '$want'"; done
+}
+
 # check_unit ROOT UNIT BINARY WHAT: the service's settings, then systemd-analyze verify with ROOT as the
 # root (the unit's ExecStart binary and paths resolved inside it); any warning fails it too.
 check_unit() {
   local root=$1 unit=$2 bin=$3 what=$4
-  local want
-  for want in "ExecStart=$bin --config /etc/hexacu/hexacu.conf" "User=hexacu" "CPUSchedulingPolicy=fifo" \
-              "CPUSchedulingPriority=80" "LimitRTPRIO=80" "LimitMEMLOCK=infinity" "Restart=on-failure" \
-              "WantedBy=multi-user.target"; do
-    grep -qxF -- "$want" "$unit" && ok || bad "$what: the unit lacks '$want'"
-  done
+  unit_has "$unit" "$what" "ExecStart=$bin --config /etc/hexacu/hexacu.conf" "User=hexacu" "CPUSchedulingPolicy=fifo" \
+    "CPUSchedulingPriority=80" "LimitRTPRIO=80" "LimitMEMLOCK=infinity" "Restart=on-failure" "WantedBy=multi-user.target"
   verify_unit "$root" "$unit" "$what"
 }
 
@@ -116,12 +118,8 @@ check_unit() {
 # must leave it running); hexacu.service beside it names no hexhpc (no PropagatesStopTo=, Conflicts=...).
 check_hpc_unit() {
   local root=$1 unit=$2 bin=$3 what=$4
-  local want
-  for want in "ExecStart=$bin --config /etc/hexacu/hexacu.conf" "User=hexhpc" "LimitRTPRIO=98" \
-              "LimitMEMLOCK=infinity" "Restart=always" "StartLimitIntervalSec=0" "Before=hexacu.service" \
-              "WantedBy=multi-user.target"; do
-    grep -qxF -- "$want" "$unit" && ok || bad "$what: hexhpc.service lacks '$want'"
-  done
+  unit_has "$unit" "$what" "ExecStart=$bin --config /etc/hexacu/hexacu.conf" "User=hexhpc" "LimitRTPRIO=98" \
+    "LimitMEMLOCK=infinity" "Restart=always" "StartLimitIntervalSec=0" "Before=hexacu.service" "WantedBy=multi-user.target"
   local deps
   deps=$(grep -vE '^[[:space:]]*[#;]' "$unit" | grep -E '^[[:space:]]*[A-Za-z]+=' | grep -E '(=|[[:space:]])hexacu(\.service)?([[:space:]]|$)' | grep -vE '^[[:space:]]*(Before|After)=')
   [ -z "$deps" ] && ok || bad "$what: hexhpc.service depends on hexacu: $deps"
