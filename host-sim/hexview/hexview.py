@@ -263,10 +263,13 @@ class Gateway:
 
     async def keepalive(self):
         # The subscription streams to us; a PING now and then is input, so that the ACU's idle
-        # timeout (if any) sees a live client, and a dead link is found.
+        # timeout (if any) sees a live client, and a dead link is found. None while a command's reply
+        # is awaited: the ACU answers a PING at once, before a PRESET or TRACK being planned (docs/icd.md),
+        # and the replies are matched to the lines in the order they were sent.
         while True:
             await asyncio.sleep(self.args.ping_s)
-            await self.send_line("PING")
+            if not self.pending:
+                await self.send_line("PING")
 
     # ---- browsers ------------------------------------------------------------------------
     def command_line(self, msg):

@@ -46,8 +46,9 @@ TLM = ("TLM utc=%.6f t=%.3f tick=%d mode=track cmd=1.0,60.0,0.0 act=1.0,60.0,0.0
 class FakeAcu:
     """Answers SUBSCRIBE/PING/STOP like the ICD and streams N records at 500 per second."""
 
-    def __init__(self, records):
+    def __init__(self, records, preset_delay_s=0.0):
         self.records = records
+        self.preset_delay_s = preset_delay_s  # a PRESET's reply that late (the ACU's planning), PING at once
         self.lines_in = []
         self.sent = 0
         self.blocked_s = 0.0
@@ -66,6 +67,8 @@ class FakeAcu:
                 streaming = asyncio.create_task(self.stream(writer))
             elif text == "PING":
                 writer.write(b"OK PONG access=command control=remote\r\n")
+            elif text.startswith("PRESET") and self.preset_delay_s > 0:
+                asyncio.get_running_loop().call_later(self.preset_delay_s, writer.write, b"OK PRESET\r\n")
             else:
                 writer.write(("OK %s\r\n" % text.split()[0]).encode())
         if streaming:
@@ -219,6 +222,34 @@ async def control_test():
     check("control enabled: a WebSocket from another site's page is refused (403)", foreign == 403, foreign)
 
 
+async def planned_reply_test():
+    # The ACU answers a PING at once, before a PRESET whose plan is still being made: the gateway sends
+    # no PING while a reply is awaited, so the page gets the PRESET's own reply.
+    acu = FakeAcu(0, preset_delay_s=1.0)
+    server = await asyncio.start_server(acu.handle, "127.0.0.1", 0)
+    acu_port = server.sockets[0].getsockname()[1]
+    web_port = free_port()
+    gw, banner = await run_gateway(["--acu", "127.0.0.1:%d" % acu_port, "--listen", "127.0.0.1:%d" % web_port,
+                                    "--control", "--ping-s", "0.1"])
+    reply = None
+    try:
+        await asyncio.sleep(0.5)
+        async with aiohttp.ClientSession() as sess:
+            async with sess.ws_connect("http://127.0.0.1:%d/ws" % web_port) as ws:
+                await ws.send_str(json.dumps({"type": "cmd", "id": 1, "verb": "PRESET", "args": ["120", "60", "0"]}))
+                async for m in ws:
+                    msg = json.loads(m.data)
+                    if msg["type"] == "reply":
+                        reply = msg["reply"]
+                        break
+    finally:
+        gw.terminate()
+        await gw.wait()
+        server.close()
+    check("a PRESET replied 1 s late, PINGs every 0.1 s: the page gets the PRESET's reply", reply == "OK PRESET", reply)
+    check("PINGs were sent before the PRESET (the keepalive runs)", acu.lines_in.count("PING") >= 2, acu.lines_in[:8])
+
+
 def unit_tests():
     q = hexview.ClientQueue.__new__(hexview.ClientQueue)
     import collections
@@ -258,6 +289,7 @@ async def main():
     unit_tests()
     await slow_client_test()
     await control_test()
+    await planned_reply_test()
 
 
 asyncio.run(main())
