@@ -164,15 +164,16 @@ void sleepUntil(std::int64_t t_ns) {
 // rate limits, idle timeouts and subscriptions in real time, also under rt-check --clock sim).
 void AcuProgram::tcsLoop() {
     while (m_tcs_run.load(std::memory_order_acquire) && !m_bridge.serving.load(std::memory_order_acquire))
-        sleepUntil(monotonicNs() + kTcsPollNs);
-    std::int64_t next = monotonicNs();
+        sleepUntil(helperPhaseAtOrAfter(monotonicNs() + kTcsPollNs));
+    // Polls on the helpers' phase, every kTcsPollNs: half a poll period from every loop deadline.
+    std::int64_t next = helperPhaseAtOrAfter(monotonicNs());
     while (m_tcs_run.load(std::memory_order_acquire)) {
         const std::int64_t now = monotonicNs();
         m_bridge_backend.setNow(now);
         m_tcs.poll(now);
         m_bridge.remote.store(m_tcs.remote(), std::memory_order_relaxed);
         next += kTcsPollNs;
-        if (next <= now) next = now + kTcsPollNs;  // fell behind: no burst of polls
+        if (next <= now) next += ((now - next) / kTcsPollNs + 1) * kTcsPollNs;  // fell behind: no burst, same phase
         sleepUntil(next);
     }
 }
@@ -222,7 +223,8 @@ int AcuProgram::run(const AcuProgramOptions& opt, WakeObserver observe, void* ob
     printRtWarnings(m_rt, "hexacu: ");
     printRtState(m_rt, "hexacu: ");
     std::fflush(stdout);
-    const std::int64_t t0 = m_clock.monotonicNs();
+    // The loop's deadlines on their phase, clear of the kernel's tick and of the helpers' wake-ups.
+    const std::int64_t t0 = loopPhaseAtOrAfter(m_clock.monotonicNs());
     if (opt.duration_s > 0) m_acu.setEnd(t0 + static_cast<std::int64_t>(opt.duration_s * 1e9));
     // An orderly stop on SIGTERM or SIGINT: the drives quick-stopped and the logs closed, as at the
     // end of --duration (exit 0), instead of dying with the drives enabled.
@@ -232,6 +234,7 @@ int AcuProgram::run(const AcuProgramOptions& opt, WakeObserver observe, void* ob
     sigemptyset(&sa.sa_mask);
     (void)sigaction(SIGTERM, &sa, nullptr);  // cannot fail for these signals and a valid handler
     (void)sigaction(SIGINT, &sa, nullptr);
+    (void)m_clock.waitUntil(t0);  // an error shows at the first deadline's wait, which ends the run
     m_acu.start(t0);
     alloc_trap::arm("hexacu: 5 ms loop");
     const bool ok = runRealTime(m_acu, m_clock, m_stats, observe, observe_ctx, opt.counters, &g_stop_signal);

@@ -1,16 +1,14 @@
 // fw::EventLog's drain thread (a helper thread: fw::startHelperThread, nanosleep): the POSIX half of
 // the event log. A board without threads drains the ring itself (EventLog::drain, firmware/event_log.cpp).
-#include <time.h>
-
 #include "firmware/event_log.hpp"
+#include "firmware/rt_thread.hpp"
 
 namespace fw {
 
 void EventLog::drainLoop() {
-    const timespec pause{0, 20'000'000};  // 20 ms: a line shows within a few cycles
     while (m_run.load(std::memory_order_acquire)) {
         drain();
-        (void)nanosleep(&pause, nullptr);  // woken early by a signal: drains sooner, harmless
+        helperPause(20'000'000);  // 20 ms: a line shows within a few cycles
     }
     drain();
 }

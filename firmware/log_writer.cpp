@@ -214,10 +214,9 @@ void LogWriter::drainOnce() {
 
 void* LogWriter::threadMain(void* self) {
     auto* w = static_cast<LogWriter*>(self);
-    const timespec pause{0, 20'000'000};  // 20 ms
     while (w->m_run.load(std::memory_order_acquire)) {
         w->drainOnce();
-        (void)nanosleep(&pause, nullptr);  // woken early by a signal: drains sooner, harmless
+        helperPause(20'000'000);  // 20 ms, away from the loop's wake-ups
     }
     w->m_events.drain();
     w->drainTelemetry();

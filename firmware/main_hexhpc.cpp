@@ -212,7 +212,7 @@ int runBus(double duration_s, const fw::RtSettings& rt) {
     std::printf("hexhpc: up on %s %s, cycle 5 ms\n", g_can0.name(), g_can1.name());
     std::fflush(stdout);
     const std::int64_t t0 = g_clock.monotonicNs();
-    std::int64_t deadline = t0;
+    std::int64_t deadline = fw::loopPhaseAtOrAfter(t0);  // clear of the kernel's tick, as the ACU's loop
     std::uint64_t cycles = 0, skipped = 0;
     safety::HpcState last = hpc().state();
     int trips = 0;

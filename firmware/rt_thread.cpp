@@ -11,6 +11,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
+
+#include "hal/clock.hpp"
 
 namespace fw {
 
@@ -244,6 +247,25 @@ void CycleCounters::atEnd() {
     sum.involuntary += now.involuntary - at_wake.involuntary;
     if (faults > 0) ++cycles_with_fault;
     if (vol > 0) ++cycles_with_voluntary;
+}
+
+std::int64_t loopPhaseAtOrAfter(std::int64_t now_ns) {
+    std::int64_t r = (now_ns - kLoopPhaseNs) % hal::kTickNs;
+    if (r < 0) r += hal::kTickNs;  // a clock near its zero (a simulated one)
+    return r == 0 ? now_ns : now_ns - r + hal::kTickNs;
+}
+
+std::int64_t helperPhaseAtOrAfter(std::int64_t earliest_ns) {
+    return loopPhaseAtOrAfter(earliest_ns - hal::kTickNs / 2) + hal::kTickNs / 2;
+}
+
+void helperPause(std::int64_t pause_ns) {
+    timespec ts{};
+    (void)clock_gettime(CLOCK_MONOTONIC, &ts);  // cannot fail for CLOCK_MONOTONIC
+    const std::int64_t t = helperPhaseAtOrAfter(static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec + pause_ns);
+    ts.tv_sec = static_cast<time_t>(t / 1'000'000'000);
+    ts.tv_nsec = static_cast<long>(t % 1'000'000'000);
+    (void)clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
 }
 
 }  // namespace fw

@@ -75,6 +75,21 @@ bool startHelperThread(ThreadHandle& thread, void* (*body)(void*), void* arg, co
 // there are two or more, named `name`. False with the reason in why.
 bool placeHelperThread(ThreadHandle thread, const RtSettings& s, const char* name, char* why, std::size_t cap);
 
+// The phases of the ACU's threads on CLOCK_MONOTONIC (docs/performance.md, "The phases"). Linux runs
+// its periodic tick at whole multiples of 1/HZ (HZ 100, 250 or 1000: 10, 4 or 1 ms), so a loop whose
+// deadlines fell on whole milliseconds would meet the tick's interrupt every 20 ms or more often (with
+// HZ 250, one wake-up in four about 15 us later on the 2-CPU VM). The loop's deadlines are therefore at
+// k x hal::kTickNs + kLoopPhaseNs (0.5 ms from every tick), and a helper thread's periodic wake-ups
+// half a period (2.5 ms) from them, so that no helper's timer, wake-up or run meets the loop's.
+constexpr std::int64_t kLoopPhaseNs = 500'000;
+// The first loop deadline (k x kTickNs + kLoopPhaseNs) at or after now_ns, ns.
+std::int64_t loopPhaseAtOrAfter(std::int64_t now_ns);
+// The first helper wake-up time (a loop deadline + kTickNs / 2) at or after earliest_ns, ns.
+std::int64_t helperPhaseAtOrAfter(std::int64_t earliest_ns);
+// A helper thread's pause between two passes: at least pause_ns, to the next helper phase
+// (clock_nanosleep TIMER_ABSTIME on CLOCK_MONOTONIC; a signal ends it early, harmless for a drain).
+void helperPause(std::int64_t pause_ns);
+
 // The calling thread's own counters (getrusage RUSAGE_THREAD).
 struct ThreadCounters {
     std::int64_t minor_faults = 0, major_faults = 0, voluntary = 0, involuntary = 0;

@@ -1,31 +1,41 @@
 #!/usr/bin/env bash
-# make rt-compare: RT_PAIRS pairs (default 6) of hexsim rt-check SECONDS (the target's loop, fw::AcuProgram)
+# make rt-compare: RT_PAIRS pairs (default 6) of hexsim rt-check (the target's loop, fw::AcuProgram)
 # and cyclictest (Debian rt-tests) running at the same time, both at the same 5000 us interval,
-# SCHED_FIFO PRIORITY and mlockall, each pinned to its own CPU (with two or more CPUs the loop and
-# cyclictest swap CPUs from one pair to the next, so neither keeps the CPU that takes the interrupts).
-# Prints each pair's p50 / p99 / p99.9 / max of both, the ratio at p99, the load average before the
-# pair, the median of the ratios, and a PNG of both latency distributions (host-sim/plot_rt_compare.py).
-# Quantiles of both come from their 1 us histograms the same way: the upper edge of the bin that
-# holds the quantile.
+# SCHED_FIFO PRIORITY and mlockall, each pinned to its own CPU. A pair is two halves of SECONDS / 2:
+# with two or more CPUs the two swap CPUs at the half, so that each program spends as long on each
+# CPU and a pair compares the programs, not the CPUs (the one that takes the interrupts is the worse).
+# cyclictest keeps its own phase (its start); the loop's deadlines are on theirs (fw::loopPhaseAtOrAfter,
+# 0.5 ms from the kernel's tick). RT_CYCLIC_OFFSET_US=N puts cyclictest's wake-ups at whole seconds + N us
+# + k x 5 ms instead (cyclictest --secaligned), e.g. 1500 for a phase as clear of the tick as the loop's.
+# Prints each pair's p50 / p99 / p99.9 / max of both over its two halves, the ratio at p99, the load
+# average before the pair, the median of the ratios, and a PNG of both latency distributions
+# (host-sim/plot_rt_compare.py). Quantiles of both come from their 1 us histograms the same way: the
+# upper edge of the bin that holds the quantile.
 # Usage: scripts/perf_rt_compare.sh BUILD_DIR SECONDS [PAIRS] [PRIORITY]
-#   RT_OUT=DIR (default BUILD_DIR/perf/rt_compare): histograms, outputs and rt_compare.png.
+#   RT_OUT=DIR (default BUILD_DIR/perf/rt_compare): histograms (pairK_* both halves, halfKa_* / halfKb_*
+#   each half), outputs and rt_compare.png.
 set -euo pipefail
 build=${1:-build}
 secs=${2:-30}
 pairs=${3:-6}
 prio=${4:-80}
 out=${RT_OUT:-$build/perf/rt_compare}
-loops=$(awk -v s="$secs" 'BEGIN { printf "%d", s * 200 }')
+half=$(awk -v s="$secs" 'BEGIN { printf "%g", s / 2 }')
+loops=$(awk -v s="$secs" 'BEGIN { printf "%d", s / 2 * 200 }')
+offset=${RT_CYCLIC_OFFSET_US:-}
 if ! command -v cyclictest >/dev/null; then
   echo "rt-compare: cyclictest not found (Debian rt-tests, mk/perf.deps: make deps)" >&2
   exit 2
 fi
 [ -x "$build/hexsim" ] || { echo "rt-compare: $build/hexsim not built" >&2; exit 2; }
 [[ "$pairs" =~ ^[1-9][0-9]*$ ]] || { echo "rt-compare: PAIRS is not a positive integer: '$pairs'" >&2; exit 2; }
+[ "$loops" -ge 200 ] || { echo "rt-compare: SECONDS must be at least 2 (two halves of 1 s): '$secs'" >&2; exit 2; }
+[ -z "$offset" ] || [[ "$offset" =~ ^[0-9]+$ && "$offset" -lt 5000 ]] ||
+  { echo "rt-compare: RT_CYCLIC_OFFSET_US is not a whole number of us below 5000: '$offset'" >&2; exit 2; }
 mkdir -p "$out"
-rm -f "$out"/pair*.hist "$out"/pair*.txt "$out"/pair*.err "$out"/summary.txt
+rm -f "$out"/pair*.hist "$out"/half*.hist "$out"/half*.txt "$out"/half*.err "$out"/pair*.txt "$out"/pair*.err "$out"/summary.txt
 ncpu=$(nproc)
-echo "rt-compare: $pairs pairs of $secs s, 5000 us interval, SCHED_FIFO $prio, $ncpu CPUs, $(uname -r)" | tee "$out/summary.txt"
+echo "rt-compare: $pairs pairs of $secs s (two halves of $half s, CPUs swapped), 5000 us interval, SCHED_FIFO $prio, $ncpu CPUs, $(uname -r), cyclictest phase ${offset:+whole s + $offset us}${offset:-its own}" | tee "$out/summary.txt"
 # quantiles FILE: "N P50 P99 P999" of "US COUNT" lines (cyclictest -h or hexsim rt-check --histogram),
 # overflows ("overflow N" / "# Histogram Overflows: N") counted in N and above every bin.
 quantiles() {
@@ -40,36 +50,53 @@ quantiles() {
       if (p50 < 0) p50 = "over"; if (p99 < 0) p99 = "over"; if (p999 < 0) p999 = "over"
       printf "%d %s %s %s\n", n, p50, p99, p999 }' "$1"
 }
+# merge OUT A B: the two halves' "US COUNT" histograms summed, their overflows ("overflow N" /
+# "# Histogram Overflows: N") summed as "overflow N", their maxima ("# Max Latencies: N") the larger.
+merge() {
+  awk '/^[0-9]+[ \t]+[0-9]+$/ { c[$1 + 0] += $2 }
+    /^overflow / { of += $2 }
+    /Histogram Overflows/ { of += $4 }
+    /Max Latencies/ { if ($4 + 0 > mx) mx = $4 + 0 }
+    END { for (v in c) if (c[v] > 0) printf "%d %d\n", v, c[v]; printf "overflow %d\n", of; if (mx) printf "# Max Latencies: %d\n", mx }' \
+    "$2" "$3" | sort -n >"$1"
+}
 printf '%-5s %-16s %-9s | %-34s | %-34s | %-9s %s\n' pair load CPUs "rt-check p50 p99 p99.9 max (us)" \
   "cyclictest p50 p99 p99.9 max (us)" "ratio p99" missed | tee -a "$out/summary.txt"
 ratios=()
 fallback=0
 for k in $(seq 1 "$pairs"); do
   load=$(cut -d' ' -f1-3 /proc/loadavg)
-  if [ "$ncpu" -ge 2 ]; then
-    if [ $((k % 2)) -eq 1 ]; then lcpu=$((ncpu - 1)); ccpu=0; else lcpu=0; ccpu=$((ncpu - 1)); fi
-  else
-    lcpu=0; ccpu=0
-  fi
-  cyclictest -m -p "$prio" -i 5000 -t 1 -a "$ccpu" -l "$loops" -h 20000 -q >"$out/pair${k}_cyclic.hist" 2>&1 & cpid=$!
-  if ! "$build/hexsim" rt-check "$secs" --rt-priority "$prio" --rt-cpu "$lcpu" --histogram "$out/pair${k}_hexacu.hist" \
-      >"$out/pair${k}_hexacu.txt" 2>"$out/pair${k}_hexacu.err"; then
-    echo "rt-compare: pair $k: hexsim rt-check failed:" >&2; tail -5 "$out/pair${k}_hexacu.err" >&2
-    kill "$cpid" 2>/dev/null || true
-    exit 1
-  fi
-  wait "$cpid" || { echo "rt-compare: pair $k: cyclictest failed: $(tail -3 "$out/pair${k}_cyclic.hist")" >&2; exit 1; }
-  grep -q "SCHED_FIFO $prio not permitted" "$out/pair${k}_hexacu.err" && fallback=1
-  line=$(grep '^rt-check:.*wake-up latency' "$out/pair${k}_hexacu.txt" || true)
-  [ -n "$line" ] || { echo "rt-compare: pair $k: no rt-check line" >&2; cat "$out/pair${k}_hexacu.txt" >&2; exit 1; }
-  h_max=$(sed -E 's/.* max ([0-9.]+) mean.*/\1/' <<<"$line")
-  h_missed=$(sed -E 's/.*missed deadlines ([0-9]+).*/\1/' <<<"$line")
+  h_max=0; h_missed=0
+  for h in a b; do
+    # odd pairs start with the loop on the last CPU, even ones on CPU 0; the second half swaps them
+    x=$((ncpu - 1)); y=0
+    [ $((k % 2)) -eq 0 ] && { x=0; y=$((ncpu - 1)); }
+    if [ "$h" = a ]; then lcpu=$x; ccpu=$y; else lcpu=$y; ccpu=$x; fi
+    [ "$h" = a ] && cpus="$lcpu/$ccpu"
+    f=$out/half$k$h
+    cyclictest -m -p "$prio" -i 5000 -t 1 -a "$ccpu" -l "$loops" -h 20000 -q ${offset:+--secaligned=$offset} \
+      >"${f}_cyclic.hist" 2>&1 & cpid=$!
+    if ! "$build/hexsim" rt-check "$half" --rt-priority "$prio" --rt-cpu "$lcpu" --histogram "${f}_hexacu.hist" \
+        >"${f}_hexacu.txt" 2>"${f}_hexacu.err"; then
+      echo "rt-compare: pair $k$h: hexsim rt-check failed:" >&2; tail -5 "${f}_hexacu.err" >&2
+      kill "$cpid" 2>/dev/null || true
+      exit 1
+    fi
+    wait "$cpid" || { echo "rt-compare: pair $k$h: cyclictest failed: $(tail -3 "${f}_cyclic.hist")" >&2; exit 1; }
+    grep -q "SCHED_FIFO $prio not permitted" "${f}_hexacu.err" && fallback=1
+    line=$(grep '^rt-check:.*wake-up latency' "${f}_hexacu.txt" || true)
+    [ -n "$line" ] || { echo "rt-compare: pair $k$h: no rt-check line" >&2; cat "${f}_hexacu.txt" >&2; exit 1; }
+    h_max=$(awk -v a="$h_max" -v b="$(sed -E 's/.* max ([0-9.]+) mean.*/\1/' <<<"$line")" 'BEGIN { print (b + 0 > a + 0) ? b : a }')
+    h_missed=$((h_missed + $(sed -E 's/.*missed deadlines ([0-9]+).*/\1/' <<<"$line")))
+  done
+  merge "$out/pair${k}_hexacu.hist" "$out/half${k}a_hexacu.hist" "$out/half${k}b_hexacu.hist"
+  merge "$out/pair${k}_cyclic.hist" "$out/half${k}a_cyclic.hist" "$out/half${k}b_cyclic.hist"
   c_max=$(awk '/Max Latencies/ { print $4 + 0 }' "$out/pair${k}_cyclic.hist")
   read -r _ h50 h99 h999 < <(quantiles "$out/pair${k}_hexacu.hist")
   read -r _ c50 c99 c999 < <(quantiles "$out/pair${k}_cyclic.hist")
   ratio=$(awk -v h="$h99" -v c="$c99" 'BEGIN { if (c + 0 > 0 && h != "over") printf "%.2f", h / c; else print "inf" }')
   ratios+=("$ratio")
-  printf '%-5s %-16s %-9s | %6s %6s %7s %9s   | %6s %6s %7s %9s   | %-9s %s\n' "$k" "${load// /,}" "$lcpu vs $ccpu" \
+  printf '%-5s %-16s %-9s | %6s %6s %7s %9s   | %6s %6s %7s %9s   | %-9s %s\n' "$k" "${load// /,}" "$cpus,swap" \
     "$h50" "$h99" "$h999" "$h_max" "$c50" "$c99" "$c999" "$c_max" "$ratio" "$h_missed" | tee -a "$out/summary.txt"
 done
 median=$(printf '%s\n' "${ratios[@]}" | sort -g | awk '{ v[NR] = $1 } END { if (NR % 2) print v[(NR + 1) / 2]; else printf "%.2f\n", (v[NR / 2] + v[NR / 2 + 1]) / 2 }')

@@ -169,5 +169,18 @@ else
   # positive control: the server's socket calls are in the trace (on its own thread)
   accepts=$(awk -v p="$(awk 'NR == 1 { print $1 }' "$tmp/trace2")" '$1 != p && $2 ~ /^accept4\(/' "$tmp/trace2" | wc -l)
   [ "$accepts" -gt 100 ] && ok || bad "strace saw $accepts accept4 calls off the loop thread (the TCS thread polls every 1 ms)"
+  # The phases (fw::loopPhaseAtOrAfter): every absolute-deadline sleep of the loop thread ends at
+  # k x 5 ms + 0.5 ms of CLOCK_MONOTONIC (clear of the kernel's tick, on whole milliseconds); the
+  # helpers' (log drain every 20 ms, TCS every 1 ms) on whole milliseconds, the drain's at k x 5 ms + 3 ms.
+  read -r lp lbad hn hbad dn < <(awk -v p="$(awk 'NR == 1 { print $1 }' "$tmp/trace2")" '
+    /clock_nanosleep\(CLOCK_MONOTONIC, TIMER_ABSTIME, \{tv_sec=[0-9]+, tv_nsec=[0-9]+\}/ {
+      match($0, /tv_nsec=[0-9]+/); ns = substr($0, RSTART + 8, RLENGTH - 8) + 0
+      if ($1 == p) { lp++; if (ns % 5000000 != 500000) lbad++ }
+      else { hn++; if (ns % 1000000 != 0) hbad++; all[$1]++; if (ns % 5000000 == 3000000) on[$1]++ } }
+    END { d = 0; for (t in all) if (on[t] == all[t] && all[t] > d) d = all[t]; printf "%d %d %d %d %d\n", lp, lbad, hn, hbad, d }' "$tmp/trace2")
+  echo "strace: phases: loop thread $lp sleeps ($lbad off k x 5 ms + 0.5 ms), helpers $hn sleeps ($hbad off whole ms), a thread with all on k x 5 ms + 3 ms (the drain): $dn sleeps"
+  [ "${lp:-0}" -ge 300 ] && [ "${lbad:-1}" -eq 0 ] && ok || bad "the loop thread's deadlines are not all on k x 5 ms + 0.5 ms: $lbad of $lp"
+  [ "${hn:-0}" -ge 1000 ] && [ "${hbad:-1}" -eq 0 ] && [ "${dn:-0}" -ge 100 ] && ok ||
+    bad "the helpers' wake-ups are not all on whole milliseconds (the drain's on k x 5 ms + 3 ms): $hbad of $hn off, drain $dn"
 fi
 finish rt

@@ -119,3 +119,24 @@ TEST(RtThread, CycleCountersSeeAFreshPageAndLeaveTheWarmupOut) {
     LONGS_EQUAL(0, c.read_errors);
     (void)munmap(mem, bytes);  // the test's own mapping: nothing to check
 }
+
+// The loop's deadlines at k x 5 ms + 0.5 ms: never on a whole millisecond, where Linux's tick falls
+// (HZ 100, 250, 1000); the helpers' wake-ups 2.5 ms from them.
+TEST(RtThread, LoopDeadlinesAreHalfAMillisecondFromEveryTickAndTheHelpersHalfAPeriodFromThem) {
+    const std::int64_t ms = 1'000'000;
+    LONGS_EQUAL(500'000, fw::loopPhaseAtOrAfter(0));
+    LONGS_EQUAL(500'000, fw::loopPhaseAtOrAfter(500'000));  // on the phase: itself
+    LONGS_EQUAL(5'500'000, fw::loopPhaseAtOrAfter(500'001));
+    LONGS_EQUAL(3'000'000, fw::helperPhaseAtOrAfter(0));
+    LONGS_EQUAL(3'000'000, fw::helperPhaseAtOrAfter(3'000'000));
+    LONGS_EQUAL(8'000'000, fw::helperPhaseAtOrAfter(3'000'001));
+    for (std::int64_t now = 86'400 * 1000 * ms - 7 * ms; now < 86'400 * 1000 * ms + 7 * ms; now += 123'457) {
+        const std::int64_t d = fw::loopPhaseAtOrAfter(now);
+        CHECK(d >= now && d < now + 5 * ms);
+        LONGS_EQUAL(ms / 2, d % ms);              // 0.5 ms from the tick of any HZ dividing 1000
+        LONGS_EQUAL(ms / 2, d % (5 * ms));        // every deadline on the one phase
+        const std::int64_t h = fw::helperPhaseAtOrAfter(now);
+        CHECK(h >= now && h < now + 5 * ms);
+        LONGS_EQUAL(3 * ms, h % (5 * ms));        // 2.5 ms after a loop deadline, 2.5 ms before the next
+    }
+}
