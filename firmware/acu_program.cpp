@@ -224,7 +224,7 @@ int AcuProgram::run(const AcuProgramOptions& opt, WakeObserver observe, void* ob
     printRtState(m_rt, "hexacu: ");
     std::fflush(stdout);
     // The loop's deadlines on their phase, clear of the kernel's tick and of the helpers' wake-ups.
-    const std::int64_t t0 = loopPhaseAtOrAfter(m_clock.monotonicNs());
+    const std::int64_t t0 = loopPhaseAtOrAfter(m_clock.monotonicNs(), opt.rt.phase_ns);
     if (opt.duration_s > 0) m_acu.setEnd(t0 + static_cast<std::int64_t>(opt.duration_s * 1e9));
     // An orderly stop on SIGTERM or SIGINT: the drives quick-stopped and the logs closed, as at the
     // end of --duration (exit 0), instead of dying with the drives enabled.

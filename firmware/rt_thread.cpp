@@ -249,8 +249,8 @@ void CycleCounters::atEnd() {
     if (vol > 0) ++cycles_with_voluntary;
 }
 
-std::int64_t loopPhaseAtOrAfter(std::int64_t now_ns) {
-    std::int64_t r = (now_ns - kLoopPhaseNs) % hal::kTickNs;
+std::int64_t loopPhaseAtOrAfter(std::int64_t now_ns, std::int64_t phase_ns) {
+    std::int64_t r = (now_ns - phase_ns) % hal::kTickNs;
     if (r < 0) r += hal::kTickNs;  // a clock near its zero (a simulated one)
     return r == 0 ? now_ns : now_ns - r + hal::kTickNs;
 }

@@ -20,6 +20,9 @@ using ThreadHandle = pthread_t;
 using ThreadHandle = unsigned long;
 #endif
 
+// The loop's deadlines within the 5 ms period, ns of CLOCK_MONOTONIC (the phases, below).
+constexpr std::int64_t kLoopPhaseNs = 500'000;
+
 // What hexacu --rt-priority / --rt-cpu and hexsim rt-check set (config keys rt_priority, rt_cpu).
 struct RtSettings {
     static constexpr int kMinPriority = 1;
@@ -27,6 +30,7 @@ struct RtSettings {
     static constexpr int kDefaultPriority = 80;
     int priority = kDefaultPriority;  // SCHED_FIFO priority of the loop thread
     int cpu = -1;                     // CPU of the loop thread; -1: the last CPU the process may use
+    std::int64_t phase_ns = kLoopPhaseNs;  // the loop's deadlines at k x 5 ms + phase_ns (hexsim rt-check --phase-us)
 };
 
 // Parses a priority ("80") or a CPU ("1") option value; false with the reason in why (naming text).
@@ -81,9 +85,8 @@ bool placeHelperThread(ThreadHandle thread, const RtSettings& s, const char* nam
 // HZ 250, one wake-up in four about 15 us later on the 2-CPU VM). The loop's deadlines are therefore at
 // k x hal::kTickNs + kLoopPhaseNs (0.5 ms from every tick), and a helper thread's periodic wake-ups
 // half a period (2.5 ms) from them, so that no helper's timer, wake-up or run meets the loop's.
-constexpr std::int64_t kLoopPhaseNs = 500'000;
-// The first loop deadline (k x kTickNs + kLoopPhaseNs) at or after now_ns, ns.
-std::int64_t loopPhaseAtOrAfter(std::int64_t now_ns);
+// The first loop deadline (k x kTickNs + phase_ns) at or after now_ns, ns.
+std::int64_t loopPhaseAtOrAfter(std::int64_t now_ns, std::int64_t phase_ns = kLoopPhaseNs);
 // The first helper wake-up time (a loop deadline + kTickNs / 2) at or after earliest_ns, ns.
 std::int64_t helperPhaseAtOrAfter(std::int64_t earliest_ns);
 // A helper thread's pause between two passes: at least pause_ns, to the next helper phase

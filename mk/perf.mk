@@ -20,7 +20,7 @@ rt-compare: $(BUILD)/hexsim
 
 # Where late wake-ups come from: perf's timer and scheduler trace of one rt-check / cyclictest pair,
 # each wake-up split into timer, wakeup and run delay (root, linux-perf; docs/performance.md);
-# RT_TRACE_CPU: the loop's CPU (default the last one).
+# RT_TRACE_CPU: the loop's CPU (default the last one); RT_PHASE_US: the loop's phase (hexsim rt-check --phase-us).
 rt-trace: $(BUILD)/hexsim
 	@bash scripts/perf_rt_trace.sh $(BUILD) $(RT_SECONDS) $(RT_PRIORITY) $(RT_TRACE_CPU)
 

@@ -1,11 +1,13 @@
 // hexsim rt-check SECONDS [--config FILE] [--start stow|neutral] [--sequence ...] [--listen ADDR:PORT [--allow CIDR,...]]
-// [--clock real|sim] [--rt-priority N] [--rt-cpu N] [--counters] [--histogram FILE] [--log-dir DIR ...] [--iers FILE]: the target's loop (fw::AcuProgram, as in hexacu) against the simulated CANopen
+// [--clock real|sim] [--rt-priority N] [--rt-cpu N] [--phase-us N] [--counters] [--histogram FILE] [--log-dir DIR ...] [--iers FILE]: the target's loop (fw::AcuProgram, as in hexacu) against the simulated CANopen
 // nodes on the in-process bus (sim::SimCanNetwork, sim::SimMountNodes, plants stepped at each SYNC,
 // starting stowed or at neutral), printing the wake-up latency distribution and the missed deadlines
 // (docs/performance.md). --clock sim runs the same cycles on the simulated clock, as fast as the host
 // goes: the same work, no wall-clock dependence (the allocation-trap test). --counters reads the loop
 // thread's getrusage at each wake-up and cycle end (page faults, context switches inside the cycle);
 // --histogram writes the wake-up latencies as "US COUNT" lines (1 us bins, as cyclictest -h).
+// --phase-us N puts the loop's deadlines at k x 5 ms + N us (default 500, clear of the kernel's tick;
+// 0 meets the tick: make rt-trace RT_PHASE_US=0 shows what that costs).
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -106,6 +108,12 @@ int parseArgs(int argc, char** argv, Args& a) {
         } else if (o == "--rt-cpu") {
             if (!fw::parseRtCpu(v, a.opt.rt.cpu, why, sizeof why) || fw::resolveLoopCpu(a.opt.rt, why, sizeof why) < 0)
                 return usage(std::string("--rt-cpu: ") + why);
+        } else if (o == "--phase-us") {
+            char* e = nullptr;
+            const long us = std::strtol(v, &e, 10);
+            if (*e || !*v || us < 0 || us >= fw::kTickNs / 1000)
+                return usage(std::string("--phase-us wants whole us in [0, 5000): '") + v + "'");
+            a.opt.rt.phase_ns = static_cast<std::int64_t>(us) * 1000;
         } else if (o == "--histogram") {
             a.histogram = v;
         } else if (o == "--sequence") {
@@ -309,5 +317,5 @@ int cmdRtCheck(int argc, char** argv) {
 const sim::CliRegistrar kRegRtCheck(sim::hexsimCommands(),
                                     {"rt-check", cmdRtCheck,
                                      "rt-check SECONDS [--config FILE] [--start stow|neutral] [--sequence ...] [--listen ADDR:PORT [--allow CIDR,...]] "
-                                     "[--clock real|sim] [--rt-priority N] [--rt-cpu N] [--counters] [--histogram FILE] [--log-dir DIR [--log-max-bytes N] [--log-files N]] [--iers FILE]: the target's 5 ms loop against the simulated nodes (docs/performance.md)"});
+                                     "[--clock real|sim] [--rt-priority N] [--rt-cpu N] [--phase-us N] [--counters] [--histogram FILE] [--log-dir DIR [--log-max-bytes N] [--log-files N]] [--iers FILE]: the target's 5 ms loop against the simulated nodes (docs/performance.md)"});
 }  // namespace
