@@ -15,7 +15,9 @@
 # - without the privilege for SCHED_FIFO and mlockall (setpriv drops CAP_SYS_NICE and CAP_IPC_LOCK,
 #   or the test already runs unprivileged) it falls back to SCHED_OTHER and says so on stdout and
 #   stderr, and the counts above still hold;
-# - bad --rt-priority / --rt-cpu values exit 2 naming the value (hexsim rt-check and hexacu).
+# - the phases: the loop's deadlines at k x 5 ms + 0.5 ms of CLOCK_MONOTONIC, the helpers' wake-ups on
+#   whole milliseconds (strace's absolute times), and rt-check --phase-us N moving the loop's;
+# - bad --rt-priority / --rt-cpu / --phase-us values exit 2 naming the value (hexsim rt-check and hexacu).
 # About 16 s wall (four 2-5 s runs, two under strace). Packages: strace, util-linux (setpriv), mk/perf.deps.
 # Arg: build dir.
 set -u
@@ -36,6 +38,8 @@ expect_bad_input "rt-check --rt-priority 99"   "'99'"   "$sim" rt-check 1 --rt-p
 expect_bad_input "rt-check --rt-priority x"    "'x'"    "$sim" rt-check 1 --rt-priority x
 expect_bad_input "rt-check --rt-cpu abc"       "'abc'"  "$sim" rt-check 1 --rt-cpu abc
 expect_bad_input "rt-check --rt-cpu beyond"    "CPU $ncpu is not one" "$sim" rt-check 1 --rt-cpu "$ncpu"
+expect_bad_input "rt-check --phase-us 5000"    "'5000'" "$sim" rt-check 1 --phase-us 5000
+expect_bad_input "rt-check --phase-us -1"      "'-1'"   "$sim" rt-check 1 --phase-us -1
 expect_bad_input "hexacu --rt-priority 99"     "'99'"   "$acu" --bus vcan0,vcan1 --rt-priority 99
 expect_bad_input "hexacu --rt-cpu beyond"      "CPU $ncpu is not one" "$acu" --bus vcan0,vcan1 --rt-cpu "$ncpu"
 
@@ -182,5 +186,10 @@ else
   [ "${lp:-0}" -ge 300 ] && [ "${lbad:-1}" -eq 0 ] && ok || bad "the loop thread's deadlines are not all on k x 5 ms + 0.5 ms: $lbad of $lp"
   [ "${hn:-0}" -ge 1000 ] && [ "${hbad:-1}" -eq 0 ] && [ "${dn:-0}" -ge 100 ] && ok ||
     bad "the helpers' wake-ups are not all on whole milliseconds (the drain's on k x 5 ms + 3 ms): $hbad of $hn off, drain $dn"
+  # rt-check --phase-us moves the loop's deadlines (the measurement of the tick's effect, make rt-trace)
+  strace -qq -e trace=clock_nanosleep -o "$tmp/trace3" "$sim" rt-check 1 --phase-us 1234 >"$tmp/s3.out" 2>&1
+  read -r pn pbad < <(awk '/TIMER_ABSTIME, \{tv_sec=[0-9]+, tv_nsec=[0-9]+\}/ { match($0, /tv_nsec=[0-9]+/)
+      n++; if ((substr($0, RSTART + 8, RLENGTH - 8) + 0) % 5000000 != 1234000) b++ } END { printf "%d %d\n", n, b }' "$tmp/trace3")
+  [ "${pn:-0}" -ge 100 ] && [ "${pbad:-1}" -eq 0 ] && ok || bad "rt-check --phase-us 1234: $pbad of $pn sleeps off k x 5 ms + 1234 us"
 fi
 finish rt
