@@ -11,9 +11,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <ctime>
 
-#include "hal/clock.hpp"
+#include "hal/posix_clock.hpp"
 
 namespace fw {
 
@@ -260,12 +259,8 @@ std::int64_t helperPhaseAtOrAfter(std::int64_t earliest_ns) {
 }
 
 void helperPause(std::int64_t pause_ns) {
-    timespec ts{};
-    (void)clock_gettime(CLOCK_MONOTONIC, &ts);  // cannot fail for CLOCK_MONOTONIC
-    const std::int64_t t = helperPhaseAtOrAfter(static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec + pause_ns);
-    ts.tv_sec = static_cast<time_t>(t / 1'000'000'000);
-    ts.tv_nsec = static_cast<long>(t % 1'000'000'000);
-    (void)clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
+    hal::PosixClock clock;
+    (void)clock.waitUntil(helperPhaseAtOrAfter(clock.monotonicNs() + pause_ns));  // fails only with a bad time
 }
 
 }  // namespace fw

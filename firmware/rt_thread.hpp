@@ -90,7 +90,7 @@ std::int64_t loopPhaseAtOrAfter(std::int64_t now_ns, std::int64_t phase_ns = kLo
 // The first helper wake-up time (a loop deadline + kTickNs / 2) at or after earliest_ns, ns.
 std::int64_t helperPhaseAtOrAfter(std::int64_t earliest_ns);
 // A helper thread's pause between two passes: at least pause_ns, to the next helper phase
-// (clock_nanosleep TIMER_ABSTIME on CLOCK_MONOTONIC; a signal ends it early, harmless for a drain).
+// (hal::PosixClock::waitUntil: clock_nanosleep TIMER_ABSTIME on CLOCK_MONOTONIC).
 void helperPause(std::int64_t pause_ns);
 
 // The calling thread's own counters (getrusage RUSAGE_THREAD).

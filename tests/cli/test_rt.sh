@@ -18,7 +18,7 @@
 # - the phases: the loop's deadlines at k x 5 ms + 0.5 ms of CLOCK_MONOTONIC, the helpers' wake-ups on
 #   whole milliseconds (strace's absolute times), and rt-check --phase-us N moving the loop's;
 # - bad --rt-priority / --rt-cpu / --phase-us values exit 2 naming the value (hexsim rt-check and hexacu).
-# About 16 s wall (four 2-5 s runs, two under strace). Packages: strace, util-linux (setpriv), mk/perf.deps.
+# About 18 s wall (five 1-5 s runs, three under strace). Packages: strace, util-linux (setpriv), mk/perf.deps.
 # Arg: build dir.
 set -u
 build=${1:-build}
