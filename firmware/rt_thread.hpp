@@ -83,8 +83,9 @@ bool placeHelperThread(ThreadHandle thread, const RtSettings& s, const char* nam
 // its periodic tick at whole multiples of 1/HZ (HZ 100, 250 or 1000: 10, 4 or 1 ms), so a loop whose
 // deadlines fell on whole milliseconds would meet the tick's interrupt every 20 ms or more often (with
 // HZ 250, one wake-up in four about 15 us later on the 2-CPU VM). The loop's deadlines are therefore at
-// k x hal::kTickNs + kLoopPhaseNs (0.5 ms from every tick), and a helper thread's periodic wake-ups
-// half a period (2.5 ms) from them, so that no helper's timer, wake-up or run meets the loop's.
+// k x hal::kTickNs + kLoopPhaseNs (0.5 ms from every tick, HZ 100 to 1000), and the helpers' periodic
+// wake-ups away from them (helperPause: 2.5 ms; the TCS thread's 1 ms polls from helperPhaseAtOrAfter
+// on: 0.5 ms), so that no helper's timer, wake-up or run meets the loop's.
 // The first loop deadline (k x kTickNs + phase_ns) at or after now_ns, ns.
 std::int64_t loopPhaseAtOrAfter(std::int64_t now_ns, std::int64_t phase_ns = kLoopPhaseNs);
 // The first helper wake-up time (a loop deadline + kTickNs / 2) at or after earliest_ns, ns.
