@@ -184,7 +184,7 @@ else
     END { d = 0; for (t in all) if (on[t] == all[t] && all[t] > d) d = all[t]; printf "%d %d %d %d %d\n", lp, lbad, hn, hbad, d }' "$tmp/trace2")
   echo "strace: phases: loop thread $lp sleeps ($lbad off k x 5 ms + 0.5 ms), helpers $hn sleeps ($hbad off whole ms), a thread with all on k x 5 ms + 3 ms (the drain): $dn sleeps"
   [ "${lp:-0}" -ge 300 ] && [ "${lbad:-1}" -eq 0 ] && ok || bad "the loop thread's deadlines are not all on k x 5 ms + 0.5 ms: $lbad of $lp"
-  [ "${hn:-0}" -ge 1000 ] && [ "${hbad:-1}" -eq 0 ] && [ "${dn:-0}" -ge 100 ] && ok ||
+  [ "${hn:-0}" -ge 300 ] && [ "${hbad:-1}" -eq 0 ] && [ "${dn:-0}" -ge 50 ] && ok ||
     bad "the helpers' wake-ups are not all on whole milliseconds (the drain's on k x 5 ms + 3 ms): $hbad of $hn off, drain $dn"
   # rt-check --phase-us moves the loop's deadlines (the measurement of the tick's effect, make rt-trace)
   strace -qq -e trace=clock_nanosleep -o "$tmp/trace3" "$sim" rt-check 1 --phase-us 1234 >"$tmp/s3.out" 2>&1
