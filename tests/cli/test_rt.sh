@@ -174,7 +174,7 @@ else
   accepts=$(awk -v p="$(awk 'NR == 1 { print $1 }' "$tmp/trace2")" '$1 != p && $2 ~ /^accept4\(/' "$tmp/trace2" | wc -l)
   [ "$accepts" -gt 100 ] && ok || bad "strace saw $accepts accept4 calls off the loop thread (the TCS thread polls every 1 ms)"
   # The phases (fw::loopPhaseAtOrAfter): every absolute-deadline sleep of the loop thread ends at
-  # k x 5 ms + 0.5 ms of CLOCK_MONOTONIC (clear of the kernel's tick, on whole milliseconds); the
+  # k x 5 ms + 0.5 ms of CLOCK_MONOTONIC (clear of the kernel's tick, which falls on whole ms); the
   # helpers' (log drain every 20 ms, TCS every 1 ms) on whole milliseconds, the drain's at k x 5 ms + 3 ms.
   read -r lp lbad hn hbad dn < <(awk -v p="$(awk 'NR == 1 { print $1 }' "$tmp/trace2")" '
     /clock_nanosleep\(CLOCK_MONOTONIC, TIMER_ABSTIME, \{tv_sec=[0-9]+, tv_nsec=[0-9]+\}/ {
