@@ -1,13 +1,12 @@
 #include "firmware/acu_program.hpp"
 
 #include <signal.h>
-#include <time.h>
 
-#include <cerrno>
 #include <cstdio>
 #include <cstring>
 
 #include "firmware/alloc_trap.hpp"
+#include "hal/posix_clock.hpp"
 #include "textio/number.hpp"
 
 namespace fw {
@@ -144,19 +143,6 @@ namespace {
 // SIGTERM (systemctl stop) or SIGINT: the signal's number, read by the loop once a cycle.
 volatile std::sig_atomic_t g_stop_signal = 0;
 void onStopSignal(int sig) { g_stop_signal = sig; }
-
-std::int64_t monotonicNs() {
-    timespec ts;
-    (void)clock_gettime(CLOCK_MONOTONIC, &ts);  // cannot fail for CLOCK_MONOTONIC
-    return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
-}
-void sleepUntil(std::int64_t t_ns) {
-    timespec ts;
-    ts.tv_sec = static_cast<time_t>(t_ns / 1000000000);
-    ts.tv_nsec = static_cast<long>(t_ns % 1000000000);
-    for (int attempt = 0; attempt < 100 && clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR; ++attempt) {
-    }  // a signal interrupts the sleep; the absolute time makes resuming exact
-}
 }  // namespace
 
 // The TCS thread: from the loop's first running tick (clients wait in the listen backlog until then,
@@ -164,17 +150,18 @@ void sleepUntil(std::int64_t t_ns) {
 // rate limits, idle timeouts and subscriptions in real time, also under rt-check --clock sim).
 void AcuProgram::tcsLoop() {
     while (m_tcs_run.load(std::memory_order_acquire) && !m_bridge.serving.load(std::memory_order_acquire))
-        sleepUntil(helperPhaseAtOrAfter(monotonicNs() + kTcsPollNs));
+        helperPause(kTcsPollNs);
+    hal::PosixClock clock;  // not m_clock, which may be the simulated one
     // Polls on the helpers' phase, every kTcsPollNs: half a poll period from every loop deadline.
-    std::int64_t next = helperPhaseAtOrAfter(monotonicNs());
+    std::int64_t next = helperPhaseAtOrAfter(clock.monotonicNs());
     while (m_tcs_run.load(std::memory_order_acquire)) {
-        const std::int64_t now = monotonicNs();
+        const std::int64_t now = clock.monotonicNs();
         m_bridge_backend.setNow(now);
         m_tcs.poll(now);
         m_bridge.remote.store(m_tcs.remote(), std::memory_order_relaxed);
         next += kTcsPollNs;
         if (next <= now) next += ((now - next) / kTcsPollNs + 1) * kTcsPollNs;  // fell behind: no burst, same phase
-        sleepUntil(next);
+        (void)clock.waitUntil(next);  // resumed after signals; fails only with a bad time
     }
 }
 

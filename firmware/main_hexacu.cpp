@@ -189,16 +189,15 @@ fw::IersFile g_iers;  // the IERS file: read at boot, then by the log thread whe
 
 char* checkScratch();  // the set's text and the parsed set while checking (below)
 
-const char* src(const fw::MountConfig& c, fw::ConfigKey k, char* buf, std::size_t cap) { return fw::keySource(c, k, buf, cap); }
 
 void showNum(const fw::MountConfig& c, fw::ConfigKey k, double v, const char* unit) {
     char s[300];
-    textio::print("  %-22s %-16.10g %-8s %s\n", fw::configKeyName(k), v, unit, src(c, k, s, sizeof s));
+    textio::print("  %-22s %-16.10g %-8s %s\n", fw::configKeyName(k), v, unit, fw::keySource(c, k, s, sizeof s));
 }
 
 void showText(const fw::MountConfig& c, fw::ConfigKey k, const char* v, const char* note = "") {
     char s[300];
-    std::printf("  %-22s %-25s %s%s\n", fw::configKeyName(k), *v ? v : "(none)", src(c, k, s, sizeof s), note);
+    std::printf("  %-22s %-25s %s%s\n", fw::configKeyName(k), *v ? v : "(none)", fw::keySource(c, k, s, sizeof s), note);
 }
 
 void showSite(const fw::MountConfig& c) {
@@ -218,12 +217,12 @@ void showCan(const fw::MountConfig& c) {
     showText(c, fw::ConfigKey::Can1, c.can1);
     std::printf("  %-22s", "drive_nodes");
     for (std::uint8_t n : c.nodes.drive) std::printf(" 0x%02x", n);
-    std::printf("  (can0, jacks 1..6) %s\n", src(c, fw::ConfigKey::DriveNodes, s, sizeof s));
+    std::printf("  (can0, jacks 1..6) %s\n", fw::keySource(c, fw::ConfigKey::DriveNodes, s, sizeof s));
     std::printf("  %-22s", "encoder_nodes");
     for (std::uint8_t n : c.nodes.encoder) std::printf(" 0x%02x", n);
-    std::printf("  (can1, jacks 1..6) %s\n", src(c, fw::ConfigKey::EncoderNodes, s, sizeof s));
-    std::printf("  %-22s 0x%02x (can1) %s\n", "io_node", c.nodes.io, src(c, fw::ConfigKey::IoNode, s, sizeof s));
-    std::printf("  %-22s 0x%02x (can1) %s\n", "sensor_node", c.nodes.sensor, src(c, fw::ConfigKey::SensorNode, s, sizeof s));
+    std::printf("  (can1, jacks 1..6) %s\n", fw::keySource(c, fw::ConfigKey::EncoderNodes, s, sizeof s));
+    std::printf("  %-22s 0x%02x (can1) %s\n", "io_node", c.nodes.io, fw::keySource(c, fw::ConfigKey::IoNode, s, sizeof s));
+    std::printf("  %-22s 0x%02x (can1) %s\n", "sensor_node", c.nodes.sensor, fw::keySource(c, fw::ConfigKey::SensorNode, s, sizeof s));
 }
 
 void showGeometry(const fw::MountConfig& c) {
@@ -259,7 +258,7 @@ void showGeometry(const fw::MountConfig& c) {
     showNum(c, fw::ConfigKey::ElMin, c.el_min_deg, "deg");
     showNum(c, fw::ConfigKey::HexpolMax, c.hexpol_max_deg, "deg");
     textio::print("  %-22s %.4f..%.4f m     %s\n", "leg_range_m", g_setup.geometry.leg_min_m, g_setup.geometry.leg_max_m,
-                c.line[static_cast<int>(fw::ConfigKey::LegRange)] ? src(c, fw::ConfigKey::LegRange, s, sizeof s)
+                c.line[static_cast<int>(fw::ConfigKey::LegRange)] ? fw::keySource(c, fw::ConfigKey::LegRange, s, sizeof s)
                                                                    : "default (the geometry's travel)");
     showNum(c, fw::ConfigKey::LegSpeed, c.leg_speed_mps, "m/s");
     showNum(c, fw::ConfigKey::LegAccel, c.leg_accel_mps2, "m/s^2");
@@ -322,11 +321,11 @@ void showRest(const fw::MountConfig& c) {
     std::printf("logs and real time\n");
     showText(c, fw::ConfigKey::LogDir, c.log_dir, c.log_dir[0] ? "  (the active set's path: active_set in it)" : "  (the active set is not kept)");
     std::printf("  %-22s %-16llu %-8s %s\n", "log_max_bytes", static_cast<unsigned long long>(c.log_max_bytes), "bytes",
-                src(c, fw::ConfigKey::LogMaxBytes, s, sizeof s));
-    std::printf("  %-22s %-16d %-8s %s\n", "rt_priority", c.rt_priority, "(FIFO)", src(c, fw::ConfigKey::RtPriority, s, sizeof s));
-    std::printf("  %-22s %-16d %-8s %s\n", "rt_cpu", c.rt_cpu, c.rt_cpu < 0 ? "(none)" : "(CPU)", src(c, fw::ConfigKey::RtCpu, s, sizeof s));
+                fw::keySource(c, fw::ConfigKey::LogMaxBytes, s, sizeof s));
+    std::printf("  %-22s %-16d %-8s %s\n", "rt_priority", c.rt_priority, "(FIFO)", fw::keySource(c, fw::ConfigKey::RtPriority, s, sizeof s));
+    std::printf("  %-22s %-16d %-8s %s\n", "rt_cpu", c.rt_cpu, c.rt_cpu < 0 ? "(none)" : "(CPU)", fw::keySource(c, fw::ConfigKey::RtCpu, s, sizeof s));
     std::printf("run\n");
-    std::printf("  %-22s %-16d %-8s %s\n", "sequence", c.sequence.count, "steps", src(c, fw::ConfigKey::Sequence, s, sizeof s));
+    std::printf("  %-22s %-16d %-8s %s\n", "sequence", c.sequence.count, "steps", fw::keySource(c, fw::ConfigKey::Sequence, s, sizeof s));
     showNum(c, fw::ConfigKey::Duration, c.duration_s, "s");
 }
 

@@ -315,18 +315,17 @@ int runBench(long n) {
 
 // ---- --check-config ----------------------------------------------------------------------------
 
-const char* src(const fw::MountKeys& c, fw::ConfigKey k, char* buf, std::size_t cap) { return fw::keySource(c, k, buf, cap); }
 
 void showNum(const fw::MountKeys& c, fw::ConfigKey k, double v, const char* unit, const char* note = "") {
     char s[300];
-    textio::print("  %-22s %-16.10g %-8s %s%s\n", fw::configKeyName(k), v, unit, src(c, k, s, sizeof s), note);
+    textio::print("  %-22s %-16.10g %-8s %s%s\n", fw::configKeyName(k), v, unit, fw::keySource(c, k, s, sizeof s), note);
 }
 
 void showNodes(const fw::MountKeys& c, fw::ConfigKey k, const std::uint8_t* ids, int n, const char* note) {
     char s[300];
     textio::print("  %-22s", fw::configKeyName(k));
     for (int i = 0; i < n; ++i) textio::print(" 0x%02x", static_cast<unsigned>(ids[i]));
-    textio::print("  %s %s\n", note, src(c, k, s, sizeof s));
+    textio::print("  %s %s\n", note, fw::keySource(c, k, s, sizeof s));
 }
 
 int checkConfig(const char* path) {
@@ -342,16 +341,16 @@ int checkConfig(const char* path) {
     textio::print("hexhpc: configuration %s (what the HPC takes from it)\n", path);
     textio::print("CAN\n");
     textio::print("  %-22s %-25s %s  (drives: their TPDOs, the ACU's RPDOs and SYNC; NMT Stop)\n", "can0", c.can0,
-                src(c, fw::ConfigKey::Can0, s, sizeof s));
+                fw::keySource(c, fw::ConfigKey::Can0, s, sizeof s));
     textio::print("  %-22s %-25s %s  (aux encoders, I/O node; STO output, state PDO, heartbeat)\n", "can1", c.can1,
-                src(c, fw::ConfigKey::Can1, s, sizeof s));
+                fw::keySource(c, fw::ConfigKey::Can1, s, sizeof s));
     showNodes(c, fw::ConfigKey::DriveNodes, h.nodes.drive.data(), kin::kJacks, "(can0, jacks 1..6: TPDO 0x180+id, RPDO 0x200+id)");
     showNodes(c, fw::ConfigKey::EncoderNodes, h.nodes.aux.data(), kin::kJacks, "(can1, aux encoders: TPDO 0x180+id)");
     textio::print("  %-22s 0x%02x (can1: inputs TPDO 0x%03x, STO output 0x%03x) %s\n", "io_node", static_cast<unsigned>(h.nodes.io),
-                0x180u + h.nodes.io, 0x200u + h.nodes.io, src(c, fw::ConfigKey::IoNode, s, sizeof s));
+                0x180u + h.nodes.io, 0x200u + h.nodes.io, fw::keySource(c, fw::ConfigKey::IoNode, s, sizeof s));
     textio::print("geometry\n");
     textio::print("  %-22s %-25s %s  (checked: parsed and built)\n", "geometry_file", c.geometry_file,
-                src(c, fw::ConfigKey::GeometryFile, s, sizeof s));
+                fw::keySource(c, fw::ConfigKey::GeometryFile, s, sizeof s));
     const kin::Geometry& g = h.built;
     textio::print("    C (%.6f, %.6f, %.6f) m; stow %.4f m; neutral legs %.6f %.6f %.6f %.6f %.6f %.6f m\n", g.c.x(), g.c.y(),
                 g.c.z(), h.geometry.stow_length_m, g.neutral_length[0], g.neutral_length[1], g.neutral_length[2],
@@ -371,7 +370,7 @@ int checkConfig(const char* path) {
     char range[64];
     textio::format(range, sizeof range, "%.4f..%.4f", l.leg_min_m, l.leg_max_m);
     textio::print("  %-22s %-16s %-8s %s  (+-%.1f mm; without the key: the geometry's travel)\n", "leg_range_m", range, "m",
-                src(c, fw::ConfigKey::LegRange, s, sizeof s), l.leg_tolerance_m * 1e3);
+                fw::keySource(c, fw::ConfigKey::LegRange, s, sizeof s), l.leg_tolerance_m * 1e3);
     showNum(c, fw::ConfigKey::ElMin, l.el_min_rad / kin::kDeg, "deg", "  (-5 arcsec)");
     showNum(c, fw::ConfigKey::HexpolMax, l.hexpol_max_rad / kin::kDeg, "deg", "  (+5 arcsec)");
     showNum(c, fw::ConfigKey::UjointMax, l.ujoint_max_rad / kin::kDeg, "deg", "  (+5 arcsec; without the key: the geometry's)");

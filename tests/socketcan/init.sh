@@ -47,8 +47,8 @@ phase_controllers() {
     $IP link set can$i type can bitrate 1000000 restart-ms 100 && $IP link set can$i up || echo "can$i: bring-up failed"
     can_setup can$i
   done
-  # An interface that does not exist (a USB adapter not yet enumerated): exit 5, which the services
-  # retry, not a usage error's 2.
+  # An interface that does not exist (a USB adapter not yet enumerated): exit 5, on which the units
+  # start the service again (Restart=), not a usage error's 2.
   hexacu --bus nosuch0,nosuch1 --listen off; echo "hexacu without its interface: exit $?"
   hexhpc --bus nosuch0,nosuch1; echo "hexhpc without its interface: exit $?"
 }
