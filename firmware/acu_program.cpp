@@ -190,9 +190,11 @@ int AcuProgram::run(const AcuProgramOptions& opt, WakeObserver observe, void* ob
         std::fprintf(stderr, "hexacu: %s\n", why);
         return 2;
     }
-    // The loader's worker (a std::thread, SCHED_OTHER at nice 10 of its own accord) off the loop's CPU too:
-    // on a kernel without full preemption its read() of a large file would hold that CPU.
-    if (!placeHelperThread(m_loader.workerHandle(), opt.rt, "hexacu-corr", why, sizeof why))
+    // The loader's worker (SCHED_OTHER at nice 10 of its own accord) off the loop's CPU too: on a kernel
+    // without full preemption its read() of a large file would hold that CPU.
+    if (!m_loader.workerRunning())
+        std::fprintf(stderr, "hexacu: warning: CORR LOAD refused: the correction loader has no worker thread\n");
+    else if (!placeHelperThread(m_loader.workerHandle(), opt.rt, "hexacu-corr", why, sizeof why))
         std::fprintf(stderr, "hexacu: warning: %s\n", why);
     // The TCS server's thread: the loop only pumps the bridge (no socket call in the cycle).
     if (m_listening) {

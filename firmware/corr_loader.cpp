@@ -13,6 +13,7 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "firmware/rt_thread.hpp"
 #include "hal/text_file.hpp"
 
 namespace fw {
@@ -45,15 +46,30 @@ void dirOf(const char* path, char* out, std::size_t cap) {
 }  // namespace
 
 CorrLoader::CorrLoader(corr::CorrectionBuffer& buffer, char* text, std::size_t cap)
-    : m_buffer(buffer), m_text(text), m_cap(cap), m_thread([this] { run(); }) {}
+    : m_buffer(buffer), m_text(text), m_cap(cap) {
+    // A bounded stack: the worker's deepest path is the set parser (about 11 KB, make stack-report).
+    pthread_attr_t attr;
+    int rc = pthread_attr_init(&attr);
+    if (rc == 0) rc = pthread_attr_setstacksize(&attr, kHelperStack);
+    if (rc == 0) rc = pthread_create(&m_thread, &attr, &CorrLoader::workerMain, this);
+    (void)pthread_attr_destroy(&attr);  // cannot fail on an initialised attr (glibc)
+    m_running = rc == 0;
+    if (!m_running) std::snprintf(m_no_worker, sizeof m_no_worker, "no worker thread (%s)", std::strerror(rc));
+}
 
 CorrLoader::~CorrLoader() {
+    if (!m_running) return;
     {
         std::lock_guard<std::mutex> lk(m_mutex);
         m_quit = true;
     }
     m_wake.notify_one();
-    m_thread.join();
+    (void)pthread_join(m_thread, nullptr);  // joinable: created by the constructor, joined only here
+}
+
+void* CorrLoader::workerMain(void* self) {
+    static_cast<CorrLoader*>(self)->run();
+    return nullptr;
 }
 
 bool CorrLoader::setDirectory(const char* dir, char* why, std::size_t cap) {
@@ -77,6 +93,7 @@ bool CorrLoader::setDirectory(const char* dir, char* why, std::size_t cap) {
 void CorrLoader::setStateFile(const char* path) { copy(m_state, sizeof m_state, path); }
 
 bool CorrLoader::start(const char* path, char* reply, std::size_t cap) {
+    if (!m_running) return errLine(reply, cap, tcs::ErrCode::NotAvailable, m_no_worker);
     if (m_busy.load(std::memory_order_acquire))
         return errLine(reply, cap, tcs::ErrCode::Busy, "CORR LOAD: a set is loading; retry when it has been answered");
     {

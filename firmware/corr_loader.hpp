@@ -4,14 +4,16 @@
 // servo swaps in between two ticks; the loop only hands the path over and polls for the reply, so it
 // never touches a file. After each accepted set its resolved path is written to the state file
 // atomically (write, fsync, rename), so that a restart comes back with it (loadActive). No heap after
-// construction: the text buffer is the caller's, paths and replies are fixed arrays.
+// construction: the text buffer is the caller's, paths and replies are fixed arrays; the worker's stack
+// is fw::kHelperStack (128 KiB, locked with the rest of the process), not the 8 MiB a default thread gets.
 #pragma once
 #include <atomic>
 #include <climits>
 #include <condition_variable>
 #include <cstddef>
 #include <mutex>
-#include <thread>
+
+#include <pthread.h>
 
 #include "corrections/correction_set.hpp"
 #include "firmware/tcs/icd.hpp"
@@ -55,10 +57,13 @@ public:
     int loadActive(char* why, std::size_t cap);
     // The resolved path of the set accepted last ("" before any).
     const char* activePath() const { return m_active; }
-    // The worker thread, for its placement off the loop's CPU (fw::placeHelperThread).
-    std::thread::native_handle_type workerHandle() { return m_thread.native_handle(); }
+    // The worker thread, for its placement off the loop's CPU (fw::placeHelperThread); valid only when
+    // workerRunning(). Without a worker (it could not be created) CORR LOAD is refused with the reason.
+    pthread_t workerHandle() const { return m_thread; }
+    bool workerRunning() const { return m_running; }
 
 private:
+    static void* workerMain(void* self);
     void run();
     // Reads and parses `real` into the inactive set and publishes it; false with the line (0: the file) and reason.
     bool readAndPublish(const char* real, int& line, char* why, std::size_t cap);
@@ -77,7 +82,9 @@ private:
     std::atomic<bool> m_busy{false};    // a job handed over and not yet collected by done()
     std::atomic<bool> m_finished{false};
     char m_reply[tcs::kMaxReply] = {};  // written by the worker before m_finished, read after it
-    std::thread m_thread;
+    pthread_t m_thread{};
+    bool m_running = false;
+    char m_no_worker[64] = {};          // why there is no worker ("" when m_running)
 };
 
 }  // namespace fw
