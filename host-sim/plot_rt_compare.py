@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """Wake-up latency of the 5 ms loop against cyclictest, from scripts/perf_rt_compare.sh's histograms.
 
-usage: /usr/bin/python3 host-sim/plot_rt_compare.py DIR OUT.png
+usage: /usr/bin/python3 host-sim/plot_rt_compare.py DIR OUT.png [LABEL]
+LABEL names the pairK_hexacu.hist side (rt-compare's RT_CONTROL=1 puts a second cyclictest there).
 Reads DIR/pairK_hexacu.hist (hexsim rt-check --histogram) and DIR/pairK_cyclic.hist (cyclictest -h),
 both "US COUNT" lines in 1 us bins, and DIR/summary.txt (the pairs' table), and plots for every pair
 the fraction of wake-ups later than a latency (log-log: the tail is what matters), the loop in one
@@ -48,9 +49,10 @@ def survival(lat, cnt, over):
 
 
 def main():
-    if len(sys.argv) != 3:
+    if len(sys.argv) not in (3, 4):
         sys.exit(__doc__)
     d, out = sys.argv[1], sys.argv[2]
+    a = "hexsim rt-check (the loop)" if len(sys.argv) == 3 or sys.argv[3] == "rt-check" else sys.argv[3]
     pairs = sorted(glob.glob(os.path.join(d, "pair*_hexacu.hist")),
                    key=lambda p: int(re.search(r"pair(\d+)_", p).group(1)))
     if not pairs:
@@ -65,10 +67,10 @@ def main():
         if med:
             title += "\n" + med[0].split(" (")[0]
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 5))
-    pooled = {"hexsim rt-check (the loop)": {}, "cyclictest": {}}
+    pooled = {a: {}, "cyclictest": {}}
     for p in pairs:
         k = re.search(r"pair(\d+)_", p).group(1)
-        for label, path, colour in (("hexsim rt-check (the loop)", p, "tab:red"),
+        for label, path, colour in ((a, p, "tab:red"),
                                     ("cyclictest", p.replace("_hexacu.hist", "_cyclic.hist"), "tab:blue")):
             if not os.path.exists(path):
                 continue
@@ -80,7 +82,7 @@ def main():
                      label=label if k == "1" else None)
             for v, c in zip(lat, cnt):
                 pooled[label][v] = pooled[label].get(v, 0) + c
-    for label, colour in (("hexsim rt-check (the loop)", "tab:red"), ("cyclictest", "tab:blue")):
+    for label, colour in ((a, "tab:red"), ("cyclictest", "tab:blue")):
         h = pooled[label]
         if h:
             vs = sorted(h)

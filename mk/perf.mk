@@ -11,6 +11,7 @@ hexsim_LDLIBS += $(PERF_WRAP)
 
 # RT_PAIRS pairs (default 6: an even number, so the loop and cyclictest each get each CPU equally often) of hexsim rt-check (the target's loop against the simulated nodes) and
 # cyclictest -i 5000 at the same time, RT_SECONDS each (default 30), SCHED_FIFO RT_PRIORITY (80);
+# RT_CONTROL=1: a second cyclictest in the loop's place (the machine's own spread of the ratio);
 # table and PNG in $(BUILD)/perf/rt_compare/.
 RT_SECONDS ?= 30
 RT_PAIRS ?= 6

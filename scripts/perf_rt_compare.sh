@@ -11,6 +11,9 @@
 # average before the pair, the median of the ratios, and a PNG of both latency distributions
 # (host-sim/plot_rt_compare.py). Quantiles of both come from their 1 us histograms the same way: the
 # upper edge of the bin that holds the quantile.
+# RT_CONTROL=1 runs the same pairs with a second cyclictest in the loop's place (same options, the loop's
+# CPUs): the spread of the ratio between two identical programs on this machine, the floor under which
+# a difference between the loop and cyclictest cannot be told from the machine's own noise.
 # Usage: scripts/perf_rt_compare.sh BUILD_DIR SECONDS [PAIRS] [PRIORITY]
 #   RT_OUT=DIR (default BUILD_DIR/perf/rt_compare): histograms (pairK_* both halves, halfKa_* / halfKb_*
 #   each half), outputs and rt_compare.png.
@@ -23,11 +26,18 @@ out=${RT_OUT:-$build/perf/rt_compare}
 half=$(awk -v s="$secs" 'BEGIN { printf "%g", s / 2 }')
 loops=$(awk -v s="$secs" 'BEGIN { printf "%d", s / 2 * 200 }')
 offset=${RT_CYCLIC_OFFSET_US:-}
+control=${RT_CONTROL:-0}
 if ! command -v cyclictest >/dev/null; then
   echo "rt-compare: cyclictest not found (Debian rt-tests, mk/perf.deps: make deps)" >&2
   exit 2
 fi
-[ -x "$build/hexsim" ] || { echo "rt-compare: $build/hexsim not built" >&2; exit 2; }
+[[ "$control" =~ ^[01]$ ]] || { echo "rt-compare: RT_CONTROL is not 0 or 1: '$control'" >&2; exit 2; }
+[ "$control" = 1 ] || [ -x "$build/hexsim" ] || { echo "rt-compare: $build/hexsim not built" >&2; exit 2; }
+a_name=rt-check; a_note=""
+[ "$control" = 1 ] && { a_name="cyclictest A"; a_note=", control run: a second cyclictest (A) in the loop's place"; }
+cyclic() {  # cyclictest on CPU $1, its -h histogram on stdout
+  cyclictest -m -p "$prio" -i 5000 -t 1 -a "$1" -l "$loops" -h 20000 -q ${offset:+--secaligned=$offset}
+}
 [[ "$pairs" =~ ^[1-9][0-9]*$ ]] || { echo "rt-compare: PAIRS is not a positive integer: '$pairs'" >&2; exit 2; }
 [ "$loops" -ge 200 ] || { echo "rt-compare: SECONDS must be at least 2 (two halves of 1 s): '$secs'" >&2; exit 2; }
 [ -z "$offset" ] || [[ "$offset" =~ ^[0-9]+$ && "$offset" -lt 5000 ]] ||
@@ -35,7 +45,7 @@ fi
 mkdir -p "$out"
 rm -f "$out"/pair*.hist "$out"/half*.hist "$out"/half*.txt "$out"/half*.err "$out"/pair*.txt "$out"/pair*.err "$out"/summary.txt
 ncpu=$(nproc)
-echo "rt-compare: $pairs pairs of $secs s (two halves of $half s, CPUs swapped), 5000 us interval, SCHED_FIFO $prio, $ncpu CPUs, $(uname -r), cyclictest phase ${offset:+whole s + $offset us}${offset:-its own}" | tee "$out/summary.txt"
+echo "rt-compare: $pairs pairs of $secs s (two halves of $half s, CPUs swapped), 5000 us interval, SCHED_FIFO $prio, $ncpu CPUs, $(uname -r), cyclictest phase ${offset:+whole s + $offset us}${offset:-its own}$a_note" | tee "$out/summary.txt"
 # quantiles FILE: "N P50 P99 P999" of "US COUNT" lines (cyclictest -h or hexsim rt-check --histogram),
 # overflows ("overflow N" / "# Histogram Overflows: N") counted in N and above every bin.
 quantiles() {
@@ -60,7 +70,7 @@ merge() {
     END { for (v in c) if (c[v] > 0) printf "%d %d\n", v, c[v]; printf "overflow %d\n", of; if (mx) printf "# Max Latencies: %d\n", mx }' \
     "$2" "$3" | sort -n >"$1"
 }
-printf '%-5s %-16s %-9s | %-34s | %-34s | %-9s %s\n' pair load CPUs "rt-check p50 p99 p99.9 max (us)" \
+printf '%-5s %-16s %-9s | %-35s | %-34s | %-9s %s\n' pair load CPUs "$a_name p50 p99 p99.9 max (us)" \
   "cyclictest p50 p99 p99.9 max (us)" "ratio p99" missed | tee -a "$out/summary.txt"
 ratios=()
 fallback=0
@@ -74,8 +84,15 @@ for k in $(seq 1 "$pairs"); do
     if [ "$h" = a ]; then lcpu=$x; ccpu=$y; else lcpu=$y; ccpu=$x; fi
     [ "$h" = a ] && cpus="$lcpu/$ccpu"
     f=$out/half$k$h
-    cyclictest -m -p "$prio" -i 5000 -t 1 -a "$ccpu" -l "$loops" -h 20000 -q ${offset:+--secaligned=$offset} \
-      >"${f}_cyclic.hist" 2>&1 & cpid=$!
+    cyclic "$ccpu" >"${f}_cyclic.hist" 2>&1 & cpid=$!
+    if [ "$control" = 1 ]; then
+      if ! cyclic "$lcpu" >"${f}_hexacu.hist" 2>"${f}_hexacu.err"; then
+        echo "rt-compare: pair $k$h: cyclictest A failed: $(tail -3 "${f}_hexacu.err")" >&2; kill "$cpid" 2>/dev/null || true; exit 1
+      fi
+      wait "$cpid" || { echo "rt-compare: pair $k$h: cyclictest failed: $(tail -3 "${f}_cyclic.hist")" >&2; exit 1; }
+      h_max=$(awk -v a="$h_max" '/Max Latencies/ { if ($4 + 0 > a + 0) a = $4 + 0 } END { print a }' "${f}_hexacu.hist")
+      continue  # a missed deadline is the loop's count: none here
+    fi
     if ! "$build/hexsim" rt-check "$half" --rt-priority "$prio" --rt-cpu "$lcpu" --histogram "${f}_hexacu.hist" \
         >"${f}_hexacu.txt" 2>"${f}_hexacu.err"; then
       echo "rt-compare: pair $k$h: hexsim rt-check failed:" >&2; tail -5 "${f}_hexacu.err" >&2
@@ -96,7 +113,7 @@ for k in $(seq 1 "$pairs"); do
   read -r _ c50 c99 c999 < <(quantiles "$out/pair${k}_cyclic.hist")
   ratio=$(awk -v h="$h99" -v c="$c99" 'BEGIN { if (c + 0 > 0 && h != "over") printf "%.2f", h / c; else print "inf" }')
   ratios+=("$ratio")
-  printf '%-5s %-16s %-9s | %6s %6s %7s %9s   | %6s %6s %7s %9s   | %-9s %s\n' "$k" "${load// /,}" "$cpus,swap" \
+  printf '%-5s %-16s %-9s | %6s %6s %7s %9s    | %6s %6s %7s %9s   | %-9s %s\n' "$k" "${load// /,}" "$cpus,swap" \
     "$h50" "$h99" "$h999" "$h_max" "$c50" "$c99" "$c999" "$c_max" "$ratio" "$h_missed" | tee -a "$out/summary.txt"
 done
 median=$(printf '%s\n' "${ratios[@]}" | sort -g | awk '{ v[NR] = $1 } END { if (NR % 2) print v[(NR + 1) / 2]; else printf "%.2f\n", (v[NR / 2] + v[NR / 2 + 1]) / 2 }')
@@ -104,7 +121,7 @@ echo "median ratio at p99: $median (goal: every pair <= 1.2, median <= 1.0, on a
 echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)" | tee -a "$out/summary.txt"
 [ "$fallback" = 1 ] && echo "rt-compare: warning: hexsim rt-check ran without SCHED_FIFO (not permitted): not a comparison" | tee -a "$out/summary.txt"
 if /usr/bin/python3 -c 'import matplotlib' 2>/dev/null; then
-  /usr/bin/python3 host-sim/plot_rt_compare.py "$out" "$out/rt_compare.png" && echo "rt-compare: plot $out/rt_compare.png"
+  /usr/bin/python3 host-sim/plot_rt_compare.py "$out" "$out/rt_compare.png" "$a_name" && echo "rt-compare: plot $out/rt_compare.png"
 else
   echo "rt-compare: warning: no matplotlib for /usr/bin/python3 (python3-matplotlib, make deps): no plot" >&2
 fi

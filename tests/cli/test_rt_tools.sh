@@ -4,7 +4,7 @@
 #   known histograms: each pair's two halves swap the CPUs (odd pairs start with the loop on the last
 #   CPU), the pair's quantiles come from both halves' histograms summed (not from one half), the
 #   maxima and missed deadlines of both halves are kept, RT_CYCLIC_OFFSET_US reaches cyclictest as
-#   --secaligned, bad values exit 2;
+#   --secaligned, RT_CONTROL=1 puts a second cyclictest in the loop's place, bad values exit 2;
 # - scripts/perf_rt_trace.py (make rt-trace) on a synthetic `perf script` trace: the wake-ups whose
 #   deadline meets the kernel's tick on their CPU are told from the others, with the phases.
 # Arg: build dir (unused: the tools are scripts).
@@ -28,7 +28,7 @@ EOF
 # cyclictest ... -a C ... [--secaligned=N]: 1000 wake-ups at 40 us on either CPU (p99 41 us), its -h format.
 cat >"$tmp/bin/cyclictest" <<'EOF'
 #!/usr/bin/env bash
-echo "cyclictest $*" >>"$FAKE_LOG"
+echo "cyclictest $* > $(basename "$(readlink /proc/$$/fd/1)")" >>"$FAKE_LOG"
 printf '# Histogram\n000040 001000\n# Total: 000001000\n# Min Latencies: 00040\n# Avg Latencies: 00040\n# Max Latencies: 00052\n# Histogram Overflows: 00000\n'
 EOF
 chmod +x "$tmp/build/hexsim" "$tmp/bin/cyclictest"
@@ -65,6 +65,21 @@ grep -q -- '--secaligned' "$tmp/log" && bad "cyclictest got --secaligned without
 : >"$tmp/log"
 compare env RT_CYCLIC_OFFSET_US=1500 bash scripts/perf_rt_compare.sh "$tmp/build" 2 1 >/dev/null 2>&1
 [ "$(grep -c -- '--secaligned=1500' "$tmp/log")" -eq 2 ] && ok || bad "RT_CYCLIC_OFFSET_US=1500 did not reach both halves' cyclictest: $(grep cyclictest "$tmp/log")"
+# RT_CONTROL=1: a second cyclictest on the loop's CPUs, hexsim not run (not even built), ratio 41 / 41
+: >"$tmp/log"
+mkdir -p "$tmp/nobuild"
+compare env RT_CONTROL=1 bash scripts/perf_rt_compare.sh "$tmp/nobuild" 2 1 >"$tmp/ctl.txt" 2>&1; rc=$?
+[ "$rc" -eq 0 ] && ok || bad "rt-compare RT_CONTROL=1 exit $rc: $(tail -3 "$tmp/ctl.txt")"
+[ "$(grep -c '^cyclictest' "$tmp/log")" -eq 4 ] && ! grep -q '^hexsim' "$tmp/log" && ok ||
+  bad "RT_CONTROL=1 did not run two cyclictests a half and no hexsim: $(tr '\n' ';' <"$tmp/log")"
+if [ "$ncpu" -ge 2 ]; then  # A where the loop would be: the last CPU, then CPU 0 (B the other way round)
+  cpus=$(awk '$1 == "cyclictest" { for (i = 2; i <= NF; i++) if ($i == "-a") printf "%s:%s ", $NF, $(i + 1) }' "$tmp/log" | tr ' ' '\n' | sort | tr '\n' ' ')
+  [ "$cpus" = "half1a_cyclic.hist:0 half1a_hexacu.hist:$last half1b_cyclic.hist:$last half1b_hexacu.hist:0 " ] && ok ||
+    bad "RT_CONTROL=1: the two cyclictests' CPUs: $cpus"
+fi
+grep -qE '^1 .*\| +41 +41 .*52 +\| +41 +41 .*\| 1.00 +0$' "$tmp/ctl.txt" && grep -q 'control run' "$tmp/ctl.txt" && ok ||
+  bad "RT_CONTROL=1 pair line or header: $(grep -E '^(1 |rt-compare:)' "$tmp/ctl.txt")"
+expect_bad_input "rt-compare RT_CONTROL=2" "'2'" compare env RT_CONTROL=2 bash scripts/perf_rt_compare.sh "$tmp/build" 2 1
 expect_bad_input "rt-compare RT_CYCLIC_OFFSET_US=5000" "'5000'" compare env RT_CYCLIC_OFFSET_US=5000 bash scripts/perf_rt_compare.sh "$tmp/build" 2 1
 expect_bad_input "rt-compare SECONDS 1" "'1'" compare bash scripts/perf_rt_compare.sh "$tmp/build" 1 1
 
