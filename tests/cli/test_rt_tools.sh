@@ -5,6 +5,7 @@
 #   CPU), the pair's quantiles come from both halves' histograms summed (not from one half), the
 #   maxima and missed deadlines of both halves are kept, RT_CYCLIC_OFFSET_US reaches cyclictest as
 #   --secaligned, RT_CONTROL=1 puts a second cyclictest in the loop's place, bad values exit 2;
+# - host-sim/plot_rt_runs.py draws those runs' summaries side by side and names a summary without pairs;
 # - scripts/perf_rt_trace.py (make rt-trace) on a synthetic `perf script` trace: the wake-ups whose
 #   deadline meets the kernel's tick on their CPU are told from the others, with the phases.
 # Arg: build dir (unused: the tools are scripts).
@@ -79,6 +80,16 @@ if [ "$ncpu" -ge 2 ]; then  # A where the loop would be: the last CPU, then CPU 
 fi
 grep -qE '^1 .*\| +41 +41 .*52 +\| +41 +41 .*\| 1.00 +0$' "$tmp/ctl.txt" && grep -q 'control run' "$tmp/ctl.txt" && ok ||
   bad "RT_CONTROL=1 pair line or header: $(grep -E '^(1 |rt-compare:)' "$tmp/ctl.txt")"
+cp "$tmp/out/summary.txt" "$tmp/summary_1300.txt"  # the control run's
+# host-sim/plot_rt_runs.py: the loop's run and the control run side by side; a file without pairs named
+compare bash scripts/perf_rt_compare.sh "$tmp/build" 2 1 >/dev/null 2>&1
+cp "$tmp/out/summary.txt" "$tmp/summary_1301.txt"
+/usr/bin/python3 host-sim/plot_rt_runs.py "$tmp/runs.png" "$tmp/summary_1300.txt" "$tmp/summary_1301.txt" 2>"$tmp/plot.err" &&
+  [ "$(head -c 4 "$tmp/runs.png" | od -An -c | tr -d ' ')" = "211PNG" ] && ok || bad "plot_rt_runs.py on two summaries: $(cat "$tmp/plot.err")"
+head -1 "$tmp/summary_1301.txt" >"$tmp/empty.txt"
+/usr/bin/python3 host-sim/plot_rt_runs.py "$tmp/no.png" "$tmp/empty.txt" 2>"$tmp/plot.err"
+[ $? -ne 0 ] && grep -q "empty.txt: no pair lines" "$tmp/plot.err" && [ ! -e "$tmp/no.png" ] && ok ||
+  bad "plot_rt_runs.py on a summary without pairs: $(cat "$tmp/plot.err")"
 expect_bad_input "rt-compare RT_CONTROL=2" "'2'" compare env RT_CONTROL=2 bash scripts/perf_rt_compare.sh "$tmp/build" 2 1
 expect_bad_input "rt-compare RT_CYCLIC_OFFSET_US=5000" "'5000'" compare env RT_CYCLIC_OFFSET_US=5000 bash scripts/perf_rt_compare.sh "$tmp/build" 2 1
 expect_bad_input "rt-compare SECONDS 1" "'1'" compare bash scripts/perf_rt_compare.sh "$tmp/build" 1 1
