@@ -6,8 +6,8 @@
 // mk/perf.mk, the test runner: Makefile). Allocations made inside shared libraries' C code (glibc's
 // own stdio buffers) are not seen in a dynamic link; the static hexacu wraps libc's too.
 // The loop's own objects reference no operator delete (their interfaces have protected non-virtual
-// destructors, docs/mcu.md): the delete replaced here is the one of the Linux programs' containers,
-// std::thread (firmware/corr_loader.cpp) and the host tools, trapped while armed like any heap call.
+// destructors, docs/mcu.md): the delete replaced here is the one of the Linux programs' containers
+// and the host tools, trapped while armed like any heap call.
 #pragma once
 #include <cstdint>
 

@@ -74,7 +74,7 @@ void printRtState(const RtState& st, const char* prefix);
 bool startHelperThread(ThreadHandle& thread, void* (*body)(void*), void* arg, const RtSettings& s, const char* name,
                        char* why, std::size_t cap);
 
-// A helper thread started elsewhere (std::thread: the correction loader's worker), placed as
+// A helper thread started elsewhere (the correction loader's worker, fw::CorrLoader), placed as
 // startHelperThread would: SCHED_OTHER (its nice value kept), on every allowed CPU but the loop's when
 // there are two or more, named `name`. False with the reason in why.
 bool placeHelperThread(ThreadHandle thread, const RtSettings& s, const char* name, char* why, std::size_t cap);
