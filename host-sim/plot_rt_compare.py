@@ -52,7 +52,7 @@ def main():
     if len(sys.argv) not in (3, 4):
         sys.exit(__doc__)
     d, out = sys.argv[1], sys.argv[2]
-    a = "hexsim rt-check (the loop)" if len(sys.argv) == 3 or sys.argv[3] == "rt-check" else sys.argv[3]
+    a = sys.argv[3] if len(sys.argv) == 4 else "hexsim rt-check (the loop)"
     pairs = sorted(glob.glob(os.path.join(d, "pair*_hexacu.hist")),
                    key=lambda p: int(re.search(r"pair(\d+)_", p).group(1)))
     if not pairs:

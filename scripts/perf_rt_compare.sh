@@ -121,7 +121,7 @@ echo "median ratio at p99: $median (goal: every pair <= 1.2, median <= 1.0, on a
 echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)" | tee -a "$out/summary.txt"
 [ "$fallback" = 1 ] && echo "rt-compare: warning: hexsim rt-check ran without SCHED_FIFO (not permitted): not a comparison" | tee -a "$out/summary.txt"
 if /usr/bin/python3 -c 'import matplotlib' 2>/dev/null; then
-  /usr/bin/python3 host-sim/plot_rt_compare.py "$out" "$out/rt_compare.png" "$a_name" && echo "rt-compare: plot $out/rt_compare.png"
+  /usr/bin/python3 host-sim/plot_rt_compare.py "$out" "$out/rt_compare.png" ${a_note:+"$a_name"} && echo "rt-compare: plot $out/rt_compare.png"
 else
   echo "rt-compare: warning: no matplotlib for /usr/bin/python3 (python3-matplotlib, make deps): no plot" >&2
 fi
