@@ -189,7 +189,6 @@ fw::IersFile g_iers;  // the IERS file: read at boot, then by the log thread whe
 
 char* checkScratch();  // the set's text and the parsed set while checking (below)
 
-
 void showNum(const fw::MountConfig& c, fw::ConfigKey k, double v, const char* unit) {
     char s[300];
     textio::print("  %-22s %-16.10g %-8s %s\n", fw::configKeyName(k), v, unit, fw::keySource(c, k, s, sizeof s));

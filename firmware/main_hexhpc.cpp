@@ -315,7 +315,6 @@ int runBench(long n) {
 
 // ---- --check-config ----------------------------------------------------------------------------
 
-
 void showNum(const fw::MountKeys& c, fw::ConfigKey k, double v, const char* unit, const char* note = "") {
     char s[300];
     textio::print("  %-22s %-16.10g %-8s %s%s\n", fw::configKeyName(k), v, unit, fw::keySource(c, k, s, sizeof s), note);

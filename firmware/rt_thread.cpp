@@ -90,6 +90,17 @@ bool parseRtCpu(const char* text, int& cpu, char* why, std::size_t cap) {
     return true;
 }
 
+bool parseRtPhaseUs(const char* text, std::int64_t& phase_ns, char* why, std::size_t cap) {
+    long v = 0;
+    if (!parseInt(text, 0, hal::kTickNs / 1000 - 1, v)) {
+        std::snprintf(why, cap, "the loop's phase wants whole us in [0, %lld): '%s'", static_cast<long long>(hal::kTickNs / 1000),
+                      text ? text : "");
+        return false;
+    }
+    phase_ns = static_cast<std::int64_t>(v) * 1000;
+    return true;
+}
+
 int resolveLoopCpu(const RtSettings& s, char* why, std::size_t cap) {
     cpu_set_t set;
     CPU_ZERO(&set);

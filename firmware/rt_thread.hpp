@@ -36,6 +36,8 @@ struct RtSettings {
 // Parses a priority ("80") or a CPU ("1") option value; false with the reason in why (naming text).
 bool parseRtPriority(const char* text, int& priority, char* why, std::size_t cap);
 bool parseRtCpu(const char* text, int& cpu, char* why, std::size_t cap);
+// Parses a loop phase in whole us within the 5 ms period ("1234") into phase_ns; false with the reason.
+bool parseRtPhaseUs(const char* text, std::int64_t& phase_ns, char* why, std::size_t cap);
 // The CPU the loop runs on: settings.cpu, or the last allowed one for -1; -1 with the reason in why
 // when the CPU is not one this process may run on.
 int resolveLoopCpu(const RtSettings& s, char* why, std::size_t cap);

@@ -86,20 +86,18 @@ for k in $(seq 1 "$pairs"); do
     f=$out/half$k$h
     cyclic "$ccpu" >"${f}_cyclic.hist" 2>&1 & cpid=$!
     if [ "$control" = 1 ]; then
-      if ! cyclic "$lcpu" >"${f}_hexacu.hist" 2>"${f}_hexacu.err"; then
-        echo "rt-compare: pair $k$h: cyclictest A failed: $(tail -3 "${f}_hexacu.err")" >&2; kill "$cpid" 2>/dev/null || true; exit 1
-      fi
-      wait "$cpid" || { echo "rt-compare: pair $k$h: cyclictest failed: $(tail -3 "${f}_cyclic.hist")" >&2; exit 1; }
-      h_max=$(awk -v a="$h_max" '/Max Latencies/ { if ($4 + 0 > a + 0) a = $4 + 0 } END { print a }' "${f}_hexacu.hist")
-      continue  # a missed deadline is the loop's count: none here
+      a_run=(cyclic "$lcpu"); a_out=${f}_hexacu.hist
+    else
+      a_run=("$build/hexsim" rt-check "$half" --rt-priority "$prio" --rt-cpu "$lcpu" --histogram "${f}_hexacu.hist")
+      a_out=${f}_hexacu.txt
     fi
-    if ! "$build/hexsim" rt-check "$half" --rt-priority "$prio" --rt-cpu "$lcpu" --histogram "${f}_hexacu.hist" \
-        >"${f}_hexacu.txt" 2>"${f}_hexacu.err"; then
-      echo "rt-compare: pair $k$h: hexsim rt-check failed:" >&2; tail -5 "${f}_hexacu.err" >&2
+    if ! "${a_run[@]}" >"$a_out" 2>"${f}_hexacu.err"; then
+      echo "rt-compare: pair $k$h: $a_name failed:" >&2; tail -5 "${f}_hexacu.err" >&2
       kill "$cpid" 2>/dev/null || true
       exit 1
     fi
     wait "$cpid" || { echo "rt-compare: pair $k$h: cyclictest failed: $(tail -3 "${f}_cyclic.hist")" >&2; exit 1; }
+    [ "$control" = 1 ] && continue  # no rt-check line: A's maximum is in its histogram, no deadlines to miss
     grep -q "SCHED_FIFO $prio not permitted" "${f}_hexacu.err" && fallback=1
     line=$(grep '^rt-check:.*wake-up latency' "${f}_hexacu.txt" || true)
     [ -n "$line" ] || { echo "rt-compare: pair $k$h: no rt-check line" >&2; cat "${f}_hexacu.txt" >&2; exit 1; }
@@ -109,6 +107,7 @@ for k in $(seq 1 "$pairs"); do
   merge "$out/pair${k}_hexacu.hist" "$out/half${k}a_hexacu.hist" "$out/half${k}b_hexacu.hist"
   merge "$out/pair${k}_cyclic.hist" "$out/half${k}a_cyclic.hist" "$out/half${k}b_cyclic.hist"
   c_max=$(awk '/Max Latencies/ { print $4 + 0 }' "$out/pair${k}_cyclic.hist")
+  [ "$control" = 1 ] && h_max=$(awk '/Max Latencies/ { print $4 + 0 }' "$out/pair${k}_hexacu.hist")
   read -r _ h50 h99 h999 < <(quantiles "$out/pair${k}_hexacu.hist")
   read -r _ c50 c99 c999 < <(quantiles "$out/pair${k}_cyclic.hist")
   ratio=$(awk -v h="$h99" -v c="$c99" 'BEGIN { if (c + 0 > 0 && h != "over") printf "%.2f", h / c; else print "inf" }')

@@ -109,11 +109,7 @@ int parseArgs(int argc, char** argv, Args& a) {
             if (!fw::parseRtCpu(v, a.opt.rt.cpu, why, sizeof why) || fw::resolveLoopCpu(a.opt.rt, why, sizeof why) < 0)
                 return usage(std::string("--rt-cpu: ") + why);
         } else if (o == "--phase-us") {
-            char* e = nullptr;
-            const long us = std::strtol(v, &e, 10);
-            if (*e || !*v || us < 0 || us >= fw::kTickNs / 1000)
-                return usage(std::string("--phase-us wants whole us in [0, 5000): '") + v + "'");
-            a.opt.rt.phase_ns = static_cast<std::int64_t>(us) * 1000;
+            if (!fw::parseRtPhaseUs(v, a.opt.rt.phase_ns, why, sizeof why)) return usage(std::string("--phase-us: ") + why);
         } else if (o == "--histogram") {
             a.histogram = v;
         } else if (o == "--sequence") {
